@@ -1,0 +1,59 @@
+# dvlinit: neural-aided DVL alignment and calibration (ResAlignNet + DCNet) on LibTorch.
+# Layers (dependencies point down): core (geometry, data) <- noise <- pipeline
+# (baseline, metrics, benchmark) and models (networks) <- train / infer tools.
+cmake_minimum_required(VERSION 3.18)
+project(dvlinit VERSION 0.1.0 LANGUAGES CXX)
+
+option(DVLINIT_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(DVLINIT_WITH_TORCH "Build the LibTorch parts (models, training, neural inference)" ON)
+option(DVLINIT_SANITIZE "Build the torch-free libraries and tests with ASan and UBSan" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(dvlinitHelpers)
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS CXX)
+if(DVLINIT_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(noise)
+add_subdirectory(pipeline)
+if(DVLINIT_WITH_TORCH)
+  add_subdirectory(models)
+  add_subdirectory(train)
+endif()
+add_subdirectory(infer)
+
+if(DVLINIT_BUILD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Package config so that a downstream project can find_package(dvlinit).
+include(CMakePackageConfigHelpers)
+install(EXPORT dvlinitTargets NAMESPACE dvlinit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
+configure_package_config_file(cmake/dvlinitConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/dvlinitConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/dvlinitConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/dvlinitConfig.cmake ${PROJECT_BINARY_DIR}/dvlinitConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/dvlinit/configs)

@@ -1,0 +1,41 @@
+# Warning and sanitizer settings, applied per target (never globally).
+
+function(dvlinit_set_warnings target)
+  target_compile_options(${target} PRIVATE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>)
+endfunction()
+
+# Adds ASan+UBSan to a target when DVLINIT_SANITIZE is on. Only used on targets
+# that do not link LibTorch (its prebuilt library is not instrumented).
+function(dvlinit_sanitize target)
+  if(DVLINIT_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+# A library of this project: namespaced alias, warnings, sanitizer, install/export.
+function(dvlinit_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  add_library(dvlinit_${name} ${ARG_SOURCES})
+  add_library(dvlinit::${name} ALIAS dvlinit_${name})
+  set_target_properties(dvlinit_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME dvlinit_${name})
+  target_include_directories(dvlinit_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(dvlinit_${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
+  target_compile_features(dvlinit_${name} PUBLIC cxx_std_17)
+  dvlinit_set_warnings(dvlinit_${name})
+  install(TARGETS dvlinit_${name} EXPORT dvlinitTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endfunction()
+
+# A thin command-line tool linked against project libraries; lands in build/bin.
+function(dvlinit_tool name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  dvlinit_set_warnings(${name})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()

@@ -1,0 +1,52 @@
+#pragma once
+/// Every tool takes a TOML config file plus flag overrides. A ConfigBinder binds
+/// one variable to both a config key and a CLI11 flag (key "window_s" <-> flag
+/// "--window-s"; a key "ranges.euler_deg" of table [ranges] <-> "--ranges-euler-deg").
+/// Precedence: flag > config file > the variable's in-class default. Unknown or
+/// mistyped config keys are ConfigErrors naming the file and the key.
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <toml++/toml.h>
+#include <vector>
+
+namespace dvlinit {
+
+class ConfigBinder {
+ public:
+  /// Adds "--config FILE" to app.
+  explicit ConfigBinder(CLI::App& app);
+
+  /// Binds a scalar or vector variable (int, double, std::string, bool,
+  /// std::vector<int|double|std::string>) to key and flag.
+  template <class T>
+  CLI::Option* bind(const std::string& key, T& value, const std::string& help);
+
+  /// Applies the config file (if any) to the keys whose flag was not given.
+  /// Call after app.parse(). Throws ConfigError.
+  void apply();
+  /// The resolved values, for logging and for run folders.
+  nlohmann::json resolved() const;
+  /// Path of the config file given, or empty.
+  const std::string& config_file() const { return config_file_; }
+  /// Flag name of a key ("ranges.euler_deg" -> "--ranges-euler-deg").
+  static std::string flag_of(const std::string& key);
+
+ private:
+  struct Binding {
+    CLI::Option* option = nullptr;
+    std::function<void(const toml::node&, const std::string& where)> from_toml;
+    std::function<nlohmann::json()> to_json;
+  };
+  CLI::App& app_;
+  std::string config_file_;
+  std::map<std::string, Binding> bindings_;
+};
+
+/// Reads one TOML value of type T; throws ConfigError "where: expected ...".
+template <class T>
+T toml_value(const toml::node& node, const std::string& where);
+
+}  // namespace dvlinit

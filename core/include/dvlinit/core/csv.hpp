@@ -1,0 +1,32 @@
+#pragma once
+/// A strict numeric CSV reader: one header line, then rows of finite numbers.
+/// Every failure is a DataError naming the file, the line, the column and what
+/// was expected, so that a log straight from a sea trial says what is wrong.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace dvlinit {
+
+/// A numeric table, column-major: columns[c][r].
+struct CsvTable {
+  std::string file;                          ///< path it was read from
+  std::vector<std::string> header;           ///< column names, trimmed
+  std::vector<std::vector<double>> columns;  ///< one vector per column
+  std::size_t rows() const { return columns.empty() ? 0 : columns.front().size(); }
+  /// Index of a column by name, or -1.
+  int find(const std::string& name) const;
+};
+
+/// Reads a CSV file. If expected_header is non-empty the header must match it
+/// exactly (after trimming spaces); otherwise any header is taken.
+CsvTable read_csv(const std::filesystem::path& file,
+                  const std::vector<std::string>& expected_header = {});
+/// Parses CSV text (file is used for messages only).
+CsvTable parse_csv(const std::string& text, const std::string& file,
+                   const std::vector<std::string>& expected_header = {});
+
+/// Formats a double so that it reads back to the same bits (%.17g).
+std::string format_double(double v);
+
+}  // namespace dvlinit

@@ -1,0 +1,1 @@
+# ResAlignNet and DCNet (torch::nn) and their TorchScript export.

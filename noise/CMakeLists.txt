@@ -1,0 +1,4 @@
+dvlinit_library(noise
+  SOURCES src/etc.cpp src/noise_model.cpp
+  PUBLIC_LIBS dvlinit::core)
+dvlinit_sanitize(dvlinit_noise)

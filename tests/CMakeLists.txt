@@ -1,0 +1,32 @@
+# Catch2 v2 tests, one executable per area, registered with CTest.
+# Tests that need the A-KIT data read DVLINIT_AKIT_DIR (scripts/test.sh sets it).
+add_library(dvlinit_catch_main STATIC catch_main.cpp)
+target_link_libraries(dvlinit_catch_main PUBLIC Catch2::Catch2)
+dvlinit_sanitize(dvlinit_catch_main)
+
+function(dvlinit_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE dvlinit_catch_main ${ARG_LIBS})
+  target_compile_definitions(${name} PRIVATE DVLINIT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+                                             DVLINIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  dvlinit_set_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+# Torch-free tests (also built with sanitizers).
+set(_core_tests test_geometry test_io test_simulate test_cli)
+foreach(t ${_core_tests})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
+    dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::core)
+    dvlinit_sanitize(${t})
+  endif()
+endforeach()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_noise.cpp)
+  dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::noise)
+  dvlinit_sanitize(test_noise)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_baseline.cpp)
+  dvlinit_test(test_baseline SOURCES test_baseline.cpp LIBS dvlinit::pipeline)
+  dvlinit_sanitize(test_baseline)
+endif()

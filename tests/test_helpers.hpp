@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <sys/wait.h>
 
 namespace dvlinit::test {
 

@@ -39,7 +39,7 @@ void Progress::draw(bool final, const std::string& extra) {
   constexpr int kWidth = 28;
   std::string bar(kWidth, ' ');
   for (int i = 0; i < static_cast<int>(frac * kWidth) && i < kWidth; ++i) bar[i] = '#';
-  std::fprintf(stderr, "%s%s [%s] %zu/%zu %.1f %s/s %s %.0fs%s%s%s", tty_ ? "\r" : "", label_.c_str(),
+  std::fprintf(stderr, "%s%s [%s] %zu/%zu %.1f %s/s %s %.0fs%s%s%s%s", tty_ ? "\r" : "", label_.c_str(),
                bar.c_str(), done_, total_, rate, unit_.c_str(), final ? "took" : "ETA",
                final ? elapsed : eta, extra.empty() ? "" : " ", extra.c_str(),
                tty_ ? "\033[K" : "", (final || !tty_) ? "\n" : "");

@@ -1,0 +1,41 @@
+#pragma once
+/// The model-based baseline of PROTOCOL section 4: SVD solution of Wahba's
+/// problem (Wahba 1965; Umeyama 1991)
+///   T_d^b = argmin_{T in SO(3)} sum_i |v_b_ref[i] - T v_d_meas[i]|^2
+///         = U diag(1, 1, det(U V^T)) V^T,  with  B = sum_i v_b_ref[i] v_d_meas[i]^T = U S V^T,
+/// then the scalar scale factor s = sum(v_b_ref . u) / sum(u . u), u = T_d^b v_d_meas.
+/// The observability diagnostic reads the singular values of B: on a straight
+/// run B is nearly rank one and the rotation about the velocity is not observable.
+#include <string>
+
+#include "dvlinit/pipeline/correction.hpp"
+
+namespace dvlinit::pipeline {
+
+/// Singular values of the velocity cross-covariance and what they imply.
+struct Observability {
+  Vec3 singular_values = Vec3::Zero();  ///< s1 >= s2 >= s3 of B [m^2/s^2]
+  double ratio_21 = 0.0;                ///< s2 / s1: 0 for a straight line
+  bool rotation_observable = false;     ///< ratio_21 >= threshold
+  double threshold = 0.0;               ///< the threshold used
+  std::string message;                  ///< a sentence for logs and reports
+};
+
+/// Default threshold on s2/s1 below which the rotation about the velocity
+/// direction is reported as not excited.
+constexpr double kObservabilityThreshold = 1e-2;
+
+/// Diagnostic of a calibration window.
+Observability observability(const Series3& v_b_ref, const Series3& v_d_meas,
+                            double threshold = kObservabilityThreshold);
+
+/// Wahba/SVD rotation T_d^b with the reflection guard.
+Mat3 align_svd(const Series3& v_b_ref, const Series3& v_d_meas);
+
+/// Scalar scale factor s with u = T_d^b v_d_meas (least squares, all axes).
+double scalar_scale(const Series3& v_b_ref, const Series3& u);
+
+/// The whole baseline: SVD alignment then the scalar scale factor.
+Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas);
+
+}  // namespace dvlinit::pipeline

@@ -1,0 +1,88 @@
+#pragma once
+/// The evaluation procedure of PROTOCOL section 5. For each ETC and repeat: noise
+/// the calibration trajectory (role calib) and each evaluation trajectory (role
+/// eval), run each method on the calibration window, apply its correction to each
+/// whole evaluation trajectory, and take the VRMSE against the GT body velocity;
+/// an ETC's figure is the mean over evaluation trajectories, then mean and STD
+/// over repeats. Methods are named estimators, so that higher layers (the neural
+/// rows) plug in without this file knowing about them.
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/baseline.hpp"
+#include "dvlinit/pipeline/correction.hpp"
+
+namespace dvlinit::pipeline {
+
+/// A calibration method: a correction from a calibration window
+/// (v_b_ref, v_d_meas), both W x 3.
+using Estimator = std::function<Correction(const Series3& v_b_ref, const Series3& v_d_meas)>;
+
+/// Options of one benchmark run; the defaults are the public split.
+struct BenchmarkOptions {
+  int calib_id = 7;                         ///< calibration trajectory
+  std::vector<int> eval_ids{2, 8, 9, 10};   ///< evaluation trajectories
+  double window_s = 25.0;                   ///< calibration window length [s]
+  double calib_start_s = 0.0;               ///< start of the calibration window [s]
+  int repeats = 5;                          ///< noise realisations per ETC
+  std::uint64_t seed = 1;                   ///< run seed
+  std::vector<std::string> methods{"baseline", "oracle", "hindsight"};  ///< rows, in order
+  noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;          ///< noising base
+  bool is_valid(std::string* why) const;
+};
+
+/// Results of one method on one ETC.
+struct MethodResult {
+  std::vector<double> vrmse;                    ///< per repeat: mean over evaluation trajectories [m/s]
+  std::map<int, std::vector<double>> per_traj;  ///< per evaluation trajectory, per repeat [m/s]
+  std::vector<double> align_err_deg;            ///< per repeat: geodesic error of T_d^b [deg] (hindsight: mean over eval trajectories)
+  std::vector<Vec3> euler_err_deg;              ///< per repeat: wrapped per-angle error [deg]
+  std::vector<Correction> corrections;          ///< per repeat (hindsight: of the first eval trajectory)
+};
+
+struct EtcResult {
+  noise::Etc etc;
+  std::map<std::string, MethodResult> methods;
+  Observability calib_observability;  ///< of the first repeat's calibration window
+};
+
+struct BenchmarkResult {
+  BenchmarkOptions options;
+  std::string data_dir, etc_file;
+  int window = 0;       ///< calibration window [samples]
+  double rate_hz = 0.0; ///< rate of the calibration trajectory
+  std::vector<EtcResult> etcs;
+};
+
+/// Seed of repeat r of a run (splitmix64 of the run seed and r).
+std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat);
+
+/// Calibration window [start, start + count) in samples for a trajectory; throws
+/// DataError naming the trajectory when it does not fit.
+std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
+                                                   double window_s);
+
+class Benchmark {
+ public:
+  /// Registers baseline; oracle and hindsight are built in.
+  Benchmark();
+  /// Adds (or replaces) a named method.
+  void add_estimator(const std::string& name, Estimator estimator);
+  /// Names that can be asked for.
+  std::vector<std::string> available() const;
+  /// Runs the procedure on trajectories keyed by id (must hold calib and eval ids).
+  BenchmarkResult run(const BenchmarkOptions& opt, const std::vector<noise::Etc>& etcs,
+                      const std::map<int, Trajectory>& trajectories) const;
+
+ private:
+  std::map<std::string, Estimator> estimators_;
+};
+
+/// Mean and sample standard deviation (n - 1; 0 for one value).
+std::pair<double, double> mean_std(const std::vector<double>& v);
+
+}  // namespace dvlinit::pipeline

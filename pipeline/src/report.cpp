@@ -1,0 +1,242 @@
+#include "dvlinit/pipeline/report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "dvlinit/core/atomic_file.hpp"
+
+namespace dvlinit::pipeline {
+
+namespace {
+
+constexpr const char* kProtocol = "dvlinit-akit-v1";
+
+std::string fmt(double v, int digits = 4) {
+  if (!std::isfinite(v)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+/// Per-repeat average over ETCs of a method (so that the average row has a STD over repeats).
+std::vector<double> averaged_over_etcs(const BenchmarkResult& r, const std::string& m,
+                                       std::vector<double> MethodResult::*field) {
+  std::vector<double> out;
+  if (r.etcs.empty()) return out;
+  const std::size_t reps = (r.etcs.front().methods.at(m).*field).size();
+  for (std::size_t k = 0; k < reps; ++k) {
+    double s = 0;
+    for (const auto& e : r.etcs) s += (e.methods.at(m).*field)[k];
+    out.push_back(s / r.etcs.size());
+  }
+  return out;
+}
+
+bool has(const BenchmarkResult& r, const std::string& m) {
+  for (const auto& x : r.options.methods)
+    if (x == m) return true;
+  return false;
+}
+
+double improvement(double baseline, double method) { return 100.0 * (baseline - method) / baseline; }
+
+}  // namespace
+
+const SeedFigures& seed_figures() {
+  static const SeedFigures f{
+      {{"ETC1", 0.2018}, {"ETC2", 0.5933}, {"ETC3", 0.9843}, {"ETC4", 0.5791}, {"ETC5", 0.5253}, {"average", 0.5768}},
+      {{"ETC1", 0.1687}, {"ETC2", 0.1866}, {"ETC3", 0.1623}, {"ETC4", 0.1831}, {"ETC5", 0.2008}, {"average", 0.1803}},
+      {{"ETC1", 0.1740}, {"ETC2", 0.1870}, {"ETC3", 0.1528}, {"ETC4", 0.1976}, {"ETC5", 0.2103}, {"average", 0.1843}}};
+  return f;
+}
+
+nlohmann::ordered_json report_json(const BenchmarkResult& r) {
+  using json = nlohmann::ordered_json;
+  const auto& o = r.options;
+  json j;
+  j["protocol"] = kProtocol;
+  j["window_s"] = o.window_s;
+  j["window"] = r.window;
+  j["calib_start_s"] = o.calib_start_s;
+  j["rate_hz"] = r.rate_hz;
+  j["repeats"] = o.repeats;
+  j["seed"] = o.seed;
+  j["calibration"] = json::array({o.calib_id});
+  j["evaluation"] = o.eval_ids;
+  j["methods"] = o.methods;
+  j["base_velocity"] = o.base == noise::BaseVelocity::gt ? "gt" : "dvl";
+  j["data"] = r.data_dir;
+  j["etc_file"] = r.etc_file;
+  j["etcs"] = json::array();
+  for (const auto& e : r.etcs) {
+    json je;
+    je["name"] = e.etc.name;
+    je["euler_deg"] = {e.etc.euler_deg[0], e.etc.euler_deg[1], e.etc.euler_deg[2]};
+    je["calib_observability"] = {
+        {"singular_values", {e.calib_observability.singular_values[0], e.calib_observability.singular_values[1],
+                             e.calib_observability.singular_values[2]}},
+        {"ratio_21", e.calib_observability.ratio_21},
+        {"rotation_observable", e.calib_observability.rotation_observable}};
+    json jm = json::object();
+    for (const auto& m : o.methods) {
+      const MethodResult& mr = e.methods.at(m);
+      const auto [mean, sd] = mean_std(mr.vrmse);
+      json x;
+      x["vrmse_mean"] = mean;
+      x["vrmse_std"] = sd;
+      x["vrmse_per_repeat"] = mr.vrmse;
+      if (!mr.align_err_deg.empty()) {
+        x["align_err_deg"] = mean_std(mr.align_err_deg).first;
+        Vec3 abs_err = Vec3::Zero();
+        for (const auto& v : mr.euler_err_deg) abs_err += v.cwiseAbs();
+        abs_err /= mr.euler_err_deg.size();
+        x["euler_abs_err_deg"] = {abs_err[0], abs_err[1], abs_err[2]};
+      }
+      json pt = json::object();
+      for (const auto& [id, v] : mr.per_traj) pt[std::to_string(id)] = mean_std(v).first;
+      x["per_trajectory"] = pt;
+      const Correction& c0 = mr.corrections.front();
+      x["first_estimate"] = {{"k", {c0.k[0], c0.k[1], c0.k[2]}}, {"b", {c0.b[0], c0.b[1], c0.b[2]}}};
+      if (c0.T_d_to_b) {
+        const Vec3 eu = matrix_to_euler_deg(*c0.T_d_to_b);
+        x["first_estimate"]["euler_deg"] = {eu[0], eu[1], eu[2]};
+      }
+      jm[m] = x;
+    }
+    je["methods"] = jm;
+    j["etcs"].push_back(je);
+  }
+  json avg = json::object();
+  for (const auto& m : o.methods) {
+    const auto [mean, sd] = mean_std(averaged_over_etcs(r, m, &MethodResult::vrmse));
+    json x{{"vrmse_mean", mean}, {"vrmse_std", sd}};
+    if (!r.etcs.empty() && !r.etcs.front().methods.at(m).align_err_deg.empty())
+      x["align_err_deg"] = mean_std(averaged_over_etcs(r, m, &MethodResult::align_err_deg)).first;
+    avg[m] = x;
+  }
+  j["average"] = avg;
+  if (has(r, "baseline") && has(r, "full")) {
+    json imp;
+    imp["average"] = improvement(avg["baseline"]["vrmse_mean"], avg["full"]["vrmse_mean"]);
+    for (const auto& e : r.etcs)
+      imp[e.etc.name] = improvement(mean_std(e.methods.at("baseline").vrmse).first,
+                                    mean_std(e.methods.at("full").vrmse).first);
+    j["improvement_pct"] = imp;
+  }
+  const auto& s = seed_figures();
+  j["seed_paper"] = {{"baseline", s.baseline}, {"full", s.full}, {"resalign", s.resalign},
+                     {"improvement_pct_average", 68.7}};
+  return j;
+}
+
+std::string report_markdown(const BenchmarkResult& r) {
+  const auto j = report_json(r);
+  const auto& o = r.options;
+  const auto& s = seed_figures();
+  std::ostringstream md;
+  auto seed_of = [](const std::map<std::string, double>& m, const std::string& k) {
+    const auto it = m.find(k);
+    return it == m.end() ? std::string("-") : fmt(it->second);
+  };
+  md << "# dvlinit benchmark report\n\n";
+  md << "Protocol `" << kProtocol << "`; calibration trajectory " << o.calib_id << " (" << o.window_s
+     << " s = " << r.window << " samples from " << o.calib_start_s << " s); evaluation trajectories ";
+  for (std::size_t i = 0; i < o.eval_ids.size(); ++i) md << (i ? ", " : "") << o.eval_ids[i];
+  md << "; " << o.repeats << " repeats, seed " << o.seed << "; noise base "
+     << (o.base == noise::BaseVelocity::gt ? "GT body velocity" : "recorded DVL") << ".\n";
+  md << "Data: `" << r.data_dir << "`; ETCs: `" << r.etc_file << "`.\n\n";
+
+  md << "## VRMSE [m/s] per ETC (mean ± STD over repeats), as the seed's Table II\n\n";
+  md << "| ETC |";
+  for (const auto& m : o.methods) md << ' ' << m << " |";
+  if (has(r, "baseline") && has(r, "full")) md << " improvement [%] |";
+  md << " seed baseline | seed full |\n|---|";
+  for (std::size_t i = 0; i < o.methods.size(); ++i) md << "---|";
+  if (has(r, "baseline") && has(r, "full")) md << "---|";
+  md << "---|---|\n";
+  auto row = [&](const std::string& name, const nlohmann::ordered_json& methods) {
+    md << "| " << name << " |";
+    for (const auto& m : o.methods)
+      md << ' ' << fmt(methods[m]["vrmse_mean"].get<double>()) << " ± "
+         << fmt(methods[m]["vrmse_std"].get<double>()) << " |";
+    if (j.contains("improvement_pct")) md << " **" << fmt(j["improvement_pct"][name].get<double>(), 1) << "** |";
+    md << ' ' << seed_of(s.baseline, name) << " | " << seed_of(s.full, name) << " |\n";
+  };
+  for (const auto& e : j["etcs"]) row(e["name"].get<std::string>(), e["methods"]);
+  row("average", j["average"]);
+  md << "\nThe seed paper's improvement of `full` over `baseline`: 68.7 %.\n";
+
+  if (has(r, "resalign") && has(r, "full")) {
+    md << "\n## Ablation (the seed's Table III): VRMSE [m/s]\n\n"
+       << "| ETC | resalign | full | seed resalign | seed full |\n|---|---|---|---|---|\n";
+    for (const auto& e : j["etcs"]) {
+      const std::string n = e["name"];
+      md << "| " << n << " | " << fmt(e["methods"]["resalign"]["vrmse_mean"].get<double>()) << " | "
+         << fmt(e["methods"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, n) << " | "
+         << seed_of(s.full, n) << " |\n";
+    }
+    md << "| average | " << fmt(j["average"]["resalign"]["vrmse_mean"].get<double>()) << " | "
+       << fmt(j["average"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, "average")
+       << " | " << seed_of(s.full, "average") << " |\n";
+  }
+
+  md << "\n## Alignment error [deg]: geodesic angle of T_d^b (mean over repeats); |roll|, |pitch|, |yaw| errors\n\n";
+  md << "| ETC | s2/s1 of calib window |";
+  std::vector<std::string> rot;
+  for (const auto& m : o.methods)
+    if (!r.etcs.empty() && !r.etcs.front().methods.at(m).align_err_deg.empty()) rot.push_back(m);
+  for (const auto& m : rot) md << ' ' << m << " |";
+  md << "\n|---|---|";
+  for (std::size_t i = 0; i < rot.size(); ++i) md << "---|";
+  md << '\n';
+  for (const auto& e : j["etcs"]) {
+    md << "| " << e["name"].get<std::string>() << " | " << fmt(e["calib_observability"]["ratio_21"].get<double>(), 5)
+       << " |";
+    for (const auto& m : rot) {
+      const auto& x = e["methods"][m];
+      md << ' ' << fmt(x["align_err_deg"].get<double>(), 2) << " (" << fmt(x["euler_abs_err_deg"][0].get<double>(), 2)
+         << ", " << fmt(x["euler_abs_err_deg"][1].get<double>(), 2) << ", "
+         << fmt(x["euler_abs_err_deg"][2].get<double>(), 2) << ") |";
+    }
+    md << '\n';
+  }
+  md << "\n`hindsight` is fitted on each evaluation trajectory: its alignment error is the mean over the "
+        "evaluation trajectories of its rotation against the ETC's, and shows how far the recorded DVL itself sits "
+        "from the GT. `oracle` uses the true terms (error 0 by construction).\n";
+  return md.str();
+}
+
+std::string report_csv(const BenchmarkResult& r) {
+  const auto j = report_json(r);
+  std::ostringstream csv;
+  csv << "etc,method,vrmse_mean,vrmse_std,align_err_deg";
+  for (int id : r.options.eval_ids) csv << ",vrmse_traj" << id;
+  csv << '\n';
+  auto put = [&](const std::string& etc, const std::string& m, const nlohmann::ordered_json& x) {
+    csv << etc << ',' << m << ',' << fmt(x["vrmse_mean"].get<double>(), 6) << ','
+        << fmt(x["vrmse_std"].get<double>(), 6) << ','
+        << (x.contains("align_err_deg") ? fmt(x["align_err_deg"].get<double>(), 6) : "");
+    for (int id : r.options.eval_ids) {
+      const auto key = std::to_string(id);
+      csv << ',' << (x.contains("per_trajectory") ? fmt(x["per_trajectory"][key].get<double>(), 6) : "");
+    }
+    csv << '\n';
+  };
+  for (const auto& e : j["etcs"])
+    for (const auto& m : r.options.methods) put(e["name"], m, e["methods"][m]);
+  for (const auto& m : r.options.methods) put("average", m, j["average"][m]);
+  return csv.str();
+}
+
+void write_report(const std::filesystem::path& dir, const BenchmarkResult& result,
+                  const nlohmann::ordered_json& extra) {
+  ensure_writable_dir(dir);
+  auto j = report_json(result);
+  for (const auto& [k, v] : extra.items()) j[k] = v;
+  write_text_atomic(dir / "report.json", j.dump(2) + "\n");
+  write_text_atomic(dir / "report.md", report_markdown(result));
+  write_text_atomic(dir / "report.csv", report_csv(result));
+}
+
+}  // namespace dvlinit::pipeline

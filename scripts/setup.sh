@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs every Debian package dvlinit needs (build, tests, plots, Python
+# interop), then configures and builds Release into build/. Idempotent: when the
+# packages are there and the build is current it takes seconds.
+#   scripts/setup.sh            # packages + build
+#   BUILD_DIR=... scripts/setup.sh
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${BUILD_DIR:-$here/build}"
+
+packages=(
+  build-essential cmake pkg-config git
+  libtorch-dev libeigen3-dev libcli11-dev libspdlog-dev libhdf5-dev catch2
+  libtomlplusplus-dev nlohmann-json3-dev
+  libopenblas0-openmp
+  python3-torch python3-numpy python3-h5py python3-matplotlib
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+jobs="$(nproc)"
+if [ ! -f "$build_dir/CMakeCache.txt" ]; then
+  cmake -S "$here" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release
+fi
+cmake --build "$build_dir" -j "$jobs"
+echo "setup: built into $build_dir/bin"

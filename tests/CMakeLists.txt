@@ -30,3 +30,22 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_baseline.cpp)
   dvlinit_test(test_baseline SOURCES test_baseline.cpp LIBS dvlinit::pipeline)
   dvlinit_sanitize(test_baseline)
 endif()
+
+# Networks and their TorchScript files (needs LibTorch). The Python cross-check
+# is a hidden Catch2 case ([.python]) run as its own CTest; it skips with a
+# warning when /usr/bin/python3 cannot import torch.
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_models SOURCES test_models.cpp LIBS dvlinit::models)
+  add_test(NAME test_models_python COMMAND test_models "[python]")
+endif()
+
+# find_package(dvlinit) from an installed tree, in a downstream project.
+add_test(NAME consumer_find_package
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+
+# HDF5 window packing (torch-free library; the folder is only built with torch).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)
+  # The test also writes malformed files with the HDF5 C++ API directly.
+  dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+  target_include_directories(test_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+endif()

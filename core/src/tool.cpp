@@ -1,5 +1,6 @@
 #include "dvlinit/core/tool.hpp"
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <thread>
@@ -9,10 +10,14 @@
 namespace dvlinit {
 
 int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& body) {
+  // Logs and progress go to stderr; stdout carries only a tool's result (tables).
+  if (!spdlog::get("dvlinit")) spdlog::set_default_logger(spdlog::stderr_color_mt("dvlinit"));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);  // --help gives 0, a usage error prints the message and gives 2
+    // --help gives 0; a usage error prints the message and gives 2 (CLI11's own
+    // codes, e.g. 106 for a missing required option, are not the documented contract).
+    return app.exit(e) == 0 ? 0 : 2;
   }
   try {
     body();
@@ -38,13 +43,17 @@ std::vector<int> parse_id_list(const std::string& text, const std::string& what)
       std::size_t used = 0;
       const auto dash = item.find('-', 1);
       if (dash != std::string::npos) {
-        const int a = std::stoi(item.substr(0, dash), &used);
-        const int b = std::stoi(item.substr(dash + 1));
-        if (a > b) throw std::invalid_argument("range");
+        const std::string first = item.substr(0, dash), last = item.substr(dash + 1);
+        const int a = std::stoi(first, &used);
+        if (used != first.size()) throw std::invalid_argument("trailing");
+        const int b = std::stoi(last, &used);
+        if (used != last.size()) throw std::invalid_argument("trailing");  // "1-5x", "1-2-3"
+        if (a > b || a < 1) throw std::invalid_argument("range");
         for (int i = a; i <= b; ++i) ids.push_back(i);
       } else {
         ids.push_back(std::stoi(item, &used));
         if (used != item.size()) throw std::invalid_argument("trailing");
+        if (ids.back() < 1) throw std::invalid_argument("ids start at 1");  // "-3", "0"
       }
     } catch (const std::logic_error&) {
       throw ConfigError(what + ": expected a list of trajectory ids such as 2,8,9,10 or 1-5, got '" +

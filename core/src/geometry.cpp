@@ -31,20 +31,20 @@ Mat3 euler_to_matrix(const Vec3& rpy) { return rot_z(rpy[2]) * rot_y(rpy[1]) * r
 
 Vec3 matrix_to_euler(const Mat3& R) {
   // R(2,0) = -sin(pitch); R(2,1) = cos(pitch) sin(roll); R(2,2) = cos(pitch) cos(roll);
-  // R(1,0) = cos(pitch) sin(yaw); R(0,0) = cos(pitch) cos(yaw).
+  // Pitch by atan2, not asin: near +-90 deg sin(pitch) rounds to +-1 and asin loses
+  // ~sqrt(eps) = 1.5e-8 rad, while cos(pitch) = hypot(R(2,1), R(2,2)) keeps it.
   const double sp = std::clamp(-R(2, 0), -1.0, 1.0);
-  const double pitch = std::asin(sp);
   const double cp = std::hypot(R(2, 1), R(2, 2));
+  const double pitch = std::atan2(sp, cp);
   double roll = 0.0, yaw = 0.0;
-  if (cp > 1e-12) {
-    roll = std::atan2(R(2, 1), R(2, 2));
-    yaw = std::atan2(R(1, 0), R(0, 0));
-  } else {
-    // Gimbal lock: only yaw - sp*roll is defined; put it all in yaw.
-    // With roll = 0: R(0,1) = -sin(yaw), R(1,1) = cos(yaw).
-    yaw = std::atan2(-R(0, 1), R(1, 1));
-  }
-  return {wrap_rad(roll), sp >= 1.0 ? kPi / 2 : (sp <= -1.0 ? -kPi / 2 : pitch), wrap_rad(yaw)};
+  // Gimbal lock: only yaw - sp*roll is defined; put it all in yaw (roll = 0).
+  if (cp > 1e-12) roll = std::atan2(R(2, 1), R(2, 2));
+  // Yaw from M = R Rx(roll)^T = Rz(yaw) Ry(pitch): M(0,1) = -sin(yaw), M(1,1) = cos(yaw).
+  // These entries are O(1) at any pitch, so yaw stays consistent with roll near the lock
+  // (atan2(R(1,0), R(0,0)) divides by cos(pitch) and loses ~eps/cos(pitch) there).
+  const double cr = std::cos(roll), sr = std::sin(roll);
+  yaw = std::atan2(R(0, 2) * sr - R(0, 1) * cr, R(1, 1) * cr - R(1, 2) * sr);
+  return {wrap_rad(roll), pitch, wrap_rad(yaw)};
 }
 
 Mat3 euler_deg_to_matrix(const Vec3& e) { return euler_to_matrix(e * kDegToRad); }

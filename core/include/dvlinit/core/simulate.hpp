@@ -32,6 +32,7 @@ struct SimOptions {
   double depth_rate_mps = 0.2;     ///< vertical speed of dive_and_turn [m/s]
   double attitude_osc_deg = 0.5;   ///< amplitude of the roll/pitch/yaw oscillation [deg]
   double osc_period_s = 17.0;      ///< period of that oscillation [s]
+  double turn_ramp_s = 5.0;        ///< raised-cosine ramp of every heading/depth-rate change [s]
   double current_mps = 0.05;       ///< amplitude of a slowly varying sway/heave drift [m/s]
   Vec3 lever_arm_m = Vec3::Zero(); ///< DVL position in the body frame l_b [m]
   double dvl_time_offset_s = 0.0;  ///< dt: the DVL reports v_b(t + dt) [s]
@@ -40,7 +41,55 @@ struct SimOptions {
   bool is_valid(std::string* why) const;
 };
 
+/// The analytic vehicle state at one instant (no sampling, no noise).
+struct VehicleState {
+  Vec3 rpy_rad = Vec3::Zero();       ///< [roll, pitch, yaw] of C_b^n [rad], yaw not wrapped
+  Vec3 rpy_rate_rps = Vec3::Zero();  ///< time derivative of rpy_rad [rad/s]
+  Vec3 omega_b_rps = Vec3::Zero();   ///< body angular rate of b relative to n, in b [rad/s]
+  Vec3 v_b_mps = Vec3::Zero();       ///< velocity through the water in b [m/s]
+  Mat3 C_b_to_n = Mat3::Identity();  ///< C_b^n = R(rpy_rad)
+  Vec3 v_n_mps() const { return C_b_to_n * v_b_mps; }  ///< v_n = C_b^n v_b [m/s]
+};
+
+/// The kinematic model of one SimOptions: the seeded initial heading and phases
+/// are drawn once in the constructor, then at(t) is a pure function of t.
+/// Heading rate r(t) and vertical speed w(t) change with raised-cosine ramps,
+/// so roll = atan(V r / g) + osc and pitch = -asin(w / V) + osc are smooth and
+/// omega_b follows from the ZYX Euler rates in closed form:
+/// omega_b = [phi' - psi' s(theta), theta' c(phi) + psi' s(phi) c(theta),
+///            -theta' s(phi) + psi' c(phi) c(theta)].
+class VehicleModel {
+ public:
+  /// Throws ConfigError when !opt.is_valid().
+  explicit VehicleModel(const SimOptions& opt);
+  /// The state at time t [s] (any t, also before 0 or after the end).
+  VehicleState at(double t_s) const;
+
+ private:
+  struct Turn {
+    double start_s;   ///< start of the ramp-up [s]
+    double sign;      ///< +1 starboard, -1 port
+    double hold_s;    ///< heading change / rate (infinite: the rate stays) [s]
+  };
+  double heading_rate(double t_s, double* accel) const;
+  double heading(double t_s) const;
+  double vertical_speed(double t_s, double* accel) const;
+
+  SimOptions opt_;
+  double psi0_rad_ = 0.0;
+  double base_rate_rps_ = 0.0;  ///< constant heading rate from t = -inf [rad/s]
+  double w0_mps_ = 0.0;         ///< vertical speed (down) until level_s_ [m/s]
+  double level_s_ = 0.0;        ///< start of the levelling ramp [s]
+  std::vector<Turn> turns_;
+  Vec3 osc_phase_rad_ = Vec3::Zero();
+  double sway_phase_rad_ = 0.0, heave_phase_rad_ = 0.0;
+};
+
+/// Number of samples of opt: round(duration_s * rate_hz).
+std::size_t sample_count(const SimOptions& opt);
+
 /// Simulates one trajectory (GT NED velocity, attitude, position, recorded DVL).
+/// Throws ConfigError when !opt.is_valid().
 Trajectory simulate(const SimOptions& opt);
 
 }  // namespace dvlinit::sim

@@ -1,0 +1,110 @@
+/// dvl_simulate: writes synthetic trajectories in the A-KIT layout, plus
+/// TrajectoryN/SIM_trajectoryN.json with the options used (the truth: lever arm,
+/// time offset, noise), so that later stages can be checked against it.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/simulate.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/trajectory.hpp"
+
+namespace {
+
+nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
+  return {{"protocol", "dvlinit-akit-v1"},
+          {"scenario", dvlinit::sim::scenario_name(o.scenario)},
+          {"id", o.id},
+          {"speed_mps", o.speed_mps},
+          {"rate_hz", o.rate_hz},
+          {"duration_s", o.duration_s},
+          {"samples", dvlinit::sim::sample_count(o)},
+          {"turn_rate_dps", o.turn_rate_dps},
+          {"leg_s", o.leg_s},
+          {"depth_rate_mps", o.depth_rate_mps},
+          {"attitude_osc_deg", o.attitude_osc_deg},
+          {"osc_period_s", o.osc_period_s},
+          {"turn_ramp_s", o.turn_ramp_s},
+          {"current_mps", o.current_mps},
+          {"lever_arm_m", {o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2]}},
+          {"dvl_time_offset_s", o.dvl_time_offset_s},
+          {"dvl_noise_std", o.dvl_noise_std},
+          {"seed", o.seed}};
+}
+
+void write_one(const std::filesystem::path& out_dir, const dvlinit::sim::SimOptions& o) {
+  const dvlinit::Trajectory traj = dvlinit::sim::simulate(o);
+  dvlinit::write_akit(out_dir, traj);
+  const auto dir = dvlinit::trajectory_dir(out_dir, o.id);
+  const auto meta = dir / ("SIM_trajectory" + std::to_string(o.id) + ".json");
+  dvlinit::write_text_atomic(meta, options_json(o).dump(2) + "\n");
+  spdlog::info("wrote {} ({}, {} samples at {} Hz, seed {}, lever arm [{}, {}, {}] m, DVL offset {} s)",
+               dir.string(), dvlinit::sim::scenario_name(o.scenario), traj.size(), o.rate_hz, o.seed,
+               o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2], o.dvl_time_offset_s);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Simulate AUV trajectories with a DVL (lever arm, time offset, noise) in the A-KIT layout"};
+  dvlinit::ConfigBinder binder(app);
+  dvlinit::sim::SimOptions opt;
+  std::string scenario = dvlinit::sim::scenario_name(opt.scenario);
+  std::vector<double> lever_arm{0.0, 0.0, 0.0};
+  int seed = static_cast<int>(opt.seed);
+  std::string out_dir;
+  bool all_scenarios = false;
+
+  binder.bind("scenario", scenario, "straight, lawnmower, long_turn, square or dive_and_turn");
+  binder.bind("id", opt.id, "trajectory number N of the TrajectoryN folder written");
+  binder.bind("speed_mps", opt.speed_mps, "forward speed through the water [m/s]");
+  binder.bind("rate_hz", opt.rate_hz, "sample rate [Hz]");
+  binder.bind("duration_s", opt.duration_s, "length [s]");
+  binder.bind("turn_rate_dps", opt.turn_rate_dps, "heading rate in turns [deg/s]");
+  binder.bind("leg_s", opt.leg_s, "straight leg length of lawnmower and square [s]");
+  binder.bind("depth_rate_mps", opt.depth_rate_mps, "vertical speed of dive_and_turn [m/s]");
+  binder.bind("attitude_osc_deg", opt.attitude_osc_deg, "roll/pitch/yaw oscillation amplitude [deg]");
+  binder.bind("osc_period_s", opt.osc_period_s, "period of the attitude oscillation [s]");
+  binder.bind("turn_ramp_s", opt.turn_ramp_s, "ramp time of heading-rate and depth-rate changes [s]");
+  binder.bind("current_mps", opt.current_mps, "amplitude of the slow sway/heave drift [m/s]");
+  binder.bind("lever_arm_m", lever_arm, "DVL position in the body frame, 3 values x,y,z [m]");
+  binder.bind("dvl_time_offset_s", opt.dvl_time_offset_s, "the DVL reports v_b(t + dt) [s]");
+  binder.bind("dvl_noise_std", opt.dvl_noise_std, "white noise on the DVL, per axis [m/s]");
+  binder.bind("seed", seed, "random seed (initial heading, phases, noise); >= 0");
+  app.add_option("--out", out_dir, "output data folder (TrajectoryN subfolders are written into it)")
+      ->required();
+  app.add_flag("--all-scenarios", all_scenarios,
+               "write Trajectory1..5, one per scenario (ids 1-5, seed + id)");
+
+  return dvlinit::run_tool(app, argc, argv, [&] {
+    binder.apply();
+    spdlog::info("options: {}", binder.resolved().dump());
+    if (lever_arm.size() != 3)
+      throw dvlinit::ConfigError("lever_arm_m: expected 3 values x,y,z, got " +
+                                 std::to_string(lever_arm.size()));
+    if (seed < 0) throw dvlinit::ConfigError("seed: expected an integer >= 0, got " + std::to_string(seed));
+    opt.scenario = dvlinit::sim::parse_scenario(scenario);
+    opt.lever_arm_m = dvlinit::Vec3(lever_arm[0], lever_arm[1], lever_arm[2]);
+    opt.seed = static_cast<std::uint64_t>(seed);
+    std::string why;
+    if (!opt.is_valid(&why)) throw dvlinit::ConfigError("simulator options: " + why);
+    dvlinit::ensure_writable_dir(out_dir);
+    if (!all_scenarios) {
+      write_one(out_dir, opt);
+      return;
+    }
+    const auto& scenarios = dvlinit::sim::all_scenarios();
+    for (std::size_t k = 0; k < scenarios.size(); ++k) {
+      dvlinit::sim::SimOptions o = opt;
+      o.scenario = scenarios[k];
+      o.id = static_cast<int>(k + 1);
+      o.seed = opt.seed + static_cast<std::uint64_t>(o.id);
+      write_one(out_dir, o);
+    }
+  });
+}

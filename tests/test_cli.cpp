@@ -1,0 +1,243 @@
+// ConfigBinder (TOML config + CLI11 flag overrides), parse_id_list, and the
+// config path of a real tool (dvl_simulate).
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Options of a typical tool, bound to keys.
+struct Opts {
+  int window_s = 25;
+  double lr = 1e-3;
+  std::string name = "default";
+  bool verbose = false;
+  std::vector<int> ids{1, 2};
+  std::vector<double> euler_range{-7.0, 7.0};
+  std::vector<std::string> tags;
+};
+
+struct Cli {
+  CLI::App app{"test"};
+  ConfigBinder binder{app};
+  Opts o;
+  Cli() {
+    binder.bind("window_s", o.window_s, "window [s]");
+    binder.bind("lr", o.lr, "learning rate");
+    binder.bind("name", o.name, "a name");
+    binder.bind("verbose", o.verbose, "verbose");
+    binder.bind("ids", o.ids, "ids");
+    binder.bind("etc_ranges.euler_deg", o.euler_range, "Euler range [deg]");
+    binder.bind("tags", o.tags, "tags");
+  }
+  // Parses args (without the program name) and applies the config.
+  void parse(std::vector<std::string> args) {
+    args.insert(args.begin(), "prog");
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    app.parse(static_cast<int>(argv.size()), argv.data());
+    binder.apply();
+  }
+};
+
+fs::path write_toml(const test::TempDir& dir, const std::string& text) {
+  const fs::path p = dir.path / "config.toml";
+  std::ofstream(p) << text;
+  return p;
+}
+
+std::string config_error(Cli& cli, const std::vector<std::string>& args) {
+  try {
+    cli.parse(args);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  FAIL("expected a ConfigError");
+  return {};
+}
+
+}  // namespace
+
+TEST_CASE("without a config the in-class defaults hold", "[cli]") {
+  Cli cli;
+  cli.parse({});
+  CHECK(cli.o.window_s == 25);
+  CHECK(cli.o.name == "default");
+  CHECK(cli.binder.config_file().empty());
+  const auto j = cli.binder.resolved();
+  CHECK(j.at("window_s") == 25);
+  CHECK(j.at("etc_ranges.euler_deg") == nlohmann::json({-7.0, 7.0}));
+}
+
+TEST_CASE("config values apply, and a flag overrides the config", "[cli]") {
+  test::TempDir dir;
+  const auto cfg = write_toml(dir, R"(
+window_s = 30
+lr = 2          # an integer is accepted for a number
+name = "from_config"
+verbose = true
+ids = [3, 4, 5]
+tags = ["a", "b"]
+[etc_ranges]
+euler_deg = [-5.0, 5.5]
+)");
+  SECTION("config only") {
+    Cli cli;
+    cli.parse({"--config", cfg.string()});
+    CHECK(cli.binder.config_file() == cfg.string());
+    CHECK(cli.o.window_s == 30);
+    CHECK(cli.o.lr == 2.0);
+    CHECK(cli.o.name == "from_config");
+    CHECK(cli.o.verbose);
+    CHECK(cli.o.ids == std::vector<int>{3, 4, 5});
+    CHECK(cli.o.tags == std::vector<std::string>{"a", "b"});
+    CHECK(cli.o.euler_range == std::vector<double>{-5.0, 5.5});
+    CHECK(cli.binder.resolved().at("name") == "from_config");
+  }
+  SECTION("flags win over the config") {
+    Cli cli;
+    cli.parse({"--config", cfg.string(), "--window-s", "40", "--name", "from_flag", "--ids", "7,8",
+               "--etc-ranges-euler-deg=-2,3"});
+    CHECK(cli.o.window_s == 40);
+    CHECK(cli.o.name == "from_flag");
+    CHECK(cli.o.ids == std::vector<int>{7, 8});
+    CHECK(cli.o.euler_range == std::vector<double>{-2.0, 3.0});
+    CHECK(cli.o.lr == 2.0);  // not overridden: from the config
+    CHECK(cli.binder.resolved().at("window_s") == 40);
+  }
+  SECTION("flag order does not matter") {
+    Cli cli;
+    cli.parse({"--lr", "0.5", "--config", cfg.string()});
+    CHECK(cli.o.lr == 0.5);
+    CHECK(cli.o.window_s == 30);
+  }
+}
+
+TEST_CASE("nested table keys map to dashed flags", "[cli]") {
+  CHECK(ConfigBinder::flag_of("etc_ranges.euler_deg") == "--etc-ranges-euler-deg");
+  CHECK(ConfigBinder::flag_of("window_s") == "--window-s");
+  Cli cli;
+  cli.parse({"--etc-ranges-euler-deg", "1.5,2.5"});
+  CHECK(cli.o.euler_range == std::vector<double>{1.5, 2.5});
+}
+
+TEST_CASE("unknown and mistyped config keys are ConfigErrors naming file and key", "[cli]") {
+  test::TempDir dir;
+  SECTION("unknown top-level key") {
+    const auto cfg = write_toml(dir, "window_s = 30\nwindwo_s = 31\n");
+    Cli cli;
+    const std::string msg = config_error(cli, {"--config", cfg.string()});
+    CHECK_THAT(msg, Contains(cfg.string()) && Contains("windwo_s") && Contains("unknown key") &&
+                        Contains("window_s"));
+  }
+  SECTION("unknown nested key") {
+    const auto cfg = write_toml(dir, "[etc_ranges]\nscale_pct = [-1.0, 1.0]\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains(cfg.string()) && Contains("etc_ranges.scale_pct") && Contains("unknown key"));
+  }
+  SECTION("wrong scalar type") {
+    const auto cfg = write_toml(dir, "window_s = \"thirty\"\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains(cfg.string()) && Contains("window_s") && Contains("expected an integer"));
+  }
+  SECTION("a fraction for an integer") {
+    const auto cfg = write_toml(dir, "window_s = 2.5\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("window_s") && Contains("expected an integer"));
+  }
+  SECTION("wrong element type in an array") {
+    const auto cfg = write_toml(dir, "[etc_ranges]\neuler_deg = [-7.0, \"seven\"]\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains("etc_ranges.euler_deg") && Contains("[1]") && Contains("expected a number"));
+  }
+  SECTION("scalar for an array") {
+    const auto cfg = write_toml(dir, "ids = 3\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("ids") && Contains("expected an array"));
+  }
+  SECTION("boolean given as a string") {
+    const auto cfg = write_toml(dir, "verbose = \"yes\"\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("verbose") && Contains("expected a boolean"));
+  }
+  SECTION("a TOML syntax error names the file and line") {
+    const auto cfg = write_toml(dir, "window_s = 30\nlr = = 2\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains(cfg.string() + ":2:"));
+  }
+  SECTION("a config file that does not exist is a usage error") {
+    Cli cli;
+    CHECK_THROWS_AS(cli.parse({"--config", (dir.path / "none.toml").string()}), CLI::ValidationError);
+  }
+}
+
+TEST_CASE("parse_id_list", "[cli]") {
+  CHECK(parse_id_list("2,8,9,10", "--eval") == std::vector<int>{2, 8, 9, 10});
+  CHECK(parse_id_list("1-5", "--train") == std::vector<int>{1, 2, 3, 4, 5});
+  CHECK(parse_id_list("1,3-5,7", "--train") == std::vector<int>{1, 3, 4, 5, 7});
+  CHECK(parse_id_list("7", "--calib") == std::vector<int>{7});
+  for (const std::string bad : {"", "a", "1,,2", "1,", ",1", "5-1", "2x", "1-", "-", "1-5x", "1-2-3", "x-3", "-3", "0"}) {
+    CAPTURE(bad);
+    try {
+      parse_id_list(bad, "--eval");
+      FAIL("expected a ConfigError for '" + bad + "'");
+    } catch (const ConfigError& e) {
+      CHECK_THAT(e.what(), Contains("--eval") && Contains("'" + bad + "'"));
+    }
+  }
+}
+
+TEST_CASE("dvl_simulate takes its options from a config, flags overriding", "[cli]") {
+  if (!fs::exists(test::tool("dvl_simulate"))) {
+    WARN("SKIPPED: dvl_simulate is not built");
+    return;
+  }
+  test::TempDir dir;
+  const auto cfg = write_toml(dir, R"(
+scenario = "long_turn"
+id = 4
+duration_s = 60.0
+lever_arm_m = [1.9, 0.0, 0.3]
+dvl_time_offset_s = 1.4
+seed = 12
+)");
+  std::string out;
+  const int rc = test::run(test::tool("dvl_simulate") + " --config '" + cfg.string() + "' --out '" +
+                               (dir.path / "data").string() + "' --duration-s 30",
+                           &out);
+  INFO(out);
+  REQUIRE(rc == 0);
+  const fs::path meta = dir.path / "data" / "Trajectory4" / "SIM_trajectory4.json";
+  REQUIRE(fs::exists(meta));
+  std::ifstream in(meta);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  CHECK(j.at("scenario") == "long_turn");
+  CHECK(j.at("duration_s") == 30.0);
+  CHECK(j.at("samples") == 30);
+  CHECK(j.at("seed") == 12);
+  CHECK(j.at("dvl_time_offset_s") == 1.4);
+  CHECK(j.at("lever_arm_m") == nlohmann::json({1.9, 0.0, 0.3}));
+  CHECK(fs::exists(dir.path / "data" / "Trajectory4" / "DVL_trajectory4.csv"));
+  // An unknown key fails with exit code 1 and names it.
+  const auto bad = dir.path / "bad.toml";
+  std::ofstream(bad) << "scenaro = \"straight\"\n";
+  CHECK(test::run(test::tool("dvl_simulate") + " --config '" + bad.string() + "' --out '" + dir.path.string() + "'",
+                  &out) == 1);
+  CHECK_THAT(out, Contains("scenaro") && Contains("unknown key"));
+  // A lever arm of the wrong size is rejected.
+  CHECK(test::run(test::tool("dvl_simulate") + " --lever-arm-m 1,2 --out '" + dir.path.string() + "'", &out) == 1);
+  CHECK_THAT(out, Contains("lever_arm_m"));
+}

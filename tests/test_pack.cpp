@@ -1,0 +1,506 @@
+/// HDF5 window packing (PROTOCOL section 6): round trip against apply_etc and the
+/// sampler, reproducibility, the exclusion rule, the forbidden split, malformed
+/// files, the dvl_pack tool end to end and h5py interop.
+#include <H5Cpp.h>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/geometry.hpp"
+#include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/noise/etc.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/train/pack.hpp"
+#include "test_helpers.hpp"
+
+namespace fs = std::filesystem;
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+using dvlinit::test::TempDir;
+
+namespace {
+
+const std::string kPaperEtcs = std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml";
+
+/// A hand-built turning trajectory at 1 Hz: 2 m/s forward, a small sway and
+/// heave, heading rate 1.5 deg/s, a slow pitch/roll oscillation; DVL = GT body.
+Trajectory turning_trajectory(int id, std::size_t n) {
+  Trajectory t;
+  t.id = id;
+  t.rate_hz = 1.0;
+  t.pos_llh.resize(static_cast<Eigen::Index>(n), 3);
+  t.v_n_gt.resize(static_cast<Eigen::Index>(n), 3);
+  t.rpy_rad.resize(static_cast<Eigen::Index>(n), 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ts = static_cast<double>(i);
+    const auto r = static_cast<Eigen::Index>(i);
+    t.time_s.push_back(ts);
+    const Vec3 rpy(0.02 * std::sin(0.1 * ts + id), 0.01 * std::cos(0.07 * ts),
+                   wrap_rad(0.3 * id + 1.5 * kDegToRad * ts));
+    t.rpy_rad.row(r) = rpy.transpose();
+    const Vec3 v_b(2.0, 0.1 * std::sin(0.05 * ts), 0.05);
+    t.v_n_gt.row(r) = (euler_to_matrix(rpy) * v_b).transpose();
+    t.pos_llh.row(r) << 0.6 + 1e-7 * ts, 0.57 + 1e-7 * ts, -20.0;
+  }
+  t.update_body_velocity();
+  t.v_b_dvl = t.v_b_gt;
+  return t;
+}
+
+/// Writes trajectories 1 and 3 (n samples each) into dir.
+void write_synthetic(const fs::path& dir, std::size_t n = 60) {
+  write_akit(dir, turning_trajectory(1, n));
+  write_akit(dir, turning_trajectory(3, n));
+}
+
+train::PackConfig small_config(const fs::path& dir) {
+  train::PackConfig cfg;
+  cfg.data_dirs = {dir.string()};
+  cfg.trajectories = {1, 3};
+  cfg.window_s = 10.0;
+  cfg.stride_s = 3.0;
+  cfg.draws_per_trajectory = 3;
+  cfg.exclude_etcs = kPaperEtcs;
+  cfg.seed = 7;
+  return cfg;
+}
+
+std::size_t temp_files_in(const fs::path& dir) {
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
+  return n;
+}
+
+double inputs_sum(const train::PackData& p) {
+  double s = 0.0;
+  for (const float x : p.inputs) s += static_cast<double>(x);
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("pack round trip: shapes, attributes, targets = sampler draws, inputs = apply_etc",
+          "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  for (const std::string kind : {"resalign", "dcnet"}) {
+    DYNAMIC_SECTION(kind) {
+      train::PackConfig cfg = small_config(dir.path);
+      cfg.kind = kind;
+      const fs::path out = dir.path / (kind + ".h5");
+      const train::PackSummary s = train::pack_windows(cfg, out);
+      // W = 10, stride 3, 60 samples: (60 - 10) / 3 + 1 = 17 windows per draw.
+      const std::size_t per_draw = 17;
+      CHECK(s.window == 10);
+      CHECK(s.stride == 3);
+      CHECK(s.n_draws == 6);
+      REQUIRE(s.n_windows == 2 * 3 * per_draw);
+      CHECK(temp_files_in(dir.path) == 0);
+
+      const train::PackData p = train::read_pack(out, {kind, 10});
+      REQUIRE(p.n == s.n_windows);
+      CHECK(p.window == 10);
+      CHECK(p.rate_hz == Approx(1.0));
+      CHECK(p.kind == kind);
+      CHECK(p.protocol == "dvlinit-akit-v1");
+      CHECK(p.seed == 7);
+      CHECK_THAT(p.source, Contains(dir.path.string()) && Contains("1,3"));
+      REQUIRE(p.inputs.size() == p.n * 6 * 10);
+      REQUIRE(p.euler_deg.size() == p.n * 3);
+      REQUIRE(p.scale.size() == p.n * 3);
+      REQUIRE(p.bias_beam.size() == p.n * 4);
+
+      // An independent sampler with the same seed and exclusion gives the targets.
+      noise::EtcSampler sampler(cfg.ranges, noise::load_etc_table(kPaperEtcs), 7);
+      const Trajectory trajs[2] = {read_akit(dir.path, 1), read_akit(dir.path, 3)};
+      std::size_t row = 0;
+      for (int ti = 0; ti < 2; ++ti) {
+        const Trajectory& traj = trajs[ti];
+        for (int j = 0; j < 3; ++j) {
+          const int d = ti * 3 + j;
+          const noise::Etc etc =
+              sampler.draw("train" + std::to_string(traj.id) + "_" + std::to_string(d));
+          const auto noised = noise::apply_etc(
+              traj, etc, noise::derive_seed(7, etc.name, traj.id, noise::Role::train));
+          Series3 dvl = noised.v_d_meas;
+          if (kind == "dcnet") {
+            const Vec3 r = train::align_perturbation_deg(7, etc.name, traj.id, 0.5);
+            CHECK(r.norm() > 0.0);
+            CHECK(r.cwiseAbs().maxCoeff() < 5 * 0.5);
+            dvl = noised.v_d_meas * (etc.T_d_to_b() * exp_so3(r * kDegToRad)).transpose();
+          }
+          for (std::size_t w = 0; w < per_draw; ++w, ++row) {
+            INFO("row " << row << " draw " << d << " window " << w);
+            REQUIRE(p.trajectory[row] == traj.id);
+            REQUIRE(p.etc_index[row] == d);
+            REQUIRE(p.start_index[row] == static_cast<std::int32_t>(3 * w));
+            for (int a = 0; a < 3; ++a) {
+              REQUIRE(p.euler_deg[row * 3 + a] == static_cast<float>(etc.euler_deg[a]));
+              REQUIRE(p.scale[row * 3 + a] == static_cast<float>(etc.scale_pct[a] / 100.0));
+            }
+            for (int a = 0; a < 4; ++a)
+              REQUIRE(p.bias_beam[row * 4 + a] == static_cast<float>(etc.bias_beam[a]));
+            bool exact = true;
+            for (int c = 0; c < 3; ++c)
+              for (int k = 0; k < 10; ++k) {
+                const auto src = static_cast<Eigen::Index>(3 * w + k);
+                exact = exact &&
+                        p.inputs[(row * 6 + c) * 10 + k] ==
+                            static_cast<float>(noised.v_b_ref(src, c)) &&
+                        p.inputs[(row * 6 + 3 + c) * 10 + k] == static_cast<float>(dvl(src, c));
+              }
+            REQUIRE(exact);
+          }
+        }
+      }
+      CHECK(row == p.n);
+    }
+  }
+}
+
+TEST_CASE("pack is reproducible: same config, identical contents; another seed differs",
+          "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.kind = "dcnet";
+  train::pack_windows(cfg, dir.path / "a.h5");
+  train::pack_windows(cfg, dir.path / "b.h5");
+  cfg.seed = 8;
+  train::pack_windows(cfg, dir.path / "c.h5");
+  const auto a = train::read_pack(dir.path / "a.h5");
+  const auto b = train::read_pack(dir.path / "b.h5");
+  const auto c = train::read_pack(dir.path / "c.h5");
+  CHECK(a.inputs == b.inputs);
+  CHECK(a.euler_deg == b.euler_deg);
+  CHECK(a.scale == b.scale);
+  CHECK(a.bias_beam == b.bias_beam);
+  CHECK(a.trajectory == b.trajectory);
+  CHECK(a.etc_index == b.etc_index);
+  CHECK(a.start_index == b.start_index);
+  CHECK(a.inputs != c.inputs);
+  CHECK(a.euler_deg != c.euler_deg);
+}
+
+TEST_CASE("pack excludes the evaluation ETCs (0.25 deg on all three angles)", "[io][pack]") {
+  const auto table = noise::load_etc_table(kPaperEtcs);
+  auto near_any = [&](const float* e) {
+    for (const auto& x : table) {
+      bool near = true;
+      for (int a = 0; a < 3; ++a) near = near && std::abs(e[a] - x.euler_deg[a]) < 0.25;
+      if (near) return true;
+    }
+    return false;
+  };
+  // Narrow ranges around ETC1, ETC2 and ETC4 make rejections frequent.
+  train::PackConfig cfg;
+  cfg.data_dirs = {"unused"};
+  cfg.trajectories = {1};
+  cfg.draws_per_trajectory = 3000;
+  cfg.ranges.euler_deg = {3.0, 5.5};
+  cfg.exclude_etcs = kPaperEtcs;
+  std::size_t rejected = 0;
+  const auto draws = train::pack_draws(cfg, &rejected);
+  REQUIRE(draws.size() == 3000);
+  CHECK(rejected > 0);
+  for (const auto& e : draws) {
+    const float ef[3] = {static_cast<float>(e.euler_deg[0]), static_cast<float>(e.euler_deg[1]),
+                         static_cast<float>(e.euler_deg[2])};
+    REQUIRE_FALSE(near_any(ef));
+  }
+  // Without the table the same seed does draw inside the zone (the check can fail).
+  cfg.exclude_etcs = "";
+  std::size_t inside = 0;
+  for (const auto& e : train::pack_draws(cfg)) {
+    const float ef[3] = {static_cast<float>(e.euler_deg[0]), static_cast<float>(e.euler_deg[1]),
+                         static_cast<float>(e.euler_deg[2])};
+    inside += near_any(ef) ? 1 : 0;
+  }
+  CHECK(inside > 0);
+
+  // And in a packed file.
+  TempDir dir;
+  write_synthetic(dir.path, 20);
+  train::PackConfig pc = small_config(dir.path);
+  pc.ranges.euler_deg = {3.0, 5.5};
+  pc.draws_per_trajectory = 200;
+  pc.stride_s = 10.0;
+  train::pack_windows(pc, dir.path / "x.h5");
+  const auto p = train::read_pack(dir.path / "x.h5");
+  for (std::size_t i = 0; i < p.n; ++i) REQUIRE_FALSE(near_any(&p.euler_deg[i * 3]));
+}
+
+TEST_CASE("pack refuses the calibration/evaluation trajectories unless allowed", "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.trajectories = {1, 2, 7};
+  std::string why;
+  REQUIRE_FALSE(cfg.is_valid(&why));
+  CHECK_THAT(why, Contains("2,7") && Contains("calibration/evaluation") &&
+                      Contains("--allow-eval-trajectories"));
+  REQUIRE_THROWS_AS(train::pack_windows(cfg, dir.path / "x.h5"), ConfigError);
+  CHECK_FALSE(fs::exists(dir.path / "x.h5"));
+  cfg.allow_eval_trajectories = true;
+  CHECK(cfg.is_valid(&why));
+
+  std::string out;
+  const int rc = test::run(test::tool("dvl_pack") + " --data '" + dir.path.string() +
+                               "' --trajectories 1,8 --out '" + (dir.path / "y.h5").string() + "'",
+                           &out);
+  CHECK(rc == 1);
+  CHECK_THAT(out, Contains("trajectories: 8 is") && Contains("--allow-eval-trajectories"));
+  CHECK_FALSE(fs::exists(dir.path / "y.h5"));
+}
+
+namespace {
+
+/// Writes a pack-shaped file by hand with one defect at a time (N = 4, W = 5).
+struct Fake {
+  bool skip_scale = false;                   ///< no /targets/scale
+  bool inputs_f64 = false;                   ///< /inputs as float64
+  bool scale_wrong_shape = false;            ///< /targets/scale [N, 2]
+  bool meta_f32 = false;                     ///< /meta/trajectory as float32
+  std::string protocol = "dvlinit-akit-v1";  ///< "" = no attribute
+  int window_attr = 5;
+};
+
+void write_fake(const fs::path& path, const Fake& o) {
+  const hsize_t N = 4, W = 5;
+  H5::H5File f(path.string(), H5F_ACC_TRUNC);
+  f.createGroup("/targets");
+  f.createGroup("/meta");
+  auto ds = [&](const std::string& name, const H5::PredType& type, std::vector<hsize_t> dims) {
+    H5::DataSpace sp(static_cast<int>(dims.size()), dims.data());
+    H5::DataSet d = f.createDataSet(name, type, sp);
+    std::size_t n = 1;
+    for (auto x : dims) n *= x;
+    std::vector<double> v(n, 1.0);
+    d.write(v.data(), H5::PredType::NATIVE_DOUBLE);
+  };
+  ds("/inputs", o.inputs_f64 ? H5::PredType::IEEE_F64LE : H5::PredType::IEEE_F32LE, {N, 6, W});
+  ds("/targets/euler_deg", H5::PredType::IEEE_F32LE, {N, 3});
+  if (!o.skip_scale)
+    ds("/targets/scale", H5::PredType::IEEE_F32LE, {N, o.scale_wrong_shape ? 2u : 3u});
+  ds("/targets/bias_beam", H5::PredType::IEEE_F32LE, {N, 4});
+  ds("/meta/trajectory", o.meta_f32 ? H5::PredType::IEEE_F32LE : H5::PredType::STD_I32LE, {N});
+  ds("/meta/etc_index", H5::PredType::STD_I32LE, {N});
+  ds("/meta/start_index", H5::PredType::STD_I32LE, {N});
+  H5::StrType str(H5::PredType::C_S1, H5T_VARIABLE);
+  H5::DataSpace scalar(H5S_SCALAR);
+  if (!o.protocol.empty()) f.createAttribute("protocol", str, scalar).write(str, o.protocol);
+  f.createAttribute("source", str, scalar).write(str, std::string("hand-made"));
+  f.createAttribute("kind", str, scalar).write(str, std::string("resalign"));
+  const int w = o.window_attr;
+  f.createAttribute("window", H5::PredType::STD_I32LE, scalar).write(H5::PredType::NATIVE_INT, &w);
+  const double rate = 1.0;
+  f.createAttribute("rate_hz", H5::PredType::IEEE_F64LE, scalar)
+      .write(H5::PredType::NATIVE_DOUBLE, &rate);
+  const long long seed = 3;
+  f.createAttribute("seed", H5::PredType::STD_I64LE, scalar)
+      .write(H5::PredType::NATIVE_LLONG, &seed);
+}
+
+}  // namespace
+
+TEST_CASE("read_pack rejects malformed files with a message naming the problem", "[io][pack]") {
+  H5::Exception::dontPrint();
+  TempDir dir;
+  const fs::path p = dir.path / "fake.h5";
+  const std::string f = p.string();
+  auto with = [&](const Fake& o) {
+    write_fake(p, o);
+    return p;
+  };
+
+  SECTION("the hand-made file without a defect reads (the control)") {
+    const auto d = train::read_pack(with(Fake{}));
+    CHECK(d.n == 4);
+    CHECK(d.window == 5);
+    CHECK(d.seed == 3);
+    CHECK(d.inputs.size() == 4 * 6 * 5);
+  }
+  SECTION("missing dataset") {
+    Fake o;
+    o.skip_scale = true;
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)),
+                        Contains(f) && Contains("/targets/scale") && Contains("missing"));
+  }
+  SECTION("wrong shape") {
+    Fake o;
+    o.scale_wrong_shape = true;
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)), Contains(f) && Contains("/targets/scale") &&
+                                                       Contains("[4, 3]") && Contains("[4, 2]"));
+  }
+  SECTION("wrong dtype: float64 inputs") {
+    Fake o;
+    o.inputs_f64 = true;
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)), Contains(f) && Contains("/inputs") &&
+                                                       Contains("float32") && Contains("float64"));
+  }
+  SECTION("wrong dtype: float32 meta") {
+    Fake o;
+    o.meta_f32 = true;
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)),
+                        Contains("/meta/trajectory") && Contains("int32") && Contains("float32"));
+  }
+  SECTION("wrong protocol") {
+    Fake o;
+    o.protocol = "dvlinit-akit-v0";
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)), Contains(f) && Contains("protocol") &&
+                                                       Contains("dvlinit-akit-v1") &&
+                                                       Contains("dvlinit-akit-v0"));
+  }
+  SECTION("missing protocol") {
+    Fake o;
+    o.protocol = "";
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)),
+                        Contains(f) && Contains("protocol") && Contains("missing"));
+  }
+  SECTION("window attribute disagrees with /inputs") {
+    Fake o;
+    o.window_attr = 25;
+    REQUIRE_THROWS_WITH(train::read_pack(with(o)),
+                        Contains("window") && Contains("5") && Contains("25"));
+  }
+  SECTION("expectations: kind and window") {
+    with(Fake{});
+    REQUIRE_THROWS_WITH(train::read_pack(p, {"dcnet", 0}),
+                        Contains("kind") && Contains("dcnet") && Contains("resalign"));
+    REQUIRE_THROWS_WITH(train::read_pack(p, {"", 25}), Contains("window") && Contains("25"));
+    CHECK(train::read_pack(p, {"resalign", 5}).n == 4);
+  }
+  SECTION("truncated file") {
+    TempDir data;
+    write_synthetic(data.path);
+    const fs::path good = dir.path / "good.h5";
+    train::pack_windows(small_config(data.path), good);
+    std::ifstream in(good, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    REQUIRE(bytes.size() > 1000);
+    std::ofstream(p, std::ios::binary)
+        .write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+    REQUIRE_THROWS_WITH(train::read_pack(p), Contains(f) && Contains("truncated file"));
+  }
+  SECTION("not an HDF5 file") {
+    std::ofstream(p) << "Time [s],a,b\n0,1,2\n";
+    REQUIRE_THROWS_WITH(train::read_pack(p), Contains(f) && Contains("HDF5"));
+  }
+  SECTION("no file") {
+    REQUIRE_THROWS_WITH(train::read_pack(dir.path / "none.h5"),
+                        Contains("none.h5") && Contains("no such file"));
+  }
+  SECTION("every failure is a std::runtime_error") {
+    Fake o;
+    o.skip_scale = true;
+    REQUIRE_THROWS_AS(train::read_pack(with(o)), std::runtime_error);
+  }
+}
+
+TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  const std::string data = " --data '" + dir.path.string() + "' --trajectories 1,3";
+  SECTION("flags") {
+    const fs::path out = dir.path / "flags.h5";
+    std::string log;
+    const int rc = test::run(test::tool("dvl_pack") + data +
+                                 " --draws-per-trajectory 2 --window-s 10 --stride-s 5 --kind dcnet"
+                                 " --out '" +
+                                 out.string() + "'",
+                             &log);
+    INFO(log);
+    REQUIRE(rc == 0);
+    REQUIRE(fs::exists(out));
+    CHECK(temp_files_in(dir.path) == 0);
+    const auto p = train::read_pack(out, {"dcnet", 10});
+    CHECK(p.n == 2 * 2 * 11);  // (60 - 10) / 5 + 1 = 11
+    CHECK_THAT(log, Contains("44 windows"));
+  }
+  for (const std::string name : {"pack_resalign", "pack_dcnet"}) {
+    DYNAMIC_SECTION("the shipped config " << name) {
+      const fs::path out = dir.path / (name + ".h5");
+      std::string log;
+      const int rc = test::run(test::tool("dvl_pack") + " --config '" + DVLINIT_SOURCE_DIR +
+                                   "/configs/" + name + ".toml'" + data +
+                                   " --draws-per-trajectory 1 --out '" + out.string() + "'",
+                               &log);
+      INFO(log);
+      REQUIRE(rc == 0);
+      const auto p = train::read_pack(out, {name == "pack_dcnet" ? "dcnet" : "resalign", 25});
+      CHECK(p.n == (name == "pack_dcnet" ? 2 * 18 : 2 * 36));  // stride 2 s / 1 s
+    }
+  }
+  SECTION("a bad --kind fails and writes nothing") {
+    const fs::path out = dir.path / "bad.h5";
+    std::string log;
+    const int rc = test::run(
+        test::tool("dvl_pack") + data + " --kind resnet --out '" + out.string() + "'", &log);
+    CHECK(rc == 1);
+    CHECK_THAT(log, Contains("kind") && Contains("resnet"));
+    CHECK_FALSE(fs::exists(out));
+    CHECK(temp_files_in(dir.path) == 0);
+  }
+  SECTION("a missing trajectory fails before writing") {
+    const fs::path out = dir.path / "bad.h5";
+    const int rc = test::run(test::tool("dvl_pack") + " --data '" + dir.path.string() +
+                             "' --trajectories 1,4 --out '" + out.string() + "'");
+    CHECK(rc == 1);
+    CHECK_FALSE(fs::exists(out));
+    CHECK(temp_files_in(dir.path) == 0);
+  }
+}
+
+TEST_CASE("pack files read with h5py give the same shapes and checksum", "[io][pack][python]") {
+  if (test::run("/usr/bin/python3 -c 'import h5py'") != 0) {
+    WARN("SKIPPED: /usr/bin/python3 cannot import h5py");
+    return;
+  }
+  TempDir dir;
+  write_synthetic(dir.path);
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.kind = "dcnet";
+  const fs::path file = dir.path / "x.h5";
+  train::pack_windows(cfg, file);
+  const auto p = train::read_pack(file);
+  std::string out;
+  const int rc = test::run(std::string("/usr/bin/python3 '") + DVLINIT_SOURCE_DIR +
+                               "/tests/python/check_pack_h5py.py' '" + file.string() + "'",
+                           &out);
+  INFO(out);
+  REQUIRE(rc == 0);
+  std::istringstream lines(out);
+  std::string word;
+  std::size_t n = 0;
+  int window = 0;
+  double checksum = std::nan("");
+  while (lines >> word) {
+    if (word == "n") lines >> n >> word >> window;
+    if (word == "checksum") lines >> checksum;
+  }
+  CHECK(n == p.n);
+  CHECK(window == p.window);
+  const double ours = inputs_sum(p);
+  CHECK(std::abs(checksum - ours) <= 1e-6 * std::abs(ours));
+}
+
+TEST_CASE("A-KIT trajectory 1 packs into 2 x 376 windows at stride 1", "[io][pack]") {
+  DVLINIT_REQUIRE_AKIT();
+  TempDir dir;
+  train::PackConfig cfg;
+  cfg.data_dirs = {test::akit_dir().string()};
+  cfg.trajectories = {1};
+  cfg.draws_per_trajectory = 2;
+  cfg.exclude_etcs = kPaperEtcs;
+  const auto s = train::pack_windows(cfg, dir.path / "akit.h5");
+  CHECK(s.window == 25);
+  CHECK(s.stride == 1);
+  const auto p = train::read_pack(dir.path / "akit.h5", {"resalign", 25});
+  CHECK(p.n == 2 * (400 - 25 + 1));
+  CHECK(p.trajectory.front() == 1);
+  CHECK(p.start_index.back() == 400 - 25);
+}

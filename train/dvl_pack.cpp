@@ -1,0 +1,89 @@
+/// dvl_pack: packs A-KIT trajectories into an HDF5 file of noised training
+/// windows for ResAlignNet or DCNet (PROTOCOL section 6). Thin: binds every
+/// PackConfig key to a config key and a flag, logs what it resolved, and calls
+/// dvlinit::train::pack_windows, which writes the file atomically.
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/noise/etc.hpp"
+#include "dvlinit/train/pack.hpp"
+
+#ifndef DVLINIT_DEFAULT_ETCS
+#define DVLINIT_DEFAULT_ETCS "configs/etc_paper.toml"
+#endif
+
+using namespace dvlinit;
+
+namespace {
+
+// The temp file of this run, removed on SIGINT/SIGTERM so that an interrupted
+// run leaves nothing behind (the target itself is only ever renamed into place).
+char g_temp_path[4096] = {0};
+
+extern "C" void remove_temp_and_exit(int sig) {
+  if (g_temp_path[0]) ::unlink(g_temp_path);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Packs noised A-KIT training windows into HDF5 (PROTOCOL section 6)"};
+  ConfigBinder binder(app);
+  train::PackConfig cfg;
+  cfg.exclude_etcs = DVLINIT_DEFAULT_ETCS;
+  std::string trajectories = "1,3,4,5,6";
+  int seed = static_cast<int>(cfg.seed);
+  std::string out;
+  binder.bind("data", cfg.data_dirs, "A-KIT data folder(s)");
+  binder.bind("trajectories", trajectories,
+              "trajectory ids, e.g. 1,3,4,5,6 or 3-6 (default: the public training split)");
+  binder.bind("kind", cfg.kind,
+              "resalign (inputs v_b_ref, v_d_meas) | dcnet (v_b_ref, T_hat v_d_meas)");
+  binder.bind("window_s", cfg.window_s, "window length [s]");
+  binder.bind("stride_s", cfg.stride_s, "step between window starts [s]");
+  binder.bind("draws_per_trajectory", cfg.draws_per_trajectory,
+              "random training ETCs per trajectory");
+  binder.bind("seed", seed, "run seed (>= 0): ETC draws, noise and alignment perturbations");
+  binder.bind("base", cfg.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
+  binder.bind("align_perturb_deg", cfg.align_perturb_deg,
+              "dcnet: per-axis STD of the rotation that perturbs the true alignment [deg]");
+  binder.bind("exclude_etcs", cfg.exclude_etcs,
+              "ETC table whose entries are excluded from the draws (\"\" = none)");
+  binder.bind("forbid_ids", cfg.forbid_ids,
+              "calibration/evaluation trajectories refused without --allow-eval-trajectories");
+  noise::bind_etc_ranges(binder, cfg.ranges);
+  app.add_option("--out", out, "output HDF5 file")->required();
+  app.add_flag("--allow-eval-trajectories", cfg.allow_eval_trajectories,
+               "allow packing the calibration/evaluation trajectories (forbid_ids)");
+  return run_tool(app, argc, argv, [&] {
+    binder.apply();
+    cfg.trajectories = parse_id_list(trajectories, "--trajectories");
+    cfg.seed = seed;
+    spdlog::info("dvl_pack config: {}", binder.resolved().dump());
+    std::string why;
+    if (!cfg.is_valid(&why)) throw ConfigError("dvl_pack: " + why);
+    const std::string temp = temp_path_for(out).string();
+    if (temp.size() < sizeof g_temp_path) {
+      std::strncpy(g_temp_path, temp.c_str(), sizeof g_temp_path - 1);
+      std::signal(SIGINT, remove_temp_and_exit);
+      std::signal(SIGTERM, remove_temp_and_exit);
+    }
+    const train::PackSummary s = train::pack_windows(cfg, out);
+    g_temp_path[0] = '\0';
+    spdlog::info(
+        "dvl_pack: {} windows x 6 x {} ({} draws, stride {} samples at {} Hz) -> {} ({} bytes)",
+        s.n_windows, s.window, s.n_draws, s.stride, s.rate_hz, out, s.file_bytes);
+  });
+}

@@ -1,0 +1,113 @@
+#pragma once
+/// Packed training windows (PROTOCOL section 6). Data flows: A-KIT trajectories
+/// -> per trajectory, draws_per_trajectory random training ETCs (EtcSampler, the
+/// evaluation ETCs excluded) -> apply_etc once over the whole trajectory -> cut
+/// windows of W samples every stride samples -> one HDF5 file, written to a temp
+/// file next to the target and renamed when complete. read_pack validates a file
+/// (datasets, dtypes, shapes, attributes) and loads it into plain vectors; the
+/// torch-side dataset is built on PackData elsewhere (this library has no torch).
+///
+/// File layout (N windows, W samples, D draws):
+///   /inputs                  float32 [N, 6, W]  [ref_x, ref_y, ref_z, dvl_x, dvl_y, dvl_z]
+///   /targets/euler_deg       float32 [N, 3]     [phi, theta, psi] of T_d^b [deg]
+///   /targets/scale           float32 [N, 3]     k = scale_pct / 100 [fraction]
+///   /targets/bias_beam       float32 [N, 4]     per beam bias [m/s]
+///   /meta/trajectory         int32   [N]        trajectory id
+///   /meta/etc_index          int32   [N]        global draw index (row of /etc_table)
+///   /meta/start_index        int32   [N]        first sample of the window
+///   /meta/align_perturb_deg  float32 [N, 3]     dcnet only: rotation vector of T_hat [deg]
+///   /etc_table/{euler_deg [D,3], scale_pct [D,3], bias_beam [D,4], dvl_std [D], gnss_std [D]}
+///   attributes: protocol, kind, window, window_s, stride_s, stride, rate_hz, seed,
+///               base, source, config (JSON), n_windows, n_draws
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "dvlinit/noise/etc.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+
+namespace dvlinit::train {
+
+/// Protocol tag written to and required in every pack file.
+inline constexpr const char* kPackProtocol = "dvlinit-akit-v1";
+
+/// Options of one packing run.
+struct PackConfig {
+  std::vector<std::string> data_dirs;            ///< A-KIT data folders to read
+  std::vector<int> trajectories{1, 3, 4, 5, 6};  ///< trajectory ids (public training split)
+  std::string kind = "resalign";  ///< "resalign" (v_d_meas) | "dcnet" (u = T_hat v_d_meas)
+  double window_s = 25.0;         ///< window length [s]
+  double stride_s = 1.0;          ///< step between window starts [s]
+  int draws_per_trajectory = 40;  ///< random training ETCs per trajectory
+  noise::EtcRanges ranges;        ///< ranges of the ETC draws
+  std::string exclude_etcs =
+      "configs/etc_paper.toml";    ///< ETC table excluded from the draws ("" = none)
+  std::int64_t seed = 1;           ///< run seed (>= 0): sampler, noise, perturbations
+  std::string base = "dvl";        ///< base velocity: "dvl" (recorded) | "gt"
+  double align_perturb_deg = 0.5;  ///< dcnet: per-axis STD of the T_hat perturbation [deg]
+  std::vector<int> forbid_ids{2, 7, 8, 9,
+                              10};       ///< calibration/evaluation split, refused by default
+  bool allow_eval_trajectories = false;  ///< pack forbid_ids anyway (explicit opt-in)
+
+  /// False (with the reason) for impossible or forbidden settings.
+  bool is_valid(std::string* why) const;
+};
+
+/// Summary of a finished packing run.
+struct PackSummary {
+  std::size_t n_windows = 0;      ///< N
+  std::size_t n_draws = 0;        ///< D
+  int window = 0;                 ///< W [samples]
+  int stride = 0;                 ///< stride [samples]
+  double rate_hz = 0.0;           ///< sample rate [Hz]
+  std::size_t rejected = 0;       ///< sampler draws rejected by the exclusion rule
+  std::uintmax_t file_bytes = 0;  ///< size of the written file
+};
+
+/// The ETC of every draw of a run, in draw order (global index d): the same
+/// sequence pack_windows uses: data dir major, then trajectory, then draw; one
+/// EtcSampler seeded with cfg.seed. Draw d of trajectory t is named "train<t>_<d>".
+std::vector<noise::Etc> pack_draws(const PackConfig& cfg, std::size_t* rejected = nullptr);
+
+/// The rotation vector r [deg] of one dcnet draw, T_hat = T_true exp(r): each axis
+/// N(0, std_deg^2) from a generator seeded by derive_seed(seed, "align/" + etc_name,
+/// trajectory_id, Role::train), so it never shares a stream with the noise.
+Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int trajectory_id,
+                            double std_deg);
+
+/// Packs cfg into out (HDF5). Validates cfg and reads every trajectory before
+/// writing; writes through temp_path_for(out) and commit_temp_file. Throws
+/// ConfigError / DataError / std::runtime_error; leaves no partial file.
+/// The resolved cfg is stored as JSON in the "config" attribute.
+PackSummary pack_windows(const PackConfig& cfg, const std::filesystem::path& out);
+
+/// cfg as JSON text (the "config" attribute).
+std::string config_json(const PackConfig& cfg);
+
+/// Optional checks of read_pack (empty / 0: not checked).
+struct PackExpect {
+  std::string kind;  ///< required "kind" attribute
+  int window = 0;    ///< required W [samples]
+};
+
+/// A pack file in memory (row-major).
+struct PackData {
+  int window = 0;        ///< W [samples]
+  double rate_hz = 0.0;  ///< sample rate [Hz]
+  std::string kind, protocol, source;
+  std::int64_t seed = 0;
+  std::vector<float> inputs;                                     ///< N * 6 * W
+  std::vector<float> euler_deg;                                  ///< N * 3 [deg]
+  std::vector<float> scale;                                      ///< N * 3 [fraction]
+  std::vector<float> bias_beam;                                  ///< N * 4 [m/s]
+  std::vector<std::int32_t> trajectory, etc_index, start_index;  ///< N each
+  std::size_t n = 0;                                             ///< N
+};
+
+/// Reads and validates a pack file; every failure is a std::runtime_error whose
+/// message names the file, the dataset or attribute, and expected vs found.
+PackData read_pack(const std::filesystem::path& path, const PackExpect& expect = {});
+
+}  // namespace dvlinit::train

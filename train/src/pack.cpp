@@ -1,0 +1,655 @@
+/// Window packing and the validating reader (PROTOCOL section 6). Data flows:
+/// config -> every trajectory read and checked -> ETC draws (one sampler) ->
+/// per draw: apply_etc over the whole trajectory -> windows -> row buffers that
+/// write whole chunks -> temp HDF5 file -> fsync + rename onto the target.
+#include "dvlinit/train/pack.hpp"
+
+#include <H5Cpp.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <set>
+#include <stdexcept>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/csv.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/progress.hpp"
+#include "dvlinit/core/trajectory.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dvlinit::train {
+
+namespace {
+
+constexpr hsize_t kChunkRows = 256;  ///< windows per HDF5 chunk
+constexpr int kDeflateLevel = 4;
+
+std::string join_ids(const std::vector<int>& ids) {
+  std::string s;
+  for (const int id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
+  return s;
+}
+
+noise::BaseVelocity parse_base(const std::string& s) {
+  if (s == "gt") return noise::BaseVelocity::gt;
+  return noise::BaseVelocity::recorded_dvl;  // is_valid admits only "dvl" and "gt"
+}
+
+/// Innermost-first descriptions of the current HDF5 error stack ("" when empty).
+std::string hdf5_error_stack() {
+  std::string out;
+  H5Ewalk2(
+      H5E_DEFAULT, H5E_WALK_UPWARD,
+      [](unsigned n, const H5E_error2_t* err, void* data) -> herr_t {
+        auto* s = static_cast<std::string*>(data);
+        if (n < 3 && err->desc && *err->desc)
+          *s += (s->empty() ? "" : "; ") + std::string(err->desc);
+        return 0;
+      },
+      &out);
+  return out;
+}
+
+std::string describe(const H5::Exception& e) {
+  std::string msg = e.getFuncName() + ": " + e.getDetailMsg();
+  const std::string stack = hdf5_error_stack();
+  if (!stack.empty()) msg += " (" + stack + ")";
+  return msg;
+}
+
+// ---- writing -----------------------------------------------------------
+
+/// A chunked, shuffled and deflated dataset of shape dims (dims[0] = rows).
+H5::DataSet create_dataset(H5::H5File& file, const std::string& name, const H5::PredType& type,
+                           const std::vector<hsize_t>& dims) {
+  std::vector<hsize_t> chunk = dims;
+  chunk[0] = std::max<hsize_t>(1, std::min(dims[0], kChunkRows));
+  H5::DSetCreatPropList plist;
+  plist.setChunk(static_cast<int>(chunk.size()), chunk.data());
+  if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) plist.setShuffle();
+  if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) plist.setDeflate(kDeflateLevel);
+  H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+  return file.createDataSet(name, type, space, plist);
+}
+
+/// Appends rows to a dataset, writing whole chunks so that no compressed chunk
+/// is ever read back and rewritten.
+template <class T>
+class RowWriter {
+ public:
+  RowWriter(H5::H5File& file, const std::string& name, const H5::PredType& file_type,
+            const H5::PredType& mem_type, std::vector<hsize_t> dims)
+      : dims_(std::move(dims)), mem_type_(mem_type) {
+    row_size_ = 1;
+    for (std::size_t i = 1; i < dims_.size(); ++i) row_size_ *= dims_[i];
+    ds_ = create_dataset(file, name, file_type, dims_);
+  }
+  void append(const T* rows, std::size_t n_rows) {
+    buf_.insert(buf_.end(), rows, rows + n_rows * row_size_);
+    const std::size_t buffered = buf_.size() / row_size_;
+    if (buffered >= kChunkRows) write(buffered - buffered % kChunkRows);
+  }
+  void finish() {
+    if (!buf_.empty()) write(buf_.size() / row_size_);
+    if (written_ != dims_[0])
+      throw std::logic_error("pack: wrote " + std::to_string(written_) + " rows of " +
+                             std::to_string(dims_[0]));
+  }
+
+ private:
+  void write(std::size_t n_rows) {
+    H5::DataSpace fspace = ds_.getSpace();
+    std::vector<hsize_t> start(dims_.size(), 0), count = dims_;
+    start[0] = written_;
+    count[0] = n_rows;
+    fspace.selectHyperslab(H5S_SELECT_SET, count.data(), start.data());
+    H5::DataSpace mspace(static_cast<int>(count.size()), count.data());
+    ds_.write(buf_.data(), mem_type_, mspace, fspace);
+    buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(n_rows * row_size_));
+    written_ += n_rows;
+  }
+  std::vector<hsize_t> dims_;
+  H5::PredType mem_type_;
+  H5::DataSet ds_;
+  std::size_t row_size_ = 1;
+  std::vector<T> buf_;
+  hsize_t written_ = 0;
+};
+
+void write_attr(H5::H5File& f, const std::string& name, const std::string& value) {
+  H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+  H5::Attribute a = f.createAttribute(name, type, H5::DataSpace(H5S_SCALAR));
+  a.write(type, value);
+}
+void write_attr(H5::H5File& f, const std::string& name, double value) {
+  H5::Attribute a = f.createAttribute(name, H5::PredType::IEEE_F64LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_DOUBLE, &value);
+}
+void write_attr(H5::H5File& f, const std::string& name, std::int64_t value) {
+  H5::Attribute a = f.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_INT64, &value);
+}
+void write_attr_i32(H5::H5File& f, const std::string& name, std::int32_t value) {
+  H5::Attribute a = f.createAttribute(name, H5::PredType::STD_I32LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_INT32, &value);
+}
+
+struct Layout {
+  int window = 0, stride = 0;
+  double rate_hz = 0.0;
+  std::vector<std::size_t> windows_per_traj;  ///< per trajectory (not per draw)
+  std::size_t n_windows = 0;
+};
+
+std::size_t window_count(std::size_t samples, int window, int stride) {
+  if (samples < static_cast<std::size_t>(window)) return 0;
+  return (samples - static_cast<std::size_t>(window)) / static_cast<std::size_t>(stride) + 1;
+}
+
+Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
+  Layout l;
+  l.rate_hz = trajs.front().rate_hz;
+  for (const Trajectory& t : trajs)
+    if (std::abs(t.rate_hz - l.rate_hz) > 1e-6 * l.rate_hz)
+      throw DataError(t.source, 0, 0,
+                      "a sample rate of " + format_double(l.rate_hz) + " Hz (that of " +
+                          trajs.front().source + ", one file has one window length), found " +
+                          format_double(t.rate_hz) + " Hz");
+  l.window = static_cast<int>(std::lround(cfg.window_s * l.rate_hz));
+  l.stride = static_cast<int>(std::lround(cfg.stride_s * l.rate_hz));
+  if (l.window < 2)
+    throw ConfigError("window_s = " + format_double(cfg.window_s) + " s at " +
+                      format_double(l.rate_hz) + " Hz is " + std::to_string(l.window) +
+                      " samples; expected at least 2");
+  if (l.stride < 1)
+    throw ConfigError("stride_s = " + format_double(cfg.stride_s) + " s at " +
+                      format_double(l.rate_hz) + " Hz is less than one sample");
+  for (const Trajectory& t : trajs) {
+    const std::size_t n = window_count(t.size(), l.window, l.stride);
+    if (n == 0)
+      spdlog::warn("{}: {} samples, shorter than one window of {}; skipped", t.source, t.size(),
+                   l.window);
+    l.windows_per_traj.push_back(n);
+    l.n_windows += n * static_cast<std::size_t>(cfg.draws_per_trajectory);
+  }
+  if (l.n_windows == 0)
+    throw ConfigError("no trajectory has a full window of " + std::to_string(l.window) +
+                      " samples; nothing to pack");
+  if (l.n_windows > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw ConfigError("too many windows (" + std::to_string(l.n_windows) + ") for one file");
+  return l;
+}
+
+void write_pack_file(const fs::path& temp, const PackConfig& cfg,
+                     const std::vector<Trajectory>& trajs, const std::vector<noise::Etc>& draws,
+                     const Layout& l) {
+  const auto N = static_cast<hsize_t>(l.n_windows);
+  const auto W = static_cast<hsize_t>(l.window);
+  const bool dcnet = cfg.kind == "dcnet";
+  const noise::BaseVelocity base = parse_base(cfg.base);
+  const auto& F32 = H5::PredType::IEEE_F32LE;
+  const auto& I32 = H5::PredType::STD_I32LE;
+  const auto& MF = H5::PredType::NATIVE_FLOAT;
+  const auto& MI = H5::PredType::NATIVE_INT32;
+
+  H5::H5File file(temp.string(), H5F_ACC_TRUNC);
+  file.createGroup("/targets");
+  file.createGroup("/meta");
+  file.createGroup("/etc_table");
+  RowWriter<float> inputs(file, "/inputs", F32, MF, {N, 6, W});
+  RowWriter<float> euler(file, "/targets/euler_deg", F32, MF, {N, 3});
+  RowWriter<float> scale(file, "/targets/scale", F32, MF, {N, 3});
+  RowWriter<float> bias(file, "/targets/bias_beam", F32, MF, {N, 4});
+  RowWriter<std::int32_t> traj_id(file, "/meta/trajectory", I32, MI, {N});
+  RowWriter<std::int32_t> etc_index(file, "/meta/etc_index", I32, MI, {N});
+  RowWriter<std::int32_t> start_index(file, "/meta/start_index", I32, MI, {N});
+  std::unique_ptr<RowWriter<float>> perturb;
+  if (dcnet)
+    perturb = std::make_unique<RowWriter<float>>(file, "/meta/align_perturb_deg", F32, MF,
+                                                 std::vector<hsize_t>{N, 3});
+
+  const auto D = static_cast<hsize_t>(draws.size());
+  std::vector<float> t_euler, t_scale, t_bias, t_dvl_std, t_gnss_std;
+  Progress progress("pack", draws.size(), "draw");
+  std::size_t d = 0;
+  for (std::size_t ti = 0; ti < trajs.size(); ++ti) {
+    const Trajectory& traj = trajs[ti];
+    const std::size_t n_win = l.windows_per_traj[ti];
+    for (int j = 0; j < cfg.draws_per_trajectory; ++j, ++d) {
+      const noise::Etc& etc = draws[d];
+      for (int a = 0; a < 3; ++a) t_euler.push_back(static_cast<float>(etc.euler_deg[a]));
+      for (int a = 0; a < 3; ++a) t_scale.push_back(static_cast<float>(etc.scale_pct[a]));
+      for (int a = 0; a < 4; ++a) t_bias.push_back(static_cast<float>(etc.bias_beam[a]));
+      t_dvl_std.push_back(static_cast<float>(etc.dvl_std));
+      t_gnss_std.push_back(static_cast<float>(etc.gnss_std));
+      if (n_win == 0) {
+        progress.tick(1, etc.name);
+        continue;
+      }
+      const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
+                                                    traj.id, noise::Role::train);
+      const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
+      Series3 dvl = noised.v_d_meas;
+      Vec3 r_deg = Vec3::Zero();
+      if (dcnet) {
+        // u = T_hat v_d_meas with a slightly wrong alignment, as ResAlignNet would give.
+        r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id,
+                                       cfg.align_perturb_deg);
+        const Mat3 T_hat = etc.T_d_to_b() * exp_so3(r_deg * kDegToRad);
+        dvl = noised.v_d_meas * T_hat.transpose();
+      }
+      std::vector<float> in(n_win * 6 * W);
+      for (std::size_t w = 0; w < n_win; ++w) {
+        const std::size_t s0 = w * static_cast<std::size_t>(l.stride);
+        for (int c = 0; c < 3; ++c)
+          for (hsize_t k = 0; k < W; ++k) {
+            const auto row = static_cast<Eigen::Index>(s0 + k);
+            in[(w * 6 + c) * W + k] = static_cast<float>(noised.v_b_ref(row, c));
+            in[(w * 6 + 3 + c) * W + k] = static_cast<float>(dvl(row, c));
+          }
+      }
+      inputs.append(in.data(), n_win);
+      std::vector<float> e(n_win * 3), sc(n_win * 3), b(n_win * 4), p(n_win * 3);
+      std::vector<std::int32_t> tid(n_win, traj.id), di(n_win, static_cast<std::int32_t>(d)),
+          si(n_win);
+      for (std::size_t w = 0; w < n_win; ++w) {
+        for (int a = 0; a < 3; ++a) {
+          e[w * 3 + a] = static_cast<float>(etc.euler_deg[a]);
+          sc[w * 3 + a] = static_cast<float>(etc.scale_pct[a] / 100.0);
+          p[w * 3 + a] = static_cast<float>(r_deg[a]);
+        }
+        for (int a = 0; a < 4; ++a) b[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
+        si[w] = static_cast<std::int32_t>(w * static_cast<std::size_t>(l.stride));
+      }
+      euler.append(e.data(), n_win);
+      scale.append(sc.data(), n_win);
+      bias.append(b.data(), n_win);
+      traj_id.append(tid.data(), n_win);
+      etc_index.append(di.data(), n_win);
+      start_index.append(si.data(), n_win);
+      if (perturb) perturb->append(p.data(), n_win);
+      progress.tick(1, etc.name);
+    }
+  }
+  inputs.finish();
+  euler.finish();
+  scale.finish();
+  bias.finish();
+  traj_id.finish();
+  etc_index.finish();
+  start_index.finish();
+  if (perturb) perturb->finish();
+  progress.finish();
+
+  auto table = [&](const std::string& name, const std::vector<float>& v, hsize_t cols) {
+    std::vector<hsize_t> dims{D};
+    if (cols > 1) dims.push_back(cols);
+    RowWriter<float> w(file, "/etc_table/" + name, F32, MF, dims);
+    w.append(v.data(), D);
+    w.finish();
+  };
+  table("euler_deg", t_euler, 3);
+  table("scale_pct", t_scale, 3);
+  table("bias_beam", t_bias, 4);
+  table("dvl_std", t_dvl_std, 1);
+  table("gnss_std", t_gnss_std, 1);
+
+  std::string source = "data: ";
+  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
+    source += (i ? ", " : "") + cfg.data_dirs[i];
+  source += "; trajectories: " + join_ids(cfg.trajectories);
+  write_attr(file, "protocol", std::string(kPackProtocol));
+  write_attr(file, "kind", cfg.kind);
+  write_attr_i32(file, "window", l.window);
+  write_attr_i32(file, "stride", l.stride);
+  write_attr(file, "window_s", cfg.window_s);
+  write_attr(file, "stride_s", cfg.stride_s);
+  write_attr(file, "rate_hz", l.rate_hz);
+  write_attr(file, "seed", cfg.seed);
+  write_attr(file, "base", cfg.base);
+  write_attr(file, "source", source);
+  write_attr(file, "config", config_json(cfg));
+  write_attr(file, "n_windows", static_cast<std::int64_t>(N));
+  write_attr(file, "n_draws", static_cast<std::int64_t>(D));
+  write_attr_i32(file, "draws_per_trajectory", cfg.draws_per_trajectory);
+  write_attr(file, "channels", std::string("ref_x,ref_y,ref_z,dvl_x,dvl_y,dvl_z"));
+  file.flush(H5F_SCOPE_GLOBAL);
+  file.close();
+}
+
+}  // namespace
+
+// ---- config ------------------------------------------------------------
+
+bool PackConfig::is_valid(std::string* why) const {
+  auto fail = [why](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (data_dirs.empty()) return fail("data: no data folder given (expected at least one)");
+  for (const auto& d : data_dirs)
+    if (d.empty()) return fail("data: an empty folder name");
+  if (trajectories.empty()) return fail("trajectories: empty list");
+  std::set<int> seen;
+  for (const int id : trajectories) {
+    if (id < 1) return fail("trajectories: ids start at 1, got " + std::to_string(id));
+    if (!seen.insert(id).second)
+      return fail("trajectories: " + std::to_string(id) + " is listed twice");
+  }
+  if (kind != "resalign" && kind != "dcnet")
+    return fail("kind: expected resalign or dcnet, got '" + kind + "'");
+  if (base != "dvl" && base != "gt") return fail("base: expected dvl or gt, got '" + base + "'");
+  if (!std::isfinite(window_s) || window_s <= 0.0)
+    return fail("window_s: expected a positive number of seconds, got " + format_double(window_s));
+  if (!std::isfinite(stride_s) || stride_s <= 0.0)
+    return fail("stride_s: expected a positive number of seconds, got " + format_double(stride_s));
+  if (draws_per_trajectory < 1)
+    return fail("draws_per_trajectory: expected >= 1, got " + std::to_string(draws_per_trajectory));
+  if (seed < 0) return fail("seed: expected an integer >= 0, got " + std::to_string(seed));
+  if (!std::isfinite(align_perturb_deg) || align_perturb_deg < 0.0)
+    return fail("align_perturb_deg: expected a finite STD >= 0 deg, got " +
+                format_double(align_perturb_deg));
+  std::string r;
+  if (!ranges.is_valid(&r)) return fail("etc_ranges: " + r);
+  if (!allow_eval_trajectories) {
+    std::vector<int> bad;
+    for (const int id : trajectories)
+      if (std::find(forbid_ids.begin(), forbid_ids.end(), id) != forbid_ids.end())
+        bad.push_back(id);
+    if (!bad.empty())
+      return fail("trajectories: " + join_ids(bad) + (bad.size() == 1 ? " is" : " are") +
+                  " in the calibration/evaluation split (forbidden: " + join_ids(forbid_ids) +
+                  "); training on them leaks the evaluation. Pass --allow-eval-trajectories "
+                  "to pack them anyway");
+  }
+  return true;
+}
+
+std::string config_json(const PackConfig& cfg) {
+  nlohmann::json j;
+  j["data"] = cfg.data_dirs;
+  j["trajectories"] = cfg.trajectories;
+  j["kind"] = cfg.kind;
+  j["window_s"] = cfg.window_s;
+  j["stride_s"] = cfg.stride_s;
+  j["draws_per_trajectory"] = cfg.draws_per_trajectory;
+  j["etc_ranges"] = {
+      {"euler_deg", cfg.ranges.euler_deg}, {"scale_pct", cfg.ranges.scale_pct},
+      {"bias_beam", cfg.ranges.bias_beam}, {"dvl_std", cfg.ranges.dvl_std},
+      {"gnss_std", cfg.ranges.gnss_std},   {"exclusion_deg", cfg.ranges.exclusion_deg}};
+  j["exclude_etcs"] = cfg.exclude_etcs;
+  j["seed"] = cfg.seed;
+  j["base"] = cfg.base;
+  j["align_perturb_deg"] = cfg.align_perturb_deg;
+  j["forbid_ids"] = cfg.forbid_ids;
+  j["allow_eval_trajectories"] = cfg.allow_eval_trajectories;
+  return j.dump();
+}
+
+std::vector<noise::Etc> pack_draws(const PackConfig& cfg, std::size_t* rejected) {
+  std::vector<noise::Etc> excluded;
+  if (!cfg.exclude_etcs.empty()) excluded = noise::load_etc_table(cfg.exclude_etcs);
+  noise::EtcSampler sampler(cfg.ranges, excluded, static_cast<std::uint64_t>(cfg.seed));
+  std::vector<noise::Etc> draws;
+  for (std::size_t dir = 0; dir < cfg.data_dirs.size(); ++dir)
+    for (const int id : cfg.trajectories)
+      for (int j = 0; j < cfg.draws_per_trajectory; ++j)
+        draws.push_back(
+            sampler.draw("train" + std::to_string(id) + "_" + std::to_string(draws.size())));
+  if (rejected) *rejected = sampler.rejected();
+  return draws;
+}
+
+Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int trajectory_id,
+                            double std_deg) {
+  std::mt19937_64 rng(
+      noise::derive_seed(seed, "align/" + etc_name, trajectory_id, noise::Role::train));
+  std::normal_distribution<double> n01(0.0, 1.0);
+  Vec3 r;
+  for (int a = 0; a < 3; ++a) r[a] = std_deg * n01(rng);
+  return r;
+}
+
+PackSummary pack_windows(const PackConfig& cfg, const fs::path& out) {
+  std::string why;
+  if (!cfg.is_valid(&why)) throw ConfigError("pack config: " + why);
+  if (out.empty()) throw ConfigError("out: no output file given");
+  const auto t0 = std::chrono::steady_clock::now();
+  H5::Exception::dontPrint();
+
+  // Everything that can fail on the inputs fails here, before a byte is written.
+  std::vector<Trajectory> trajs;
+  for (const auto& dir : cfg.data_dirs)
+    for (const int id : cfg.trajectories) trajs.push_back(read_akit(dir, id));
+  const Layout layout = plan(cfg, trajs);
+  PackSummary sum;
+  const std::vector<noise::Etc> draws = pack_draws(cfg, &sum.rejected);
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
+  ensure_writable_dir(parent);
+
+  const fs::path temp = temp_path_for(out);
+  try {
+    write_pack_file(temp, cfg, trajs, draws, layout);
+    commit_temp_file(temp, out);
+  } catch (const H5::Exception& e) {
+    std::error_code ec;
+    fs::remove(temp, ec);
+    throw std::runtime_error(out.string() + ": writing the pack file failed: " + describe(e));
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(temp, ec);
+    throw;
+  }
+  sum.n_windows = layout.n_windows;
+  sum.n_draws = draws.size();
+  sum.window = layout.window;
+  sum.stride = layout.stride;
+  sum.rate_hz = layout.rate_hz;
+  sum.file_bytes = fs::file_size(out);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  spdlog::info(
+      "packed {} windows of {} samples ({} draws, {} rejected by the exclusion rule) "
+      "into {}: {:.1f} MB in {:.1f} s",
+      sum.n_windows, sum.window, sum.n_draws, sum.rejected, out.string(),
+      static_cast<double>(sum.file_bytes) / 1e6, secs);
+  return sum;
+}
+
+// ---- reading -----------------------------------------------------------
+
+namespace {
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw DataError(file, 0, 0, what);
+}
+
+std::string type_name(const H5::DataType& t) {
+  const H5T_class_t c = t.getClass();
+  const std::string bits = std::to_string(t.getSize() * 8);
+  switch (c) {
+    case H5T_FLOAT:
+      return "float" + bits;
+    case H5T_INTEGER:
+      return (H5Tget_sign(t.getId()) == H5T_SGN_NONE ? "uint" : "int") + bits;
+    case H5T_STRING:
+      return "string";
+    case H5T_COMPOUND:
+      return "compound";
+    default:
+      return "HDF5 type class " + std::to_string(static_cast<int>(c));
+  }
+}
+
+std::string shape_name(const std::vector<hsize_t>& dims) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < dims.size(); ++i) s += (i ? ", " : "") + std::to_string(dims[i]);
+  return s + "]";
+}
+
+/// True when every component of an absolute path exists.
+bool path_exists(const H5::H5File& file, const std::string& path) {
+  std::size_t pos = 0;
+  while ((pos = path.find('/', pos + 1)) != std::string::npos)
+    if (H5Lexists(file.getId(), path.substr(0, pos).c_str(), H5P_DEFAULT) <= 0) return false;
+  return H5Lexists(file.getId(), path.c_str(), H5P_DEFAULT) > 0;
+}
+
+enum class Elem { f32, i32 };
+
+/// Opens a dataset and checks its element type; returns its shape.
+H5::DataSet open_checked(const H5::H5File& file, const std::string& fname, const std::string& name,
+                         Elem elem, std::vector<hsize_t>* dims) {
+  if (!path_exists(file, name))
+    fail(fname, "dataset " + name + ": missing (expected a dvl_pack file, PROTOCOL section 6)");
+  if (H5Oexists_by_name(file.getId(), name.c_str(), H5P_DEFAULT) <= 0)
+    fail(fname, "dataset " + name + ": is a dangling link");
+  H5O_info_t info;
+  if (H5Oget_info_by_name(file.getId(), name.c_str(), &info, H5P_DEFAULT) < 0 ||
+      info.type != H5O_TYPE_DATASET)
+    fail(fname, name + ": expected a dataset, found a group or another object");
+  H5::DataSet ds = file.openDataSet(name);
+  const H5::DataType t = ds.getDataType();
+  const bool ok = elem == Elem::f32 ? (t.getClass() == H5T_FLOAT && t.getSize() == 4)
+                                    : (t.getClass() == H5T_INTEGER && t.getSize() == 4 &&
+                                       H5Tget_sign(t.getId()) == H5T_SGN_2);
+  if (!ok)
+    fail(fname, "dataset " + name + ": expected dtype " +
+                    (elem == Elem::f32 ? "float32" : "int32") + ", found " + type_name(t));
+  const H5::DataSpace space = ds.getSpace();
+  if (!space.isSimple()) fail(fname, "dataset " + name + ": expected a simple dataspace");
+  dims->assign(static_cast<std::size_t>(space.getSimpleExtentNdims()), 0);
+  space.getSimpleExtentDims(dims->data());
+  return ds;
+}
+
+template <class T>
+std::vector<T> read_dataset(const H5::H5File& file, const std::string& fname,
+                            const std::string& name, Elem elem,
+                            const std::vector<hsize_t>& expected_dims,
+                            const std::string& dims_text) {
+  std::vector<hsize_t> dims;
+  H5::DataSet ds = open_checked(file, fname, name, elem, &dims);
+  if (dims != expected_dims)
+    fail(fname, "dataset " + name + ": expected shape " + shape_name(expected_dims) + " " +
+                    dims_text + ", found " + shape_name(dims));
+  std::size_t count = 1;
+  for (const hsize_t d : dims) count *= d;
+  std::vector<T> v(count);
+  if (count > 0)
+    ds.read(v.data(), elem == Elem::f32 ? H5::PredType::NATIVE_FLOAT : H5::PredType::NATIVE_INT32);
+  return v;
+}
+
+H5::Attribute open_attr(const H5::H5File& file, const std::string& fname, const std::string& name,
+                        H5T_class_t want, const std::string& want_text) {
+  if (!file.attrExists(name))
+    fail(fname, "attribute " + name + ": missing (expected " + want_text + ")");
+  H5::Attribute a = file.openAttribute(name);
+  const H5T_class_t c = a.getTypeClass();
+  const bool numeric_ok = want == H5T_FLOAT && (c == H5T_FLOAT || c == H5T_INTEGER);
+  if (c != want && !numeric_ok)
+    fail(fname,
+         "attribute " + name + ": expected " + want_text + ", found " + type_name(a.getDataType()));
+  if (a.getSpace().getSimpleExtentNpoints() != 1)
+    fail(fname, "attribute " + name + ": expected a scalar, found " +
+                    std::to_string(a.getSpace().getSimpleExtentNpoints()) + " values");
+  return a;
+}
+
+std::string read_str_attr(const H5::H5File& file, const std::string& fname,
+                          const std::string& name) {
+  H5::Attribute a = open_attr(file, fname, name, H5T_STRING, "a string");
+  std::string s;
+  a.read(a.getStrType(), s);
+  while (!s.empty() && s.back() == '\0') s.pop_back();  // fixed-length, null padded
+  return s;
+}
+
+std::int64_t read_int_attr(const H5::H5File& file, const std::string& fname,
+                           const std::string& name) {
+  H5::Attribute a = open_attr(file, fname, name, H5T_INTEGER, "an integer");
+  std::int64_t v = 0;
+  a.read(H5::PredType::NATIVE_INT64, &v);
+  return v;
+}
+
+double read_num_attr(const H5::H5File& file, const std::string& fname, const std::string& name) {
+  H5::Attribute a = open_attr(file, fname, name, H5T_FLOAT, "a number");
+  double v = 0;
+  a.read(H5::PredType::NATIVE_DOUBLE, &v);
+  return v;
+}
+
+PackData read_open(const H5::H5File& file, const std::string& f, const PackExpect& expect) {
+  PackData p;
+  p.protocol = read_str_attr(file, f, "protocol");
+  if (p.protocol != kPackProtocol)
+    fail(f, std::string("attribute protocol: expected '") + kPackProtocol + "', found '" +
+                p.protocol + "'");
+  const std::int64_t window = read_int_attr(file, f, "window");
+  p.rate_hz = read_num_attr(file, f, "rate_hz");
+  p.seed = read_int_attr(file, f, "seed");
+  p.source = read_str_attr(file, f, "source");
+  if (file.attrExists("kind")) p.kind = read_str_attr(file, f, "kind");
+  if (!std::isfinite(p.rate_hz) || p.rate_hz <= 0.0)
+    fail(f, "attribute rate_hz: expected a positive rate [Hz], found " + format_double(p.rate_hz));
+  if (!expect.kind.empty() && p.kind != expect.kind)
+    fail(f, "attribute kind: expected '" + expect.kind + "', found '" +
+                (file.attrExists("kind") ? p.kind : std::string("(missing)")) + "'");
+
+  std::vector<hsize_t> in_dims;
+  open_checked(file, f, "/inputs", Elem::f32, &in_dims);
+  if (in_dims.size() != 3 || in_dims[1] != 6)
+    fail(f, "dataset /inputs: expected shape [N, 6, W], found " + shape_name(in_dims));
+  const hsize_t N = in_dims[0], W = in_dims[2];
+  if (N == 0) fail(f, "dataset /inputs: expected at least one window, found N = 0");
+  if (window != static_cast<std::int64_t>(W))
+    fail(f, "attribute window: expected the /inputs window W = " + std::to_string(W) + ", found " +
+                std::to_string(window));
+  if (expect.window > 0 && static_cast<hsize_t>(expect.window) != W)
+    fail(f, "dataset /inputs: expected a window of " + std::to_string(expect.window) +
+                " samples, found " + std::to_string(W));
+  p.window = static_cast<int>(W);
+  p.n = static_cast<std::size_t>(N);
+  const std::string nw = "(N = " + std::to_string(N) + ")";
+  p.inputs = read_dataset<float>(file, f, "/inputs", Elem::f32, {N, 6, W}, nw);
+  p.euler_deg = read_dataset<float>(file, f, "/targets/euler_deg", Elem::f32, {N, 3}, nw);
+  p.scale = read_dataset<float>(file, f, "/targets/scale", Elem::f32, {N, 3}, nw);
+  p.bias_beam = read_dataset<float>(file, f, "/targets/bias_beam", Elem::f32, {N, 4}, nw);
+  p.trajectory = read_dataset<std::int32_t>(file, f, "/meta/trajectory", Elem::i32, {N}, nw);
+  p.etc_index = read_dataset<std::int32_t>(file, f, "/meta/etc_index", Elem::i32, {N}, nw);
+  p.start_index = read_dataset<std::int32_t>(file, f, "/meta/start_index", Elem::i32, {N}, nw);
+  for (const float x : p.inputs)
+    if (!std::isfinite(x)) fail(f, "dataset /inputs: expected finite values, found NaN or Inf");
+  return p;
+}
+
+}  // namespace
+
+PackData read_pack(const fs::path& path, const PackExpect& expect) {
+  const std::string f = path.string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) fail(f, "pack file: no such file");
+  if (!fs::is_regular_file(path, ec)) fail(f, "pack file: not a regular file");
+  H5::Exception::dontPrint();
+  const htri_t is_h5 = H5Fis_hdf5(f.c_str());
+  if (is_h5 <= 0)
+    fail(f, "pack file: expected an HDF5 file (written by dvl_pack), found " +
+                std::string(is_h5 == 0 ? "another format" : "an unreadable file"));
+  try {
+    const H5::H5File file(f, H5F_ACC_RDONLY);
+    return read_open(file, f, expect);
+  } catch (const H5::Exception& e) {
+    fail(f, "pack file: HDF5 cannot open or read it (corrupt or incomplete?): " + describe(e));
+  }
+}
+
+}  // namespace dvlinit::train

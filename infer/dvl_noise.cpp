@@ -1,0 +1,165 @@
+/// dvl_noise: applies one ETC (PROTOCOL section 3) to A-KIT trajectories and
+/// writes a new data folder in the same layout. Per trajectory N it writes
+///   TrajectoryN/DVL_trajectoryN.csv   DVL columns = v_d_meas (DVL frame!)
+///   TrajectoryN/GT_trajectoryN.csv    unchanged GT
+///   TrajectoryN/REF_trajectoryN.csv   v_b_ref, the noised reference
+///   TrajectoryN/TRUTH_trajectoryN.json the true terms and the seed
+/// Everything is validated (config, ETC, every input trajectory) before the
+/// first file is written, so a bad run leaves no output folder behind.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/csv.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/noise/etc.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+
+namespace fs = std::filesystem;
+using namespace dvlinit;
+
+namespace {
+
+struct NoiseToolOptions {
+  std::string data_dir;       ///< input A-KIT folder
+  std::string trajectories;   ///< ids such as "1,2" or "1-5"; empty = all in data_dir
+  std::string etcs_file;      ///< ETC table (TOML)
+  std::string etc_name;       ///< which ETC of the table
+  int seed = 1;               ///< run seed (>= 0)
+  std::string role = "eval";  ///< train | calib | eval
+  std::string base = "dvl";   ///< base velocity: dvl (recorded) | gt
+  std::string out_dir;        ///< output A-KIT folder
+};
+
+noise::Role parse_role(const std::string& s) {
+  if (s == "train") return noise::Role::train;
+  if (s == "calib") return noise::Role::calib;
+  if (s == "eval") return noise::Role::eval;
+  throw ConfigError("--role: expected train, calib or eval, got '" + s + "'");
+}
+
+noise::BaseVelocity parse_base(const std::string& s) {
+  if (s == "dvl") return noise::BaseVelocity::recorded_dvl;
+  if (s == "gt") return noise::BaseVelocity::gt;
+  throw ConfigError("--base: expected dvl or gt, got '" + s + "'");
+}
+
+const noise::Etc& find_etc(const std::vector<noise::Etc>& etcs, const std::string& name,
+                           const std::string& file) {
+  std::string names;
+  for (const auto& e : etcs) {
+    if (e.name == name) return e;
+    names += (names.empty() ? "" : ", ") + e.name;
+  }
+  throw ConfigError("--etc: no ETC named '" + name + "' in " + file +
+                    "; expected one of: " + names);
+}
+
+nlohmann::json truth_json(const noise::Etc& etc, int id, std::uint64_t seed,
+                          const NoiseToolOptions& o) {
+  const Mat3 T = etc.T_d_to_b();
+  const Vec3 k = etc.k();
+  const Vec3 bias_d = noise::janus_pinv() * etc.bias_beam;
+  nlohmann::json j;
+  j["protocol"] = "dvlinit-akit-v1";
+  j["trajectory"] = id;
+  j["etc"] = etc.name;
+  j["euler_deg"] = {etc.euler_deg[0], etc.euler_deg[1], etc.euler_deg[2]};
+  j["T_d_to_b"] = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) j["T_d_to_b"].push_back({T(r, 0), T(r, 1), T(r, 2)});
+  j["k"] = {k[0], k[1], k[2]};
+  j["scale_pct"] = {etc.scale_pct[0], etc.scale_pct[1], etc.scale_pct[2]};
+  j["bias_beam"] = {etc.bias_beam[0], etc.bias_beam[1], etc.bias_beam[2], etc.bias_beam[3]};
+  j["bias_dvl_frame"] = {bias_d[0], bias_d[1], bias_d[2]};
+  j["dvl_std"] = etc.dvl_std;
+  j["gnss_std"] = etc.gnss_std;
+  j["seed"] = seed;
+  j["run_seed"] = o.seed;
+  j["role"] = o.role;
+  j["base"] = o.base;
+  j["dvl_columns"] = "v_d_meas, DVL frame";
+  return j;
+}
+
+void write_ref_csv(const fs::path& file, const std::vector<double>& time_s,
+                   const Series3& v_b_ref) {
+  write_file_atomic(file, [&](std::ostream& out) {
+    out << "Time [s],Ref X [m/s],Ref Y [m/s],Ref Z [m/s]\n";
+    for (Eigen::Index i = 0; i < v_b_ref.rows(); ++i)
+      out << format_double(time_s[static_cast<std::size_t>(i)]) << ','
+          << format_double(v_b_ref(i, 0)) << ',' << format_double(v_b_ref(i, 1)) << ','
+          << format_double(v_b_ref(i, 2)) << '\n';
+  });
+}
+
+void run(const NoiseToolOptions& o) {
+  if (o.data_dir.empty() || o.etcs_file.empty() || o.etc_name.empty() || o.out_dir.empty())
+    throw ConfigError("dvl_noise: --data, --etcs, --etc and --out are required");
+  if (o.seed < 0)
+    throw ConfigError("--seed: expected an integer >= 0, got " + std::to_string(o.seed));
+  const fs::path data = o.data_dir, out = o.out_dir;
+  if (fs::weakly_canonical(data) == fs::weakly_canonical(out))
+    throw ConfigError("--out: must differ from --data (" + o.data_dir +
+                      "); refusing to overwrite the input");
+  const noise::Role role = parse_role(o.role);
+  const noise::BaseVelocity base = parse_base(o.base);
+  const auto etcs = noise::load_etc_table(o.etcs_file);
+  const noise::Etc& etc = find_etc(etcs, o.etc_name, o.etcs_file);
+  const std::vector<int> ids = o.trajectories.empty()
+                                   ? list_trajectories(data)
+                                   : parse_id_list(o.trajectories, "--trajectories");
+  if (ids.empty()) throw ConfigError("--data: no TrajectoryN folders in " + o.data_dir);
+
+  std::vector<Trajectory> trajs;
+  for (const int id : ids) trajs.push_back(read_akit(data, id));
+
+  ensure_writable_dir(out);
+  for (const Trajectory& traj : trajs) {
+    const std::uint64_t seed =
+        noise::derive_seed(static_cast<std::uint64_t>(o.seed), etc.name, traj.id, role);
+    const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
+    Trajectory written = traj;
+    written.v_b_dvl = noised.v_d_meas;  // DVL frame, not body frame: the point of the ETC
+    write_akit(out, written);
+    const fs::path dir = trajectory_dir(out, traj.id);
+    const std::string n = std::to_string(traj.id);
+    write_ref_csv(dir / ("REF_trajectory" + n + ".csv"), traj.time_s, noised.v_b_ref);
+    write_text_atomic(dir / ("TRUTH_trajectory" + n + ".json"),
+                      truth_json(etc, traj.id, seed, o).dump(2) + "\n");
+    spdlog::info("Trajectory{}: {} samples, {} {} base, seed {} -> {}", traj.id, traj.size(),
+                 etc.name, o.base, seed, dir.string());
+  }
+  spdlog::info("wrote {} trajectories noised with {} ({} role) to {}", trajs.size(), etc.name,
+               o.role, o.out_dir);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Applies an error-term combination (PROTOCOL section 3) to A-KIT trajectories"};
+  ConfigBinder binder(app);
+  NoiseToolOptions o;
+  binder.bind("data", o.data_dir, "input A-KIT data folder");
+  binder.bind("trajectories", o.trajectories,
+              "trajectory ids, e.g. 1,2 or 1-5 (default: all in --data)");
+  binder.bind("etcs", o.etcs_file, "ETC table (TOML, [[etc]] entries)");
+  binder.bind("etc", o.etc_name, "name of the ETC to apply");
+  binder.bind("seed", o.seed,
+              "run seed; each trajectory's seed is derived from it, the ETC, the id and the role");
+  binder.bind("role", o.role, "train | calib | eval");
+  binder.bind("base", o.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
+  binder.bind("out", o.out_dir, "output A-KIT data folder (must differ from --data)");
+  return run_tool(app, argc, argv, [&] {
+    binder.apply();
+    spdlog::info("dvl_noise config: {}", binder.resolved().dump());
+    run(o);
+  });
+}

@@ -1,0 +1,77 @@
+#pragma once
+/// ResAlignNet: a 1D ResNet-18 that regresses the DVL mounting angles.
+///
+/// Input `[B, 6, W]`, channels `[ref_x, ref_y, ref_z, dvl_x, dvl_y, dvl_z]`
+/// (`v_b_ref`, `v_d_meas`, PROTOCOL section 4). The input is normalised with
+/// the stored `input_mean` / `input_std` buffers (so they travel with the
+/// model), then stem conv -> BN -> ReLU -> max pool, four stages of basic
+/// residual blocks, global average pool and a linear layer to
+/// `[phi, theta, psi]` of `T_d^b` in degrees.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace dvlinit::models {
+
+/// Hyperparameters of ResAlignNet; the window is required, the rest default to
+/// the paper's 1D ResNet-18.
+struct ResAlignNetOptions {
+  /// Window length in samples (W of the `[B, 6, W]` input).
+  explicit ResAlignNetOptions(int64_t window) : window_(window) {}
+  /// Window length in samples; forward() rejects any other length.
+  TORCH_ARG(int64_t, window);
+  /// Input channels: 3 reference + 3 DVL velocity axes.
+  TORCH_ARG(int64_t, in_channels) = 6;
+  /// Channels of the stem and first stage; each later stage doubles them.
+  TORCH_ARG(int64_t, base_channels) = 64;
+  /// Basic residual blocks per stage (ResNet-18: four stages of two).
+  TORCH_ARG(std::vector<int64_t>, blocks_per_stage) = std::vector<int64_t>{2, 2, 2, 2};
+  /// Kernel size of the wide stem convolution (odd, padded to keep alignment).
+  TORCH_ARG(int64_t, stem_kernel) = 7;
+  /// Outputs: `[phi, theta, psi]` in degrees.
+  TORCH_ARG(int64_t, outputs) = 3;
+  /// Per-channel input mean subtracted before the stem (in_channels values, m/s).
+  TORCH_ARG(std::vector<double>, input_mean) = std::vector<double>(6, 0.0);
+  /// Per-channel input standard deviation the input is divided by (m/s, > 0).
+  TORCH_ARG(std::vector<double>, input_std) = std::vector<double>(6, 1.0);
+};
+
+/// One basic residual block: conv3-BN-ReLU-conv3-BN plus the shortcut, then ReLU.
+/// The shortcut is a 1x1 conv + BN when the stride or the width changes.
+class BasicBlock1dImpl : public torch::nn::Cloneable<BasicBlock1dImpl> {
+ public:
+  BasicBlock1dImpl(int64_t in_channels, int64_t out_channels, int64_t stride);
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& x);
+  void pretty_print(std::ostream& stream) const override;
+  /// True when the shortcut is a projection (1x1 conv + BN) and not the identity.
+  bool has_projection() const { return !shortcut_conv.is_empty(); }
+
+  int64_t in_channels, out_channels, stride;
+  torch::nn::Conv1d conv1{nullptr}, conv2{nullptr}, shortcut_conv{nullptr};
+  torch::nn::BatchNorm1d bn1{nullptr}, bn2{nullptr}, shortcut_bn{nullptr};
+};
+TORCH_MODULE(BasicBlock1d);
+
+/// The network; see the file comment for the data flow.
+class ResAlignNetImpl : public torch::nn::Cloneable<ResAlignNetImpl> {
+ public:
+  explicit ResAlignNetImpl(ResAlignNetOptions options);
+  void reset() override;
+  /// `[B, in_channels, window]` -> `[B, outputs]` (degrees).
+  torch::Tensor forward(const torch::Tensor& x);
+  void pretty_print(std::ostream& stream) const override;
+  /// The residual blocks of all stages, in order (for export and inspection).
+  std::vector<BasicBlock1d> blocks() const;
+
+  ResAlignNetOptions options;
+  torch::nn::Conv1d stem_conv{nullptr};
+  torch::nn::BatchNorm1d stem_bn{nullptr};
+  std::vector<torch::nn::Sequential> stages;
+  torch::nn::Linear fc{nullptr};
+  torch::Tensor input_mean, input_std;  ///< buffers, shape [in_channels]
+};
+TORCH_MODULE(ResAlignNet);
+
+}  // namespace dvlinit::models

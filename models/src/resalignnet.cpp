@@ -1,0 +1,129 @@
+#include "dvlinit/models/resalignnet.hpp"
+
+#include <sstream>
+
+namespace dvlinit::models {
+namespace {
+
+namespace nn = torch::nn;
+
+nn::Conv1d conv1d(int64_t in, int64_t out, int64_t kernel, int64_t stride, int64_t padding) {
+  // No bias: every convolution is followed by BN, whose shift makes it redundant.
+  return nn::Conv1d(nn::Conv1dOptions(in, out, kernel).stride(stride).padding(padding).bias(false));
+}
+
+std::string join(const std::vector<int64_t>& v) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
+  return s.str();
+}
+
+}  // namespace
+
+BasicBlock1dImpl::BasicBlock1dImpl(int64_t in_channels_, int64_t out_channels_, int64_t stride_)
+    : in_channels(in_channels_), out_channels(out_channels_), stride(stride_) {
+  reset();
+}
+
+void BasicBlock1dImpl::reset() {
+  TORCH_CHECK(in_channels > 0 && out_channels > 0 && stride > 0,
+              "BasicBlock1d: bad sizes in=", in_channels, " out=", out_channels,
+              " stride=", stride);
+  conv1 = register_module("conv1", conv1d(in_channels, out_channels, 3, stride, 1));
+  bn1 = register_module("bn1", nn::BatchNorm1d(out_channels));
+  conv2 = register_module("conv2", conv1d(out_channels, out_channels, 3, 1, 1));
+  bn2 = register_module("bn2", nn::BatchNorm1d(out_channels));
+  shortcut_conv = nullptr;
+  shortcut_bn = nullptr;
+  if (stride != 1 || in_channels != out_channels) {
+    shortcut_conv =
+        register_module("shortcut_conv", conv1d(in_channels, out_channels, 1, stride, 0));
+    shortcut_bn = register_module("shortcut_bn", nn::BatchNorm1d(out_channels));
+  }
+}
+
+torch::Tensor BasicBlock1dImpl::forward(const torch::Tensor& x) {
+  auto y = torch::relu(bn1(conv1(x)));
+  y = bn2(conv2(y));
+  const auto shortcut = has_projection() ? shortcut_bn(shortcut_conv(x)) : x;
+  return torch::relu(y + shortcut);
+}
+
+void BasicBlock1dImpl::pretty_print(std::ostream& stream) const {
+  stream << "dvlinit::models::BasicBlock1d(" << in_channels << " -> " << out_channels
+         << ", stride=" << stride << (has_projection() ? ", projection" : "") << ")";
+}
+
+ResAlignNetImpl::ResAlignNetImpl(ResAlignNetOptions options_) : options(std::move(options_)) {
+  reset();
+}
+
+void ResAlignNetImpl::reset() {
+  const auto& o = options;
+  TORCH_CHECK(o.window() > 0, "ResAlignNet: window must be positive, got ", o.window());
+  TORCH_CHECK(o.in_channels() > 0 && o.base_channels() > 0 && o.outputs() > 0,
+              "ResAlignNet: in_channels, base_channels and outputs must be positive, got ",
+              o.in_channels(), ", ", o.base_channels(), ", ", o.outputs());
+  TORCH_CHECK(o.stem_kernel() > 0 && o.stem_kernel() % 2 == 1,
+              "ResAlignNet: stem_kernel must be odd, got ", o.stem_kernel());
+  TORCH_CHECK(!o.blocks_per_stage().empty(), "ResAlignNet: blocks_per_stage is empty");
+  TORCH_CHECK(static_cast<int64_t>(o.input_mean().size()) == o.in_channels() &&
+                  static_cast<int64_t>(o.input_std().size()) == o.in_channels(),
+              "ResAlignNet: input_mean/input_std need ", o.in_channels(), " values, got ",
+              o.input_mean().size(), "/", o.input_std().size());
+  for (double s : o.input_std())
+    TORCH_CHECK(s > 0.0, "ResAlignNet: input_std must be > 0, got ", s);
+
+  input_mean = register_buffer("input_mean", torch::tensor(o.input_mean(), torch::kFloat));
+  input_std = register_buffer("input_std", torch::tensor(o.input_std(), torch::kFloat));
+
+  stem_conv = register_module("stem_conv", conv1d(o.in_channels(), o.base_channels(),
+                                                  o.stem_kernel(), 2, o.stem_kernel() / 2));
+  stem_bn = register_module("stem_bn", nn::BatchNorm1d(o.base_channels()));
+
+  stages.clear();
+  int64_t in = o.base_channels();
+  for (std::size_t s = 0; s < o.blocks_per_stage().size(); ++s) {
+    TORCH_CHECK(o.blocks_per_stage()[s] > 0, "ResAlignNet: stage ", s, " has ",
+                o.blocks_per_stage()[s], " blocks");
+    const int64_t out = o.base_channels() << s;
+    nn::Sequential stage;
+    for (int64_t b = 0; b < o.blocks_per_stage()[s]; ++b) {
+      // The first block of every stage but the first halves the length.
+      const int64_t stride = (b == 0 && s > 0) ? 2 : 1;
+      stage->push_back(BasicBlock1d(b == 0 ? in : out, out, stride));
+    }
+    in = out;
+    stages.push_back(register_module("layer" + std::to_string(s + 1), stage));
+  }
+  fc = register_module("fc", nn::Linear(in, o.outputs()));
+}
+
+torch::Tensor ResAlignNetImpl::forward(const torch::Tensor& x) {
+  TORCH_CHECK(x.dim() == 3 && x.size(1) == options.in_channels() && x.size(2) == options.window(),
+              "ResAlignNet: expected input [B, ", options.in_channels(), ", ", options.window(),
+              "], got ", x.sizes());
+  auto y = (x - input_mean.view({1, -1, 1})) / input_std.view({1, -1, 1});
+  y = torch::relu(stem_bn(stem_conv(y)));
+  y = torch::max_pool1d(y, 3, 2, 1);
+  for (auto& stage : stages) y = stage->forward(y);
+  return fc(y.mean(2));
+}
+
+std::vector<BasicBlock1d> ResAlignNetImpl::blocks() const {
+  std::vector<BasicBlock1d> out;
+  for (const auto& stage : stages)
+    for (std::size_t i = 0; i < stage->size(); ++i)
+      out.emplace_back(stage->ptr<BasicBlock1dImpl>(i));
+  return out;
+}
+
+void ResAlignNetImpl::pretty_print(std::ostream& stream) const {
+  const auto& o = options;
+  stream << "dvlinit::models::ResAlignNet(window=" << o.window()
+         << ", in_channels=" << o.in_channels() << ", base_channels=" << o.base_channels()
+         << ", blocks_per_stage=[" << join(o.blocks_per_stage())
+         << "], stem_kernel=" << o.stem_kernel() << ", outputs=" << o.outputs() << ")";
+}
+
+}  // namespace dvlinit::models

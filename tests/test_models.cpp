@@ -1,0 +1,513 @@
+// Tests of dvlinit::models: ResAlignNet, DCNet, their TorchScript export and loader.
+// LibTorch first: its glog defines CHECK, which Catch's CHECK must replace.
+#include <torch/script.h>
+#include <torch/torch.h>
+#undef CHECK
+
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "dvlinit/models/dcnet.hpp"
+#include "dvlinit/models/export.hpp"
+#include "dvlinit/models/resalignnet.hpp"
+#include "dvlinit/models/sha256.hpp"
+#include "dvlinit/models/torchscript_io.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit::models;
+using dvlinit::test::TempDir;
+
+namespace {
+
+void setup(uint64_t seed) {
+  torch::set_num_threads(2);
+  torch::manual_seed(seed);
+}
+
+int64_t count_parameters(const torch::nn::Module& m) {
+  int64_t n = 0;
+  for (const auto& p : m.parameters()) n += p.numel();
+  return n;
+}
+
+/// Every parameter got a gradient with at least one non-zero entry.
+void require_gradients_everywhere(const torch::nn::Module& m) {
+  for (const auto& p : m.named_parameters()) {
+    INFO("parameter " << p.key());
+    REQUIRE(p.value().grad().defined());
+    CHECK(p.value().grad().abs().max().item<double>() > 0.0);
+  }
+}
+
+/// Random running statistics and affine terms on every BN layer, so that folding is really tested.
+void randomise_batchnorm(torch::nn::Module& m) {
+  torch::NoGradGuard no_grad;
+  for (const auto& child : m.modules(/*include_self=*/false)) {
+    if (auto* bn = dynamic_cast<torch::nn::BatchNorm1dImpl*>(child.get())) {
+      bn->running_mean.uniform_(-0.5, 0.5);
+      bn->running_var.uniform_(0.5, 2.0);
+      bn->weight.uniform_(0.5, 1.5);
+      bn->bias.uniform_(-0.2, 0.2);
+    }
+  }
+}
+
+/// DCNet inputs `[B, 6, W]` whose reference is `(1 + k) .* u + b` for per-window terms `[B, 6]`.
+std::pair<torch::Tensor, torch::Tensor> dcnet_windows(int64_t batch, int64_t window) {
+  const auto v0 = torch::stack(
+      {torch::empty({batch}).uniform_(0.5, 2.0), torch::empty({batch}).uniform_(-0.3, 0.3),
+       torch::empty({batch}).uniform_(-0.1, 0.1)},
+      1);
+  const auto u = v0.unsqueeze(2) + 0.05 * torch::randn({batch, 3, window});
+  const auto terms = torch::empty({batch, 6}).uniform_(-0.01, 0.01);
+  const auto ref = DCNetImpl::calibrate(terms, u);
+  return {torch::cat({ref, u}, 1), terms};
+}
+
+void write_f32(const std::filesystem::path& file, const torch::Tensor& t) {
+  const auto c = t.detach().to(torch::kFloat).contiguous();
+  std::ofstream out(file, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(c.data_ptr<float>()),
+            static_cast<std::streamsize>(c.numel() * 4));
+  REQUIRE(out.good());
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "<no exception>";
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+const std::vector<double> kMean = {1.0, 0.1, -0.05, 0.9, 0.12, -0.04};
+const std::vector<double> kStd = {0.6, 0.3, 0.1, 0.55, 0.35, 0.12};
+/// The head-1 difference is of the order of the terms: 1 % of ~1 m/s plus ~1 cm/s.
+const std::vector<double> kDiffStd = {0.01, 0.01, 0.01};
+
+}  // namespace
+
+// ---------------------------------------------------------------- ResAlignNet
+
+TEST_CASE("ResAlignNet output shape for 25 and 50 sample windows", "[resalign]") {
+  setup(1);
+  for (int64_t w : {25, 50}) {
+    ResAlignNet net{ResAlignNetOptions(w)};
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const auto y = net->forward(torch::randn({4, 6, w}));
+    CHECK(y.sizes() == torch::IntArrayRef({4, 3}));
+    CHECK(torch::isfinite(y).all().item<bool>());
+  }
+}
+
+TEST_CASE("ResAlignNet has the ResNet-18 parameter count and checks its input", "[resalign]") {
+  setup(2);
+  ResAlignNet net(ResAlignNetOptions(25));
+  // stem 2688+128, stages 49664 + 181504 + 723456 + 2888704, fc 1539.
+  CHECK(count_parameters(*net) == 3847683);
+  CHECK(net->blocks().size() == 8);
+  CHECK(net->blocks()[2]->has_projection());
+  CHECK_FALSE(net->blocks()[1]->has_projection());
+  CHECK(net->buffers().size() >= 2);  // normalisation buffers travel with the model
+
+  const auto wrong_window = error_of([&] { net->forward(torch::randn({2, 6, 24})); });
+  CHECK(contains(wrong_window, "[B, 6, 25]"));
+  CHECK(contains(wrong_window, "24"));
+  CHECK_THROWS(net->forward(torch::randn({2, 5, 25})));
+  const std::vector<double> zero_std = {1, 1, 1, 0, 1, 1}, short_mean = {0, 0};
+  CHECK_THROWS(ResAlignNet(ResAlignNetOptions(25).input_std(zero_std)));
+  CHECK_THROWS(ResAlignNet(ResAlignNetOptions(25).input_mean(short_mean)));
+
+  std::ostringstream s;
+  net->pretty_print(s);
+  CHECK(contains(s.str(), "window=25"));
+}
+
+TEST_CASE("ResAlignNet gradients reach every parameter", "[resalign]") {
+  setup(3);
+  ResAlignNet net(ResAlignNetOptions(25));
+  net->train();
+  const auto y = net->forward(torch::randn({8, 6, 25}));
+  torch::mse_loss(y, torch::randn({8, 3})).backward();
+  require_gradients_everywhere(*net);
+}
+
+TEST_CASE("ResAlignNet overfits 64 windows", "[resalign]") {
+  setup(4);
+  ResAlignNet net(ResAlignNetOptions(25));
+  net->train();
+  const auto x = torch::randn({64, 6, 25});
+  const auto target = torch::empty({64, 3}).uniform_(-7.0, 7.0);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const double initial = torch::mse_loss(net->forward(x), target).item<double>();
+  double loss = initial;
+  int steps = 0;
+  // 10x falls within a few steps (BN in training mode): ask for 100x, a real memorisation.
+  for (; steps < 300 && loss > initial / 100.0; ++steps) {
+    opt.zero_grad();
+    auto l = torch::mse_loss(net->forward(x), target);
+    l.backward();
+    opt.step();
+    loss = l.item<double>();
+  }
+  INFO("initial " << initial << " final " << loss << " after " << steps << " steps");
+  CHECK(loss < initial / 100.0);
+}
+
+TEST_CASE("ResAlignNet torch::save / torch::load round trip", "[resalign]") {
+  setup(5);
+  TempDir dir;
+  ResAlignNet a(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd));
+  randomise_batchnorm(*a);
+  torch::save(a, (dir.path / "a.pt").string());
+  torch::manual_seed(99);
+  ResAlignNet b(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd));
+  torch::load(b, (dir.path / "a.pt").string());
+  a->eval();
+  b->eval();
+  torch::NoGradGuard no_grad;
+  const auto x = torch::randn({3, 6, 25});
+  CHECK(torch::equal(a->forward(x), b->forward(x)));
+  CHECK(torch::equal(a->input_std, b->input_std));
+
+  const auto clone = std::dynamic_pointer_cast<ResAlignNetImpl>(a->clone());
+  REQUIRE(clone);
+  clone->eval();
+  CHECK(torch::equal(a->forward(x), clone->forward(x)));
+}
+
+// ---------------------------------------------------------------- DCNet
+
+TEST_CASE("DCNet output shape and parameter count", "[dcnet]") {
+  setup(6);
+  // head1 3424 + head2 1680 + fc (in*128+128) + 33024 + 32896 + 774, in = 32(W-8) + 48(W-6).
+  for (auto [w, params] : {std::pair<int64_t, int64_t>{25, 258294}, {50, 514294}}) {
+    DCNet net{DCNetOptions(w)};
+    net->eval();
+    CHECK(count_parameters(*net) == params);
+    torch::NoGradGuard no_grad;
+    const auto y = net->forward(torch::randn({5, 6, w}));
+    CHECK(y.sizes() == torch::IntArrayRef({5, 6}));
+    // k_scale/b_scale keep the untrained terms small.
+    CHECK(y.abs().max().item<double>() < 0.05);
+  }
+  DCNet net(DCNetOptions(25));
+  CHECK(contains(error_of([&] { net->forward(torch::randn({2, 6, 26})); }), "26"));
+  CHECK_THROWS(DCNet(DCNetOptions(8)));  // too short for the heads
+}
+
+TEST_CASE("DCNet head 2 pairs DVL axis i with reference axis i", "[dcnet]") {
+  setup(7);
+  DCNet net(DCNetOptions(25));
+  torch::NoGradGuard no_grad;
+  const auto conv = net->head2->ptr<torch::nn::Conv2dImpl>(0);
+  auto x = torch::randn({1, 1, 6, 25});
+  const auto y0 = conv->forward(x);
+  CHECK(y0.sizes() == torch::IntArrayRef({1, 16, 3, 23}));
+  for (int64_t axis = 0; axis < 3; ++axis) {
+    for (int64_t row : {axis, axis + 3}) {
+      auto xp = x.clone();
+      xp.select(2, row).add_(1.0);
+      const auto diff = (conv->forward(xp) - y0).abs().amax({0, 1, 3});  // per output row
+      for (int64_t r = 0; r < 3; ++r) {
+        INFO("input row " << row << " output row " << r);
+        CHECK((diff[r].item<double>() > 0.0) == (r == axis));
+      }
+    }
+  }
+}
+
+TEST_CASE("DCNet gradients reach every parameter", "[dcnet]") {
+  setup(8);
+  DCNet net(DCNetOptions(25));
+  net->train();
+  auto [x, terms] = dcnet_windows(8, 25);
+  dcnet_loss(net->forward(x), x).backward();
+  require_gradients_everywhere(*net);
+}
+
+TEST_CASE("DCNet fixed weights give known outputs", "[dcnet]") {
+  setup(9);
+  DCNet net(DCNetOptions(25));
+  net->eval();
+  torch::NoGradGuard no_grad;
+  auto last = net->fc->ptr<torch::nn::LinearImpl>(net->fc->size() - 1);
+  last->weight.zero_();
+  last->bias.zero_();
+  const auto x = torch::randn({2, 6, 25});
+  CHECK(net->forward(x).abs().max().item<double>() == 0.0);
+
+  // Raw outputs 1..6 scaled by k_scale = b_scale = 0.01.
+  last->bias.copy_(torch::tensor({1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f}));
+  const auto terms = net->forward(x);
+  const auto expected_terms =
+      torch::tensor({0.01f, 0.02f, 0.03f, 0.04f, 0.05f, 0.06f}).expand({2, 6});
+  CHECK(torch::allclose(terms, expected_terms, 1e-6, 1e-7));
+
+  // v_hat = (1 + k) u + b by hand: u = 2 on x, -1 on y, 0.5 on z.
+  const auto u = torch::tensor({2.0f, -1.0f, 0.5f}).view({1, 3, 1}).expand({2, 3, 25});
+  const auto v_hat = DCNetImpl::calibrate(terms, u);
+  const auto expected =
+      torch::tensor({1.01f * 2.0f + 0.04f, 1.02f * -1.0f + 0.05f, 1.03f * 0.5f + 0.06f});
+  CHECK(torch::allclose(v_hat.select(2, 7).select(0, 1), expected, 1e-6, 1e-6));
+
+  // Loss: reference 0.1 above v_hat on every axis and sample gives 0.01.
+  const auto input = torch::cat({v_hat + 0.1, u}, 1);
+  CHECK(dcnet_loss(terms, input).item<double>() == Approx(0.01).epsilon(1e-4));
+  CHECK_THROWS(DCNetImpl::calibrate(terms, torch::zeros({2, 6, 25})));
+}
+
+TEST_CASE("DCNet overfits 64 windows with known scale and bias", "[dcnet]") {
+  setup(10);
+  DCNet net(DCNetOptions(25).diff_std(kDiffStd));
+  auto [x, terms] = dcnet_windows(64, 25);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  // The loss is judged in eval mode (no dropout): the quantity inference sees.
+  auto eval_loss = [&] {
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const double l = dcnet_loss(net->forward(x), x).item<double>();
+    net->train();
+    return l;
+  };
+  const double initial = eval_loss();
+  double loss = initial;
+  int steps = 0;
+  for (; steps < 300 && loss > initial / 10.0; ++steps) {
+    opt.zero_grad();
+    dcnet_loss(net->forward(x), x).backward();
+    opt.step();
+    if (steps % 10 == 9) loss = eval_loss();
+  }
+  loss = eval_loss();
+  INFO("initial " << initial << " final " << loss << " after " << steps << " steps");
+  CHECK(loss < initial / 10.0);
+}
+
+TEST_CASE("DCNet torch::save / torch::load round trip", "[dcnet]") {
+  setup(11);
+  TempDir dir;
+  DCNet a(DCNetOptions(25).input_mean(kMean).input_std(kStd).k_scale(0.02));
+  torch::save(a, (dir.path / "a.pt").string());
+  torch::manual_seed(123);
+  DCNet b(DCNetOptions(25).input_mean(kMean).input_std(kStd).k_scale(0.02));
+  torch::load(b, (dir.path / "a.pt").string());
+  a->eval();
+  b->eval();
+  torch::NoGradGuard no_grad;
+  const auto x = torch::randn({3, 6, 25});
+  CHECK(torch::equal(a->forward(x), b->forward(x)));
+}
+
+// ---------------------------------------------------------------- export
+
+namespace {
+
+ResAlignNet trained_resalignnet(int64_t window) {
+  ResAlignNet net(ResAlignNetOptions(window).input_mean(kMean).input_std(kStd));
+  net->train();
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  for (int i = 0; i < 3; ++i) {
+    opt.zero_grad();
+    torch::mse_loss(net->forward(torch::randn({16, 6, window})), torch::randn({16, 3})).backward();
+    opt.step();
+  }
+  randomise_batchnorm(*net);
+  net->eval();
+  return net;
+}
+
+DCNet trained_dcnet(int64_t window) {
+  DCNet net(DCNetOptions(window).input_mean(kMean).input_std(kStd).diff_std(kDiffStd));
+  net->train();
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  for (int i = 0; i < 3; ++i) {
+    auto [x, terms] = dcnet_windows(16, window);
+    opt.zero_grad();
+    dcnet_loss(net->forward(x), x).backward();
+    opt.step();
+  }
+  net->eval();
+  return net;
+}
+
+torch::Tensor random_input(int64_t batch, int64_t window) {
+  return torch::tensor(kMean).to(torch::kFloat).view({1, 6, 1}) + torch::randn({batch, 6, window});
+}
+
+torch::Tensor script_call(torch::jit::Module& m, const std::string& method,
+                          const torch::Tensor& x) {
+  torch::NoGradGuard no_grad;
+  return m.get_method(method)({x}).toTensor();
+}
+
+}  // namespace
+
+TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata",
+          "[export][resalign]") {
+  setup(12);
+  TempDir dir;
+  auto net = trained_resalignnet(25);
+  const auto file = dir.path / "resalign.pt";
+  const nlohmann::json meta = {{"rate_hz", 1.0},
+                               {"training", {{"trajectories", {1, 3, 4, 5, 6}}, {"epochs", 3}}}};
+  export_torchscript(net, meta, file);
+  for (const auto& e : std::filesystem::directory_iterator(dir.path))
+    CHECK(e.path().filename() == "resalign.pt");  // the temporary file was renamed away
+
+  auto loaded = load_torchscript(file, "resalignnet", 25);
+  const auto x = random_input(7, 25);
+  torch::NoGradGuard no_grad;
+  const auto expected = net->forward(x);
+  const auto got = script_call(loaded.module, "forward", x);
+  INFO("max abs difference " << (got - expected).abs().max().item<double>());
+  CHECK(torch::allclose(got, expected, 1e-5, 1e-5));
+  CHECK(expected.abs().max().item<double>() > 1e-3);  // a non-trivial output
+
+  const auto& m = loaded.metadata;
+  CHECK(m.at("kind") == "resalignnet");
+  CHECK(m.at("protocol") == "dvlinit-akit-v1");
+  CHECK(m.at("window") == 25);
+  CHECK(m.at("rate_hz") == 1.0);
+  CHECK(m.at("window_s") == 25.0);
+  CHECK(m.at("architecture").at("parameters") == 3847683);
+  CHECK((m.at("architecture").at("blocks_per_stage") == std::vector<int>{2, 2, 2, 2}));
+  CHECK(m.at("normalisation").at("input_std").get<std::vector<double>>()[2] == Approx(0.1));
+  CHECK(m.at("training").at("epochs") == 3);
+  CHECK(loaded.sha256 == sha256_file(file));
+  CHECK(loaded.sha256.size() == 64);
+  // The scripted forward keeps the window check.
+  CHECK_THROWS(script_call(loaded.module, "forward", random_input(1, 24)));
+}
+
+TEST_CASE("Exported DCNet matches the C++ module, forward and calibrate", "[export][dcnet]") {
+  setup(13);
+  TempDir dir;
+  auto net = trained_dcnet(25);
+  const auto file = dir.path / "dcnet.pt";
+  export_torchscript(net, {{"rate_hz", 2.0}, {"config", {{"lr", 1e-3}}}}, file);
+  auto loaded = load_torchscript(file, "dcnet", 25);
+  auto [x, terms] = dcnet_windows(6, 25);
+  torch::NoGradGuard no_grad;
+  const auto expected = net->forward(x);
+  CHECK(torch::allclose(script_call(loaded.module, "forward", x), expected, 1e-5, 1e-7));
+  CHECK(torch::allclose(script_call(loaded.module, "calibrate", x),
+                        DCNetImpl::calibrate(expected, x.slice(1, 3, 6)), 1e-5, 1e-6));
+  CHECK(loaded.metadata.at("window_s") == 12.5);
+  CHECK(loaded.metadata.at("architecture").at("k_scale") == 0.01);
+  CHECK(loaded.metadata.at("config").at("lr") == 1e-3);
+  CHECK(loaded.metadata.at("normalisation").at("diff_std").get<std::vector<double>>()[1] ==
+        Approx(0.01));
+}
+
+TEST_CASE("Loading checks kind, window, protocol and the file format", "[export]") {
+  setup(14);
+  TempDir dir;
+  const auto dc_file = dir.path / "dcnet.pt";
+  export_torchscript(DCNet(DCNetOptions(25)), nlohmann::json::object(), dc_file);
+
+  const auto kind = error_of([&] { load_torchscript(dc_file, "resalignnet", 25); });
+  CHECK(contains(kind, "expected a resalignnet model, got dcnet"));
+  CHECK(contains(kind, dc_file.string()));
+
+  const auto window = error_of([&] { load_torchscript(dc_file, "dcnet", 50); });
+  CHECK(contains(window, "50"));
+  CHECK(contains(window, "25"));
+  CHECK_NOTHROW(load_torchscript(dc_file, "dcnet", std::nullopt));
+
+  const auto text = dir.path / "notes.txt";
+  std::ofstream(text) << "this is not a model\n";
+  const auto not_ts = error_of([&] { load_torchscript(text, "dcnet", 25); });
+  CHECK(contains(not_ts, text.string()));
+  CHECK(contains(not_ts, "not a TorchScript model"));
+
+  CHECK(contains(error_of([&] { load_torchscript(dir.path / "missing.pt", "dcnet", 25); }),
+                 "missing.pt"));
+
+  // TorchScript without metadata, and with the wrong protocol.
+  torch::jit::Module bare("__torch__.Bare");
+  bare.define("def forward(self, x):\n    return x\n");
+  bare.save((dir.path / "bare.pt").string());
+  CHECK(contains(error_of([&] { load_torchscript(dir.path / "bare.pt", "dcnet", 25); }),
+                 "metadata.json"));
+  bare.save((dir.path / "old.pt").string(),
+            {{"metadata.json", R"({"kind": "dcnet", "protocol": "dvlinit-v0", "window": 25})"}});
+  const auto protocol = error_of([&] { load_torchscript(dir.path / "old.pt", "dcnet", 25); });
+  CHECK(contains(protocol, "dvlinit-akit-v1"));
+  CHECK(contains(protocol, "dvlinit-v0"));
+}
+
+TEST_CASE("Export rejects metadata that contradicts the model", "[export]") {
+  setup(15);
+  TempDir dir;
+  CHECK_THROWS_AS(export_torchscript(DCNet(DCNetOptions(25)), nlohmann::json({{"window", 50}}),
+                                     dir.path / "a.pt"),
+                  std::invalid_argument);
+  CHECK_THROWS_AS(export_torchscript(DCNet(DCNetOptions(25)),
+                                     nlohmann::json({{"kind", "resalignnet"}}), dir.path / "a.pt"),
+                  std::invalid_argument);
+  CHECK_FALSE(std::filesystem::exists(dir.path / "a.pt"));
+}
+
+TEST_CASE("SHA-256 of known vectors", "[export]") {
+  CHECK(sha256_hex("") == "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  CHECK(sha256_hex("abc") == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  CHECK(sha256_hex(std::string(1000, 'a')) ==
+        "41edece42d63e8d9bf515a9ba6932e1c20cbc9f5a5d134645adb5db1b9737ea3");
+}
+
+// Hidden from the default run; CTest runs it as test_models_python.
+TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.python]") {
+  setup(16);
+  const std::string python = "/usr/bin/python3";
+  if (dvlinit::test::run(python + " -c 'import torch'") != 0) {
+    WARN("SKIPPED: " << python << " cannot import torch");
+    return;
+  }
+  TempDir dir;
+  const std::string script = std::string(DVLINIT_SOURCE_DIR) + "/tests/python/check_torchscript.py";
+  auto check = [&](const std::string& name, const std::string& kind, const std::string& method,
+                   const torch::Tensor& x, const torch::Tensor& y) {
+    write_f32(dir.path / (name + ".in.f32"), x);
+    write_f32(dir.path / (name + ".out.f32"), y);
+    std::ostringstream cmd;
+    cmd << python << " '" << script << "' '" << (dir.path / (name + ".pt")).string() << "' --kind "
+        << kind << " --method " << method << " --input '"
+        << (dir.path / (name + ".in.f32")).string() << "' --shape " << x.size(0) << "," << x.size(1)
+        << "," << x.size(2) << " --expected '" << (dir.path / (name + ".out.f32")).string()
+        << "' --tol 1e-5";
+    std::string out;
+    const int rc = dvlinit::test::run(cmd.str(), &out);
+    INFO(cmd.str() << "\n" << out);
+    CHECK(rc == 0);
+  };
+
+  auto align = trained_resalignnet(25);
+  auto calib = trained_dcnet(25);
+  torch::NoGradGuard no_grad;
+  export_torchscript(align, nlohmann::json::object(), dir.path / "align.pt");
+  const auto xa = random_input(4, 25);
+  check("align", "resalignnet", "forward", xa, align->forward(xa));
+
+  export_torchscript(calib, nlohmann::json::object(), dir.path / "calib.pt");
+  auto [xc, terms] = dcnet_windows(4, 25);
+  const auto tc = calib->forward(xc);
+  check("calib", "dcnet", "forward", xc, tc);
+  check("calib", "dcnet", "calibrate", xc, DCNetImpl::calibrate(tc, xc.slice(1, 3, 6)));
+
+  // The checker itself must fail on a wrong expectation.
+  write_f32(dir.path / "bad.out.f32", tc + 1e-3);
+  std::ostringstream bad;
+  bad << python << " '" << script << "' '" << (dir.path / "calib.pt").string()
+      << "' --kind dcnet --input '" << (dir.path / "calib.in.f32").string()
+      << "' --shape 4,6,25 --expected '" << (dir.path / "bad.out.f32").string() << "'";
+  CHECK(dvlinit::test::run(bad.str()) == 1);
+}

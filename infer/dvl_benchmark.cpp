@@ -3,6 +3,7 @@
 // the Markdown table with the seed paper's figures beside ours.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <iostream>
 
 #include "dvlinit/core/atomic_file.hpp"
@@ -11,6 +12,11 @@
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/report.hpp"
+#ifdef DVLINIT_WITH_NEURAL
+#include <torch/torch.h>
+
+#include "dvlinit/pipeline/neural.hpp"
+#endif
 
 using namespace dvlinit;
 
@@ -20,7 +26,7 @@ int main(int argc, char** argv) {
   const char* env_data = std::getenv("DVLINIT_AKIT_DIR");
   std::string data = env_data ? env_data : "";
   std::string etcs = DVLINIT_DEFAULT_ETCS;
-  std::string eval = "2,8,9,10", methods = "baseline,oracle,hindsight", out = "report", base = "dvl";
+  std::string eval = "2,8,9,10", methods = "", out = "report", base = "dvl";
   pipeline::BenchmarkOptions opt;
   int seed = 1, threads = default_threads();
   cfg.bind("data", data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
@@ -31,10 +37,17 @@ int main(int argc, char** argv) {
   cfg.bind("calib_start_s", opt.calib_start_s, "start of the calibration window [s]");
   cfg.bind("repeats", opt.repeats, "noise realisations per ETC");
   cfg.bind("seed", seed, "run seed (non-negative)");
-  cfg.bind("methods", methods, "comma-separated rows: baseline, oracle, hindsight");
+  std::string models_dir = DVLINIT_PRETRAINED_DIR;
+  cfg.bind("methods", methods,
+           "comma-separated rows: baseline, resalign, full, oracle, hindsight (default: all that can run)");
+  cfg.bind("models", models_dir, "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full");
   cfg.bind("base", base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", threads, "threads (default: all cores)");
+  std::vector<double> sweep_windows;
+  app.add_option("--sweep-window-s", sweep_windows,
+                 "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
+      ->delimiter(',');
   bool quiet = false;
   app.add_flag("--quiet", quiet, "do not print the table");
 
@@ -47,6 +60,14 @@ int main(int argc, char** argv) {
     opt.seed = static_cast<std::uint64_t>(seed);
     opt.base = base == "gt" ? noise::BaseVelocity::gt : noise::BaseVelocity::recorded_dvl;
     opt.eval_ids = parse_id_list(eval, "--eval");
+    const bool neural_default = std::filesystem::exists(std::filesystem::path(models_dir) / "resalignnet.pt");
+#ifndef DVLINIT_WITH_NEURAL
+    const bool have_neural = false;
+#else
+    const bool have_neural = true;
+#endif
+    if (methods.empty())
+      methods = (have_neural && neural_default) ? "baseline,resalign,full,oracle,hindsight" : "baseline,oracle,hindsight";
     opt.methods.clear();
     for (std::size_t p = 0; p <= methods.size();) {
       const auto c = methods.find(',', p);
@@ -62,20 +83,57 @@ int main(int argc, char** argv) {
     ensure_writable_dir(out);
 
     pipeline::Benchmark bench;
+    nlohmann::ordered_json extra;
+    const bool wants_neural = std::count(opt.methods.begin(), opt.methods.end(), "resalign") +
+                                  std::count(opt.methods.begin(), opt.methods.end(), "full") > 0;
+#ifdef DVLINIT_WITH_NEURAL
+    std::shared_ptr<pipeline::NeuralInitializer> net;
+    if (wants_neural) {
+      torch::set_num_threads(threads);
+      net = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(models_dir) / "resalignnet.pt",
+                                                          std::filesystem::path(models_dir) / "dcnet.pt");
+      net->check_rate(trajs.at(opt.calib_id).rate_hz, trajs.at(opt.calib_id).source);
+      bench.add_estimator("resalign", [net](const Series3& r, const Series3& d) { return net->align(r, d); });
+      bench.add_estimator("full", [net](const Series3& r, const Series3& d) { return net->full(r, d); });
+      for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
+        extra["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}};
+    }
+#else
+    if (wants_neural) throw ConfigError("--methods: resalign and full need a build with LibTorch");
+#endif
     auto result = bench.run(opt, table, trajs);
     result.data_dir = data;
     result.etc_file = etcs;
-    nlohmann::ordered_json extra;
     extra["command"] = [&] {
       std::string c;
       for (int i = 0; i < argc; ++i) c += (i ? " " : "") + std::string(argv[i]);
       return c;
     }();
     pipeline::write_report(out, result, extra);
+    std::string sweep_md;
+    if (!sweep_windows.empty()) {
+      std::vector<pipeline::SweepPoint> sweep;
+      for (double w : sweep_windows) {
+        pipeline::BenchmarkOptions o = opt;
+        o.window_s = w;
+        o.methods.clear();
+        const long samples = std::lround(w * trajs.at(opt.calib_id).rate_hz);
+        for (const auto& m : opt.methods) {
+#ifdef DVLINIT_WITH_NEURAL
+          if ((m == "resalign" || m == "full") && net && samples < net->window()) continue;
+#endif
+          o.methods.push_back(m);
+        }
+        spdlog::info("sweep: calibration window {} s ({} samples)", w, samples);
+        sweep.push_back({w, bench.run(o, table, trajs)});
+      }
+      pipeline::write_sweep(out, sweep, opt.methods);
+      sweep_md = pipeline::sweep_markdown(sweep, opt.methods);
+    }
     for (const auto& e : result.etcs)
       if (!e.calib_observability.rotation_observable)
         spdlog::warn("{}: calibration window: {}", e.etc.name, e.calib_observability.message);
-    if (!quiet) std::cout << pipeline::report_markdown(result);
+    if (!quiet) std::cout << pipeline::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
     spdlog::info("wrote {}/report.md, report.json, report.csv", out);
   });
 }

@@ -1,6 +1,12 @@
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/baseline.cpp)
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/metrics.cpp src/benchmark.cpp src/report.cpp
+          src/logs.cpp
   PUBLIC_LIBS dvlinit::noise)
 dvlinit_sanitize(dvlinit_pipeline)
+
+# The neural rows at inference time: TorchScript files only (torch::jit).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_library(neural
+    SOURCES src/neural.cpp
+    PUBLIC_LIBS dvlinit::pipeline dvlinit::models)
 endif()

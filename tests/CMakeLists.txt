@@ -49,3 +49,13 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)
   dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
   target_include_directories(test_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 endif()
+
+# The training loop (needs LibTorch).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer)
+endif()
+
+# dvl_infer end to end (needs LibTorch).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+endif()

@@ -1,1 +1,22 @@
-# Packing (dvl_pack) and training tools (train_resalign, train_dcnet).
+# Packing (dvl_pack) and training (train_resalign, train_dcnet).
+# The pack library is torch-free on purpose: it only turns A-KIT trajectories
+# into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
+dvlinit_library(pack
+  SOURCES src/pack.cpp
+  PUBLIC_LIBS dvlinit::noise
+  PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})
+dvlinit_sanitize(dvlinit_pack)
+
+dvlinit_tool(dvl_pack SOURCES dvl_pack.cpp LIBS dvlinit::pack)
+target_compile_definitions(dvl_pack PRIVATE
+  DVLINIT_DEFAULT_ETCS="${PROJECT_SOURCE_DIR}/configs/etc_paper.toml")
+
+if(DVLINIT_WITH_TORCH)
+  dvlinit_library(trainer
+    SOURCES src/trainer.cpp src/tasks.cpp
+    PUBLIC_LIBS dvlinit::pack dvlinit::models)
+  dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::trainer)
+  dvlinit_tool(train_dcnet SOURCES train_dcnet.cpp LIBS dvlinit::trainer)
+endif()

@@ -120,7 +120,13 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
             ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), opt.base);
         for (const auto& m : opt.methods) {
           Correction corr = m == kHindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(m);
-          const double e = vrmse(ev.v_b_gt, corr.apply(noised.v_d_meas));
+          const Series3 v_hat = corr.apply(noised.v_d_meas);
+          const double e = vrmse(ev.v_b_gt, v_hat);
+          if (r == 0 && id == opt.eval_ids.front()) {
+            const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();
+            er.error_series[m].assign(err.data(), err.data() + err.size());
+            er.error_time_s = ev.time_s;
+          }
           er.methods[m].per_traj[id].push_back(e);
           sum[m] += e;
           if (m == kHindsight) {

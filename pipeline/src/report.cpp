@@ -237,6 +237,62 @@ void write_report(const std::filesystem::path& dir, const BenchmarkResult& resul
   write_text_atomic(dir / "report.json", j.dump(2) + "\n");
   write_text_atomic(dir / "report.md", report_markdown(result));
   write_text_atomic(dir / "report.csv", report_csv(result));
+  if (!result.etcs.empty() && !result.etcs.front().error_time_s.empty()) {
+    const EtcResult& e = result.etcs.front();
+    std::ostringstream ts;
+    ts << "# |v_b_gt - v_hat| [m/s] on trajectory " << result.options.eval_ids.front() << ", " << e.etc.name
+       << ", first repeat\ntime_s";
+    for (const auto& m : result.options.methods) ts << ',' << m;
+    ts << '\n';
+    for (std::size_t i = 0; i < e.error_time_s.size(); ++i) {
+      ts << fmt(e.error_time_s[i], 4);
+      for (const auto& m : result.options.methods) ts << ',' << fmt(e.error_series.at(m)[i], 6);
+      ts << '\n';
+    }
+    write_text_atomic(dir / "timeseries.csv", ts.str());
+  }
+}
+
+nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (const auto& p : sweep) {
+    const auto r = report_json(p.result);
+    j.push_back({{"window_s", p.window_s}, {"window", p.result.window}, {"average", r["average"]}});
+  }
+  return j;
+}
+
+std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods) {
+  const auto j = sweep_json(sweep);
+  std::ostringstream md;
+  md << "## VRMSE [m/s] and alignment error [deg] against the calibration window length\n\n"
+     << "Averaged over the ETCs; `-` where a method cannot run (the networks need at least their window).\n\n| window [s] |";
+  for (const auto& m : methods) md << ' ' << m << " |";
+  md << "\n|---|";
+  for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
+  md << '\n';
+  for (const auto& p : j) {
+    md << "| " << p["window_s"].get<double>() << " |";
+    for (const auto& m : methods) {
+      if (!p["average"].contains(m)) {
+        md << " - |";
+        continue;
+      }
+      const auto& a = p["average"][m];
+      md << ' ' << fmt(a["vrmse_mean"].get<double>());
+      if (a.contains("align_err_deg")) md << " (" << fmt(a["align_err_deg"].get<double>(), 2) << " deg)";
+      md << " |";
+    }
+    md << '\n';
+  }
+  return md.str();
+}
+
+void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
+                 const std::vector<std::string>& methods) {
+  ensure_writable_dir(dir);
+  write_text_atomic(dir / "sweep.json", sweep_json(sweep).dump(2) + "\n");
+  write_text_atomic(dir / "sweep.md", sweep_markdown(sweep, methods));
 }
 
 }  // namespace dvlinit::pipeline

@@ -388,6 +388,7 @@ std::string config_json(const PackConfig& cfg) {
   j["exclude_etcs"] = cfg.exclude_etcs;
   j["seed"] = cfg.seed;
   j["base"] = cfg.base;
+  j["debias_recorded_dvl"] = cfg.debias_recorded_dvl;
   j["align_perturb_deg"] = cfg.align_perturb_deg;
   j["forbid_ids"] = cfg.forbid_ids;
   j["allow_eval_trajectories"] = cfg.allow_eval_trajectories;
@@ -428,7 +429,18 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out) {
   // Everything that can fail on the inputs fails here, before a byte is written.
   std::vector<Trajectory> trajs;
   for (const auto& dir : cfg.data_dirs)
-    for (const int id : cfg.trajectories) trajs.push_back(read_akit(dir, id));
+    for (const int id : cfg.trajectories) {
+      Trajectory t = read_akit(dir, id);
+      if (cfg.debias_recorded_dvl) {
+        // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in
+        // yaw on A-KIT), which the ETC labels do not know: remove it (Wahba over
+        // the whole training trajectory) so the network learns the ETC geometry
+        // and not the training trajectories' own mounting offset.
+        const Mat3 R_dvl_to_gt = project_to_so3(t.v_b_gt.transpose() * t.v_b_dvl);
+        t.v_b_dvl = t.v_b_dvl * R_dvl_to_gt.transpose();
+      }
+      trajs.push_back(std::move(t));
+    }
   const Layout layout = plan(cfg, trajs);
   PackSummary sum;
   const std::vector<noise::Etc> draws = pack_draws(cfg, &sum.rejected);

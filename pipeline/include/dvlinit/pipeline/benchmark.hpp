@@ -48,6 +48,10 @@ struct EtcResult {
   noise::Etc etc;
   std::map<std::string, MethodResult> methods;
   Observability calib_observability;  ///< of the first repeat's calibration window
+  /// Velocity error norm |v_b_gt - v_hat| [m/s] over time on the first evaluation
+  /// trajectory in the first repeat, per method (for plots).
+  std::map<std::string, std::vector<double>> error_series;
+  std::vector<double> error_time_s;  ///< time stamps of error_series
 };
 
 struct BenchmarkResult {

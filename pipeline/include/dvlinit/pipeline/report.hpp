@@ -28,4 +28,17 @@ std::string report_csv(const BenchmarkResult& result);
 void write_report(const std::filesystem::path& dir, const BenchmarkResult& result,
                   const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
 
+/// One run per calibration-window length (the --sweep-window-s study).
+struct SweepPoint {
+  double window_s = 0.0;
+  BenchmarkResult result;  ///< methods that cannot run at this length are absent
+};
+/// sweep.json: per window length, per method, the averaged VRMSE and alignment error.
+nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep);
+/// The Markdown table of the sweep.
+std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
+/// Writes sweep.json and sweep.md into dir, atomically.
+void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
+                 const std::vector<std::string>& methods);
+
 }  // namespace dvlinit::pipeline

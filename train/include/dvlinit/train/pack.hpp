@@ -50,6 +50,9 @@ struct PackConfig {
   std::vector<int> forbid_ids{2, 7, 8, 9,
                               10};       ///< calibration/evaluation split, refused by default
   bool allow_eval_trajectories = false;  ///< pack forbid_ids anyway (explicit opt-in)
+  /// Rotate each training trajectory's recorded DVL onto its GT (a Wahba fit over
+  /// the whole trajectory) before noising, removing the data's own static offset.
+  bool debias_recorded_dvl = false;
 
   /// False (with the reason) for impossible or forbidden settings.
   bool is_valid(std::string* why) const;

@@ -1,0 +1,166 @@
+// dvl_align_eval: alignment accuracy per Euler angle of ResAlignNet next to the
+// SVD baseline, against the ETC's angles, on (a) the calibration window of the
+// calibration trajectory and (b) every window (stride --stride-s) of the
+// evaluation trajectories, each noised with every ETC over --repeats seeds.
+// Also reports the observability diagnostic and how far the recorded DVL sits
+// from the GT over each whole trajectory (a least-squares rotation per trajectory).
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/pipeline/baseline.hpp"
+#include "dvlinit/pipeline/benchmark.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/neural.hpp"
+
+using namespace dvlinit;
+
+namespace {
+
+struct Acc {
+  Vec3 abs_sum = Vec3::Zero();
+  double geo_sum = 0.0, ratio_sum = 0.0;
+  std::size_t n = 0, unobservable = 0;
+  void add(const Vec3& err, double geo, const pipeline::Observability& obs) {
+    abs_sum += err.cwiseAbs();
+    geo_sum += geo;
+    ratio_sum += obs.ratio_21;
+    unobservable += obs.rotation_observable ? 0 : 1;
+    ++n;
+  }
+  nlohmann::ordered_json json() const {
+    const Vec3 m = abs_sum / static_cast<double>(n);
+    return {{"mae_roll_deg", m[0]}, {"mae_pitch_deg", m[1]}, {"mae_yaw_deg", m[2]},
+            {"geodesic_deg", geo_sum / n}, {"windows", n}};
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"dvl_align_eval: per-angle alignment error of ResAlignNet and the SVD baseline"};
+  ConfigBinder cfg(app);
+  const char* env = std::getenv("DVLINIT_AKIT_DIR");
+  std::string data = env ? env : "", etcs = DVLINIT_DEFAULT_ETCS, models_dir = DVLINIT_PRETRAINED_DIR, eval = "2,8,9,10",
+              out;
+  int calib = 7, repeats = 5, seed = 1, threads = default_threads();
+  double window_s = 25.0, stride_s = 5.0;
+  cfg.bind("data", data, "data folder (default: $DVLINIT_AKIT_DIR)");
+  cfg.bind("etcs", etcs, "ETC table");
+  cfg.bind("models", models_dir, "folder with resalignnet.pt and dcnet.pt");
+  cfg.bind("calib", calib, "calibration trajectory (its first window)");
+  cfg.bind("eval", eval, "evaluation trajectories (all windows)");
+  cfg.bind("window_s", window_s, "window length [s]");
+  cfg.bind("stride_s", stride_s, "stride between evaluation windows [s]");
+  cfg.bind("repeats", repeats, "noise seeds per ETC");
+  cfg.bind("seed", seed, "run seed");
+  cfg.bind("threads", threads, "threads");
+  cfg.bind("out", out, "write align_eval.md and align_eval.json into this folder");
+  return run_tool(app, argc, argv, [&] {
+    cfg.apply();
+    if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    torch::set_num_threads(threads);
+    const auto table = noise::load_etc_table(etcs);
+    const auto eval_ids = parse_id_list(eval, "--eval");
+    pipeline::NeuralInitializer net(std::filesystem::path(models_dir) / "resalignnet.pt",
+                                    std::filesystem::path(models_dir) / "dcnet.pt");
+    std::map<int, Trajectory> trajs;
+    trajs[calib] = read_akit(data, calib);
+    for (int id : eval_ids) trajs.try_emplace(id, read_akit(data, id));
+    net.check_rate(trajs.at(calib).rate_hz, trajs.at(calib).source);
+
+    // [set][method][etc] accumulators; set 0 = calibration window, 1 = evaluation windows.
+    std::map<std::string, std::map<std::string, std::map<std::string, Acc>>> acc;
+    for (const auto& etc : table) {
+      const Mat3 T_true = etc.T_d_to_b();
+      for (int r = 0; r < repeats; ++r) {
+        const std::uint64_t rs = pipeline::repeat_seed(static_cast<std::uint64_t>(seed), r);
+        auto run_windows = [&](const Trajectory& t, noise::Role role, const std::string& set, bool first_only) {
+          const auto in = noise::apply_etc(t, etc, noise::derive_seed(rs, etc.name, t.id, role));
+          const auto [start0, w] = pipeline::window_samples(t, 0.0, window_s);
+          const auto stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(stride_s * t.rate_hz)));
+          for (std::size_t s = start0; s + w <= t.size(); s += stride) {
+            const Series3 ref = in.v_b_ref.middleRows(s, w), dvl = in.v_d_meas.middleRows(s, w);
+            const auto obs = pipeline::observability(ref, dvl);
+            const Mat3 T_svd = pipeline::align_svd(ref, dvl);
+            const Mat3 T_net = *net.align(ref, dvl).T_d_to_b;
+            for (const auto& [name, T] : {std::pair<std::string, Mat3>{"svd", T_svd}, {"resalign", T_net}}) {
+              const Vec3 err = pipeline::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
+              acc[set][name][etc.name].add(err, geodesic_angle_deg(T, T_true), obs);
+              acc[set][name]["all"].add(err, geodesic_angle_deg(T, T_true), obs);
+            }
+            if (first_only) break;
+          }
+        };
+        run_windows(trajs.at(calib), noise::Role::calib, "calibration window", true);
+        for (int id : eval_ids) run_windows(trajs.at(id), noise::Role::eval, "evaluation windows", false);
+      }
+    }
+    // The recorded DVL against the GT over each whole trajectory (no ETC).
+    nlohmann::ordered_json offsets;
+    for (const auto& [id, t] : trajs)
+      offsets[std::to_string(id)] = [&] {
+        const Vec3 e = matrix_to_euler_deg(pipeline::align_svd(t.v_b_gt, t.v_b_dvl));
+        return nlohmann::ordered_json{e[0], e[1], e[2]};
+      }();
+
+    nlohmann::ordered_json j;
+    j["protocol"] = "dvlinit-akit-v1";
+    j["window_s"] = window_s;
+    j["stride_s"] = stride_s;
+    j["repeats"] = repeats;
+    j["seed"] = seed;
+    j["calibration"] = calib;
+    j["evaluation"] = eval_ids;
+    j["models"] = {{"resalignnet", net.resalign_info().sha256}};
+    std::ostringstream md;
+    md << "# Alignment error per Euler angle [deg]: ResAlignNet vs the SVD baseline\n\n"
+       << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << window_s << " s windows; "
+       << repeats << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
+       << "; evaluation windows: every " << stride_s << " s of trajectories " << eval << ".\n\n";
+    for (const auto& [set, methods] : acc) {
+      md << "## " << set << "\n\n| ETC | method | roll | pitch | yaw | geodesic | windows | s2/s1 (mean) | not observable |\n"
+         << "|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& e : table) {
+        for (const auto& name : {"svd", "resalign"}) {
+          const Acc& a = methods.at(name).at(e.name);
+          const Vec3 m = a.abs_sum / static_cast<double>(a.n);
+          md << "| " << e.name << " | " << name << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {:.2e} | {:.0f} % |\n",
+                                                               m[0], m[1], m[2], a.geo_sum / a.n, a.n, a.ratio_sum / a.n,
+                                                               100.0 * a.unobservable / a.n);
+        }
+      }
+      for (const auto& name : {"svd", "resalign"}) {
+        const Acc& a = methods.at(name).at("all");
+        const Vec3 m = a.abs_sum / static_cast<double>(a.n);
+        md << "| **all** | " << name << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {:.2e} | {:.0f} % |\n", m[0],
+                                                    m[1], m[2], a.geo_sum / a.n, a.n, a.ratio_sum / a.n,
+                                                    100.0 * a.unobservable / a.n);
+        j[set][name] = a.json();
+        for (const auto& e : table) j[set][name]["per_etc"][e.name] = methods.at(name).at(e.name).json();
+      }
+      md << '\n';
+    }
+    md << "## The recorded DVL against the GT over whole trajectories (SVD rotation, no ETC) [roll, pitch, yaw] deg\n\n"
+       << "| trajectory | roll | pitch | yaw |\n|---|---|---|---|\n";
+    for (const auto& [id, e] : offsets.items())
+      md << "| " << id << fmt::format(" | {:.3f} | {:.3f} | {:.3f} |\n", e[0].get<double>(), e[1].get<double>(),
+                                      e[2].get<double>());
+    md << "\nThese offsets are in the data itself (the labels only know the ETC), so no method can remove them; "
+          "the roll about the forward axis is barely observable on straight windows (s2/s1 well below 1e-2).\n";
+    j["recorded_dvl_vs_gt_euler_deg"] = offsets;
+    std::cout << md.str();
+    if (!out.empty()) {
+      ensure_writable_dir(out);
+      write_text_atomic(std::filesystem::path(out) / "align_eval.md", md.str());
+      write_text_atomic(std::filesystem::path(out) / "align_eval.json", j.dump(2) + "\n");
+    }
+  });
+}

@@ -1,0 +1,149 @@
+// dvl_infer: initializes a DVL from a calibration window of one log (alignment,
+// then calibration; neural by default, or the baseline) and applies the result
+// to any number of logs. Writes estimate.json and one corrected CSV per log.
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+
+#include <nlohmann/json.hpp>
+
+#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/progress.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/pipeline/baseline.hpp"
+#include "dvlinit/pipeline/benchmark.hpp"
+#include "dvlinit/pipeline/logs.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/neural.hpp"
+
+#include <torch/torch.h>
+
+using namespace dvlinit;
+
+namespace {
+
+nlohmann::ordered_json mat_json(const Mat3& M) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (int r = 0; r < 3; ++r) j.push_back({M(r, 0), M(r, 1), M(r, 2)});
+  return j;
+}
+
+nlohmann::ordered_json vec_json(const Vec3& v) { return {v[0], v[1], v[2]}; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
+  ConfigBinder cfg(app);
+  std::string method = "neural", resalign = std::string(DVLINIT_PRETRAINED_DIR) + "/resalignnet.pt",
+              dcnet = std::string(DVLINIT_PRETRAINED_DIR) + "/dcnet.pt", calib, data, out;
+  std::vector<std::string> apply;
+  double calib_start_s = 0.0, calib_window_s = 25.0;
+  int threads = default_threads();
+  cfg.bind("method", method, "neural (ResAlignNet + DCNet) | resalign (alignment only) | baseline (SVD + scalar scale)");
+  cfg.bind("resalign", resalign, "ResAlignNet TorchScript file");
+  cfg.bind("dcnet", dcnet, "DCNet TorchScript file");
+  cfg.bind("calib", calib, "calibration log: TrajectoryN folder, trajectory id (with --data) or CSV log with reference columns");
+  cfg.bind("calib_start_s", calib_start_s, "start of the calibration window [s]");
+  cfg.bind("calib_window_s", calib_window_s, "length of the calibration window [s]");
+  cfg.bind("apply", apply, "logs to correct (folders, ids or CSV logs), comma-separated or repeated");
+  cfg.bind("data", data, "data folder for trajectory ids");
+  cfg.bind("out", out, "output folder: estimate.json and <log>_corrected.csv");
+  cfg.bind("threads", threads, "intra-op threads (default: all cores)");
+  return run_tool(app, argc, argv, [&] {
+    cfg.apply();
+    if (calib.empty()) throw ConfigError("--calib: expected a calibration log");
+    if (out.empty()) throw ConfigError("--out: expected an output folder");
+    if (method != "neural" && method != "resalign" && method != "baseline")
+      throw ConfigError("--method: expected neural, resalign or baseline, got '" + method + "'");
+    if (threads < 1) throw ConfigError("--threads: expected at least 1");
+    torch::set_num_threads(threads);
+
+    // Everything is read and checked before anything is written.
+    const pipeline::VehicleLog cal = pipeline::read_log(calib, data);
+    if (!cal.v_b_ref)
+      throw DataError(cal.source, 1, 0, "calibration log: expected reference columns ref_x, ref_y, ref_z");
+    Trajectory shape;  // only for window_samples' checks and message
+    shape.source = cal.source;
+    shape.rate_hz = cal.rate_hz;
+    shape.time_s = cal.time_s;
+    const auto [start, count] = pipeline::window_samples(shape, calib_start_s, calib_window_s);
+    const Series3 ref_w = cal.v_b_ref->middleRows(start, count), dvl_w = cal.v_d_meas.middleRows(start, count);
+    std::optional<pipeline::NeuralInitializer> net;
+    if (method != "baseline") {
+      net.emplace(resalign, dcnet);
+      net->check_rate(cal.rate_hz, cal.source);
+      if (static_cast<int>(count) != net->window())
+        throw ConfigError("--calib-window-s: " + std::to_string(calib_window_s) + " s is " + std::to_string(count) +
+                          " samples at " + std::to_string(cal.rate_hz) + " Hz; the models take " +
+                          std::to_string(net->window()) + " samples");
+    }
+    ensure_writable_dir(out);
+
+    const pipeline::Correction corr = method == "baseline" ? pipeline::baseline_correction(ref_w, dvl_w)
+                                      : method == "resalign" ? net->align(ref_w, dvl_w)
+                                                             : net->full(ref_w, dvl_w);
+    const auto obs = pipeline::observability(ref_w, dvl_w);
+    if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
+
+    nlohmann::ordered_json est;
+    est["protocol"] = "dvlinit-akit-v1";
+    est["method"] = method;
+    est["calibration"] = {{"log", cal.source}, {"start_s", calib_start_s}, {"window_s", calib_window_s},
+                          {"samples", count}, {"rate_hz", cal.rate_hz}};
+    const Mat3 T = corr.T_d_to_b.value_or(Mat3::Identity());
+    est["euler_deg"] = vec_json(matrix_to_euler_deg(T));
+    est["T_d_to_b"] = mat_json(T);
+    est["k"] = vec_json(corr.k);
+    est["b"] = vec_json(corr.b);
+    est["correction"] = {{"A", mat_json(corr.A)}, {"c", vec_json(corr.c)},
+                         {"formula", "v_b = A v_d_meas + c"}};
+    est["observability"] = {{"singular_values", vec_json(obs.singular_values)}, {"ratio_21", obs.ratio_21},
+                            {"rotation_observable", obs.rotation_observable}, {"message", obs.message}};
+    if (net) {
+      for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
+        est["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"metadata", m->metadata}};
+    }
+    est["applied"] = nlohmann::ordered_json::array();
+    // All or nothing: logs are read and corrected one at a time (never all in
+    // memory) into a staging folder; only when every one succeeded are the
+    // files renamed into --out, so a failure or a kill leaves the previous results.
+    const std::filesystem::path stage = std::filesystem::path(out) / (".staging." + std::to_string(::getpid()));
+    std::filesystem::create_directories(stage);
+    std::vector<std::string> names;
+    try {
+      Progress bar("applying", apply.size(), "logs");
+      for (const auto& spec : apply) {
+        const pipeline::VehicleLog log = pipeline::read_log(spec, data);
+        const Series3 v_hat = corr.apply(log.v_d_meas);
+        const std::string name = log.name + "_corrected.csv";
+        if (std::find(names.begin(), names.end(), name) != names.end())
+          throw ConfigError("--apply: two logs would both be written to " + name);
+        pipeline::write_corrected_csv(stage / name, log.time_s, v_hat);
+        names.push_back(name);
+        nlohmann::ordered_json a{{"log", log.source}, {"output", (std::filesystem::path(out) / name).string()},
+                                 {"samples", log.size()}};
+        if (log.v_b_ref) a["vrmse_vs_reference"] = pipeline::vrmse(*log.v_b_ref, v_hat);
+        est["applied"].push_back(a);
+        bar.tick();
+      }
+      bar.finish();
+      write_text_atomic(stage / "estimate.json", est.dump(2) + "\n");
+      names.push_back("estimate.json");
+      for (const auto& n : names) std::filesystem::rename(stage / n, std::filesystem::path(out) / n);
+      std::filesystem::remove_all(stage);
+    } catch (...) {
+      std::error_code ec;
+      std::filesystem::remove_all(stage, ec);
+      throw;
+    }
+    const Vec3 e = matrix_to_euler_deg(T);
+    spdlog::info("{}: euler [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.5f}, {:.5f}, {:.5f}], b [{:.5f}, {:.5f}, {:.5f}] m/s; "
+                 "wrote {}/estimate.json and {} corrected logs",
+                 method, e[0], e[1], e[2], corr.k[0], corr.k[1], corr.k[2], corr.b[0], corr.b[1], corr.b[2], out,
+                 apply.size());
+  });
+}

@@ -1,0 +1,185 @@
+// The training loop: split by trajectory, schedule, metrics, checkpoints,
+// resume to the same result as an uninterrupted run, and a NaN loss that stops.
+#include <torch/torch.h>
+#undef CHECK  // glog's CHECK (pulled in by torch) must not shadow Catch's
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "dvlinit/models/export.hpp"
+#include "dvlinit/models/torchscript_io.hpp"
+#include "dvlinit/train/trainer.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+
+namespace {
+
+/// Random windows whose target is a linear function of the input, 3 trajectories.
+train::TensorSet synthetic_set(int64_t n, int64_t w) {
+  torch::manual_seed(7);
+  train::TensorSet s;
+  s.inputs = torch::randn({n, 6, w});
+  s.euler_deg = s.inputs.mean(2).slice(1, 0, 3) * 3.0;
+  s.trajectory = (torch::arange(n) % 3 + 1).to(torch::kInt32);
+  return s;
+}
+
+struct Run {
+  models::ResAlignNet net{nullptr};
+  train::Task task;
+};
+
+Run make_run(int64_t w) {
+  torch::manual_seed(3);
+  Run r;
+  r.net = models::ResAlignNet(models::ResAlignNetOptions(w).base_channels(8));
+  auto net = r.net;
+  r.task.kind = "resalignnet";
+  r.task.module = net.ptr();
+  r.task.forward = [net](const torch::Tensor& x) mutable { return net->forward(x); };
+  r.task.loss = [](const torch::Tensor& out, const train::TensorSet& b) { return torch::mse_loss(out, b.euler_deg); };
+  r.task.export_model = [net](const nlohmann::json& m, const std::filesystem::path& f) {
+    models::export_torchscript(net, m, f);
+  };
+  return r;
+}
+
+train::TrainConfig small_config(const std::filesystem::path& out) {
+  train::TrainConfig c;
+  c.data = "in-memory";
+  c.out = out.string();
+  c.epochs = 3;
+  c.batch_size = 16;
+  c.threads = 1;
+  c.val_trajectories = {3};
+  c.patience = 10;
+  return c;
+}
+
+std::vector<torch::Tensor> params_of(torch::nn::Module& m) {
+  std::vector<torch::Tensor> p;
+  for (const auto& t : m.parameters()) p.push_back(t.detach().clone());
+  for (const auto& t : m.buffers()) p.push_back(t.detach().clone());
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("split by trajectory never splits a trajectory", "[train]") {
+  const auto all = synthetic_set(60, 25);
+  const auto [tr, va] = train::split_by_trajectory(all, {2});
+  CHECK(va.size() == 20);
+  CHECK(tr.size() == 40);
+  CHECK(va.trajectory.eq(2).all().item<bool>());
+  CHECK(tr.trajectory.ne(2).all().item<bool>());
+  CHECK_THROWS_WITH(train::split_by_trajectory(all, {9}), Contains("no window of trajectories 9"));
+  CHECK_THROWS_WITH(train::split_by_trajectory(all, {1, 2, 3}), Contains("nothing is left to train on"));
+}
+
+TEST_CASE("learning-rate schedules", "[train]") {
+  train::TrainConfig c;
+  c.data = "x.h5";
+  c.out = "run";
+  c.lr = 1e-3;
+  c.lr_min = 1e-5;
+  c.epochs = 10;
+  CHECK(train::learning_rate(c, 0) == Approx(1e-3));
+  CHECK(train::learning_rate(c, 5) == Approx(1e-5 + 0.5 * (1e-3 - 1e-5)));
+  CHECK(train::learning_rate(c, 9) < train::learning_rate(c, 8));
+  c.schedule = "step";
+  c.step_epochs = 3;
+  c.step_gamma = 0.5;
+  CHECK(train::learning_rate(c, 2) == Approx(1e-3));
+  CHECK(train::learning_rate(c, 3) == Approx(5e-4));
+  c.schedule = "bogus";
+  std::string why;
+  CHECK_FALSE(c.is_valid(&why));
+  CHECK_THAT(why, Contains("schedule"));
+}
+
+TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-identical", "[train]") {
+  test::TempDir dir;
+  const auto all = synthetic_set(96, 25);
+  const auto [tr, va] = train::split_by_trajectory(all, {3});
+
+  // Uninterrupted: 3 epochs.
+  Run a = make_run(25);
+  const auto ra = train::train(a.task, tr, va, small_config(dir.path / "a"), {{"rate_hz", 1.0}});
+  CHECK(ra.epochs_run == 3);
+  CHECK(std::filesystem::exists(dir.path / "a" / "checkpoint.pt"));
+  CHECK(std::filesystem::exists(dir.path / "a" / "best.pt"));
+  REQUIRE(std::filesystem::exists(ra.model_file));
+  std::ifstream metrics(dir.path / "a" / "metrics.csv");
+  std::string line;
+  int rows = 0;
+  while (std::getline(metrics, line)) ++rows;
+  CHECK(rows == 4);  // header + 3 epochs
+  const auto loaded = models::load_torchscript(ra.model_file, models::kKindResAlignNet, 25);
+  CHECK(loaded.metadata["training"]["best_epoch"].get<int>() == ra.best_epoch);
+
+  // Interrupted after 1 epoch, then resumed to 3.
+  Run b = make_run(25);
+  auto cfg1 = small_config(dir.path / "b");
+  cfg1.epochs = 3;
+  {
+    // Stop after the first epoch by running a 1-epoch-long slice: epochs must
+    // match for a resume, so interrupt via the stop flag after epoch 1 instead.
+    auto loss = b.task.loss;
+    int steps = 0;
+    const int steps_per_epoch = static_cast<int>((tr.size() + 15) / 16);
+    b.task.loss = [&, loss](const torch::Tensor& out, const train::TensorSet& batch) {
+      if (++steps > steps_per_epoch) train::stop_requested().store(true);
+      return loss(out, batch);
+    };
+    const auto rb = train::train(b.task, tr, va, cfg1, {{"rate_hz", 1.0}});
+    train::stop_requested().store(false);
+    CHECK(rb.interrupted);
+    CHECK(rb.epochs_run == 1);
+  }
+  Run c = make_run(25);  // a new process would start from fresh weights
+  auto cfg2 = small_config(dir.path / "b");
+  cfg2.resume = (dir.path / "b").string();
+  const auto rc = train::train(c.task, tr, va, cfg2, {{"rate_hz", 1.0}});
+  CHECK(rc.epochs_run == 3);
+  CHECK(rc.best_epoch == ra.best_epoch);
+  CHECK(rc.best_val_loss == ra.best_val_loss);  // bit for bit with 1 thread
+  const auto pa = params_of(*a.net), pc = params_of(*c.net);
+  REQUIRE(pa.size() == pc.size());
+  bool all_equal = true;
+  for (std::size_t i = 0; i < pa.size(); ++i) all_equal = all_equal && torch::equal(pa[i], pc[i]);
+  CHECK(all_equal);
+
+  // A resume with other settings is refused, naming what differs.
+  Run d = make_run(25);
+  auto cfg3 = cfg2;
+  cfg3.lr = 0.5;
+  CHECK_THROWS_WITH(train::train(d.task, tr, va, cfg3, {}), Contains("lr"));
+}
+
+TEST_CASE("a NaN loss stops the run with a clear error", "[train]") {
+  test::TempDir dir;
+  const auto all = synthetic_set(48, 25);
+  const auto [tr, va] = train::split_by_trajectory(all, {3});
+  Run r = make_run(25);
+  r.task.loss = [](const torch::Tensor& out, const train::TensorSet&) { return out.sum() * std::nan(""); };
+  CHECK_THROWS_WITH(train::train(r.task, tr, va, small_config(dir.path), {}), Contains("the loss is nan"));
+}
+
+TEST_CASE("training tools: help, bad config, missing pack", "[train][cli]") {
+  test::TempDir dir;
+  std::string out;
+  CHECK(test::run(test::tool("train_resalign") + " --help", &out) == 0);
+  CHECK_THAT(out, Contains("--batch-size"));
+  CHECK_THAT(out, Contains("--resume"));
+  const auto cfg = dir.path / "bad.toml";
+  std::ofstream(cfg) << "epochs = 3\nbatch_sise = 4\n";
+  CHECK(test::run(test::tool("train_dcnet") + " --config " + cfg.string() + " --data x.h5 --out " +
+                      (dir.path / "run").string(), &out) != 0);
+  CHECK_THAT(out, Contains("batch_sise"));
+  CHECK_THAT(out, Contains("bad.toml"));
+  CHECK(test::run(test::tool("train_resalign") + " --data " + (dir.path / "none.h5").string() + " --out " +
+                      (dir.path / "run").string(), &out) != 0);
+  CHECK_THAT(out, Contains("none.h5"));
+  CHECK_FALSE(std::filesystem::exists(dir.path / "run" / "resalignnet.pt"));
+}

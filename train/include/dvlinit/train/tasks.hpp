@@ -1,0 +1,30 @@
+#pragma once
+/// The two training jobs end to end: read the pack (checking its kind), split by
+/// trajectory, take the input normalisation from the training split, build the
+/// network with a seeded initialisation, train, export. The tools are thin
+/// wrappers over these two functions.
+#include <nlohmann/json.hpp>
+
+#include "dvlinit/models/dcnet.hpp"
+#include "dvlinit/models/resalignnet.hpp"
+#include "dvlinit/train/trainer.hpp"
+
+namespace dvlinit::train {
+
+/// Architecture settings exposed to the tools (the rest keep the options' defaults).
+struct ArchConfig {
+  int base_channels = 64;    ///< ResAlignNet: stem/first-stage channels
+  double dropout = 0.3;      ///< DCNet: dropout after each hidden FC layer
+  double k_scale = 0.01;     ///< DCNet: factor on the raw scale outputs
+  double b_scale = 0.01;     ///< DCNet: factor on the raw bias outputs [m/s]
+};
+
+/// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
+void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
+
+/// ResAlignNet on a "resalign" pack: MSE on [phi, theta, psi] [deg^2].
+TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch);
+/// DCNet on a "dcnet" pack: MSE of the calibrated velocity (PROTOCOL section 4) [m^2/s^2].
+TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch);
+
+}  // namespace dvlinit::train

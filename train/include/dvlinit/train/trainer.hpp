@@ -1,0 +1,108 @@
+#pragma once
+/// Training of ResAlignNet and DCNet on packed windows. Data flows: a pack file
+/// (read_pack) -> tensors kept whole in memory -> split by trajectory into
+/// training and validation (never by window) -> epochs of shuffled batches
+/// (Adam, weight decay, gradient clipping, a learning-rate schedule) -> after
+/// every epoch: validation, metrics.csv, an atomic checkpoint (model, optimizer,
+/// epoch, early-stopping state) and, when the validation loss improved, best.pt
+/// -> at the end the best model is exported as TorchScript.
+///
+/// Reproducibility: the shuffle of epoch e and torch's generator (dropout) are
+/// seeded from (seed, e), so a run resumed from the checkpoint of epoch e goes
+/// on exactly as the uninterrupted run (bit for bit with 1 thread).
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "dvlinit/train/pack.hpp"
+
+namespace dvlinit {
+class ConfigBinder;
+}
+
+namespace dvlinit::train {
+
+/// Options of one training run (every field a config key and a flag).
+struct TrainConfig {
+  std::string data;                  ///< pack file (HDF5) from dvl_pack
+  std::string out;                   ///< run folder: checkpoint, metrics.csv, best.pt, model
+  int epochs = 30;                   ///< maximum number of epochs
+  int batch_size = 64;               ///< windows per step
+  double lr = 1e-3;                  ///< Adam learning rate at epoch 0
+  double weight_decay = 1e-4;        ///< Adam (L2) weight decay
+  double clip_norm = 5.0;            ///< gradient clipping: max global L2 norm (0: off)
+  std::string schedule = "cosine";   ///< learning-rate schedule: cosine | step | constant
+  int step_epochs = 10;              ///< step schedule: epochs between decays
+  double step_gamma = 0.3;           ///< step schedule: factor per decay
+  double lr_min = 1e-5;              ///< cosine schedule: final learning rate
+  int patience = 8;                  ///< early stopping: epochs without validation improvement
+  std::vector<int> val_trajectories{6};  ///< trajectories held out for validation
+  int seed = 1;                      ///< run seed (>= 0)
+  int threads = 0;                   ///< intra-op threads (0: all cores)
+  bool normalize = true;             ///< store per-channel input mean/std (from the training split) in the model
+  std::string resume;                ///< run folder to resume (its checkpoint.pt)
+  double max_epoch_fraction = 1.0;   ///< fraction of the training windows used per epoch (0, 1]
+  bool is_valid(std::string* why) const;
+};
+
+/// Binds every TrainConfig field to a config key and flag.
+void bind_train_config(ConfigBinder& binder, TrainConfig& cfg);
+
+/// Whole-split tensors.
+struct TensorSet {
+  torch::Tensor inputs;      ///< [N, 6, W] float32
+  torch::Tensor euler_deg;   ///< [N, 3]
+  torch::Tensor trajectory;  ///< [N] int32
+  std::int64_t size() const { return inputs.defined() ? inputs.size(0) : 0; }
+  TensorSet select(const torch::Tensor& index) const;
+};
+
+/// Tensors of a pack (one copy).
+TensorSet to_tensors(const PackData& pack);
+/// Splits by trajectory: windows of val_ids go to .second. Throws ConfigError when a side is empty.
+std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all, const std::vector<int>& val_ids);
+/// Per-channel mean and std over windows and time ([6] each).
+std::pair<std::vector<double>, std::vector<double>> channel_stats(const torch::Tensor& inputs);
+
+/// What differs between the two networks.
+struct Task {
+  std::string kind;                                        ///< "resalignnet" | "dcnet"
+  std::shared_ptr<torch::nn::Module> module;               ///< the network
+  std::function<torch::Tensor(const torch::Tensor&)> forward;
+  /// Loss of a batch from the network output and the batch.
+  std::function<torch::Tensor(const torch::Tensor& out, const TensorSet& batch)> loss;
+  /// Extra validation figures (name -> value) from outputs and the batch.
+  std::function<std::vector<std::pair<std::string, double>>(const torch::Tensor& out, const TensorSet& batch)>
+      val_metrics;
+  /// Writes the TorchScript export of the current weights.
+  std::function<void(const nlohmann::json& metadata, const std::filesystem::path& file)> export_model;
+};
+
+/// Result of a run.
+struct TrainResult {
+  int epochs_run = 0;           ///< epochs completed in total
+  int best_epoch = -1;          ///< epoch of the best validation loss
+  double best_val_loss = 0.0;
+  bool stopped_early = false;
+  bool interrupted = false;     ///< SIGINT/SIGTERM: stopped after saving the checkpoint
+  std::filesystem::path model_file;  ///< exported TorchScript (empty when interrupted)
+};
+
+/// Set by SIGINT/SIGTERM handlers that install_stop_handlers() installs.
+std::atomic<bool>& stop_requested();
+void install_stop_handlers();
+
+/// Runs (or resumes) training; metadata is merged into the export's metadata.json.
+TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
+                  const TrainConfig& cfg, const nlohmann::json& metadata);
+
+/// Learning rate of an epoch under cfg's schedule.
+double learning_rate(const TrainConfig& cfg, int epoch);
+
+}  // namespace dvlinit::train

@@ -1,0 +1,27 @@
+// train_dcnet: trains DCNet (calibration) on a pack from dvl_pack and exports the best
+// model as TorchScript with metadata.json (PROTOCOL section 6).
+#include <spdlog/spdlog.h>
+
+#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/tool.hpp"
+#include "dvlinit/train/tasks.hpp"
+
+using namespace dvlinit;
+
+int main(int argc, char** argv) {
+  CLI::App app{"train_dcnet: train DCNet (calibration) on packed windows; --resume continues an interrupted run"};
+  ConfigBinder binder(app);
+  train::TrainConfig cfg;
+  train::ArchConfig arch;
+  train::bind_train_config(binder, cfg);
+  train::bind_arch_config(binder, arch, "dcnet");
+  return run_tool(app, argc, argv, [&] {
+    binder.apply();
+    spdlog::info("resolved options: {}", binder.resolved().dump());
+    train::install_stop_handlers();
+    const auto result = train::run_dcnet_training(cfg, arch);
+    if (result.interrupted) throw std::runtime_error("interrupted; the last epoch's checkpoint is saved");
+    spdlog::info("done: {} epochs, best epoch {}, model {}", result.epochs_run, result.best_epoch,
+                 result.model_file.string());
+  });
+}

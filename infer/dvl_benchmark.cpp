@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
   cfg.bind("base", base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", threads, "threads (default: all cores)");
+  std::string install;
+  cfg.bind("install", install,
+           "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, oracle+install");
   std::vector<double> sweep_windows;
   app.add_option("--sweep-window-s", sweep_windows,
                  "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
@@ -66,8 +69,13 @@ int main(int argc, char** argv) {
 #else
     const bool have_neural = true;
 #endif
-    if (methods.empty())
+    if (methods.empty()) {
       methods = (have_neural && neural_default) ? "baseline,resalign,full,oracle,hindsight" : "baseline,oracle,hindsight";
+      if (!install.empty())
+        methods += (have_neural && neural_default) ? ",baseline+install,full+install,oracle+install"
+                                                   : ",baseline+install,oracle+install";
+    }
+    if (!install.empty()) opt.install = pipeline::InstallTerms::load(install);
     opt.methods.clear();
     for (std::size_t p = 0; p <= methods.size();) {
       const auto c = methods.find(',', p);
@@ -84,8 +92,9 @@ int main(int argc, char** argv) {
 
     pipeline::Benchmark bench;
     nlohmann::ordered_json extra;
-    const bool wants_neural = std::count(opt.methods.begin(), opt.methods.end(), "resalign") +
-                                  std::count(opt.methods.begin(), opt.methods.end(), "full") > 0;
+    const bool wants_neural = std::any_of(opt.methods.begin(), opt.methods.end(), [](const std::string& m) {
+      return m.rfind("resalign", 0) == 0 || m.rfind("full", 0) == 0;
+    });
 #ifdef DVLINIT_WITH_NEURAL
     std::shared_ptr<pipeline::NeuralInitializer> net;
     if (wants_neural) {
@@ -120,7 +129,7 @@ int main(int argc, char** argv) {
         const long samples = std::lround(w * trajs.at(opt.calib_id).rate_hz);
         for (const auto& m : opt.methods) {
 #ifdef DVLINIT_WITH_NEURAL
-          if ((m == "resalign" || m == "full") && net && samples < net->window()) continue;
+          if ((m.rfind("resalign", 0) == 0 || m.rfind("full", 0) == 0) && net && samples < net->window()) continue;
 #endif
           o.methods.push_back(m);
         }

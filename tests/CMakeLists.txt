@@ -59,3 +59,8 @@ endif()
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
 endif()
+
+# The shipped pretrained models (checksums; reproduce the committed report).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+endif()

@@ -3,7 +3,7 @@
 # into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
 dvlinit_library(pack
   SOURCES src/pack.cpp
-  PUBLIC_LIBS dvlinit::noise
+  PUBLIC_LIBS dvlinit::pipeline
   PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})

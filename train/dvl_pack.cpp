@@ -57,6 +57,8 @@ int main(int argc, char** argv) {
               "random training ETCs per trajectory");
   binder.bind("seed", seed, "run seed (>= 0): ETC draws, noise and alignment perturbations");
   binder.bind("base", cfg.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
+  binder.bind("install", cfg.install,
+              "install.json: remove the installation terms from each recorded DVL before noising (for +install models)");
   binder.bind("debias_recorded_dvl", cfg.debias_recorded_dvl,
               "rotate each trajectory's recorded DVL onto its GT (whole-trajectory Wahba fit) before noising");
   binder.bind("align_perturb_deg", cfg.align_perturb_deg,

@@ -13,6 +13,14 @@ namespace dvlinit::pipeline {
 namespace {
 constexpr const char* kOracle = "oracle";
 constexpr const char* kHindsight = "hindsight";
+constexpr const char* kInstall = "+install";
+
+/// "full+install" -> "full"; "full" -> "full".
+std::string base_method(const std::string& m, bool* with_install) {
+  const std::size_t n = std::char_traits<char>::length(kInstall);
+  *with_install = m.size() > n && m.compare(m.size() - n, n, kInstall) == 0;
+  return *with_install ? m.substr(0, m.size() - n) : m;
+}
 }  // namespace
 
 bool BenchmarkOptions::is_valid(std::string* why) const {
@@ -75,12 +83,19 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
                                const std::map<int, Trajectory>& trajectories) const {
   std::string why;
   if (!opt.is_valid(&why)) throw ConfigError("benchmark options: " + why);
-  for (const auto& m : opt.methods)
+  for (const auto& name : opt.methods) {
+    bool inst = false;
+    const std::string m = base_method(name, &inst);
+    if (inst && !opt.install)
+      throw ConfigError("methods: '" + name + "' needs installation terms (--install install.json)");
+    if (inst && m == kHindsight) throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
     if (m != kOracle && m != kHindsight && !estimators_.count(m)) {
       std::string names;
       for (const auto& n : available()) names += (names.empty() ? "" : ", ") + n;
-      throw ConfigError("methods: unknown method '" + m + "'; expected one of: " + names);
+      throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names +
+                        " (each but hindsight also as <name>+install)");
     }
+  }
   auto get = [&](int id) -> const Trajectory& {
     const auto it = trajectories.find(id);
     if (it == trajectories.end())
@@ -105,10 +120,17 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
       const Series3 ref_w = cal.v_b_ref.middleRows(start, count);
       const Series3 dvl_w = cal.v_d_meas.middleRows(start, count);
       if (r == 0) er.calib_observability = observability(ref_w, dvl_w);
+      // The install rows see the DVL shifted by the installation's time offset.
+      Series3 dvl_shift_w;
+      if (opt.install)
+        dvl_shift_w = shift_series(cal.v_d_meas, calib.rate_hz, opt.install->dt_s).middleRows(start, count);
       std::map<std::string, Correction> fixed;  // corrections from the calibration window
-      for (const auto& m : opt.methods) {
-        if (m == kOracle) fixed[m] = oracle_correction(etc);
-        else if (m != kHindsight) fixed[m] = estimators_.at(m)(ref_w, dvl_w);
+      for (const auto& name : opt.methods) {
+        bool inst = false;
+        const std::string m = base_method(name, &inst);
+        if (m == kOracle) fixed[name] = oracle_correction(etc);
+        else if (m != kHindsight) fixed[name] = estimators_.at(m)(ref_w, inst ? dvl_shift_w : dvl_w);
+        if (m != kHindsight) fixed[name].method = name;
       }
       std::map<std::string, double> sum;
       std::map<std::string, Correction> hindsight_first;
@@ -118,9 +140,19 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
         const Trajectory& ev = get(id);
         const noise::NoisedInputs noised = noise::apply_etc(
             ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), opt.base);
+        Series3 shifted, omega_b;
+        if (opt.install) {
+          shifted = shift_series(noised.v_d_meas, ev.rate_hz, opt.install->dt_s);
+          omega_b = body_rates(ev);
+        }
         for (const auto& m : opt.methods) {
+          bool inst = false;
+          const bool is_oracle = base_method(m, &inst) == kOracle;
           Correction corr = m == kHindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(m);
-          const Series3 v_hat = corr.apply(noised.v_d_meas);
+          const Series3 v_hat =
+              inst ? remove_lever_arm(corr.apply(shifted), omega_b, *opt.install,
+                                      is_oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method)
+                   : corr.apply(noised.v_d_meas);
           const double e = vrmse(ev.v_b_gt, v_hat);
           if (r == 0 && id == opt.eval_ids.front()) {
             const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();

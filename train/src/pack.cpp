@@ -4,6 +4,10 @@
 /// write whole chunks -> temp HDF5 file -> fsync + rename onto the target.
 #include "dvlinit/train/pack.hpp"
 
+#include <optional>
+
+#include "dvlinit/pipeline/install.hpp"
+
 #include <H5Cpp.h>
 #include <spdlog/spdlog.h>
 
@@ -389,6 +393,7 @@ std::string config_json(const PackConfig& cfg) {
   j["seed"] = cfg.seed;
   j["base"] = cfg.base;
   j["debias_recorded_dvl"] = cfg.debias_recorded_dvl;
+  j["install"] = cfg.install;
   j["align_perturb_deg"] = cfg.align_perturb_deg;
   j["forbid_ids"] = cfg.forbid_ids;
   j["allow_eval_trajectories"] = cfg.allow_eval_trajectories;
@@ -427,10 +432,17 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out) {
   H5::Exception::dontPrint();
 
   // Everything that can fail on the inputs fails here, before a byte is written.
+  std::optional<pipeline::InstallTerms> install;
+  if (!cfg.install.empty()) install = pipeline::InstallTerms::load(cfg.install);
   std::vector<Trajectory> trajs;
   for (const auto& dir : cfg.data_dirs)
     for (const int id : cfg.trajectories) {
       Trajectory t = read_akit(dir, id);
+      if (install) {
+        // In the body frame the recorded DVL is R (v(t + dt) + omega x l): undo it all.
+        t.v_b_dvl = pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, install->dt_s),
+                                               pipeline::body_rates(t), *install, pipeline::ResidualRotation::undo);
+      }
       if (cfg.debias_recorded_dvl) {
         // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in
         // yaw on A-KIT), which the ETC labels do not know: remove it (Wahba over

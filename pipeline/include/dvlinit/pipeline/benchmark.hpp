@@ -9,12 +9,14 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/pipeline/install.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -32,6 +34,9 @@ struct BenchmarkOptions {
   std::uint64_t seed = 1;                   ///< run seed
   std::vector<std::string> methods{"baseline", "oracle", "hindsight"};  ///< rows, in order
   noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;          ///< noising base
+  /// Installation terms for the "<method>+install" rows (time shift before the
+  /// method, lever arm removed after it); needed only when such a row is asked for.
+  std::optional<InstallTerms> install;
   bool is_valid(std::string* why) const;
 };
 

@@ -53,6 +53,10 @@ struct PackConfig {
   /// Rotate each training trajectory's recorded DVL onto its GT (a Wahba fit over
   /// the whole trajectory) before noising, removing the data's own static offset.
   bool debias_recorded_dvl = false;
+  /// install.json (dvl_calibrate_install): remove the installation terms (time
+  /// offset, lever arm, residual rotation) from each recorded DVL before noising,
+  /// for networks that run after the installation stage ("" = off).
+  std::string install;
 
   /// False (with the reason) for impossible or forbidden settings.
   bool is_valid(std::string* why) const;

@@ -1,0 +1,212 @@
+#include "dvlinit/pipeline/install.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace dvlinit::pipeline {
+
+namespace {
+
+/// Catmull-Rom value of column series s at fractional index x (clamped).
+Vec3 sample_at(const Series3& s, double x) {
+  const Eigen::Index n = s.rows();
+  if (x <= 0) return s.row(0).transpose();
+  if (x >= n - 1) return s.row(n - 1).transpose();
+  const auto i = static_cast<Eigen::Index>(std::floor(x));
+  const double u = x - i;
+  auto at = [&](Eigen::Index k) -> Vec3 { return s.row(std::clamp<Eigen::Index>(k, 0, n - 1)).transpose(); };
+  const Vec3 p0 = at(i - 1), p1 = at(i), p2 = at(i + 1), p3 = at(i + 2);
+  return 0.5 * ((2 * p1) + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u * u +
+                (-p0 + 3 * p1 - 3 * p2 + p3) * u * u * u);
+}
+
+struct Fit {
+  double rss = 0.0;
+  int rows = 0;
+  Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();  ///< l_b (3), dtheta (3, rad)
+  Eigen::Matrix<double, 6, 6> AtA = Eigen::Matrix<double, 6, 6>::Zero();
+  std::vector<double> residual;  ///< per row, in sample order
+};
+
+/// Linear fit of (l_b, dtheta) for one dt over all trajectories.
+Fit fit_at(const std::vector<Trajectory>& trajs, const std::vector<Series3>& rates, double dt,
+           double prior_rad) {
+  Fit f;
+  Eigen::Matrix<double, 6, 1> Atb = Eigen::Matrix<double, 6, 1>::Zero();
+  struct Row {
+    Eigen::Matrix<double, 3, 6> A;
+    Vec3 b;
+  };
+  std::vector<Row> rows;
+  for (std::size_t k = 0; k < trajs.size(); ++k) {
+    const Trajectory& t = trajs[k];
+    const double shift = dt * t.rate_hz;
+    for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(t.size()); ++i) {
+      const double x = i + shift;
+      if (x < 1 || x > static_cast<double>(t.size()) - 2) continue;  // no extrapolation
+      const Vec3 v = sample_at(t.v_b_gt, x), w = sample_at(rates[k], x);
+      Row r;
+      r.A.block<3, 3>(0, 0) = skew(w);    // omega x l
+      r.A.block<3, 3>(0, 3) = -skew(v);   // dtheta x v
+      r.b = t.v_b_dvl.row(i).transpose() - v;
+      f.AtA += r.A.transpose() * r.A;
+      Atb += r.A.transpose() * r.b;
+      rows.push_back(r);
+    }
+  }
+  Eigen::Matrix<double, 6, 6> M = f.AtA;
+  // Weak Gaussian prior on dtheta relative to a nominal 0.05 m/s residual: it
+  // only decides the rotation about the velocity, which a straight run leaves free.
+  M.diagonal().tail<3>().array() += (0.05 / prior_rad) * (0.05 / prior_rad);
+  f.x = M.ldlt().solve(Atb);
+  for (const Row& r : rows) {
+    const Vec3 e = r.b - r.A * f.x;
+    for (int c = 0; c < 3; ++c) f.residual.push_back(e[c]);
+    f.rss += e.squaredNorm();
+  }
+  f.rows = static_cast<int>(3 * rows.size());
+  return f;
+}
+
+double lag1_autocorrelation(const std::vector<double>& e) {
+  // Per axis the residuals are interleaved x, y, z: compare sample i with i + 3.
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i + 3 < e.size(); ++i) num += e[i] * e[i + 3];
+  for (double v : e) den += v * v;
+  return den > 0 ? std::clamp(num / den, 0.0, 0.95) : 0.0;
+}
+
+}  // namespace
+
+Series3 body_rates(const Trajectory& t) {
+  const Eigen::Index n = static_cast<Eigen::Index>(t.size());
+  Series3 w = Series3::Zero(n, 3);
+  if (n < 2) return w;
+  std::vector<Mat3> C(n);
+  for (Eigen::Index i = 0; i < n; ++i) C[i] = euler_to_matrix(t.rpy_rad.row(i).transpose());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Index a = std::max<Eigen::Index>(0, i - 1), b = std::min<Eigen::Index>(n - 1, i + 1);
+    // C(t_b) = C(t_a) exp([w]x (t_b - t_a)): the rate in the body frame.
+    w.row(i) = (log_so3(C[a].transpose() * C[b]) / (t.time_s[b] - t.time_s[a])).transpose();
+  }
+  return w;
+}
+
+InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const InstallOptions& opt) {
+  if (trajs.empty()) throw std::runtime_error("installation calibration: expected at least one log");
+  std::vector<Series3> rates;
+  InstallTerms terms;
+  double yaw_ss = 0, raw_ss = 0;
+  std::size_t samples = 0;
+  for (const auto& t : trajs) {
+    rates.push_back(body_rates(t));
+    const double yaw_rms = std::sqrt(rates.back().col(2).squaredNorm() / t.size()) * kRadToDeg;
+    if (yaw_rms < opt.min_yaw_rate_dps) {
+      std::ostringstream m;
+      m.precision(3);
+      m << t.source << ": not observable: the yaw rate is " << yaw_rms << " deg/s RMS; estimating a time offset "
+        << "and a lever arm needs turns (at least " << opt.min_yaw_rate_dps
+        << " deg/s RMS of yaw rate): use a log with manoeuvres, not a straight line";
+      throw std::runtime_error(m.str());
+    }
+    yaw_ss += rates.back().col(2).squaredNorm();
+    raw_ss += (t.v_b_dvl - t.v_b_gt).squaredNorm();
+    samples += t.size();
+    terms.trajectories.push_back(t.id);
+  }
+  terms.yaw_rate_rms_dps = std::sqrt(yaw_ss / samples) * kRadToDeg;
+  terms.raw_rms_mps = std::sqrt(raw_ss / samples);
+  const double prior = opt.rotation_prior_deg * kDegToRad;
+
+  // Grid search on dt, then a parabola through the best point and its neighbours.
+  const int steps = static_cast<int>(std::round(opt.max_dt_s / opt.grid_step_s));
+  std::vector<double> grid, rss;
+  for (int k = -steps; k <= steps; ++k) {
+    grid.push_back(k * opt.grid_step_s);
+    rss.push_back(fit_at(trajs, rates, grid.back(), prior).rss);
+  }
+  std::size_t best = std::min_element(rss.begin(), rss.end()) - rss.begin();
+  best = std::clamp<std::size_t>(best, 1, grid.size() - 2);
+  const double h = opt.grid_step_s, r0 = rss[best - 1], r1 = rss[best], r2 = rss[best + 1];
+  const double curvature = (r0 - 2 * r1 + r2) / (h * h);  // d2 RSS / d dt2
+  double dt = grid[best];
+  if (curvature > 0) dt += 0.5 * h * (r0 - r2) / (r0 - 2 * r1 + r2);
+  const Fit f = fit_at(trajs, rates, dt, prior);
+
+  const int dof = std::max(1, f.rows - 7);
+  const double sigma2 = f.rss / dof;
+  const double rho = lag1_autocorrelation(f.residual);
+  const double inflate = std::sqrt((1 + rho) / (1 - rho));
+  const Eigen::Matrix<double, 6, 6> cov = sigma2 * f.AtA.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
+  terms.dt_s = dt;
+  terms.dt_sigma_s = curvature > 0 ? inflate * std::sqrt(2 * sigma2 / curvature) : INFINITY;
+  terms.lever_arm_m = f.x.head<3>();
+  terms.rotation_deg = f.x.tail<3>() * kRadToDeg;
+  for (int i = 0; i < 3; ++i) {
+    terms.lever_arm_sigma_m[i] = inflate * std::sqrt(std::max(0.0, cov(i, i)));
+    terms.rotation_sigma_deg[i] = inflate * std::sqrt(std::max(0.0, cov(3 + i, 3 + i))) * kRadToDeg;
+  }
+  terms.residual_rms_mps = std::sqrt(f.rss / (f.rows / 3));
+  return terms;
+}
+
+Series3 shift_series(const Series3& v, double rate_hz, double dt_s) {
+  Series3 out(v.rows(), 3);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) out.row(i) = sample_at(v, i - dt_s * rate_hz).transpose();
+  return out;
+}
+
+Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const InstallTerms& terms,
+                         ResidualRotation rotation) {
+  const Mat3 R = rotation == ResidualRotation::undo ? exp_so3(terms.rotation_deg * kDegToRad) : Mat3::Identity();
+  Series3 out(v_b.rows(), 3);
+  for (Eigen::Index i = 0; i < v_b.rows(); ++i) {
+    const Vec3 w = omega_b.row(i).transpose();
+    out.row(i) = (R.transpose() * v_b.row(i).transpose() - w.cross(terms.lever_arm_m)).transpose();
+  }
+  return out;
+}
+
+nlohmann::ordered_json InstallTerms::to_json() const {
+  auto v = [](const Vec3& x) { return nlohmann::ordered_json{x[0], x[1], x[2]}; };
+  return {{"protocol", "dvlinit-akit-v1"},
+          {"model", "v_dvl(t) = R (v_b(t + dt) + omega_b(t + dt) x l_b), R = exp([rotation]x)"},
+          {"dt_s", dt_s},
+          {"dt_sigma_s", dt_sigma_s},
+          {"lever_arm_m", v(lever_arm_m)},
+          {"lever_arm_sigma_m", v(lever_arm_sigma_m)},
+          {"rotation_deg", v(rotation_deg)},
+          {"rotation_sigma_deg", v(rotation_sigma_deg)},
+          {"residual_rms_mps", residual_rms_mps},
+          {"raw_rms_mps", raw_rms_mps},
+          {"yaw_rate_rms_dps", yaw_rate_rms_dps},
+          {"trajectories", trajectories}};
+}
+
+InstallTerms InstallTerms::load(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error(file.string() + ": expected an install.json from dvl_calibrate_install, none exists");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
+  }
+  auto vec = [&](const char* key) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+      throw std::runtime_error(file.string() + ": key '" + key + "': expected an array of 3 numbers");
+    return Vec3(j[key][0].get<double>(), j[key][1].get<double>(), j[key][2].get<double>());
+  };
+  if (!j.contains("dt_s") || !j["dt_s"].is_number())
+    throw std::runtime_error(file.string() + ": key 'dt_s': expected a number (seconds)");
+  InstallTerms t;
+  t.dt_s = j["dt_s"].get<double>();
+  t.lever_arm_m = vec("lever_arm_m");
+  t.rotation_deg = vec("rotation_deg");
+  return t;
+}
+
+}  // namespace dvlinit::pipeline

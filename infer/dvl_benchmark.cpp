@@ -41,6 +41,10 @@ int main(int argc, char** argv) {
   cfg.bind("methods", methods,
            "comma-separated rows: baseline, resalign, full, oracle, hindsight (default: all that can run)");
   cfg.bind("models", models_dir, "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full");
+  std::string install_models = std::string(DVLINIT_PRETRAINED_DIR) + "/install";
+  cfg.bind("install_models", install_models,
+           "models for the resalign+install and full+install rows, trained on data with the installation terms "
+           "removed (dvl_pack --install); if the folder has none, --models is used");
   cfg.bind("base", base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", threads, "threads (default: all cores)");
@@ -106,6 +110,14 @@ int main(int argc, char** argv) {
       bench.add_estimator("full", [net](const Series3& r, const Series3& d) { return net->full(r, d); });
       for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
         extra["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}};
+      if (opt.install && std::filesystem::exists(std::filesystem::path(install_models) / "resalignnet.pt")) {
+        auto inet = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(install_models) / "resalignnet.pt",
+                                                                  std::filesystem::path(install_models) / "dcnet.pt");
+        bench.add_estimator("resalign+install", [inet](const Series3& r, const Series3& d) { return inet->align(r, d); });
+        bench.add_estimator("full+install", [inet](const Series3& r, const Series3& d) { return inet->full(r, d); });
+        for (const auto* m : {&inet->resalign_info(), &inet->dcnet_info()})
+          extra["install_models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}};
+      }
     }
 #else
     if (wants_neural) throw ConfigError("--methods: resalign and full need a build with LibTorch");

@@ -14,6 +14,7 @@
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
+#include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/logs.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
@@ -43,6 +44,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0;
   int threads = default_threads();
+  std::string install;
+  cfg.bind("install", install, "install.json from dvl_calibrate_install: shift by its time offset before the "
+                               "initialization, remove its lever arm after the correction");
   cfg.bind("method", method, "neural (ResAlignNet + DCNet) | resalign (alignment only) | baseline (SVD + scalar scale)");
   cfg.bind("resalign", resalign, "ResAlignNet TorchScript file");
   cfg.bind("dcnet", dcnet, "DCNet TorchScript file");
@@ -71,7 +75,15 @@ int main(int argc, char** argv) {
     shape.rate_hz = cal.rate_hz;
     shape.time_s = cal.time_s;
     const auto [start, count] = pipeline::window_samples(shape, calib_start_s, calib_window_s);
-    const Series3 ref_w = cal.v_b_ref->middleRows(start, count), dvl_w = cal.v_d_meas.middleRows(start, count);
+    std::optional<pipeline::InstallTerms> terms;
+    if (!install.empty()) terms = pipeline::InstallTerms::load(install);
+    auto needs_rates = [&](const pipeline::VehicleLog& log) {
+      if (terms && !log.omega_b)
+        throw DataError(log.source, 0, 0, "--install: expected attitude (for the body rates of the lever arm); "
+                                          "give the log in the A-KIT layout");
+    };
+    const Series3 cal_dvl = terms ? pipeline::shift_series(cal.v_d_meas, cal.rate_hz, terms->dt_s) : cal.v_d_meas;
+    const Series3 ref_w = cal.v_b_ref->middleRows(start, count), dvl_w = cal_dvl.middleRows(start, count);
     std::optional<pipeline::NeuralInitializer> net;
     if (method != "baseline") {
       net.emplace(resalign, dcnet);
@@ -101,6 +113,7 @@ int main(int argc, char** argv) {
     est["b"] = vec_json(corr.b);
     est["correction"] = {{"A", mat_json(corr.A)}, {"c", vec_json(corr.c)},
                          {"formula", "v_b = A v_d_meas + c"}};
+    if (terms) est["install"] = terms->to_json();
     est["observability"] = {{"singular_values", vec_json(obs.singular_values)}, {"ratio_21", obs.ratio_21},
                             {"rotation_observable", obs.rotation_observable}, {"message", obs.message}};
     if (net) {
@@ -118,7 +131,11 @@ int main(int argc, char** argv) {
       Progress bar("applying", apply.size(), "logs");
       for (const auto& spec : apply) {
         const pipeline::VehicleLog log = pipeline::read_log(spec, data);
-        const Series3 v_hat = corr.apply(log.v_d_meas);
+        needs_rates(log);
+        const Series3 v_hat =
+            terms ? pipeline::remove_lever_arm(corr.apply(pipeline::shift_series(log.v_d_meas, log.rate_hz, terms->dt_s)),
+                                               *log.omega_b, *terms, pipeline::ResidualRotation::absorbed_by_method)
+                  : corr.apply(log.v_d_meas);
         const std::string name = log.name + "_corrected.csv";
         if (std::find(names.begin(), names.end(), name) != names.end())
           throw ConfigError("--apply: two logs would both be written to " + name);

@@ -26,10 +26,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_noise.cpp)
   dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::noise)
   dvlinit_sanitize(test_noise)
 endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_baseline.cpp)
-  dvlinit_test(test_baseline SOURCES test_baseline.cpp LIBS dvlinit::pipeline)
-  dvlinit_sanitize(test_baseline)
-endif()
+foreach(t test_baseline test_install)
+  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::pipeline)
+  dvlinit_sanitize(${t})
+endforeach()
 
 # Networks and their TorchScript files (needs LibTorch). The Python cross-check
 # is a hidden Catch2 case ([.python]) run as its own CTest; it skips with a

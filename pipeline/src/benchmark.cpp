@@ -89,7 +89,7 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
     if (inst && !opt.install)
       throw ConfigError("methods: '" + name + "' needs installation terms (--install install.json)");
     if (inst && m == kHindsight) throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
-    if (m != kOracle && m != kHindsight && !estimators_.count(m)) {
+    if (m != kOracle && m != kHindsight && !estimators_.count(m) && !estimators_.count(name)) {
       std::string names;
       for (const auto& n : available()) names += (names.empty() ? "" : ", ") + n;
       throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names +
@@ -129,7 +129,12 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
         bool inst = false;
         const std::string m = base_method(name, &inst);
         if (m == kOracle) fixed[name] = oracle_correction(etc);
-        else if (m != kHindsight) fixed[name] = estimators_.at(m)(ref_w, inst ? dvl_shift_w : dvl_w);
+        else if (m != kHindsight) {
+          // An install row may have its own estimator (networks trained without the installation terms).
+          const auto own = estimators_.find(name);
+          const Estimator& est = own != estimators_.end() ? own->second : estimators_.at(m);
+          fixed[name] = est(ref_w, inst ? dvl_shift_w : dvl_w);
+        }
         if (m != kHindsight) fixed[name].method = name;
       }
       std::map<std::string, double> sum;

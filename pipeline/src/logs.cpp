@@ -7,6 +7,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/pipeline/install.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -24,6 +25,7 @@ VehicleLog from_trajectory(const std::filesystem::path& data_dir, int id) {
   log.time_s = t.time_s;
   log.rate_hz = t.rate_hz;
   log.v_d_meas = t.v_b_dvl;
+  log.omega_b = body_rates(t);
   const auto ref_file = trajectory_dir(data_dir, id) / ("REF_trajectory" + std::to_string(id) + ".csv");
   if (std::filesystem::exists(ref_file)) {
     const CsvTable ref = read_csv(ref_file, {"Time [s]", "Ref X [m/s]", "Ref Y [m/s]", "Ref Z [m/s]"});

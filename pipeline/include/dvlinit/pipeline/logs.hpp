@@ -20,6 +20,7 @@ struct VehicleLog {
   double rate_hz = 0.0;          ///< sample rate [Hz]
   Series3 v_d_meas;              ///< DVL velocity, DVL frame [m/s]
   std::optional<Series3> v_b_ref;  ///< reference velocity, body frame [m/s], when the log has one
+  std::optional<Series3> omega_b;  ///< body angular rate [rad/s], when the log has attitude
   std::size_t size() const { return time_s.size(); }
 };
 

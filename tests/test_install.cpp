@@ -1,0 +1,111 @@
+// Installation calibration: a simulated log with a known DVL time offset and
+// lever arm is recovered within 0.05 s and 0.05 m per axis with 1-sigma bounds
+// that cover the truth; a straight line is refused; the stage undoes the terms.
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "dvlinit/core/simulate.hpp"
+#include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+
+namespace {
+
+sim::SimOptions turning_log(std::uint64_t seed) {
+  sim::SimOptions o;
+  o.scenario = sim::Scenario::lawnmower;
+  o.duration_s = 600;
+  o.leg_s = 40;
+  o.attitude_osc_deg = 3.0;  // roll and pitch rates make the vertical lever arm observable
+  o.lever_arm_m = Vec3(-1.9, 0.1, 0.3);
+  o.dvl_time_offset_s = 1.4;
+  o.dvl_noise_std = 0.005;
+  o.seed = seed;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("installation terms of a simulated log are recovered", "[install]") {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const sim::SimOptions o = turning_log(seed);
+    const auto terms = pipeline::estimate_install({sim::simulate(o)});
+    INFO("seed " << seed << ": dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l " << terms.lever_arm_m.transpose()
+                 << " +- " << terms.lever_arm_sigma_m.transpose());
+    CHECK(std::abs(terms.dt_s - o.dvl_time_offset_s) < 0.05);
+    // The stated uncertainty covers the truth (3 sigma: three seeds, three axes).
+    CHECK(std::abs(terms.dt_s - o.dvl_time_offset_s) < 3 * terms.dt_sigma_s + 1e-3);
+    for (int i = 0; i < 3; ++i) {
+      CHECK(std::abs(terms.lever_arm_m[i] - o.lever_arm_m[i]) < 0.05);
+      CHECK(std::abs(terms.lever_arm_m[i] - o.lever_arm_m[i]) < 3 * terms.lever_arm_sigma_m[i]);
+    }
+    CHECK(terms.residual_rms_mps < 0.5 * terms.raw_rms_mps);
+  }
+}
+
+TEST_CASE("a straight line is refused with the observability message", "[install]") {
+  sim::SimOptions o;
+  o.scenario = sim::Scenario::straight;
+  o.lever_arm_m = Vec3(-1.9, 0, 0);
+  o.dvl_time_offset_s = 1.0;
+  Trajectory t = sim::simulate(o);
+  t.source = "straight.csv";
+  CHECK_THROWS_WITH(pipeline::estimate_install({t}), Contains("straight.csv") && Contains("not observable") &&
+                                                          Contains("yaw rate") && Contains("turns"));
+}
+
+TEST_CASE("the installation stage undoes the terms", "[install]") {
+  sim::SimOptions o = turning_log(5);
+  o.dvl_noise_std = 0.0;
+  const Trajectory t = sim::simulate(o);
+  pipeline::InstallTerms truth;
+  truth.dt_s = o.dvl_time_offset_s;
+  truth.lever_arm_m = o.lever_arm_m;
+  const Series3 corrected = pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, truth.dt_s),
+                                                       pipeline::body_rates(t), truth,
+                                                       pipeline::ResidualRotation::undo);
+  const Series3 inner = corrected.middleRows(5, t.size() - 10);  // away from the clamped ends
+  const double before = pipeline::vrmse(t.v_b_gt, t.v_b_dvl);
+  const double after = pipeline::vrmse(t.v_b_gt.middleRows(5, t.size() - 10), inner);
+  INFO("VRMSE before " << before << ", after " << after);
+  CHECK(after < 0.1 * before);
+}
+
+TEST_CASE("body rates from attitude differencing match the simulator's rates", "[install]") {
+  sim::SimOptions o = turning_log(7);
+  const Trajectory t = sim::simulate(o);
+  const Series3 w = pipeline::body_rates(t);
+  const sim::VehicleModel model(o);
+  double worst = 0;
+  for (std::size_t i = 1; i + 1 < t.size(); ++i)
+    worst = std::max(worst, (w.row(i).transpose() - model.at(t.time_s[i]).omega_b_rps).norm());
+  CHECK(worst < 2e-3);  // central difference over 2 s of a smooth manoeuvre [rad/s]
+}
+
+TEST_CASE("install.json round trip and bad files", "[install][io]") {
+  test::TempDir dir;
+  pipeline::InstallTerms t;
+  t.dt_s = 1.25;
+  t.lever_arm_m = Vec3(-1.9, 0.05, 0.2);
+  t.rotation_deg = Vec3(0.1, -0.2, 0.3);
+  const auto file = dir.path / "install.json";
+  std::ofstream(file) << t.to_json().dump(2);
+  const auto back = pipeline::InstallTerms::load(file);
+  CHECK(back.dt_s == t.dt_s);
+  CHECK(back.lever_arm_m == t.lever_arm_m);
+  std::ofstream(dir.path / "bad.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2]}";
+  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "bad.json"), Contains("bad.json") && Contains("lever_arm_m"));
+  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "none.json"), Contains("none.json"));
+}
+
+TEST_CASE("A-KIT trajectory 1: the installation terms of PROTOCOL section 5", "[install][akit]") {
+  DVLINIT_REQUIRE_AKIT();
+  const auto terms = pipeline::estimate_install({read_akit(test::akit_dir(), 1)});
+  // About 1.4 s and 1.9 m along x (the DVL behind the INS), per PROTOCOL section 5.
+  CHECK(terms.dt_s == Approx(1.4).margin(0.15));
+  CHECK(terms.lever_arm_m[0] == Approx(-1.9).margin(0.15));
+  CHECK(terms.residual_rms_mps < 0.25 * terms.raw_rms_mps);
+}

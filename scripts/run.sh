@@ -25,5 +25,6 @@ else
   # Trajectory 1 is the straight run (calibration), 2-5 the manoeuvres.
   args+=(--calib 1 --eval 2,3,4,5)
 fi
-"$bin/dvl_benchmark" --data "$data" --out "$out" "${args[@]}" "$@"
-echo "run: report in $out" >&2
+"$bin/dvl_benchmark" --data "$data" --out "$out" --sweep-window-s 5,10,25,50,100 "${args[@]}" "$@"
+/usr/bin/python3 "$here/scripts/plot_report.py" "$out" >&2
+echo "run: report and plots in $out" >&2

@@ -194,9 +194,9 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     torch::serialize::InputArchive archive;
     archive.load_from(ck.string());
     // A fresh tensor per key: read() into a defined tensor keeps its dtype.
-    auto read = [&](const char* key) {
+    auto read = [&](const char* name) {
       torch::Tensor t;
-      archive.read(key, t);
+      archive.read(name, t);
       return t;
     };
     const auto saved = nlohmann::json::parse(tensor_string(read("config")));

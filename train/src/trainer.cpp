@@ -271,6 +271,7 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       break;
     }
     bar.finish();
+    const double train_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
     // Validation in eval mode, in batches.
     module.eval();
@@ -298,20 +299,20 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     if (metrics_csv.empty()) {
       metrics_csv = "epoch,lr,train_loss,val_loss";
       for (const auto& n : val_names) metrics_csv += "," + n;
-      metrics_csv += ",seconds,samples_per_s\n";
+      metrics_csv += ",seconds,train_samples_per_s\n";
     }
     std::ostringstream row;
     row.precision(8);
     row << epoch + 1 << ',' << lr << ',' << loss_sum / std::max<int64_t>(seen, 1) << ',' << val_loss;
     for (double v : extra_sum) row << ',' << v / val_set.size();
-    row << ',' << secs << ',' << seen / secs << '\n';
+    row << ',' << secs << ',' << seen / train_secs << '\n';
     metrics_csv += row.str();
     std::string extra_log;
     for (std::size_t i = 0; i < extra_sum.size(); ++i)
       extra_log += fmt::format(" {} {:.4g}", val_names[i], extra_sum[i] / val_set.size());
-    spdlog::info("epoch {}/{}: lr {:.3g}, train loss {:.5g}, validation loss {:.5g}{} ({:.1f} s, {:.0f} samples/s)",
+    spdlog::info("epoch {}/{}: lr {:.3g}, train loss {:.5g}, validation loss {:.5g}{} ({:.1f} s, {:.0f} training samples/s)",
                  epoch + 1, cfg.epochs, lr, loss_sum / std::max<int64_t>(seen, 1), val_loss, extra_log, secs,
-                 seen / secs);
+                 seen / train_secs);
     if (!std::isfinite(val_loss))
       throw std::runtime_error("validation loss is not finite at epoch " + std::to_string(epoch + 1));
     if (val_loss < best_val) {

@@ -11,6 +11,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/json.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
@@ -24,17 +25,6 @@
 
 using namespace dvlinit;
 
-namespace {
-
-nlohmann::ordered_json mat_json(const Mat3& M) {
-  nlohmann::ordered_json j = nlohmann::ordered_json::array();
-  for (int r = 0; r < 3; ++r) j.push_back({M(r, 0), M(r, 1), M(r, 2)});
-  return j;
-}
-
-nlohmann::ordered_json vec_json(const Vec3& v) { return {v[0], v[1], v[2]}; }
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
@@ -70,11 +60,7 @@ int main(int argc, char** argv) {
     const pipeline::VehicleLog cal = pipeline::read_log(calib, data);
     if (!cal.v_b_ref)
       throw DataError(cal.source, 1, 0, "calibration log: expected reference columns ref_x, ref_y, ref_z");
-    Trajectory shape;  // only for window_samples' checks and message
-    shape.source = cal.source;
-    shape.rate_hz = cal.rate_hz;
-    shape.time_s = cal.time_s;
-    const auto [start, count] = pipeline::window_samples(shape, calib_start_s, calib_window_s);
+    const auto [start, count] = pipeline::window_samples(cal.source, cal.size(), cal.rate_hz, calib_start_s, calib_window_s);
     std::optional<pipeline::InstallTerms> terms;
     if (!install.empty()) terms = pipeline::InstallTerms::load(install);
     auto needs_rates = [&](const pipeline::VehicleLog& log) {

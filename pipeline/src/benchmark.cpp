@@ -46,17 +46,22 @@ std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat) {
   return z ^ (z >> 31);
 }
 
-std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
-                                                   double window_s) {
-  const auto start = static_cast<std::size_t>(std::llround(start_s * traj.rate_hz));
-  const auto count = static_cast<std::size_t>(std::llround(window_s * traj.rate_hz));
-  if (count < 3 || start + count > traj.size())
-    throw DataError(traj.source, 0, 0,
+std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
+                                                   double rate_hz, double start_s, double window_s) {
+  const auto start = static_cast<std::size_t>(std::llround(start_s * rate_hz));
+  const auto count = static_cast<std::size_t>(std::llround(window_s * rate_hz));
+  if (count < 3 || start + count > samples)
+    throw DataError(source, 0, 0,
                     "calibration window: expected " + std::to_string(count) + " samples from sample " +
                         std::to_string(start) + " (" + std::to_string(window_s) + " s from " +
-                        std::to_string(start_s) + " s at " + std::to_string(traj.rate_hz) +
-                        " Hz, at least 3), the trajectory has " + std::to_string(traj.size()));
+                        std::to_string(start_s) + " s at " + std::to_string(rate_hz) +
+                        " Hz, at least 3), the trajectory has " + std::to_string(samples));
   return {start, count};
+}
+
+std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
+                                                   double window_s) {
+  return window_samples(traj.source, traj.size(), traj.rate_hz, start_s, window_s);
 }
 
 Benchmark::Benchmark() { estimators_["baseline"] = baseline_correction; }

@@ -1,5 +1,7 @@
 #include "dvlinit/pipeline/install.hpp"
 
+#include "dvlinit/core/json.hpp"
+
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <fstream>
@@ -171,7 +173,7 @@ Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const Insta
 }
 
 nlohmann::ordered_json InstallTerms::to_json() const {
-  auto v = [](const Vec3& x) { return nlohmann::ordered_json{x[0], x[1], x[2]}; };
+  const auto& v = vec_json;
   return {{"protocol", "dvlinit-akit-v1"},
           {"model", "v_dvl(t) = R (v_b(t + dt) + omega_b(t + dt) x l_b), R = exp([rotation]x)"},
           {"dt_s", dt_s},

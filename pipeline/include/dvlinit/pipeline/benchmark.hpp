@@ -74,6 +74,9 @@ std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat);
 /// DataError naming the trajectory when it does not fit.
 std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
                                                    double window_s);
+/// Same for any log: its name (for messages), length [samples] and rate [Hz].
+std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
+                                                   double rate_hz, double start_s, double window_s);
 
 class Benchmark {
  public:

@@ -162,6 +162,40 @@ TEST_CASE("pack round trip: shapes, attributes, targets = sampler draws, inputs 
   }
 }
 
+TEST_CASE("dcnet pack with an alignment model aligns every window with it", "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.kind = "dcnet";
+  // A stand-in model that is 1 deg off in yaw from the truth it is given, and
+  // counts its calls: one per window.
+  int calls = 0;
+  Mat3 T_true = Mat3::Identity();
+  noise::EtcSampler sampler(cfg.ranges, noise::load_etc_table(kPaperEtcs), 7);
+  const noise::Etc first = sampler.draw("train1_0");
+  T_true = first.T_d_to_b();
+  const Mat3 off = rot_z(1.0 * kDegToRad);
+  const train::AlignModel model = [&](const Series3& ref, const Series3& dvl) {
+    ++calls;
+    CHECK(ref.rows() == 10);
+    CHECK(dvl.rows() == 10);
+    return Mat3(T_true * off);
+  };
+  const fs::path out = dir.path / "aligned.h5";
+  const train::PackSummary s = train::pack_windows(cfg, out, model);
+  CHECK(calls == static_cast<int>(s.n_windows));
+  const train::PackData p = train::read_pack(out, {"dcnet", 10});
+  const Trajectory traj = read_akit(dir.path, 1);
+  const auto noised = noise::apply_etc(traj, first, noise::derive_seed(7, first.name, 1, noise::Role::train));
+  const Mat3 T_hat = T_true * off;
+  bool exact = true;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 10; ++k)  // row 0: the first window of the first draw
+      exact = exact && std::abs(p.inputs[(3 + c) * 10 + k] -
+                                static_cast<float>((T_hat * noised.v_d_meas.row(k).transpose())[c])) < 1e-6f;
+  CHECK(exact);
+}
+
 TEST_CASE("pack is reproducible: same config, identical contents; another seed differs",
           "[io][pack]") {
   TempDir dir;

@@ -17,6 +17,11 @@
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/train/pack.hpp"
+#ifdef DVLINIT_WITH_TORCH
+#include <torch/script.h>
+
+#include "dvlinit/models/torchscript_io.hpp"
+#endif
 
 #ifndef DVLINIT_DEFAULT_ETCS
 #define DVLINIT_DEFAULT_ETCS "configs/etc_paper.toml"
@@ -45,8 +50,10 @@ int main(int argc, char** argv) {
   cfg.exclude_etcs = DVLINIT_DEFAULT_ETCS;
   std::string trajectories = "1,3,4,5,6";
   int seed = static_cast<int>(cfg.seed);
-  std::string out;
+  std::string out, align_model_file;
   binder.bind("data", cfg.data_dirs, "A-KIT data folder(s)");
+  binder.bind("align_model", align_model_file,
+              "dcnet packs: align each window with this ResAlignNet (TorchScript) instead of the perturbed truth");
   binder.bind("trajectories", trajectories,
               "trajectory ids, e.g. 1,3,4,5,6 or 3-6 (default: the public training split)");
   binder.bind("kind", cfg.kind,
@@ -84,7 +91,28 @@ int main(int argc, char** argv) {
       std::signal(SIGINT, remove_temp_and_exit);
       std::signal(SIGTERM, remove_temp_and_exit);
     }
-    const train::PackSummary s = train::pack_windows(cfg, out);
+    train::AlignModel align;
+    if (!align_model_file.empty()) {
+      if (cfg.kind != "dcnet") throw ConfigError("--align-model: only for --kind dcnet");
+#ifdef DVLINIT_WITH_TORCH
+      auto model = std::make_shared<models::LoadedModel>(models::load_torchscript(align_model_file, models::kKindResAlignNet));
+      align = [model](const Series3& ref, const Series3& dvl) {
+        torch::InferenceMode guard;
+        auto x = torch::empty({1, 6, ref.rows()}, torch::kFloat32);
+        auto a = x.accessor<float, 3>();
+        for (Eigen::Index i = 0; i < ref.rows(); ++i)
+          for (int c = 0; c < 3; ++c) {
+            a[0][c][i] = static_cast<float>(ref(i, c));
+            a[0][3 + c][i] = static_cast<float>(dvl(i, c));
+          }
+        const auto e = model->module.forward({x}).toTensor().to(torch::kFloat64);
+        return euler_deg_to_matrix(Vec3(e[0][0].item<double>(), e[0][1].item<double>(), e[0][2].item<double>()));
+      };
+#else
+      throw ConfigError("--align-model: this build has no LibTorch");
+#endif
+    }
+    const train::PackSummary s = train::pack_windows(cfg, out, align);
     g_temp_path[0] = '\0';
     spdlog::info(
         "dvl_pack: {} windows x 6 x {} ({} draws, stride {} samples at {} Hz) -> {} ({} bytes)",

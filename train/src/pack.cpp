@@ -192,7 +192,7 @@ Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
   return l;
 }
 
-void write_pack_file(const fs::path& temp, const PackConfig& cfg,
+void write_pack_file(const fs::path& temp, const PackConfig& cfg, const AlignModel& align_model,
                      const std::vector<Trajectory>& trajs, const std::vector<noise::Etc>& draws,
                      const Layout& l) {
   const auto N = static_cast<hsize_t>(l.n_windows);
@@ -243,7 +243,16 @@ void write_pack_file(const fs::path& temp, const PackConfig& cfg,
       const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
       Series3 dvl = noised.v_d_meas;
       Vec3 r_deg = Vec3::Zero();
-      if (dcnet) {
+      std::vector<Vec3> window_r_deg;  // per window, when a model aligns each window
+      if (dcnet && align_model) {
+        for (std::size_t w = 0; w < n_win; ++w) {
+          const auto s0 = static_cast<Eigen::Index>(w * static_cast<std::size_t>(l.stride));
+          const auto n = static_cast<Eigen::Index>(W);
+          const Mat3 T_hat = align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
+          // Windows overlap: each keeps its own aligned copy in the buffer below.
+          window_r_deg.push_back(log_so3(etc.T_d_to_b().transpose() * T_hat) * kRadToDeg);
+        }
+      } else if (dcnet) {
         // u = T_hat v_d_meas with a slightly wrong alignment, as ResAlignNet would give.
         r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id,
                                        cfg.align_perturb_deg);
@@ -257,7 +266,10 @@ void write_pack_file(const fs::path& temp, const PackConfig& cfg,
           for (hsize_t k = 0; k < W; ++k) {
             const auto row = static_cast<Eigen::Index>(s0 + k);
             in[(w * 6 + c) * W + k] = static_cast<float>(noised.v_b_ref(row, c));
-            in[(w * 6 + 3 + c) * W + k] = static_cast<float>(dvl(row, c));
+            in[(w * 6 + 3 + c) * W + k] = static_cast<float>(
+                window_r_deg.empty()
+                    ? dvl(row, c)
+                    : (etc.T_d_to_b() * exp_so3(window_r_deg[w] * kDegToRad) * noised.v_d_meas.row(row).transpose())[c]);
           }
       }
       inputs.append(in.data(), n_win);
@@ -268,7 +280,7 @@ void write_pack_file(const fs::path& temp, const PackConfig& cfg,
         for (int a = 0; a < 3; ++a) {
           e[w * 3 + a] = static_cast<float>(etc.euler_deg[a]);
           sc[w * 3 + a] = static_cast<float>(etc.scale_pct[a] / 100.0);
-          p[w * 3 + a] = static_cast<float>(r_deg[a]);
+          p[w * 3 + a] = static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
         }
         for (int a = 0; a < 4; ++a) b[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
         si[w] = static_cast<std::int32_t>(w * static_cast<std::size_t>(l.stride));
@@ -424,7 +436,7 @@ Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int
   return r;
 }
 
-PackSummary pack_windows(const PackConfig& cfg, const fs::path& out) {
+PackSummary pack_windows(const PackConfig& cfg, const fs::path& out, const AlignModel& align_model) {
   std::string why;
   if (!cfg.is_valid(&why)) throw ConfigError("pack config: " + why);
   if (out.empty()) throw ConfigError("out: no output file given");
@@ -461,7 +473,7 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out) {
 
   const fs::path temp = temp_path_for(out);
   try {
-    write_pack_file(temp, cfg, trajs, draws, layout);
+    write_pack_file(temp, cfg, align_model, trajs, draws, layout);
     commit_temp_file(temp, out);
   } catch (const H5::Exception& e) {
     std::error_code ec;

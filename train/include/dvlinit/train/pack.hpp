@@ -22,6 +22,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -88,7 +89,13 @@ Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int
 /// writing; writes through temp_path_for(out) and commit_temp_file. Throws
 /// ConfigError / DataError / std::runtime_error; leaves no partial file.
 /// The resolved cfg is stored as JSON in the "config" attribute.
-PackSummary pack_windows(const PackConfig& cfg, const std::filesystem::path& out);
+/// An alignment estimator for DCNet packs: T_d^b from one window (W x 3 each),
+/// e.g. a trained ResAlignNet, so that DCNet learns on the residual error that
+/// network really leaves. Empty: the true alignment perturbed by align_perturb_deg.
+using AlignModel = std::function<Mat3(const Series3& v_b_ref, const Series3& v_d_meas)>;
+
+PackSummary pack_windows(const PackConfig& cfg, const std::filesystem::path& out,
+                         const AlignModel& align_model = {});
 
 /// cfg as JSON text (the "config" attribute).
 std::string config_json(const PackConfig& cfg);

@@ -15,5 +15,13 @@ if [ -n "${DVLINIT_AKIT_DIR:-}" ]; then
 else
   echo "test: DVLINIT_AKIT_DIR is not set and ../shared/data/akit does not exist: tests that need real data will be SKIPPED"
 fi
-cd "$build_dir"
-ctest --output-on-failure -j "$(nproc)" "$@"
+(cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" "$@")
+
+# Optional (about 12 more minutes on 2 cores): the libraries that do not link
+# LibTorch, their tools and tests, built with AddressSanitizer and UBSan.
+if [ "${DVLINIT_SANITIZE_TESTS:-0}" = 1 ]; then
+  san_dir="${SANITIZE_BUILD_DIR:-$here/build-sanitize}"
+  cmake -S "$here" -B "$san_dir" -DDVLINIT_WITH_TORCH=OFF -DDVLINIT_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  cmake --build "$san_dir" -j "$(nproc)"
+  (cd "$san_dir" && ctest --output-on-failure -j "$(nproc)" -E consumer_find_package)
+fi

@@ -48,6 +48,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)
   # The test also writes malformed files with the HDF5 C++ API directly.
   dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
   target_include_directories(test_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+  dvlinit_sanitize(test_pack)
 endif()
 
 # The training loop (needs LibTorch).

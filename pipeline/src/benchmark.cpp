@@ -6,6 +6,7 @@
 #include <set>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/seed.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
 
 namespace dvlinit::pipeline {
@@ -40,10 +41,7 @@ bool BenchmarkOptions::is_valid(std::string* why) const {
 }
 
 std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat) {
-  std::uint64_t z = run_seed + 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(repeat + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  return splitmix64(run_seed + kSplitMixGamma * static_cast<std::uint64_t>(repeat));
 }
 
 std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,

@@ -17,6 +17,7 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
+#include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/tool.hpp"
 
 namespace dvlinit::train {
@@ -28,10 +29,9 @@ constexpr const char* kBest = "best.pt";
 constexpr const char* kMetrics = "metrics.csv";
 
 std::uint64_t epoch_seed(int seed, int epoch) {
-  std::uint64_t z = static_cast<std::uint64_t>(seed) * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(epoch) + 1;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  // seed * gamma + epoch + 1 before the finalizer (splitmix64 adds gamma itself).
+  return splitmix64(static_cast<std::uint64_t>(seed) * kSplitMixGamma + static_cast<std::uint64_t>(epoch) + 1 -
+                    kSplitMixGamma);
 }
 
 torch::Tensor string_tensor(const std::string& s) {

@@ -11,7 +11,7 @@ dvlinit_sanitize(dvlinit_pack)
 
 dvlinit_tool(dvl_pack SOURCES dvl_pack.cpp LIBS dvlinit::pack)
 if(DVLINIT_WITH_TORCH)  # --align-model: DCNet windows aligned by a trained ResAlignNet
-  target_link_libraries(dvl_pack PRIVATE dvlinit::models)
+  target_link_libraries(dvl_pack PRIVATE dvlinit::neural)
   target_compile_definitions(dvl_pack PRIVATE DVLINIT_WITH_TORCH=1)
 endif()
 target_compile_definitions(dvl_pack PRIVATE

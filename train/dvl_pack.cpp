@@ -21,6 +21,7 @@
 #include <torch/script.h>
 
 #include "dvlinit/models/torchscript_io.hpp"
+#include "dvlinit/pipeline/neural.hpp"
 #endif
 
 #ifndef DVLINIT_DEFAULT_ETCS
@@ -97,16 +98,7 @@ int main(int argc, char** argv) {
 #ifdef DVLINIT_WITH_TORCH
       auto model = std::make_shared<models::LoadedModel>(models::load_torchscript(align_model_file, models::kKindResAlignNet));
       align = [model](const Series3& ref, const Series3& dvl) {
-        torch::InferenceMode guard;
-        auto x = torch::empty({1, 6, ref.rows()}, torch::kFloat32);
-        auto a = x.accessor<float, 3>();
-        for (Eigen::Index i = 0; i < ref.rows(); ++i)
-          for (int c = 0; c < 3; ++c) {
-            a[0][c][i] = static_cast<float>(ref(i, c));
-            a[0][3 + c][i] = static_cast<float>(dvl(i, c));
-          }
-        const auto e = model->module.forward({x}).toTensor().to(torch::kFloat64);
-        return euler_deg_to_matrix(Vec3(e[0][0].item<double>(), e[0][1].item<double>(), e[0][2].item<double>()));
+        return pipeline::resalign_rotation(model->module, static_cast<int>(ref.rows()), ref, dvl);
       };
 #else
       throw ConfigError("--align-model: this build has no LibTorch");

@@ -84,21 +84,23 @@ torch::Tensor batch_tensor(const Series3& ref, const Series3& dvl, const std::ve
 
 }  // namespace
 
-Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  // A window longer than the models' is covered by model windows whose
+Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const Series3& v_b_ref,
+                       const Series3& v_d_meas) {
+  // A window longer than the model's is covered by model windows whose
   // predictions are averaged (the angles are small, so averaging them is sound).
-  if (v_b_ref.rows() < window() || v_d_meas.rows() != v_b_ref.rows())
-    throw std::runtime_error("neural pipeline: expected a calibration window of at least " +
-                             std::to_string(window()) + " samples (the models' window), got " +
-                             std::to_string(v_b_ref.rows()));
+  if (v_b_ref.rows() < window || v_d_meas.rows() != v_b_ref.rows())
+    throw std::runtime_error("neural pipeline: expected a calibration window of at least " + std::to_string(window) +
+                             " samples (the models' window), got " + std::to_string(v_b_ref.rows()));
   torch::InferenceMode guard;
-  const auto starts = sub_windows(v_b_ref.rows(), window());
-  const auto out = impl_->resalign.module.forward({batch_tensor(v_b_ref, v_d_meas, starts, window())})
-                       .toTensor()
-                       .to(torch::kFloat64)
-                       .mean(0);
-  const Vec3 euler_deg(out[0].item<double>(), out[1].item<double>(), out[2].item<double>());
-  return Correction::rotation_only("resalign", euler_deg_to_matrix(euler_deg));
+  const auto starts = sub_windows(v_b_ref.rows(), window);
+  auto module = resalignnet;  // a handle: forward is not const
+  const auto out =
+      module.forward({batch_tensor(v_b_ref, v_d_meas, starts, window)}).toTensor().to(torch::kFloat64).mean(0);
+  return euler_deg_to_matrix(Vec3(out[0].item<double>(), out[1].item<double>(), out[2].item<double>()));
+}
+
+Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  return Correction::rotation_only("resalign", resalign_rotation(impl_->resalign.module, window(), v_b_ref, v_d_meas));
 }
 
 Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {

@@ -12,6 +12,10 @@
 
 #include "dvlinit/pipeline/correction.hpp"
 
+namespace torch::jit {
+struct Module;
+}
+
 namespace dvlinit::pipeline {
 
 /// One loaded model file, as reported in estimate.json and reports.
@@ -21,6 +25,12 @@ struct ModelInfo {
   double rate_hz = 0.0;
   nlohmann::json metadata;
 };
+
+/// T_d^b from a window (L x 3 each, L >= the model's window) with one loaded
+/// ResAlignNet file: longer windows average the predictions over model windows
+/// at stride W/5. Used alone to align DCNet training windows (dvl_pack).
+Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const Series3& v_b_ref,
+                       const Series3& v_d_meas);
 
 class NeuralInitializer {
  public:

@@ -1,6 +1,11 @@
 // The A-KIT reader on the real data, each of its validation failures on
 // corrupted copies in a temporary folder, the writer's round trip, atomic writes.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
+
+#include <csignal>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -10,6 +15,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/model_metadata.hpp"
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "test_helpers.hpp"
@@ -340,7 +346,6 @@ TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact a
                                       }),
                     "writer failed");
   CHECK(read_all(target) == "old contents\n");
-  CHECK_FALSE(fs::exists(temp_path_for(target)));
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir.path)) {
     ++files;
@@ -350,9 +355,96 @@ TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact a
   // A successful write replaces the contents.
   write_file_atomic(target, [](std::ostream& out) { out << "new"; });
   CHECK(read_all(target) == "new");
-  CHECK_FALSE(fs::exists(temp_path_for(target)));
+  CHECK(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()) == 1);
   // A folder that does not exist is an error naming the file.
   const fs::path nowhere = dir.path / "missing" / "out.txt";
   CHECK_THROWS_WITH(write_text_atomic(nowhere, "x"), Contains(nowhere.string()));
   CHECK_FALSE(fs::exists(nowhere));
+}
+
+TEST_CASE("a pending output killed with SIGKILL mid-write leaves the previous file and nothing else", "[io]") {
+  test::TempDir dir;
+  const fs::path target = dir.path / "pack.h5";
+  write_text_atomic(target, "previous\n");
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    PendingFile file(target);
+    std::ofstream out(file.write_path(), std::ios::binary);
+    out << std::string(1 << 20, 'x');
+    out.flush();
+    ::raise(SIGKILL);  // before commit()
+    ::_exit(0);
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  REQUIRE(WIFSIGNALED(status));
+  CHECK(WTERMSIG(status) == SIGKILL);
+  std::ifstream in(target);
+  std::string line;
+  std::getline(in, line);
+  CHECK(line == "previous");
+  std::vector<fs::path> left;
+  for (const auto& e : fs::directory_iterator(dir.path)) left.push_back(e.path());
+  CHECK(left == std::vector<fs::path>{target});
+  // A committed one replaces it; an uncommitted one is discarded by its destructor.
+  {
+    PendingFile a(target);
+    write_pending(a, [](std::ostream& o) { o << "new\n"; });
+    a.commit();
+    PendingFile b(dir.path / "other.csv");
+    write_pending(b, [](std::ostream& o) { o << "never published\n"; });
+  }
+  left.clear();
+  for (const auto& e : fs::directory_iterator(dir.path)) left.push_back(e.path());
+  CHECK(left == std::vector<fs::path>{target});
+}
+
+TEST_CASE("check_regular_time refuses stamps whose step or rate is not finite (fuzz_csv)", "[io]") {
+  // Each stamp finite, but -1e308 -> 1e308 is an infinite step; a span of 1e-323 s
+  // an infinite rate; a span of 2e308 s (finite steps) a rate of 0.
+  CHECK_THROWS_WITH(check_regular_time({-1e308, 1e308}, "t.csv", 0.01),
+                    Contains("t.csv:3:1") && Contains("finite time step"));
+  CHECK_THROWS_WITH(check_regular_time({0.0, 5e-324, 1e-323}, "t.csv", 0.01),
+                    Contains("t.csv:2:1") && Contains("finite sample rate"));
+  CHECK_THROWS_WITH(check_regular_time({-1e308, 0.0, 1e308}, "t.csv", 0.01),
+                    Contains("finite sample rate"));
+  CHECK(check_regular_time({0.0, 0.5, 1.0}, "t.csv", 0.01) == 2.0);
+}
+
+TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_metadata)", "[io]") {
+  const std::string good =
+      R"({"protocol": "dvlinit-akit-v1", "kind": "dcnet", "window": 25, "rate_hz": 0.9975, "x": [1]})";
+  const ModelMetadata m = parse_model_metadata(good, "m.pt", kModelKindDCNet, 25);
+  CHECK(m.kind == "dcnet");
+  CHECK(m.window == 25);
+  CHECK(m.rate_hz == 0.9975);
+  CHECK(m.json.at("x") == nlohmann::json::array({1}));
+  auto with = [&](const std::string& key, const std::string& value) {
+    nlohmann::json j = nlohmann::json::parse(good);
+    j[key] = nlohmann::json::parse(value);
+    return j.dump();
+  };
+  auto error = [](const std::string& text, std::optional<int> window = std::nullopt) {
+    try {
+      parse_model_metadata(text, "m.pt", kModelKindDCNet, window);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    FAIL("expected a std::runtime_error");
+    return std::string();
+  };
+  // Fields of the wrong JSON type used to escape as nlohmann::json::type_error.
+  CHECK_THAT(error(with("protocol", "1")), Contains("m.pt") && Contains("expected protocol dvlinit-akit-v1, got 1"));
+  CHECK_THAT(error(with("kind", R"(["dcnet"])")), Contains("expected a dcnet model") && Contains("[\"dcnet\"]"));
+  CHECK_THAT(error(with("rate_hz", R"("1")")), Contains("m.pt") && Contains("rate_hz"));
+  CHECK_THAT(error(with("rate_hz", "0")), Contains("positive rate_hz"));
+  // A window that an int would wrap to 25 (2^32 + 25), and a negative one.
+  CHECK_THAT(error(with("window", "4294967321"), 25), Contains("1 to 1000000") && Contains("4294967321"));
+  CHECK_THAT(error(with("window", "-25")), Contains("-25"));
+  CHECK_THAT(error(with("window", "25.0")), Contains("no integer window"));
+  CHECK_THAT(error(good, 50), Contains("expected a window of 50") && Contains("25"));
+  CHECK_THAT(error(R"({"protocol": "dvlinit-akit-v1")"), Contains("m.pt") && Contains("not valid JSON"));
+  CHECK_THAT(error("[1, 2]"), Contains("not a JSON object"));
+  CHECK_THAT(error(with("x", std::string(1000, '[') + std::string(1000, ']'))), Contains("nested deeper than 64"));
 }

@@ -2,11 +2,11 @@
 
 #include <spdlog/spdlog.h>
 #include <torch/script.h>
-#include <unistd.h>
 
 #include <sstream>
 #include <stdexcept>
 
+#include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 
 namespace dvlinit::models {
@@ -102,16 +102,10 @@ void finish(ScriptBuilder& b, const json& metadata, const std::filesystem::path&
     torch::NoGradGuard no_grad;
     b.module.forward({torch::zeros({1, 6, window})});
   }
-  const std::string tmp = file.string() + ".tmp." + std::to_string(::getpid());
-  try {
-    torch::jit::ExtraFilesMap extra{{kMetadataFile, metadata.dump(2)}};
-    b.module.save(tmp, extra);
-    std::filesystem::rename(tmp, file);
-  } catch (...) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw;
-  }
+  PendingFile out(file);
+  torch::jit::ExtraFilesMap extra{{kMetadataFile, metadata.dump(2)}};
+  b.module.save(out.write_path().string(), extra);
+  out.commit();
   spdlog::info("exported {} model (window {} samples) to {}",
                metadata.at("kind").get<std::string>(), window, file.string());
 }

@@ -98,13 +98,11 @@ VehicleLog read_log(const std::string& spec, const std::filesystem::path& data_d
   return log;
 }
 
-void write_corrected_csv(const std::filesystem::path& file, const std::vector<double>& time_s, const Series3& v) {
-  write_file_atomic(file, [&](std::ostream& out) {
-    out << "time,v_x,v_y,v_z\n";
-    for (std::size_t i = 0; i < time_s.size(); ++i)
-      out << format_double(time_s[i]) << ',' << format_double(v(i, 0)) << ',' << format_double(v(i, 1)) << ','
-          << format_double(v(i, 2)) << '\n';
-  });
+void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, const Series3& v) {
+  out << "time,v_x,v_y,v_z\n";
+  for (std::size_t i = 0; i < time_s.size(); ++i)
+    out << format_double(time_s[i]) << ',' << format_double(v(i, 0)) << ',' << format_double(v(i, 1)) << ','
+        << format_double(v(i, 2)) << '\n';
 }
 
 }  // namespace dvlinit::pipeline

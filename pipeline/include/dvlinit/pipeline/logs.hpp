@@ -31,8 +31,7 @@ VehicleLog read_log(const std::string& spec, const std::filesystem::path& data_d
 /// Header of the CSV log form.
 const std::vector<std::string>& csv_log_header(bool with_reference);
 
-/// Writes `time,v_x,v_y,v_z` (body frame) atomically.
-void write_corrected_csv(const std::filesystem::path& file, const std::vector<double>& time_s,
-                         const Series3& v_b);
+/// Writes `time,v_x,v_y,v_z` (body frame).
+void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, const Series3& v_b);
 
 }  // namespace dvlinit::pipeline

@@ -86,7 +86,7 @@ Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int
                             double std_deg);
 
 /// Packs cfg into out (HDF5). Validates cfg and reads every trajectory before
-/// writing; writes through temp_path_for(out) and commit_temp_file. Throws
+/// writing; writes through a PendingFile (atomic_file.hpp). Throws
 /// ConfigError / DataError / std::runtime_error; leaves no partial file.
 /// The resolved cfg is stored as JSON in the "config" attribute.
 /// An alignment estimator for DCNet packs: T_d^b from one window (W x 3 each),

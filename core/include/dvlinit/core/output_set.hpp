@@ -1,0 +1,46 @@
+#pragma once
+/// Several outputs of one run published together (all or nothing): each add()
+/// writes one file unnamed next to its target (a PendingFile, see
+/// atomic_file.hpp); commit() names them all. When the set is destroyed
+/// without commit() (an exception: a full disk, a bad input found late) the
+/// files vanish and the folders add() created are removed again, so a failed
+/// run leaves no output behind, not even an empty TrajectoryN folder.
+#include <filesystem>
+#include <functional>
+#include <ostream>
+#include <vector>
+
+#include "dvlinit/core/atomic_file.hpp"
+
+namespace dvlinit {
+
+class OutputSet {
+ public:
+  OutputSet() = default;
+  ~OutputSet();
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+
+  /// Writes target's contents through write(out) (creating its folder if
+  /// needed); throws std::runtime_error naming target when anything fails.
+  void add(const std::filesystem::path& target, const std::function<void(std::ostream&)>& write);
+  /// Names every file; throws naming the first that cannot be named.
+  void commit();
+  std::size_t size() const { return files_.size(); }
+  /// True when a file for target was added.
+  bool contains(const std::filesystem::path& target) const;
+
+ private:
+  std::vector<PendingFile> files_;
+  std::vector<std::filesystem::path> created_dirs_;
+  bool committed_ = false;
+};
+
+/// Checks, creating nothing, that dir can take outputs: it is a writable
+/// folder, or it does not exist and its nearest existing ancestor is one.
+/// Throws std::runtime_error naming dir. Tools call it before the work, so a
+/// bad --out fails fast, and leave creating the folder to the writing (an
+/// OutputSet), so a run that fails leaves no empty output folder either.
+void check_output_dir(const std::filesystem::path& dir);
+
+}  // namespace dvlinit

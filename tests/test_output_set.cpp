@@ -1,0 +1,72 @@
+// OutputSet (outputs of one run published together) and check_output_dir.
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "dvlinit/core/output_set.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::size_t entries(const fs::path& dir) {
+  std::size_t n = 0;
+  for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator(); ++it) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("OutputSet names every file at commit, and nothing before", "[io]") {
+  test::TempDir dir;
+  std::ofstream(dir.path / "old.txt") << "previous\n";
+  {
+    OutputSet set;
+    set.add(dir.path / "old.txt", [](std::ostream& o) { o << "new\n"; });
+    set.add(dir.path / "T1" / "a.csv", [](std::ostream& o) { o << "a\n"; });
+    CHECK(set.contains(dir.path / "T1" / "a.csv"));
+    CHECK(read(dir.path / "old.txt") == "previous\n");  // not yet
+    CHECK(!fs::exists(dir.path / "T1" / "a.csv"));
+    set.commit();
+  }
+  CHECK(read(dir.path / "old.txt") == "new\n");
+  CHECK(read(dir.path / "T1" / "a.csv") == "a\n");
+}
+
+TEST_CASE("an OutputSet dropped before commit leaves nothing, not even the folders it made", "[io]") {
+  test::TempDir dir;
+  std::ofstream(dir.path / "old.txt") << "previous\n";
+  try {
+    OutputSet set;
+    set.add(dir.path / "old.txt", [](std::ostream& o) { o << "new\n"; });
+    set.add(dir.path / "out" / "T1" / "a.csv", [](std::ostream& o) { o << "a\n"; });
+    set.add(dir.path / "out" / "T3" / "b.csv", [](std::ostream&) { throw std::runtime_error("bad input found late"); });
+    FAIL("expected the writer's exception");
+  } catch (const std::runtime_error& e) {
+    CHECK_THAT(e.what(), Contains("bad input found late"));
+  }
+  CHECK(read(dir.path / "old.txt") == "previous\n");
+  CHECK(entries(dir.path) == 1);  // old.txt only: no out/, no temp file
+}
+
+TEST_CASE("check_output_dir creates nothing and names what is wrong", "[io]") {
+  test::TempDir dir;
+  check_output_dir(dir.path);                  // exists, writable
+  check_output_dir(dir.path / "new" / "run");  // can be created
+  CHECK(entries(dir.path) == 0);
+  std::ofstream(dir.path / "file") << "x";
+  CHECK_THROWS_WITH(check_output_dir(dir.path / "file"),
+                    Contains((dir.path / "file").string() + ": expected an output folder, found a file"));
+  CHECK_THROWS_WITH(check_output_dir(dir.path / "file" / "out"), Contains("is not a folder"));
+}

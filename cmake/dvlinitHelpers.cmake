@@ -7,10 +7,14 @@ endfunction()
 
 # Adds ASan+UBSan to a target when DVLINIT_SANITIZE is on. Only used on targets
 # that do not link LibTorch (its prebuilt library is not instrumented).
+# DVLINIT_FUZZ implies it and adds libFuzzer's coverage instrumentation.
 function(dvlinit_sanitize target)
-  if(DVLINIT_SANITIZE)
+  if(DVLINIT_SANITIZE OR DVLINIT_FUZZ)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
+  if(DVLINIT_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
   endif()
 endfunction()
 

@@ -7,4 +7,5 @@ dvlinit_library(models
     src/export.cpp
     src/torchscript_io.cpp
     src/sha256.cpp
-  PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog)
+  PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog
+              dvlinit::core)  # torchscript_io.hpp includes core's model_metadata.hpp

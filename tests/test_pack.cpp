@@ -435,6 +435,62 @@ TEST_CASE("read_pack rejects malformed files with a message naming the problem",
   }
 }
 
+TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate for (fuzz_pack)",
+          "[io][pack]") {
+  H5::Exception::dontPrint();
+  TempDir dir, data;
+  SECTION("a global heap collection (the string attributes) with a free-space object of size 0") {
+    write_synthetic(data.path);
+    const fs::path good = dir.path / "good.h5";
+    train::pack_windows(small_config(data.path), good);
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    REQUIRE_NOTHROW(train::read_pack(good));
+    // "GCOL", version, 3 reserved, size (8 bytes); objects: index u16, refcount u16,
+    // 4 reserved, size (8 bytes), data padded to 8. Object 0 is the free space.
+    auto le = [&](std::size_t at, int n) {
+      std::uint64_t v = 0;
+      for (int i = 0; i < n; ++i) v |= std::uint64_t(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+      return v;
+    };
+    const std::size_t at = bytes.find("GCOL");
+    REQUIRE(at != std::string::npos);
+    const std::size_t end = at + le(at + 8, 8);
+    std::size_t p = at + 16;
+    while (p + 16 <= end && le(p, 2) != 0) p += 16 + (le(p + 8, 8) + 7) / 8 * 8;
+    REQUIRE(p + 16 <= end);  // the free-space object
+    for (int i = 0; i < 8; ++i) bytes[p + 8 + i] = '\0';
+    const fs::path bad = dir.path / "bad.h5";
+    std::ofstream(bad, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    // Without the check libhdf5 loops forever reading the protocol attribute.
+    REQUIRE_THROWS_WITH(train::read_pack(bad), Contains(bad.string()) && Contains("global heap") &&
+                                                   Contains("size 0"));
+  }
+  SECTION("a dataset shape that the file does not store") {
+    // /inputs [100000, 6, 100] (240 MB) chunked, with no chunk written.
+    const fs::path p = dir.path / "hollow.h5";
+    {
+      H5::H5File f(p.string(), H5F_ACC_TRUNC);
+      H5::StrType str(H5::PredType::C_S1, H5T_VARIABLE);
+      H5::DataSpace scalar(H5S_SCALAR);
+      f.createAttribute("protocol", str, scalar).write(str, std::string(train::kPackProtocol));
+      f.createAttribute("source", str, scalar).write(str, std::string("hand-made"));
+      const int w = 100;
+      f.createAttribute("window", H5::PredType::STD_I32LE, scalar).write(H5::PredType::NATIVE_INT, &w);
+      const double rate = 1.0;
+      f.createAttribute("rate_hz", H5::PredType::IEEE_F64LE, scalar).write(H5::PredType::NATIVE_DOUBLE, &rate);
+      const long long seed = 1;
+      f.createAttribute("seed", H5::PredType::STD_I64LE, scalar).write(H5::PredType::NATIVE_LLONG, &seed);
+      const hsize_t dims[3] = {100000, 6, 100}, chunk[3] = {256, 6, 100};
+      H5::DSetCreatPropList plist;
+      plist.setChunk(3, chunk);
+      f.createDataSet("/inputs", H5::PredType::IEEE_F32LE, H5::DataSpace(3, dims), plist);
+    }
+    REQUIRE_THROWS_WITH(train::read_pack(p), Contains(p.string()) && Contains("/inputs") &&
+                                                 Contains("240000000 bytes") && Contains("stores only 0"));
+  }
+}
+
 TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli]") {
   TempDir dir;
   write_synthetic(dir.path);

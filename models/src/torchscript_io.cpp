@@ -1,6 +1,7 @@
 #include "dvlinit/models/torchscript_io.hpp"
 
 #include <stdexcept>
+#include <utility>
 
 #include "dvlinit/models/sha256.hpp"
 
@@ -31,29 +32,10 @@ LoadedModel load_torchscript(const std::filesystem::path& file, const std::strin
     throw std::runtime_error(name + ": TorchScript file without " + std::string(kMetadataFile) +
                              " (expected a " + expected_kind +
                              " model saved by export_torchscript)");
-  try {
-    out.metadata = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(name + ": " + kMetadataFile + " is not valid JSON: " + e.what());
-  }
-  const auto& m = out.metadata;
-  if (!m.is_object())
-    throw std::runtime_error(name + ": " + kMetadataFile + " is not a JSON object");
-
-  const std::string protocol = m.value("protocol", std::string("<none>"));
-  if (protocol != kModelProtocol)
-    throw std::runtime_error(name + ": expected protocol " + kModelProtocol + ", got " + protocol);
-  const std::string kind = m.value("kind", std::string("<none>"));
-  if (kind != expected_kind)
-    throw std::runtime_error(name + ": expected a " + expected_kind + " model, got " + kind);
-  if (!m.contains("window") || !m["window"].is_number_integer())
-    throw std::runtime_error(name + ": " + kMetadataFile + " has no integer window");
-  const int window = m["window"].get<int>();
-  if (expected_window && window != *expected_window)
-    throw std::runtime_error(name + ": expected a window of " + std::to_string(*expected_window) +
-                             " samples, got a model trained on " + std::to_string(window));
+  ModelMetadata meta = parse_model_metadata(text, name, expected_kind, expected_window);
+  out.metadata = std::move(meta.json);
   if (!out.module.find_method("forward"))
-    throw std::runtime_error(name + ": the " + kind + " model has no forward method");
+    throw std::runtime_error(name + ": the " + meta.kind + " model has no forward method");
   out.module.eval();
   return out;
 }

@@ -26,6 +26,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "h5_precheck.hpp"
 
 namespace fs = std::filesystem;
 
@@ -192,7 +193,7 @@ Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
   return l;
 }
 
-void write_pack_file(const fs::path& temp, const PackConfig& cfg, const AlignModel& align_model,
+void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignModel& align_model,
                      const std::vector<Trajectory>& trajs, const std::vector<noise::Etc>& draws,
                      const Layout& l) {
   const auto N = static_cast<hsize_t>(l.n_windows);
@@ -204,7 +205,12 @@ void write_pack_file(const fs::path& temp, const PackConfig& cfg, const AlignMod
   const auto& MF = H5::PredType::NATIVE_FLOAT;
   const auto& MI = H5::PredType::NATIVE_INT32;
 
-  H5::H5File file(temp.string(), H5F_ACC_TRUNC);
+  // The file is built in memory (HDF5's core driver) and its image written to the
+  // pending output in one go: HDF5 cannot open the unnamed file by its
+  // /proc/self/fd path, and packs (a few MB at the public split) fit in memory.
+  H5::FileAccPropList fapl;
+  fapl.setCore(std::size_t{16} << 20, false);
+  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
   file.createGroup("/targets");
   file.createGroup("/meta");
   file.createGroup("/etc_table");
@@ -338,7 +344,13 @@ void write_pack_file(const fs::path& temp, const PackConfig& cfg, const AlignMod
   write_attr_i32(file, "draws_per_trajectory", cfg.draws_per_trajectory);
   write_attr(file, "channels", std::string("ref_x,ref_y,ref_z,dvl_x,dvl_y,dvl_z"));
   file.flush(H5F_SCOPE_GLOBAL);
+  const ssize_t size = H5Fget_file_image(file.getId(), nullptr, 0);
+  if (size < 0) throw std::runtime_error(out.target().string() + ": HDF5 could not give the file image");
+  std::vector<char> image(static_cast<std::size_t>(size));
+  if (H5Fget_file_image(file.getId(), image.data(), image.size()) != size)
+    throw std::runtime_error(out.target().string() + ": HDF5 could not give the file image");
   file.close();
+  write_pending(out, [&](std::ostream& o) { o.write(image.data(), static_cast<std::streamsize>(image.size())); });
 }
 
 }  // namespace
@@ -471,19 +483,14 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out, const Align
   const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
   ensure_writable_dir(parent);
 
-  const fs::path temp = temp_path_for(out);
+  // A failure or a kill before commit() leaves no file at all.
+  PendingFile file(out);
   try {
-    write_pack_file(temp, cfg, align_model, trajs, draws, layout);
-    commit_temp_file(temp, out);
+    write_pack_file(file, cfg, align_model, trajs, draws, layout);
   } catch (const H5::Exception& e) {
-    std::error_code ec;
-    fs::remove(temp, ec);
     throw std::runtime_error(out.string() + ": writing the pack file failed: " + describe(e));
-  } catch (...) {
-    std::error_code ec;
-    fs::remove(temp, ec);
-    throw;
   }
+  file.commit();
   sum.n_windows = layout.n_windows;
   sum.n_draws = draws.size();
   sum.window = layout.window;
@@ -576,8 +583,23 @@ std::vector<T> read_dataset(const H5::H5File& file, const std::string& fname,
   if (dims != expected_dims)
     fail(fname, "dataset " + name + ": expected shape " + shape_name(expected_dims) + " " +
                     dims_text + ", found " + shape_name(dims));
-  std::size_t count = 1;
-  for (const hsize_t d : dims) count *= d;
+  std::size_t count = 1, bytes = 0;
+  for (const hsize_t d : dims)
+    if (__builtin_mul_overflow(count, static_cast<std::size_t>(d), &count))
+      fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
+  if (__builtin_mul_overflow(count, sizeof(T), &bytes))
+    fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
+  // The shape comes from the file: before allocating it, check that the file
+  // stores that much (deflate packs at most about 1032:1, so more than 2048
+  // bytes per stored byte is a damaged header, not compression).
+  if (count > 0) {
+    constexpr hsize_t kMaxRatio = 2048;
+    const hsize_t stored = H5Dget_storage_size(ds.getId());
+    if (stored == 0 || bytes / kMaxRatio > stored)
+      fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is " + std::to_string(bytes) +
+                      " bytes, but the file stores only " + std::to_string(stored) +
+                      " bytes of it (damaged or incomplete?)");
+  }
   std::vector<T> v(count);
   if (count > 0)
     ds.read(v.data(), elem == Elem::f32 ? H5::PredType::NATIVE_FLOAT : H5::PredType::NATIVE_INT32);
@@ -663,8 +685,12 @@ PackData read_open(const H5::H5File& file, const std::string& f, const PackExpec
   p.trajectory = read_dataset<std::int32_t>(file, f, "/meta/trajectory", Elem::i32, {N}, nw);
   p.etc_index = read_dataset<std::int32_t>(file, f, "/meta/etc_index", Elem::i32, {N}, nw);
   p.start_index = read_dataset<std::int32_t>(file, f, "/meta/start_index", Elem::i32, {N}, nw);
-  for (const float x : p.inputs)
-    if (!std::isfinite(x)) fail(f, "dataset /inputs: expected finite values, found NaN or Inf");
+  for (std::size_t i = 0; i < p.inputs.size(); ++i)
+    if (!std::isfinite(p.inputs[i])) {
+      const std::size_t w = i / (6 * W), c = i / W % 6, k = i % W;
+      fail(f, "dataset /inputs: expected finite values, found " + format_double(p.inputs[i]) + " at [" +
+                  std::to_string(w) + ", " + std::to_string(c) + ", " + std::to_string(k) + "]");
+    }
   return p;
 }
 
@@ -673,13 +699,16 @@ PackData read_open(const H5::H5File& file, const std::string& f, const PackExpec
 PackData read_pack(const fs::path& path, const PackExpect& expect) {
   const std::string f = path.string();
   std::error_code ec;
-  if (!fs::exists(path, ec)) fail(f, "pack file: no such file");
+  if (!fs::exists(path, ec)) fail(f, "pack file: no such file (expected an HDF5 file written by dvl_pack)");
   if (!fs::is_regular_file(path, ec)) fail(f, "pack file: not a regular file");
   H5::Exception::dontPrint();
   const htri_t is_h5 = H5Fis_hdf5(f.c_str());
   if (is_h5 <= 0)
     fail(f, "pack file: expected an HDF5 file (written by dvl_pack), found " +
                 std::string(is_h5 == 0 ? "another format" : "an unreadable file"));
+  // Damage that libhdf5 1.10 hangs or overruns on is refused before it opens the file.
+  if (const std::string bad = detail::damaged_global_heap(path); !bad.empty())
+    fail(f, "pack file: damaged HDF5 file: " + bad);
   try {
     const H5::H5File file(f, H5F_ACC_RDONLY);
     return read_open(file, f, expect);

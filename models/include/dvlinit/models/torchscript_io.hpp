@@ -10,15 +10,19 @@
 #include <optional>
 #include <string>
 
+#include "dvlinit/core/model_metadata.hpp"
+
 namespace dvlinit::models {
 
+// The metadata.json checks are torch-free (dvlinit/core/model_metadata.hpp);
+// these are their names on the TorchScript side.
 /// Protocol version written into and required from every model file.
-inline constexpr const char* kModelProtocol = "dvlinit-akit-v1";
+using dvlinit::kModelProtocol;
 /// Name of the JSON extra file inside the TorchScript archive.
-inline constexpr const char* kMetadataFile = "metadata.json";
+inline constexpr const char* kMetadataFile = dvlinit::kModelMetadataFile;
 /// Model kinds.
-inline constexpr const char* kKindResAlignNet = "resalignnet";
-inline constexpr const char* kKindDCNet = "dcnet";
+inline constexpr const char* kKindResAlignNet = dvlinit::kModelKindResAlignNet;
+inline constexpr const char* kKindDCNet = dvlinit::kModelKindDCNet;
 
 /// A loaded model: the scripted module (in eval mode), its metadata and the file's SHA-256.
 struct LoadedModel {
@@ -27,9 +31,10 @@ struct LoadedModel {
   std::string sha256;
 };
 
-/// Loads `file` and checks metadata.json: protocol, kind == expected_kind and,
-/// when given, window == expected_window (samples). Throws std::runtime_error
-/// naming the file and what was expected.
+/// Loads `file` and checks metadata.json with parse_model_metadata: protocol,
+/// kind == expected_kind, window (== expected_window [samples] when given) and
+/// rate_hz; then that the module has a forward method. Throws
+/// std::runtime_error naming the file and what was expected.
 LoadedModel load_torchscript(const std::filesystem::path& file, const std::string& expected_kind,
                              std::optional<int> expected_window = std::nullopt);
 

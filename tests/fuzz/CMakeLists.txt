@@ -1,0 +1,34 @@
+# Fuzz targets (one LLVMFuzzerTestOneInput per file) and their replay tests.
+#
+# Every build (gcc included, and the sanitizer build) compiles each target with
+# replay_main.cpp and runs it as a CTest over the seed corpus and the saved
+# regressions: fuzz_<t>_regression. With -DDVLINIT_FUZZ=ON (clang,
+# -DDVLINIT_WITH_TORCH=OFF) the same sources also link with libFuzzer as
+# fuzz_<t>, which scripts/fuzz.sh builds and runs.
+set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
+set(_fuzz_libs_csv dvlinit::core)
+set(_fuzz_libs_etc dvlinit::noise)
+set(_fuzz_libs_pack dvlinit::pack)
+set(_fuzz_libs_metadata dvlinit::core)
+
+foreach(t csv etc pack metadata)
+  add_executable(fuzz_${t}_replay fuzz_${t}.cpp replay_main.cpp)
+  target_link_libraries(fuzz_${t}_replay PRIVATE ${_fuzz_libs_${t}})
+  dvlinit_set_warnings(fuzz_${t}_replay)
+  dvlinit_sanitize(fuzz_${t}_replay)
+  add_test(NAME fuzz_${t}_regression
+           COMMAND fuzz_${t}_replay ${_fuzz_dir}/corpus/${t} ${_fuzz_dir}/regressions/${t})
+  # Read by the sanitizer build only, as in scripts/fuzz.sh: a malloc that cannot
+  # be met returns NULL (as glibc's does; libhdf5 handles it), and leaks of
+  # libhdf5's own error paths are suppressed.
+  set_tests_properties(fuzz_${t}_regression PROPERTIES ENVIRONMENT
+    "ASAN_OPTIONS=allocator_may_return_null=1;LSAN_OPTIONS=suppressions=${_fuzz_dir}/lsan.supp:print_suppressions=0")
+  if(DVLINIT_FUZZ)
+    add_executable(fuzz_${t} fuzz_${t}.cpp)
+    target_link_libraries(fuzz_${t} PRIVATE ${_fuzz_libs_${t}})
+    dvlinit_set_warnings(fuzz_${t})
+    dvlinit_sanitize(fuzz_${t})
+    target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+  endif()
+endforeach()

@@ -14,6 +14,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
@@ -158,9 +159,11 @@ int main(int argc, char** argv) {
     j["recorded_dvl_vs_gt_euler_deg"] = offsets;
     std::cout << md.str();
     if (!out.empty()) {
-      ensure_writable_dir(out);
-      write_text_atomic(std::filesystem::path(out) / "align_eval.md", md.str());
-      write_text_atomic(std::filesystem::path(out) / "align_eval.json", j.dump(2) + "\n");
+      OutputSet outputs;  // both or neither; creates the folder
+      const std::string md_text = md.str(), json_text = j.dump(2) + "\n";
+      outputs.add(std::filesystem::path(out) / "align_eval.md", [&](std::ostream& f) { f << md_text; });
+      outputs.add(std::filesystem::path(out) / "align_eval.json", [&](std::ostream& f) { f << json_text; });
+      outputs.commit();
     }
   });
 }

@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
     cfg.apply();
     if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!(opt.max_dt_s > 0 && opt.grid_step_s > 0 && opt.grid_step_s < opt.max_dt_s))
-      throw ConfigError("--max-dt-s / --grid-step-s: expected 0 < grid step < max");
+      throw ConfigError(fmt::format("--max-dt-s / --grid-step-s: expected 0 < grid step < max, got grid step {:g} s, max {:g} s",
+                                    opt.grid_step_s, opt.max_dt_s));
     std::vector<Trajectory> trajs;
     for (int id : parse_id_list(trajectories, "--trajectories")) trajs.push_back(read_akit(data, id));
     const auto terms = pipeline::estimate_install(trajs, opt);

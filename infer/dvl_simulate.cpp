@@ -10,6 +10,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
@@ -37,12 +38,14 @@ nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
           {"seed", o.seed}};
 }
 
-void write_one(const std::filesystem::path& out_dir, const dvlinit::sim::SimOptions& o) {
+void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir,
+               const dvlinit::sim::SimOptions& o) {
   const dvlinit::Trajectory traj = dvlinit::sim::simulate(o);
-  dvlinit::write_akit(out_dir, traj);
+  dvlinit::write_akit(out_dir, traj, &outputs);
   const auto dir = dvlinit::trajectory_dir(out_dir, o.id);
   const auto meta = dir / ("SIM_trajectory" + std::to_string(o.id) + ".json");
-  dvlinit::write_text_atomic(meta, options_json(o).dump(2) + "\n");
+  const std::string text = options_json(o).dump(2) + "\n";
+  outputs.add(meta, [&](std::ostream& f) { f << text; });
   spdlog::info("wrote {} ({}, {} samples at {} Hz, seed {}, lever arm [{}, {}, {}] m, DVL offset {} s)",
                dir.string(), dvlinit::sim::scenario_name(o.scenario), traj.size(), o.rate_hz, o.seed,
                o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2], o.dvl_time_offset_s);
@@ -93,9 +96,12 @@ int main(int argc, char** argv) {
     opt.seed = static_cast<std::uint64_t>(seed);
     std::string why;
     if (!opt.is_valid(&why)) throw dvlinit::ConfigError("simulator options: " + why);
-    dvlinit::ensure_writable_dir(out_dir);
+    dvlinit::check_output_dir(out_dir);  // the OutputSet below creates it
+    // All or nothing: the files are named together at the end (a full disk leaves none).
+    dvlinit::OutputSet outputs;
     if (!all_scenarios) {
-      write_one(out_dir, opt);
+      write_one(outputs, out_dir, opt);
+      outputs.commit();
       return;
     }
     const auto& scenarios = dvlinit::sim::all_scenarios();
@@ -104,7 +110,8 @@ int main(int argc, char** argv) {
       o.scenario = scenarios[k];
       o.id = static_cast<int>(k + 1);
       o.seed = opt.seed + static_cast<std::uint64_t>(o.id);
-      write_one(out_dir, o);
+      write_one(outputs, out_dir, o);
     }
+    outputs.commit();
   });
 }

@@ -15,7 +15,7 @@ function(dvlinit_test name)
 endfunction()
 
 # Torch-free tests (also built with sanitizers).
-set(_core_tests test_geometry test_io test_simulate test_cli)
+set(_core_tests test_geometry test_io test_simulate test_cli test_output_set)
 foreach(t ${_core_tests})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
     dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::core)
@@ -64,4 +64,32 @@ endif()
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+endif()
+
+# Fuzz targets: replayed over their corpus and regressions in every build
+# (fuzz_<t>_regression); libFuzzer binaries with -DDVLINIT_FUZZ=ON (scripts/fuzz.sh).
+add_subdirectory(fuzz)
+
+# The table of bad inputs (issue 6): every tool run as a subprocess on one bad
+# input per case (tests/bad_input/cases.toml), asserting a non-zero exit, a
+# message naming the file and line/column/key and what was expected, and no
+# output. Cases that need the A-KIT data (DVLINIT_AKIT_DIR), a tool this build
+# lacks, h5py, or mount permission (the full-disk and read-only cases) print SKIP.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME bad_input
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/run_cases.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bad_input PROPERTIES TIMEOUT 600)
+endif()
+
+# Kill tests (issue 6, "no data lost"): train_resalign killed with SIGKILL at 5
+# seeded random moments, then --resume, must end with the reference model bit
+# for bit (SIGTERM and SIGINT too); dvl_pack, dvl_infer and dvl_benchmark
+# killed midway must leave their output folder exactly as it was.
+if(DVLINIT_WITH_TORCH)
+  add_test(NAME kill_train COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reliability/kill_train.sh
+                                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR} 5 2026)
+  add_test(NAME kill_outputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reliability/kill_outputs.sh
+                                     ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR} 3 7)
+  set_tests_properties(kill_train kill_outputs PROPERTIES TIMEOUT 900)
 endif()

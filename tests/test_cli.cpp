@@ -152,6 +152,13 @@ TEST_CASE("unknown and mistyped config keys are ConfigErrors naming file and key
     CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
                Contains(cfg.string()) && Contains("window_s") && Contains("expected an integer"));
   }
+  SECTION("an integer that an int cannot hold is refused, not wrapped (fuzz_etc)") {
+    const auto cfg = write_toml(dir, "window_s = 10000000000\n");
+    Cli cli;
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains(cfg.string()) && Contains("window_s") && Contains("10000000000") &&
+                   Contains("expected an integer in"));
+  }
   SECTION("a fraction for an integer") {
     const auto cfg = write_toml(dir, "window_s = 2.5\n");
     Cli cli;
@@ -189,6 +196,11 @@ TEST_CASE("parse_id_list", "[cli]") {
   CHECK(parse_id_list("1-5", "--train") == std::vector<int>{1, 2, 3, 4, 5});
   CHECK(parse_id_list("1,3-5,7", "--train") == std::vector<int>{1, 3, 4, 5, 7});
   CHECK(parse_id_list("7", "--calib") == std::vector<int>{7});
+  // Ranges up to INT_MAX neither overflow the loop nor build billions of ids (fuzz_etc).
+  CHECK(parse_id_list("2147483646-2147483647", "--eval") == std::vector<int>{2147483646, 2147483647});
+  for (const std::string huge : {"1-2147483647", "1-5,3-999999999"})
+    CHECK_THROWS_WITH(parse_id_list(huge, "--train"),
+                      Contains("--train") && Contains("at most 100000") && Contains(huge));
   for (const std::string bad : {"", "a", "1,,2", "1,", ",1", "5-1", "2x", "1-", "-", "1-5x", "1-2-3", "x-3", "-3", "0"}) {
     CAPTURE(bad);
     try {
@@ -240,4 +252,42 @@ seed = 12
   // A lever arm of the wrong size is rejected.
   CHECK(test::run(test::tool("dvl_simulate") + " --lever-arm-m 1,2 --out '" + dir.path.string() + "'", &out) == 1);
   CHECK_THAT(out, Contains("lever_arm_m"));
+}
+
+TEST_CASE("an empty config table is a ConfigError listing its keys", "[cli]") {
+  test::TempDir dir;
+  const auto cfg = write_toml(dir, "window_s = 30\n[etc_ranges]\n# euler_deg = [-7.0, 7.0]\n");
+  Cli cli;
+  CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+             Contains(cfg.string() + ": table [etc_ranges] (line 2): empty") && Contains("etc_ranges.euler_deg"));
+}
+
+TEST_CASE("ConfigBinder::where and error name the config line or the flag of a bad value", "[cli]") {
+  test::TempDir dir;
+  const auto cfg = write_toml(dir, "window_s = 30\nlr = -1.0\n");
+  SECTION("from the config file") {
+    Cli cli;
+    cli.parse({"--config", cfg.string()});
+    CHECK(cli.binder.where("lr") == cfg.string() + ": key 'lr' (line 2)");
+    CHECK(std::string(cli.binder.error("lr: expected a positive learning rate").what()) ==
+          cfg.string() + ": key 'lr' (line 2): lr: expected a positive learning rate");
+    // The first key the message names as a word: "lr_min" (not bound here) is not "lr".
+    CHECK_THAT(cli.binder.error("tool: window_s: expected more").what(), Contains("(line 1): tool: window_s"));
+    CHECK(std::string(cli.binder.error("lr_min: expected <= lr").what()) ==
+          cfg.string() + ": key 'lr' (line 2): lr_min: expected <= lr");
+  }
+  SECTION("a flag wins and is named") {
+    Cli cli;
+    cli.parse({"--config", cfg.string(), "--lr=-2"});
+    CHECK(std::string(cli.binder.error("lr: expected > 0").what()) == "flag --lr: lr: expected > 0");
+  }
+  SECTION("a key set nowhere") {
+    Cli cli;
+    cli.parse({"--config", cfg.string()});
+    CHECK(cli.binder.where("name") == cfg.string() + ": key 'name' not set (nor --name)");
+    Cli bare;
+    bare.parse({});
+    CHECK(bare.binder.where("name") == "key 'name' not set (nor --name)");
+    CHECK(std::string(bare.binder.error("something else is wrong").what()) == "something else is wrong");
+  }
 }

@@ -152,6 +152,7 @@ TEST_CASE("ETC table round-trips through format_etc_table bit for bit", "[noise]
   auto etcs = load_etc_table(kPaperTable);
   etcs[1].euler_deg << -179.9, 1.0 / 3.0, 180.0;
   etcs[1].name = "odd \"name\"";
+  etcs[2].name = "del\x7f tab\t newline\n";  // control characters, DEL included (fuzz_etc)
   const auto back = parse_etc_table(format_etc_table(etcs), "roundtrip.toml");
   REQUIRE(back.size() == etcs.size());
   for (std::size_t i = 0; i < etcs.size(); ++i) {

@@ -1,5 +1,7 @@
 #include "dvlinit/core/cli_config.hpp"
 
+#include <cctype>
+#include <limits>
 #include <type_traits>
 
 #include "dvlinit/core/errors.hpp"
@@ -32,7 +34,15 @@ T scalar(const toml::node& n, const std::string& where) {
   if constexpr (std::is_same_v<T, bool>) {
     if (auto v = n.value_exact<bool>()) return *v;
   } else if constexpr (std::is_same_v<T, int>) {
-    if (auto v = n.value_exact<int64_t>()) return static_cast<int>(*v);
+    if (auto v = n.value_exact<int64_t>()) {
+      // TOML integers are 64-bit: refuse what an int cannot hold rather than wrap it.
+      if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max())
+        throw ConfigError(where + line_of(n) + ": expected an integer in [" +
+                          std::to_string(std::numeric_limits<int>::min()) + ", " +
+                          std::to_string(std::numeric_limits<int>::max()) + "], got " +
+                          std::to_string(*v));
+      return static_cast<int>(*v);
+    }
   } else if constexpr (std::is_same_v<T, double>) {
     if (auto v = n.value_exact<double>()) return *v;
     if (auto v = n.value_exact<int64_t>()) return static_cast<double>(*v);
@@ -42,13 +52,21 @@ T scalar(const toml::node& n, const std::string& where) {
   throw ConfigError(where + line_of(n) + ": expected " + type_name<T>());
 }
 
+// Leaves are (key, value); an empty table is kept as (key, the table) so that
+// apply() can reject it: a table header with no keys under it is a mistake
+// (keys put elsewhere, or the table misspelt), never a setting.
 void flatten(const toml::table& t, const std::string& prefix,
              std::vector<std::pair<std::string, const toml::node*>>& out) {
   for (const auto& [k, v] : t) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (const auto* sub = v.as_table()) flatten(*sub, key, out);
+    const auto* sub = v.as_table();
+    if (sub && !sub->empty()) flatten(*sub, key, out);
     else out.emplace_back(key, &v);
   }
+}
+
+bool is_key_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
 }
 
 }  // namespace
@@ -136,6 +154,14 @@ void ConfigBinder::apply() {
   for (const auto& [key, node] : entries) {
     const auto it = bindings_.find(key);
     const std::string where = config_file_ + ": key '" + key + "'";
+    if (node->is_table()) {
+      std::string keys;
+      for (const auto& [k, _] : bindings_)
+        if (k.rfind(key + ".", 0) == 0) keys += (keys.empty() ? "" : ", ") + k;
+      if (!keys.empty())
+        throw ConfigError(config_file_ + ": table [" + key + "]" + line_of(*node) +
+                          ": empty; expected one or more of its keys: " + keys);
+    }
     if (it == bindings_.end()) {
       std::string known;
       for (const auto& [k, _] : bindings_) known += (known.empty() ? "" : ", ") + k;
@@ -143,7 +169,43 @@ void ConfigBinder::apply() {
     }
     if (it->second.option->count() > 0) continue;  // the flag wins
     it->second.from_toml(*node, where);
+    it->second.from_file = true;
+    it->second.line = node->source().begin.line;
   }
+}
+
+std::string ConfigBinder::where(const std::string& key) const {
+  const auto it = bindings_.find(key);
+  if (it == bindings_.end()) return "key '" + key + "'";
+  if (it->second.option->count() > 0) return "flag " + flag_of(key);
+  if (it->second.from_file)
+    return config_file_ + ": key '" + key + "'" +
+           (it->second.line > 0 ? " (line " + std::to_string(it->second.line) + ")" : "");
+  return (config_file_.empty() ? "" : config_file_ + ": ") + "key '" + key + "' not set (nor " +
+         flag_of(key) + ")";
+}
+
+ConfigError ConfigBinder::error(const std::string& why) const {
+  // The first bound key the message names as a word followed by ':', '[', ' ' or
+  // the end; at one position the longest ("lr_min" over "lr").
+  std::size_t best_pos = std::string::npos;
+  std::string best;
+  for (const auto& [key, _] : bindings_) {
+    for (std::size_t pos = why.find(key); pos != std::string::npos && pos <= best_pos;
+         pos = why.find(key, pos + 1)) {
+      const std::size_t end = pos + key.size();
+      const bool starts = pos == 0 || !is_key_char(why[pos - 1]);
+      const bool ends = end == why.size() || why[end] == ':' || why[end] == '[' || why[end] == ' ';
+      if (!starts || !ends) continue;
+      if (pos < best_pos || key.size() > best.size()) {
+        best_pos = pos;
+        best = key;
+      }
+      break;
+    }
+  }
+  if (!best.empty()) return ConfigError(where(best) + ": " + why);
+  return ConfigError(config_file_.empty() ? why : config_file_ + ": " + why);
 }
 
 nlohmann::json ConfigBinder::resolved() const {

@@ -93,6 +93,10 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
       const char* last = f.data() + f.size();
       if (!f.empty() && *first == '+') ++first;
       const auto [ptr, ec] = std::from_chars(first, last, v);
+      if (ec == std::errc::result_out_of_range && ptr == last)
+        throw DataError(file, line_no, static_cast<long>(c + 1),
+                        "column '" + table.header[c] + "': expected a finite number, got '" + f +
+                            "' (out of the range of a double)");
       if (f.empty() || ec != std::errc() || ptr != last)
         throw DataError(file, line_no, static_cast<long>(c + 1),
                         "column '" + table.header[c] + "': expected a number, got '" + f + "'");
@@ -103,7 +107,11 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
       table.columns[c].push_back(v);
     }
   }
-  if (!have_header) throw DataError(file, 0, 0, "expected a header line, the file is empty");
+  if (!have_header)
+    throw DataError(file, 1, 0,
+                    "header: expected a header line" +
+                        (expected_header.empty() ? std::string() : " '" + join(expected_header) + "'") +
+                        ", the file is empty");
   return table;
 }
 

@@ -5,6 +5,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/trajectory.hpp"
 
 namespace dvlinit {
@@ -59,7 +60,13 @@ double check_regular_time(const std::vector<double>& t, const std::string& file,
                           " after " + format_double(t[i - 1]));
   // The nominal step is the median step: a gap or a duplicate stamp stands out.
   std::vector<double> steps(t.size() - 1);
-  for (std::size_t i = 1; i < t.size(); ++i) steps[i - 1] = t[i] - t[i - 1];
+  for (std::size_t i = 1; i < t.size(); ++i) {
+    steps[i - 1] = t[i] - t[i - 1];
+    if (!std::isfinite(steps[i - 1]))  // finite stamps far apart, e.g. -1e308 then 1e308
+      throw DataError(file, first_line + static_cast<long>(i), 1,
+                      "time: expected a finite time step, got " + format_double(t[i]) + " after " +
+                          format_double(t[i - 1]));
+  }
   std::vector<double> sorted = steps;
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double dt = sorted[sorted.size() / 2];
@@ -67,11 +74,23 @@ double check_regular_time(const std::vector<double>& t, const std::string& file,
     if (std::abs(steps[i] - dt) > rate_tolerance * dt) {
       std::ostringstream m;
       m << "time: expected a regular step of " << dt << " s (tolerance "
-        << rate_tolerance * 100 << " %), got a step of " << steps[i] << " s"
-        << (steps[i] > dt ? " (a gap)" : "");
+        << rate_tolerance * 100 << " %), got a step of " << steps[i] << " s";
+      // A step of about two or more nominal steps is missing samples; anything
+      // else (a late or early stamp) is jitter in the rate.
+      const long missing = std::lround(steps[i] / dt) - 1;
+      if (steps[i] > 1.5 * dt)
+        m << " (a gap of about " << missing << (missing == 1 ? " sample)" : " samples)");
+      else
+        m << " (an irregular rate)";
       throw DataError(file, first_line + static_cast<long>(i + 1), 1, m.str());
     }
-  return (t.size() - 1) / (t.back() - t.front());
+  const double rate_hz = static_cast<double>(t.size() - 1) / (t.back() - t.front());
+  if (!std::isfinite(rate_hz) || !(rate_hz > 0.0))  // spans of 1e-323 s or of more than 1e308 s
+    throw DataError(file, first_line, 1,
+                    "time: expected time stamps that give a finite sample rate, got " +
+                        std::to_string(t.size()) + " stamps from " + format_double(t.front()) +
+                        " to " + format_double(t.back()) + " s");
+  return rate_hz;
 }
 
 Trajectory read_akit(const std::filesystem::path& data_dir, int id, const ReadOptions& opt) {
@@ -100,12 +119,14 @@ Trajectory read_akit(const std::filesystem::path& data_dir, int id, const ReadOp
   traj.rate_hz = check_regular_time(traj.time_s, dvl.file, opt.rate_tolerance);
   const auto n = static_cast<Eigen::Index>(dvl.rows());
   for (Eigen::Index i = 0; i < n; ++i) {
-    if (std::abs(gt.columns[0][i] - traj.time_s[i]) > opt.stamp_tolerance_s)
+    if (std::abs(gt.columns[0][i] - traj.time_s[i]) > opt.stamp_tolerance_s) {
+      std::ostringstream tol;  // "1e-06", not the round-trip digits of format_double
+      tol << opt.stamp_tolerance_s;
       throw DataError(gt.file, i + 2, 1,
                       "time: expected the DVL time stamp " + format_double(traj.time_s[i]) +
-                          " s of " + dvl.file + " (tolerance " +
-                          format_double(opt.stamp_tolerance_s) + " s), got " +
+                          " s of " + dvl.file + " (tolerance " + tol.str() + " s), got " +
                           format_double(gt.columns[0][i]));
+    }
   }
   traj.v_b_dvl.resize(n, 3);
   traj.pos_llh.resize(n, 3);
@@ -122,33 +143,37 @@ Trajectory read_akit(const std::filesystem::path& data_dir, int id, const ReadOp
   return traj;
 }
 
-void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj) {
+void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj, OutputSet* set) {
   const auto dir = trajectory_dir(data_dir, traj.id);
-  std::filesystem::create_directories(dir);
+  if (!set) std::filesystem::create_directories(dir);  // a set creates (and on failure removes) it
   const auto n = static_cast<Eigen::Index>(traj.size());
   auto join = [](const std::vector<std::string>& h) {
     std::string s;
     for (std::size_t i = 0; i < h.size(); ++i) s += (i ? "," : "") + h[i];
     return s;
   };
-  write_file_atomic(dir / ("DVL_trajectory" + std::to_string(traj.id) + ".csv"),
-                    [&](std::ostream& out) {
-                      out << join(akit_dvl_header()) << '\n';
-                      for (Eigen::Index i = 0; i < n; ++i)
-                        out << format_double(traj.time_s[i]) << ',' << format_double(traj.v_b_dvl(i, 0))
-                            << ',' << format_double(traj.v_b_dvl(i, 1)) << ','
-                            << format_double(traj.v_b_dvl(i, 2)) << '\n';
-                    });
-  write_file_atomic(dir / ("GT_trajectory" + std::to_string(traj.id) + ".csv"),
-                    [&](std::ostream& out) {
-                      out << join(akit_gt_header()) << '\n';
-                      for (Eigen::Index i = 0; i < n; ++i) {
-                        out << format_double(traj.time_s[i]);
-                        for (const Series3* s : {&traj.pos_llh, &traj.v_n_gt, &traj.rpy_rad})
-                          for (int c = 0; c < 3; ++c) out << ',' << format_double((*s)(i, c));
-                        out << '\n';
-                      }
-                    });
+  auto write = [set](const std::filesystem::path& file, const std::function<void(std::ostream&)>& body) {
+    if (set) set->add(file, body);
+    else write_file_atomic(file, body);
+  };
+  write(dir / ("DVL_trajectory" + std::to_string(traj.id) + ".csv"),
+        [&](std::ostream& out) {
+          out << join(akit_dvl_header()) << '\n';
+          for (Eigen::Index i = 0; i < n; ++i)
+            out << format_double(traj.time_s[i]) << ',' << format_double(traj.v_b_dvl(i, 0))
+                << ',' << format_double(traj.v_b_dvl(i, 1)) << ','
+                << format_double(traj.v_b_dvl(i, 2)) << '\n';
+        });
+  write(dir / ("GT_trajectory" + std::to_string(traj.id) + ".csv"),
+        [&](std::ostream& out) {
+          out << join(akit_gt_header()) << '\n';
+          for (Eigen::Index i = 0; i < n; ++i) {
+            out << format_double(traj.time_s[i]);
+            for (const Series3* s : {&traj.pos_llh, &traj.v_n_gt, &traj.rpy_rad})
+              for (int c = 0; c < 3; ++c) out << ',' << format_double((*s)(i, c));
+            out << '\n';
+          }
+        });
 }
 
 std::vector<int> list_trajectories(const std::filesystem::path& data_dir) {

@@ -153,7 +153,7 @@ std::string toml_string(const std::string& s) {
     if (c == '"' || c == '\\') {
       out += '\\';
       out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {  // TOML: control characters escaped
       char buf[8];
       std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
       out += buf;
@@ -251,7 +251,12 @@ std::vector<Etc> parse_etc_table(const std::string& toml_text, const std::string
 
 std::vector<Etc> load_etc_table(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw ConfigError(file.string() + ": cannot open the ETC table");
+  if (!in) {
+    std::error_code ec;
+    throw ConfigError(file.string() + (std::filesystem::exists(file, ec)
+                                           ? ": cannot open the ETC table for reading"
+                                           : ": expected an ETC table (TOML, [[etc]] entries), none exists"));
+  }
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse_etc_table(ss.str(), file.string());

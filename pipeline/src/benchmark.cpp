@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <set>
 
@@ -48,12 +49,14 @@ std::pair<std::size_t, std::size_t> window_samples(const std::string& source, st
                                                    double rate_hz, double start_s, double window_s) {
   const auto start = static_cast<std::size_t>(std::llround(start_s * rate_hz));
   const auto count = static_cast<std::size_t>(std::llround(window_s * rate_hz));
-  if (count < 3 || start + count > samples)
+  if (count < 3 || start + count > samples) {
+    char span[128];  // "25 s from 0 s at 0.9975 Hz", not std::to_string's "25.000000"
+    std::snprintf(span, sizeof span, "%g s from %g s at %g Hz", window_s, start_s, rate_hz);
     throw DataError(source, 0, 0,
                     "calibration window: expected " + std::to_string(count) + " samples from sample " +
-                        std::to_string(start) + " (" + std::to_string(window_s) + " s from " +
-                        std::to_string(start_s) + " s at " + std::to_string(rate_hz) +
-                        " Hz, at least 3), the trajectory has " + std::to_string(samples));
+                        std::to_string(start) + " (" + span + ", at least 3), the trajectory has " +
+                        std::to_string(samples));
+  }
   return {start, count};
 }
 

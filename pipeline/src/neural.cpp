@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "dvlinit/models/torchscript_io.hpp"
@@ -11,6 +12,13 @@
 namespace dvlinit::pipeline {
 
 namespace {
+
+/// A rate for messages: "1", "0.997506" (not std::to_string's "1.000000").
+std::string hz(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 ModelInfo info_of(const std::filesystem::path& file, const models::LoadedModel& m) {
   ModelInfo i;
@@ -39,8 +47,8 @@ NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
   impl_->dcnet_info = info_of(dcnet_file, impl_->dcnet);
   if (std::abs(impl_->dcnet_info.rate_hz - impl_->resalign_info.rate_hz) > 0.01 * impl_->resalign_info.rate_hz)
     throw std::runtime_error(dcnet_file.string() + ": expected the rate of " + resalign_file.string() + " (" +
-                             std::to_string(impl_->resalign_info.rate_hz) + " Hz), got " +
-                             std::to_string(impl_->dcnet_info.rate_hz) + " Hz");
+                             hz(impl_->resalign_info.rate_hz) + " Hz), got " + hz(impl_->dcnet_info.rate_hz) +
+                             " Hz");
 }
 
 NeuralInitializer::~NeuralInitializer() = default;
@@ -53,8 +61,8 @@ const ModelInfo& NeuralInitializer::dcnet_info() const { return impl_->dcnet_inf
 
 void NeuralInitializer::check_rate(double data_rate_hz, const std::string& what) const {
   if (std::abs(data_rate_hz - rate_hz()) > 0.01 * rate_hz())
-    throw std::runtime_error(what + ": expected data at the models' rate of " + std::to_string(rate_hz()) +
-                             " Hz (" + impl_->resalign_info.file + "), got " + std::to_string(data_rate_hz) + " Hz");
+    throw std::runtime_error(what + ": expected data at the models' rate of " + hz(rate_hz()) + " Hz (" +
+                             impl_->resalign_info.file + "), got " + hz(data_rate_hz) + " Hz");
 }
 
 namespace {

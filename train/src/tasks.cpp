@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/errors.hpp"
 #include "dvlinit/models/export.hpp"
 
 namespace dvlinit::train {
@@ -17,6 +18,8 @@ struct Prepared {
 };
 
 Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind) {
+  std::string why;
+  if (!cfg.is_valid(&why)) throw ConfigError(why);  // before the pack: an empty data names no file
   Prepared p;
   p.pack = read_pack(cfg.data, PackExpect{pack_kind, 0});
   auto [tr, va] = split_by_trajectory(to_tensors(p.pack), cfg.val_trajectories);

@@ -12,6 +12,8 @@
 #include <toml++/toml.h>
 #include <vector>
 
+#include "dvlinit/core/errors.hpp"
+
 namespace dvlinit {
 
 class ConfigBinder {
@@ -33,10 +35,20 @@ class ConfigBinder {
   const std::string& config_file() const { return config_file_; }
   /// Flag name of a key ("ranges.euler_deg" -> "--ranges-euler-deg").
   static std::string flag_of(const std::string& key);
+  /// Where the value of a key came from, for messages: "FILE: key 'k' (line N)"
+  /// from the config file, "flag --k" from the command line, "FILE: key 'k' not
+  /// set (nor --k)" when neither set it. Call after apply().
+  std::string where(const std::string& key) const;
+  /// The ConfigError for a failed value check whose message names a bound key
+  /// ("lr: expected ...", as the is_valid() of the option structs give them):
+  /// the message is prefixed with where() of the first key it names.
+  ConfigError error(const std::string& why) const;
 
  private:
   struct Binding {
     CLI::Option* option = nullptr;
+    bool from_file = false;  ///< the config file set the value
+    long line = 0;           ///< its line there (0: unknown)
     std::function<void(const toml::node&, const std::string& where)> from_toml;
     std::function<nlohmann::json()> to_json;
   };

@@ -52,8 +52,11 @@ std::filesystem::path trajectory_dir(const std::filesystem::path& data_dir, int 
 
 /// Reads and validates TrajectoryN from an A-KIT data folder; throws DataError.
 Trajectory read_akit(const std::filesystem::path& data_dir, int id, const ReadOptions& opt = {});
-/// Writes TrajectoryN (both files) into data_dir, each file atomically.
-void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj);
+class OutputSet;
+
+/// Writes TrajectoryN (both files) into data_dir, each file atomically; with
+/// `set`, adds both files to it instead (published by the set's commit()).
+void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj, OutputSet* set = nullptr);
 /// Trajectory ids present in a data folder (TrajectoryN subfolders), sorted.
 std::vector<int> list_trajectories(const std::filesystem::path& data_dir);
 

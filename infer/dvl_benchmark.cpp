@@ -9,6 +9,7 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/report.hpp"
@@ -92,7 +93,7 @@ int main(int argc, char** argv) {
     std::map<int, Trajectory> trajs;
     trajs[opt.calib_id] = read_akit(data, opt.calib_id);
     for (int id : opt.eval_ids) trajs.try_emplace(id, read_akit(data, id));
-    ensure_writable_dir(out);
+    check_output_dir(out);  // fail before the run; write_report creates it
 
     pipeline::Benchmark bench;
     nlohmann::ordered_json extra;
@@ -130,7 +131,10 @@ int main(int argc, char** argv) {
       for (int i = 0; i < argc; ++i) c += (i ? " " : "") + std::string(argv[i]);
       return c;
     }();
-    pipeline::write_report(out, result, extra);
+    // Report and sweep are published together at the end: a kill during the
+    // sweep leaves the previous report and sweep, never a new report beside an old sweep.
+    OutputSet outputs;
+    pipeline::write_report(outputs, out, result, extra);
     std::string sweep_md;
     if (!sweep_windows.empty()) {
       std::vector<pipeline::SweepPoint> sweep;
@@ -148,9 +152,10 @@ int main(int argc, char** argv) {
         spdlog::info("sweep: calibration window {} s ({} samples)", w, samples);
         sweep.push_back({w, bench.run(o, table, trajs)});
       }
-      pipeline::write_sweep(out, sweep, opt.methods);
+      pipeline::write_sweep(outputs, out, sweep, opt.methods);
       sweep_md = pipeline::sweep_markdown(sweep, opt.methods);
     }
+    outputs.commit();
     for (const auto& e : result.etcs)
       if (!e.calib_observability.rotation_observable)
         spdlog::warn("{}: calibration window: {}", e.etc.name, e.calib_observability.message);

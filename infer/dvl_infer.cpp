@@ -2,13 +2,13 @@
 // then calibration; neural by default, or the baseline) and applies the result
 // to any number of logs. Writes estimate.json and one corrected CSV per log.
 #include <spdlog/spdlog.h>
-#include <unistd.h>
 
 #include <algorithm>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
-#include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
@@ -75,11 +75,10 @@ int main(int argc, char** argv) {
       net.emplace(resalign, dcnet);
       net->check_rate(cal.rate_hz, cal.source);
       if (static_cast<int>(count) != net->window())
-        throw ConfigError("--calib-window-s: " + std::to_string(calib_window_s) + " s is " + std::to_string(count) +
-                          " samples at " + std::to_string(cal.rate_hz) + " Hz; the models take " +
-                          std::to_string(net->window()) + " samples");
+        throw ConfigError(fmt::format("--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
+                                      calib_window_s, count, cal.rate_hz, resalign, net->window()));
     }
-    ensure_writable_dir(out);
+    check_output_dir(out);  // the OutputSet below creates it (and removes it again on a failure)
 
     const pipeline::Correction corr = method == "baseline" ? pipeline::baseline_correction(ref_w, dvl_w)
                                       : method == "resalign" ? net->align(ref_w, dvl_w)
@@ -108,41 +107,30 @@ int main(int argc, char** argv) {
     }
     est["applied"] = nlohmann::ordered_json::array();
     // All or nothing: logs are read and corrected one at a time (never all in
-    // memory) into a staging folder; only when every one succeeded are the
-    // files renamed into --out, so a failure or a kill leaves the previous results.
-    const std::filesystem::path stage = std::filesystem::path(out) / (".staging." + std::to_string(::getpid()));
-    std::filesystem::create_directories(stage);
-    std::vector<std::string> names;
-    try {
-      Progress bar("applying", apply.size(), "logs");
-      for (const auto& spec : apply) {
-        const pipeline::VehicleLog log = pipeline::read_log(spec, data);
-        needs_rates(log);
-        const Series3 v_hat =
-            terms ? pipeline::remove_lever_arm(corr.apply(pipeline::shift_series(log.v_d_meas, log.rate_hz, terms->dt_s)),
-                                               *log.omega_b, *terms, pipeline::ResidualRotation::absorbed_by_method)
-                  : corr.apply(log.v_d_meas);
-        const std::string name = log.name + "_corrected.csv";
-        if (std::find(names.begin(), names.end(), name) != names.end())
-          throw ConfigError("--apply: two logs would both be written to " + name);
-        pipeline::write_corrected_csv(stage / name, log.time_s, v_hat);
-        names.push_back(name);
-        nlohmann::ordered_json a{{"log", log.source}, {"output", (std::filesystem::path(out) / name).string()},
-                                 {"samples", log.size()}};
-        if (log.v_b_ref) a["vrmse_vs_reference"] = pipeline::vrmse(*log.v_b_ref, v_hat);
-        est["applied"].push_back(a);
-        bar.tick();
-      }
-      bar.finish();
-      write_text_atomic(stage / "estimate.json", est.dump(2) + "\n");
-      names.push_back("estimate.json");
-      for (const auto& n : names) std::filesystem::rename(stage / n, std::filesystem::path(out) / n);
-      std::filesystem::remove_all(stage);
-    } catch (...) {
-      std::error_code ec;
-      std::filesystem::remove_all(stage, ec);
-      throw;
+    // memory) into unnamed files in --out; only when every one succeeded are they
+    // given their names, so a failure or a kill (even SIGKILL) leaves the previous results.
+    OutputSet outputs;
+    std::set<std::filesystem::path> written;
+    Progress bar("applying", apply.size(), "logs");
+    for (const auto& spec : apply) {
+      const pipeline::VehicleLog log = pipeline::read_log(spec, data);
+      needs_rates(log);
+      const Series3 v_hat =
+          terms ? pipeline::remove_lever_arm(corr.apply(pipeline::shift_series(log.v_d_meas, log.rate_hz, terms->dt_s)),
+                                             *log.omega_b, *terms, pipeline::ResidualRotation::absorbed_by_method)
+                : corr.apply(log.v_d_meas);
+      const std::filesystem::path file = std::filesystem::path(out) / (log.name + "_corrected.csv");
+      if (!written.insert(file).second)
+        throw ConfigError("--apply: two logs would both be written to " + file.string());
+      outputs.add(file, [&](std::ostream& o) { pipeline::write_corrected_csv(o, log.time_s, v_hat); });
+      nlohmann::ordered_json a{{"log", log.source}, {"output", file.string()}, {"samples", log.size()}};
+      if (log.v_b_ref) a["vrmse_vs_reference"] = pipeline::vrmse(*log.v_b_ref, v_hat);
+      est["applied"].push_back(a);
+      bar.tick();
     }
+    bar.finish();
+    outputs.add(std::filesystem::path(out) / "estimate.json", [&](std::ostream& o) { o << est.dump(2) << "\n"; });
+    outputs.commit();
     const Vec3 e = matrix_to_euler_deg(T);
     spdlog::info("{}: euler [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.5f}, {:.5f}, {:.5f}], b [{:.5f}, {:.5f}, {:.5f}] m/s; "
                  "wrote {}/estimate.json and {} corrected logs",

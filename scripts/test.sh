@@ -17,9 +17,10 @@ else
 fi
 (cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" "$@")
 
-# Optional (about 12 more minutes on 2 cores): the libraries that do not link
-# LibTorch, their tools and tests, built with AddressSanitizer and UBSan.
-if [ "${DVLINIT_SANITIZE_TESTS:-0}" = 1 ]; then
+# Then (about 12 more minutes on 2 cores; DVLINIT_SANITIZE_TESTS=0 skips it):
+# the libraries that do not link LibTorch, their tools and tests, built with
+# AddressSanitizer and UBSan, and run.
+if [ "${DVLINIT_SANITIZE_TESTS:-1}" = 1 ]; then
   san_dir="${SANITIZE_BUILD_DIR:-$here/build-sanitize}"
   cmake -S "$here" -B "$san_dir" -DDVLINIT_WITH_TORCH=OFF -DDVLINIT_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
   cmake --build "$san_dir" -j "$(nproc)"

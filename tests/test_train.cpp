@@ -157,6 +157,29 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   CHECK_THROWS_WITH(train::train(d.task, tr, va, cfg3, {}), Contains("lr"));
 }
 
+TEST_CASE("determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)", "[train]") {
+  test::TempDir dir;
+  const auto all = synthetic_set(96, 25);
+  const auto [tr, va] = train::split_by_trajectory(all, {3});
+  auto run = [&](const std::string& name, int seed) {
+    Run r = make_run(25);
+    auto cfg = small_config(dir.path / name);
+    cfg.epochs = 2;
+    cfg.seed = seed;
+    train::train(r.task, tr, va, cfg, {{"rate_hz", 1.0}});
+    return params_of(*r.net);
+  };
+  const auto a = run("a", 5), b = run("b", 5), c = run("c", 6);
+  REQUIRE(a.size() == b.size());
+  bool same = true, differs = false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    same = same && torch::equal(a[i], b[i]);
+    differs = differs || !torch::equal(a[i], c[i]);
+  }
+  CHECK(same);
+  CHECK(differs);  // another seed shuffles differently
+}
+
 TEST_CASE("a NaN loss stops the run with a clear error", "[train]") {
   test::TempDir dir;
   const auto all = synthetic_set(48, 25);

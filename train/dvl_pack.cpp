@@ -3,15 +3,11 @@
 /// PackConfig key to a config key and a flag, logs what it resolved, and calls
 /// dvlinit::train::pack_windows, which writes the file atomically.
 #include <spdlog/spdlog.h>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <csignal>
-#include <cstring>
 #include <filesystem>
 #include <string>
 
-#include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/tool.hpp"
@@ -29,20 +25,6 @@
 #endif
 
 using namespace dvlinit;
-
-namespace {
-
-// The temp file of this run, removed on SIGINT/SIGTERM so that an interrupted
-// run leaves nothing behind (the target itself is only ever renamed into place).
-char g_temp_path[4096] = {0};
-
-extern "C" void remove_temp_and_exit(int sig) {
-  if (g_temp_path[0]) ::unlink(g_temp_path);
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Packs noised A-KIT training windows into HDF5 (PROTOCOL section 6)"};
@@ -81,17 +63,11 @@ int main(int argc, char** argv) {
                "allow packing the calibration/evaluation trajectories (forbid_ids)");
   return run_tool(app, argc, argv, [&] {
     binder.apply();
-    cfg.trajectories = parse_id_list(trajectories, "--trajectories");
+    cfg.trajectories = parse_id_list(trajectories, binder.where("trajectories"));
     cfg.seed = seed;
     spdlog::info("dvl_pack config: {}", binder.resolved().dump());
     std::string why;
-    if (!cfg.is_valid(&why)) throw ConfigError("dvl_pack: " + why);
-    const std::string temp = temp_path_for(out).string();
-    if (temp.size() < sizeof g_temp_path) {
-      std::strncpy(g_temp_path, temp.c_str(), sizeof g_temp_path - 1);
-      std::signal(SIGINT, remove_temp_and_exit);
-      std::signal(SIGTERM, remove_temp_and_exit);
-    }
+    if (!cfg.is_valid(&why)) throw binder.error("dvl_pack: " + why);
     train::AlignModel align;
     if (!align_model_file.empty()) {
       if (cfg.kind != "dcnet") throw ConfigError("--align-model: only for --kind dcnet");
@@ -105,7 +81,6 @@ int main(int argc, char** argv) {
 #endif
     }
     const train::PackSummary s = train::pack_windows(cfg, out, align);
-    g_temp_path[0] = '\0';
     spdlog::info(
         "dvl_pack: {} windows x 6 x {} ({} draws, stride {} samples at {} Hz) -> {} ({} bytes)",
         s.n_windows, s.window, s.n_draws, s.stride, s.rate_hz, out, s.file_bytes);

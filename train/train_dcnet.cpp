@@ -18,9 +18,14 @@ int main(int argc, char** argv) {
   return run_tool(app, argc, argv, [&] {
     binder.apply();
     spdlog::info("resolved options: {}", binder.resolved().dump());
+    // Checked here, before the pack is read, so a message names the config line or flag.
+    std::string why;
+    if (!cfg.is_valid(&why)) throw binder.error(why);
     train::install_stop_handlers();
     const auto result = train::run_dcnet_training(cfg, arch);
-    if (result.interrupted) throw std::runtime_error("interrupted; the last epoch's checkpoint is saved");
+    if (result.interrupted)
+      throw Interrupted(train::stop_signal(), "interrupted; the checkpoint is saved: continue with --resume " +
+                                                  (cfg.resume.empty() ? cfg.out : cfg.resume));
     spdlog::info("done: {} epochs, best epoch {}, model {}", result.epochs_run, result.best_epoch,
                  result.model_file.string());
   });

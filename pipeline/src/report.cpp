@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/output_set.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -229,14 +230,17 @@ std::string report_csv(const BenchmarkResult& r) {
   return csv.str();
 }
 
-void write_report(const std::filesystem::path& dir, const BenchmarkResult& result,
+void write_report(OutputSet& outputs, const std::filesystem::path& dir, const BenchmarkResult& result,
                   const nlohmann::ordered_json& extra) {
-  ensure_writable_dir(dir);
+  check_output_dir(dir);  // the OutputSet below creates it
   auto j = report_json(result);
   for (const auto& [k, v] : extra.items()) j[k] = v;
-  write_text_atomic(dir / "report.json", j.dump(2) + "\n");
-  write_text_atomic(dir / "report.md", report_markdown(result));
-  write_text_atomic(dir / "report.csv", report_csv(result));
+  auto add = [&outputs](const std::filesystem::path& file, const std::string& text) {
+    outputs.add(file, [&text](std::ostream& out) { out << text; });
+  };
+  add(dir / "report.json", j.dump(2) + "\n");
+  add(dir / "report.md", report_markdown(result));
+  add(dir / "report.csv", report_csv(result));
   if (!result.etcs.empty() && !result.etcs.front().error_time_s.empty()) {
     const EtcResult& e = result.etcs.front();
     std::ostringstream ts;
@@ -249,7 +253,7 @@ void write_report(const std::filesystem::path& dir, const BenchmarkResult& resul
       for (const auto& m : result.options.methods) ts << ',' << fmt(e.error_series.at(m)[i], 6);
       ts << '\n';
     }
-    write_text_atomic(dir / "timeseries.csv", ts.str());
+    add(dir / "timeseries.csv", ts.str());
   }
 }
 
@@ -288,11 +292,12 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vect
   return md.str();
 }
 
-void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
+void write_sweep(OutputSet& outputs, const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
                  const std::vector<std::string>& methods) {
-  ensure_writable_dir(dir);
-  write_text_atomic(dir / "sweep.json", sweep_json(sweep).dump(2) + "\n");
-  write_text_atomic(dir / "sweep.md", sweep_markdown(sweep, methods));
+  check_output_dir(dir);
+  const std::string json_text = sweep_json(sweep).dump(2) + "\n", md = sweep_markdown(sweep, methods);
+  outputs.add(dir / "sweep.json", [&](std::ostream& out) { out << json_text; });
+  outputs.add(dir / "sweep.md", [&](std::ostream& out) { out << md; });
 }
 
 }  // namespace dvlinit::pipeline

@@ -48,9 +48,9 @@ std::string tensor_string(const torch::Tensor& t) {
 void save_module_atomic(torch::nn::Module& module, const std::filesystem::path& file) {
   torch::serialize::OutputArchive archive;
   module.save(archive);
-  const auto tmp = temp_path_for(file);
-  archive.save_to(tmp.string());
-  commit_temp_file(tmp, file);
+  PendingFile out(file);
+  archive.save_to(out.write_path().string());
+  out.commit();
 }
 
 void load_module(torch::nn::Module& module, const std::filesystem::path& file) {
@@ -68,7 +68,12 @@ nlohmann::json resume_key(const TrainConfig& c) {
           {"seed", c.seed},           {"normalize", c.normalize}, {"max_epoch_fraction", c.max_epoch_fraction}};
 }
 
-void on_signal(int) { stop_requested().store(true); }
+std::atomic<int> g_stop_signal{0};
+
+void on_signal(int sig) {
+  g_stop_signal.store(sig);
+  stop_requested().store(true);
+}
 
 }  // namespace
 
@@ -79,6 +84,16 @@ bool TrainConfig::is_valid(std::string* why) const {
   };
   if (data.empty()) return fail("data: expected a pack file (from dvl_pack)");
   if (out.empty() && resume.empty()) return fail("out: expected a run folder");
+  if (!out.empty() && !resume.empty()) {
+    // Both name the run folder; two different ones leave it unclear where the run goes.
+    auto norm = [](const std::string& p) {
+      std::string s = std::filesystem::path(p).lexically_normal().string();
+      while (s.size() > 1 && s.back() == '/') s.pop_back();
+      return s;
+    };
+    if (norm(out) != norm(resume))
+      return fail("resume: expected the run folder of out (" + out + ") or no out, got " + resume);
+  }
   if (epochs < 1) return fail("epochs: expected at least 1");
   if (batch_size < 1) return fail("batch_size: expected at least 1");
   if (!(lr > 0)) return fail("lr: expected a positive learning rate");
@@ -159,6 +174,8 @@ std::atomic<bool>& stop_requested() {
   return flag;
 }
 
+int stop_signal() { return g_stop_signal.load(); }
+
 void install_stop_handlers() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -187,6 +204,37 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
   double best_val = std::numeric_limits<double>::infinity();
   std::string metrics_csv;
   const std::string key = resume_key(cfg).dump();
+  struct {
+    int64_t step = 0;  ///< steps done in the epoch being resumed (0: resume at an epoch boundary)
+    double loss_sum = 0.0;
+    int64_t seen = 0;
+    torch::Tensor generator;  ///< torch's CPU generator (dropout) at that step
+  } resume_at;
+  // Everything needed to continue after `epochs_done` epochs plus `step` steps of the next.
+  auto save_checkpoint = [&](int epochs_done, int64_t step, double loss_sum, int64_t seen) {
+    torch::serialize::OutputArchive archive, model_archive, opt_archive;
+    module.save(model_archive);
+    optimizer.save(opt_archive);
+    archive.write("model", model_archive);
+    archive.write("optimizer", opt_archive);
+    archive.write("epoch", torch::tensor(static_cast<int64_t>(epochs_done)));
+    archive.write("step", torch::tensor(step));
+    archive.write("loss_sum", torch::tensor(loss_sum, torch::kFloat64));
+    archive.write("seen", torch::tensor(seen));
+    {
+      auto gen = at::detail::getDefaultCPUGenerator();
+      std::lock_guard<std::mutex> lock(gen.mutex());
+      archive.write("generator", gen.get_state());
+    }
+    archive.write("best_val", torch::tensor(best_val, torch::kFloat64));
+    archive.write("best_epoch", torch::tensor(static_cast<int64_t>(result.best_epoch)));
+    archive.write("bad_epochs", torch::tensor(static_cast<int64_t>(bad_epochs)));
+    archive.write("metrics_csv", string_tensor(metrics_csv));
+    archive.write("config", string_tensor(key));
+    PendingFile checkpoint(dir / kCheckpoint);
+    archive.save_to(checkpoint.write_path().string());
+    checkpoint.commit();
+  };
   if (!cfg.resume.empty()) {
     const auto ck = dir / kCheckpoint;
     if (!std::filesystem::exists(ck))
@@ -216,8 +264,14 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     result.best_epoch = static_cast<int>(read("best_epoch").item<int64_t>());
     bad_epochs = static_cast<int>(read("bad_epochs").item<int64_t>());
     metrics_csv = tensor_string(read("metrics_csv"));
-    spdlog::info("resumed {} at epoch {} (best validation loss {:.6g} at epoch {})", dir.string(), start_epoch,
-                 best_val, result.best_epoch);
+    torch::Tensor step;
+    if (archive.try_read("step", step) && step.item<int64_t>() > 0) {
+      // Saved by SIGINT/SIGTERM inside an epoch: continue at that step.
+      resume_at = {step.item<int64_t>(), read("loss_sum").item<double>(), read("seen").item<int64_t>(),
+                   read("generator")};
+    }
+    spdlog::info("resumed {} at epoch {}{} (best validation loss {:.6g} at epoch {})", dir.string(), start_epoch + 1,
+                 resume_at.step ? fmt::format(", step {}", resume_at.step + 1) : "", best_val, result.best_epoch);
     if (bad_epochs >= cfg.patience) result.stopped_early = true;
   }
 
@@ -240,9 +294,20 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
 
     module.train();
     double loss_sum = 0.0;
-    int64_t seen = 0;
+    int64_t seen = 0, first_step = 0, seen_before = 0;
+    if (resume_at.step > 0) {
+      first_step = resume_at.step;
+      loss_sum = resume_at.loss_sum;
+      seen = seen_before = resume_at.seen;
+      auto gen = at::detail::getDefaultCPUGenerator();
+      std::lock_guard<std::mutex> lock(gen.mutex());
+      gen.set_state(resume_at.generator);
+      resume_at.step = 0;
+    }
     Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), static_cast<std::size_t>(per_epoch), "samples");
-    for (int64_t s = 0; s < steps; ++s) {
+    if (seen > 0) bar.tick(static_cast<std::size_t>(seen));
+    int64_t s = first_step;
+    for (; s < steps; ++s) {
       if (stop_requested().load()) break;
       const int64_t b0 = s * cfg.batch_size, b1 = std::min(per_epoch, b0 + cfg.batch_size);
       const TensorSet batch = train_set.select(perm.slice(0, b0, b1));
@@ -263,11 +328,14 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       std::snprintf(extra, sizeof extra, "loss %.4g", loss_sum / seen);
       bar.tick(static_cast<std::size_t>(b1 - b0), extra);
     }
-    if (stop_requested().load()) {
-      // The checkpoint of the last finished epoch stays as it is: resume repeats this epoch.
+    if (stop_requested().load() && s < steps) {
+      // Stopped between two steps: save where, so that --resume continues at
+      // this step exactly as the uninterrupted run would have.
+      save_checkpoint(epoch, s, loss_sum, seen);
       result.interrupted = true;
-      spdlog::warn("interrupted during epoch {}; the checkpoint of epoch {} is in {}; continue with --resume {}",
-                   epoch + 1, epoch, dir.string(), dir.string());
+      result.epochs_run = epoch;
+      spdlog::warn("interrupted at epoch {}, step {} of {}; checkpoint saved in {}; continue with --resume {}",
+                   epoch + 1, s + 1, steps, dir.string(), dir.string());
       break;
     }
     bar.finish();
@@ -305,14 +373,14 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     row.precision(8);
     row << epoch + 1 << ',' << lr << ',' << loss_sum / std::max<int64_t>(seen, 1) << ',' << val_loss;
     for (double v : extra_sum) row << ',' << v / val_set.size();
-    row << ',' << secs << ',' << seen / train_secs << '\n';
+    row << ',' << secs << ',' << (seen - seen_before) / train_secs << '\n';
     metrics_csv += row.str();
     std::string extra_log;
     for (std::size_t i = 0; i < extra_sum.size(); ++i)
       extra_log += fmt::format(" {} {:.4g}", val_names[i], extra_sum[i] / val_set.size());
     spdlog::info("epoch {}/{}: lr {:.3g}, train loss {:.5g}, validation loss {:.5g}{} ({:.1f} s, {:.0f} training samples/s)",
                  epoch + 1, cfg.epochs, lr, loss_sum / std::max<int64_t>(seen, 1), val_loss, extra_log, secs,
-                 seen / train_secs);
+                 (seen - seen_before) / train_secs);
     if (!std::isfinite(val_loss))
       throw std::runtime_error("validation loss is not finite at epoch " + std::to_string(epoch + 1));
     if (val_loss < best_val) {
@@ -325,21 +393,7 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       spdlog::info("early stop: no validation improvement for {} epochs (best {:.5g} at epoch {})", cfg.patience,
                    best_val, result.best_epoch);
     }
-    // Checkpoint: everything needed to continue after epoch + 1.
-    torch::serialize::OutputArchive archive, model_archive, opt_archive;
-    module.save(model_archive);
-    optimizer.save(opt_archive);
-    archive.write("model", model_archive);
-    archive.write("optimizer", opt_archive);
-    archive.write("epoch", torch::tensor(static_cast<int64_t>(epoch + 1)));
-    archive.write("best_val", torch::tensor(best_val, torch::kFloat64));
-    archive.write("best_epoch", torch::tensor(static_cast<int64_t>(result.best_epoch)));
-    archive.write("bad_epochs", torch::tensor(static_cast<int64_t>(bad_epochs)));
-    archive.write("metrics_csv", string_tensor(metrics_csv));
-    archive.write("config", string_tensor(key));
-    const auto tmp = temp_path_for(dir / kCheckpoint);
-    archive.save_to(tmp.string());
-    commit_temp_file(tmp, dir / kCheckpoint);
+    save_checkpoint(epoch + 1, 0, 0.0, 0);
     write_text_atomic(dir / kMetrics, metrics_csv);
     result.epochs_run = epoch + 1;
   }

@@ -4,11 +4,24 @@
 /// run_tool decides the exit code.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <stdexcept>
+#include <string>
 
 namespace dvlinit {
 
+/// A run stopped by a signal after saving its state: run_tool logs the message
+/// as a warning and exits with 128 + signal, as a shell reports a killed command.
+class Interrupted : public std::runtime_error {
+ public:
+  Interrupted(int signal, const std::string& what) : std::runtime_error(what), signal_(signal) {}
+  int exit_code() const { return 128 + signal_; }
+
+ private:
+  int signal_;
+};
+
 /// Parses argv into app, then calls body(). Returns the process exit code:
-/// 0 on success, 2 on a usage error, 1 on any other error.
+/// 0 on success, 2 on a usage error, 128 + signal for Interrupted, 1 on any other error.
 int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& body);
 
 /// Default thread count: all cores.

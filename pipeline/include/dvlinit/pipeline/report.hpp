@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 
 namespace dvlinit::pipeline {
@@ -24,8 +25,10 @@ nlohmann::ordered_json report_json(const BenchmarkResult& result);
 std::string report_markdown(const BenchmarkResult& result);
 /// report.csv content.
 std::string report_csv(const BenchmarkResult& result);
-/// Writes the three files into dir (created if needed), each atomically.
-void write_report(const std::filesystem::path& dir, const BenchmarkResult& result,
+/// Adds report.json, report.md, report.csv (and timeseries.csv) in dir to
+/// outputs; they are named when the caller commits the set, together with any
+/// other output of the run (all or nothing, even when killed).
+void write_report(OutputSet& outputs, const std::filesystem::path& dir, const BenchmarkResult& result,
                   const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
 
 /// One run per calibration-window length (the --sweep-window-s study).
@@ -37,8 +40,8 @@ struct SweepPoint {
 nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep);
 /// The Markdown table of the sweep.
 std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
-/// Writes sweep.json and sweep.md into dir, atomically.
-void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
+/// Adds sweep.json and sweep.md in dir to outputs.
+void write_sweep(OutputSet& outputs, const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
                  const std::vector<std::string>& methods);
 
 }  // namespace dvlinit::pipeline

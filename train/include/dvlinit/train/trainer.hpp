@@ -90,12 +90,15 @@ struct TrainResult {
   int best_epoch = -1;          ///< epoch of the best validation loss
   double best_val_loss = 0.0;
   bool stopped_early = false;
-  bool interrupted = false;     ///< SIGINT/SIGTERM: stopped after saving the checkpoint
+  bool interrupted = false;     ///< SIGINT/SIGTERM: stopped after saving a mid-epoch checkpoint
   std::filesystem::path model_file;  ///< exported TorchScript (empty when interrupted)
 };
 
-/// Set by SIGINT/SIGTERM handlers that install_stop_handlers() installs.
+/// Set by SIGINT/SIGTERM handlers that install_stop_handlers() installs. The
+/// run stops between two steps and saves a checkpoint of exactly that point.
 std::atomic<bool>& stop_requested();
+/// The signal that set stop_requested() (0 if none).
+int stop_signal();
 void install_stop_handlers();
 
 /// Runs (or resumes) training; metadata is merged into the export's metadata.json.

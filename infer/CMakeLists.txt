@@ -1,6 +1,6 @@
 # Thin command-line tools over the libraries.
 dvlinit_tool(dvl_simulate SOURCES dvl_simulate.cpp LIBS dvlinit::core)
-dvlinit_tool(dvl_noise SOURCES dvl_noise.cpp LIBS dvlinit::noise)
+dvlinit_tool(dvl_noise SOURCES dvl_noise.cpp LIBS dvlinit::noise dvlinit::pipeline)
 dvlinit_tool(dvl_calibrate_install SOURCES dvl_calibrate_install.cpp LIBS dvlinit::pipeline)
 if(DVLINIT_WITH_TORCH)
   dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp LIBS dvlinit::neural)

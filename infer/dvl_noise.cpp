@@ -5,7 +5,8 @@
 ///   TrajectoryN/REF_trajectoryN.csv   v_b_ref, the noised reference
 ///   TrajectoryN/TRUTH_trajectoryN.json the true terms and the seed
 /// Everything is validated (config, ETC, every input trajectory) before the
-/// first file is written, so a bad run leaves no output folder behind.
+/// first file is written, and the files are published together at the end, so
+/// a bad run (or a full disk) leaves no output behind.
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -18,10 +19,12 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/install.hpp"
 
 namespace fs = std::filesystem;
 using namespace dvlinit;
@@ -37,6 +40,7 @@ struct NoiseToolOptions {
   std::string role = "eval";  ///< train | calib | eval
   std::string base = "dvl";   ///< base velocity: dvl (recorded) | gt
   std::string out_dir;        ///< output A-KIT folder
+  std::string inject_install; ///< install.json whose dt and lever arm the DVL gets (base = GT with them)
 };
 
 noise::Role parse_role(const std::string& s) {
@@ -86,12 +90,13 @@ nlohmann::json truth_json(const noise::Etc& etc, int id, std::uint64_t seed,
   j["role"] = o.role;
   j["base"] = o.base;
   j["dvl_columns"] = "v_d_meas, DVL frame";
+  if (!o.inject_install.empty()) j["injected_install"] = pipeline::InstallTerms::load(o.inject_install).to_json();
   return j;
 }
 
-void write_ref_csv(const fs::path& file, const std::vector<double>& time_s,
+void write_ref_csv(OutputSet& outputs, const fs::path& file, const std::vector<double>& time_s,
                    const Series3& v_b_ref) {
-  write_file_atomic(file, [&](std::ostream& out) {
+  outputs.add(file, [&](std::ostream& out) {
     out << "Time [s],Ref X [m/s],Ref Y [m/s],Ref Z [m/s]\n";
     for (Eigen::Index i = 0; i < v_b_ref.rows(); ++i)
       out << format_double(time_s[static_cast<std::size_t>(i)]) << ','
@@ -120,23 +125,37 @@ void run(const NoiseToolOptions& o) {
 
   std::vector<Trajectory> trajs;
   for (const int id : ids) trajs.push_back(read_akit(data, id));
+  if (!o.inject_install.empty()) {
+    // The base becomes the GT as an installation with these terms records it.
+    if (base != noise::BaseVelocity::recorded_dvl)
+      throw ConfigError("--inject-install: replaces the recorded DVL by the GT with the installation terms; "
+                        "it cannot be combined with --base gt");
+    const pipeline::InstallTerms terms = pipeline::InstallTerms::load(o.inject_install);
+    for (Trajectory& t : trajs) t.v_b_dvl = pipeline::install_dvl_from_gt(t, terms);
+    spdlog::info("injected dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m from {}", terms.dt_s,
+                 terms.lever_arm_m[0], terms.lever_arm_m[1], terms.lever_arm_m[2], o.inject_install);
+  }
 
-  ensure_writable_dir(out);
+  check_output_dir(out);  // the OutputSet below creates it
+  // All or nothing: every file is written unnamed and named only once all are
+  // written, so a failure part way (a full disk) leaves no output behind.
+  OutputSet outputs;
   for (const Trajectory& traj : trajs) {
     const std::uint64_t seed =
         noise::derive_seed(static_cast<std::uint64_t>(o.seed), etc.name, traj.id, role);
     const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
     Trajectory written = traj;
     written.v_b_dvl = noised.v_d_meas;  // DVL frame, not body frame: the point of the ETC
-    write_akit(out, written);
+    write_akit(out, written, &outputs);
     const fs::path dir = trajectory_dir(out, traj.id);
     const std::string n = std::to_string(traj.id);
-    write_ref_csv(dir / ("REF_trajectory" + n + ".csv"), traj.time_s, noised.v_b_ref);
-    write_text_atomic(dir / ("TRUTH_trajectory" + n + ".json"),
-                      truth_json(etc, traj.id, seed, o).dump(2) + "\n");
+    write_ref_csv(outputs, dir / ("REF_trajectory" + n + ".csv"), traj.time_s, noised.v_b_ref);
+    const std::string truth = truth_json(etc, traj.id, seed, o).dump(2) + "\n";
+    outputs.add(dir / ("TRUTH_trajectory" + n + ".json"), [&](std::ostream& f) { f << truth; });
     spdlog::info("Trajectory{}: {} samples, {} {} base, seed {} -> {}", traj.id, traj.size(),
                  etc.name, o.base, seed, dir.string());
   }
+  outputs.commit();
   spdlog::info("wrote {} trajectories noised with {} ({} role) to {}", trajs.size(), etc.name,
                o.role, o.out_dir);
 }
@@ -157,6 +176,9 @@ int main(int argc, char** argv) {
   binder.bind("role", o.role, "train | calib | eval");
   binder.bind("base", o.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
   binder.bind("out", o.out_dir, "output A-KIT data folder (must differ from --data)");
+  binder.bind("inject_install", o.inject_install,
+              "install.json (dvl_calibrate_install's format): noise the GT as a DVL with this time offset, "
+              "lever arm and rotation would record it, instead of the recorded DVL");
   return run_tool(app, argc, argv, [&] {
     binder.apply();
     spdlog::info("dvl_noise config: {}", binder.resolved().dump());

@@ -5,6 +5,8 @@
 #include <fstream>
 
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/noise/etc.hpp"
+#include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
 #include "test_helpers.hpp"
@@ -108,4 +110,36 @@ TEST_CASE("A-KIT trajectory 1: the installation terms of PROTOCOL section 5", "[
   CHECK(terms.dt_s == Approx(1.4).margin(0.15));
   CHECK(terms.lever_arm_m[0] == Approx(-1.9).margin(0.15));
   CHECK(terms.residual_rms_mps < 0.25 * terms.raw_rms_mps);
+}
+
+TEST_CASE("the noise model injects known installation terms that the calibration recovers", "[install][noise]") {
+  // A log without installation terms, given dt and l_b by install_dvl_from_gt,
+  // then noised with ETC1 (recorded-DVL base) and inverted with the truth.
+  sim::SimOptions o = turning_log(4);
+  o.lever_arm_m = Vec3::Zero();
+  o.dvl_time_offset_s = 0.0;
+  o.dvl_noise_std = 0.0;
+  Trajectory t = sim::simulate(o);
+  pipeline::InstallTerms injected;
+  injected.dt_s = 0.8;
+  injected.lever_arm_m = Vec3(-1.5, 0.2, 0.4);
+  t.v_b_dvl = pipeline::install_dvl_from_gt(t, injected);
+
+  // The same model as the simulator's: a log simulated with these terms agrees.
+  sim::SimOptions with = o;
+  with.dvl_time_offset_s = injected.dt_s;
+  with.lever_arm_m = injected.lever_arm_m;
+  const Trajectory simulated = sim::simulate(with);
+  const std::size_t margin = 5;  // the ends are clamped differently
+  const auto n = static_cast<Eigen::Index>(t.size() - 2 * margin);
+  CHECK(pipeline::vrmse(simulated.v_b_dvl.middleRows(margin, n), t.v_b_dvl.middleRows(margin, n)) < 0.02);
+
+  const auto etcs = noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
+  const noise::NoisedInputs noised = noise::apply_etc(t, etcs.front(), 17);
+  Trajectory recovered = t;
+  recovered.v_b_dvl = noise::invert_etc(noised.v_d_meas, etcs.front());
+  const auto terms = pipeline::estimate_install({recovered});
+  INFO("dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l " << terms.lever_arm_m.transpose());
+  CHECK(std::abs(terms.dt_s - injected.dt_s) < 0.05);
+  for (int i = 0; i < 3; ++i) CHECK(std::abs(terms.lever_arm_m[i] - injected.lever_arm_m[i]) < 0.05);
 }

@@ -172,6 +172,19 @@ Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const Insta
   return out;
 }
 
+Series3 install_dvl_from_gt(const Trajectory& traj, const InstallTerms& terms) {
+  // shift_series(x, dt) gives x(t - dt): shifting by -dt samples at t + dt.
+  const Series3 v = shift_series(traj.v_b_gt, traj.rate_hz, -terms.dt_s);
+  const Series3 w = shift_series(body_rates(traj), traj.rate_hz, -terms.dt_s);
+  const Mat3 R = exp_so3(terms.rotation_deg * kDegToRad);
+  Series3 out(v.rows(), 3);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) {
+    const Vec3 wi = w.row(i).transpose();
+    out.row(i) = (R * (v.row(i).transpose() + wi.cross(terms.lever_arm_m))).transpose();
+  }
+  return out;
+}
+
 nlohmann::ordered_json InstallTerms::to_json() const {
   const auto& v = vec_json;
   return {{"protocol", "dvlinit-akit-v1"},
@@ -198,7 +211,8 @@ InstallTerms InstallTerms::load(const std::filesystem::path& file) {
     throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
   }
   auto vec = [&](const char* key) {
-    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3 || !j[key][0].is_number() ||
+        !j[key][1].is_number() || !j[key][2].is_number())
       throw std::runtime_error(file.string() + ": key '" + key + "': expected an array of 3 numbers");
     return Vec3(j[key][0].get<double>(), j[key][1].get<double>(), j[key][2].get<double>());
   };

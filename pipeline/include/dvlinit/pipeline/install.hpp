@@ -69,4 +69,13 @@ enum class ResidualRotation { absorbed_by_method, undo };
 Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const InstallTerms& terms,
                          ResidualRotation rotation);
 
+/// The other way round, for making data with known terms: the DVL that an
+/// installation with these terms records from the GT of traj,
+///   v_dvl(t) = R (v_b_gt(t + dt) + omega_b(t + dt) x l_b)
+/// (body frame; R from terms.rotation_deg). A copy of traj whose v_b_dvl is that
+/// series can be noised with any ETC on the recorded-DVL base (dvl_noise
+/// --inject-install, dvl_pack --inject-install): the result then holds the
+/// offset and lever arm exactly, on top of the ETC.
+Series3 install_dvl_from_gt(const Trajectory& traj, const InstallTerms& terms);
+
 }  // namespace dvlinit::pipeline

@@ -1,10 +1,18 @@
 #!/usr/bin/python3
-"""Reference for bench_latency: the same two networks in eager Python PyTorch
-(ResAlignNet as bench/train_python.py; DCNet with the default sizes of
-models/dcnet.hpp), batch 1, the same chain (ResAlignNet, rotate the DVL, DCNet),
-median and p99 over N calls, and batched throughput at batch 256.
+"""The Python reference of bench_latency: the whole neural pipeline in eager
+PyTorch. The two networks of bench/train_python.py (the layers of
+models/src/resalignnet.cpp and dcnet.cpp, BatchNorm as layers) get the weights
+of the pretrained TorchScript files (the exported ResAlignNet has its BN folded
+into the convolutions: the BN layers here get weight 1, bias the folded bias,
+mean 0, variance 1 - eps); their outputs are checked against the TorchScript
+files before timing (`max_abs_diff_vs_torchscript`).
 
-  /usr/bin/python3 bench/latency_python.py --calls 1000 --threads 1
+Timed like NeuralInitializer::full: a [1, 6, W] window -> ResAlignNet -> Euler
+angles -> T_d^b (double) -> u = T_d^b v_d_meas -> DCNet -> k, b as Python
+floats; inference mode, batch 1; median and p99 over N calls after 20 warm-up
+calls. Then batched throughput: both networks at batch 256 (windows/s).
+
+  /usr/bin/python3 bench/latency_python.py --calls 1000 --threads 1 [--models models/pretrained]
 """
 import argparse
 import json
@@ -14,80 +22,115 @@ import sys
 import time
 
 import torch
-from torch import nn
-import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from train_python import ResAlignNet  # noqa: E402
+from train_python import DCNet, ResAlignNet  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-class DCNet(nn.Module):
-    def __init__(self, w):
-        super().__init__()
-        self.h1 = nn.ModuleList([nn.Conv1d(3, 32, 3, dilation=3), nn.Conv1d(32, 32, 3)])
-        self.h2 = nn.ModuleList([nn.Conv2d(1, 16, (2, 3), dilation=(3, 1)), nn.Conv2d(16, 16, (1, 3)),
-                                 nn.Conv2d(16, 16, (1, 3))])
-        feats = 32 * (w - 8) + 16 * 3 * (w - 6)
-        self.fc = nn.ModuleList([nn.Linear(feats, 128), nn.Linear(128, 256), nn.Linear(256, 128), nn.Linear(128, 6)])
+def load_resalignnet(path):
+    sd = torch.jit.load(path).state_dict()
+    net = ResAlignNet()
+    convs = [(net.stem[0], net.stem[1], "stem")]
+    for i, b in enumerate(net.blocks):
+        convs += [(b.conv1, b.bn1, f"block{i}_conv1"), (b.conv2, b.bn2, f"block{i}_conv2")]
+        if b.has_proj:
+            convs.append((b.short[0], b.short[1], f"block{i}_shortcut"))
+    with torch.no_grad():
+        for conv, bn, key in convs:
+            conv.weight.copy_(sd[key + "_w"])
+            bn.weight.fill_(1.0)
+            bn.bias.copy_(sd[key + "_b"])
+            bn.running_mean.zero_()
+            bn.running_var.fill_(1.0 - bn.eps)
+        net.fc.weight.copy_(sd["fc_w"])
+        net.fc.bias.copy_(sd["fc_b"])
+        net.input_mean.copy_(sd["input_mean"])
+        net.input_std.copy_(sd["input_std"])
+    return net.eval()
 
-    def forward(self, x):
-        d = x[:, 3:] - x[:, :3]
-        for c in self.h1:
-            d = F.leaky_relu(c(d), 0.05)
-        s = x.unsqueeze(1)
-        for c in self.h2:
-            s = F.leaky_relu(c(s), 0.05)
-        z = torch.cat([d.flatten(1), s.flatten(1)], 1)
-        for l in self.fc[:-1]:
-            z = F.leaky_relu(l(z), 0.05)
-        return self.fc[-1](z) * 0.01
+
+def load_dcnet(path, window):
+    sd = torch.jit.load(path).state_dict()
+    net = DCNet(window)
+    fcs = list(net.hidden) + [net.out]
+    with torch.no_grad():
+        for i, c in enumerate(net.head1):
+            c.weight.copy_(sd[f"head1_{i}_w"])
+            c.bias.copy_(sd[f"head1_{i}_b"])
+        for i, c in enumerate(net.head2):
+            c.weight.copy_(sd[f"head2_{i}_w"])
+            c.bias.copy_(sd[f"head2_{i}_b"])
+        for i, l in enumerate(fcs):
+            l.weight.copy_(sd[f"fc{i}_w"])
+            l.bias.copy_(sd[f"fc{i}_b"])
+        for k in ("input_mean", "input_std", "diff_std", "output_scale"):
+            getattr(net, k).copy_(sd[k])
+    return net.eval()
 
 
 def euler_matrix(e):
+    """T_d^b of [phi, theta, psi] in degrees: R_z(psi) R_y(theta) R_x(phi) (core/geometry.hpp)."""
     r, p, y = [math.radians(v) for v in e]
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     return torch.tensor([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                          [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                         [-sp, cp * sr, cp * cr]])
+                         [-sp, cp * sr, cp * cr]], dtype=torch.float64)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--calls", type=int, default=1000)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--window", type=int, default=25)
+    ap.add_argument("--models", default=os.path.join(HERE, "..", "models", "pretrained"))
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
+    ra_file, dc_file = os.path.join(a.models, "resalignnet.pt"), os.path.join(a.models, "dcnet.pt")
+    ra = load_resalignnet(ra_file)
+    w = 25
+    dc = load_dcnet(dc_file, w)
     torch.manual_seed(1)
-    ra = ResAlignNet(torch.zeros(6), torch.ones(6)).eval()
-    dc = DCNet(a.window).eval()
-    x = torch.randn(1, 6, a.window)
+    # The same kind of window as bench_latency: 2 m/s forward, small noise.
+    ref = torch.randn(1, 3, w, dtype=torch.float64) * 0.05
+    ref[:, 0] += 2.0
+    dvl = torch.randn(1, 3, w, dtype=torch.float64) * 0.05
+    dvl[:, 0] += 2.0
+    dvl[:, 1] += 0.1
+    x = torch.cat([ref, dvl], 1).float()
+    with torch.inference_mode():
+        xb = torch.randn(256, 6, w) * 0.1 + x
+        diff = max((ra(xb) - torch.jit.load(ra_file)(xb)).abs().max().item(),
+                   (dc(xb) - torch.jit.load(dc_file)(xb)).abs().max().item() / 0.01)
 
-    def full(x):
-        with torch.no_grad():
-            e = ra(x)[0].tolist()
+    def full(ref, dvl):
+        with torch.inference_mode():
+            e = ra(torch.cat([ref, dvl], 1).float()).double().mean(0).tolist()
             T = euler_matrix(e)
-            u = torch.einsum("ij,bjw->biw", T, x[:, 3:])
-            return dc(torch.cat([x[:, :3], u], 1))
+            u = torch.einsum("ij,bjw->biw", T, dvl)
+            terms = dc(torch.cat([ref, u], 1).float()).double().mean(0).tolist()
+            return T, terms[0:3], terms[3:6]
 
     for _ in range(20):
-        full(x)
+        full(ref, dvl)
     us = []
     for _ in range(a.calls):
         t0 = time.perf_counter()
-        full(x)
+        full(ref, dvl)
         us.append(1e6 * (time.perf_counter() - t0))
     us.sort()
-    xb = torch.randn(256, 6, a.window)
-    with torch.no_grad():
+    xb = torch.randn(256, 6, w)
+    reps = 20
+    with torch.inference_mode():
         for _ in range(3):
             dc(xb + ra(xb).sum() * 0)
         t0 = time.perf_counter()
-        for _ in range(20):
-            dc(xb + ra(xb).sum() * 0)
+        for _ in range(reps):
+            dc(xb + ra(xb).sum() * 0)  # the data dependency of the pipeline, at no cost
         s = time.perf_counter() - t0
     print(json.dumps({"impl": "python-eager", "threads": a.threads, "calls": a.calls, "median_us": us[len(us) // 2],
-                      "p99_us": us[int(0.99 * (len(us) - 1))], "batch256_windows_per_s": 20 * 256 / s}))
+                      "p99_us": us[int(0.99 * (len(us) - 1))], "batch256_windows_per_s": reps * 256 / s,
+                      "max_abs_diff_vs_torchscript": diff, "torch": torch.__version__}))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,722 @@
+#!/usr/bin/python3
+"""The benchmark suite behind scripts/bench.sh: every figure of docs/PERFORMANCE.md,
+dvlinit against the Python PyTorch reference in this folder, measured in the same
+run on the same machine, interleaved (the order alternates every repeat) and
+summarised by the median of the repeats; writes bench/results.json atomically
+and prints the table.
+
+  figure 1  train   training throughput (samples/s), ResAlignNet and DCNet, W = 25,
+                    batch 64 and 256, 1 and 2 threads: train_resalign/train_dcnet
+                    (train_samples_per_s of metrics.csv) against train_python.py
+  figure 2  epoch   one training epoch on the packed public split, wall time of the
+                    whole process (data loading included): train_* --epochs 1
+                    against train_python.py --epoch (h5py + DataLoader)
+  figure 3  latency single-window latency of ResAlignNet + DCNet (batch 1, 1 thread,
+                    median and p99 over 1000 calls) and batch-256 throughput:
+                    bench_latency (TorchScript) against latency_python.py (eager)
+  figure 4  infer   dvl_infer on 100 logs of 400 s: wall time and peak RSS
+  figure 5  gemm    achieved GFLOP/s of training and inference as a fraction of the
+                    GEMM peak (torch::mm 1024 x 1024 float32, bench_gemm), FLOPs per
+                    window from bench_flops (checked against flops_python.py)
+
+  /usr/bin/python3 bench/run_bench.py [--quick] [--only train,epoch,latency,infer,gemm]
+      [--repeats N] [--build-dir build] [--data DIR] [--work runs/bench] [--out bench/results.json]
+  /usr/bin/python3 bench/run_bench.py --table bench/results.json   # print the table of a results file
+"""
+import argparse
+import datetime
+import hashlib
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+PY = "/usr/bin/python3"  # Debian's python3 with python3-torch (the same LibTorch as dvlinit)
+FIGURES = ["train", "epoch", "latency", "infer", "gemm"]
+NETS = {"resalign": ("train_resalign", "configs/train_resalign.toml", "configs/pack_resalign.toml", "resalignnet"),
+        "dcnet": ("train_dcnet", "configs/train_dcnet.toml", "configs/pack_dcnet.toml", "dcnet")}
+
+
+def log(msg):
+    print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def median(v):
+    return statistics.median(v) if v else None
+
+
+def geomean(v):
+    return math.exp(sum(math.log(x) for x in v) / len(v)) if v else None
+
+
+class Runner:
+    def __init__(self, a):
+        self.a = a
+        self.bin = os.path.join(a.build_dir, "bin")
+        self.work = a.work
+        self.raw = []  # every measurement, in order
+        self.log_dir = os.path.join(self.work, "logs")
+        os.makedirs(self.log_dir, exist_ok=True)
+        self.n_log = 0
+
+    # -- processes ----------------------------------------------------------
+    def run(self, cmd, threads=None, timed=False, what=""):
+        """Runs cmd (stdout captured, stderr to a log file); with timed, under
+        /usr/bin/time -v: returns (stdout, {wall_s, peak_rss_kb, user_s, sys_s})."""
+        self.n_log += 1
+        stem = os.path.join(self.log_dir, f"{self.n_log:03d}_{what or os.path.basename(cmd[0])}")
+        env = dict(os.environ)
+        if threads:
+            env["OMP_NUM_THREADS"] = str(threads)
+        full = (["/usr/bin/time", "-v", "-o", stem + ".time"] + cmd) if timed else cmd
+        load1 = round(os.getloadavg()[0], 2)
+        with open(stem + ".log", "w") as err:
+            err.write(" ".join(cmd) + "\n")
+            err.flush()
+            t0 = time.perf_counter()
+            p = subprocess.run(full, stdout=subprocess.PIPE, stderr=err, env=env, text=True)
+            wall = time.perf_counter() - t0
+        if p.returncode != 0:
+            tail = open(stem + ".log").read()[-3000:]
+            raise RuntimeError(f"{' '.join(cmd)} failed with exit code {p.returncode}; log {stem}.log:\n{tail}")
+        t = {"wall_s": wall, "load1_before": load1}
+        if timed:
+            for line in open(stem + ".time"):
+                k, _, v = line.strip().rpartition(": ")
+                if k == "Maximum resident set size (kbytes)":
+                    t["peak_rss_kb"] = int(v)
+                elif k == "User time (seconds)":
+                    t["user_s"] = float(v)
+                elif k == "System time (seconds)":
+                    t["sys_s"] = float(v)
+                elif k.startswith("Elapsed (wall clock) time"):
+                    parts = [float(x) for x in v.split(":")]
+                    t["time_wall_s"] = sum(x * 60 ** i for i, x in enumerate(reversed(parts)))
+        return p.stdout, t
+
+    def record(self, fig, case, impl, rep, values):
+        r = {**{k: v for k, v in values.items() if k != "impl"}, "figure": fig, "case": case, "impl": impl,
+             "repeat": rep}
+        if "impl" in values:
+            r["tool_impl"] = values["impl"]
+        self.raw.append(r)
+        with open(os.path.join(self.work, "raw.jsonl"), "a") as f:
+            f.write(json.dumps(r) + "\n")
+        return r
+
+    def b(self, tool):
+        return os.path.join(self.bin, tool)
+
+
+# -- data -------------------------------------------------------------------
+
+def prepare_data(R):
+    """The A-KIT folder, or 10 simulated trajectories of 400 s in its layout."""
+    a = R.a
+    if a.data and os.path.isdir(os.path.join(a.data, "Trajectory1")):
+        return a.data, "akit"
+    sim = os.path.join(R.work, "sim")
+    if not os.path.isdir(os.path.join(sim, "Trajectory10")):
+        log(f"no A-KIT data at {a.data!r}: simulating 10 trajectories of 400 s into {sim}")
+        scen = ["straight", "lawnmower", "long_turn", "square", "dive_and_turn"]
+        for i in range(1, 11):
+            R.run([R.b("dvl_simulate"), "--scenario", scen[(i - 1) % 5], "--id", str(i), "--duration-s", "400",
+                   "--dvl-noise-std", "0.005", "--seed", str(i), "--out", sim], what="simulate")
+    return sim, "simulated"
+
+
+def pack(R, data, net, draws, tag):
+    """A pack of the public training split with the net's pack config (draws per
+    trajectory overridden), cached in the work folder by its inputs."""
+    tool_bin = R.b("dvl_pack")
+    cfg = os.path.join(ROOT, NETS[net][2])
+    key = hashlib.sha256(json.dumps([open(cfg).read(), data, draws, os.path.getmtime(tool_bin)]).encode()).hexdigest()
+    out = os.path.join(R.work, f"{net}_{draws}draws_{key[:10]}.h5")
+    if not os.path.exists(out):
+        log(f"packing {net} ({tag}, {draws} draws per trajectory) -> {out}")
+        R.run([tool_bin, "--config", cfg, "--data", data, "--draws-per-trajectory", str(draws), "--out", out],
+              what="pack")
+    import h5py
+    with h5py.File(out, "r") as f:
+        traj = f["meta/trajectory"][:]
+    return out, int(len(traj)), int((traj != 6).sum())
+
+
+def config_value(path, key):
+    import tomllib
+    with open(os.path.join(ROOT, path), "rb") as f:
+        return tomllib.load(f)[key]
+
+
+# -- figures ----------------------------------------------------------------
+
+def cpp_train(R, net, pk, n_train, batch, threads, frac, tag, timed=False):
+    tool, cfg, _, _ = NETS[net]
+    out = os.path.join(R.work, "run_cpp")
+    shutil.rmtree(out, ignore_errors=True)
+    _, t = R.run([R.b(tool), "--config", os.path.join(ROOT, cfg), "--data", pk, "--out", out, "--epochs", "1",
+                  "--batch-size", str(batch), "--threads", str(threads), "--max-epoch-fraction", repr(frac)],
+                 threads=threads, timed=timed, what=f"{tag}_cpp_{net}_b{batch}_t{threads}")
+    lines = open(os.path.join(out, "metrics.csv")).read().strip().splitlines()
+    head, last = lines[0].split(","), lines[-1].split(",")
+    row = dict(zip(head, last))
+    return {"samples_per_s": float(row["train_samples_per_s"]), "epoch_s": float(row["seconds"]),
+            "samples": int(round(frac * n_train)), **t}
+
+
+def py_train(R, net, pk, batch, threads, samples=None, frac=None, tag="train", timed=False):
+    cmd = [PY, os.path.join(HERE, "train_python.py"), pk, "--model", net, "--batch", str(batch),
+           "--threads", str(threads)]
+    if frac is not None:
+        out = os.path.join(R.work, "run_py")
+        shutil.rmtree(out, ignore_errors=True)
+        cmd += ["--epoch", "--fraction", repr(frac), "--out", out]
+    else:
+        cmd += ["--samples", str(samples)]
+    so, t = R.run(cmd, threads=threads, timed=timed, what=f"{tag}_py_{net}_b{batch}_t{threads}")
+    return {**json.loads(so.strip().splitlines()[-1]), **t}
+
+
+def interleave(rep):
+    """dvlinit first on even repeats, Python first on odd ones."""
+    return ["dvlinit", "python"] if rep % 2 == 0 else ["python", "dvlinit"]
+
+
+def fig_train(R, packs, rep, cases):
+    for net, batch, threads in cases:
+        pk, _, n_train = packs[("thr", net)]
+        samples = min(n_train, R.a.train_samples[net])
+        frac = samples / n_train
+        case = f"{net}_b{batch}_t{threads}"
+        for impl in interleave(rep):
+            v = (cpp_train(R, net, pk, n_train, batch, threads, frac, "train") if impl == "dvlinit"
+                 else py_train(R, net, pk, batch, threads, samples=samples))
+            R.record("train", case, impl, rep, {"net": net, "batch": batch, "threads": threads, **v})
+            log(f"train {case} {impl}: {v['samples_per_s']:.0f} samples/s")
+
+
+def fig_epoch(R, packs, rep):
+    for net in ("resalign", "dcnet"):
+        pk, n, n_train = packs[("epoch", net)]
+        cfg = NETS[net][1]
+        frac = float(config_value(cfg, "max_epoch_fraction")) * R.a.epoch_fraction_factor
+        batch = int(config_value(cfg, "batch_size"))
+        threads = R.a.epoch_threads
+        for impl in interleave(rep):
+            v = (cpp_train(R, net, pk, n_train, batch, threads, frac, "epoch", timed=True) if impl == "dvlinit"
+                 else py_train(R, net, pk, batch, threads, frac=frac, tag="epoch", timed=True))
+            R.record("epoch", net, impl, rep, {"net": net, "batch": batch, "threads": threads, "windows": n,
+                                                "fraction": frac, **v})
+            log(f"epoch {net} {impl}: {v['wall_s']:.1f} s wall, {v['peak_rss_kb'] / 1024:.0f} MB")
+
+
+def fig_latency(R, rep):
+    models = os.path.join(ROOT, "models", "pretrained")
+    for impl in interleave(rep):
+        if impl == "dvlinit":
+            so, t = R.run([R.b("bench_latency"), models, str(R.a.calls), "1"], threads=1, what="latency_cpp")
+        else:
+            so, t = R.run([PY, os.path.join(HERE, "latency_python.py"), "--calls", str(R.a.calls), "--threads", "1",
+                           "--models", models], threads=1, what="latency_py")
+        v = json.loads(so.strip().splitlines()[-1])
+        R.record("latency", "pipeline_t1", impl, rep, {**v, "process_wall_s": t["wall_s"],
+                                                       "load1_before": t["load1_before"]})
+        log(f"latency {impl}: median {v['median_us']:.0f} us, p99 {v['p99_us']:.0f} us, "
+            f"batch 256 {v['batch256_windows_per_s']:.0f} windows/s")
+
+
+def infer_logs(R, data):
+    """100 logs of 400 s: the 10 trajectories of `data` repeated (Trajectory1..100)."""
+    d = os.path.join(R.work, "infer100")
+    if not os.path.isdir(os.path.join(d, "Trajectory100")):
+        shutil.rmtree(d, ignore_errors=True)
+        for i in range(1, 101):
+            src = (i - 1) % 10 + 1
+            os.makedirs(os.path.join(d, f"Trajectory{i}"))
+            for kind in ("DVL", "GT"):
+                shutil.copyfile(os.path.join(data, f"Trajectory{src}", f"{kind}_trajectory{src}.csv"),
+                                os.path.join(d, f"Trajectory{i}", f"{kind}_trajectory{i}.csv"))
+    return d
+
+
+def fig_infer(R, data, rep):
+    d = infer_logs(R, data)
+    out = os.path.join(R.work, "infer_out")
+    shutil.rmtree(out, ignore_errors=True)
+    ids = ",".join(str(i) for i in range(1, 101))
+    _, t = R.run([R.b("dvl_infer"), "--calib", "7", "--data", d, "--apply", ids, "--out", out],
+                 timed=True, what="infer100")
+    n_out = len([f for f in os.listdir(out) if f.endswith("_corrected.csv")])
+    if n_out != 100:
+        raise RuntimeError(f"dvl_infer wrote {n_out} corrected logs into {out}, expected 100")
+    _, s = R.run([R.b("dvl_infer"), "--help"], timed=True, what="infer_help")
+    R.record("infer", "100_logs_400s", "dvlinit", rep, {**t, "logs": 100, "startup_wall_s": s["wall_s"],
+                                                         "startup_peak_rss_kb": s.get("peak_rss_kb")})
+    log(f"infer: {t['wall_s']:.2f} s wall, {t['peak_rss_kb'] / 1024:.0f} MB peak RSS (--help alone {s['wall_s']:.2f} s)")
+
+
+def fig_gemm(R, rep):
+    for impl in interleave(rep):
+        if impl == "dvlinit":
+            so, t = R.run([R.b("bench_gemm"), "1024", "1,2", str(R.a.gemm_blocks)], what="gemm_cpp")
+        else:
+            so, t = R.run([PY, os.path.join(HERE, "gemm_python.py"), "--n", "1024", "--threads", "1,2",
+                           "--blocks", str(R.a.gemm_blocks)], what="gemm_py")
+        for line in so.strip().splitlines():
+            v = json.loads(line)
+            R.record("gemm", f"mm1024_t{v['threads']}", impl, rep, {**v, "load1_before": t["load1_before"]})
+            log(f"gemm {impl} {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
+
+
+def flop_counts(R):
+    so, _ = R.run([R.b("bench_flops"), "25"], what="flops_cpp")
+    cpp = json.loads(so)
+    so, _ = R.run([PY, os.path.join(HERE, "flops_python.py"), "--window", "25"], what="flops_py")
+    py = json.loads(so)
+    check = {}
+    for net in ("resalignnet", "dcnet"):
+        c, p = cpp[net], py[net]
+        same_layers = [l["flops"] for l in c["layers"]] == [l["flops"] for l in p["layers"]]
+        check[net] = {"cpp_forward_flops": c["forward_flops"], "python_forward_flops": p["forward_flops"],
+                      "layers": len(c["layers"]), "per_layer_match": same_layers,
+                      "parameters_match": c["parameters"] == p["parameters"],
+                      "uncounted_elementwise_fraction": p["uncounted_elementwise"] / p["forward_flops"]}
+        if c["forward_flops"] != p["forward_flops"]:
+            log(f"WARNING: FLOP counts differ for {net}: C++ {c['forward_flops']}, Python {p['forward_flops']}")
+    return cpp, check
+
+
+# -- summary ----------------------------------------------------------------
+
+def pairs(raw, fig, case, key):
+    """Per-repeat (dvlinit, python) values of key."""
+    out = {}
+    for r in raw:
+        if r["figure"] == fig and r["case"] == case and key in r:
+            out.setdefault(r["repeat"], {})[r["impl"]] = r[key]
+    return [(v.get("dvlinit"), v.get("python")) for _, v in sorted(out.items())]
+
+
+def side(raw, fig, case, impl, key):
+    return [r[key] for r in raw if r["figure"] == fig and r["case"] == case and r["impl"] == impl and key in r]
+
+
+def max_load(raw, fig, case):
+    v = [r["load1_before"] for r in raw if r["figure"] == fig and r["case"] == case and "load1_before" in r]
+    return max(v) if v else None
+
+
+def summarise(raw, flops):
+    s = {}
+    # GEMM peak per thread count (best block of each run, median over repeats).
+    gemm = {}
+    for t in (1, 2):
+        c = f"mm1024_t{t}"
+        gemm[t] = {"dvlinit_gflops": median(side(raw, "gemm", c, "dvlinit", "gflops_best")),
+                   "python_gflops": median(side(raw, "gemm", c, "python", "gflops_best")),
+                   "dvlinit_gflops_median_block": median(side(raw, "gemm", c, "dvlinit", "gflops_median"))}
+    if any(g["dvlinit_gflops"] for g in gemm.values()):
+        s["gemm_peak"] = {f"threads_{t}": g for t, g in gemm.items()}
+    fwd = {"resalign": flops["resalignnet"]["forward_flops"], "dcnet": flops["dcnet"]["forward_flops"]} if flops else {}
+
+    # Figure 1.
+    train = []
+    order = {"resalign": 0, "dcnet": 1}
+    cases = {(r["net"], r["batch"], r["threads"]): r["case"] for r in raw if r["figure"] == "train"}
+    for key in sorted(cases, key=lambda k: (order.get(k[0], 9), k[1], k[2])):
+        case = cases[key]
+        rows = [r for r in raw if r["figure"] == "train" and r["case"] == case]
+        net, batch, threads = rows[0]["net"], rows[0]["batch"], rows[0]["threads"]
+        p = [(c, q) for c, q in pairs(raw, "train", case, "samples_per_s") if c and q]
+        e = {"net": net, "batch": batch, "threads": threads,
+             "dvlinit_samples_per_s": median([c for c, _ in p]), "python_samples_per_s": median([q for _, q in p]),
+             "ratio_vs_python": median([c / q for c, q in p]), "repeats": len(p),
+             "samples": rows[0]["samples"], "max_load1": max_load(raw, "train", case),
+             "dvlinit_runs": [c for c, _ in p], "python_runs": [q for _, q in p]}
+        if fwd and gemm.get(threads, {}).get("dvlinit_gflops"):
+            tf = 3 * fwd[net]
+            e["dvlinit_gflops"] = e["dvlinit_samples_per_s"] * tf / 1e9
+            e["python_gflops"] = e["python_samples_per_s"] * tf / 1e9
+            e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / gemm[threads]["dvlinit_gflops"]
+            e["python_gemm_fraction"] = e["python_gflops"] / gemm[threads]["dvlinit_gflops"]
+        train.append(e)
+    if train:
+        s["train"] = train
+        b64 = [e["ratio_vs_python"] for e in train if e["batch"] == 64]
+        b256 = [e["ratio_vs_python"] for e in train if e["batch"] == 256]
+        if b64:
+            s["train_ratio_vs_python_b64"] = geomean(b64)
+            s["train_ratio_vs_python_b64_min"] = min(b64)
+        if b256:
+            s["train_ratio_vs_python_b256"] = geomean(b256)
+            s["train_ratio_vs_python_b256_min"] = min(b256)
+        head = [e for e in train if e["net"] == "resalign" and e["batch"] == 256 and "dvlinit_gemm_fraction" in e]
+        head.sort(key=lambda e: -e["threads"])
+        if head:
+            s["train_gemm_fraction_b256"] = head[0]["dvlinit_gemm_fraction"]
+            s["train_gemm_fraction_b256_threads"] = head[0]["threads"]
+            for e in head:
+                s[f"train_gemm_fraction_b256_t{e['threads']}"] = e["dvlinit_gemm_fraction"]
+
+    # Figure 2.
+    epoch = []
+    for net in ("resalign", "dcnet"):
+        p = [(c, q) for c, q in pairs(raw, "epoch", net, "wall_s") if c and q]
+        if not p:
+            continue
+        rows = [r for r in raw if r["figure"] == "epoch" and r["case"] == net]
+        e = {"net": net, "batch": rows[0]["batch"], "threads": rows[0]["threads"], "windows": rows[0]["windows"],
+             "fraction": rows[0]["fraction"], "samples": rows[0]["samples"],
+             "dvlinit_wall_s": median([c for c, _ in p]), "python_wall_s": median([q for _, q in p]),
+             "ratio_vs_python": median([q / c for c, q in p]), "repeats": len(p),
+             "max_load1": max_load(raw, "epoch", net),
+             "dvlinit_runs": [c for c, _ in p], "python_runs": [q for _, q in p],
+             "dvlinit_peak_rss_mb": median(side(raw, "epoch", net, "dvlinit", "peak_rss_kb")) / 1024,
+             "python_peak_rss_mb": median(side(raw, "epoch", net, "python", "peak_rss_kb")) / 1024,
+             "dvlinit_train_samples_per_s": median(side(raw, "epoch", net, "dvlinit", "samples_per_s")),
+             "python_train_samples_per_s": median(side(raw, "epoch", net, "python", "samples_per_s")),
+             "python_load_s": median(side(raw, "epoch", net, "python", "load_s"))}
+        epoch.append(e)
+    if epoch:
+        s["epoch"] = epoch
+        s["epoch_ratio_vs_python"] = geomean([e["ratio_vs_python"] for e in epoch])
+        for e in epoch:
+            s[f"epoch_ratio_vs_python_{e['net']}"] = e["ratio_vs_python"]
+
+    # Figure 3.
+    p = [(c, q) for c, q in pairs(raw, "latency", "pipeline_t1", "median_us") if c and q]
+    if p:
+        lat = {"threads": 1, "batch": 1,
+               "calls": side(raw, "latency", "pipeline_t1", "dvlinit", "calls")[0],
+               "dvlinit_median_us": median([c for c, _ in p]), "python_median_us": median([q for _, q in p]),
+               "dvlinit_p99_us": median(side(raw, "latency", "pipeline_t1", "dvlinit", "p99_us")),
+               "python_p99_us": median(side(raw, "latency", "pipeline_t1", "python", "p99_us")),
+               "ratio_vs_python": median([q / c for c, q in p]), "repeats": len(p),
+               "max_load1": max_load(raw, "latency", "pipeline_t1"),
+               "dvlinit_runs": [c for c, _ in p], "python_runs": [q for _, q in p]}
+        pb = [(c, q) for c, q in pairs(raw, "latency", "pipeline_t1", "batch256_windows_per_s") if c and q]
+        lat["dvlinit_batch256_windows_per_s"] = median([c for c, _ in pb])
+        lat["python_batch256_windows_per_s"] = median([q for _, q in pb])
+        lat["batch256_ratio_vs_python"] = median([c / q for c, q in pb])
+        lat["python_max_abs_diff_vs_torchscript"] = max(side(raw, "latency", "pipeline_t1", "python",
+                                                             "max_abs_diff_vs_torchscript"))
+        if fwd and gemm.get(1, {}).get("dvlinit_gflops"):
+            f2 = fwd["resalign"] + fwd["dcnet"]
+            lat["dvlinit_batch256_gflops"] = lat["dvlinit_batch256_windows_per_s"] * f2 / 1e9
+            lat["python_batch256_gflops"] = lat["python_batch256_windows_per_s"] * f2 / 1e9
+            lat["dvlinit_batch256_gemm_fraction"] = lat["dvlinit_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
+            lat["python_batch256_gemm_fraction"] = lat["python_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
+            s["infer_gemm_fraction_b256"] = lat["dvlinit_batch256_gemm_fraction"]
+        s["latency"] = lat
+        s["latency_ratio_vs_python"] = lat["ratio_vs_python"]
+        s["latency_p99_ratio_vs_python"] = lat["python_p99_us"] / lat["dvlinit_p99_us"]
+        s["batch256_ratio_vs_python"] = lat["batch256_ratio_vs_python"]
+
+    # Figure 4.
+    w = side(raw, "infer", "100_logs_400s", "dvlinit", "wall_s")
+    if w:
+        inf = {"logs": 100, "log_s": 400, "wall_s": median(w), "max_load1": max_load(raw, "infer", "100_logs_400s"),
+               "peak_rss_mb": median(side(raw, "infer", "100_logs_400s", "dvlinit", "peak_rss_kb")) / 1024,
+               "user_s": median(side(raw, "infer", "100_logs_400s", "dvlinit", "user_s")),
+               "sys_s": median(side(raw, "infer", "100_logs_400s", "dvlinit", "sys_s")),
+               "startup_wall_s": median(side(raw, "infer", "100_logs_400s", "dvlinit", "startup_wall_s")),
+               "repeats": len(w)}
+        s["infer"] = inf
+        s["infer_wall_s"] = inf["wall_s"]
+        s["infer_peak_rss_mb"] = inf["peak_rss_mb"]
+    return s
+
+
+DEFINITIONS = {
+    "latency_ratio_vs_python": "Python eager median / dvlinit TorchScript median, single window through ResAlignNet "
+                               "+ DCNet (batch 1, 1 thread), median over repeats of the paired ratio",
+    "train_ratio_vs_python_b64": "dvlinit / Python training samples/s at batch 64: geometric mean over "
+                                 "{ResAlignNet, DCNet} x {1, 2 threads} of the per-case median paired ratio",
+    "train_gemm_fraction_b256": "ResAlignNet training at batch 256 (train_gemm_fraction_b256_threads threads): "
+                                "dvlinit samples/s x 3 x forward FLOPs per window / torch::mm 1024^2 float32 peak "
+                                "at the same thread count",
+    "infer_peak_rss_mb": "peak RSS (MiB) of dvl_infer initializing from trajectory 7 and correcting 100 logs of 400 s",
+    "epoch_ratio_vs_python": "Python / dvlinit wall time of one training epoch as a whole process (read pack, "
+                             "train, validate, checkpoint, export); geometric mean over the two networks",
+    "train_gemm_fraction_b256_t1": "the same at 1 thread (against the 1-thread GEMM peak); _t2 at 2 threads",
+    "max_load1": "figures.*.max_load1: the highest 1-minute load average seen before a run of the case (busy when "
+                 "above the number of cores)",
+    "infer_gemm_fraction_b256": "batch-256 windows/s through both networks (1 thread) x their forward FLOPs / "
+                                "1-thread GEMM peak",
+}
+
+
+def fmt(v, nd=0):
+    return "-" if v is None else f"{v:,.{nd}f}"
+
+
+def table(res):
+    s = {**res, **res.get("figures", {})}
+    lines = [f"| # | figure ({res.get('mode', '?')} run, median of {res.get('repeats', '?')}) | dvlinit | Python PyTorch | "
+             "ratio: median of the paired ratios (> 1: dvlinit faster) |", "|---|---|---|---|---|"]
+    for e in s.get("train", []):
+        name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
+        lines.append(f"| 1 | training {name}, batch {e['batch']}, {e['threads']} thread{'s' if e['threads'] > 1 else ''} "
+                     f"(samples/s) | {fmt(e['dvlinit_samples_per_s'])} | {fmt(e['python_samples_per_s'])} | "
+                     f"{e['ratio_vs_python']:.2f} |")
+    for e in s.get("epoch", []):
+        name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
+        lines.append(f"| 2 | one epoch {name} ({e['samples']:,} of {e['windows']:,} windows, batch {e['batch']}, "
+                     f"{e['threads']} threads), wall s, peak RSS | {e['dvlinit_wall_s']:.1f} s, "
+                     f"{e['dvlinit_peak_rss_mb']:.0f} MB | {e['python_wall_s']:.1f} s, {e['python_peak_rss_mb']:.0f} MB | "
+                     f"{e['ratio_vs_python']:.2f} |")
+    if "latency" in s:
+        l = s["latency"]
+        lines.append(f"| 3 | single-window latency, both networks, batch 1, 1 thread (median / p99 over "
+                     f"{l['calls']} calls) | {l['dvlinit_median_us'] / 1000:.2f} / {l['dvlinit_p99_us'] / 1000:.2f} ms | "
+                     f"{l['python_median_us'] / 1000:.2f} / {l['python_p99_us'] / 1000:.2f} ms | "
+                     f"{l['ratio_vs_python']:.2f} |")
+        lines.append(f"| 3 | batch-256 throughput, both networks, 1 thread (windows/s) | "
+                     f"{fmt(l['dvlinit_batch256_windows_per_s'])} | {fmt(l['python_batch256_windows_per_s'])} | "
+                     f"{l['batch256_ratio_vs_python']:.2f} |")
+    if "infer" in s:
+        i = s["infer"]
+        lines.append(f"| 4 | `dvl_infer` on 100 logs of 400 s: wall, peak RSS | {i['wall_s']:.2f} s, "
+                     f"{i['peak_rss_mb']:.0f} MB (startup alone {i['startup_wall_s']:.2f} s) | - | - |")
+    if "gemm_peak" in s:
+        g = s["gemm_peak"]
+        lines.append(f"| 5 | GEMM peak, torch.mm 1024^2 float32, 1 / 2 threads (GFLOP/s) | "
+                     f"{fmt(g['threads_1']['dvlinit_gflops'], 1)} / {fmt(g['threads_2']['dvlinit_gflops'], 1)} | "
+                     f"{fmt(g['threads_1']['python_gflops'], 1)} / {fmt(g['threads_2']['python_gflops'], 1)} | - |")
+        for e in s.get("train", []):
+            if "dvlinit_gemm_fraction" in e and e["batch"] == 256:
+                name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
+                lines.append(f"| 5 | training {name}, batch 256, {e['threads']} thread{'s' if e['threads'] > 1 else ''}: "
+                             f"GFLOP/s, fraction of GEMM peak | {e['dvlinit_gflops']:.2f}, "
+                             f"{100 * e['dvlinit_gemm_fraction']:.1f} % | {e['python_gflops']:.2f}, "
+                             f"{100 * e['python_gemm_fraction']:.1f} % | - |")
+        l = s.get("latency", {})
+        if "dvlinit_batch256_gemm_fraction" in l:
+            lines.append(f"| 5 | inference, both networks, batch 256, 1 thread: GFLOP/s, fraction of GEMM peak | "
+                         f"{l['dvlinit_batch256_gflops']:.2f}, {100 * l['dvlinit_batch256_gemm_fraction']:.1f} % | "
+                         f"{l['python_batch256_gflops']:.2f}, {100 * l['python_batch256_gemm_fraction']:.1f} % | - |")
+    keys = [k for k in ("latency_ratio_vs_python", "train_ratio_vs_python_b64", "train_gemm_fraction_b256",
+                        "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
+    lines.append("")
+    lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
+    return "\n".join(lines)
+
+
+def machine_info(R):
+    info = {"nproc": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                info["cpu"] = line.split(":", 1)[1].strip()
+                break
+        for line in open("/proc/meminfo"):
+            if line.startswith("MemTotal"):
+                info["mem_total_mb"] = int(line.split()[1]) // 1024
+    except OSError:
+        pass
+    q = subprocess.run([PY, "-c", "import torch, json; c = torch.__config__.show(); "
+                        "print(json.dumps({'torch': torch.__version__, 'blas_info': "
+                        "[p.split('=')[1] for p in c.replace(',', ' ').split() if p.startswith('BLAS_INFO=')], "
+                        "'mkldnn': torch.backends.mkldnn.is_available(), 'threads': torch.get_num_threads()}))"],
+                       stdout=subprocess.PIPE, text=True)
+    if q.returncode == 0:
+        info["python_torch"] = json.loads(q.stdout)
+    for alt in ("libblas.so.3-x86_64-linux-gnu", "liblapack.so.3-x86_64-linux-gnu"):
+        p = f"/etc/alternatives/{alt}"
+        if os.path.exists(p):
+            info.setdefault("blas_alternatives", {})[alt] = os.path.realpath(p)
+    q = subprocess.run(["dpkg-query", "-W", "-f", "${Package} ${Version} ${Status}\\n", "libtorch-dev",
+                        "python3-torch", "libopenblas0-openmp", "libopenblas0-pthread", "libblas3"],
+                       stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    info["packages"] = {l.split()[0]: l.split()[1] for l in q.stdout.splitlines() if "install ok installed" in l}
+    info["env"] = {k: v for k, v in os.environ.items() if k.startswith(("OMP_", "OPENBLAS_", "MKL_", "GOMP_", "KMP_"))}
+    try:
+        info["cpu_flags_simd"] = sorted({f for line in open("/proc/cpuinfo") if line.startswith("flags")
+                                         for f in line.split(":", 1)[1].split() if f.startswith(("avx", "fma"))})
+    except OSError:
+        pass
+    tool = R.b("train_resalign")
+    if os.path.exists(tool):
+        q = subprocess.run(["ldd", tool], stdout=subprocess.PIPE, text=True)
+        info["train_resalign_blas"] = sorted({l.split()[0] for l in q.stdout.splitlines()
+                                              if "blas" in l or "lapack" in l or "omp" in l})
+    return info
+
+
+def git_info():
+    def g(*args):
+        q = subprocess.run(["git", "-C", ROOT, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        return q.stdout.strip() if q.returncode == 0 else None
+    st = g("status", "--porcelain")
+    return {"commit": g("rev-parse", "HEAD"), "modified_files": None if st is None else len(st.splitlines())}
+
+
+def write_atomic(path, text):
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    tmp = os.path.join(d, f".{os.path.basename(path)}.tmp.{os.getpid()}")
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+META_KEYS = ["schema", "mode", "command", "started", "run_seconds", "repeats", "figures_run", "machine", "git",
+             "build_dir", "data", "packs"]
+
+
+def assemble(meta, summary, flops, flop_check, raw):
+    """results.json: metadata, the headline keys, definitions, figures, FLOPs, raw measurements."""
+    return {**meta,
+            **{k: v for k, v in summary.items() if not isinstance(v, (dict, list))},
+            "definitions": DEFINITIONS,
+            "figures": {k: v for k, v in summary.items() if isinstance(v, (dict, list))},
+            "flops": None if flops is None else {
+                "window": flops["window"], "convention": flops["convention"],
+                **{n: {"forward_flops": flops[n]["forward_flops"], "train_flops": flops[n]["train_flops"],
+                       "parameters": flops[n]["parameters"], "layers": flops[n]["layers"]}
+                   for n in ("resalignnet", "dcnet")},
+                "python_crosscheck": flop_check},
+            "raw": raw}
+
+
+def resummarise(old):
+    meta = {k: old[k] for k in META_KEYS if k in old}
+    meta["resummarised"] = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    flops = old.get("flops")
+    check = flops.get("python_crosscheck") if flops else None
+    return assemble(meta, summarise(old["raw"], flops), flops, check, old["raw"])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="short run: small packs, fewer samples and calls, 1 repeat")
+    ap.add_argument("--only", default=",".join(FIGURES), help="figures to run (comma-separated): " + ",".join(FIGURES))
+    ap.add_argument("--repeats", type=int, help="interleaved repeats (default 3, --quick 1)")
+    ap.add_argument("--build-dir", default=os.environ.get("BUILD_DIR", os.path.join(ROOT, "build")))
+    ap.add_argument("--data", default=os.environ.get("DVLINIT_AKIT_DIR", os.path.join(ROOT, "..", "shared", "data", "akit")))
+    ap.add_argument("--work", default=os.path.join(ROOT, "runs", "bench"), help="work folder (packs are cached here)")
+    ap.add_argument("--out", help="results file (default bench/results.json; with --only a subset of the figures, "
+                    "WORK/results_partial.json)")
+    ap.add_argument("--table", metavar="RESULTS", help="only print the table of a results.json")
+    ap.add_argument("--resummarise", metavar="RESULTS",
+                    help="recompute the summary of a results.json from its raw measurements (no new measurement; "
+                         "rewrites the file, or --out)")
+    a = ap.parse_args()
+    if a.table:
+        print(table(json.load(open(a.table))))
+        return
+    if a.resummarise:
+        res = resummarise(json.load(open(a.resummarise)))
+        write_atomic(a.out or a.resummarise, json.dumps(res, indent=1) + "\n")
+        print(table(res))
+        return
+    only = [f.strip() for f in a.only.split(",") if f.strip()]
+    bad = [f for f in only if f not in FIGURES]
+    if bad:
+        ap.error(f"--only: unknown figure(s) {bad}; expected some of {FIGURES}")
+    a.build_dir = os.path.abspath(a.build_dir)
+    a.work = os.path.abspath(a.work)
+    if not a.out:
+        a.out = (os.path.join(HERE, "results.json") if set(only) == set(FIGURES)
+                 else os.path.join(a.work, "results_partial.json"))
+    a.repeats = a.repeats or (1 if a.quick else 3)
+    a.calls = 200 if a.quick else 1000
+    a.gemm_blocks = 5 if a.quick else 10
+    a.epoch_threads = min(2, os.cpu_count() or 1)
+    a.train_samples = {"resalign": 512 if a.quick else 3840, "dcnet": 1024 if a.quick else 15360}
+    a.epoch_fraction_factor = 0.25 if a.quick else 1.0  # quick: a quarter of the configs' epoch
+    tools = {"train": ["train_resalign", "train_dcnet", "dvl_pack", "bench_flops", "bench_gemm"],
+             "epoch": ["train_resalign", "train_dcnet", "dvl_pack"], "latency": ["bench_latency", "bench_flops"],
+             "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"]}
+    missing = sorted({t for f in only for t in tools[f] if not os.path.exists(os.path.join(a.build_dir, "bin", t))})
+    if missing:
+        sys.exit(f"bench: {', '.join(missing)} not in {a.build_dir}/bin; build first: scripts/setup.sh, or "
+                 f"cmake --build {a.build_dir} --target {' '.join(missing)}")
+    os.makedirs(a.work, exist_ok=True)
+    raw_file = os.path.join(a.work, "raw.jsonl")
+    if os.path.exists(raw_file):
+        os.remove(raw_file)
+    R = Runner(a)
+    t_start = time.perf_counter()
+    started = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    load_before = os.getloadavg()
+    info = machine_info(R)
+    log(f"{'quick' if a.quick else 'full'} run, figures {only}, {a.repeats} repeat(s), build {a.build_dir}, "
+        f"work {a.work}; load average {load_before[0]:.2f}")
+    if load_before[0] > 0.5 * (os.cpu_count() or 1):
+        log(f"WARNING: the machine is busy (load average {load_before[0]:.2f} on {os.cpu_count()} cores): "
+            "timings, above all the 2-thread ones, will be noisy; results.json records the load of every run")
+
+    data, data_kind = prepare_data(R) if any(f in only for f in ("train", "epoch", "infer")) else (None, None)
+    packs = {}
+    if "train" in only or "epoch" in only:
+        # Throughput packs: a few draws (the rate does not depend on the pack size, the
+        # validation pass of each dvlinit run does). Epoch packs: the configs' own.
+        draws = {"resalign": (2, 8, int(config_value(NETS["resalign"][2], "draws_per_trajectory"))),
+                 "dcnet": (4, int(config_value(NETS["dcnet"][2], "draws_per_trajectory")),
+                           int(config_value(NETS["dcnet"][2], "draws_per_trajectory")))}
+        for net, (q, thr, full) in draws.items():
+            if "train" in only:
+                packs[("thr", net)] = pack(R, data, net, q if a.quick else thr, "thr")
+            if "epoch" in only:
+                packs[("epoch", net)] = pack(R, data, net, q if a.quick else full, "quick" if a.quick else "full")
+    flops, flop_check = None, None
+    if any(f in only for f in ("train", "latency", "gemm")):
+        flops, flop_check = flop_counts(R)
+        log(f"FLOPs per window (forward): ResAlignNet {flops['resalignnet']['forward_flops']:,}, "
+            f"DCNet {flops['dcnet']['forward_flops']:,}; Python cross-check "
+            f"{'matches' if all(c['per_layer_match'] for c in flop_check.values()) else 'DIFFERS'}")
+    cases = [(net, b, t) for net in ("resalign", "dcnet") for b in (64, 256) for t in (1, 2)]
+    for rep in range(a.repeats):
+        log(f"repeat {rep + 1}/{a.repeats}")
+        if "gemm" in only:
+            fig_gemm(R, rep)
+        if "latency" in only:
+            fig_latency(R, rep)
+        if "infer" in only:
+            fig_infer(R, data, rep)
+        if "train" in only:
+            fig_train(R, packs, rep, cases)
+        if "epoch" in only:
+            fig_epoch(R, packs, rep)
+    # The peak once more at the end of the run: the machine may have changed under us.
+    if "gemm" in only and a.repeats > 1:
+        fig_gemm(R, a.repeats)
+    summary = summarise(R.raw, flops)
+    loads = [r["load1_before"] for r in R.raw if "load1_before" in r]
+    cpp_torch = [r["torch"] for r in R.raw if r["figure"] == "gemm" and r["impl"] == "dvlinit" and "torch" in r]
+    if cpp_torch:
+        info["cpp_torch"] = cpp_torch[0]
+    meta = {"schema": "dvlinit-bench-v1",
+            "mode": "quick" if a.quick else "full",
+            "command": " ".join(["scripts/bench.sh"] + sys.argv[1:]),
+            "started": started,
+            "run_seconds": round(time.perf_counter() - t_start, 1),
+            "repeats": a.repeats, "figures_run": only,
+            "machine": {**info, "load_average_before": load_before, "load_average_after": os.getloadavg(),
+                        "load1_during_runs": {"median": median(loads), "max": max(loads) if loads else None}},
+            "git": git_info(), "build_dir": a.build_dir, "data": {"folder": data, "kind": data_kind},
+            "packs": {f"{k[0]}_{k[1]}": {"file": v[0], "windows": v[1], "train_windows": v[2]}
+                      for k, v in packs.items()}}
+    res = assemble(meta, summary, flops, flop_check, R.raw)
+    write_atomic(a.out, json.dumps(res, indent=1) + "\n")
+    log(f"wrote {a.out} ({res['run_seconds']:.0f} s)")
+    print(table(res))
+
+
+if __name__ == "__main__":
+    main()

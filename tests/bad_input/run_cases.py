@@ -547,6 +547,9 @@ def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
         try:
             if not fx.tool(case["tool"]).exists():
                 raise Skip(f"{case['tool']} is not built in {fx.bin}")
+            if case.get("group") == "model" and not fx.tool("train_resalign").exists():
+                # A build without LibTorch (the sanitizer build) has the tools but cannot load models.
+                raise Skip(f"this build has no LibTorch ({fx.bin} has no train_resalign); model cases need it")
             for use in case.get("uses", []):
                 shutil.copytree(fx.get(use), cdir, dirs_exist_ok=True)
             for step in case.get("prepare", []):

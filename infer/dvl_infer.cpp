@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -110,7 +109,6 @@ int main(int argc, char** argv) {
     // memory) into unnamed files in --out; only when every one succeeded are they
     // given their names, so a failure or a kill (even SIGKILL) leaves the previous results.
     OutputSet outputs;
-    std::set<std::filesystem::path> written;
     Progress bar("applying", apply.size(), "logs");
     for (const auto& spec : apply) {
       const pipeline::VehicleLog log = pipeline::read_log(spec, data);
@@ -120,7 +118,7 @@ int main(int argc, char** argv) {
                                              *log.omega_b, *terms, pipeline::ResidualRotation::absorbed_by_method)
                 : corr.apply(log.v_d_meas);
       const std::filesystem::path file = std::filesystem::path(out) / (log.name + "_corrected.csv");
-      if (!written.insert(file).second)
+      if (outputs.contains(file))
         throw ConfigError("--apply: two logs would both be written to " + file.string());
       outputs.add(file, [&](std::ostream& o) { pipeline::write_corrected_csv(o, log.time_s, v_hat); });
       nlohmann::ordered_json a{{"log", log.source}, {"output", file.string()}, {"samples", log.size()}};

@@ -29,8 +29,29 @@ from train_python import DCNet, ResAlignNet  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+def conv_weight(sd, short, key, in_channels):
+    """The folded weight of a conv layer; a layer exported as a short-convolution matrix
+    (metadata "short_conv") gets its taps back from the matrix, the taps no sample meets at the
+    window as zeros (the same function at that window)."""
+    if key + "_w" in sd:
+        return sd[key + "_w"], sd[key + "_b"]
+    p = short[key]
+    m = sd[key + "_m"]
+    lout, used, k = p["length_out"], p["used"], p["kernel"]
+    cout = m.shape[0] // lout
+    blocks = m.view(cout, lout, in_channels, used)
+    w = torch.zeros(cout, in_channels, k)
+    taps = torch.tensor(p["taps"]).view(lout, used)
+    for to in range(lout):
+        for t in range(used):
+            w[:, :, taps[to, t]] = blocks[:, to, :, t]
+    return w, sd[key + "_b"].view(cout, lout)[:, 0]
+
+
 def load_resalignnet(path):
-    sd = torch.jit.load(path).state_dict()
+    extra = {"metadata.json": ""}
+    sd = torch.jit.load(path, _extra_files=extra).state_dict()
+    short = json.loads(extra["metadata.json"]).get("short_conv", {})
     net = ResAlignNet()
     convs = [(net.stem[0], net.stem[1], "stem")]
     for i, b in enumerate(net.blocks):
@@ -39,9 +60,10 @@ def load_resalignnet(path):
             convs.append((b.short[0], b.short[1], f"block{i}_shortcut"))
     with torch.no_grad():
         for conv, bn, key in convs:
-            conv.weight.copy_(sd[key + "_w"])
+            w, b = conv_weight(sd, short, key, conv.in_channels)
+            conv.weight.copy_(w)
             bn.weight.fill_(1.0)
-            bn.bias.copy_(sd[key + "_b"])
+            bn.bias.copy_(b)
             bn.running_mean.zero_()
             bn.running_var.fill_(1.0 - bn.eps)
         net.fc.weight.copy_(sd["fc_w"])
@@ -57,10 +79,16 @@ def load_dcnet(path, window):
     fcs = list(net.hidden) + [net.out]
     with torch.no_grad():
         for i, c in enumerate(net.head1):
-            c.weight.copy_(sd[f"head1_{i}_w"])
-            c.bias.copy_(sd[f"head1_{i}_b"])
+            if f"head1_{i}_m" in sd:  # the dilated layer, exported as [C_out, k * C_in] (tap-major)
+                cout, cin, k = c.weight.shape
+                c.weight.copy_(sd[f"head1_{i}_m"].view(cout, k, cin).permute(0, 2, 1))
+            else:
+                c.weight.copy_(sd[f"head1_{i}_w"])
+            c.bias.copy_(sd[f"head1_{i}_b"].flatten())
         for i, c in enumerate(net.head2):
-            c.weight.copy_(sd[f"head2_{i}_w"])
+            # The first layer is exported as an undilated [C_out, 2, 1, k] conv over the rows
+            # viewed as [2, 3]: the same numbers as the [C_out, 1, 2, k] weight.
+            c.weight.copy_(sd[f"head2_{i}_w"].reshape(c.weight.shape))
             c.bias.copy_(sd[f"head2_{i}_b"])
         for i, l in enumerate(fcs):
             l.weight.copy_(sd[f"fc{i}_w"])

@@ -7,12 +7,14 @@
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "dvlinit/models/dcnet.hpp"
 #include "dvlinit/models/export.hpp"
 #include "dvlinit/models/resalignnet.hpp"
 #include "dvlinit/models/sha256.hpp"
+#include "dvlinit/models/short_conv.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 #include "test_helpers.hpp"
 
@@ -185,6 +187,97 @@ TEST_CASE("ResAlignNet torch::save / torch::load round trip", "[resalign]") {
 }
 
 // ---------------------------------------------------------------- DCNet
+
+TEST_CASE("short_conv_plan: which convolutions become one matrix product", "[short_conv]") {
+  auto taps = [](const ShortConvPlan& p) {
+    const auto t = p.taps.contiguous();
+    return std::vector<int64_t>(t.data_ptr<int64_t>(), t.data_ptr<int64_t>() + t.numel());
+  };
+  // Length 1, 3 taps, padding 1: only the centre tap meets a real sample.
+  auto p = short_conv_plan(1, 3, 1, 1);
+  REQUIRE(p);
+  CHECK(p->length_out == 1);
+  CHECK(p->first == 0);
+  CHECK(p->used == 1);
+  CHECK(taps(*p) == std::vector<int64_t>{1});
+  // Length 2, stride 1: out[0] = w1 x0 + w2 x1, out[1] = w0 x0 + w1 x1.
+  p = short_conv_plan(2, 3, 1, 1);
+  REQUIRE(p);
+  CHECK(p->length_out == 2);
+  CHECK(taps(*p) == std::vector<int64_t>{1, 2, 0, 1});
+  // Length 2, stride 2: out[0] = w1 x0 + w2 x1.
+  p = short_conv_plan(2, 3, 2, 1);
+  REQUIRE(p);
+  CHECK(p->length_out == 1);
+  CHECK(taps(*p) == std::vector<int64_t>{1, 2});
+  // The 1x1 stride-2 shortcut over 2 samples uses x0 alone.
+  p = short_conv_plan(2, 1, 2, 0);
+  REQUIRE(p);
+  CHECK(p->first == 0);
+  CHECK(p->used == 1);
+  CHECK(taps(*p) == std::vector<int64_t>{0});
+  // Longer inputs would put structural zeros in the matrix: the convolution stays.
+  CHECK_FALSE(short_conv_plan(4, 3, 2, 1));
+  CHECK_FALSE(short_conv_plan(4, 1, 2, 0));
+  CHECK_FALSE(short_conv_plan(3, 3, 1, 1));  // out[0] would meet x2 through a tap past the end
+  CHECK_FALSE(short_conv_plan(7, 3, 1, 1));
+  CHECK_THROWS(short_conv_plan(0, 3, 1, 1));
+}
+
+TEST_CASE("short_conv equals conv1d in values and gradients", "[short_conv]") {
+  setup(21);
+  struct Case { int64_t length, kernel, stride, padding; };
+  for (const Case c : {Case{1, 3, 1, 1}, Case{2, 3, 1, 1}, Case{2, 3, 2, 1}, Case{2, 1, 2, 0},
+                       Case{1, 1, 1, 0}, Case{3, 5, 1, 2}}) {
+    INFO("length " << c.length << ", kernel " << c.kernel << ", stride " << c.stride
+                   << ", padding " << c.padding);
+    const auto plan = short_conv_plan(c.length, c.kernel, c.stride, c.padding);
+    REQUIRE(plan);
+    const auto opts = torch::TensorOptions().dtype(torch::kDouble).requires_grad(true);
+    auto w1 = torch::randn({5, 4, c.kernel}, opts), b1 = torch::randn({5}, opts);
+    auto x1 = torch::randn({3, 4, c.length}, opts);
+    auto w2 = w1.detach().clone().requires_grad_(), b2 = b1.detach().clone().requires_grad_();
+    auto x2 = x1.detach().clone().requires_grad_();
+    const auto expected = torch::conv1d(x1, w1, b1, c.stride, c.padding);
+    const auto got = short_conv(x2, short_conv_matrix(w2, *plan), *plan, short_conv_bias(b2, *plan));
+    REQUIRE(got.sizes() == expected.sizes());
+    CHECK(torch::allclose(got, expected, 1e-12, 1e-12));
+    const auto g = torch::randn_like(expected);
+    (expected * g).sum().backward();
+    (got * g).sum().backward();
+    CHECK(torch::allclose(w2.grad(), w1.grad(), 1e-12, 1e-12));
+    CHECK(torch::allclose(b2.grad(), b1.grad(), 1e-12, 1e-12));
+    CHECK(torch::allclose(x2.grad(), x1.grad(), 1e-12, 1e-12));
+  }
+}
+
+TEST_CASE("ResAlignNet with and without short_conv: same function, same gradients",
+          "[resalign][short_conv]") {
+  setup(22);
+  ResAlignNet fast(ResAlignNetOptions(25));
+  ResAlignNet plain(ResAlignNetOptions(25).short_conv(false));
+  {
+    torch::NoGradGuard no_grad;
+    auto src = fast->named_parameters(), dst = plain->named_parameters();
+    REQUIRE(src.size() == dst.size());
+    for (const auto& item : src) dst[item.key()].copy_(item.value());
+  }
+  std::ostringstream printed;
+  printed << *fast->blocks().back();
+  CHECK(printed.str().find("short_conv=12") != std::string::npos);
+  const auto x = torch::randn({8, 6, 25});
+  const auto y_fast = fast->forward(x), y_plain = plain->forward(x);  // training mode: batch stats
+  INFO("max abs difference " << (y_fast - y_plain).abs().max().item<double>());
+  CHECK(torch::allclose(y_fast, y_plain, 1e-4, 1e-4));
+  y_fast.pow(2).sum().backward();
+  y_plain.pow(2).sum().backward();
+  auto gp = plain->named_parameters();
+  for (const auto& item : fast->named_parameters()) {
+    INFO(item.key());
+    const auto a = item.value().grad(), b = gp[item.key()].grad();
+    CHECK(torch::allclose(a, b, 1e-3, 1e-4 * b.abs().max().item<double>()));
+  }
+}
 
 TEST_CASE("DCNet output shape and parameter count", "[dcnet]") {
   setup(6);
@@ -371,6 +464,9 @@ TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata"
   INFO("max abs difference " << (got - expected).abs().max().item<double>());
   CHECK(torch::allclose(got, expected, 1e-5, 1e-5));
   CHECK(expected.abs().max().item<double>() > 1e-3);  // a non-trivial output
+  // A single window takes the matrix-vector path of the scripted layers.
+  const auto one = x.slice(0, 2, 3);
+  CHECK(torch::allclose(script_call(loaded.module, "forward", one), net->forward(one), 1e-5, 1e-5));
 
   const auto& m = loaded.metadata;
   CHECK(m.at("kind") == "resalignnet");
@@ -379,6 +475,9 @@ TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata"
   CHECK(m.at("rate_hz") == 1.0);
   CHECK(m.at("window_s") == 25.0);
   CHECK(m.at("architecture").at("parameters") == 3847683);
+  // Stage 3 but its first conv and shortcut, all of stage 4.
+  CHECK(m.at("short_conv").size() == 8);
+  CHECK(m.at("short_conv").at("block7_conv2").at("taps") == std::vector<int>{1});
   CHECK((m.at("architecture").at("blocks_per_stage") == std::vector<int>{2, 2, 2, 2}));
   CHECK(m.at("normalisation").at("input_std").get<std::vector<double>>()[2] == Approx(0.1));
   CHECK(m.at("training").at("epochs") == 3);
@@ -399,6 +498,8 @@ TEST_CASE("Exported DCNet matches the C++ module, forward and calibrate", "[expo
   torch::NoGradGuard no_grad;
   const auto expected = net->forward(x);
   CHECK(torch::allclose(script_call(loaded.module, "forward", x), expected, 1e-5, 1e-7));
+  const auto one = x.slice(0, 4, 5);
+  CHECK(torch::allclose(script_call(loaded.module, "forward", one), net->forward(one), 1e-5, 1e-7));
   CHECK(torch::allclose(script_call(loaded.module, "calibrate", x),
                         DCNetImpl::calibrate(expected, x.slice(1, 3, 6)), 1e-5, 1e-6));
   CHECK(loaded.metadata.at("window_s") == 12.5);

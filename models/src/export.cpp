@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/models/short_conv.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 
 namespace dvlinit::models {
@@ -110,6 +111,22 @@ void finish(ScriptBuilder& b, const json& metadata, const std::filesystem::path&
                metadata.at("kind").get<std::string>(), window, file.string());
 }
 
+// A single window (batch 1) goes through addmv: GEMM with a one-column right-hand side runs
+// several times slower than the matrix-vector product on the same weights.
+constexpr const char* kLinearSource = R"(def _linear(self, x: Tensor, w: Tensor, b: Tensor) -> Tensor:
+        if x.size(0) == 1:
+            return torch.addmv(b, w, x[0]).unsqueeze(0)
+        return torch.addmm(b, x, w.t())
+)";
+
+// A convolution over a short input as one matrix product (short_conv.hpp): the input positions
+// [first, first + used) flattened, times the matrix, viewed as [B, C_out, length_out].
+constexpr const char* kShortSource =
+    R"(def _short(self, x: Tensor, w: Tensor, b: Tensor, first: int, used: int, length_out: int) -> Tensor:
+        y = self._linear(x[:, :, first:first + used].flatten(1), w, b)
+        return y.view(x.size(0), -1, length_out)
+)";
+
 std::string window_assert(const std::string& what, int64_t window) {
   std::ostringstream s;
   s << "        assert x.dim() == 3 and x.size(1) == 6 and x.size(2) == " << window << ", \""
@@ -141,25 +158,50 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   }
   s << "        x = torch.max_pool1d(x, 3, 2, 1)\n";
   const auto blocks = net.blocks();
+  // The layers stored as ShortConvPlan matrices, with their plans: enough to rebuild the
+  // convolution weight from `<name>_m` (the taps no sample meets at this window are not stored).
+  json short_layers = json::object();
+  // A convolution of the block: its ShortConvPlan's matrix (from the folded weight) or conv1d.
+  auto conv = [&](const std::string& name, const std::string& input,
+                  const std::optional<ShortConvPlan>& plan, const torch::Tensor& w,
+                  const torch::Tensor& bias, int64_t stride, int64_t padding) {
+    std::ostringstream e;
+    if (plan) {
+      const auto taps = plan->taps.contiguous();
+      short_layers[name] = {
+          {"length_in", plan->length_in}, {"length_out", plan->length_out},
+          {"first", plan->first},         {"used", plan->used},
+          {"kernel", w.size(2)},
+          {"taps", std::vector<int64_t>(taps.data_ptr<int64_t>(),
+                                        taps.data_ptr<int64_t>() + taps.numel())}};
+      e << "self._short(" << input << ", " << b.add(name + "_m", short_conv_matrix(w, *plan))
+        << ", " << b.add(name + "_b", short_conv_bias(bias, *plan)) << ", " << plan->first << ", "
+        << plan->used << ", " << plan->length_out << ")";
+    } else {
+      e << "torch.conv1d(" << input << ", " << b.add(name + "_w", w) << ", "
+        << b.add(name + "_b", bias) << ", " << stride << ", " << padding << ")";
+    }
+    return e.str();
+  };
   for (std::size_t i = 0; i < blocks.size(); ++i) {
     const auto& blk = *blocks[i];
     const std::string p = "block" + std::to_string(i) + "_";
     auto [w1, b1] = fold_bn(blk.conv1->weight, {}, blk.bn1);
     auto [w2, b2] = fold_bn(blk.conv2->weight, {}, blk.bn2);
-    s << "        y = torch.relu(torch.conv1d(x, " << b.add(p + "conv1_w", w1) << ", "
-      << b.add(p + "conv1_b", b1) << ", " << blk.stride << ", 1))\n";
-    s << "        y = torch.conv1d(y, " << b.add(p + "conv2_w", w2) << ", "
-      << b.add(p + "conv2_b", b2) << ", 1, 1)\n";
+    s << "        y = torch.relu(" << conv(p + "conv1", "x", blk.plan1, w1, b1, blk.stride, 1)
+      << ")\n";
+    s << "        y = " << conv(p + "conv2", "y", blk.plan2, w2, b2, 1, 1) << "\n";
     if (blk.has_projection()) {
       auto [ws, bs] = fold_bn(blk.shortcut_conv->weight, {}, blk.shortcut_bn);
-      s << "        x = torch.relu(y + torch.conv1d(x, " << b.add(p + "shortcut_w", ws) << ", "
-        << b.add(p + "shortcut_b", bs) << ", " << blk.stride << ", 0))\n";
+      s << "        x = torch.relu(y + "
+        << conv(p + "shortcut", "x", blk.plan_shortcut, ws, bs, blk.stride, 0) << ")\n";
     } else {
       s << "        x = torch.relu(y + x)\n";
     }
   }
-  s << "        return torch.linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", "
+  s << "        return self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", "
     << b.add("fc_b", net.fc->bias) << ")\n";
+  s << kShortSource << kLinearSource;
 
   json own = {
       {"kind", kKindResAlignNet},
@@ -176,7 +218,8 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
        {{"input_mean", to_vector(net.input_mean)}, {"input_std", to_vector(net.input_std)}}},
       {"input", "[B, 6, W]: v_b_ref xyz (m/s), v_d_meas xyz (m/s)"},
       {"output", "[B, 3]: phi, theta, psi of T_d^b (deg)"},
-      {"batchnorm_folded", true}};
+      {"batchnorm_folded", true},
+      {"short_conv", short_layers}};
   finish(b, merge_metadata(metadata, std::move(own)), file, o.window());
 }
 
@@ -199,20 +242,40 @@ void export_torchscript(const DCNet& model, const json& metadata,
   s << "def forward(self, x):\n" << window_assert("DCNet", o.window());
   s << "        xn = (x - " << mean << ") / " << std_ << "\n";
   s << "        h1 = (x[:, 3:6, :] - x[:, 0:3, :]) / " << diff_std << "\n";
+  // The dilated layers as undilated products (exact): PyTorch's dilated convolution is a slow
+  // generic path, several times slower than the rest of DCNet together at batch 1.
+  int64_t length = o.window();
   for (std::size_t i = 0; i < net.head1->size(); ++i) {
     const auto conv = net.head1->ptr<nn::Conv1dImpl>(i);
     const std::string p = "head1_" + std::to_string(i) + "_";
-    s << "        h1 = torch.leaky_relu(torch.conv1d(h1, " << b.add(p + "w", conv->weight) << ", "
-      << b.add(p + "b", conv->bias) << ", 1, 0, " << (i == 0 ? o.head1_dilation() : 1) << "), "
-      << slope << ")\n";
+    const int64_t k = o.kernel_size(), d = i == 0 ? o.head1_dilation() : 1;
+    const int64_t out_length = length - d * (k - 1);
+    std::string call;
+    if (d > 1) {
+      // im2col by k slices (tap-major rows), times the weight as [C_out, k * C_in].
+      const auto& w = conv->weight;
+      std::ostringstream cols;
+      for (int64_t j = 0; j < k; ++j)
+        cols << (j ? ", " : "") << "h1[:, :, " << j * d << ":" << j * d + out_length << "]";
+      call = "torch.matmul(" + b.add(p + "m", w.permute({0, 2, 1}).reshape({w.size(0), -1})) +
+             ", torch.cat([" + cols.str() + "], 1)) + " +
+             b.add(p + "b", conv->bias.view({1, -1, 1}));
+    } else {
+      call = "torch.conv1d(h1, " + b.add(p + "w", conv->weight) + ", " + b.add(p + "b", conv->bias) +
+             ")";
+    }
+    s << "        h1 = torch.leaky_relu(" << call << ", " << slope << ")\n";
+    length = out_length;
   }
-  s << "        h2 = xn.unsqueeze(1)\n";
+  // Head 2's first layer pairs row r with row r + 3 of the 6 rows: on the rows viewed as
+  // [2, 3] (pair member, axis) it is an undilated convolution with 2 input channels.
+  s << "        h2 = xn.view(xn.size(0), 2, 3, " << o.window() << ")\n";
   for (std::size_t i = 0; i < net.head2->size(); ++i) {
     const auto conv = net.head2->ptr<nn::Conv2dImpl>(i);
     const std::string p = "head2_" + std::to_string(i) + "_";
-    s << "        h2 = torch.leaky_relu(torch.conv2d(h2, " << b.add(p + "w", conv->weight) << ", "
-      << b.add(p + "b", conv->bias) << ", [1, 1], [0, 0], [" << (i == 0 ? 3 : 1) << ", 1]), "
-      << slope << ")\n";
+    const auto w = i == 0 ? conv->weight.reshape({conv->weight.size(0), 2, 1, -1}) : conv->weight;
+    s << "        h2 = torch.leaky_relu(torch.conv2d(h2, " << b.add(p + "w", w) << ", "
+      << b.add(p + "b", conv->bias) << "), " << slope << ")\n";
   }
   s << "        y = torch.cat([h1.flatten(1), h2.flatten(1)], 1)\n";
   const std::size_t n_fc = net.fc->size();
@@ -220,13 +283,14 @@ void export_torchscript(const DCNet& model, const json& metadata,
     const auto lin = net.fc->ptr<nn::LinearImpl>(i);
     const std::string p = "fc" + std::to_string(i) + "_";
     const std::string call =
-        "torch.linear(y, " + b.add(p + "w", lin->weight) + ", " + b.add(p + "b", lin->bias) + ")";
+        "self._linear(y, " + b.add(p + "w", lin->weight) + ", " + b.add(p + "b", lin->bias) + ")";
     if (i + 1 < n_fc) {
       s << "        y = torch.leaky_relu(" << call << ", " << slope << ")\n";
     } else {
       s << "        return " << call << " * " << scale << "\n";
     }
   }
+  s << kLinearSource;
   s << "def calibrate(self, x):\n"
     << "        terms = self.forward(x)\n"
     << "        k = terms[:, 0:3].unsqueeze(2)\n"

@@ -20,8 +20,13 @@ std::string join(const std::vector<int64_t>& v) {
 
 }  // namespace
 
-BasicBlock1dImpl::BasicBlock1dImpl(int64_t in_channels_, int64_t out_channels_, int64_t stride_)
-    : in_channels(in_channels_), out_channels(out_channels_), stride(stride_) {
+BasicBlock1dImpl::BasicBlock1dImpl(int64_t in_channels_, int64_t out_channels_, int64_t stride_,
+                                   int64_t length_in_, bool short_conv_)
+    : in_channels(in_channels_),
+      out_channels(out_channels_),
+      stride(stride_),
+      length_in(length_in_),
+      use_short_conv(short_conv_) {
   reset();
 }
 
@@ -40,18 +45,36 @@ void BasicBlock1dImpl::reset() {
         register_module("shortcut_conv", conv1d(in_channels, out_channels, 1, stride, 0));
     shortcut_bn = register_module("shortcut_bn", nn::BatchNorm1d(out_channels));
   }
+  plan1 = plan2 = plan_shortcut = std::nullopt;
+  if (use_short_conv && length_in > 0) {
+    plan1 = short_conv_plan(length_in, 3, stride, 1);
+    plan2 = short_conv_plan(length_out(), 3, 1, 1);
+    if (has_projection()) plan_shortcut = short_conv_plan(length_in, 1, stride, 0);
+  }
 }
 
+namespace {
+torch::Tensor run(nn::Conv1d& conv, const std::optional<ShortConvPlan>& plan, const torch::Tensor& x) {
+  if (plan && x.size(2) == plan->length_in)
+    return short_conv(x, short_conv_matrix(conv->weight, *plan), *plan);  // no bias (BN follows)
+  return conv(x);
+}
+}  // namespace
+
 torch::Tensor BasicBlock1dImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(bn1(conv1(x)));
-  y = bn2(conv2(y));
-  const auto shortcut = has_projection() ? shortcut_bn(shortcut_conv(x)) : x;
+  auto y = torch::relu(bn1(run(conv1, plan1, x)));
+  y = bn2(run(conv2, plan2, y));
+  const auto shortcut = has_projection() ? shortcut_bn(run(shortcut_conv, plan_shortcut, x)) : x;
   return torch::relu(y + shortcut);
 }
 
 void BasicBlock1dImpl::pretty_print(std::ostream& stream) const {
   stream << "dvlinit::models::BasicBlock1d(" << in_channels << " -> " << out_channels
-         << ", stride=" << stride << (has_projection() ? ", projection" : "") << ")";
+         << ", stride=" << stride << (has_projection() ? ", projection" : "");
+  if (plan1 || plan2 || plan_shortcut)
+    stream << ", short_conv=" << (plan1 ? "1" : "-") << (plan2 ? "2" : "-")
+           << (plan_shortcut ? "s" : "");
+  stream << ")";
 }
 
 ResAlignNetImpl::ResAlignNetImpl(ResAlignNetOptions options_) : options(std::move(options_)) {
@@ -83,6 +106,8 @@ void ResAlignNetImpl::reset() {
 
   stages.clear();
   int64_t in = o.base_channels();
+  // Lengths after the stem (stride 2) and the max pool (stride 2), for the short convolutions.
+  int64_t length = ((o.window() - 1) / 2) / 2 + 1;
   for (std::size_t s = 0; s < o.blocks_per_stage().size(); ++s) {
     TORCH_CHECK(o.blocks_per_stage()[s] > 0, "ResAlignNet: stage ", s, " has ",
                 o.blocks_per_stage()[s], " blocks");
@@ -91,7 +116,9 @@ void ResAlignNetImpl::reset() {
     for (int64_t b = 0; b < o.blocks_per_stage()[s]; ++b) {
       // The first block of every stage but the first halves the length.
       const int64_t stride = (b == 0 && s > 0) ? 2 : 1;
-      stage->push_back(BasicBlock1d(b == 0 ? in : out, out, stride));
+      BasicBlock1d block(b == 0 ? in : out, out, stride, length, o.short_conv());
+      length = block->length_out();
+      stage->push_back(block);
     }
     in = out;
     stages.push_back(register_module("layer" + std::to_string(s + 1), stage));
@@ -123,7 +150,8 @@ void ResAlignNetImpl::pretty_print(std::ostream& stream) const {
   stream << "dvlinit::models::ResAlignNet(window=" << o.window()
          << ", in_channels=" << o.in_channels() << ", base_channels=" << o.base_channels()
          << ", blocks_per_stage=[" << join(o.blocks_per_stage())
-         << "], stem_kernel=" << o.stem_kernel() << ", outputs=" << o.outputs() << ")";
+         << "], stem_kernel=" << o.stem_kernel() << ", outputs=" << o.outputs()
+         << ", short_conv=" << (o.short_conv() ? "true" : "false") << ")";
 }
 
 }  // namespace dvlinit::models

@@ -10,7 +10,10 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <optional>
 #include <vector>
+
+#include "dvlinit/models/short_conv.hpp"
 
 namespace dvlinit::models {
 
@@ -35,20 +38,33 @@ struct ResAlignNetOptions {
   TORCH_ARG(std::vector<double>, input_mean) = std::vector<double>(6, 0.0);
   /// Per-channel input standard deviation the input is divided by (m/s, > 0).
   TORCH_ARG(std::vector<double>, input_std) = std::vector<double>(6, 1.0);
+  /// Compute the convolutions over inputs no longer than their kernel (the last stages at short
+  /// windows) as one matrix product, in training and in the exported model (exact, fewer
+  /// multiplications; short_conv.hpp). False keeps Conv1d everywhere, for comparison.
+  TORCH_ARG(bool, short_conv) = true;
 };
 
 /// One basic residual block: conv3-BN-ReLU-conv3-BN plus the shortcut, then ReLU.
 /// The shortcut is a 1x1 conv + BN when the stride or the width changes.
+/// With `length_in` > 0 (the input length the block will see) and `short_conv`, each convolution
+/// with a ShortConvPlan at that length runs as a matrix product over the same weight.
 class BasicBlock1dImpl : public torch::nn::Cloneable<BasicBlock1dImpl> {
  public:
-  BasicBlock1dImpl(int64_t in_channels, int64_t out_channels, int64_t stride);
+  BasicBlock1dImpl(int64_t in_channels, int64_t out_channels, int64_t stride,
+                   int64_t length_in = 0, bool short_conv = false);
   void reset() override;
   torch::Tensor forward(const torch::Tensor& x);
   void pretty_print(std::ostream& stream) const override;
   /// True when the shortcut is a projection (1x1 conv + BN) and not the identity.
   bool has_projection() const { return !shortcut_conv.is_empty(); }
 
-  int64_t in_channels, out_channels, stride;
+  /// The length of the block's output for an input of `length_in` samples.
+  int64_t length_out() const { return (length_in - 1) / stride + 1; }
+
+  int64_t in_channels, out_channels, stride, length_in;
+  bool use_short_conv;
+  /// Plans of conv1, conv2 and the shortcut at `length_in` (empty: the convolution runs).
+  std::optional<ShortConvPlan> plan1, plan2, plan_shortcut;
   torch::nn::Conv1d conv1{nullptr}, conv2{nullptr}, shortcut_conv{nullptr};
   torch::nn::BatchNorm1d bn1{nullptr}, bn2{nullptr}, shortcut_bn{nullptr};
 };

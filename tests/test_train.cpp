@@ -7,6 +7,7 @@
 
 #include "dvlinit/models/export.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
+#include "dvlinit/train/fused_adam.hpp"
 #include "dvlinit/train/trainer.hpp"
 #include "test_helpers.hpp"
 
@@ -96,6 +97,52 @@ TEST_CASE("learning-rate schedules", "[train]") {
   std::string why;
   CHECK_FALSE(c.is_valid(&why));
   CHECK_THAT(why, Contains("schedule"));
+}
+
+TEST_CASE("FusedAdam follows torch::optim::Adam and shares its checkpoints", "[train][adam]") {
+  torch::manual_seed(5);
+  torch::set_num_threads(2);
+  // Two copies of the same parameters, one per optimizer; the same gradients each step.
+  std::vector<torch::Tensor> a = {torch::randn({300, 7}), torch::randn({70001})};
+  std::vector<torch::Tensor> b, start;
+  for (auto& t : a) b.push_back(t.clone());
+  for (auto& t : a) start.push_back(t.clone());
+  for (auto& t : a) t.requires_grad_(true);
+  for (auto& t : b) t.requires_grad_(true);
+  const auto opts = torch::optim::AdamOptions(1e-2).weight_decay(1e-3);
+  torch::optim::Adam reference(a, opts);
+  train::FusedAdam fused(b, opts);
+  for (int step = 0; step < 20; ++step) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const auto g = torch::randn_like(a[i]) * (step % 3 == 0 ? 1e-4 : 1.0);
+      a[i].mutable_grad() = g.clone();
+      b[i].mutable_grad() = g.clone();
+    }
+    reference.step();
+    fused.step();
+  }
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    INFO("parameter " << i << ": max abs difference " << (a[i] - b[i]).abs().max().item<double>());
+    // Float rounding in another order, over 20 steps of up to lr = 1e-2 each.
+    CHECK(torch::allclose(a[i], b[i], 1e-5, 1e-5));
+    // They moved: the check compares two trajectories, not two copies of the start.
+    CHECK((a[i].detach() - start[i]).abs().max().item<double>() > 0.05);
+  }
+  // The state is torch::optim::Adam's: a FusedAdam checkpoint loads into Adam and back.
+  test::TempDir dir;
+  const auto file = (dir.path / "opt.pt").string();
+  torch::save(fused, file);
+  torch::optim::Adam restored(a, opts);
+  torch::load(restored, file);
+  const auto& st = static_cast<const torch::optim::AdamParamState&>(
+      *restored.state().at(c10::guts::to_string(a[1].unsafeGetTensorImpl())));
+  CHECK(st.step() == 20);
+  const auto& fs = static_cast<const torch::optim::AdamParamState&>(
+      *fused.state().at(c10::guts::to_string(b[1].unsafeGetTensorImpl())));
+  CHECK(torch::equal(st.exp_avg_sq(), fs.exp_avg_sq()));
+  CHECK_THROWS(train::FusedAdam(b, torch::optim::AdamOptions(1e-3).amsgrad(true)));
+  train::drop_gradients(fused);
+  for (const auto& t : b) CHECK_FALSE(t.grad().defined());
 }
 
 TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-identical", "[train]") {

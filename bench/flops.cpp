@@ -9,11 +9,17 @@
 // counted (< 0.5 % of either network). Training is counted as 3 x the forward
 // pass (backward: the gradients of the inputs and of the weights, each about a
 // forward); the optimizer step and the gradient clipping are not counted.
+// A convolution that dvlinit runs as a short-convolution matrix product
+// (models/include/dvlinit/models/short_conv.hpp) multiplies no padding: its
+// executed count is 2 * C_in * C_out * L_out * used (+ bias adds). The totals
+// "forward_flops" (the formula above for every layer, what PyTorch's convolution
+// does) and "forward_flops_executed" (what dvlinit does) give both.
 // bench/flops_python.py counts the same layers with forward hooks in Python.
 //   bench_flops [W]   -> one JSON object on stdout
 #include <torch/torch.h>
 
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,22 +35,30 @@ namespace {
 
 struct Counter {
   json layers = json::array();
-  int64_t total = 0;
+  int64_t total = 0, executed = 0;
 
-  void add(const std::string& name, const std::string& type, int64_t flops, const at::Tensor& out) {
-    layers.push_back({{"name", name}, {"type", type}, {"flops", flops}, {"output", out.sizes().vec()}});
+  void add(const std::string& name, const std::string& type, int64_t flops, const at::Tensor& out,
+           int64_t executed_flops = -1) {
+    if (executed_flops < 0) executed_flops = flops;
+    layers.push_back({{"name", name}, {"type", type}, {"flops", flops}, {"executed_flops", executed_flops},
+                      {"output", out.sizes().vec()}});
     total += flops;
+    executed += executed_flops;
   }
 
   template <typename Conv>
-  at::Tensor conv(const std::string& name, Conv c, const at::Tensor& x) {
+  at::Tensor conv(const std::string& name, Conv c, const at::Tensor& x,
+                  const std::optional<dvlinit::models::ShortConvPlan>& plan = std::nullopt) {
     const auto y = c->forward(x);
     const auto& o = c->options;
     int64_t k = 1;
     for (auto v : *o.kernel_size()) k *= v;
     const int64_t out_elems = y.numel() / y.size(0);  // C_out * prod(output size), per window
+    const int64_t bias = o.bias() ? out_elems : 0;
     const int64_t macs = (o.in_channels() / o.groups()) * k * out_elems;
-    add(name, "conv", 2 * macs + (o.bias() ? out_elems : 0), y);
+    const int64_t executed_macs =
+        plan ? o.in_channels() * o.out_channels() * plan->macs_per_channel_pair() : macs;
+    add(name, plan ? "short_conv" : "conv", 2 * macs + bias, y, 2 * executed_macs + bias);
     return y;
   }
 
@@ -73,15 +87,18 @@ json count_resalignnet(int64_t w) {
   for (std::size_t i = 0; i < blocks.size(); ++i) {
     auto& b = *blocks[i];
     const std::string p = "block" + std::to_string(i) + ".";
-    auto y = c.bn(p + "bn1", b.bn1, c.conv(p + "conv1", b.conv1, x));
-    c.bn(p + "bn2", b.bn2, c.conv(p + "conv2", b.conv2, torch::relu(y)));
-    if (b.has_projection()) c.bn(p + "shortcut_bn", b.shortcut_bn, c.conv(p + "shortcut_conv", b.shortcut_conv, x));
+    auto y = c.bn(p + "bn1", b.bn1, c.conv(p + "conv1", b.conv1, x, b.plan1));
+    c.bn(p + "bn2", b.bn2, c.conv(p + "conv2", b.conv2, torch::relu(y), b.plan2));
+    if (b.has_projection())
+      c.bn(p + "shortcut_bn", b.shortcut_bn, c.conv(p + "shortcut_conv", b.shortcut_conv, x, b.plan_shortcut));
     x = blocks[i]->forward(x);  // the block's own output for the next block
   }
   c.linear("fc", net->fc, x.mean(2));
   int64_t params = 0;
   for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total}, {"train_flops", 3 * c.total}, {"parameters", params}, {"layers", c.layers}};
+  return {{"forward_flops", c.total},          {"train_flops", 3 * c.total},
+          {"forward_flops_executed", c.executed}, {"train_flops_executed", 3 * c.executed},
+          {"parameters", params},                {"layers", c.layers}};
 }
 
 json count_dcnet(int64_t w) {
@@ -105,7 +122,9 @@ json count_dcnet(int64_t w) {
   }
   int64_t params = 0;
   for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total}, {"train_flops", 3 * c.total}, {"parameters", params}, {"layers", c.layers}};
+  return {{"forward_flops", c.total},          {"train_flops", 3 * c.total},
+          {"forward_flops_executed", c.executed}, {"train_flops_executed", 3 * c.executed},
+          {"parameters", params},                {"layers", c.layers}};
 }
 
 }  // namespace

@@ -67,7 +67,7 @@ class Runner:
         self.n_log = 0
 
     # -- processes ----------------------------------------------------------
-    def run(self, cmd, threads=None, timed=False, what=""):
+    def run(self, cmd, threads=None, timed=False, what="", extra_env=None):
         """Runs cmd (stdout captured, stderr to a log file); with timed, under
         /usr/bin/time -v: returns (stdout, {wall_s, peak_rss_kb, user_s, sys_s})."""
         self.n_log += 1
@@ -75,6 +75,7 @@ class Runner:
         env = dict(os.environ)
         if threads:
             env["OMP_NUM_THREADS"] = str(threads)
+        env.update(extra_env or {})
         full = (["/usr/bin/time", "-v", "-o", stem + ".time"] + cmd) if timed else cmd
         load1 = round(os.getloadavg()[0], 2)
         with open(stem + ".log", "w") as err:
@@ -273,6 +274,14 @@ def fig_gemm(R, rep):
             v = json.loads(line)
             R.record("gemm", f"mm1024_t{v['threads']}", impl, rep, {**v, "load1_before": t["load1_before"]})
             log(f"gemm {impl} {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
+    # OpenBLAS 0.3.21 does not know this CPU family and runs its AVX2 (Haswell) kernels; its
+    # AVX-512 kernels, forced by OPENBLAS_CORETYPE, show what the machine can do.
+    so, t = R.run([R.b("bench_gemm"), "1024", "1,2", str(R.a.gemm_blocks)], what="gemm_cpp_skylakex",
+                  extra_env={"OPENBLAS_CORETYPE": "SkylakeX"})
+    for line in so.strip().splitlines():
+        v = json.loads(line)
+        R.record("gemm", f"mm1024_t{v['threads']}_skylakex", "dvlinit", rep, {**v, "load1_before": t["load1_before"]})
+        log(f"gemm dvlinit OPENBLAS_CORETYPE=SkylakeX {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
 
 
 def flop_counts(R):
@@ -321,10 +330,15 @@ def summarise(raw, flops):
         c = f"mm1024_t{t}"
         gemm[t] = {"dvlinit_gflops": median(side(raw, "gemm", c, "dvlinit", "gflops_best")),
                    "python_gflops": median(side(raw, "gemm", c, "python", "gflops_best")),
-                   "dvlinit_gflops_median_block": median(side(raw, "gemm", c, "dvlinit", "gflops_median"))}
+                   "dvlinit_gflops_median_block": median(side(raw, "gemm", c, "dvlinit", "gflops_median")),
+                   "skylakex_gflops": median(side(raw, "gemm", c + "_skylakex", "dvlinit", "gflops_best"))}
     if any(g["dvlinit_gflops"] for g in gemm.values()):
         s["gemm_peak"] = {f"threads_{t}": g for t, g in gemm.items()}
+    # FLOPs per window each side executes: Python's Conv1d multiplies the padding too
+    # ("forward_flops"); dvlinit's short convolutions do not ("forward_flops_executed").
     fwd = {"resalign": flops["resalignnet"]["forward_flops"], "dcnet": flops["dcnet"]["forward_flops"]} if flops else {}
+    fwd_dvl = ({"resalign": flops["resalignnet"].get("forward_flops_executed", fwd["resalign"]),
+                "dcnet": flops["dcnet"].get("forward_flops_executed", fwd["dcnet"])} if flops else {})
 
     # Figure 1.
     train = []
@@ -341,11 +355,12 @@ def summarise(raw, flops):
              "samples": rows[0]["samples"], "max_load1": max_load(raw, "train", case),
              "dvlinit_runs": [c for c, _ in p], "python_runs": [q for _, q in p]}
         if fwd and gemm.get(threads, {}).get("dvlinit_gflops"):
-            tf = 3 * fwd[net]
-            e["dvlinit_gflops"] = e["dvlinit_samples_per_s"] * tf / 1e9
-            e["python_gflops"] = e["python_samples_per_s"] * tf / 1e9
+            e["dvlinit_gflops"] = e["dvlinit_samples_per_s"] * 3 * fwd_dvl[net] / 1e9
+            e["python_gflops"] = e["python_samples_per_s"] * 3 * fwd[net] / 1e9
             e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / gemm[threads]["dvlinit_gflops"]
             e["python_gemm_fraction"] = e["python_gflops"] / gemm[threads]["dvlinit_gflops"]
+            if gemm[threads].get("skylakex_gflops"):
+                e["dvlinit_skylakex_peak_fraction"] = e["dvlinit_gflops"] / gemm[threads]["skylakex_gflops"]
         train.append(e)
     if train:
         s["train"] = train
@@ -364,6 +379,8 @@ def summarise(raw, flops):
             s["train_gemm_fraction_b256_threads"] = head[0]["threads"]
             for e in head:
                 s[f"train_gemm_fraction_b256_t{e['threads']}"] = e["dvlinit_gemm_fraction"]
+            if "dvlinit_skylakex_peak_fraction" in head[0]:
+                s["train_skylakex_peak_fraction_b256"] = head[0]["dvlinit_skylakex_peak_fraction"]
 
     # Figure 2.
     epoch = []
@@ -408,9 +425,9 @@ def summarise(raw, flops):
         lat["python_max_abs_diff_vs_torchscript"] = max(side(raw, "latency", "pipeline_t1", "python",
                                                              "max_abs_diff_vs_torchscript"))
         if fwd and gemm.get(1, {}).get("dvlinit_gflops"):
-            f2 = fwd["resalign"] + fwd["dcnet"]
-            lat["dvlinit_batch256_gflops"] = lat["dvlinit_batch256_windows_per_s"] * f2 / 1e9
-            lat["python_batch256_gflops"] = lat["python_batch256_windows_per_s"] * f2 / 1e9
+            lat["dvlinit_batch256_gflops"] = (lat["dvlinit_batch256_windows_per_s"] *
+                                              (fwd_dvl["resalign"] + fwd_dvl["dcnet"]) / 1e9)
+            lat["python_batch256_gflops"] = lat["python_batch256_windows_per_s"] * (fwd["resalign"] + fwd["dcnet"]) / 1e9
             lat["dvlinit_batch256_gemm_fraction"] = lat["dvlinit_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
             lat["python_batch256_gemm_fraction"] = lat["python_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
             s["infer_gemm_fraction_b256"] = lat["dvlinit_batch256_gemm_fraction"]
@@ -440,16 +457,21 @@ DEFINITIONS = {
     "train_ratio_vs_python_b64": "dvlinit / Python training samples/s at batch 64: geometric mean over "
                                  "{ResAlignNet, DCNet} x {1, 2 threads} of the per-case median paired ratio",
     "train_gemm_fraction_b256": "ResAlignNet training at batch 256 (train_gemm_fraction_b256_threads threads): "
-                                "dvlinit samples/s x 3 x forward FLOPs per window / torch::mm 1024^2 float32 peak "
-                                "at the same thread count",
+                                "dvlinit samples/s x 3 x the forward FLOPs per window dvlinit executes (no "
+                                "multiplications by the padding of its short convolutions; flops.*.forward_flops_executed) "
+                                "/ torch::mm 1024^2 float32 peak at the same thread count; Python's fractions use "
+                                "the FLOPs its Conv1d executes (flops.*.forward_flops)",
     "infer_peak_rss_mb": "peak RSS (MiB) of dvl_infer initializing from trajectory 7 and correcting 100 logs of 400 s",
     "epoch_ratio_vs_python": "Python / dvlinit wall time of one training epoch as a whole process (read pack, "
                              "train, validate, checkpoint, export); geometric mean over the two networks",
+    "train_skylakex_peak_fraction_b256": "train_gemm_fraction_b256 against the GEMM peak of OpenBLAS's AVX-512 "
+                                         "kernels (OPENBLAS_CORETYPE=SkylakeX; OpenBLAS 0.3.21 runs its AVX2 "
+                                         "kernels on this CPU by default, and so do dvlinit and Python)",
     "train_gemm_fraction_b256_t1": "the same at 1 thread (against the 1-thread GEMM peak); _t2 at 2 threads",
     "max_load1": "figures.*.max_load1: the highest 1-minute load average seen before a run of the case (busy when "
                  "above the number of cores)",
-    "infer_gemm_fraction_b256": "batch-256 windows/s through both networks (1 thread) x their forward FLOPs / "
-                                "1-thread GEMM peak",
+    "infer_gemm_fraction_b256": "batch-256 windows/s through both networks (1 thread) x the forward FLOPs "
+                                "dvlinit executes / 1-thread GEMM peak",
 }
 
 
@@ -490,6 +512,10 @@ def table(res):
         lines.append(f"| 5 | GEMM peak, torch.mm 1024^2 float32, 1 / 2 threads (GFLOP/s) | "
                      f"{fmt(g['threads_1']['dvlinit_gflops'], 1)} / {fmt(g['threads_2']['dvlinit_gflops'], 1)} | "
                      f"{fmt(g['threads_1']['python_gflops'], 1)} / {fmt(g['threads_2']['python_gflops'], 1)} | - |")
+        if g["threads_1"].get("skylakex_gflops"):
+            lines.append(f"| 5 | GEMM peak with OpenBLAS's AVX-512 kernels (OPENBLAS_CORETYPE=SkylakeX), 1 / 2 threads "
+                         f"(GFLOP/s) | {fmt(g['threads_1']['skylakex_gflops'], 1)} / "
+                         f"{fmt(g['threads_2'].get('skylakex_gflops'), 1)} | - | - |")
         for e in s.get("train", []):
             if "dvlinit_gemm_fraction" in e and e["batch"] == 256:
                 name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
@@ -503,7 +529,7 @@ def table(res):
                          f"{l['dvlinit_batch256_gflops']:.2f}, {100 * l['dvlinit_batch256_gemm_fraction']:.1f} % | "
                          f"{l['python_batch256_gflops']:.2f}, {100 * l['python_batch256_gemm_fraction']:.1f} % | - |")
     keys = [k for k in ("latency_ratio_vs_python", "train_ratio_vs_python_b64", "train_gemm_fraction_b256",
-                        "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
+                        "train_skylakex_peak_fraction_b256", "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)
@@ -587,6 +613,8 @@ def assemble(meta, summary, flops, flop_check, raw):
             "flops": None if flops is None else {
                 "window": flops["window"], "convention": flops["convention"],
                 **{n: {"forward_flops": flops[n]["forward_flops"], "train_flops": flops[n]["train_flops"],
+                       "forward_flops_executed": flops[n].get("forward_flops_executed", flops[n]["forward_flops"]),
+                       "train_flops_executed": flops[n].get("train_flops_executed", flops[n]["train_flops"]),
                        "parameters": flops[n]["parameters"], "layers": flops[n]["layers"]}
                    for n in ("resalignnet", "dcnet")},
                 "python_crosscheck": flop_check},

@@ -19,6 +19,7 @@
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 
 using namespace dvlinit;
@@ -64,6 +65,10 @@ int main(int argc, char** argv) {
   cfg.bind("seed", seed, "run seed");
   cfg.bind("threads", threads, "threads");
   cfg.bind("out", out, "write align_eval.md and align_eval.json into this folder");
+  std::string install;
+  cfg.bind("install", install,
+           "install.json (dvl_calibrate_install): remove the installation terms from every recorded DVL before "
+           "noising, as dvl_pack --install does for the +install models (use --models models/pretrained/install)");
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
     if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
@@ -72,9 +77,13 @@ int main(int argc, char** argv) {
     const auto eval_ids = parse_id_list(eval, "--eval");
     pipeline::NeuralInitializer net(std::filesystem::path(models_dir) / "resalignnet.pt",
                                     std::filesystem::path(models_dir) / "dcnet.pt");
+    std::optional<pipeline::InstallTerms> terms;
+    if (!install.empty()) terms = pipeline::InstallTerms::load(install);
     std::map<int, Trajectory> trajs;
     trajs[calib] = read_akit(data, calib);
     for (int id : eval_ids) trajs.try_emplace(id, read_akit(data, id));
+    if (terms)
+      for (auto& [id, t] : trajs) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *terms);
     net.check_rate(trajs.at(calib).rate_hz, trajs.at(calib).source);
 
     // [set][method][etc] accumulators; set 0 = calibration window, 1 = evaluation windows.
@@ -121,11 +130,16 @@ int main(int argc, char** argv) {
     j["calibration"] = calib;
     j["evaluation"] = eval_ids;
     j["models"] = {{"resalignnet", net.resalign_info().sha256}};
+    if (terms) j["install"] = terms->to_json();
     std::ostringstream md;
     md << "# Alignment error per Euler angle [deg]: ResAlignNet vs the SVD baseline\n\n"
        << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << window_s << " s windows; "
        << repeats << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
        << "; evaluation windows: every " << stride_s << " s of trajectories " << eval << ".\n\n";
+    if (terms)
+      md << "Installation terms removed from every recorded DVL before noising (" << install
+         << fmt::format("): dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m; models: {}.\n\n", terms->dt_s,
+                        terms->lever_arm_m[0], terms->lever_arm_m[1], terms->lever_arm_m[2], models_dir);
     for (const auto& [set, methods] : acc) {
       md << "## " << set << "\n\n| ETC | method | roll | pitch | yaw | geodesic | windows | s2/s1 (mean) | not observable |\n"
          << "|---|---|---|---|---|---|---|---|---|\n";

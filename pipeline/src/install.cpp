@@ -172,6 +172,11 @@ Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const Insta
   return out;
 }
 
+Series3 recorded_dvl_without_install(const Trajectory& traj, const InstallTerms& terms) {
+  return remove_lever_arm(shift_series(traj.v_b_dvl, traj.rate_hz, terms.dt_s), body_rates(traj), terms,
+                          ResidualRotation::undo);
+}
+
 Series3 install_dvl_from_gt(const Trajectory& traj, const InstallTerms& terms) {
   // shift_series(x, dt) gives x(t - dt): shifting by -dt samples at t + dt.
   const Series3 v = shift_series(traj.v_b_gt, traj.rate_hz, -terms.dt_s);

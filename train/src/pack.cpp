@@ -462,11 +462,7 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out, const Align
   for (const auto& dir : cfg.data_dirs)
     for (const int id : cfg.trajectories) {
       Trajectory t = read_akit(dir, id);
-      if (install) {
-        // In the body frame the recorded DVL is R (v(t + dt) + omega x l): undo it all.
-        t.v_b_dvl = pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, install->dt_s),
-                                               pipeline::body_rates(t), *install, pipeline::ResidualRotation::undo);
-      }
+      if (install) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *install);
       if (cfg.debias_recorded_dvl) {
         // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in
         // yaw on A-KIT), which the ETC labels do not know: remove it (Wahba over

@@ -69,6 +69,12 @@ enum class ResidualRotation { absorbed_by_method, undo };
 Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const InstallTerms& terms,
                          ResidualRotation rotation);
 
+/// The recorded DVL of traj (body frame) with the installation undone, all three steps:
+/// in the body frame it is R (v(t + dt) + omega x l), so shift by dt, remove the lever arm with
+/// the GT's body rates, and undo R. What an installation with these terms compensated would
+/// have recorded; the base on which dvl_pack --install and dvl_align_eval --install noise.
+Series3 recorded_dvl_without_install(const Trajectory& traj, const InstallTerms& terms);
+
 /// The other way round, for making data with known terms: the DVL that an
 /// installation with these terms records from the GT of traj,
 ///   v_dvl(t) = R (v_b_gt(t + dt) + omega_b(t + dt) x l_b)

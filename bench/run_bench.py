@@ -75,7 +75,11 @@ class Runner:
         env = dict(os.environ)
         if threads:
             env["OMP_NUM_THREADS"] = str(threads)
-        env.update(extra_env or {})
+        for k, v in (extra_env or {}).items():  # None: removed from the environment
+            if v is None:
+                env.pop(k, None)
+            else:
+                env[k] = v
         full = (["/usr/bin/time", "-v", "-o", stem + ".time"] + cmd) if timed else cmd
         load1 = round(os.getloadavg()[0], 2)
         with open(stem + ".log", "w") as err:
@@ -274,14 +278,17 @@ def fig_gemm(R, rep):
             v = json.loads(line)
             R.record("gemm", f"mm1024_t{v['threads']}", impl, rep, {**v, "load1_before": t["load1_before"]})
             log(f"gemm {impl} {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
-    # OpenBLAS 0.3.21 does not know this CPU family and runs its AVX2 (Haswell) kernels; its
-    # AVX-512 kernels, forced by OPENBLAS_CORETYPE, show what the machine can do.
-    so, t = R.run([R.b("bench_gemm"), "1024", "1,2", str(R.a.gemm_blocks)], what="gemm_cpp_skylakex",
-                  extra_env={"OPENBLAS_CORETYPE": "SkylakeX"})
-    for line in so.strip().splitlines():
-        v = json.loads(line)
-        R.record("gemm", f"mm1024_t{v['threads']}_skylakex", "dvlinit", rep, {**v, "load1_before": t["load1_before"]})
-        log(f"gemm dvlinit OPENBLAS_CORETYPE=SkylakeX {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
+    # An OPENBLAS_CORETYPE in the environment (this machine sets Haswell: AVX2 kernels) caps the
+    # peak above; without it OpenBLAS picks its kernels for the CPU (AVX-512 here): what the
+    # hardware can do, for reference.
+    if os.environ.get("OPENBLAS_CORETYPE"):
+        so, t = R.run([R.b("bench_gemm"), "1024", "1,2", str(R.a.gemm_blocks)], what="gemm_cpp_autodetect",
+                      extra_env={"OPENBLAS_CORETYPE": None})
+        for line in so.strip().splitlines():
+            v = json.loads(line)
+            R.record("gemm", f"mm1024_t{v['threads']}_autodetect", "dvlinit", rep,
+                     {**v, "load1_before": t["load1_before"]})
+            log(f"gemm dvlinit, OPENBLAS_CORETYPE unset, {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
 
 
 def flop_counts(R):
@@ -331,7 +338,7 @@ def summarise(raw, flops):
         gemm[t] = {"dvlinit_gflops": median(side(raw, "gemm", c, "dvlinit", "gflops_best")),
                    "python_gflops": median(side(raw, "gemm", c, "python", "gflops_best")),
                    "dvlinit_gflops_median_block": median(side(raw, "gemm", c, "dvlinit", "gflops_median")),
-                   "skylakex_gflops": median(side(raw, "gemm", c + "_skylakex", "dvlinit", "gflops_best"))}
+                   "autodetect_gflops": median(side(raw, "gemm", c + "_autodetect", "dvlinit", "gflops_best"))}
     if any(g["dvlinit_gflops"] for g in gemm.values()):
         s["gemm_peak"] = {f"threads_{t}": g for t, g in gemm.items()}
     # FLOPs per window each side executes: Python's Conv1d multiplies the padding too
@@ -359,8 +366,8 @@ def summarise(raw, flops):
             e["python_gflops"] = e["python_samples_per_s"] * 3 * fwd[net] / 1e9
             e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / gemm[threads]["dvlinit_gflops"]
             e["python_gemm_fraction"] = e["python_gflops"] / gemm[threads]["dvlinit_gflops"]
-            if gemm[threads].get("skylakex_gflops"):
-                e["dvlinit_skylakex_peak_fraction"] = e["dvlinit_gflops"] / gemm[threads]["skylakex_gflops"]
+            if gemm[threads].get("autodetect_gflops"):
+                e["dvlinit_autodetect_peak_fraction"] = e["dvlinit_gflops"] / gemm[threads]["autodetect_gflops"]
         train.append(e)
     if train:
         s["train"] = train
@@ -379,8 +386,8 @@ def summarise(raw, flops):
             s["train_gemm_fraction_b256_threads"] = head[0]["threads"]
             for e in head:
                 s[f"train_gemm_fraction_b256_t{e['threads']}"] = e["dvlinit_gemm_fraction"]
-            if "dvlinit_skylakex_peak_fraction" in head[0]:
-                s["train_skylakex_peak_fraction_b256"] = head[0]["dvlinit_skylakex_peak_fraction"]
+            if "dvlinit_autodetect_peak_fraction" in head[0]:
+                s["train_autodetect_peak_fraction_b256"] = head[0]["dvlinit_autodetect_peak_fraction"]
 
     # Figure 2.
     epoch = []
@@ -464,9 +471,10 @@ DEFINITIONS = {
     "infer_peak_rss_mb": "peak RSS (MiB) of dvl_infer initializing from trajectory 7 and correcting 100 logs of 400 s",
     "epoch_ratio_vs_python": "Python / dvlinit wall time of one training epoch as a whole process (read pack, "
                              "train, validate, checkpoint, export); geometric mean over the two networks",
-    "train_skylakex_peak_fraction_b256": "train_gemm_fraction_b256 against the GEMM peak of OpenBLAS's AVX-512 "
-                                         "kernels (OPENBLAS_CORETYPE=SkylakeX; OpenBLAS 0.3.21 runs its AVX2 "
-                                         "kernels on this CPU by default, and so do dvlinit and Python)",
+    "train_autodetect_peak_fraction_b256": "train_gemm_fraction_b256 against the GEMM peak with OPENBLAS_CORETYPE "
+                                           "removed from the environment (OpenBLAS's own kernel choice, AVX-512 on "
+                                           "this CPU; the environment's Haswell setting, which both sides run "
+                                           "with, gives AVX2 kernels)",
     "train_gemm_fraction_b256_t1": "the same at 1 thread (against the 1-thread GEMM peak); _t2 at 2 threads",
     "max_load1": "figures.*.max_load1: the highest 1-minute load average seen before a run of the case (busy when "
                  "above the number of cores)",
@@ -512,10 +520,10 @@ def table(res):
         lines.append(f"| 5 | GEMM peak, torch.mm 1024^2 float32, 1 / 2 threads (GFLOP/s) | "
                      f"{fmt(g['threads_1']['dvlinit_gflops'], 1)} / {fmt(g['threads_2']['dvlinit_gflops'], 1)} | "
                      f"{fmt(g['threads_1']['python_gflops'], 1)} / {fmt(g['threads_2']['python_gflops'], 1)} | - |")
-        if g["threads_1"].get("skylakex_gflops"):
-            lines.append(f"| 5 | GEMM peak with OpenBLAS's AVX-512 kernels (OPENBLAS_CORETYPE=SkylakeX), 1 / 2 threads "
-                         f"(GFLOP/s) | {fmt(g['threads_1']['skylakex_gflops'], 1)} / "
-                         f"{fmt(g['threads_2'].get('skylakex_gflops'), 1)} | - | - |")
+        if g["threads_1"].get("autodetect_gflops"):
+            lines.append(f"| 5 | GEMM peak, OPENBLAS_CORETYPE unset (OpenBLAS's own kernels), 1 / 2 threads "
+                         f"(GFLOP/s) | {fmt(g['threads_1']['autodetect_gflops'], 1)} / "
+                         f"{fmt(g['threads_2'].get('autodetect_gflops'), 1)} | - | - |")
         for e in s.get("train", []):
             if "dvlinit_gemm_fraction" in e and e["batch"] == 256:
                 name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
@@ -529,7 +537,7 @@ def table(res):
                          f"{l['dvlinit_batch256_gflops']:.2f}, {100 * l['dvlinit_batch256_gemm_fraction']:.1f} % | "
                          f"{l['python_batch256_gflops']:.2f}, {100 * l['python_batch256_gemm_fraction']:.1f} % | - |")
     keys = [k for k in ("latency_ratio_vs_python", "train_ratio_vs_python_b64", "train_gemm_fraction_b256",
-                        "train_skylakex_peak_fraction_b256", "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
+                        "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)

@@ -44,6 +44,35 @@ TEST_CASE("OutputSet names every file at commit, and nothing before", "[io]") {
   CHECK(read(dir.path / "T1" / "a.csv") == "a\n");
 }
 
+TEST_CASE("a set of one folder is swapped in whole: other files kept, no staging left", "[io]") {
+  test::TempDir dir;
+  const fs::path out = dir.path / "out";
+  fs::create_directories(out);
+  std::ofstream(out / "estimate.json") << "old\n";
+  std::ofstream(out / "notes.txt") << "the user's\n";
+  // What a run killed after assembling its set left behind (pid 1 is not ours but alive:
+  // kept; a pid that cannot exist: removed).
+  fs::create_directories(dir.path / ".out.publishing.999999999");
+  fs::create_directories(dir.path / ".out.publishing.1");
+  const auto inode_before = fs::status(out).permissions();
+  {
+    OutputSet set;
+    set.add(out / "estimate.json", [](std::ostream& o) { o << "new\n"; });
+    set.add(out / "T1_corrected.csv", [](std::ostream& o) { o << "t,v\n"; });
+    set.commit();
+  }
+  CHECK(read(out / "estimate.json") == "new\n");
+  CHECK(read(out / "T1_corrected.csv") == "t,v\n");
+  CHECK(read(out / "notes.txt") == "the user's\n");
+  CHECK(entries(out) == 3);
+  CHECK(fs::status(out).permissions() == inode_before);
+  CHECK(!fs::exists(dir.path / ".out.publishing.999999999"));
+  CHECK(fs::exists(dir.path / ".out.publishing.1"));
+  std::size_t siblings = 0;
+  for (const auto& e : fs::directory_iterator(dir.path)) siblings += e.path().filename() != "out";
+  CHECK(siblings == 1);  // only the live pid's folder
+}
+
 TEST_CASE("an OutputSet dropped before commit leaves nothing, not even the folders it made", "[io]") {
   test::TempDir dir;
   std::ofstream(dir.path / "old.txt") << "previous\n";

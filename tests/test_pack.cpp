@@ -4,6 +4,9 @@
 #include <H5Cpp.h>
 
 #include <catch2/catch.hpp>
+#include <iterator>
+#include <chrono>
+#include <thread>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -196,14 +199,21 @@ TEST_CASE("dcnet pack with an alignment model aligns every window with it", "[io
   CHECK(exact);
 }
 
-TEST_CASE("pack is reproducible: same config, identical contents; another seed differs",
+TEST_CASE("pack is reproducible: same config, the same bytes; another seed differs",
           "[io][pack]") {
   TempDir dir;
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
   cfg.kind = "dcnet";
   train::pack_windows(cfg, dir.path / "a.h5");
+  // In another second: HDF5 would record object creation times, pack_windows must not.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
   train::pack_windows(cfg, dir.path / "b.h5");
+  auto bytes = [](const std::filesystem::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  CHECK(bytes(dir.path / "a.h5") == bytes(dir.path / "b.h5"));  // the same file, byte for byte
   cfg.seed = 8;
   train::pack_windows(cfg, dir.path / "c.h5");
   const auto a = train::read_pack(dir.path / "a.h5");

@@ -1,5 +1,9 @@
 #include "dvlinit/core/output_set.hpp"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,10 +11,85 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 namespace dvlinit {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kStagingInfix = ".publishing.";
+
+/// The hidden sibling in which a set for folder dir is assembled: ".<name>.publishing.<pid>".
+fs::path staging_for(const fs::path& dir, long pid) {
+  return dir.parent_path() / ("." + dir.filename().string() + kStagingInfix + std::to_string(pid));
+}
+
+/// Removes what runs killed before they finished left next to dir (their staging folders).
+void remove_stale_staging(const fs::path& dir) {
+  const std::string prefix = "." + dir.filename().string() + kStagingInfix;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir.parent_path(), ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const long pid = std::atol(name.c_str() + prefix.size());
+    if (pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH)) continue;  // alive
+    fs::remove_all(e.path(), ec);
+  }
+}
+
+}  // namespace
+
+bool OutputSet::publish_by_exchange() {
+  // One folder for every file, an existing plain folder that is not the working directory,
+  // holding nothing but regular files: then the set is assembled in a staging folder beside
+  // it (hard links of the files it keeps, plus the new ones) and swapped in with one
+  // renameat2(RENAME_EXCHANGE). Otherwise (or when the file system refuses) the caller
+  // falls back to renaming file by file.
+  if (files_.empty()) return false;
+  std::error_code ec;
+  const fs::path dir = fs::absolute(files_.front().target(), ec).parent_path();
+  if (ec || dir.filename().empty()) return false;
+  std::set<std::string> names;
+  for (const auto& f : files_) {
+    const fs::path t = fs::absolute(f.target(), ec);
+    if (ec || t.parent_path() != dir) return false;
+    names.insert(t.filename().string());
+  }
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return false;
+  if (fs::equivalent(dir, fs::current_path(ec), ec)) return false;
+  std::vector<std::string> keep;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file() || e.is_symlink()) return false;
+    const std::string name = e.path().filename().string();
+    if (!names.count(name)) keep.push_back(name);
+  }
+  if (ec) return false;
+  remove_stale_staging(dir);
+  const fs::path staging = staging_for(dir, static_cast<long>(::getpid()));
+  fs::remove_all(staging, ec);
+  if (::mkdir(staging.c_str(), 0700) != 0) return false;
+  auto give_up = [&] {
+    fs::remove_all(staging, ec);
+    return false;
+  };
+  for (const auto& name : keep)
+    if (::link((dir / name).c_str(), (staging / name).c_str()) != 0) return give_up();
+  for (const auto& f : files_) {
+    const fs::path to = staging / f.target().filename();
+    if (::linkat(AT_FDCWD, f.write_path().c_str(), AT_FDCWD, to.c_str(), AT_SYMLINK_FOLLOW) != 0) return give_up();
+  }
+  ::chmod(staging.c_str(), st.st_mode & 07777);
+  fsync_dir(staging);
+  if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, dir.c_str(), RENAME_EXCHANGE) != 0) return give_up();
+  // The staging name now holds the previous set: gone with it. A kill here leaves it behind
+  // as a hidden sibling, which the next publish into dir removes.
+  fs::remove_all(staging, ec);
+  fsync_dir(dir.parent_path());
+  return true;
+}
 
 void OutputSet::add(const fs::path& target, const std::function<void(std::ostream&)>& write) {
   if (committed_) throw std::logic_error(target.string() + ": OutputSet already committed");
@@ -29,10 +108,15 @@ void OutputSet::add(const fs::path& target, const std::function<void(std::ostrea
 }
 
 void OutputSet::commit() {
-  // First every file's contents to disk (the slow part), then the renames
-  // alone: the moment in which a kill could leave some files new and some old
-  // shrinks from many fsyncs to a few renames.
+  // First every file's contents to disk (the slow part), then the set is
+  // published: swapped in whole when it is one folder of files, else by a
+  // rename per file (a kill in that loop could leave some files new and some
+  // old).
   for (auto& f : files_) f.sync();
+  if (publish_by_exchange()) {
+    committed_ = true;
+    return;
+  }
   std::set<fs::path> dirs;
   for (auto& f : files_) {
     f.publish();

@@ -78,11 +78,22 @@ H5::DataSet create_dataset(H5::H5File& file, const std::string& name, const H5::
   std::vector<hsize_t> chunk = dims;
   chunk[0] = std::max<hsize_t>(1, std::min(dims[0], kChunkRows));
   H5::DSetCreatPropList plist;
+  H5Pset_obj_track_times(plist.getId(), 0);  // no creation times: the same inputs give the same bytes
   plist.setChunk(static_cast<int>(chunk.size()), chunk.data());
   if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) plist.setShuffle();
   if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) plist.setDeflate(kDeflateLevel);
   H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
   return file.createDataSet(name, type, space, plist);
+}
+
+/// A group without creation times (HDF5 records them by default), as the datasets.
+void create_group(H5::H5File& file, const char* name) {
+  const hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, 0);
+  const hid_t g = H5Gcreate2(file.getId(), name, H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
+  if (g < 0) throw H5::GroupIException("create_group", std::string("cannot create ") + name);
+  H5Gclose(g);
 }
 
 /// Appends rows to a dataset, writing whole chunks so that no compressed chunk
@@ -211,9 +222,9 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   H5::FileAccPropList fapl;
   fapl.setCore(std::size_t{16} << 20, false);
   H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
-  file.createGroup("/targets");
-  file.createGroup("/meta");
-  file.createGroup("/etc_table");
+  create_group(file, "/targets");
+  create_group(file, "/meta");
+  create_group(file, "/etc_table");
   RowWriter<float> inputs(file, "/inputs", F32, MF, {N, 6, W});
   RowWriter<float> euler(file, "/targets/euler_deg", F32, MF, {N, 3});
   RowWriter<float> scale(file, "/targets/scale", F32, MF, {N, 3});

@@ -5,6 +5,10 @@
 /// without commit() (an exception: a full disk, a bad input found late) the
 /// files vanish and the folders add() created are removed again, so a failed
 /// run leaves no output behind, not even an empty TrajectoryN folder.
+/// When every file goes into one folder of plain files (a tool's --out), commit()
+/// assembles the new folder beside it (hidden: .<name>.publishing.<pid>) and swaps
+/// the two with one renameat2(RENAME_EXCHANGE): a kill at any moment leaves the
+/// previous set or the complete new one. Other sets are renamed file by file.
 #include <filesystem>
 #include <functional>
 #include <ostream>
@@ -31,6 +35,8 @@ class OutputSet {
   bool contains(const std::filesystem::path& target) const;
 
  private:
+  bool publish_by_exchange();
+
   std::vector<PendingFile> files_;
   std::vector<std::filesystem::path> created_dirs_;
   bool committed_ = false;

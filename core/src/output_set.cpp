@@ -21,14 +21,17 @@ namespace {
 
 constexpr const char* kStagingInfix = ".publishing.";
 
-/// The hidden sibling in which a set for folder dir is assembled: ".<name>.publishing.<pid>".
-fs::path staging_for(const fs::path& dir, long pid) {
-  return dir.parent_path() / ("." + dir.filename().string() + kStagingInfix + std::to_string(pid));
+/// The name of the hidden siblings in which sets for folder dir are assembled, but the pid.
+std::string staging_prefix(const fs::path& dir) { return "." + dir.filename().string() + kStagingInfix; }
+
+/// This process's staging sibling of dir: ".<name>.publishing.<pid>".
+fs::path staging_for(const fs::path& dir) {
+  return dir.parent_path() / (staging_prefix(dir) + std::to_string(::getpid()));
 }
 
 /// Removes what runs killed before they finished left next to dir (their staging folders).
 void remove_stale_staging(const fs::path& dir) {
-  const std::string prefix = "." + dir.filename().string() + kStagingInfix;
+  const std::string prefix = staging_prefix(dir);
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir.parent_path(), ec)) {
     const std::string name = e.path().filename().string();
@@ -51,11 +54,13 @@ bool OutputSet::publish_by_exchange() {
   std::error_code ec;
   const fs::path dir = fs::absolute(files_.front().target(), ec).parent_path();
   if (ec || dir.filename().empty()) return false;
-  std::set<std::string> names;
+  std::set<std::string> names, pending;  // the targets; our named temporaries (no O_TMPFILE)
   for (const auto& f : files_) {
     const fs::path t = fs::absolute(f.target(), ec);
     if (ec || t.parent_path() != dir) return false;
     names.insert(t.filename().string());
+    const fs::path w = fs::absolute(f.write_path(), ec);
+    if (!ec && w.parent_path() == dir) pending.insert(w.filename().string());  // not /proc/self/fd/N
   }
   struct stat st {};
   if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return false;
@@ -64,11 +69,11 @@ bool OutputSet::publish_by_exchange() {
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (!e.is_regular_file() || e.is_symlink()) return false;
     const std::string name = e.path().filename().string();
-    if (!names.count(name)) keep.push_back(name);
+    if (!names.count(name) && !pending.count(name)) keep.push_back(name);
   }
   if (ec) return false;
   remove_stale_staging(dir);
-  const fs::path staging = staging_for(dir, static_cast<long>(::getpid()));
+  const fs::path staging = staging_for(dir);
   fs::remove_all(staging, ec);
   if (::mkdir(staging.c_str(), 0700) != 0) return false;
   auto give_up = [&] {

@@ -31,10 +31,10 @@ struct Run {
   train::Task task;
 };
 
-Run make_run(int64_t w) {
+Run make_run(int64_t w, bool prealign = false) {
   torch::manual_seed(3);
   Run r;
-  r.net = models::ResAlignNet(models::ResAlignNetOptions(w).base_channels(8));
+  r.net = models::ResAlignNet(models::ResAlignNetOptions(w).base_channels(8).prealign(prealign));
   auto net = r.net;
   r.task.kind = "resalignnet";
   r.task.module = net.ptr();
@@ -202,6 +202,9 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   auto cfg3 = cfg2;
   cfg3.lr = 0.5;
   CHECK_THROWS_WITH(train::train(d.task, tr, va, cfg3, {}), Contains("lr"));
+  // So is a resume into another architecture whose weights would load all the same.
+  Run e = make_run(25, /*prealign=*/true);
+  CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}), Contains("model") && Contains("prealign=true"));
 }
 
 TEST_CASE("determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)", "[train]") {

@@ -215,7 +215,15 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
   int start_epoch = 0, bad_epochs = 0;
   double best_val = std::numeric_limits<double>::infinity();
   std::string metrics_csv;
-  const std::string key = resume_key(cfg).dump();
+  // The architecture (the module's description) is part of the key: the weights of one would
+  // load into the other where the shapes agree (prealign, short_conv) and silently mean another model.
+  nlohmann::json key_json = resume_key(cfg);
+  key_json["model"] = [&] {
+    std::ostringstream m;
+    module.pretty_print(m);
+    return m.str();
+  }();
+  const std::string key = key_json.dump();
   struct {
     int64_t step = 0;  ///< steps done in the epoch being resumed (0: resume at an epoch boundary)
     double loss_sum = 0.0;
@@ -260,10 +268,11 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       return t;
     };
     const auto saved = nlohmann::json::parse(tensor_string(read("config")));
-    const auto now = resume_key(cfg);
+    const auto now = nlohmann::json::parse(key);
     std::string diff;
     for (const auto& [k, v] : now.items())
-      if (saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
+      // Checkpoints written before the model was part of the key resume as before.
+      if (!(k == "model" && !saved.contains(k)) && saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
     if (!diff.empty())
       throw ConfigError(ck.string() + ": resume needs the settings of the interrupted run; differs:" + diff);
     torch::serialize::InputArchive model_archive, opt_archive;

@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
   binder.bind("stride_s", cfg.stride_s, "step between window starts [s]");
   binder.bind("draws_per_trajectory", cfg.draws_per_trajectory,
               "random training ETCs per trajectory");
+  binder.bind("stagger", cfg.stagger,
+              "start draw j's windows at sample j mod stride (many draws at a long stride cover every start)");
   binder.bind("seed", seed, "run seed (>= 0): ETC draws, noise and alignment perturbations");
   binder.bind("base", cfg.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
   binder.bind("install", cfg.install,

@@ -189,7 +189,9 @@ Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
     throw ConfigError("stride_s = " + format_double(cfg.stride_s) + " s at " +
                       format_double(l.rate_hz) + " Hz is less than one sample");
   for (const Trajectory& t : trajs) {
-    const std::size_t n = window_count(t.size(), l.window, l.stride);
+    // With stagger, the windows of a draw start up to stride - 1 samples late.
+    const std::size_t late = cfg.stagger ? static_cast<std::size_t>(l.stride - 1) : 0;
+    const std::size_t n = t.size() > late ? window_count(t.size() - late, l.window, l.stride) : 0;
     if (n == 0)
       spdlog::warn("{}: {} samples, shorter than one window of {}; skipped", t.source, t.size(),
                    l.window);
@@ -258,12 +260,13 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
       const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
                                                     traj.id, noise::Role::train);
       const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
+      const std::size_t first = cfg.stagger ? static_cast<std::size_t>(j % l.stride) : 0;
       Series3 dvl = noised.v_d_meas;
       Vec3 r_deg = Vec3::Zero();
       std::vector<Vec3> window_r_deg;  // per window, when a model aligns each window
       if (dcnet && align_model) {
         for (std::size_t w = 0; w < n_win; ++w) {
-          const auto s0 = static_cast<Eigen::Index>(w * static_cast<std::size_t>(l.stride));
+          const auto s0 = static_cast<Eigen::Index>(first + w * static_cast<std::size_t>(l.stride));
           const auto n = static_cast<Eigen::Index>(W);
           const Mat3 T_hat = align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
           // Windows overlap: each keeps its own aligned copy in the buffer below.
@@ -278,7 +281,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
       }
       std::vector<float> in(n_win * 6 * W);
       for (std::size_t w = 0; w < n_win; ++w) {
-        const std::size_t s0 = w * static_cast<std::size_t>(l.stride);
+        const std::size_t s0 = first + w * static_cast<std::size_t>(l.stride);
         for (int c = 0; c < 3; ++c)
           for (hsize_t k = 0; k < W; ++k) {
             const auto row = static_cast<Eigen::Index>(s0 + k);
@@ -300,7 +303,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
           p[w * 3 + a] = static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
         }
         for (int a = 0; a < 4; ++a) b[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
-        si[w] = static_cast<std::int32_t>(w * static_cast<std::size_t>(l.stride));
+        si[w] = static_cast<std::int32_t>(first + w * static_cast<std::size_t>(l.stride));
       }
       euler.append(e.data(), n_win);
       scale.append(sc.data(), n_win);
@@ -420,6 +423,7 @@ std::string config_json(const PackConfig& cfg) {
   j["window_s"] = cfg.window_s;
   j["stride_s"] = cfg.stride_s;
   j["draws_per_trajectory"] = cfg.draws_per_trajectory;
+  j["stagger"] = cfg.stagger;
   j["etc_ranges"] = {
       {"euler_deg", cfg.ranges.euler_deg}, {"scale_pct", cfg.ranges.scale_pct},
       {"bias_beam", cfg.ranges.bias_beam}, {"dvl_std", cfg.ranges.dvl_std},

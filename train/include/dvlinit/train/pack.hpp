@@ -2,7 +2,8 @@
 /// Packed training windows (PROTOCOL section 6). Data flows: A-KIT trajectories
 /// -> per trajectory, draws_per_trajectory random training ETCs (EtcSampler, the
 /// evaluation ETCs excluded) -> apply_etc once over the whole trajectory -> cut
-/// windows of W samples every stride samples -> one HDF5 file, written to a temp
+/// windows of W samples every stride samples (from sample j mod stride for draw j
+/// with stagger) -> one HDF5 file, written to a temp
 /// file next to the target and renamed when complete. read_pack validates a file
 /// (datasets, dtypes, shapes, attributes) and loads it into plain vectors; the
 /// torch-side dataset is built on PackData elsewhere (this library has no torch).
@@ -42,6 +43,10 @@ struct PackConfig {
   double window_s = 25.0;         ///< window length [s]
   double stride_s = 1.0;          ///< step between window starts [s]
   int draws_per_trajectory = 40;  ///< random training ETCs per trajectory
+  /// Start draw j's windows at sample j mod stride, so that many draws with a
+  /// long stride still cover every start position (the last partial stride of
+  /// a trajectory is dropped for every draw, to keep a fixed count per draw).
+  bool stagger = false;
   noise::EtcRanges ranges;        ///< ranges of the ETC draws
   std::string exclude_etcs =
       "configs/etc_paper.toml";    ///< ETC table excluded from the draws ("" = none)

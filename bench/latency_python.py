@@ -51,8 +51,9 @@ def conv_weight(sd, short, key, in_channels):
 def load_resalignnet(path):
     extra = {"metadata.json": ""}
     sd = torch.jit.load(path, _extra_files=extra).state_dict()
-    short = json.loads(extra["metadata.json"]).get("short_conv", {})
-    net = ResAlignNet()
+    meta = json.loads(extra["metadata.json"])
+    short = meta.get("short_conv", {})
+    net = ResAlignNet(prealign=meta["architecture"].get("prealign", False))
     convs = [(net.stem[0], net.stem[1], "stem")]
     for i, b in enumerate(net.blocks):
         convs += [(b.conv1, b.bn1, f"block{i}_conv1"), (b.conv2, b.bn2, f"block{i}_conv2")]

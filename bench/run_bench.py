@@ -154,10 +154,16 @@ def pack(R, data, net, draws, tag):
     return out, int(len(traj)), int((traj != 6).sum())
 
 
-def config_value(path, key):
+def config_value(path, key, default=None):
+    """A key of a TOML config ("arch.prealign" for a table's key); default when absent, if given."""
     import tomllib
     with open(os.path.join(ROOT, path), "rb") as f:
-        return tomllib.load(f)[key]
+        v = tomllib.load(f)
+    for part in key.split("."):
+        if part not in v and default is not None:
+            return default
+        v = v[part]
+    return v
 
 
 # -- figures ----------------------------------------------------------------
@@ -179,6 +185,8 @@ def cpp_train(R, net, pk, n_train, batch, threads, frac, tag, timed=False):
 def py_train(R, net, pk, batch, threads, samples=None, frac=None, tag="train", timed=False):
     cmd = [PY, os.path.join(HERE, "train_python.py"), pk, "--model", net, "--batch", str(batch),
            "--threads", str(threads)]
+    if net == "resalign" and config_value(NETS["resalign"][1], "arch.prealign", False):
+        cmd.append("--prealign")  # the architecture train_resalign trains with its config
     if frac is not None:
         out = os.path.join(R.work, "run_py")
         shutil.rmtree(out, ignore_errors=True)
@@ -702,7 +710,10 @@ def main():
     if "train" in only or "epoch" in only:
         # Throughput packs: a few draws (the rate does not depend on the pack size, the
         # validation pass of each dvlinit run does). Epoch packs: the configs' own.
-        draws = {"resalign": (2, 8, int(config_value(NETS["resalign"][2], "draws_per_trajectory"))),
+        # ResAlignNet's config draws many ETCs at a long stride: a fifth of them (a hundredth for
+        # --quick) gives a throughput pack of about 15,000 windows.
+        ra_draws = int(config_value(NETS["resalign"][2], "draws_per_trajectory"))
+        draws = {"resalign": (max(2, ra_draws // 100), max(8, ra_draws // 5), ra_draws),
                  "dcnet": (4, int(config_value(NETS["dcnet"][2], "draws_per_trajectory")),
                            int(config_value(NETS["dcnet"][2], "draws_per_trajectory")))}
         for net, (q, thr, full) in draws.items():

@@ -54,12 +54,43 @@ class BasicBlock(nn.Module):
         return torch.relu(y + self.short(x))
 
 
+def prealign(x):
+    """Q0 [B, 3, 3]: the minimal rotation carrying the window's mean DVL direction onto the mean
+    reference direction (models/include/dvlinit/models/prealign.hpp)."""
+    a = x[:, 3:6].mean(2)
+    b = x[:, 0:3].mean(2)
+    a = a / (a.norm(dim=1, keepdim=True) + 1e-12)
+    b = b / (b.norm(dim=1, keepdim=True) + 1e-12)
+    v = torch.cross(a, b, dim=1)
+    c = (a * b).sum(1)
+    z = torch.zeros_like(c)
+    k = torch.stack([z, -v[:, 2], v[:, 1], v[:, 2], z, -v[:, 0], -v[:, 1], v[:, 0], z], 1).view(-1, 3, 3)
+    return torch.eye(3).unsqueeze(0) + k + k @ k / (1.0 + c).clamp_min(1e-6).view(-1, 1, 1)
+
+
+def compose(e, q):
+    """[phi, theta, psi] (deg) of R(e) q, R = R_z(psi) R_y(theta) R_x(phi)."""
+    cf, sf = torch.cos(torch.deg2rad(e[:, 0])), torch.sin(torch.deg2rad(e[:, 0]))
+    ct, st = torch.cos(torch.deg2rad(e[:, 1])), torch.sin(torch.deg2rad(e[:, 1]))
+    cp, sp = torch.cos(torch.deg2rad(e[:, 2])), torch.sin(torch.deg2rad(e[:, 2]))
+    m = torch.stack([cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf, sp * ct, sp * st * sf + cp * cf,
+                     sp * st * cf - cp * sf, -st, ct * sf, ct * cf], 1).view(-1, 3, 3)
+    t = m @ q
+    pitch = torch.atan2((-t[:, 2, 0]).clamp(-1, 1), torch.hypot(t[:, 2, 1], t[:, 2, 2]))
+    roll = torch.atan2(t[:, 2, 1], t[:, 2, 2])
+    cr, sr = torch.cos(roll), torch.sin(roll)
+    yaw = torch.atan2(t[:, 0, 2] * sr - t[:, 0, 1] * cr, t[:, 1, 1] * cr - t[:, 1, 2] * sr)
+    return torch.rad2deg(torch.stack([roll, pitch, yaw], 1))
+
+
 class ResAlignNet(nn.Module):
     """1D ResNet-18: stem conv 7/2 + BN + ReLU + max pool 3/2, stages of 2
-    BasicBlocks at 64, 128, 256, 512 channels, global average pool, FC to 3."""
+    BasicBlocks at 64, 128, 256, 512 channels, global average pool, FC to 3.
+    With prealign: the DVL rotated by Q0 first, the angles read as R(e) Q0."""
 
-    def __init__(self, mean=None, std=None, base: int = 64, blocks=(2, 2, 2, 2)):
+    def __init__(self, mean=None, std=None, base: int = 64, blocks=(2, 2, 2, 2), prealign: bool = False):
         super().__init__()
+        self.prealign = prealign
         self.register_buffer("input_mean", (torch.zeros(6) if mean is None else mean).view(1, 6, 1).float())
         self.register_buffer("input_std", (torch.ones(6) if std is None else std).view(1, 6, 1).float())
         self.stem = nn.Sequential(nn.Conv1d(6, base, 7, 2, 3, bias=False), nn.BatchNorm1d(base), nn.ReLU(),
@@ -74,8 +105,12 @@ class ResAlignNet(nn.Module):
         self.fc = nn.Linear(cin, 3)
 
     def forward(self, x):
+        if self.prealign:
+            q = prealign(x)
+            x = torch.cat([x[:, 0:3], q @ x[:, 3:6]], 1)
         x = (x - self.input_mean) / self.input_std
-        return self.fc(self.blocks(self.stem(x)).mean(2))
+        e = self.fc(self.blocks(self.stem(x)).mean(2))
+        return compose(e, q) if self.prealign else e
 
 
 class DCNet(nn.Module):
@@ -142,12 +177,15 @@ def split(x, y, traj, val=(6,)):
     return (x.index_select(0, tr), pick(y, tr)), (x.index_select(0, va), pick(y, va))
 
 
-def build(model, x_train, window):
+def build(model, x_train, window, prealign_inputs=False):
     xd = x_train.double()
+    if model == "resalign" and prealign_inputs:  # the statistics of what the stem sees
+        with torch.no_grad():
+            xd = torch.cat([x_train[:, 0:3], prealign(x_train) @ x_train[:, 3:6]], 1).double()
     mean, std = xd.mean((0, 2)).float(), xd.std((0, 2)).clamp_min(1e-6).float()
     torch.manual_seed(1)
     if model == "resalign":
-        return ResAlignNet(mean, std)
+        return ResAlignNet(mean, std, prealign=prealign_inputs)
     diff = (xd[:, 3:6] - xd[:, 0:3]).std((0, 2)).clamp_min(1e-6).float()
     return DCNet(window, mean, std, diff)
 
@@ -170,7 +208,7 @@ def step(model, net, opt, xb, yb, clip=5.0):
 def throughput(a):
     x, y, traj = read_pack(a.pack, a.model)
     (xt, yt), _ = split(x, y, traj)
-    net = build(a.model, xt, x.shape[2])
+    net = build(a.model, xt, x.shape[2], a.prealign)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-4)
     net.train()
     n = min(a.samples, xt.shape[0])
@@ -195,7 +233,7 @@ def epoch(a):
     x, y, traj = read_pack(a.pack, a.model)
     (xt, yt), (xv, yv) = split(x, y, traj)
     del x, y, traj
-    net = build(a.model, xt, xt.shape[2])
+    net = build(a.model, xt, xt.shape[2], a.prealign)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-4)
     per_epoch = max(1, round(a.fraction * xt.shape[0]))
     train_ds = TensorDataset(xt) if yt is None else TensorDataset(xt, yt)
@@ -236,6 +274,7 @@ def main():
     ap.add_argument("pack")
     ap.add_argument("--model", choices=["resalign", "dcnet"], default="resalign")
     ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--prealign", action="store_true", help="ResAlignNet with the prealign layer (arch.prealign)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--samples", type=int, default=6400, help="throughput mode: training windows to time")
     ap.add_argument("--epoch", action="store_true", help="one whole epoch through a DataLoader, then save")

@@ -6,6 +6,7 @@ dvlinit_library(models
     src/dcnet.cpp
     src/export.cpp
     src/short_conv.cpp
+    src/prealign.cpp
     src/torchscript_io.cpp
     src/sha256.cpp
   PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog

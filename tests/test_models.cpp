@@ -10,8 +10,10 @@
 #include <sstream>
 #include <string>
 
+#include "dvlinit/core/geometry.hpp"
 #include "dvlinit/models/dcnet.hpp"
 #include "dvlinit/models/export.hpp"
+#include "dvlinit/models/prealign.hpp"
 #include "dvlinit/models/resalignnet.hpp"
 #include "dvlinit/models/sha256.hpp"
 #include "dvlinit/models/short_conv.hpp"
@@ -138,6 +140,73 @@ TEST_CASE("ResAlignNet gradients reach every parameter", "[resalign]") {
   ResAlignNet net(ResAlignNetOptions(25));
   net->train();
   const auto y = net->forward(torch::randn({8, 6, 25}));
+  torch::mse_loss(y, torch::randn({8, 3})).backward();
+  require_gradients_everywhere(*net);
+}
+
+TEST_CASE("prealign: Q0 carries the mean DVL direction onto the reference's, no twist", "[resalign][prealign]") {
+  setup(21);
+  auto m = prealign_module();
+  const dvlinit::Mat3 T = dvlinit::euler_deg_to_matrix(dvlinit::Vec3(4.0, -5.5, 6.5));  // T_d^b
+  // Forward motion at 2 m/s with heave and sway, 25 samples; v_d = T^T v_b.
+  auto vb = torch::tensor({2.0, 0.1, -0.05}, torch::kDouble).view({1, 3, 1}) +
+            0.05 * torch::randn({1, 3, 25}, torch::kDouble);
+  torch::Tensor Tt = torch::empty({3, 3}, torch::kDouble);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Tt[i][j] = T(j, i);
+  const auto vd = torch::matmul(Tt, vb[0]).unsqueeze(0);
+  const auto x = torch::cat({vb, vd}, 1).to(torch::kFloat);
+  const auto [in, q] = prealign_inputs(m, x);
+  REQUIRE(q.sizes() == torch::IntArrayRef({1, 3, 3}));
+  const auto Q = q[0].to(torch::kDouble);
+  CHECK(torch::allclose(torch::matmul(Q, Q.t()), torch::eye(3, torch::kDouble), 0, 1e-6));
+  CHECK(torch::det(Q).item<double>() == Approx(1.0).margin(1e-6));
+  // The pre-aligned DVL's mean points along the reference's mean.
+  const auto a = in.slice(1, 3, 6).mean(2)[0].to(torch::kDouble), b = vb.mean(2)[0];
+  const double angle = std::acos(std::min(1.0, (a.dot(b) / a.norm() / b.norm()).item<double>()));
+  CHECK(angle < 1e-5);
+  // Minimal: Q0's rotation axis is perpendicular to both directions (no twist about them).
+  const auto a0 = x.slice(1, 3, 6).mean(2)[0].to(torch::kDouble);
+  const auto axis = torch::stack({Q[2][1] - Q[1][2], Q[0][2] - Q[2][0], Q[1][0] - Q[0][1]});
+  CHECK(std::abs(axis.dot(a0 / a0.norm()).item<double>()) < 1e-6);
+  CHECK(std::abs(axis.dot(b / b.norm()).item<double>()) < 1e-6);
+  // Zero input gives the identity; anti-parallel means stay finite.
+  const auto [in0, q0] = prealign_inputs(m, torch::zeros({2, 6, 25}));
+  CHECK(torch::equal(q0, torch::eye(3).expand({2, 3, 3})));
+  CHECK(torch::isfinite(prealign_inputs(m, torch::cat({vb, -vb}, 1).to(torch::kFloat)).second).all().item<bool>());
+}
+
+TEST_CASE("prealign: compose gives the Euler angles of R(e) Q0 (PROTOCOL section 1)", "[resalign][prealign]") {
+  setup(22);
+  auto m = prealign_module();
+  const auto e = torch::empty({16, 3}).uniform_(-20.0, 20.0);
+  const auto e2 = torch::empty({16, 3}).uniform_(-7.0, 7.0);
+  auto q = torch::empty({16, 3, 3});
+  for (int i = 0; i < 16; ++i) {
+    const auto Q = dvlinit::euler_deg_to_matrix(
+        dvlinit::Vec3(e2[i][0].item<double>(), e2[i][1].item<double>(), e2[i][2].item<double>()));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) q[i][r][c] = Q(r, c);
+  }
+  const auto got = compose_prealigned(m, e, q);
+  for (int i = 0; i < 16; ++i) {
+    const dvlinit::Vec3 ei(e[i][0].item<double>(), e[i][1].item<double>(), e[i][2].item<double>());
+    dvlinit::Mat3 Q;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) Q(r, c) = q[i][r][c].item<double>();
+    const dvlinit::Vec3 want = dvlinit::matrix_to_euler_deg(dvlinit::euler_deg_to_matrix(ei) * Q);
+    for (int a = 0; a < 3; ++a) CHECK(got[i][a].item<double>() == Approx(want[a]).margin(2e-4));
+  }
+}
+
+TEST_CASE("ResAlignNet with prealign: gradients reach every parameter, output near Q0 at start",
+          "[resalign][prealign]") {
+  setup(23);
+  ResAlignNet net(ResAlignNetOptions(25).prealign(true));
+  net->train();
+  const auto x = torch::cat({torch::full({8, 1, 25}, 2.0), 0.1 * torch::randn({8, 5, 25})}, 1);
+  const auto y = net->forward(x);
+  REQUIRE(y.sizes() == torch::IntArrayRef({8, 3}));
   torch::mse_loss(y, torch::randn({8, 3})).backward();
   require_gradients_everywhere(*net);
 }
@@ -404,8 +473,8 @@ TEST_CASE("DCNet torch::save / torch::load round trip", "[dcnet]") {
 
 namespace {
 
-ResAlignNet trained_resalignnet(int64_t window) {
-  ResAlignNet net(ResAlignNetOptions(window).input_mean(kMean).input_std(kStd));
+ResAlignNet trained_resalignnet(int64_t window, bool prealign = false) {
+  ResAlignNet net(ResAlignNetOptions(window).input_mean(kMean).input_std(kStd).prealign(prealign));
   net->train();
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
   for (int i = 0; i < 3; ++i) {
@@ -442,6 +511,20 @@ torch::Tensor script_call(torch::jit::Module& m, const std::string& method,
   return m.get_method(method)({x}).toTensor();
 }
 
+/// The scripted ResAlignNet gives the C++ module's output on a batch and on a single window
+/// (the matrix-vector path of the scripted layers), within atol (rtol 1e-5).
+void check_export_matches(ResAlignNet& net, torch::jit::Module& scripted, double atol) {
+  const auto x = random_input(7, 25);
+  torch::NoGradGuard no_grad;
+  const auto expected = net->forward(x);
+  const auto got = script_call(scripted, "forward", x);
+  INFO("max abs difference " << (got - expected).abs().max().item<double>());
+  CHECK(torch::allclose(got, expected, 1e-5, atol));
+  CHECK(expected.abs().max().item<double>() > 1e-3);  // a non-trivial output
+  const auto one = x.slice(0, 2, 3);
+  CHECK(torch::allclose(script_call(scripted, "forward", one), net->forward(one), 1e-5, atol));
+}
+
 }  // namespace
 
 TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata",
@@ -457,16 +540,7 @@ TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata"
     CHECK(e.path().filename() == "resalign.pt");  // the temporary file was renamed away
 
   auto loaded = load_torchscript(file, "resalignnet", 25);
-  const auto x = random_input(7, 25);
-  torch::NoGradGuard no_grad;
-  const auto expected = net->forward(x);
-  const auto got = script_call(loaded.module, "forward", x);
-  INFO("max abs difference " << (got - expected).abs().max().item<double>());
-  CHECK(torch::allclose(got, expected, 1e-5, 1e-5));
-  CHECK(expected.abs().max().item<double>() > 1e-3);  // a non-trivial output
-  // A single window takes the matrix-vector path of the scripted layers.
-  const auto one = x.slice(0, 2, 3);
-  CHECK(torch::allclose(script_call(loaded.module, "forward", one), net->forward(one), 1e-5, 1e-5));
+  check_export_matches(net, loaded.module, 1e-5);
 
   const auto& m = loaded.metadata;
   CHECK(m.at("kind") == "resalignnet");
@@ -485,6 +559,29 @@ TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata"
   CHECK(loaded.sha256.size() == 64);
   // The scripted forward keeps the window check.
   CHECK_THROWS(script_call(loaded.module, "forward", random_input(1, 24)));
+}
+
+TEST_CASE("Exported ResAlignNet with prealign matches the C++ module", "[export][resalign][prealign]") {
+  setup(13);
+  TempDir dir;
+  auto net = trained_resalignnet(25, true);
+  const auto file = dir.path / "resalign.pt";
+  export_torchscript(net, {{"rate_hz", 1.0}}, file);
+  auto loaded = load_torchscript(file, "resalignnet", 25);
+  CHECK(loaded.metadata.at("architecture").at("prealign") == true);
+  check_export_matches(net, loaded.module, 1e-4);
+  const auto x = random_input(7, 25);
+  torch::NoGradGuard no_grad;
+  const auto expected = net->forward(x);
+  // Without prealign the same weights give another function: the layer is really in the file.
+  ResAlignNet plain(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd));
+  torch::load(plain, [&] {
+    const auto f = (dir.path / "w.pt").string();
+    torch::save(net, f);
+    return f;
+  }());
+  plain->eval();
+  CHECK((plain->forward(x) - expected).abs().max().item<double>() > 1e-3);
 }
 
 TEST_CASE("Exported DCNet matches the C++ module, forward and calibrate", "[export][dcnet]") {

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/models/prealign.hpp"
 #include "dvlinit/models/short_conv.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 
@@ -150,6 +151,10 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
 
   auto& s = b.src;
   s << "def forward(self, x):\n" << window_assert("ResAlignNet", o.window());
+  if (o.prealign()) {
+    s << "        q = self._prealign(x)\n";
+    s << "        x = torch.cat([x[:, 0:3, :], torch.bmm(q, x[:, 3:6, :])], 1)\n";
+  }
   s << "        x = (x - " << mean << ") / " << std_ << "\n";
   {
     auto [w, bias] = fold_bn(net.stem_conv->weight, {}, net.stem_bn);
@@ -199,9 +204,11 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
       s << "        x = torch.relu(y + x)\n";
     }
   }
-  s << "        return self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", "
-    << b.add("fc_b", net.fc->bias) << ")\n";
+  const std::string head = "self._linear(x.mean(2), " + b.add("fc_w", net.fc->weight) + ", " +
+                           b.add("fc_b", net.fc->bias) + ")";
+  s << "        return " << (o.prealign() ? "self._compose(" + head + ", q)" : head) << "\n";
   s << kShortSource << kLinearSource;
+  if (o.prealign()) s << kPrealignSource;
 
   json own = {
       {"kind", kKindResAlignNet},
@@ -213,6 +220,7 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
         {"blocks_per_stage", o.blocks_per_stage()},
         {"stem_kernel", o.stem_kernel()},
         {"outputs", o.outputs()},
+        {"prealign", o.prealign()},
         {"parameters", count_parameters(net)}}},
       {"normalisation",
        {{"input_mean", to_vector(net.input_mean)}, {"input_std", to_vector(net.input_std)}}},

@@ -124,17 +124,26 @@ void ResAlignNetImpl::reset() {
     stages.push_back(register_module("layer" + std::to_string(s + 1), stage));
   }
   fc = register_module("fc", nn::Linear(in, o.outputs()));
+  if (o.prealign()) {
+    TORCH_CHECK(o.in_channels() == 6 && o.outputs() == 3,
+                "ResAlignNet: prealign needs 6 input channels and 3 outputs, got ", o.in_channels(), " and ",
+                o.outputs());
+    prealign_methods = prealign_module();
+  }
 }
 
 torch::Tensor ResAlignNetImpl::forward(const torch::Tensor& x) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == options.in_channels() && x.size(2) == options.window(),
               "ResAlignNet: expected input [B, ", options.in_channels(), ", ", options.window(),
               "], got ", x.sizes());
-  auto y = (x - input_mean.view({1, -1, 1})) / input_std.view({1, -1, 1});
+  torch::Tensor in = x, q;
+  if (options.prealign()) std::tie(in, q) = prealign_inputs(prealign_methods, x);
+  auto y = (in - input_mean.view({1, -1, 1})) / input_std.view({1, -1, 1});
   y = torch::relu(stem_bn(stem_conv(y)));
   y = torch::max_pool1d(y, 3, 2, 1);
   for (auto& stage : stages) y = stage->forward(y);
-  return fc(y.mean(2));
+  const auto e = fc(y.mean(2));
+  return options.prealign() ? compose_prealigned(prealign_methods, e, q) : e;
 }
 
 std::vector<BasicBlock1d> ResAlignNetImpl::blocks() const {
@@ -151,7 +160,8 @@ void ResAlignNetImpl::pretty_print(std::ostream& stream) const {
          << ", in_channels=" << o.in_channels() << ", base_channels=" << o.base_channels()
          << ", blocks_per_stage=[" << join(o.blocks_per_stage())
          << "], stem_kernel=" << o.stem_kernel() << ", outputs=" << o.outputs()
-         << ", short_conv=" << (o.short_conv() ? "true" : "false") << ")";
+         << ", short_conv=" << (o.short_conv() ? "true" : "false")
+         << ", prealign=" << (o.prealign() ? "true" : "false") << ")";
 }
 
 }  // namespace dvlinit::models

@@ -47,6 +47,8 @@ Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind) {
 void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
   if (kind == "resalignnet") {
     b.bind("arch.base_channels", a.base_channels, "ResAlignNet: channels of the stem and first stage");
+    b.bind("arch.prealign", a.prealign,
+           "ResAlignNet: rotate the DVL by the window's mean-direction rotation first; the network gives the rest");
   } else {
     b.bind("arch.dropout", a.dropout, "DCNet: dropout after each hidden FC layer");
     b.bind("arch.k_scale", a.k_scale, "DCNet: factor on the raw scale outputs");
@@ -56,8 +58,15 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
 
 TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch) {
   Prepared p = prepare(cfg, "resalign");
+  if (arch.prealign && cfg.normalize) {
+    // The normalisation describes what the stem sees: the pre-aligned windows.
+    torch::NoGradGuard no_grad;
+    auto m = models::prealign_module();
+    std::tie(p.mean, p.sd) = channel_stats(models::prealign_inputs(m, p.train_set.inputs).first);
+  }
   models::ResAlignNet net(models::ResAlignNetOptions(p.pack.window)
                               .base_channels(arch.base_channels)
+                              .prealign(arch.prealign)
                               .input_mean(p.mean)
                               .input_std(p.sd));
   spdlog::info("ResAlignNet: {} parameters", [&] {

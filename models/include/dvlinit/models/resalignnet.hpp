@@ -2,7 +2,8 @@
 /// ResAlignNet: a 1D ResNet-18 that regresses the DVL mounting angles.
 ///
 /// Input `[B, 6, W]`, channels `[ref_x, ref_y, ref_z, dvl_x, dvl_y, dvl_z]`
-/// (`v_b_ref`, `v_d_meas`, PROTOCOL section 4). The input is normalised with
+/// (`v_b_ref`, `v_d_meas`, PROTOCOL section 4). With `prealign` the DVL channels
+/// are first rotated by the window's mean-direction rotation (prealign.hpp). The input is normalised with
 /// the stored `input_mean` / `input_std` buffers (so they travel with the
 /// model), then stem conv -> BN -> ReLU -> max pool, four stages of basic
 /// residual blocks, global average pool and a linear layer to
@@ -13,6 +14,7 @@
 #include <optional>
 #include <vector>
 
+#include "dvlinit/models/prealign.hpp"
 #include "dvlinit/models/short_conv.hpp"
 
 namespace dvlinit::models {
@@ -42,6 +44,10 @@ struct ResAlignNetOptions {
   /// windows) as one matrix product, in training and in the exported model (exact, fewer
   /// multiplications; short_conv.hpp). False keeps Conv1d everywhere, for comparison.
   TORCH_ARG(bool, short_conv) = true;
+  /// Pre-align the DVL by the window's mean velocity direction and read the network's angles as
+  /// the rotation left after it (prealign.hpp). input_mean / input_std then describe the
+  /// pre-aligned input.
+  TORCH_ARG(bool, prealign) = false;
 };
 
 /// One basic residual block: conv3-BN-ReLU-conv3-BN plus the shortcut, then ReLU.
@@ -87,6 +93,7 @@ class ResAlignNetImpl : public torch::nn::Cloneable<ResAlignNetImpl> {
   std::vector<torch::nn::Sequential> stages;
   torch::nn::Linear fc{nullptr};
   torch::Tensor input_mean, input_std;  ///< buffers, shape [in_channels]
+  torch::jit::Module prealign_methods;  ///< kPrealignSource, when options.prealign()
 };
 TORCH_MODULE(ResAlignNet);
 

@@ -112,8 +112,11 @@ Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_m
 }
 
 Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  const Correction a = align(v_b_ref, v_d_meas);
-  const Series3 u = rotate(*a.T_d_to_b, v_d_meas);
+  return calibrate(*align(v_b_ref, v_d_meas).T_d_to_b, v_b_ref, v_d_meas);
+}
+
+Correction NeuralInitializer::calibrate(const Mat3& T_d_to_b, const Series3& v_b_ref, const Series3& v_d_meas) const {
+  const Series3 u = rotate(T_d_to_b, v_d_meas);
   torch::InferenceMode guard;
   const auto starts = sub_windows(v_b_ref.rows(), window());
   const auto terms =
@@ -123,7 +126,7 @@ Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_me
     k[i] = terms[i].item<double>();
     b[i] = terms[3 + i].item<double>();
   }
-  return Correction::from_terms("full", *a.T_d_to_b, k, b);
+  return Correction::from_terms("full", T_d_to_b, k, b);
 }
 
 }  // namespace dvlinit::pipeline

@@ -54,6 +54,8 @@ class NeuralInitializer {
   Correction align(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// ResAlignNet then DCNet.
   Correction full(const Series3& v_b_ref, const Series3& v_d_meas) const;
+  /// DCNet only, on the DVL aligned by a given T_d^b.
+  Correction calibrate(const Mat3& T_d_to_b, const Series3& v_b_ref, const Series3& v_d_meas) const;
 
  private:
   struct Impl;

@@ -9,6 +9,7 @@
 #include <thread>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "dvlinit/core/errors.hpp"
@@ -163,6 +164,40 @@ TEST_CASE("pack round trip: shapes, attributes, targets = sampler draws, inputs 
       CHECK(row == p.n);
     }
   }
+}
+
+TEST_CASE("stagger: draw j's windows start at sample j mod stride, one count per draw", "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.stagger = true;
+  const train::PackSummary s = train::pack_windows(cfg, dir.path / "s.h5");
+  // 60 samples, the last stride - 1 = 2 dropped: (58 - 10) / 3 + 1 = 17 windows per draw.
+  const std::size_t per_draw = 17;
+  REQUIRE(s.n_windows == 2 * 3 * per_draw);
+  const train::PackData p = train::read_pack(dir.path / "s.h5", {"resalign", 10});
+  const train::PackData plain = train::read_pack([&] {
+    train::PackConfig c = small_config(dir.path);
+    train::pack_windows(c, dir.path / "p.h5");
+    return dir.path / "p.h5";
+  }());
+  std::set<std::int32_t> starts;
+  for (std::size_t row = 0; row < p.n; ++row) {
+    const int d = p.etc_index[row];
+    const std::size_t w = row % per_draw;
+    INFO("row " << row << " draw " << d);
+    REQUIRE(p.start_index[row] == static_cast<std::int32_t>(d % 3 + 3 * w));
+    REQUIRE(p.start_index[row] + 10 <= 60);
+    starts.insert(p.start_index[row]);
+  }
+  // Three draws per trajectory at stride 3: every start 0..50 is used.
+  CHECK(starts.size() == 51);
+  // Draw 0 starts at 0 as without stagger: its windows are the same samples.
+  for (std::size_t i = 0; i < per_draw * 6 * 10; ++i) REQUIRE(p.inputs[i] == plain.inputs[i]);
+  // Draw 1's first window is the plain pack's draw 1 window shifted by one sample.
+  const std::size_t r1 = per_draw;  // first row of draw 1
+  CHECK(p.start_index[r1] == 1);
+  CHECK(p.inputs[(r1 * 6) * 10] == plain.inputs[(r1 * 6) * 10 + 1]);
 }
 
 TEST_CASE("dcnet pack with an alignment model aligns every window with it", "[io][pack]") {
@@ -532,7 +567,9 @@ TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli
       INFO(log);
       REQUIRE(rc == 0);
       const auto p = train::read_pack(out, {name == "pack_dcnet" ? "dcnet" : "resalign", 25});
-      CHECK(p.n == (name == "pack_dcnet" ? 2 * 18 : 2 * 36));  // stride 2 s / 1 s
+      // dcnet: stride 2 s, (60 - 25) / 2 + 1 = 18 windows; resalign: stride 25 s staggered, the
+      // last 24 samples dropped for every draw, (60 - 24 - 25) / 25 + 1 = 1 window.
+      CHECK(p.n == (name == "pack_dcnet" ? 2 * 18 : 2 * 1));
     }
   }
   SECTION("a bad --kind fails and writes nothing") {

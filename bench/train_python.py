@@ -59,8 +59,8 @@ def prealign(x):
     reference direction (models/include/dvlinit/models/prealign.hpp)."""
     a = x[:, 3:6].mean(2)
     b = x[:, 0:3].mean(2)
-    a = a / (a.norm(dim=1, keepdim=True) + 1e-12)
-    b = b / (b.norm(dim=1, keepdim=True) + 1e-12)
+    a = a / ((a * a).sum(1, keepdim=True).sqrt() + 1e-12)
+    b = b / ((b * b).sum(1, keepdim=True).sqrt() + 1e-12)
     v = torch.cross(a, b, dim=1)
     c = (a * b).sum(1)
     z = torch.zeros_like(c)
@@ -104,13 +104,15 @@ class ResAlignNet(nn.Module):
         self.blocks = nn.Sequential(*layers)
         self.fc = nn.Linear(cin, 3)
 
+    def angles(self, x):
+        x = (x - self.input_mean) / self.input_std
+        return self.fc(self.blocks(self.stem(x)).mean(2))
+
     def forward(self, x):
         if self.prealign:
             q = prealign(x)
-            x = torch.cat([x[:, 0:3], q @ x[:, 3:6]], 1)
-        x = (x - self.input_mean) / self.input_std
-        e = self.fc(self.blocks(self.stem(x)).mean(2))
-        return compose(e, q) if self.prealign else e
+            return compose(self.angles(torch.cat([x[:, 0:3], q @ x[:, 3:6]], 1)), q)
+        return self.angles(x)
 
 
 class DCNet(nn.Module):

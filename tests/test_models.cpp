@@ -673,7 +673,7 @@ TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.pyt
   TempDir dir;
   const std::string script = std::string(DVLINIT_SOURCE_DIR) + "/tests/python/check_torchscript.py";
   auto check = [&](const std::string& name, const std::string& kind, const std::string& method,
-                   const torch::Tensor& x, const torch::Tensor& y) {
+                   const torch::Tensor& x, const torch::Tensor& y, const char* tol = "1e-5") {
     write_f32(dir.path / (name + ".in.f32"), x);
     write_f32(dir.path / (name + ".out.f32"), y);
     std::ostringstream cmd;
@@ -681,7 +681,7 @@ TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.pyt
         << kind << " --method " << method << " --input '"
         << (dir.path / (name + ".in.f32")).string() << "' --shape " << x.size(0) << "," << x.size(1)
         << "," << x.size(2) << " --expected '" << (dir.path / (name + ".out.f32")).string()
-        << "' --tol 1e-5";
+        << "' --tol " << tol;
     std::string out;
     const int rc = dvlinit::test::run(cmd.str(), &out);
     INFO(cmd.str() << "\n" << out);
@@ -689,11 +689,16 @@ TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.pyt
   };
 
   auto align = trained_resalignnet(25);
+  auto aligned = trained_resalignnet(25, /*prealign=*/true);
   auto calib = trained_dcnet(25);
   torch::NoGradGuard no_grad;
   export_torchscript(align, nlohmann::json::object(), dir.path / "align.pt");
   const auto xa = random_input(4, 25);
   check("align", "resalignnet", "forward", xa, align->forward(xa));
+  // With the prealign layer (its TorchScript methods run in Python too); the C++ module keeps BN
+  // unfolded, hence the tolerance of the prealign export test.
+  export_torchscript(aligned, nlohmann::json::object(), dir.path / "prealign.pt");
+  check("prealign", "resalignnet", "forward", xa, aligned->forward(xa), "1e-4");
 
   export_torchscript(calib, nlohmann::json::object(), dir.path / "calib.pt");
   auto [xc, terms] = dcnet_windows(4, 25);

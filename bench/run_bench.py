@@ -168,21 +168,26 @@ def config_value(path, key, default=None):
 
 # -- figures ----------------------------------------------------------------
 
-def cpp_train(R, net, pk, n_train, batch, threads, frac, tag, timed=False):
+def cpp_train(R, net, pk, n_train, batch, threads, frac, tag, timed=False, epochs=1):
+    """samples_per_s of the first epoch (cold: allocations, thread start) and, with epochs > 1,
+    steady_samples_per_s of the last."""
     tool, cfg, _, _ = NETS[net]
     out = os.path.join(R.work, "run_cpp")
     shutil.rmtree(out, ignore_errors=True)
-    _, t = R.run([R.b(tool), "--config", os.path.join(ROOT, cfg), "--data", pk, "--out", out, "--epochs", "1",
+    _, t = R.run([R.b(tool), "--config", os.path.join(ROOT, cfg), "--data", pk, "--out", out, "--epochs", str(epochs),
                   "--batch-size", str(batch), "--threads", str(threads), "--max-epoch-fraction", repr(frac)],
                  threads=threads, timed=timed, what=f"{tag}_cpp_{net}_b{batch}_t{threads}")
     lines = open(os.path.join(out, "metrics.csv")).read().strip().splitlines()
-    head, last = lines[0].split(","), lines[-1].split(",")
-    row = dict(zip(head, last))
-    return {"samples_per_s": float(row["train_samples_per_s"]), "epoch_s": float(row["seconds"]),
-            "samples": int(round(frac * n_train)), **t}
+    head = lines[0].split(",")
+    first, last = dict(zip(head, lines[1].split(","))), dict(zip(head, lines[-1].split(",")))
+    v = {"samples_per_s": float(first["train_samples_per_s"]), "epoch_s": float(first["seconds"]),
+         "samples": int(round(frac * n_train)), **t}
+    if epochs > 1:
+        v["steady_samples_per_s"] = float(last["train_samples_per_s"])
+    return v
 
 
-def py_train(R, net, pk, batch, threads, samples=None, frac=None, tag="train", timed=False):
+def py_train(R, net, pk, batch, threads, samples=None, frac=None, tag="train", timed=False, passes=1):
     cmd = [PY, os.path.join(HERE, "train_python.py"), pk, "--model", net, "--batch", str(batch),
            "--threads", str(threads)]
     if net == "resalign" and config_value(NETS["resalign"][1], "arch.prealign", False):
@@ -192,7 +197,7 @@ def py_train(R, net, pk, batch, threads, samples=None, frac=None, tag="train", t
         shutil.rmtree(out, ignore_errors=True)
         cmd += ["--epoch", "--fraction", repr(frac), "--out", out]
     else:
-        cmd += ["--samples", str(samples)]
+        cmd += ["--samples", str(samples), "--passes", str(passes)]
     so, t = R.run(cmd, threads=threads, timed=timed, what=f"{tag}_py_{net}_b{batch}_t{threads}")
     return {**json.loads(so.strip().splitlines()[-1]), **t}
 
@@ -209,8 +214,10 @@ def fig_train(R, packs, rep, cases):
         frac = samples / n_train
         case = f"{net}_b{batch}_t{threads}"
         for impl in interleave(rep):
-            v = (cpp_train(R, net, pk, n_train, batch, threads, frac, "train") if impl == "dvlinit"
-                 else py_train(R, net, pk, batch, threads, samples=samples))
+            # Two passes on each side: the first as a user's first epoch, the second warm (the
+            # steady state of a long training, what the GEMM fraction compares with the peak).
+            v = (cpp_train(R, net, pk, n_train, batch, threads, frac, "train", epochs=2) if impl == "dvlinit"
+                 else py_train(R, net, pk, batch, threads, samples=samples, passes=2))
             R.record("train", case, impl, rep, {"net": net, "batch": batch, "threads": threads, **v})
             log(f"train {case} {impl}: {v['samples_per_s']:.0f} samples/s")
 
@@ -369,11 +376,21 @@ def summarise(raw, flops):
              "ratio_vs_python": median([c / q for c, q in p]), "repeats": len(p),
              "samples": rows[0]["samples"], "max_load1": max_load(raw, "train", case),
              "dvlinit_runs": [c for c, _ in p], "python_runs": [q for _, q in p]}
+        ps = [(c, q) for c, q in pairs(raw, "train", case, "steady_samples_per_s") if c and q]
+        if ps:
+            e["dvlinit_steady_samples_per_s"] = median([c for c, _ in ps])
+            e["python_steady_samples_per_s"] = median([q for _, q in ps])
+            e["steady_ratio_vs_python"] = median([c / q for c, q in ps])
         if fwd and gemm.get(threads, {}).get("dvlinit_gflops"):
-            e["dvlinit_gflops"] = e["dvlinit_samples_per_s"] * 3 * fwd_dvl[net] / 1e9
-            e["python_gflops"] = e["python_samples_per_s"] * 3 * fwd[net] / 1e9
+            # Against a peak that is the best of warm runs, the training rate of the warm pass.
+            rate_c = e.get("dvlinit_steady_samples_per_s", e["dvlinit_samples_per_s"])
+            rate_p = e.get("python_steady_samples_per_s", e["python_samples_per_s"])
+            e["dvlinit_gflops"] = rate_c * 3 * fwd_dvl[net] / 1e9
+            e["python_gflops"] = rate_p * 3 * fwd[net] / 1e9
             e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / gemm[threads]["dvlinit_gflops"]
             e["python_gemm_fraction"] = e["python_gflops"] / gemm[threads]["dvlinit_gflops"]
+            e["dvlinit_gemm_fraction_first_pass"] = (e["dvlinit_samples_per_s"] * 3 * fwd_dvl[net] / 1e9
+                                                     / gemm[threads]["dvlinit_gflops"])
             if gemm[threads].get("autodetect_gflops"):
                 e["dvlinit_autodetect_peak_fraction"] = e["dvlinit_gflops"] / gemm[threads]["autodetect_gflops"]
         train.append(e)
@@ -394,6 +411,7 @@ def summarise(raw, flops):
             s["train_gemm_fraction_b256_threads"] = head[0]["threads"]
             for e in head:
                 s[f"train_gemm_fraction_b256_t{e['threads']}"] = e["dvlinit_gemm_fraction"]
+                s[f"train_gemm_fraction_b256_first_pass_t{e['threads']}"] = e["dvlinit_gemm_fraction_first_pass"]
             if "dvlinit_autodetect_peak_fraction" in head[0]:
                 s["train_autodetect_peak_fraction_b256"] = head[0]["dvlinit_autodetect_peak_fraction"]
 
@@ -472,7 +490,7 @@ DEFINITIONS = {
     "train_ratio_vs_python_b64": "dvlinit / Python training samples/s at batch 64: geometric mean over "
                                  "{ResAlignNet, DCNet} x {1, 2 threads} of the per-case median paired ratio",
     "train_gemm_fraction_b256": "ResAlignNet training at batch 256 (train_gemm_fraction_b256_threads threads): "
-                                "dvlinit samples/s x 3 x the forward FLOPs per window dvlinit executes (no "
+                                "dvlinit samples/s of the warm (second) pass x 3 x the forward FLOPs per window dvlinit executes (no "
                                 "multiplications by the padding of its short convolutions; flops.*.forward_flops_executed) "
                                 "/ torch::mm 1024^2 float32 peak at the same thread count; Python's fractions use "
                                 "the FLOPs its Conv1d executes (flops.*.forward_flops)",
@@ -484,6 +502,9 @@ DEFINITIONS = {
                                            "this CPU; the environment's Haswell setting, which both sides run "
                                            "with, gives AVX2 kernels)",
     "train_gemm_fraction_b256_t1": "the same at 1 thread (against the 1-thread GEMM peak); _t2 at 2 threads",
+    "train_gemm_fraction_b256_first_pass_t1": "the same with the samples/s of the first pass (a cold start: the first "
+                                              "steps allocate, fault memory in and start threads; the measure of "
+                                              "suite runs before 2026-12-15); _t2 at 2 threads",
     "max_load1": "figures.*.max_load1: the highest 1-minute load average seen before a run of the case (busy when "
                  "above the number of cores)",
     "infer_gemm_fraction_b256": "batch-256 windows/s through both networks (1 thread) x the forward FLOPs "
@@ -501,9 +522,11 @@ def table(res):
              "ratio: median of the paired ratios (> 1: dvlinit faster) |", "|---|---|---|---|---|"]
     for e in s.get("train", []):
         name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
+        warm = (f"; warm pass {fmt(e['dvlinit_steady_samples_per_s'])} / {fmt(e['python_steady_samples_per_s'])}, "
+                f"ratio {e['steady_ratio_vs_python']:.2f}" if "steady_ratio_vs_python" in e else "")
         lines.append(f"| 1 | training {name}, batch {e['batch']}, {e['threads']} thread{'s' if e['threads'] > 1 else ''} "
-                     f"(samples/s) | {fmt(e['dvlinit_samples_per_s'])} | {fmt(e['python_samples_per_s'])} | "
-                     f"{e['ratio_vs_python']:.2f} |")
+                     f"(samples/s of the first pass{warm}) | {fmt(e['dvlinit_samples_per_s'])} | "
+                     f"{fmt(e['python_samples_per_s'])} | {e['ratio_vs_python']:.2f} |")
     for e in s.get("epoch", []):
         name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
         lines.append(f"| 2 | one epoch {name} ({e['samples']:,} of {e['windows']:,} windows, batch {e['batch']}, "
@@ -535,8 +558,9 @@ def table(res):
         for e in s.get("train", []):
             if "dvlinit_gemm_fraction" in e and e["batch"] == 256:
                 name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
-                lines.append(f"| 5 | training {name}, batch 256, {e['threads']} thread{'s' if e['threads'] > 1 else ''}: "
-                             f"GFLOP/s, fraction of GEMM peak | {e['dvlinit_gflops']:.2f}, "
+                lines.append(f"| 5 | training {name}, batch 256, {e['threads']} thread{'s' if e['threads'] > 1 else ''}, "
+                             f"warm pass: GFLOP/s, fraction of GEMM peak (first pass: "
+                             f"{100 * e['dvlinit_gemm_fraction_first_pass']:.1f} %) | {e['dvlinit_gflops']:.2f}, "
                              f"{100 * e['dvlinit_gemm_fraction']:.1f} % | {e['python_gflops']:.2f}, "
                              f"{100 * e['python_gemm_fraction']:.1f} % | - |")
         l = s.get("latency", {})

@@ -214,18 +214,22 @@ def throughput(a):
     opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-4)
     net.train()
     n = min(a.samples, xt.shape[0])
-    t0 = time.perf_counter()
-    perm = torch.randperm(xt.shape[0])[:n]
-    seen, loss_sum = 0, 0.0
-    for s in range(0, n, a.batch):
-        idx = perm[s:s + a.batch]
-        xb = xt.index_select(0, idx)
-        yb = None if yt is None else yt.index_select(0, idx)
-        loss_sum += step(a.model, net, opt, xb, yb) * idx.numel()
-        seen += idx.numel()
-    dt = time.perf_counter() - t0
+    rates = []
+    for _ in range(a.passes):  # as train_resalign's epochs: pass 1 is cold, later ones warm
+        t0 = time.perf_counter()
+        perm = torch.randperm(xt.shape[0])[:n]
+        seen, loss_sum = 0, 0.0
+        for s in range(0, n, a.batch):
+            idx = perm[s:s + a.batch]
+            xb = xt.index_select(0, idx)
+            yb = None if yt is None else yt.index_select(0, idx)
+            loss_sum += step(a.model, net, opt, xb, yb) * idx.numel()
+            seen += idx.numel()
+        dt = time.perf_counter() - t0
+        rates.append(seen / dt)
     return {"impl": "python", "mode": "throughput", "model": a.model, "batch": a.batch, "threads": a.threads,
-            "samples": seen, "seconds": dt, "samples_per_s": seen / dt, "train_loss": loss_sum / seen,
+            "samples": seen, "seconds": dt, "samples_per_s": rates[0], "steady_samples_per_s": rates[-1],
+            "passes": a.passes, "train_loss": loss_sum / seen,
             "parameters": sum(p.numel() for p in net.parameters()), "torch": torch.__version__}
 
 
@@ -279,6 +283,9 @@ def main():
     ap.add_argument("--prealign", action="store_true", help="ResAlignNet with the prealign layer (arch.prealign)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--samples", type=int, default=6400, help="throughput mode: training windows to time")
+    ap.add_argument("--passes", type=int, default=1,
+                    help="throughput mode: passes of --samples windows; samples_per_s is the first (cold), "
+                         "steady_samples_per_s the last")
     ap.add_argument("--epoch", action="store_true", help="one whole epoch through a DataLoader, then save")
     ap.add_argument("--fraction", type=float, default=1.0, help="epoch mode: fraction of the training windows")
     ap.add_argument("--out", default="runs/train_python", help="epoch mode: folder for checkpoint and export")

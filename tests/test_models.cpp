@@ -199,8 +199,7 @@ TEST_CASE("prealign: compose gives the Euler angles of R(e) Q0 (PROTOCOL section
   }
 }
 
-TEST_CASE("ResAlignNet with prealign: gradients reach every parameter, output near Q0 at start",
-          "[resalign][prealign]") {
+TEST_CASE("ResAlignNet with prealign: output shape, gradients reach every parameter", "[resalign][prealign]") {
   setup(23);
   ResAlignNet net(ResAlignNetOptions(25).prealign(true));
   net->train();

@@ -152,8 +152,7 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   auto& s = b.src;
   s << "def forward(self, x):\n" << window_assert("ResAlignNet", o.window());
   if (o.prealign()) {
-    s << "        q = self._prealign(x)\n";
-    s << "        x = torch.cat([x[:, 0:3, :], torch.bmm(q, x[:, 3:6, :])], 1)\n";
+    s << "        x, q = self._prealign(x)\n";
   }
   s << "        x = (x - " << mean << ") / " << std_ << "\n";
   {

@@ -5,7 +5,7 @@ namespace dvlinit::models {
 // Q0 = I + K + K^2 / (1 + c) with K = [a x b]_x, c = a . b: the rotation about a x b that
 // carries the unit vector a onto b (Rodrigues). 1 + c is kept from 0 for anti-parallel means;
 // |K^2| / (1 + c) = 1 - c stays bounded there.
-const char* const kPrealignSource = R"(def _prealign(self, x: Tensor) -> Tensor:
+const char* const kPrealignSource = R"(def _prealign(self, x: Tensor) -> Tuple[Tensor, Tensor]:
         a = x[:, 3:6, :].mean(2)
         b = x[:, 0:3, :].mean(2)
         a = a / ((a * a).sum(1, keepdim=True).sqrt() + 1e-12)
@@ -15,7 +15,8 @@ const char* const kPrealignSource = R"(def _prealign(self, x: Tensor) -> Tensor:
         z = torch.zeros_like(c)
         k = torch.stack([z, -v[:, 2], v[:, 1], v[:, 2], z, -v[:, 0], -v[:, 1], v[:, 0], z], 1).view(-1, 3, 3)
         eye = torch.eye(3, dtype=x.dtype, device=x.device).unsqueeze(0)
-        return eye + k + torch.bmm(k, k) / (1.0 + c).clamp_min(1e-6).view(-1, 1, 1)
+        q = eye + k + torch.bmm(k, k) / (1.0 + c).clamp_min(1e-6).view(-1, 1, 1)
+        return torch.cat([x[:, 0:3, :], torch.bmm(q, x[:, 3:6, :])], 1), q
 def _compose(self, e: Tensor, q: Tensor) -> Tensor:
         r = e * 0.017453292519943295
         cf = torch.cos(r[:, 0])
@@ -44,8 +45,8 @@ torch::jit::Module prealign_module() {
 
 std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m, const torch::Tensor& x) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == 6, "prealign: expected input [B, 6, W], got ", x.sizes());
-  auto q = m.run_method("_prealign", x).toTensor();
-  return {torch::cat({x.slice(1, 0, 3), torch::bmm(q, x.slice(1, 3, 6))}, 1), q};
+  const auto out = m.run_method("_prealign", x).toTuple();
+  return {out->elements()[0].toTensor(), out->elements()[1].toTensor()};
 }
 
 torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg, const torch::Tensor& q) {

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <functional>
+
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/models/export.hpp"
@@ -17,7 +19,10 @@ struct Prepared {
   nlohmann::json metadata;
 };
 
-Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind) {
+/// Reads and splits the pack; the normalisation statistics are those of `seen(inputs)`, what the
+/// network's first layer sees (the identity when `seen` is empty).
+Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind,
+                 const std::function<torch::Tensor(const torch::Tensor&)>& seen = {}) {
   std::string why;
   if (!cfg.is_valid(&why)) throw ConfigError(why);  // before the pack: an empty data names no file
   Prepared p;
@@ -26,7 +31,8 @@ Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind) {
   p.train_set = std::move(tr);
   p.val_set = std::move(va);
   if (cfg.normalize) {
-    std::tie(p.mean, p.sd) = channel_stats(p.train_set.inputs);
+    torch::NoGradGuard no_grad;
+    std::tie(p.mean, p.sd) = channel_stats(seen ? seen(p.train_set.inputs) : p.train_set.inputs);
   } else {
     p.mean.assign(6, 0.0);
     p.sd.assign(6, 1.0);
@@ -57,13 +63,13 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
 }
 
 TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch) {
-  Prepared p = prepare(cfg, "resalign");
-  if (arch.prealign && cfg.normalize) {
-    // The normalisation describes what the stem sees: the pre-aligned windows.
-    torch::NoGradGuard no_grad;
+  // With prealign the normalisation describes what the stem sees: the pre-aligned windows.
+  std::function<torch::Tensor(const torch::Tensor&)> seen;
+  if (arch.prealign) seen = [](const torch::Tensor& x) {
     auto m = models::prealign_module();
-    std::tie(p.mean, p.sd) = channel_stats(models::prealign_inputs(m, p.train_set.inputs).first);
-  }
+    return models::prealign_inputs(m, x).first;
+  };
+  Prepared p = prepare(cfg, "resalign", seen);
   models::ResAlignNet net(models::ResAlignNetOptions(p.pack.window)
                               .base_channels(arch.base_channels)
                               .prealign(arch.prealign)

@@ -268,9 +268,8 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       return t;
     };
     const auto saved = nlohmann::json::parse(tensor_string(read("config")));
-    const auto now = nlohmann::json::parse(key);
     std::string diff;
-    for (const auto& [k, v] : now.items())
+    for (const auto& [k, v] : key_json.items())
       // Checkpoints written before the model was part of the key resume as before.
       if (!(k == "model" && !saved.contains(k)) && saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
     if (!diff.empty())

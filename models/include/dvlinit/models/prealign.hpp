@@ -18,7 +18,7 @@
 
 namespace dvlinit::models {
 
-/// Methods `_prealign(self, x: [B, 6, W]) -> Q0 [B, 3, 3]` and
+/// Methods `_prealign(self, x: [B, 6, W]) -> ([v_b_ref, Q0 v_d_meas] [B, 6, W], Q0 [B, 3, 3])` and
 /// `_compose(self, e_deg: [B, 3], q: [B, 3, 3]) -> [B, 3]` (Euler angles of
 /// R(e) q in degrees, PROTOCOL section 1: R = Rz(psi) Ry(theta) Rx(phi)).
 /// Zero or anti-parallel mean velocities give finite Q0 (the identity for zeros).

@@ -347,6 +347,41 @@ TEST_CASE("ResAlignNet with and without short_conv: same function, same gradient
   }
 }
 
+TEST_CASE("batch_norm_rows equals BatchNorm1d: output, gradients, running buffers", "[resalign]") {
+  setup(23);
+  for (const int64_t length : {1, 2, 7, 13}) {
+    INFO("length " << length);
+    torch::nn::BatchNorm1d rows(5), plain(5);
+    {
+      torch::NoGradGuard no_grad;
+      rows->weight.uniform_(0.5, 2.0);
+      rows->bias.uniform_(-1.0, 1.0);
+      plain->weight.copy_(rows->weight);
+      plain->bias.copy_(rows->bias);
+    }
+    rows->to(torch::kDouble);
+    plain->to(torch::kDouble);
+    const auto opts = torch::TensorOptions().dtype(torch::kDouble);
+    auto x1 = (torch::randn({6, 5, length}, opts) * 3.0 + 1.5).requires_grad_();
+    auto x2 = x1.detach().clone().requires_grad_();
+    const auto expected = plain(x1), got = batch_norm_rows(rows, x2);
+    REQUIRE(got.sizes() == expected.sizes());
+    CHECK(torch::allclose(got, expected, 1e-12, 1e-12));
+    const auto g = torch::randn_like(expected);
+    (expected * g).sum().backward();
+    (got * g).sum().backward();
+    CHECK(torch::allclose(x2.grad(), x1.grad(), 1e-12, 1e-12));
+    CHECK(torch::allclose(rows->weight.grad(), plain->weight.grad(), 1e-12, 1e-12));
+    CHECK(torch::allclose(rows->bias.grad(), plain->bias.grad(), 1e-12, 1e-12));
+    CHECK(torch::allclose(rows->running_mean, plain->running_mean, 1e-12, 1e-12));
+    CHECK(torch::allclose(rows->running_var, plain->running_var, 1e-12, 1e-12));
+    CHECK(rows->num_batches_tracked.item<int64_t>() == 1);
+    rows->eval();
+    plain->eval();
+    CHECK(torch::allclose(batch_norm_rows(rows, x2.detach()), plain(x1.detach()), 1e-12, 1e-12));
+  }
+}
+
 TEST_CASE("DCNet output shape and parameter count", "[dcnet]") {
   setup(6);
   // head1 3424 + head2 1680 + fc (in*128+128) + 33024 + 32896 + 774, in = 32(W-8) + 48(W-6).

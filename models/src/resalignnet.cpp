@@ -20,6 +20,12 @@ std::string join(const std::vector<int64_t>& v) {
 
 }  // namespace
 
+torch::Tensor batch_norm_rows(torch::nn::BatchNorm1d& bn, const torch::Tensor& x) {
+  if (x.dim() != 3 || x.size(2) == 1) return bn(x);
+  const auto rows = bn(x.transpose(1, 2).reshape({-1, x.size(1)}));
+  return rows.view({x.size(0), x.size(2), x.size(1)}).transpose(1, 2);
+}
+
 BasicBlock1dImpl::BasicBlock1dImpl(int64_t in_channels_, int64_t out_channels_, int64_t stride_,
                                    int64_t length_in_, bool short_conv_)
     : in_channels(in_channels_),
@@ -62,9 +68,10 @@ torch::Tensor run(nn::Conv1d& conv, const std::optional<ShortConvPlan>& plan, co
 }  // namespace
 
 torch::Tensor BasicBlock1dImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(bn1(run(conv1, plan1, x)));
-  y = bn2(run(conv2, plan2, y));
-  const auto shortcut = has_projection() ? shortcut_bn(run(shortcut_conv, plan_shortcut, x)) : x;
+  auto y = torch::relu(batch_norm_rows(bn1, run(conv1, plan1, x)));
+  y = batch_norm_rows(bn2, run(conv2, plan2, y));
+  const auto shortcut =
+      has_projection() ? batch_norm_rows(shortcut_bn, run(shortcut_conv, plan_shortcut, x)) : x;
   return torch::relu(y + shortcut);
 }
 
@@ -139,7 +146,7 @@ torch::Tensor ResAlignNetImpl::forward(const torch::Tensor& x) {
   torch::Tensor in = x, q;
   if (options.prealign()) std::tie(in, q) = prealign_inputs(prealign_methods, x);
   auto y = (in - input_mean.view({1, -1, 1})) / input_std.view({1, -1, 1});
-  y = torch::relu(stem_bn(stem_conv(y)));
+  y = torch::relu(batch_norm_rows(stem_bn, stem_conv(y)));
   y = torch::max_pool1d(y, 3, 2, 1);
   for (auto& stage : stages) y = stage->forward(y);
   const auto e = fc(y.mean(2));

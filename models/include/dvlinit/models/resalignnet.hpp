@@ -50,6 +50,14 @@ struct ResAlignNetOptions {
   TORCH_ARG(bool, prealign) = false;
 };
 
+/// `bn` applied to a `[B, C, L]` input as BatchNorm of its `[B * L, C]` rows, returned as a
+/// `[B, C, L]` view: the same statistics (per channel, over the batch and the length), parameters
+/// and running buffers as `bn(x)`. LibTorch 1.13's CPU kernels reduce a `[B, C, L > 1]` input
+/// channel by channel over strided runs of L values; the rows go through its vectorized path,
+/// 8-15x faster forward and backward at batch 256 (docs/PERFORMANCE.md, optimization 4). Other
+/// inputs (L = 1, already that path; 2-D) go to `bn` as they are.
+torch::Tensor batch_norm_rows(torch::nn::BatchNorm1d& bn, const torch::Tensor& x);
+
 /// One basic residual block: conv3-BN-ReLU-conv3-BN plus the shortcut, then ReLU.
 /// The shortcut is a 1x1 conv + BN when the stride or the width changes.
 /// With `length_in` > 0 (the input length the block will see) and `short_conv`, each convolution

@@ -151,7 +151,7 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   const auto [tr, va] = train::split_by_trajectory(all, {3});
 
   // Uninterrupted: 3 epochs.
-  Run a = make_run(25);
+  Run a = make_run(25, true);  // prealign, as configs/train_resalign.toml
   const auto ra = train::train(a.task, tr, va, small_config(dir.path / "a"), {{"rate_hz", 1.0}});
   CHECK(ra.epochs_run == 3);
   CHECK(std::filesystem::exists(dir.path / "a" / "checkpoint.pt"));
@@ -166,7 +166,7 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   CHECK(loaded.metadata["training"]["best_epoch"].get<int>() == ra.best_epoch);
 
   // Interrupted after 1 epoch, then resumed to 3.
-  Run b = make_run(25);
+  Run b = make_run(25, true);
   auto cfg1 = small_config(dir.path / "b");
   cfg1.epochs = 3;
   {
@@ -184,7 +184,7 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
     CHECK(rb.interrupted);
     CHECK(rb.epochs_run == 1);
   }
-  Run c = make_run(25);  // a new process would start from fresh weights
+  Run c = make_run(25, true);  // a new process would start from fresh weights
   auto cfg2 = small_config(dir.path / "b");
   cfg2.resume = (dir.path / "b").string();
   const auto rc = train::train(c.task, tr, va, cfg2, {{"rate_hz", 1.0}});
@@ -198,13 +198,13 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   CHECK(all_equal);
 
   // A resume with other settings is refused, naming what differs.
-  Run d = make_run(25);
+  Run d = make_run(25, true);
   auto cfg3 = cfg2;
   cfg3.lr = 0.5;
   CHECK_THROWS_WITH(train::train(d.task, tr, va, cfg3, {}), Contains("lr"));
   // So is a resume into another architecture whose weights would load all the same.
-  Run e = make_run(25, /*prealign=*/true);
-  CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}), Contains("model") && Contains("prealign=true"));
+  Run e = make_run(25, /*prealign=*/false);
+  CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}), Contains("model") && Contains("prealign=false"));
 }
 
 TEST_CASE("determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)", "[train]") {

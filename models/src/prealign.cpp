@@ -1,5 +1,7 @@
 #include "dvlinit/models/prealign.hpp"
 
+#include <torch/csrc/jit/runtime/graph_executor.h>
+
 namespace dvlinit::models {
 
 // Q0 = I + K + K^2 / (1 + c) with K = [a x b]_x, c = a . b: the rotation about a x b that
@@ -37,6 +39,18 @@ def _compose(self, e: Tensor, q: Tensor) -> Tensor:
         return torch.stack([roll, pitch, yaw], 1) * 57.29577951308232
 )";
 
+namespace {
+// The methods run as written, without the graph executor's optimization. Once the executor has
+// profiled a method's first calls in a process, it runs an optimized graph whose backward comes
+// from symbolic gradients instead of each operation's own, and they round differently: a
+// training run resumed from a checkpoint (whose first steps are the process's first calls)
+// would not repeat the uninterrupted run bit for bit.
+torch::IValue run(torch::jit::Module& m, const std::string& method, std::vector<torch::IValue> args) {
+  torch::jit::GraphOptimizerEnabledGuard as_written(false);
+  return m.get_method(method)(std::move(args));
+}
+}  // namespace
+
 torch::jit::Module prealign_module() {
   torch::jit::Module m(c10::QualifiedName("__torch__.dvlinit.Prealign"));
   m.define(kPrealignSource);
@@ -45,12 +59,12 @@ torch::jit::Module prealign_module() {
 
 std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m, const torch::Tensor& x) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == 6, "prealign: expected input [B, 6, W], got ", x.sizes());
-  const auto out = m.run_method("_prealign", x).toTuple();
+  const auto out = run(m, "_prealign", {x}).toTuple();
   return {out->elements()[0].toTensor(), out->elements()[1].toTensor()};
 }
 
 torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg, const torch::Tensor& q) {
-  return m.run_method("_compose", e_deg, q).toTensor();
+  return run(m, "_compose", {e_deg, q}).toTensor();
 }
 
 }  // namespace dvlinit::models

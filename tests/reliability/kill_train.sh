@@ -2,8 +2,9 @@
 # Kill test of train_resalign (issue 6, "no data lost"):
 #  1. an uninterrupted reference run (1 thread);
 #  2. N trials, each killed with SIGKILL at a random (seeded) moment, then
-#     --resume until it finishes: the final model must equal the reference bit
-#     for bit (every tensor of the exported TorchScript);
+#     --resume until it finishes: the exported (best) model and the weights of
+#     the last epoch (checkpoint.pt) must equal the reference bit for bit (the
+#     best epoch may come before the kill; the last one always follows it);
 #  3. SIGTERM and SIGINT at a random moment: exit 128 + signal with a saved
 #     checkpoint, then --resume finishes with the same model.
 #  kill_train.sh BIN_DIR SOURCE_DIR [TRIALS=5] [SEED=2026]
@@ -36,15 +37,20 @@ train "$work/ref" 2> "$work/ref.log"
 duration=$(echo "$(date +%s.%N) - $start" | bc)
 echo "reference run: ${duration} s"
 
-same_model() {  # same_model A.pt B.pt: every tensor equal, bit for bit
+same_run() {  # same_run REF DIR: the exported (best) model and the last epoch's weights, bit for bit
   "$py" - "$1" "$2" <<'PY'
 import sys, torch
-a, b = (torch.jit.load(f).state_dict() for f in sys.argv[1:3])
-assert a.keys() == b.keys(), "different tensors"
-bad = [k for k in a if not torch.equal(a[k], b[k])]
-if bad:
-    worst = max((a[k] - b[k]).abs().max().item() for k in bad)
-    sys.exit(f"{len(bad)} of {len(a)} tensors differ (max abs difference {worst:.3g})")
+def tensors(m, prefix=""):
+    d = dict(m.named_parameters())
+    d.update(m.named_buffers())
+    return {k: v for k, v in d.items() if k.startswith(prefix)}
+for f, prefix, what in (("resalignnet.pt", "", "exported model"), ("checkpoint.pt", "model.", "last epoch's weights")):
+    a, b = (tensors(torch.jit.load(f"{d}/{f}"), prefix) for d in sys.argv[1:3])
+    assert a and a.keys() == b.keys(), f"{what}: different tensors"
+    bad = [k for k in a if not torch.equal(a[k], b[k])]
+    if bad:
+        worst = max((a[k] - b[k]).abs().max().item() for k in bad)
+        sys.exit(f"{what}: {len(bad)} of {len(a)} tensors differ (max abs difference {worst:.3g})")
 PY
 }
 
@@ -104,9 +110,9 @@ check_trial() {  # check_trial NAME DIR DELAY RC EXPECTED_RC
       note="signal at ${delay} s, exit $rc, resumed at $(sed -n 's/.*resumed [^ ]* at \(epoch [0-9]*\(, step [0-9]*\)\?\).*/\1/p' "$dir.log" | tail -1)"
     fi
   fi
-  if msg=$(same_model "$work/ref/resalignnet.pt" "$dir/resalignnet.pt" 2>&1); then
+  if msg=$(same_run "$work/ref" "$dir" 2>&1); then
     recovered=$((recovered + 1))
-    echo "ok   $name: $note; final model equals the reference bit for bit"
+    echo "ok   $name: $note; exported model and last weights equal the reference bit for bit"
   else
     failures=$((failures + 1))
     echo "FAIL $name: $note; $msg"

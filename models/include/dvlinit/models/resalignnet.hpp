@@ -53,9 +53,10 @@ struct ResAlignNetOptions {
 /// `bn` applied to a `[B, C, L]` input as BatchNorm of its `[B * L, C]` rows, returned as a
 /// `[B, C, L]` view: the same statistics (per channel, over the batch and the length), parameters
 /// and running buffers as `bn(x)`. LibTorch 1.13's CPU kernels reduce a `[B, C, L > 1]` input
-/// channel by channel over strided runs of L values; the rows go through its vectorized path,
-/// 8-15x faster forward and backward at batch 256 (docs/PERFORMANCE.md, optimization 4). Other
-/// inputs (L = 1, already that path; 2-D) go to `bn` as they are.
+/// channel by channel over strided runs of L values; the rows go through its vectorized path:
+/// forward and backward of all 20 layers 6-10x faster at batch 256 (`bench/batchnorm_layout.py`;
+/// docs/PERFORMANCE.md, optimization 4). Other inputs (L = 1, already that path; 2-D) go to
+/// `bn` as they are.
 torch::Tensor batch_norm_rows(torch::nn::BatchNorm1d& bn, const torch::Tensor& x);
 
 /// One basic residual block: conv3-BN-ReLU-conv3-BN plus the shortcut, then ReLU.

@@ -383,14 +383,16 @@ def summarise(raw, flops):
             e["steady_ratio_vs_python"] = median([c / q for c, q in ps])
         if fwd and gemm.get(threads, {}).get("dvlinit_gflops"):
             # Against a peak that is the best of warm runs, the training rate of the warm pass.
+            def gflops(samples_per_s, forward_flops):  # training: 3 x the forward FLOPs per window
+                return samples_per_s * 3 * forward_flops / 1e9
+            peak = gemm[threads]["dvlinit_gflops"]
             rate_c = e.get("dvlinit_steady_samples_per_s", e["dvlinit_samples_per_s"])
             rate_p = e.get("python_steady_samples_per_s", e["python_samples_per_s"])
-            e["dvlinit_gflops"] = rate_c * 3 * fwd_dvl[net] / 1e9
-            e["python_gflops"] = rate_p * 3 * fwd[net] / 1e9
-            e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / gemm[threads]["dvlinit_gflops"]
-            e["python_gemm_fraction"] = e["python_gflops"] / gemm[threads]["dvlinit_gflops"]
-            e["dvlinit_gemm_fraction_first_pass"] = (e["dvlinit_samples_per_s"] * 3 * fwd_dvl[net] / 1e9
-                                                     / gemm[threads]["dvlinit_gflops"])
+            e["dvlinit_gflops"] = gflops(rate_c, fwd_dvl[net])
+            e["python_gflops"] = gflops(rate_p, fwd[net])
+            e["dvlinit_gemm_fraction"] = e["dvlinit_gflops"] / peak
+            e["python_gemm_fraction"] = e["python_gflops"] / peak
+            e["dvlinit_gemm_fraction_first_pass"] = gflops(e["dvlinit_samples_per_s"], fwd_dvl[net]) / peak
             if gemm[threads].get("autodetect_gflops"):
                 e["dvlinit_autodetect_peak_fraction"] = e["dvlinit_gflops"] / gemm[threads]["autodetect_gflops"]
         train.append(e)

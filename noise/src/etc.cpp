@@ -6,8 +6,6 @@
 /// exactly a table whose entries are valid.
 #include "dvlinit/noise/etc.hpp"
 
-#include <toml++/toml.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -20,12 +18,11 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/toml_reader.hpp"
 
 namespace dvlinit::noise {
 
 namespace {
-
-const char* const kKeys[] = {"name", "euler_deg", "scale_pct", "bias_beam", "dvl_std", "gnss_std"};
 
 // Value checks shared by the loader and Etc::is_valid; empty string means valid.
 std::string check_finite(double v) {
@@ -56,119 +53,14 @@ std::string check_each(const Vec& v, Check check) {
   return "";
 }
 
-std::string line_of(const toml::node& n) {
-  const auto& src = n.source();
-  return src.begin.line ? " (line " + std::to_string(src.begin.line) + ")" : "";
-}
-
-std::optional<double> number_of(const toml::node& n) {
-  if (auto v = n.value_exact<double>()) return *v;
-  if (auto v = n.value_exact<int64_t>()) return static_cast<double>(*v);  // "5" means 5.0
-  return std::nullopt;
-}
-
-/// Reads one [[etc]] entry; `where` is "file: [[etc]] entry i 'name'".
-class EntryReader {
- public:
-  EntryReader(const toml::table& t, std::string where) : t_(t), where_(std::move(where)) {}
-
-  [[noreturn]] void fail(const std::string& key, const toml::node* n,
-                         const std::string& what) const {
-    throw ConfigError(where_ + ": key '" + key + "'" + (n ? line_of(*n) : "") + ": " + what);
-  }
-
-  const toml::node& require(const std::string& key) const {
-    const toml::node* n = t_.get(key);
-    if (!n) {
-      const long line = t_.source().begin.line;
-      fail(key, nullptr,
-           "missing; expected " + expectation(key) +
-               (line ? " (entry starts at line " + std::to_string(line) + ")" : ""));
-    }
-    return *n;
-  }
-
-  std::string string(const std::string& key) const {
-    const toml::node& n = require(key);
-    auto v = n.value_exact<std::string>();
-    if (!v) fail(key, &n, "expected a string");
-    if (v->empty()) fail(key, &n, "expected a non-empty name");
-    return *v;
-  }
-
-  double number(const std::string& key, std::string (*check)(double)) const {
-    const toml::node& n = require(key);
-    auto v = number_of(n);
-    if (!v) fail(key, &n, "expected a number");
-    const std::string e = check(*v);
-    if (!e.empty()) fail(key, &n, e);
-    return *v;
-  }
-
-  template <int N>
-  Eigen::Matrix<double, N, 1> array(const std::string& key, std::string (*check)(double)) const {
-    const toml::node& n = require(key);
-    const toml::array* arr = n.as_array();
-    if (!arr) fail(key, &n, "expected an array of " + std::to_string(N) + " numbers");
-    if (arr->size() != static_cast<std::size_t>(N))
-      fail(key, &n,
-           "expected an array of " + std::to_string(N) + " numbers, got " +
-               std::to_string(arr->size()));
-    Eigen::Matrix<double, N, 1> out;
-    for (int i = 0; i < N; ++i) {
-      const toml::node& e = (*arr)[static_cast<std::size_t>(i)];
-      auto v = number_of(e);
-      if (!v) fail(key, &e, "element [" + std::to_string(i) + "]: expected a number");
-      const std::string bad = check(*v);
-      if (!bad.empty()) fail(key, &e, "element [" + std::to_string(i) + "]: " + bad);
-      out[i] = *v;
-    }
-    return out;
-  }
-
-  void reject_unknown_keys() const {
-    for (const auto& [k, v] : t_) {
-      const std::string key(k.str());
-      if (std::find(std::begin(kKeys), std::end(kKeys), key) == std::end(kKeys))
-        fail(key, &v,
-             "unknown key; expected only name, euler_deg, scale_pct, bias_beam, dvl_std, gnss_std");
-    }
-  }
-
-  static std::string expectation(const std::string& key) {
-    if (key == "name") return "a string";
-    if (key == "euler_deg" || key == "scale_pct") return "an array of 3 numbers";
-    if (key == "bias_beam") return "an array of 4 numbers";
-    return "a number >= 0";
-  }
-
- private:
-  const toml::table& t_;
-  std::string where_;
-};
-
-std::string toml_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {  // TOML: control characters escaped
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-template <class Vec>
-std::string toml_array(const Vec& v) {
-  std::string out = "[";
-  for (Eigen::Index i = 0; i < v.size(); ++i) out += (i ? ", " : "") + format_double(v[i]);
-  return out + "]";
+const TomlTableReader::Expectations& entry_keys() {
+  static const TomlTableReader::Expectations keys{{"name", "a string"},
+                                                  {"euler_deg", "an array of 3 numbers"},
+                                                  {"scale_pct", "an array of 3 numbers"},
+                                                  {"bias_beam", "an array of 4 numbers"},
+                                                  {"dvl_std", "a number >= 0"},
+                                                  {"gnss_std", "a number >= 0"}};
+  return keys;
 }
 
 }  // namespace
@@ -196,17 +88,10 @@ bool Etc::is_valid(std::string* why) const {
 }
 
 std::vector<Etc> parse_etc_table(const std::string& toml_text, const std::string& file) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, file);
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(file + ":" + std::to_string(e.source().begin.line) + ":" +
-                      std::to_string(e.source().begin.column) +
-                      ": TOML syntax error: " + std::string(e.description()));
-  }
+  const toml::table root = parse_toml(toml_text, file);
   for (const auto& [k, v] : root) {
     if (k.str() != "etc")
-      throw ConfigError(file + ": key '" + std::string(k.str()) + "'" + line_of(v) +
+      throw ConfigError(file + ": key '" + std::string(k.str()) + "'" + toml_line_of(v) +
                         ": unknown top-level key; expected only [[etc]] entries");
   }
   const toml::node* etc_node = root.get("etc");
@@ -218,7 +103,7 @@ std::vector<Etc> parse_etc_table(const std::string& toml_text, const std::string
   if (entries && entries->empty())
     throw ConfigError(file + ": empty ETC table; expected at least one [[etc]] entry");
   if (!entries || !entries->is_array_of_tables())
-    throw ConfigError(file + ": key 'etc'" + line_of(*etc_node) +
+    throw ConfigError(file + ": key 'etc'" + toml_line_of(*etc_node) +
                       ": expected [[etc]] entries (an array of tables)");
 
   std::vector<Etc> etcs;
@@ -229,7 +114,7 @@ std::vector<Etc> parse_etc_table(const std::string& toml_text, const std::string
     const auto raw_name = t["name"].value_exact<std::string>();
     const std::string where = file + ": [[etc]] entry " + std::to_string(i + 1) +
                               (raw_name ? " '" + *raw_name + "'" : " (unnamed)");
-    const EntryReader r(t, where);
+    const TomlTableReader r(t, where, entry_keys());
     r.reject_unknown_keys();
     Etc e;
     e.name = r.string("name");

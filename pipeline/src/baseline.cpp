@@ -53,15 +53,48 @@ double scalar_scale(const Series3& v_b_ref, const Series3& u) {
   return (v_b_ref.array() * u.array()).sum() / den;
 }
 
-Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas) {
+Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, const BaseFloor& floor) {
   const Mat3 T = align_svd(v_b_ref, v_d_meas);
-  const double s = scalar_scale(v_b_ref, rotate(T, v_d_meas));
+  const Series3 u = rotate(T, v_d_meas);
+  const double s = scalar_scale(v_b_ref, u);
   Correction corr;
   corr.method = "baseline";
   corr.A = s * T;
   corr.T_d_to_b = T;
   corr.k = Vec3::Constant(s - 1.0);
+  corr.estimates_b = false;
+
+  // Joint information of [theta, s] (file comment); the model is v_b_ref = s exp([theta]x) u.
+  const Vec3 w = residual_noise(v_b_ref - s * u, 2).weights(1e-4);
+  Eigen::Matrix4d info = Eigen::Matrix4d::Zero();
+  for (Eigen::Index i = 0; i < u.rows(); ++i) {
+    const Vec3 ui = u.row(i).transpose();
+    Eigen::Matrix<double, 3, 4> J;
+    J.leftCols<3>() = -s * skew(ui);
+    J.col(3) = ui;
+    info += J.transpose() * w.asDiagonal() * J;
+  }
+  info.topLeftCorner<3, 3>().diagonal().array() += 1.0 / (kPi * kPi);
+  const Eigen::Matrix4d C = info.ldlt().solve(Eigen::Matrix4d::Identity());
+  corr.covariance.topLeftCorner<3, 3>() = C.topLeftCorner<3, 3>();
+  corr.covariance.block<3, 3>(3, 3) = Mat3::Constant(C(3, 3));
+  corr.covariance.block<3, 3>(0, 3) = C.topRightCorner<3, 1>().replicate<1, 3>();
+  corr.covariance.block<3, 3>(3, 0) = corr.covariance.block<3, 3>(0, 3).transpose();
+  corr.has_covariance = true;
+  add_floor(corr, floor, true);
   return corr;
+}
+
+Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas) {
+  Vec3 e = matrix_to_euler_deg(
+      minimal_rotation(v_d_meas.colwise().mean().transpose(), v_b_ref.colwise().mean().transpose()));
+  e[0] = 0.0;
+  return euler_deg_to_matrix(e);
+}
+
+Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas, const StatedPriors& priors) {
+  const Mat3 T0 = direction_rotation(v_b_ref, v_d_meas);
+  return window_posterior("physics", v_b_ref, v_d_meas, stated_prior(priors, T0), {}, priors.floor).correction;
 }
 
 }  // namespace dvlinit::pipeline

@@ -22,7 +22,29 @@ Correction Correction::from_terms(std::string method, const Mat3& T, const Vec3&
 }
 
 Correction Correction::rotation_only(std::string method, const Mat3& T) {
-  return from_terms(std::move(method), T, Vec3::Zero(), Vec3::Zero());
+  Correction c = from_terms(std::move(method), T, Vec3::Zero(), Vec3::Zero());
+  c.estimates_k = c.estimates_b = false;
+  return c;
+}
+
+Vec3 Correction::euler_deg() const { return T_d_to_b ? matrix_to_euler_deg(*T_d_to_b) : Vec3::Zero(); }
+
+Mat3 Correction::euler_covariance_deg2() const {
+  if (!T_d_to_b || !has_covariance) return Mat3::Zero();
+  const Mat3 J = euler_jacobian_deg(*T_d_to_b);
+  return J * covariance.topLeftCorner<3, 3>() * J.transpose();
+}
+
+namespace {
+Vec3 sqrt_diagonal(const Mat3& m) { return m.diagonal().cwiseMax(0.0).cwiseSqrt(); }
+}  // namespace
+
+Vec3 Correction::euler_sigma_deg() const { return sqrt_diagonal(euler_covariance_deg2()); }
+Vec3 Correction::k_sigma() const {
+  return has_covariance ? sqrt_diagonal(covariance.block<3, 3>(3, 3)) : Vec3::Zero();
+}
+Vec3 Correction::b_sigma() const {
+  return has_covariance ? sqrt_diagonal(covariance.block<3, 3>(6, 6)) : Vec3::Zero();
 }
 
 }  // namespace dvlinit::pipeline

@@ -15,15 +15,26 @@ double vrmse(const Series3& v_b_gt, const Series3& v_hat) {
   return std::sqrt((v_b_gt - v_hat).rowwise().squaredNorm().mean());
 }
 
+TrueTerms true_terms(const noise::Etc& etc) {
+  TrueTerms t;
+  const Vec3 one_plus_scale = Vec3::Ones() + etc.k();
+  t.euler_deg = etc.euler_deg;
+  t.k = one_plus_scale.cwiseInverse() - Vec3::Ones();
+  t.b = -(etc.T_d_to_b() * (noise::janus_pinv() * etc.bias_beam)).cwiseQuotient(one_plus_scale);
+  return t;
+}
+
 Correction oracle_correction(const noise::Etc& etc) {
   Correction corr;
   corr.method = "oracle";
   const Mat3 T = etc.T_d_to_b();
-  const Vec3 k = etc.k();
-  corr.A = T * (Vec3::Ones() + k).cwiseInverse().asDiagonal();
+  corr.A = T * (Vec3::Ones() + etc.k()).cwiseInverse().asDiagonal();
   corr.c = -corr.A * (noise::janus_pinv() * etc.bias_beam);
   corr.T_d_to_b = T;
-  corr.k = k;
+  const TrueTerms t = true_terms(etc);
+  corr.k = t.k;
+  corr.b = t.b;
+  corr.has_covariance = true;  // exact: sigma 0
   return corr;
 }
 

@@ -6,9 +6,16 @@
 /// then the scalar scale factor s = sum(v_b_ref . u) / sum(u . u), u = T_d^b v_d_meas.
 /// The observability diagnostic reads the singular values of B: on a straight
 /// run B is nearly rank one and the rotation about the velocity is not observable.
+/// Its uncertainty: the information of the Wahba problem about the rotation (Shuster 1989: the
+/// sum of -[u_i]x W [u_i]x over the window, u_i = s T v_d_meas[i]) and the least-squares
+/// information of s (sum u_i^T W u_i), jointly, with the weights of the residual noise
+/// (uncertainty.hpp), then the floor. The baseline has no prior: an axis the window does not
+/// excite gets a sigma of the order of 180 deg (a 180 deg prior keeps it finite), which is what
+/// the SVD's roll on a straight run is worth.
 #include <string>
 
 #include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -35,7 +42,17 @@ Mat3 align_svd(const Series3& v_b_ref, const Series3& v_d_meas);
 /// Scalar scale factor s with u = T_d^b v_d_meas (least squares, all axes).
 double scalar_scale(const Series3& v_b_ref, const Series3& u);
 
-/// The whole baseline: SVD alignment then the scalar scale factor.
-Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas);
+/// The whole baseline: SVD alignment then the scalar scale factor, with its covariance (k = s - 1
+/// on every axis, fully correlated; b = 0 with sigma 0) and the floor added.
+Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, const BaseFloor& floor = {});
+
+/// The window posterior with the stated priors and no network (the "physics" row): the prior
+/// rotation carries the mean DVL direction onto the mean reference direction (minimal_rotation)
+/// with the stated roll (0); rotation, k and b are then fitted; the floor is added.
+Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas, const StatedPriors& priors);
+
+/// The prior mean rotation of physics_correction: Euler [0, pitch, yaw] of the minimal rotation
+/// between the window's mean DVL and mean reference directions.
+Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas);
 
 }  // namespace dvlinit::pipeline

@@ -4,6 +4,12 @@
 ///   baseline:   A = s T_d^b,              c = 0
 ///   neural:     A = diag(1 + k) T_d^b,    c = b        (PROTOCOL section 4)
 ///   oracle:     A = T_d^b diag(1/(1+k)),  c = -A pinv(H) bias_beam
+/// Beside the map, the terms it was built from and their covariance (PROTOCOL section 4:
+/// every estimate carries a 1-sigma per term), over x = [theta, k, b]:
+///   theta  rotation error vector in the body frame [rad]: T_true = exp([theta]x) T_hat;
+///   k      per-axis scale terms [fraction], b per-axis biases [m/s] of v_hat = (1 + k) .* u + b.
+/// The Euler angles' covariance follows from theta's through one Jacobian, so the coupling of
+/// roll, pitch and yaw (a roll error about the velocity shows in pitch and yaw) is kept.
 #include <optional>
 #include <string>
 
@@ -12,6 +18,9 @@
 
 namespace dvlinit::pipeline {
 
+using Vec9 = Eigen::Matrix<double, 9, 1>;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
 struct Correction {
   std::string method;               ///< row name of the report
   Mat3 A = Mat3::Identity();        ///< linear part (DVL frame -> body frame)
@@ -19,6 +28,15 @@ struct Correction {
   std::optional<Mat3> T_d_to_b;     ///< the rotation estimate, when the method makes one
   Vec3 k = Vec3::Zero();            ///< per-axis scale terms (fraction), for reports
   Vec3 b = Vec3::Zero();            ///< per-axis bias terms [m/s], for reports
+  /// Covariance of [theta (rad), k, b] (see the file comment); meaningful when has_covariance.
+  Mat9 covariance = Mat9::Zero();
+  bool has_covariance = false;      ///< false: the method states no uncertainty
+  bool estimates_k = true;          ///< false: k is fixed at 0 by the method (not an estimate)
+  bool estimates_b = true;          ///< false: b is fixed at 0 by the method (not an estimate)
+  /// Per term of x, the sigma the window leaves over the prior's (of the apparent terms, before the
+  /// floor; uncertainty.hpp): below 0.5 the window determines the term, near 1 the prior does.
+  /// Empty when the method has no prior.
+  std::optional<Vec9> prior_ratio;
 
   /// v_hat = A v + c, row by row.
   Series3 apply(const Series3& v_d_meas) const;
@@ -27,6 +45,15 @@ struct Correction {
                                const Vec3& b);
   /// Rotation only (ResAlignNet without calibration).
   static Correction rotation_only(std::string method, const Mat3& T_d_to_b);
+
+  /// [phi, theta, psi] of T_d^b [deg] (zeros without a rotation).
+  Vec3 euler_deg() const;
+  /// Covariance of the Euler angles [deg^2]: J cov_theta J^T (euler_jacobian_deg).
+  Mat3 euler_covariance_deg2() const;
+  /// 1-sigma of the Euler angles [deg], of k and of b [m/s] (zeros without a covariance).
+  Vec3 euler_sigma_deg() const;
+  Vec3 k_sigma() const;
+  Vec3 b_sigma() const;
 };
 
 /// Rotates a series: out.row(i) = R * v.row(i).

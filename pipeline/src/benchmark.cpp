@@ -65,7 +65,12 @@ std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, doubl
   return window_samples(traj.source, traj.size(), traj.rate_hz, start_s, window_s);
 }
 
-Benchmark::Benchmark() { estimators_["baseline"] = baseline_correction; }
+Benchmark::Benchmark(const StatedPriors& priors) {
+  estimators_["baseline"] = [floor = priors.floor](const Series3& r, const Series3& d) {
+    return baseline_correction(r, d, floor);
+  };
+  estimators_["physics"] = [priors](const Series3& r, const Series3& d) { return physics_correction(r, d, priors); };
+}
 
 void Benchmark::add_estimator(const std::string& name, Estimator estimator) {
   estimators_[name] = std::move(estimator);

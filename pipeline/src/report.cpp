@@ -4,8 +4,12 @@
 #include <cstdio>
 #include <sstream>
 
+#include <algorithm>
+
 #include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -42,6 +46,102 @@ bool has(const BenchmarkResult& r, const std::string& m) {
 
 double improvement(double baseline, double method) { return 100.0 * (baseline - method) / baseline; }
 
+using json = nlohmann::ordered_json;
+
+/// One estimate against the truth: [euler (deg), k, b (m/s)] estimate, error, 1-sigma.
+struct TermDraw {
+  Vec9 estimate = Vec9::Zero(), error = Vec9::Zero(), sigma = Vec9::Zero();
+  bool has_sigma = false;
+  std::array<bool, 3> estimated{true, true, true};  ///< rotation, k, b blocks
+};
+
+TermDraw term_draw(const Correction& c, const TrueTerms& t) {
+  TermDraw d;
+  d.estimate << c.euler_deg(), c.k, c.b;
+  d.error << euler_error_deg(c.euler_deg(), t.euler_deg), c.k - t.k, c.b - t.b;
+  d.sigma << c.euler_sigma_deg(), c.k_sigma(), c.b_sigma();
+  d.has_sigma = c.has_covariance;
+  d.estimated = {c.T_d_to_b.has_value(), c.estimates_k, c.estimates_b};
+  return d;
+}
+
+json estimate_json(const Correction& c) {
+  json e{{"euler_deg", vec_json(c.euler_deg())}, {"euler_sigma_deg", nullptr}, {"k", vec_json(c.k)},
+         {"k_sigma", nullptr}, {"b", vec_json(c.b)}, {"b_sigma", nullptr}};
+  if (c.has_covariance) {
+    e["euler_sigma_deg"] = vec_json(c.euler_sigma_deg());
+    e["k_sigma"] = vec_json(c.k_sigma());
+    e["b_sigma"] = vec_json(c.b_sigma());
+  }
+  return e;
+}
+
+/// A term is covered when its error is within 2 sigma (with a rounding allowance, so that the
+/// oracle's exact terms with sigma 0 count as covered).
+bool covered(double error, double sigma) { return std::abs(error) <= 2.0 * sigma + 1e-9; }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/// Term errors and 2-sigma coverage over draws (PROTOCOL section 5): per term the mean absolute
+/// error, the fraction covered, the median sigma; the fraction of draws with every estimated term
+/// covered; the largest |k| and |b| estimated. Blocks a method does not estimate are null.
+json term_summary(const std::vector<TermDraw>& draws) {
+  json j;
+  j["draws"] = draws.size();
+  if (draws.empty()) return j;
+  const char* blocks[3] = {"euler_deg", "k", "b"};
+  json mae = json::object(), cov = json::object(), med = json::object();
+  const bool sig = std::all_of(draws.begin(), draws.end(), [](const TermDraw& d) { return d.has_sigma; });
+  std::size_t all_covered = 0;
+  for (const TermDraw& d : draws) {
+    bool ok = sig;
+    for (int i = 0; i < 9; ++i)
+      if (d.estimated[i / 3]) ok = ok && covered(d.error[i], d.sigma[i]);
+    all_covered += ok;
+  }
+  double max_k = 0, max_b = 0;
+  for (int blk = 0; blk < 3; ++blk) {
+    if (!draws.front().estimated[blk]) {
+      mae[blocks[blk]] = cov[blocks[blk]] = med[blocks[blk]] = nullptr;
+      continue;
+    }
+    json m = json::array(), c = json::array(), s = json::array();
+    for (int a = 0; a < 3; ++a) {
+      const int i = 3 * blk + a;
+      double e = 0, n_cov = 0;
+      std::vector<double> sigmas;
+      for (const TermDraw& d : draws) {
+        e += std::abs(d.error[i]);
+        n_cov += covered(d.error[i], d.sigma[i]);
+        sigmas.push_back(d.sigma[i]);
+        if (blk == 1) max_k = std::max(max_k, std::abs(d.estimate[i]));
+        if (blk == 2) max_b = std::max(max_b, std::abs(d.estimate[i]));
+      }
+      m.push_back(e / draws.size());
+      c.push_back(sig ? json(n_cov / draws.size()) : json(nullptr));
+      s.push_back(sig ? json(median(sigmas)) : json(nullptr));
+    }
+    mae[blocks[blk]] = m;
+    cov[blocks[blk]] = c;
+    med[blocks[blk]] = s;
+  }
+  j["abs_err_mean"] = mae;
+  j["coverage_2sigma"] = cov;
+  j["median_sigma"] = med;
+  j["all_terms_covered"] = sig ? json(static_cast<double>(all_covered) / draws.size()) : json(nullptr);
+  j["max_abs_estimate"] = {{"k", draws.front().estimated[1] ? json(max_k) : json(nullptr)},
+                           {"b", draws.front().estimated[2] ? json(max_b) : json(nullptr)}};
+  return j;
+}
+
+/// The methods whose terms are judged: every row estimated from the calibration window.
+bool judged(const std::string& m) { return m != "hindsight"; }
+
 }  // namespace
 
 const SeedFigures& seed_figures() {
@@ -53,8 +153,8 @@ const SeedFigures& seed_figures() {
 }
 
 nlohmann::ordered_json report_json(const BenchmarkResult& r) {
-  using json = nlohmann::ordered_json;
   const auto& o = r.options;
+  std::map<std::string, std::vector<TermDraw>> all_draws;  // over ETCs and repeats, per method
   json j;
   j["protocol"] = kProtocol;
   j["window_s"] = o.window_s;
@@ -74,6 +174,8 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
     json je;
     je["name"] = e.etc.name;
     je["euler_deg"] = {e.etc.euler_deg[0], e.etc.euler_deg[1], e.etc.euler_deg[2]};
+    const TrueTerms truth = true_terms(e.etc);
+    je["true_terms"] = {{"euler_deg", vec_json(truth.euler_deg)}, {"k", vec_json(truth.k)}, {"b", vec_json(truth.b)}};
     je["calib_observability"] = {
         {"singular_values", {e.calib_observability.singular_values[0], e.calib_observability.singular_values[1],
                              e.calib_observability.singular_values[2]}},
@@ -103,6 +205,17 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
         const Vec3 eu = matrix_to_euler_deg(*c0.T_d_to_b);
         x["first_estimate"]["euler_deg"] = {eu[0], eu[1], eu[2]};
       }
+      if (judged(m)) {
+        json est = json::array();
+        std::vector<TermDraw> draws;
+        for (const Correction& c : mr.corrections) {
+          est.push_back(estimate_json(c));
+          draws.push_back(term_draw(c, truth));
+          all_draws[m].push_back(draws.back());
+        }
+        x["estimates"] = est;
+        x["terms"] = term_summary(draws);
+      }
       jm[m] = x;
     }
     je["methods"] = jm;
@@ -114,6 +227,7 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
     json x{{"vrmse_mean", mean}, {"vrmse_std", sd}};
     if (!r.etcs.empty() && !r.etcs.front().methods.at(m).align_err_deg.empty())
       x["align_err_deg"] = mean_std(averaged_over_etcs(r, m, &MethodResult::align_err_deg)).first;
+    if (judged(m)) x["terms"] = term_summary(all_draws[m]);
     avg[m] = x;
   }
   j["average"] = avg;
@@ -130,6 +244,61 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
                      {"improvement_pct_average", 68.7}};
   return j;
 }
+
+namespace {
+
+/// The term tables of report.md from report.json's average.terms.
+std::string terms_markdown(const json& j, const std::vector<std::string>& methods) {
+  std::ostringstream md;
+  std::vector<std::string> rows;
+  for (const auto& m : methods)
+    if (j["average"][m].contains("terms")) rows.push_back(m);
+  if (rows.empty()) return "";
+  const std::size_t draws = j["average"][rows.front()]["terms"]["draws"].get<std::size_t>();
+  md << "\n## Terms against the truth (PROTOCOL section 5): " << draws << " draws (ETC x repeat)\n\n"
+     << "The true terms undo each ETC to first order in `v_hat = (1 + k) .* (T v_d_meas) + b`. Mean absolute "
+        "error per term (angles [deg], k [%], b [mm/s]); `-` where the method fixes the term at 0 and does not "
+        "estimate it.\n\n"
+     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  const char* blocks[3] = {"euler_deg", "k", "b"};
+  const double unit[3] = {1.0, 100.0, 1000.0};
+  const int digits[3] = {2, 3, 2};
+  auto cells = [&](const json& t, const char* key, bool scaled, int fixed_digits) {
+    std::string out;
+    for (int blk = 0; blk < 3; ++blk) {
+      const auto& v = t[key][blocks[blk]];
+      for (int a = 0; a < 3; ++a)
+        out += " " + (v.is_null() || v[a].is_null()
+                          ? std::string("-")
+                          : fmt(v[a].get<double>() * (scaled ? unit[blk] : 1.0), fixed_digits < 0 ? digits[blk] : fixed_digits)) +
+               " |";
+    }
+    return out;
+  };
+  for (const auto& m : rows) md << "| " << m << " |" << cells(j["average"][m]["terms"], "abs_err_mean", true, -1) << "\n";
+  md << "\nFraction of draws with the term within 2 sigma of the truth, and of draws with every estimated term "
+        "within 2 sigma (target for `full`: at least 0.90 per term):\n\n"
+     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z | all |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : rows) {
+    const auto& t = j["average"][m]["terms"];
+    md << "| " << m << " |" << cells(t, "coverage_2sigma", false, 2) << ' '
+       << (t["all_terms_covered"].is_null() ? std::string("-") : fmt(t["all_terms_covered"].get<double>(), 2)) << " |\n";
+  }
+  md << "\nMedian 1-sigma (angles [deg], k [%], b [mm/s]) and the largest |k| [%] and |b| [mm/s] estimated:\n\n"
+     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z | max abs k | max abs b |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : rows) {
+    const auto& t = j["average"][m]["terms"];
+    const auto& mx = t["max_abs_estimate"];
+    md << "| " << m << " |" << cells(t, "median_sigma", true, -1) << ' '
+       << (mx["k"].is_null() ? std::string("-") : fmt(100 * mx["k"].get<double>(), 3)) << " | "
+       << (mx["b"].is_null() ? std::string("-") : fmt(1000 * mx["b"].get<double>(), 2)) << " |\n";
+  }
+  return md.str();
+}
+
+}  // namespace
 
 std::string report_markdown(const BenchmarkResult& r) {
   const auto j = report_json(r);
@@ -202,6 +371,7 @@ std::string report_markdown(const BenchmarkResult& r) {
     }
     md << '\n';
   }
+  md << terms_markdown(j, o.methods);
   md << "\n`hindsight` is fitted on each evaluation trajectory: its alignment error is the mean over the "
         "evaluation trajectories of its rotation against the ETC's, and shows how far the recorded DVL itself sits "
         "from the GT. `oracle` uses the true terms (error 0 by construction).\n";

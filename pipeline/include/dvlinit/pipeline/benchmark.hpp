@@ -17,6 +17,7 @@
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/correction.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -80,8 +81,9 @@ std::pair<std::size_t, std::size_t> window_samples(const std::string& source, st
 
 class Benchmark {
  public:
-  /// Registers baseline; oracle and hindsight are built in.
-  Benchmark();
+  /// Registers baseline (its covariance with the priors' floor) and physics (the window
+  /// posterior with the stated priors); oracle and hindsight are built in.
+  explicit Benchmark(const StatedPriors& priors = {});
   /// Adds (or replaces) a named method.
   void add_estimator(const std::string& name, Estimator estimator);
   /// Names that can be asked for.

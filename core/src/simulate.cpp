@@ -97,6 +97,15 @@ bool SimOptions::is_valid(std::string* why) const {
   if (!lever_arm_m.allFinite()) m << "lever_arm_m must be finite; ";
   if (!finite(dvl_time_offset_s)) m << "dvl_time_offset_s must be finite; ";
   if (!(finite(dvl_noise_std) && dvl_noise_std >= 0)) m << "dvl_noise_std must be >= 0 (got " << dvl_noise_std << "); ";
+  if (!(finite(surge_amplitude_mps) && surge_amplitude_mps >= 0 && surge_amplitude_mps + current_mps < speed_mps))
+    m << "surge_amplitude_mps must be >= 0 and keep the speed positive (got " << surge_amplitude_mps << "); ";
+  if (!(finite(surge_period_s) && surge_period_s > 0)) m << "surge_period_s must be > 0 (got " << surge_period_s << "); ";
+  if (!dvl_scale_pct.allFinite() || (dvl_scale_pct.array() <= -50).any() || (dvl_scale_pct.array() >= 50).any())
+    m << "dvl_scale_pct must be finite and in (-50, 50) %; ";
+  if (!dvl_misalign_deg.allFinite() || (dvl_misalign_deg.array().abs() > 45).any())
+    m << "dvl_misalign_deg must be finite and within 45 deg; ";
+  if (!(finite(dvl_slow_std) && dvl_slow_std >= 0)) m << "dvl_slow_std must be >= 0 (got " << dvl_slow_std << "); ";
+  if (!(finite(dvl_slow_tau_s) && dvl_slow_tau_s > 0)) m << "dvl_slow_tau_s must be > 0 (got " << dvl_slow_tau_s << "); ";
   const std::string msg = m.str();
   if (why) *why = msg.empty() ? "" : msg.substr(0, msg.size() - 2);
   return msg.empty();
@@ -115,6 +124,7 @@ VehicleModel::VehicleModel(const SimOptions& opt) : opt_(opt) {
   for (int k = 0; k < 3; ++k) osc_phase_rad_[k] = phase(rng);
   sway_phase_rad_ = phase(rng);
   heave_phase_rad_ = phase(rng);
+  surge_phase_rad_ = phase(rng);
 
   const double rate = opt.turn_rate_dps * kDegToRad;
   const double inf = std::numeric_limits<double>::infinity();
@@ -204,7 +214,8 @@ VehicleState VehicleModel::at(double t) const {
                        -dtheta * std::sin(phi) + dpsi * std::cos(phi) * std::cos(theta));
   s.C_b_to_n = euler_to_matrix(s.rpy_rad);
   const double c = opt_.current_mps;
-  s.v_b_mps = Vec3(V, c * std::sin(2 * kPi * t / kSwayPeriod + sway_phase_rad_),
+  const double surge = opt_.surge_amplitude_mps * std::sin(2 * kPi * t / opt_.surge_period_s + surge_phase_rad_);
+  s.v_b_mps = Vec3(V + surge, c * std::sin(2 * kPi * t / kSwayPeriod + sway_phase_rad_),
                    0.5 * c * std::sin(2 * kPi * t / kHeavePeriod + heave_phase_rad_));
   return s;
 }
@@ -216,6 +227,14 @@ Trajectory simulate(const SimOptions& opt) {
   // The noise stream is separate from the model's draws, so noise never moves the path.
   std::mt19937_64 noise_rng(opt.seed ^ 0x9E3779B97F4A7C15ULL);
   std::normal_distribution<double> noise(0.0, 1.0);
+  // The recorded DVL's own terms and its slow error, a first-order Gauss-Markov process per axis
+  // started in its stationary distribution (its own stream, so that white noise keeps its draws).
+  const Mat3 R_mis = euler_deg_to_matrix(opt.dvl_misalign_deg);
+  const Vec3 one_plus_s = Vec3::Ones() + opt.dvl_scale_pct / 100.0;
+  std::mt19937_64 slow_rng(opt.seed ^ 0xD1B54A32D192ED03ULL);
+  const double a_slow = std::exp(-1.0 / (opt.rate_hz * opt.dvl_slow_tau_s));
+  Vec3 slow;
+  for (int k = 0; k < 3; ++k) slow[k] = opt.dvl_slow_std * noise(slow_rng);
 
   Trajectory traj;
   traj.id = opt.id;
@@ -251,13 +270,49 @@ Trajectory simulate(const SimOptions& opt) {
     traj.rpy_rad.row(i) << wrap_rad(s.rpy_rad[0]), s.rpy_rad[1], wrap_rad(s.rpy_rad[2]);
 
     const VehicleState d = model.at(t + opt.dvl_time_offset_s);
-    Vec3 v_dvl = d.v_b_mps + d.omega_b_rps.cross(opt.lever_arm_m);
+    Vec3 v_dvl = one_plus_s.cwiseProduct(R_mis * (d.v_b_mps + d.omega_b_rps.cross(opt.lever_arm_m)));
+    if (opt.dvl_slow_std > 0) {
+      if (i > 0)
+        for (int k = 0; k < 3; ++k)
+          slow[k] = a_slow * slow[k] + opt.dvl_slow_std * std::sqrt(1 - a_slow * a_slow) * noise(slow_rng);
+      v_dvl += slow;
+    }
     if (opt.dvl_noise_std > 0)
       for (int k = 0; k < 3; ++k) v_dvl[k] += opt.dvl_noise_std * noise(noise_rng);
     traj.v_b_dvl.row(i) = v_dvl.transpose();
   }
   traj.update_body_velocity();
   return traj;
+}
+
+SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double rate_hz, const VehicleRanges& r) {
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id));
+  auto u = [&rng](const double (&lohi)[2]) { return std::uniform_real_distribution<double>(lohi[0], lohi[1])(rng); };
+  SimOptions o;
+  o.id = id;
+  o.duration_s = duration_s;
+  o.rate_hz = rate_hz;
+  const auto& all = all_scenarios();
+  o.scenario = all[std::uniform_int_distribution<std::size_t>(0, all.size() - 1)(rng)];
+  o.speed_mps = u(r.speed_mps);
+  o.turn_rate_dps = u(r.turn_rate_dps);
+  o.leg_s = u(r.leg_s);
+  o.depth_rate_mps = std::min(u(r.depth_rate_mps), 0.5 * o.speed_mps);
+  o.attitude_osc_deg = u(r.attitude_osc_deg);
+  o.osc_period_s = u(r.osc_period_s);
+  o.current_mps = std::min(u(r.current_mps), 0.25 * o.speed_mps);
+  for (int k = 0; k < 3; ++k) o.lever_arm_m[k] = u(r.lever_arm_m);
+  o.dvl_time_offset_s = u(r.dvl_time_offset_s);
+  o.dvl_noise_std = u(r.dvl_noise_std);
+  const bool surge = std::uniform_int_distribution<int>(0, 1)(rng) == 1;
+  o.surge_amplitude_mps = surge ? std::min(u(r.surge_amplitude_mps), 0.5 * (o.speed_mps - o.current_mps)) : 0.0;
+  o.surge_period_s = u(r.surge_period_s);
+  for (int k = 0; k < 3; ++k) o.dvl_scale_pct[k] = u(r.dvl_scale_pct);
+  for (int k = 0; k < 3; ++k) o.dvl_misalign_deg[k] = u(r.dvl_misalign_deg);
+  o.dvl_slow_std = u(r.dvl_slow_std);
+  o.dvl_slow_tau_s = u(r.dvl_slow_tau_s);
+  o.seed = seed * 1000003ULL + static_cast<std::uint64_t>(id);
+  return o;
 }
 
 }  // namespace dvlinit::sim

@@ -1,9 +1,11 @@
 #pragma once
 /// Synthetic AUV trajectories in the A-KIT layout: a kinematic vehicle model
-/// (speed, heading rate and depth rate per scenario) with a small attitude
-/// oscillation, and a DVL that sees the body velocity at a time offset plus a
-/// lever-arm term: v_dvl(t) = v_b(t + dt) + omega_b(t + dt) x l_b (+ white noise).
-/// It is the embedded default data and training data for Sim2Real studies.
+/// (speed, heading rate and depth rate per scenario, an optional surge oscillation) with a small
+/// attitude oscillation, and a recorded DVL with the error shapes of a real one: it sees the body
+/// velocity at a time offset plus a lever-arm term, through its own residual misalignment and
+/// scale, with slow (first-order Gauss-Markov) and white errors:
+///   v_dvl(t) = (1 + s) .* (R_m (v_b(t + dt) + omega_b(t + dt) x l_b)) + c(t) + w(t).
+/// It is the embedded default data and, with draw_vehicle, training data of many vehicles.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,6 +39,12 @@ struct SimOptions {
   Vec3 lever_arm_m = Vec3::Zero(); ///< DVL position in the body frame l_b [m]
   double dvl_time_offset_s = 0.0;  ///< dt: the DVL reports v_b(t + dt) [s]
   double dvl_noise_std = 0.0;      ///< white noise on the recorded DVL, per axis [m/s]
+  double surge_amplitude_mps = 0.0; ///< amplitude of a sinusoidal change of the forward speed [m/s]
+  double surge_period_s = 60.0;    ///< period of that change [s]
+  Vec3 dvl_scale_pct = Vec3::Zero();     ///< the recorded DVL's own scale error s per body axis [%]
+  Vec3 dvl_misalign_deg = Vec3::Zero();  ///< its own residual misalignment R_m (Euler, PROTOCOL 1) [deg]
+  double dvl_slow_std = 0.0;       ///< STD of its slow error c(t) per axis [m/s]
+  double dvl_slow_tau_s = 20.0;    ///< correlation time of c(t) [s]
   std::uint64_t seed = 1;          ///< seeds the initial heading and the noise
   bool is_valid(std::string* why) const;
 };
@@ -82,11 +90,36 @@ class VehicleModel {
   double level_s_ = 0.0;        ///< start of the levelling ramp [s]
   std::vector<Turn> turns_;
   Vec3 osc_phase_rad_ = Vec3::Zero();
-  double sway_phase_rad_ = 0.0, heave_phase_rad_ = 0.0;
+  double sway_phase_rad_ = 0.0, heave_phase_rad_ = 0.0, surge_phase_rad_ = 0.0;
 };
 
 /// Number of samples of opt: round(duration_s * rate_hz).
 std::size_t sample_count(const SimOptions& opt);
+
+/// Ranges of the vehicles draw_vehicle makes (uniform [lo, hi] each; the scenario uniform over all).
+struct VehicleRanges {
+  double speed_mps[2] = {1.0, 3.0};
+  double turn_rate_dps[2] = {1.5, 6.0};
+  double leg_s[2] = {30.0, 120.0};
+  double depth_rate_mps[2] = {0.05, 0.4};
+  double attitude_osc_deg[2] = {0.0, 2.0};
+  double osc_period_s[2] = {8.0, 30.0};
+  double current_mps[2] = {0.0, 0.15};
+  double lever_arm_m[2] = {-2.0, 2.0};        ///< each axis
+  double dvl_time_offset_s[2] = {-1.5, 1.5};
+  double dvl_noise_std[2] = {0.0, 0.015};
+  double surge_amplitude_mps[2] = {0.0, 0.3};  ///< drawn 0 for half of the vehicles
+  double surge_period_s[2] = {20.0, 120.0};
+  double dvl_scale_pct[2] = {-0.6, 0.6};       ///< each axis
+  double dvl_misalign_deg[2] = {-1.0, 1.0};    ///< each angle
+  double dvl_slow_std[2] = {0.0, 0.02};
+  double dvl_slow_tau_s[2] = {3.0, 40.0};
+};
+
+/// One vehicle of a fleet: every option drawn from ranges with a generator seeded by
+/// (seed, id); duration, rate and id as given.
+SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double rate_hz,
+                        const VehicleRanges& ranges = {});
 
 /// Simulates one trajectory (GT NED velocity, attitude, position, recorded DVL).
 /// Throws ConfigError when !opt.is_valid().

@@ -162,8 +162,32 @@ struct Layout {
   int window = 0, stride = 0;
   double rate_hz = 0.0;
   std::vector<std::size_t> windows_per_traj;  ///< per trajectory (not per draw)
+  std::vector<int> draws_per_traj;            ///< ETC draws of each trajectory
   std::size_t n_windows = 0;
 };
+
+/// Draws of a trajectory by its pack id: the fleet's own count, else the data folders'.
+int draws_of(const PackConfig& cfg, int pack_id) {
+  const bool fleet = pack_id > PackConfig::kFleetIdOffset && !cfg.fleet.empty();
+  return fleet && cfg.fleet_draws_per_trajectory > 0 ? cfg.fleet_draws_per_trajectory : cfg.draws_per_trajectory;
+}
+
+/// (folder, id in the folder, id in the pack) of every trajectory packed, in pack order.
+struct SourceTrajectory {
+  std::string dir;
+  int id = 0, pack_id = 0;
+};
+std::vector<SourceTrajectory> source_trajectories(const PackConfig& cfg) {
+  std::vector<SourceTrajectory> out;
+  for (const auto& dir : cfg.data_dirs)
+    for (const int id : cfg.trajectories) out.push_back({dir, id, id});
+  if (!cfg.fleet.empty()) {
+    const std::vector<int> ids = cfg.fleet_trajectories.empty() ? list_trajectories(cfg.fleet) : cfg.fleet_trajectories;
+    if (ids.empty()) throw ConfigError("fleet: " + cfg.fleet + " holds no TrajectoryN folder (expected dvl_simulate --fleet)");
+    for (const int id : ids) out.push_back({cfg.fleet, id, PackConfig::kFleetIdOffset + id});
+  }
+  return out;
+}
 
 std::size_t window_count(std::size_t samples, int window, int stride) {
   if (samples < static_cast<std::size_t>(window)) return 0;
@@ -196,7 +220,8 @@ Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
       spdlog::warn("{}: {} samples, shorter than one window of {}; skipped", t.source, t.size(),
                    l.window);
     l.windows_per_traj.push_back(n);
-    l.n_windows += n * static_cast<std::size_t>(cfg.draws_per_trajectory);
+    l.draws_per_traj.push_back(draws_of(cfg, t.id));
+    l.n_windows += n * static_cast<std::size_t>(l.draws_per_traj.back());
   }
   if (l.n_windows == 0)
     throw ConfigError("no trajectory has a full window of " + std::to_string(l.window) +
@@ -246,7 +271,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   for (std::size_t ti = 0; ti < trajs.size(); ++ti) {
     const Trajectory& traj = trajs[ti];
     const std::size_t n_win = l.windows_per_traj[ti];
-    for (int j = 0; j < cfg.draws_per_trajectory; ++j, ++d) {
+    for (int j = 0; j < l.draws_per_traj[ti]; ++j, ++d) {
       const noise::Etc& etc = draws[d];
       for (int a = 0; a < 3; ++a) t_euler.push_back(static_cast<float>(etc.euler_deg[a]));
       for (int a = 0; a < 3; ++a) t_scale.push_back(static_cast<float>(etc.scale_pct[a]));
@@ -342,6 +367,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
     source += (i ? ", " : "") + cfg.data_dirs[i];
   source += "; trajectories: " + join_ids(cfg.trajectories);
+  if (!cfg.fleet.empty()) source += "; fleet: " + cfg.fleet + " (trajectory " + std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
   write_attr(file, "protocol", std::string(kPackProtocol));
   write_attr(file, "kind", cfg.kind);
   write_attr_i32(file, "window", l.window);
@@ -395,6 +421,15 @@ bool PackConfig::is_valid(std::string* why) const {
     return fail("stride_s: expected a positive number of seconds, got " + format_double(stride_s));
   if (draws_per_trajectory < 1)
     return fail("draws_per_trajectory: expected >= 1, got " + std::to_string(draws_per_trajectory));
+  if (fleet_draws_per_trajectory < 0)
+    return fail("fleet_draws_per_trajectory: expected >= 0 (0: draws_per_trajectory), got " +
+                std::to_string(fleet_draws_per_trajectory));
+  for (const int id : fleet_trajectories)
+    if (id < 1 || id >= kFleetIdOffset)
+      return fail("fleet_trajectories: expected vehicle ids in [1, " + std::to_string(kFleetIdOffset - 1) + "], got " +
+                  std::to_string(id));
+  if (!fleet_trajectories.empty() && fleet.empty())
+    return fail("fleet_trajectories: given without a fleet folder (fleet)");
   if (seed < 0) return fail("seed: expected an integer >= 0, got " + std::to_string(seed));
   if (!std::isfinite(align_perturb_deg) || align_perturb_deg < 0.0)
     return fail("align_perturb_deg: expected a finite STD >= 0 deg, got " +
@@ -433,6 +468,9 @@ std::string config_json(const PackConfig& cfg) {
   j["base"] = cfg.base;
   j["debias_recorded_dvl"] = cfg.debias_recorded_dvl;
   j["install"] = cfg.install;
+  j["fleet"] = cfg.fleet;
+  j["fleet_trajectories"] = cfg.fleet_trajectories;
+  j["fleet_draws_per_trajectory"] = cfg.fleet_draws_per_trajectory;
   j["align_perturb_deg"] = cfg.align_perturb_deg;
   j["forbid_ids"] = cfg.forbid_ids;
   j["allow_eval_trajectories"] = cfg.allow_eval_trajectories;
@@ -444,11 +482,9 @@ std::vector<noise::Etc> pack_draws(const PackConfig& cfg, std::size_t* rejected)
   if (!cfg.exclude_etcs.empty()) excluded = noise::load_etc_table(cfg.exclude_etcs);
   noise::EtcSampler sampler(cfg.ranges, excluded, static_cast<std::uint64_t>(cfg.seed));
   std::vector<noise::Etc> draws;
-  for (std::size_t dir = 0; dir < cfg.data_dirs.size(); ++dir)
-    for (const int id : cfg.trajectories)
-      for (int j = 0; j < cfg.draws_per_trajectory; ++j)
-        draws.push_back(
-            sampler.draw("train" + std::to_string(id) + "_" + std::to_string(draws.size())));
+  for (const SourceTrajectory& t : source_trajectories(cfg))
+    for (int j = 0; j < draws_of(cfg, t.pack_id); ++j)
+      draws.push_back(sampler.draw("train" + std::to_string(t.pack_id) + "_" + std::to_string(draws.size())));
   if (rejected) *rejected = sampler.rejected();
   return draws;
 }
@@ -474,20 +510,22 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out, const Align
   std::optional<pipeline::InstallTerms> install;
   if (!cfg.install.empty()) install = pipeline::InstallTerms::load(cfg.install);
   std::vector<Trajectory> trajs;
-  for (const auto& dir : cfg.data_dirs)
-    for (const int id : cfg.trajectories) {
-      Trajectory t = read_akit(dir, id);
-      if (install) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *install);
-      if (cfg.debias_recorded_dvl) {
-        // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in
-        // yaw on A-KIT), which the ETC labels do not know: remove it (Wahba over
-        // the whole training trajectory) so the network learns the ETC geometry
-        // and not the training trajectories' own mounting offset.
-        const Mat3 R_dvl_to_gt = project_to_so3(t.v_b_gt.transpose() * t.v_b_dvl);
-        t.v_b_dvl = t.v_b_dvl * R_dvl_to_gt.transpose();
-      }
-      trajs.push_back(std::move(t));
+  for (const SourceTrajectory& src : source_trajectories(cfg)) {
+    Trajectory t = read_akit(src.dir, src.id);
+    t.id = src.pack_id;
+    // The installation terms and the debiasing describe the recorded data, not the simulated fleet.
+    const bool recorded = src.pack_id < PackConfig::kFleetIdOffset;
+    if (install && recorded) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *install);
+    if (cfg.debias_recorded_dvl && recorded) {
+      // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in
+      // yaw on A-KIT), which the ETC labels do not know: remove it (Wahba over
+      // the whole training trajectory) so the network learns the ETC geometry
+      // and not the training trajectories' own mounting offset.
+      const Mat3 R_dvl_to_gt = project_to_so3(t.v_b_gt.transpose() * t.v_b_dvl);
+      t.v_b_dvl = t.v_b_dvl * R_dvl_to_gt.transpose();
     }
+    trajs.push_back(std::move(t));
+  }
   const Layout layout = plan(cfg, trajs);
   PackSummary sum;
   const std::vector<noise::Etc> draws = pack_draws(cfg, &sum.rejected);

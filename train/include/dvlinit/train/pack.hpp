@@ -63,6 +63,13 @@ struct PackConfig {
   /// offset, lever arm, residual rotation) from each recorded DVL before noising,
   /// for networks that run after the installation stage ("" = off).
   std::string install;
+  /// A folder of simulated vehicles (dvl_simulate --fleet) packed beside the data folders, so
+  /// that a network also sees vehicles, manoeuvres and DVL error shapes the recording lacks
+  /// ("" = none). Its trajectory v is trajectory kFleetIdOffset + v in the pack's /meta.
+  std::string fleet;
+  std::vector<int> fleet_trajectories;  ///< vehicles of the fleet to pack (empty: every one)
+  int fleet_draws_per_trajectory = 0;   ///< ETC draws per vehicle (0: draws_per_trajectory)
+  static constexpr int kFleetIdOffset = 1000;
 
   /// False (with the reason) for impossible or forbidden settings.
   bool is_valid(std::string* why) const;

@@ -5,6 +5,7 @@ dvlinit_library(models
     src/resalignnet.cpp
     src/dcnet.cpp
     src/export.cpp
+    src/import.cpp
     src/short_conv.cpp
     src/prealign.cpp
     src/torchscript_io.cpp

@@ -1,5 +1,7 @@
 #include "dvlinit/models/dcnet.hpp"
 
+#include "dvlinit/models/resalignnet.hpp"
+
 namespace dvlinit::models {
 namespace {
 namespace nn = torch::nn;
@@ -70,8 +72,16 @@ void DCNetImpl::reset() {
     fc->push_back(nn::Linear(in, width));
     in = width;
   }
-  fc->push_back(nn::Linear(in, 6));
+  fc->push_back(nn::Linear(in, o.uncertainty() ? 12 : 6));
   dropout = register_module("dropout", nn::Dropout(o.dropout()));
+  if (o.uncertainty()) {
+    sigma_scale = register_buffer("sigma_scale", torch::ones({6}));
+    // Start the sigmas at about half the output scale (the stated prior's order), not at exp(noise).
+    torch::NoGradGuard no_grad;
+    auto last = fc->ptr<nn::LinearImpl>(fc->size() - 1);
+    last->weight.slice(0, 6).mul_(0.01);
+    last->bias.slice(0, 6).fill_(std::log(0.5));
+  }
 }
 
 torch::Tensor DCNetImpl::forward(const torch::Tensor& x) {
@@ -89,7 +99,10 @@ torch::Tensor DCNetImpl::forward(const torch::Tensor& x) {
   const auto n = fc->size();
   for (std::size_t i = 0; i + 1 < n; ++i)
     y = dropout(torch::leaky_relu(fc->ptr<nn::LinearImpl>(i)->forward(y), slope));
-  return fc->ptr<nn::LinearImpl>(n - 1)->forward(y) * output_scale;
+  const auto head = fc->ptr<nn::LinearImpl>(n - 1)->forward(y);
+  const auto terms = head.slice(1, 0, 6) * output_scale;
+  if (!options.uncertainty()) return terms;
+  return torch::cat({terms, head.slice(1, 6, 12).clamp(kLogSigmaMin, kLogSigmaMax) + torch::log(output_scale)}, 1);
 }
 
 torch::Tensor DCNetImpl::calibrate(const torch::Tensor& terms, const torch::Tensor& u_b) {
@@ -111,13 +124,14 @@ void DCNetImpl::pretty_print(std::ostream& stream) const {
   for (std::size_t i = 0; i < o.fc_hidden().size(); ++i)
     stream << (i ? "," : "") << o.fc_hidden()[i];
   stream << "], slope=" << o.negative_slope() << ", dropout=" << o.dropout()
-         << ", k_scale=" << o.k_scale() << ", b_scale=" << o.b_scale() << ")";
+         << ", k_scale=" << o.k_scale() << ", b_scale=" << o.b_scale()
+         << (o.uncertainty() ? ", uncertainty=true" : "") << ")";
 }
 
 torch::Tensor dcnet_loss(const torch::Tensor& terms, const torch::Tensor& input) {
   TORCH_CHECK(input.dim() == 3 && input.size(1) == 6, "dcnet_loss: expected input [B, 6, W], got ",
               input.sizes());
-  const auto v_hat = DCNetImpl::calibrate(terms, input.slice(1, 3, 6));
+  const auto v_hat = DCNetImpl::calibrate(terms.slice(1, 0, 6), input.slice(1, 3, 6));
   return (v_hat - input.slice(1, 0, 3)).pow(2).mean();
 }
 

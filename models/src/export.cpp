@@ -150,7 +150,25 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   const auto std_ = b.add_buffer("input_std", net.input_std.view({1, -1, 1}));
 
   auto& s = b.src;
-  s << "def forward(self, x):\n" << window_assert("ResAlignNet", o.window());
+  // The trunk is _head(x) -> (fc output, pre-alignment rotation); forward and predict read it.
+  const int64_t n_out = o.outputs();
+  std::ostringstream bounds;
+  bounds.precision(17);
+  bounds << kLogSigmaMin << ", " << kLogSigmaMax;
+  const std::string angles = o.prealign() ? "self._compose(h[:, 0:" + std::to_string(n_out) + "], q)"
+                                          : "h[:, 0:" + std::to_string(n_out) + "]";
+  s << "def forward(self, x):\n"
+    << "        h, q = self._head(x)\n"
+    << "        return " << angles << "\n";
+  if (o.uncertainty()) {
+    const auto scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, -1}));
+    s << "def predict(self, x):\n"
+      << "        h, q = self._head(x)\n"
+      << "        sigma = torch.exp(h[:, " << n_out << ":" << 2 * n_out << "].clamp(" << bounds.str() << ")) * " << scale
+      << "\n"
+      << "        return torch.cat([" << angles << ", sigma], 1)\n";
+  }
+  s << "def _head(self, x: Tensor) -> Tuple[Tensor, Tensor]:\n" << window_assert("ResAlignNet", o.window());
   if (o.prealign()) {
     s << "        x, q = self._prealign(x)\n";
   }
@@ -203,9 +221,9 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
       s << "        x = torch.relu(y + x)\n";
     }
   }
-  const std::string head = "self._linear(x.mean(2), " + b.add("fc_w", net.fc->weight) + ", " +
-                           b.add("fc_b", net.fc->bias) + ")";
-  s << "        return " << (o.prealign() ? "self._compose(" + head + ", q)" : head) << "\n";
+  s << "        h = self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", " << b.add("fc_b", net.fc->bias)
+    << ")\n";
+  s << "        return h, " << (o.prealign() ? "q" : "h") << "\n";
   s << kShortSource << kLinearSource;
   if (o.prealign()) s << kPrealignSource;
 
@@ -220,11 +238,16 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
         {"stem_kernel", o.stem_kernel()},
         {"outputs", o.outputs()},
         {"prealign", o.prealign()},
+        {"uncertainty", o.uncertainty()},
         {"parameters", count_parameters(net)}}},
       {"normalisation",
        {{"input_mean", to_vector(net.input_mean)}, {"input_std", to_vector(net.input_std)}}},
       {"input", "[B, 6, W]: v_b_ref xyz (m/s), v_d_meas xyz (m/s)"},
       {"output", "[B, 3]: phi, theta, psi of T_d^b (deg)"},
+      {"methods", o.uncertainty() ? json::array({"forward", "predict"}) : json::array({"forward"})},
+      {"predict", o.uncertainty() ? json("[B, 6]: phi, theta, psi of T_d^b (deg), then the 1-sigma of each (deg)")
+                                  : json(nullptr)},
+      {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
       {"batchnorm_folded", true},
       {"short_conv", short_layers}};
   finish(b, merge_metadata(metadata, std::move(own)), file, o.window());
@@ -246,7 +269,19 @@ void export_torchscript(const DCNet& model, const json& metadata,
   const std::string slope = slope_s.str();
 
   auto& s = b.src;
-  s << "def forward(self, x):\n" << window_assert("DCNet", o.window());
+  std::ostringstream bounds;
+  bounds.precision(17);
+  bounds << kLogSigmaMin << ", " << kLogSigmaMax;
+  s << "def forward(self, x):\n"
+    << "        return self._head(x)[:, 0:6] * " << scale << "\n";
+  if (o.uncertainty()) {
+    const auto sigma_scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, 6}));
+    s << "def predict(self, x):\n"
+      << "        y = self._head(x)\n"
+      << "        sigma = torch.exp(y[:, 6:12].clamp(" << bounds.str() << ")) * " << scale << " * " << sigma_scale << "\n"
+      << "        return torch.cat([y[:, 0:6] * " << scale << ", sigma], 1)\n";
+  }
+  s << "def _head(self, x):\n" << window_assert("DCNet", o.window());
   s << "        xn = (x - " << mean << ") / " << std_ << "\n";
   s << "        h1 = (x[:, 3:6, :] - x[:, 0:3, :]) / " << diff_std << "\n";
   // The dilated layers as undilated products (exact): PyTorch's dilated convolution is a slow
@@ -294,7 +329,7 @@ void export_torchscript(const DCNet& model, const json& metadata,
     if (i + 1 < n_fc) {
       s << "        y = torch.leaky_relu(" << call << ", " << slope << ")\n";
     } else {
-      s << "        return " << call << " * " << scale << "\n";
+      s << "        return " << call << "\n";
     }
   }
   s << kLinearSource;
@@ -320,6 +355,7 @@ void export_torchscript(const DCNet& model, const json& metadata,
         {"dropout", o.dropout()},
         {"k_scale", o.k_scale()},
         {"b_scale", o.b_scale()},
+        {"uncertainty", o.uncertainty()},
         {"parameters", count_parameters(net)}}},
       {"normalisation",
        {{"input_mean", to_vector(net.input_mean)},
@@ -327,7 +363,9 @@ void export_torchscript(const DCNet& model, const json& metadata,
         {"diff_std", to_vector(net.diff_std)}}},
       {"input", "[B, 6, W]: v_b_ref xyz (m/s), u = T_d^b v_d_meas xyz (m/s)"},
       {"output", "[B, 6]: k_x, k_y, k_z (fraction), b_x, b_y, b_z (m/s); v_hat = (1 + k) .* u + b"},
-      {"methods", json::array({"forward", "calibrate"})},
+      {"methods", o.uncertainty() ? json::array({"forward", "calibrate", "predict"}) : json::array({"forward", "calibrate"})},
+      {"predict", o.uncertainty() ? json("[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)") : json(nullptr)},
+      {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
       {"batchnorm_folded", false}};
   finish(b, merge_metadata(metadata, std::move(own)), file, o.window());
 }

@@ -130,7 +130,14 @@ void ResAlignNetImpl::reset() {
     in = out;
     stages.push_back(register_module("layer" + std::to_string(s + 1), stage));
   }
-  fc = register_module("fc", nn::Linear(in, o.outputs()));
+  fc = register_module("fc", nn::Linear(in, o.uncertainty() ? 2 * o.outputs() : o.outputs()));
+  if (o.uncertainty()) {
+    sigma_scale = register_buffer("sigma_scale", torch::ones({o.outputs()}));
+    // Start the sigmas near the stated prior of the angles (4 deg), not at exp(noise).
+    torch::NoGradGuard no_grad;
+    fc->weight.slice(0, o.outputs()).mul_(0.01);
+    fc->bias.slice(0, o.outputs()).fill_(std::log(4.0));
+  }
   if (o.prealign()) {
     TORCH_CHECK(o.in_channels() == 6 && o.outputs() == 3,
                 "ResAlignNet: prealign needs 6 input channels and 3 outputs, got ", o.in_channels(), " and ",
@@ -149,8 +156,36 @@ torch::Tensor ResAlignNetImpl::forward(const torch::Tensor& x) {
   y = torch::relu(batch_norm_rows(stem_bn, stem_conv(y)));
   y = torch::max_pool1d(y, 3, 2, 1);
   for (auto& stage : stages) y = stage->forward(y);
-  const auto e = fc(y.mean(2));
-  return options.prealign() ? compose_prealigned(prealign_methods, e, q) : e;
+  const auto head = fc(y.mean(2));
+  const int64_t n = options.outputs();
+  const auto e = head.slice(1, 0, n);
+  const auto angles = options.prealign() ? compose_prealigned(prealign_methods, e, q) : e;
+  if (!options.uncertainty()) return angles;
+  return torch::cat({angles, head.slice(1, n, 2 * n).clamp(kLogSigmaMin, kLogSigmaMax)}, 1);
+}
+
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, double unit) {
+  return mean_sigma_loss(out, y, torch::full({y.size(1)}, unit, y.options()));
+}
+
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, const torch::Tensor& unit) {
+  const int64_t n = y.size(1);
+  TORCH_CHECK(out.dim() == 2 && (out.size(1) == n || out.size(1) == 2 * n) && out.size(0) == y.size(0),
+              "mean_sigma_loss: expected out [B, ", n, "] or [B, ", 2 * n, "] for y ", y.sizes(), ", got ", out.sizes());
+  const auto err = out.slice(1, 0, n) - y;
+  const auto mse = (err / unit.view({1, -1})).pow(2).mean();
+  if (out.size(1) == n) return mse;
+  const auto log_sigma = out.slice(1, n, 2 * n);
+  const auto nll = (log_sigma + 0.5 * (err.detach() * torch::exp(-log_sigma)).pow(2)).mean();
+  return mse + nll;
+}
+
+torch::Tensor sigma_calibration(const torch::Tensor& out, const torch::Tensor& y) {
+  const int64_t n = y.size(1);
+  TORCH_CHECK(out.dim() == 2 && out.size(1) == 2 * n, "sigma_calibration: expected out [B, ", 2 * n, "], got ",
+              out.sizes());
+  const auto z = (out.slice(1, 0, n) - y) * torch::exp(-out.slice(1, n, 2 * n));
+  return z.pow(2).mean(0).sqrt();
 }
 
 std::vector<BasicBlock1d> ResAlignNetImpl::blocks() const {
@@ -168,7 +203,8 @@ void ResAlignNetImpl::pretty_print(std::ostream& stream) const {
          << ", blocks_per_stage=[" << join(o.blocks_per_stage())
          << "], stem_kernel=" << o.stem_kernel() << ", outputs=" << o.outputs()
          << ", short_conv=" << (o.short_conv() ? "true" : "false")
-         << ", prealign=" << (o.prealign() ? "true" : "false") << ")";
+         << ", prealign=" << (o.prealign() ? "true" : "false")
+         << (o.uncertainty() ? ", uncertainty=true" : "") << ")";
 }
 
 }  // namespace dvlinit::models

@@ -20,6 +20,8 @@
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/tool.hpp"
+#include "dvlinit/models/import.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/train/fused_adam.hpp"
 
 namespace dvlinit::train {
@@ -77,7 +79,8 @@ nlohmann::json resume_key(const TrainConfig& c) {
           {"lr", c.lr},               {"weight_decay", c.weight_decay}, {"clip_norm", c.clip_norm},
           {"schedule", c.schedule},   {"step_epochs", c.step_epochs}, {"step_gamma", c.step_gamma},
           {"lr_min", c.lr_min},       {"patience", c.patience},   {"val_trajectories", c.val_trajectories},
-          {"seed", c.seed},           {"normalize", c.normalize}, {"max_epoch_fraction", c.max_epoch_fraction}};
+          {"seed", c.seed},           {"normalize", c.normalize}, {"max_epoch_fraction", c.max_epoch_fraction},
+          {"init_from", c.init_from}};
 }
 
 std::atomic<int> g_stop_signal{0};
@@ -143,10 +146,13 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("normalize", c.normalize, "store per-channel input mean/std from the training split in the model");
   b.bind("resume", c.resume, "resume the run in this folder from its checkpoint (same settings)");
   b.bind("max_epoch_fraction", c.max_epoch_fraction, "fraction of the training windows used per epoch");
+  b.bind("init_from", c.init_from,
+         "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm frozen)");
 }
 
 TensorSet TensorSet::select(const torch::Tensor& index) const {
-  return {inputs.index_select(0, index), euler_deg.index_select(0, index), trajectory.index_select(0, index)};
+  return {inputs.index_select(0, index), euler_deg.index_select(0, index), trajectory.index_select(0, index),
+          terms.defined() ? terms.index_select(0, index) : torch::Tensor()};
 }
 
 TensorSet to_tensors(const PackData& p) {
@@ -155,6 +161,22 @@ TensorSet to_tensors(const PackData& p) {
   s.inputs = torch::from_blob(const_cast<float*>(p.inputs.data()), {n, 6, p.window}, torch::kFloat32).clone();
   s.euler_deg = torch::from_blob(const_cast<float*>(p.euler_deg.data()), {n, 3}, torch::kFloat32).clone();
   s.trajectory = torch::from_blob(const_cast<std::int32_t*>(p.trajectory.data()), {n}, torch::kInt32).clone();
+  s.terms = torch::empty({n, 6}, torch::kFloat32);
+  auto t = s.terms.accessor<float, 2>();
+  for (int64_t i = 0; i < n; ++i) {
+    noise::Etc etc;
+    etc.name = "window";
+    for (int a = 0; a < 3; ++a) {
+      etc.euler_deg[a] = p.euler_deg[3 * i + a];
+      etc.scale_pct[a] = 100.0 * p.scale[3 * i + a];
+    }
+    for (int a = 0; a < 4; ++a) etc.bias_beam[a] = p.bias_beam[4 * i + a];
+    const pipeline::TrueTerms tt = pipeline::true_terms(etc);
+    for (int a = 0; a < 3; ++a) {
+      t[i][a] = static_cast<float>(tt.k[a]);
+      t[i][3 + a] = static_cast<float>(tt.b[a]);
+    }
+  }
   return s;
 }
 
@@ -271,7 +293,9 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     std::string diff;
     for (const auto& [k, v] : key_json.items())
       // Checkpoints written before the model was part of the key resume as before.
-      if (!(k == "model" && !saved.contains(k)) && saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
+      // Keys newer than the checkpoint (the model, init_from) pass when they hold what older runs had.
+      if (!saved.contains(k) && (k == "model" || (k == "init_from" && v == ""))) continue;
+      else if (saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
     if (!diff.empty())
       throw ConfigError(ck.string() + ": resume needs the settings of the interrupted run; differs:" + diff);
     torch::serialize::InputArchive model_archive, opt_archive;
@@ -313,6 +337,7 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     const auto perm = torch::from_blob(order.data(), {per_epoch}, torch::kLong).clone();
 
     module.train();
+    if (task.freeze_batchnorm) models::freeze_batchnorm(module);
     double loss_sum = 0.0;
     int64_t seen = 0, first_step = 0, seen_before = 0;
     if (resume_at.step > 0) {
@@ -423,6 +448,10 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
   load_module(module, dir / kBest);
   module.eval();
   nlohmann::json meta = metadata;
+  if (task.finalize) {
+    torch::NoGradGuard no_grad;
+    meta["calibration"] = task.finalize(val_set);
+  }
   meta["training"]["best_epoch"] = result.best_epoch;
   meta["training"]["best_val_loss"] = best_val;
   meta["training"]["config"] = resume_key(cfg);

@@ -57,6 +57,10 @@ struct DCNetOptions {
   /// Per-axis standard deviation the head-1 difference `u - v_b_ref` is divided by (3 values, m/s,
   /// > 0).
   TORCH_ARG(std::vector<double>, diff_std) = std::vector<double>(3, 1.0);
+  /// Also give a 1-sigma per term: 6 more outputs read as log(sigma / scale) with the scale of
+  /// the term (k_scale, b_scale) (a heteroscedastic head, trained with mean_sigma_loss on the
+  /// true terms).
+  TORCH_ARG(bool, uncertainty) = false;
 };
 
 /// The network; see the file comment for the data flow.
@@ -64,7 +68,8 @@ class DCNetImpl : public torch::nn::Cloneable<DCNetImpl> {
  public:
   explicit DCNetImpl(DCNetOptions options);
   void reset() override;
-  /// `[B, 6, window]` -> terms `[B, 6]` = `[k_x, k_y, k_z, b_x, b_y, b_z]`.
+  /// `[B, 6, window]` -> terms `[B, 6]` = `[k_x, k_y, k_z, b_x, b_y, b_z]`; with `uncertainty`
+  /// `[B, 12]`: the terms, then log(sigma) of each in its own unit (fraction, m/s).
   torch::Tensor forward(const torch::Tensor& x);
   void pretty_print(std::ostream& stream) const override;
   /// `v_hat = (1 + k) .* u + b` for terms `[B, 6]` and u `[B, 3, W]`.
@@ -79,6 +84,8 @@ class DCNetImpl : public torch::nn::Cloneable<DCNetImpl> {
   torch::Tensor input_mean, input_std;  ///< buffers, shape [6]
   torch::Tensor diff_std;               ///< buffer [3]
   torch::Tensor output_scale;           ///< buffer [6]: k_scale x3, b_scale x3
+  /// Buffer [6], with `uncertainty`: factors on sigma fitted on validation data (sigma_calibration).
+  torch::Tensor sigma_scale;
 };
 TORCH_MODULE(DCNet);
 

@@ -48,6 +48,9 @@ struct ResAlignNetOptions {
   /// the rotation left after it (prealign.hpp). input_mean / input_std then describe the
   /// pre-aligned input.
   TORCH_ARG(bool, prealign) = false;
+  /// Also give a 1-sigma per angle: `outputs` more linear outputs read as log(sigma [deg]) (a
+  /// heteroscedastic head; trained by the Gaussian negative log-likelihood, resalign_loss).
+  TORCH_ARG(bool, uncertainty) = false;
 };
 
 /// `bn` applied to a `[B, C, L]` input as BatchNorm of its `[B * L, C]` rows, returned as a
@@ -90,7 +93,8 @@ class ResAlignNetImpl : public torch::nn::Cloneable<ResAlignNetImpl> {
  public:
   explicit ResAlignNetImpl(ResAlignNetOptions options);
   void reset() override;
-  /// `[B, in_channels, window]` -> `[B, outputs]` (degrees).
+  /// `[B, in_channels, window]` -> `[B, outputs]` (degrees); with `uncertainty`
+  /// `[B, 2 outputs]`: the angles, then log(sigma [deg]) of each (clamped to [log 0.01, log 60]).
   torch::Tensor forward(const torch::Tensor& x);
   void pretty_print(std::ostream& stream) const override;
   /// The residual blocks of all stages, in order (for export and inspection).
@@ -102,8 +106,28 @@ class ResAlignNetImpl : public torch::nn::Cloneable<ResAlignNetImpl> {
   std::vector<torch::nn::Sequential> stages;
   torch::nn::Linear fc{nullptr};
   torch::Tensor input_mean, input_std;  ///< buffers, shape [in_channels]
+  /// Buffer [outputs], with `uncertainty`: factors on sigma fitted on validation data after
+  /// training (sigma_calibration); the export multiplies sigma by them.
+  torch::Tensor sigma_scale;
   torch::jit::Module prealign_methods;  ///< kPrealignSource, when options.prealign()
 };
 TORCH_MODULE(ResAlignNet);
+
+/// Bounds of log(sigma) of the heteroscedastic heads (ResAlignNet [deg], DCNet [output units]).
+inline constexpr double kLogSigmaMin = -4.605170185988091;  // log 0.01
+inline constexpr double kLogSigmaMax = 4.0943445622221;     // log 60
+
+/// The training loss of a head with uncertainty: the squared error of the mean (its scale
+/// `unit`) plus the Gaussian negative log-likelihood of log sigma against the detached error,
+///   mean(((mu - y) / unit)^2) + mean(log sigma + 0.5 ((mu - y).detach() / sigma)^2),
+/// so that the mean is trained as with the MSE alone and sigma learns the size of its error.
+/// `out` is [B, 2 n] (mean, log sigma), `y` [B, n]; without uncertainty (`out` [B, n]) the MSE.
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, double unit = 1.0);
+/// The same with a unit per output (`unit` broadcastable to [n]).
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, const torch::Tensor& unit);
+
+/// Per output, the factor that makes sigma fit its errors on data: sqrt(mean((mu - y)^2 / sigma^2))
+/// (1 for a calibrated sigma). `out` [B, 2 n] in the convention of mean_sigma_loss.
+torch::Tensor sigma_calibration(const torch::Tensor& out, const torch::Tensor& y);
 
 }  // namespace dvlinit::models

@@ -18,14 +18,22 @@ struct ArchConfig {
   double dropout = 0.3;      ///< DCNet: dropout after each hidden FC layer
   double k_scale = 0.01;     ///< DCNet: factor on the raw scale outputs
   double b_scale = 0.01;     ///< DCNet: factor on the raw bias outputs [m/s]
+  bool uncertainty = false;  ///< both: a heteroscedastic 1-sigma per output (mean_sigma_loss)
+  /// DCNet: what it is trained on. "terms": the true terms of each window's ETC (with
+  /// uncertainty, their Gaussian likelihood); "velocity": the seed paper's loss on the
+  /// calibrated velocity alone, which lets a network learn the data set's floor instead of the
+  /// terms (PROTOCOL section 4).
+  std::string objective = "terms";
 };
 
 /// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
 void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
 
-/// ResAlignNet on a "resalign" pack: MSE on [phi, theta, psi] [deg^2].
+/// ResAlignNet on a "resalign" pack: MSE on [phi, theta, psi] [deg^2] (plus the Gaussian NLL of
+/// the sigmas with uncertainty).
 TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch);
-/// DCNet on a "dcnet" pack: MSE of the calibrated velocity (PROTOCOL section 4) [m^2/s^2].
+/// DCNet on a "dcnet" pack: by arch.objective, the squared error of the terms in units of
+/// k_scale / b_scale (plus the NLL of the sigmas), or the MSE of the calibrated velocity.
 TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch);
 
 }  // namespace dvlinit::train

@@ -48,6 +48,9 @@ struct TrainConfig {
   bool normalize = true;             ///< store per-channel input mean/std (from the training split) in the model
   std::string resume;                ///< run folder to resume (its checkpoint.pt)
   double max_epoch_fraction = 1.0;   ///< fraction of the training windows used per epoch (0, 1]
+  /// Fine-tuning: start from this exported model (TorchScript, its architecture and
+  /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
+  std::string init_from;
   bool is_valid(std::string* why) const;
 };
 
@@ -59,6 +62,9 @@ struct TensorSet {
   torch::Tensor inputs;      ///< [N, 6, W] float32
   torch::Tensor euler_deg;   ///< [N, 3]
   torch::Tensor trajectory;  ///< [N] int32
+  /// [N, 6] float32: the true terms [k, b] of each window's ETC in the correction model
+  /// (pipeline::true_terms: k = 1 / (1 + scale) - 1, b = -(T pinv(H) bias_beam) ./ (1 + scale)).
+  torch::Tensor terms;
   std::int64_t size() const { return inputs.defined() ? inputs.size(0) : 0; }
   TensorSet select(const torch::Tensor& index) const;
 };
@@ -82,6 +88,11 @@ struct Task {
       val_metrics;
   /// Writes the TorchScript export of the current weights.
   std::function<void(const nlohmann::json& metadata, const std::filesystem::path& file)> export_model;
+  /// Optional, run on the best weights before the export: fits what is fitted after training
+  /// (the sigma calibration) on the validation set; its JSON goes into the metadata.
+  std::function<nlohmann::json(const TensorSet& val_set)> finalize;
+  /// Keep the BatchNorm statistics frozen while training (fine-tuning an imported model).
+  bool freeze_batchnorm = false;
 };
 
 /// Result of a run.

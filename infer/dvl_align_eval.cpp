@@ -1,5 +1,7 @@
-// dvl_align_eval: alignment accuracy per Euler angle of ResAlignNet next to the
-// SVD baseline, against the ETC's angles, on (a) the calibration window of the
+// dvl_align_eval: alignment accuracy per Euler angle of the SVD baseline, ResAlignNet alone, the
+// window posterior without a network (physics) and the alignment stage of the pipeline
+// (ResAlignNet's roll fused with the window, resalign), against the ETC's angles, with the 2-sigma
+// coverage of the methods that state a sigma, on (a) the calibration window of the
 // calibration trajectory and (b) every window (stride --stride-s) of the
 // evaluation trajectories, each noised with every ETC over --repeats seeds.
 // Also reports the observability diagnostic and how far the recorded DVL sits
@@ -27,22 +29,34 @@ using namespace dvlinit;
 namespace {
 
 struct Acc {
-  Vec3 abs_sum = Vec3::Zero();
+  Vec3 abs_sum = Vec3::Zero(), covered = Vec3::Zero();
   double geo_sum = 0.0, ratio_sum = 0.0;
   std::size_t n = 0, unobservable = 0;
-  void add(const Vec3& err, double geo, const pipeline::Observability& obs) {
+  bool has_sigma = false;
+  void add(const Vec3& err, const Vec3& sigma, bool with_sigma, double geo, const pipeline::Observability& obs) {
     abs_sum += err.cwiseAbs();
+    for (int a = 0; a < 3; ++a) covered[a] += std::abs(err[a]) <= 2 * sigma[a] ? 1.0 : 0.0;
+    has_sigma = with_sigma;
     geo_sum += geo;
     ratio_sum += obs.ratio_21;
     unobservable += obs.rotation_observable ? 0 : 1;
     ++n;
   }
   nlohmann::ordered_json json() const {
-    const Vec3 m = abs_sum / static_cast<double>(n);
-    return {{"mae_roll_deg", m[0]}, {"mae_pitch_deg", m[1]}, {"mae_yaw_deg", m[2]},
-            {"geodesic_deg", geo_sum / n}, {"windows", n}};
+    const Vec3 m = abs_sum / static_cast<double>(n), c = covered / static_cast<double>(n);
+    nlohmann::ordered_json j{{"mae_roll_deg", m[0]}, {"mae_pitch_deg", m[1]}, {"mae_yaw_deg", m[2]},
+                             {"geodesic_deg", geo_sum / n}, {"windows", n}};
+    if (has_sigma) j["coverage_2sigma"] = {c[0], c[1], c[2]};
+    return j;
+  }
+  std::string coverage_cell() const {
+    if (!has_sigma) return "-";
+    const Vec3 c = covered / static_cast<double>(n);
+    return fmt::format("{:.2f}, {:.2f}, {:.2f}", c[0], c[1], c[2]);
   }
 };
+
+const std::vector<std::string> kMethods{"svd", "resalignnet", "physics", "resalign"};
 
 }  // namespace
 
@@ -65,6 +79,8 @@ int main(int argc, char** argv) {
   cfg.bind("seed", seed, "run seed");
   cfg.bind("threads", threads, "threads");
   cfg.bind("out", out, "write align_eval.md and align_eval.json into this folder");
+  std::string priors_file = DVLINIT_DEFAULT_PRIORS;
+  cfg.bind("priors", priors_file, "stated priors and base-sensor floor (TOML, configs/priors.toml)");
   std::string install;
   cfg.bind("install", install,
            "install.json (dvl_calibrate_install): remove the installation terms from every recorded DVL before "
@@ -75,8 +91,9 @@ int main(int argc, char** argv) {
     torch::set_num_threads(threads);
     const auto table = noise::load_etc_table(etcs);
     const auto eval_ids = parse_id_list(eval, "--eval");
+    const pipeline::StatedPriors priors = pipeline::StatedPriors::load(priors_file);
     pipeline::NeuralInitializer net(std::filesystem::path(models_dir) / "resalignnet.pt",
-                                    std::filesystem::path(models_dir) / "dcnet.pt");
+                                    std::filesystem::path(models_dir) / "dcnet.pt", pipeline::NeuralOptions{priors, true});
     std::optional<pipeline::InstallTerms> terms;
     if (!install.empty()) terms = pipeline::InstallTerms::load(install);
     std::map<int, Trajectory> trajs;
@@ -99,12 +116,21 @@ int main(int argc, char** argv) {
           for (std::size_t s = start0; s + w <= t.size(); s += stride) {
             const Series3 ref = in.v_b_ref.middleRows(s, w), dvl = in.v_d_meas.middleRows(s, w);
             const auto obs = pipeline::observability(ref, dvl);
-            const Mat3 T_svd = pipeline::align_svd(ref, dvl);
-            const Mat3 T_net = *net.align(ref, dvl).T_d_to_b;
-            for (const auto& [name, T] : {std::pair<std::string, Mat3>{"svd", T_svd}, {"resalign", T_net}}) {
+            const auto raw = net.resalign_output(ref, dvl);
+            const std::map<std::string, pipeline::Correction> est{
+                {"svd", pipeline::Correction::rotation_only("svd", pipeline::align_svd(ref, dvl))},
+                {"resalignnet", pipeline::Correction::rotation_only(
+                                    "resalignnet", euler_deg_to_matrix(Vec3(raw.mean[0], raw.mean[1], raw.mean[2])))},
+                {"physics", pipeline::physics_correction(ref, dvl, priors)},
+                {"resalign", net.align(ref, dvl)}};
+            for (const auto& [name, c] : est) {
+              const Mat3& T = *c.T_d_to_b;
               const Vec3 err = pipeline::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
-              acc[set][name][etc.name].add(err, geodesic_angle_deg(T, T_true), obs);
-              acc[set][name]["all"].add(err, geodesic_angle_deg(T, T_true), obs);
+              Vec3 sigma = c.euler_sigma_deg();
+              if (name == "resalignnet" && raw.sigma.size() == 3) sigma = Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]);
+              const bool with_sigma = c.has_covariance || (name == "resalignnet" && raw.sigma.size() == 3);
+              acc[set][name][etc.name].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
+              acc[set][name]["all"].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
             }
             if (first_only) break;
           }
@@ -132,32 +158,33 @@ int main(int argc, char** argv) {
     j["models"] = {{"resalignnet", net.resalign_info().sha256}};
     if (terms) j["install"] = terms->to_json();
     std::ostringstream md;
-    md << "# Alignment error per Euler angle [deg]: ResAlignNet vs the SVD baseline\n\n"
+    md << "# Alignment error per Euler angle [deg]\n\n"
        << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << window_s << " s windows; "
        << repeats << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
-       << "; evaluation windows: every " << stride_s << " s of trajectories " << eval << ".\n\n";
+       << "; evaluation windows: every " << stride_s << " s of trajectories " << eval << ".\n"
+       << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the window posterior "
+          "with the stated priors (no network); `resalign` the pipeline's alignment stage (the network's roll "
+          "fused with the window). The 2-sigma column is the fraction of windows with each angle within 2 sigma "
+          "(roll, pitch, yaw), for the methods that state a sigma.\n\n";
     if (terms)
       md << "Installation terms removed from every recorded DVL before noising (" << install
          << fmt::format("): dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m; models: {}.\n\n", terms->dt_s,
                         terms->lever_arm_m[0], terms->lever_arm_m[1], terms->lever_arm_m[2], models_dir);
     for (const auto& [set, methods] : acc) {
-      md << "## " << set << "\n\n| ETC | method | roll | pitch | yaw | geodesic | windows | s2/s1 (mean) | not observable |\n"
-         << "|---|---|---|---|---|---|---|---|---|\n";
-      for (const auto& e : table) {
-        for (const auto& name : {"svd", "resalign"}) {
-          const Acc& a = methods.at(name).at(e.name);
-          const Vec3 m = a.abs_sum / static_cast<double>(a.n);
-          md << "| " << e.name << " | " << name << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {:.2e} | {:.0f} % |\n",
-                                                               m[0], m[1], m[2], a.geo_sum / a.n, a.n, a.ratio_sum / a.n,
-                                                               100.0 * a.unobservable / a.n);
-        }
-      }
-      for (const auto& name : {"svd", "resalign"}) {
-        const Acc& a = methods.at(name).at("all");
+      md << "## " << set
+         << "\n\n| ETC | method | roll | pitch | yaw | geodesic | 2-sigma | windows | s2/s1 (mean) | not observable |\n"
+         << "|---|---|---|---|---|---|---|---|---|---|\n";
+      auto line = [&](const std::string& etc_cell, const std::string& name, const Acc& a) {
         const Vec3 m = a.abs_sum / static_cast<double>(a.n);
-        md << "| **all** | " << name << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {:.2e} | {:.0f} % |\n", m[0],
-                                                    m[1], m[2], a.geo_sum / a.n, a.n, a.ratio_sum / a.n,
-                                                    100.0 * a.unobservable / a.n);
+        md << "| " << etc_cell << " | " << name
+           << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {:.2e} | {:.0f} % |\n", m[0], m[1], m[2],
+                          a.geo_sum / a.n, a.coverage_cell(), a.n, a.ratio_sum / a.n, 100.0 * a.unobservable / a.n);
+      };
+      for (const auto& e : table)
+        for (const auto& name : kMethods) line(e.name, name, methods.at(name).at(e.name));
+      for (const auto& name : kMethods) {
+        const Acc& a = methods.at(name).at("all");
+        line("**all**", name, a);
         j[set][name] = a.json();
         for (const auto& e : table) j[set][name]["per_etc"][e.name] = methods.at(name).at(e.name).json();
       }

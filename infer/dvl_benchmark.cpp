@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
   cfg.bind("seed", seed, "run seed (non-negative)");
   std::string models_dir = DVLINIT_PRETRAINED_DIR;
   cfg.bind("methods", methods,
-           "comma-separated rows: baseline, resalign, full, oracle, hindsight (default: all that can run)");
+           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: all that can run)");
   cfg.bind("models", models_dir, "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full");
   std::string install_models = std::string(DVLINIT_PRETRAINED_DIR) + "/install";
   cfg.bind("install_models", install_models,
@@ -49,6 +49,9 @@ int main(int argc, char** argv) {
   cfg.bind("base", base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", threads, "threads (default: all cores)");
+  std::string priors_file = DVLINIT_DEFAULT_PRIORS;
+  cfg.bind("priors", priors_file,
+           "stated priors and base-sensor floor of the window posterior (TOML, configs/priors.toml)");
   std::string install;
   cfg.bind("install", install,
            "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, oracle+install");
@@ -56,8 +59,10 @@ int main(int argc, char** argv) {
   app.add_option("--sweep-window-s", sweep_windows,
                  "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
       ->delimiter(',');
-  bool quiet = false;
+  bool quiet = false, dcnet_prior = false;
   app.add_flag("--quiet", quiet, "do not print the table");
+  cfg.bind("dcnet_prior", dcnet_prior,
+           "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves undetermined");
 
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
@@ -75,7 +80,8 @@ int main(int argc, char** argv) {
     const bool have_neural = true;
 #endif
     if (methods.empty()) {
-      methods = (have_neural && neural_default) ? "baseline,resalign,full,oracle,hindsight" : "baseline,oracle,hindsight";
+      methods = (have_neural && neural_default) ? "baseline,physics,resalign,full,oracle,hindsight"
+                                                : "baseline,physics,oracle,hindsight";
       if (!install.empty())
         methods += (have_neural && neural_default) ? ",baseline+install,full+install,oracle+install"
                                                    : ",baseline+install,oracle+install";
@@ -95,7 +101,8 @@ int main(int argc, char** argv) {
     for (int id : opt.eval_ids) trajs.try_emplace(id, read_akit(data, id));
     check_output_dir(out);  // fail before the run; write_report creates it
 
-    pipeline::Benchmark bench;
+    const pipeline::StatedPriors priors = pipeline::StatedPriors::load(priors_file);
+    pipeline::Benchmark bench(priors);
     nlohmann::ordered_json extra;
     const bool wants_neural = std::any_of(opt.methods.begin(), opt.methods.end(), [](const std::string& m) {
       return m.rfind("resalign", 0) == 0 || m.rfind("full", 0) == 0;
@@ -104,16 +111,17 @@ int main(int argc, char** argv) {
     std::shared_ptr<pipeline::NeuralInitializer> net;
     if (wants_neural) {
       torch::set_num_threads(threads);
+      const pipeline::NeuralOptions nopt{priors, dcnet_prior};
       net = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(models_dir) / "resalignnet.pt",
-                                                          std::filesystem::path(models_dir) / "dcnet.pt");
+                                                          std::filesystem::path(models_dir) / "dcnet.pt", nopt);
       net->check_rate(trajs.at(opt.calib_id).rate_hz, trajs.at(opt.calib_id).source);
       bench.add_estimator("resalign", [net](const Series3& r, const Series3& d) { return net->align(r, d); });
       bench.add_estimator("full", [net](const Series3& r, const Series3& d) { return net->full(r, d); });
       for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-        extra["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}};
+        extra["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
       if (opt.install && std::filesystem::exists(std::filesystem::path(install_models) / "resalignnet.pt")) {
         auto inet = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(install_models) / "resalignnet.pt",
-                                                                  std::filesystem::path(install_models) / "dcnet.pt");
+                                                                  std::filesystem::path(install_models) / "dcnet.pt", nopt);
         bench.add_estimator("resalign+install", [inet](const Series3& r, const Series3& d) { return inet->align(r, d); });
         bench.add_estimator("full+install", [inet](const Series3& r, const Series3& d) { return inet->full(r, d); });
         for (const auto* m : {&inet->resalign_info(), &inet->dcnet_info()})
@@ -123,6 +131,9 @@ int main(int argc, char** argv) {
 #else
     if (wants_neural) throw ConfigError("--methods: resalign and full need a build with LibTorch");
 #endif
+    extra["priors"] = priors.to_json();
+    extra["priors"]["file"] = priors_file;
+    extra["dcnet_prior"] = dcnet_prior;
     auto result = bench.run(opt, table, trajs);
     result.data_dir = data;
     result.etc_file = etcs;

@@ -27,6 +27,7 @@ ModelInfo info_of(const std::filesystem::path& file, const models::LoadedModel& 
   i.sha256 = m.sha256;
   i.window = m.metadata.value("window", 0);
   i.rate_hz = m.metadata.value("rate_hz", 0.0);
+  i.uncertainty = m.module.find_method("predict").has_value();
   i.metadata = m.metadata;
   return i;
 }
@@ -36,11 +37,15 @@ ModelInfo info_of(const std::filesystem::path& file, const models::LoadedModel& 
 struct NeuralInitializer::Impl {
   models::LoadedModel resalign, dcnet;
   ModelInfo resalign_info, dcnet_info;
+  NeuralOptions options;
 };
 
 NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
-                                     const std::filesystem::path& dcnet_file)
+                                     const std::filesystem::path& dcnet_file, NeuralOptions options)
     : impl_(std::make_unique<Impl>()) {
+  std::string why;
+  if (!options.priors.is_valid(&why)) throw std::invalid_argument("neural pipeline: priors: " + why);
+  impl_->options = std::move(options);
   impl_->resalign = models::load_torchscript(resalign_file, models::kKindResAlignNet);
   impl_->resalign_info = info_of(resalign_file, impl_->resalign);
   impl_->dcnet = models::load_torchscript(dcnet_file, models::kKindDCNet, impl_->resalign_info.window);
@@ -58,6 +63,7 @@ int NeuralInitializer::window() const { return impl_->resalign_info.window; }
 double NeuralInitializer::rate_hz() const { return impl_->resalign_info.rate_hz; }
 const ModelInfo& NeuralInitializer::resalign_info() const { return impl_->resalign_info; }
 const ModelInfo& NeuralInitializer::dcnet_info() const { return impl_->dcnet_info; }
+const NeuralOptions& NeuralInitializer::options() const { return impl_->options; }
 
 void NeuralInitializer::check_rate(double data_rate_hz, const std::string& what) const {
   if (std::abs(data_rate_hz - rate_hz()) > 0.01 * rate_hz())
@@ -90,43 +96,93 @@ torch::Tensor batch_tensor(const Series3& ref, const Series3& dvl, const std::ve
   return t;
 }
 
+/// Outputs of a model over the sub-windows of a window, averaged: `forward`'s [S, n], or with
+/// `predict` [S, 2 n] (means, then sigmas). The sigma of the average is the mean sigma: the
+/// sub-windows overlap and share their errors, so averaging does not shrink them.
+NetworkOutput run_model(const torch::jit::Module& model, int window, const Series3& ref, const Series3& dvl,
+                        bool with_sigma, int n_out) {
+  if (ref.rows() < window || dvl.rows() != ref.rows())
+    throw std::runtime_error("neural pipeline: expected a calibration window of at least " + std::to_string(window) +
+                             " samples (the models' window), got " + std::to_string(ref.rows()));
+  torch::InferenceMode guard;
+  const auto starts = sub_windows(ref.rows(), window);
+  auto module = model;  // a handle: methods are not const
+  const auto x = batch_tensor(ref, dvl, starts, window);
+  const auto out = (with_sigma ? module.get_method("predict")({x}) : module.forward({x}))
+                       .toTensor()
+                       .to(torch::kFloat64)
+                       .mean(0)
+                       .contiguous();
+  const double* p = out.data_ptr<double>();
+  NetworkOutput o;
+  o.mean = Eigen::Map<const Eigen::VectorXd>(p, n_out);
+  if (with_sigma) o.sigma = Eigen::Map<const Eigen::VectorXd>(p + n_out, n_out);
+  return o;
+}
+
 }  // namespace
 
 Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const Series3& v_b_ref,
                        const Series3& v_d_meas) {
-  // A window longer than the model's is covered by model windows whose
-  // predictions are averaged (the angles are small, so averaging them is sound).
-  if (v_b_ref.rows() < window || v_d_meas.rows() != v_b_ref.rows())
-    throw std::runtime_error("neural pipeline: expected a calibration window of at least " + std::to_string(window) +
-                             " samples (the models' window), got " + std::to_string(v_b_ref.rows()));
-  torch::InferenceMode guard;
-  const auto starts = sub_windows(v_b_ref.rows(), window);
-  auto module = resalignnet;  // a handle: forward is not const
-  const auto out =
-      module.forward({batch_tensor(v_b_ref, v_d_meas, starts, window)}).toTensor().to(torch::kFloat64).mean(0);
-  return euler_deg_to_matrix(Vec3(out[0].item<double>(), out[1].item<double>(), out[2].item<double>()));
+  const NetworkOutput o = run_model(resalignnet, window, v_b_ref, v_d_meas, false, 3);
+  return euler_deg_to_matrix(Vec3(o.mean[0], o.mean[1], o.mean[2]));
 }
 
+NetworkOutput NeuralInitializer::resalign_output(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  return run_model(impl_->resalign.module, window(), v_b_ref, v_d_meas, impl_->resalign_info.uncertainty, 3);
+}
+
+NetworkOutput NeuralInitializer::dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
+                                              const Series3& v_d_meas) const {
+  return run_model(impl_->dcnet.module, window(), v_b_ref, rotate(T_d_to_b, v_d_meas), impl_->dcnet_info.uncertainty, 6);
+}
+
+namespace {
+
+/// The prior of the rotation from ResAlignNet: its angles as the mean, its roll sigma (the stated
+/// one without `predict`) about the DVL x axis, the stated sigmas for pitch and yaw.
+TermPrior network_prior(const StatedPriors& priors, const NetworkOutput& net) {
+  const Vec3 e(net.mean[0], net.mean[1], net.mean[2]);
+  TermPrior p = stated_prior(priors, euler_deg_to_matrix(e));
+  Vec3 sigma = priors.euler_sigma_deg;
+  if (net.sigma.size() == 3) sigma[0] = net.sigma[0];
+  p.covariance.topLeftCorner<3, 3>() = rotation_covariance_from_euler(p.T0, sigma);
+  return p;
+}
+
+}  // namespace
+
 Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  return Correction::rotation_only("resalign", resalign_rotation(impl_->resalign.module, window(), v_b_ref, v_d_meas));
+  const auto& o = impl_->options;
+  PosteriorOptions po;
+  po.fit_terms = false;
+  return window_posterior("resalign", v_b_ref, v_d_meas, network_prior(o.priors, resalign_output(v_b_ref, v_d_meas)),
+                          po, o.priors.floor)
+      .correction;
 }
 
 Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  return calibrate(*align(v_b_ref, v_d_meas).T_d_to_b, v_b_ref, v_d_meas);
-}
-
-Correction NeuralInitializer::calibrate(const Mat3& T_d_to_b, const Series3& v_b_ref, const Series3& v_d_meas) const {
-  const Series3 u = rotate(T_d_to_b, v_d_meas);
-  torch::InferenceMode guard;
-  const auto starts = sub_windows(v_b_ref.rows(), window());
-  const auto terms =
-      impl_->dcnet.module.forward({batch_tensor(v_b_ref, u, starts, window())}).toTensor().to(torch::kFloat64).mean(0);
-  Vec3 k, b;
-  for (int i = 0; i < 3; ++i) {
-    k[i] = terms[i].item<double>();
-    b[i] = terms[3 + i].item<double>();
+  const auto& o = impl_->options;
+  TermPrior prior = network_prior(o.priors, resalign_output(v_b_ref, v_d_meas));
+  WindowPosterior post = window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor);
+  if (!o.dcnet_prior) return post.correction;
+  // DCNet's terms (on the DVL aligned by that posterior) become the prior of each term the window
+  // leaves at its stated prior; the terms it determines keep the stated prior, so that the
+  // window's information is not counted twice.
+  const NetworkOutput dc = dcnet_output(*post.correction.T_d_to_b, v_b_ref, v_d_meas);
+  if (dc.sigma.size() != 6) return post.correction;  // a DCNet without sigmas cannot be weighed
+  const Vec9 ratio = *post.correction.prior_ratio;
+  bool changed = false;
+  for (int i = 0; i < 6; ++i) {
+    const int j = 3 + i;
+    if (ratio[j] < kDeterminedRatio || !(dc.sigma[i] > 0)) continue;
+    prior.mean[j] = dc.mean[i];
+    prior.covariance.row(j).setZero();
+    prior.covariance.col(j).setZero();
+    prior.covariance(j, j) = dc.sigma[i] * dc.sigma[i];
+    changed = true;
   }
-  return Correction::from_terms("full", T_d_to_b, k, b);
+  return changed ? window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor).correction : post.correction;
 }
 
 }  // namespace dvlinit::pipeline

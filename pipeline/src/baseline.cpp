@@ -65,7 +65,8 @@ Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, 
   corr.estimates_b = false;
 
   // Joint information of [theta, s] (file comment); the model is v_b_ref = s exp([theta]x) u.
-  const Vec3 w = residual_noise(v_b_ref - s * u, 2).weights(1e-4);
+  const ResidualNoise noise = residual_noise(v_b_ref - s * u, 2);
+  const Vec3 w = noise.weights(1e-4);
   Eigen::Matrix4d info = Eigen::Matrix4d::Zero();
   for (Eigen::Index i = 0; i < u.rows(); ++i) {
     const Vec3 ui = u.row(i).transpose();
@@ -74,6 +75,8 @@ Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, 
     J.col(3) = ui;
     info += J.transpose() * w.asDiagonal() * J;
   }
+  info.topLeftCorner<3, 3>() = rotation_information_without_noise(
+      info.topLeftCorner<3, 3>(), static_cast<std::size_t>(u.rows()), dvl_noise_variance(noise), w, Vec3::Constant(s));
   info.topLeftCorner<3, 3>().diagonal().array() += 1.0 / (kPi * kPi);
   const Eigen::Matrix4d C = info.ldlt().solve(Eigen::Matrix4d::Identity());
   corr.covariance.topLeftCorner<3, 3>() = C.topLeftCorner<3, 3>();

@@ -5,6 +5,7 @@
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -54,6 +55,16 @@ ResidualNoise residual_noise(const Series3& r, int params_per_axis) {
   }
   return n;
 }
+
+Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var, const Vec3& w,
+                                        const Vec3& one_plus_k) {
+  const Vec3 m = one_plus_k.cwiseAbs2().cwiseProduct(w);
+  Mat3 bias = (m.sum() * Mat3::Identity() - Mat3(m.asDiagonal())) * (static_cast<double>(n) * dvl_var);
+  Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (info - bias + (info - bias).transpose()));
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+}
+
+double dvl_noise_variance(const ResidualNoise& noise) { return 0.5 * noise.sigma_mps.cwiseAbs2().mean(); }
 
 // ---- stated priors -------------------------------------------------------------------------
 
@@ -245,6 +256,9 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
     const int steps = outer == opt.noise_iterations ? 1 : opt.gauss_newton_steps;
     for (int step = 0; step < steps; ++step) {
       data = data_normal(ref, d, T, k, b, w);
+      data.JtWJ.topLeftCorner<3, 3>() = rotation_information_without_noise(
+          data.JtWJ.topLeftCorner<3, 3>(), static_cast<std::size_t>(ref.rows()), outer == 0 ? 0.0 : dvl_noise_variance(noise),
+          w, Vec3::Ones() + k);
       // The prior's residual at the current estimate, and its Jacobian in the new coordinates.
       const Vec3 theta = log_so3(T * prior.T0.transpose());
       Vec9 x = Vec9::Zero();

@@ -8,7 +8,13 @@
 /// f_a the variance factor of a window mean under their lag-1 autocorrelation rho_a
 ///   f = (1 + rho) / (1 - rho) - 2 rho (1 - rho^N) / (N (1 - rho)^2)   (1 for white residuals),
 /// because the slow errors of a real DVL (a time offset, a lever arm, the GT's own errors)
-/// average out over a window far less than white noise does. With a Gaussian prior N(x0, P) the
+/// average out over a window far less than white noise does. The information about the rotation
+/// is taken from u = T v_d_meas, which holds the DVL's noise: over N samples that noise alone
+/// adds N s^2 (tr(M) I - M) to it (M = D W D, s^2 the DVL noise per axis), information about a
+/// rotation the vehicle never excited. It is subtracted (errors in variables), with s^2 taken as
+/// half the residual variance (the residual holds the reference's noise too), and the block kept
+/// positive semi-definite; without it a straight window would state a roll of some 10 deg from
+/// noise alone. With a Gaussian prior N(x0, P) the
 /// MAP estimate comes from Gauss-Newton on SO(3) (left perturbations) and its covariance is
 /// (J^T W J + P^-1)^-1. On a nearly constant-velocity window J^T W J is close to singular along
 /// the rotation about the velocity (roll) and along (k_a, b_a) beyond the one combination
@@ -51,6 +57,14 @@ struct ResidualNoise {
   Vec3 weights(double min_sigma_mps) const;
 };
 ResidualNoise residual_noise(const Series3& residual, int params_per_axis);
+
+/// The errors-in-variables correction of the file comment: `info` (3 x 3, rotation) less
+/// n s^2 (tr(M) I - M), M = diag(one_plus_k) diag(w) diag(one_plus_k), s^2 = dvl_var, projected
+/// onto the positive semi-definite matrices.
+Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var, const Vec3& w,
+                                        const Vec3& one_plus_k);
+/// s^2 of the correction from a residual noise: half the mean residual variance.
+double dvl_noise_variance(const ResidualNoise& noise);
 
 /// The base sensor's own terms, which the window cannot tell from the ETC's (file comment).
 struct BaseFloor {

@@ -46,10 +46,24 @@ void load_folded(nn::Conv1d& conv, nn::BatchNorm1d& bn, const torch::Tensor& w, 
   bn->running_var.fill_(1.0 - bn->options.eps());
 }
 
+/// The model's kind must be `kind`; a metadata key missing or of the wrong type names the file.
+template <class F>
+auto with_metadata(const LoadedModel& model, const std::string& file, const char* kind, F build) {
+  const std::string got = model.metadata.value("kind", "");
+  if (got != kind)
+    throw std::runtime_error(file + ": expected a " + std::string(kind) + " model to import, got '" + got + "'");
+  try {
+    return build(model.metadata);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file + ": metadata.json does not describe a " + std::string(kind) +
+                             " export of this version: " + e.what());
+  }
+}
+
 }  // namespace
 
 ResAlignNet import_resalignnet(const LoadedModel& model, const std::string& file) {
-  const auto& meta = model.metadata;
+  return with_metadata(model, file, kKindResAlignNet, [&](const nlohmann::json& meta) {
   const auto& a = meta.at("architecture");
   const auto& norm = meta.at("normalisation");
   ResAlignNet net(ResAlignNetOptions(meta.at("window").get<int64_t>())
@@ -85,10 +99,11 @@ ResAlignNet import_resalignnet(const LoadedModel& model, const std::string& file
   if (net->options.uncertainty()) assign(net->sigma_scale, attr(m, "sigma_scale", file).flatten(), "sigma_scale", file);
   net->eval();
   return net;
+  });
 }
 
 DCNet import_dcnet(const LoadedModel& model, const std::string& file) {
-  const auto& meta = model.metadata;
+  return with_metadata(model, file, kKindDCNet, [&](const nlohmann::json& meta) {
   const auto& a = meta.at("architecture");
   const auto& norm = meta.at("normalisation");
   DCNet net(DCNetOptions(meta.at("window").get<int64_t>())
@@ -133,6 +148,7 @@ DCNet import_dcnet(const LoadedModel& model, const std::string& file) {
   if (net->options.uncertainty()) assign(net->sigma_scale, attr(m, "sigma_scale", file).flatten(), "sigma_scale", file);
   net->eval();
   return net;
+  });
 }
 
 void freeze_batchnorm(torch::nn::Module& module) {

@@ -44,6 +44,18 @@ TIMEOUT_S = 120
 
 
 # Good inputs written by the driver itself: the cases name their line numbers.
+PRIORS_TOML = """\
+euler_sigma_deg = [4.04, 4.04, 4.04]
+k_sigma_pct = [0.577, 0.577, 0.577]
+bias_beam_sigma_mps = 0.000577
+
+[floor]
+rotation_deg = [0, 0.2, 0.73]
+k_pct = [0.33, 0, 0]
+windows = 98
+source = "test"
+"""
+
 ETCS_TOML = """\
 # Two ETCs of the seed's Table I (PROTOCOL section 3).
 [[etc]]
@@ -474,6 +486,8 @@ class Fixtures:
                          "log_noref.csv", "--out", str(self.root / "control_csv"), cwd=d)
         elif name == "etcs":  # etcs.toml: two ETCs (line numbers are part of the cases)
             (d / "etcs.toml").write_text(ETCS_TOML)
+        elif name == "priors":  # priors.toml: the stated priors (line numbers are part of the cases)
+            (d / "priors.toml").write_text(PRIORS_TOML)
         elif name == "configs":  # train.toml, pack.toml: tiny runs (line numbers are part of the cases)
             (d / "train.toml").write_text(TRAIN_TOML)
             (d / "pack.toml").write_text(PACK_TOML)

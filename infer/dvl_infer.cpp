@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
                  1000 * bs[0], 1000 * bs[1], 1000 * bs[2], out, apply.size());
     const auto& at_prior = est["uncertainty"]["at_prior"];
     if (!at_prior.empty())
-      spdlog::info("the calibration window does not determine {}: reported at the stated prior with its sigma",
+      spdlog::info("the calibration window does not determine {}: reported at their prior with its sigma",
                    at_prior.dump());
   });
 }

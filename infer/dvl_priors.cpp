@@ -14,17 +14,20 @@
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_priors: stated priors and the base sensor's floor (priors.toml) from logs with GT"};
+  CLI::App app{
+      "dvl_priors: stated priors and the base sensor's floor (priors.toml) from logs with GT"};
   ConfigBinder cfg(app);
   const char* env = std::getenv("DVLINIT_AKIT_DIR");
   std::string data = env ? env : "", trajectories = "1,3,4,5,6", out = "priors.toml";
   double window_s = 25.0, stride_s = 5.0, max_std_mps = 0.03;
   noise::EtcRanges ranges;
   cfg.bind("data", data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
-  cfg.bind("trajectories", trajectories, "logs with GT to measure the floor on (the training split), e.g. 1,3,4,5,6");
+  cfg.bind("trajectories", trajectories,
+           "logs with GT to measure the floor on (the training split), e.g. 1,3,4,5,6");
   cfg.bind("window_s", window_s, "window length [s], as the calibration window");
   cfg.bind("stride_s", stride_s, "step between windows [s]");
-  cfg.bind("max_std_mps", max_std_mps, "a window counts when its GT body velocity varies by less than this per axis [m/s]");
+  cfg.bind("max_std_mps", max_std_mps,
+           "a window counts when its GT body velocity varies by less than this per axis [m/s]");
   noise::bind_etc_ranges(cfg, ranges);
   cfg.bind("out", out, "output file (priors.toml)");
   return run_tool(app, argc, argv, [&] {
@@ -35,15 +38,18 @@ int main(int argc, char** argv) {
     std::string why;
     if (!ranges.is_valid(&why)) throw ConfigError(why);
     std::vector<Trajectory> trajs;
-    for (int id : parse_id_list(trajectories, "--trajectories")) trajs.push_back(read_akit(data, id));
+    for (int id : parse_id_list(trajectories, "--trajectories"))
+      trajs.push_back(read_akit(data, id));
     pipeline::StatedPriors priors = pipeline::StatedPriors::from_ranges(ranges);
     priors.floor = pipeline::measure_base_floor(trajs, window_s, stride_s, max_std_mps);
     priors.floor.source = "dvl_priors --data " + data + " --trajectories " + trajectories;
     if (!priors.is_valid(&why)) throw ConfigError(why);
     write_text_atomic(out, priors.to_toml());
     const auto& f = priors.floor;
-    spdlog::info("floor on {} windows: rotation [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.3f}, {:.3f}, {:.3f}] %; wrote {}",
-                 f.windows, f.rotation_deg[0], f.rotation_deg[1], f.rotation_deg[2], 100 * f.k[0], 100 * f.k[1],
-                 100 * f.k[2], out);
+    spdlog::info(
+        "floor on {} windows: rotation [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.3f}, {:.3f}, {:.3f}] %; "
+        "wrote {}",
+        f.windows, f.rotation_deg[0], f.rotation_deg[1], f.rotation_deg[2], 100 * f.k[0],
+        100 * f.k[1], 100 * f.k[2], out);
   });
 }

@@ -2,6 +2,7 @@
 // from a window and applied to logs; and its error paths (message, non-zero
 // exit, no partial output).
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -75,6 +76,28 @@ TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a stra
   CHECK(std::abs(est["euler_deg"][2].get<double>() - 4.0) < 2.0);
   CHECK(est["models"]["resalignnet"]["sha256"].get<std::string>().size() == 64);
   CHECK(est["applied"].size() == 2);
+  // Every term within 2 sigma of the truth (the ETC's angles; k = 1 / 1.005 - 1 on every axis;
+  // b = 0), with pitch and yaw taken from the window to well under a degree and the terms no
+  // velocity excites on this straight window reported at their prior.
+  const Vec3 truth_deg(-2, 3, 4);
+  for (int a = 0; a < 3; ++a) {
+    INFO("axis " << a);
+    CHECK(std::abs(wrap_deg(est["euler_deg"][a].get<double>() - truth_deg[a])) <=
+          2 * est["euler_sigma_deg"][a].get<double>());
+    CHECK(std::abs(est["k"][a].get<double>() - (1.0 / 1.005 - 1.0)) <= 2 * est["k_sigma"][a].get<double>());
+    CHECK(std::abs(est["b"][a].get<double>()) <= 2 * est["b_sigma"][a].get<double>());
+  }
+  CHECK(est["euler_sigma_deg"][1].get<double>() < 1.0);
+  CHECK(est["euler_sigma_deg"][2].get<double>() < 1.0);
+  const auto& u = est["uncertainty"];
+  CHECK(u["covariance"]["matrix"].size() == 9);
+  CHECK(u["covariance"]["order"][3] == "k_x");
+  const auto at_prior = u["at_prior"].get<std::vector<std::string>>();
+  for (const char* t : {"k_y", "k_z", "b_y", "b_z"})
+    CHECK(std::find(at_prior.begin(), at_prior.end(), t) != at_prior.end());
+  for (const char* t : {"pitch", "yaw", "k_x"})
+    CHECK(std::find(at_prior.begin(), at_prior.end(), t) == at_prior.end());
+  CHECK(est["networks"]["resalignnet"]["euler_deg"].size() == 3);
 }
 
 TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][cli]") {

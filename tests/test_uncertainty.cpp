@@ -24,7 +24,8 @@ namespace {
 Series3 body_window(int n, double V, double surge, double lateral) {
   Series3 v(n, 3);
   for (int i = 0; i < n; ++i)
-    v.row(i) << V + surge * std::sin(0.3 * i), lateral * std::cos(0.21 * i), 0.5 * lateral * std::sin(0.17 * i);
+    v.row(i) << V + surge * std::sin(0.3 * i), lateral * std::cos(0.21 * i),
+        0.5 * lateral * std::sin(0.17 * i);
   return v;
 }
 
@@ -36,7 +37,8 @@ struct Truth {
 
 /// v_d_meas with white noise of `sd` per axis such that (1 + k) .* (T v_d) + b = v_b exactly
 /// before the noise; v_b_ref = v_b + white noise of `sd`.
-std::pair<Series3, Series3> noised_window(const Series3& v_b, const Truth& t, double sd, std::uint64_t seed) {
+std::pair<Series3, Series3> noised_window(const Series3& v_b, const Truth& t, double sd,
+                                          std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   Series3 ref = v_b, d(v_b.rows(), 3);
@@ -59,10 +61,12 @@ Vec9 error_of(const Correction& c, const Truth& t) {
 
 }  // namespace
 
-TEST_CASE("AR(1) variance factor: 1 for white residuals, the closed form, at most N", "[uncertainty]") {
+TEST_CASE("AR(1) variance factor: 1 for white residuals, the closed form, at most N",
+          "[uncertainty]") {
   CHECK(ar1_mean_variance_factor(0.0, 25) == 1.0);
   // rho = 0.5, N = 25: 3 - 2 * 0.5 * (1 - 0.5^25) / (25 * 0.25) = 2.84.
-  CHECK(ar1_mean_variance_factor(0.5, 25) == Approx(3.0 - 1.0 * (1 - std::pow(0.5, 25)) / 6.25).epsilon(1e-12));
+  CHECK(ar1_mean_variance_factor(0.5, 25) ==
+        Approx(3.0 - 1.0 * (1 - std::pow(0.5, 25)) / 6.25).epsilon(1e-12));
   CHECK(ar1_mean_variance_factor(0.999, 25) <= 25.0);
   CHECK(ar1_mean_variance_factor(0.999, 25) > 20.0);
   Eigen::VectorXd alt(6);
@@ -100,7 +104,9 @@ TEST_CASE("Window posterior: its sigmas cover the truth as often as they claim",
     for (int a = 0; a < 4; ++a) beams[a] = priors.bias_beam_sigma_mps * n01(rng);
     t.b = t.T * (pinv * beams);
     const auto [ref, d] = noised_window(v_b, t, 0.004, 1000 + s);
-    const Correction c = window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d))).correction;
+    const Correction c =
+        window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d)))
+            .correction;
     REQUIRE(c.has_covariance);
     const Vec9 err = error_of(c, t);
     for (int i = 0; i < 9; ++i) {
@@ -111,19 +117,22 @@ TEST_CASE("Window posterior: its sigmas cover the truth as often as they claim",
   }
   (void)H;
   for (int i = 0; i < 9; ++i) {
-    INFO("term " << term_names()[i] << ": within 2 sigma " << within2[i] / N << ", within 1 sigma " << within1[i] / N);
+    INFO("term " << term_names()[i] << ": within 2 sigma " << within2[i] / N << ", within 1 sigma "
+                 << within1[i] / N);
     CHECK(within2[i] / N >= 0.906);
     CHECK(within1[i] / N >= 0.575);
     CHECK(within1[i] / N <= 0.791);
   }
 }
 
-TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at the prior", "[uncertainty]") {
+TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at the prior",
+          "[uncertainty]") {
   const Truth truth;
   const Series3 v_b = body_window(25, 2.0, 0.0, 0.0);
   const auto [ref, d] = noised_window(v_b, truth, 0.003, 7);
   const StatedPriors priors;
-  const WindowPosterior post = window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d)));
+  const WindowPosterior post =
+      window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d)));
   const Vec9 r = *post.correction.prior_ratio;
   // The rotation about the forward velocity and the per-axis terms no velocity excites: the
   // window adds next to nothing to the prior (ratio near 1).
@@ -142,7 +151,8 @@ TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at 
   CHECK(post.correction.k_sigma()[1] == Approx(priors.k_sigma[1]).epsilon(0.05));
 }
 
-TEST_CASE("The floor is deconvolved: x = x0 + G (x_app - x0), C = P - G P + G C_app G^T", "[uncertainty]") {
+TEST_CASE("The floor is deconvolved: x = x0 + G (x_app - x0), C = P - G P + G C_app G^T",
+          "[uncertainty]") {
   // A noiseless excited window whose DVL has an apparent scale k_app on x: the window determines
   // k_app to ~1e-6, so with a floor F on k_x the ETC's k_x is P / (P + F) k_app with the sigma
   // sqrt(P F / (P + F)); without a floor it is k_app with a tiny sigma.
@@ -175,7 +185,8 @@ TEST_CASE("Baseline covariance: a roll it cannot see gets a large sigma, pitch a
   // About the forward velocity (body x) nothing is seen: the 180 deg regulariser is all there
   // is. The rotation about body y and z (the direction of the velocity) is fixed to a fraction of a
   // degree. (The Euler pitch and yaw inherit part of the roll's sigma, since a roll about the DVL
-  // axis of a mounting tilted by 4-5 deg moves them: that is the coupling PROTOCOL section 4 names.)
+  // axis of a mounting tilted by 4-5 deg moves them: that is the coupling PROTOCOL section 4
+  // names.)
   const Vec3 theta_sd = c.covariance.topLeftCorner<3, 3>().diagonal().cwiseSqrt() * kRadToDeg;
   CHECK(theta_sd[0] > 60.0);
   CHECK(theta_sd[1] < 0.5);
@@ -192,7 +203,8 @@ TEST_CASE("Baseline covariance: a roll it cannot see gets a large sigma, pitch a
   CHECK(baseline_correction(ref2, d2).euler_sigma_deg()[0] < 2.0);
 }
 
-TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, clear errors", "[uncertainty][io]") {
+TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, clear errors",
+          "[uncertainty][io]") {
   noise::EtcRanges r;
   const StatedPriors p = StatedPriors::from_ranges(r);
   CHECK(p.euler_sigma_deg[0] == Approx(14.0 / std::sqrt(12.0)));
@@ -219,19 +231,25 @@ TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, c
     std::ofstream(file) << text;
     return file;
   };
-  CHECK_THROWS_WITH(StatedPriors::load(write("euler_sigma_deg = [4, 4]\n")),
-                    Contains("priors.toml: key 'euler_sigma_deg' (line 1): expected an array of 3 numbers, got 2"));
   CHECK_THROWS_WITH(
-      StatedPriors::load(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, -0.5, 0.5]\nbias_beam_sigma_mps = "
-                               "0.001\n[floor]\nrotation_deg = [0, 0, 0]\nk_pct = [0, 0, 0]\n")),
+      StatedPriors::load(write("euler_sigma_deg = [4, 4]\n")),
+      Contains(
+          "priors.toml: key 'euler_sigma_deg' (line 1): expected an array of 3 numbers, got 2"));
+  CHECK_THROWS_WITH(
+      StatedPriors::load(write(
+          "euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, -0.5, 0.5]\nbias_beam_sigma_mps = "
+          "0.001\n[floor]\nrotation_deg = [0, 0, 0]\nk_pct = [0, 0, 0]\n")),
       Contains("key 'k_sigma_pct' (line 2): element [1]: expected a number > 0, got -0.5"));
-  CHECK_THROWS_WITH(StatedPriors::load(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, 0.5, 0.5]\n"
-                                             "bias_beam_sigma_mps = 0.001\n")),
-                    Contains("key 'floor': missing; expected a table [floor]"));
-  CHECK_THROWS_WITH(StatedPriors::load(dir.path / "none.toml"), Contains("none.toml: expected a priors file"));
+  CHECK_THROWS_WITH(
+      StatedPriors::load(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, 0.5, 0.5]\n"
+                               "bias_beam_sigma_mps = 0.001\n")),
+      Contains("key 'floor': missing; expected a table [floor]"));
+  CHECK_THROWS_WITH(StatedPriors::load(dir.path / "none.toml"),
+                    Contains("none.toml: expected a priors file"));
 }
 
-TEST_CASE("The floor measured on logs with GT is the spread of the DVL's own terms", "[uncertainty]") {
+TEST_CASE("The floor measured on logs with GT is the spread of the DVL's own terms",
+          "[uncertainty]") {
   // Straight simulated runs whose recorded DVL has its own scale on x (+/-0.5 %) and yaw
   // (+/-0.8 deg), one value per run: the measured floor is their RMS, 0.5 % and 0.8 deg, less
   // the part the windows' own noise explains; the floor of a perfect DVL is 0.

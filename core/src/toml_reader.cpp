@@ -29,7 +29,8 @@ std::string toml_string(const std::string& s) {
     if (c == '"' || c == '\\') {
       out += '\\';
       out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {  // TOML: control characters escaped
+    } else if (static_cast<unsigned char>(c) < 0x20 ||
+               c == 0x7f) {  // TOML: control characters escaped
       char buf[8];
       std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
       out += buf;
@@ -60,8 +61,9 @@ toml::table load_toml(const std::string& path, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     std::error_code ec;
-    throw ConfigError(path + (std::filesystem::exists(path, ec) ? ": cannot open " + what + " for reading"
-                                                                : ": expected " + what + ", none exists"));
+    throw ConfigError(path + (std::filesystem::exists(path, ec)
+                                  ? ": cannot open " + what + " for reading"
+                                  : ": expected " + what + ", none exists"));
   }
   std::ostringstream ss;
   ss << in.rdbuf();
@@ -77,7 +79,8 @@ const std::string* TomlTableReader::expectation(const std::string& key) const {
   return nullptr;
 }
 
-void TomlTableReader::fail(const std::string& key, const toml::node* n, const std::string& what) const {
+void TomlTableReader::fail(const std::string& key, const toml::node* n,
+                           const std::string& what) const {
   throw ConfigError(where_ + ": key '" + key + "'" + (n ? toml_line_of(*n) : "") + ": " + what);
 }
 
@@ -124,7 +127,8 @@ Eigen::VectorXd TomlTableReader::array(const std::string& key, int n_values, Che
   const toml::array* arr = n.as_array();
   const std::string want = "expected an array of " + std::to_string(n_values) + " numbers";
   if (!arr) fail(key, &n, want);
-  if (arr->size() != static_cast<std::size_t>(n_values)) fail(key, &n, want + ", got " + std::to_string(arr->size()));
+  if (arr->size() != static_cast<std::size_t>(n_values))
+    fail(key, &n, want + ", got " + std::to_string(arr->size()));
   Eigen::VectorXd out(n_values);
   for (int i = 0; i < n_values; ++i) {
     const toml::node& e = (*arr)[static_cast<std::size_t>(i)];

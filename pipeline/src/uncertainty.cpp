@@ -31,7 +31,8 @@ double lag1_autocorrelation(const Eigen::VectorXd& e, double max_rho) {
 double ar1_mean_variance_factor(double rho, std::size_t n) {
   if (n < 2 || !(rho > 0)) return 1.0;
   const double N = static_cast<double>(n);
-  const double f = (1 + rho) / (1 - rho) - 2 * rho * (1 - std::pow(rho, N)) / (N * (1 - rho) * (1 - rho));
+  const double f =
+      (1 + rho) / (1 - rho) - 2 * rho * (1 - std::pow(rho, N)) / (N * (1 - rho) * (1 - rho));
   return std::clamp(f, 1.0, N);
 }
 
@@ -56,15 +57,19 @@ ResidualNoise residual_noise(const Series3& r, int params_per_axis) {
   return n;
 }
 
-Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var, const Vec3& w,
-                                        const Vec3& one_plus_k) {
+Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var,
+                                        const Vec3& w, const Vec3& one_plus_k) {
   const Vec3 m = one_plus_k.cwiseAbs2().cwiseProduct(w);
-  Mat3 bias = (m.sum() * Mat3::Identity() - Mat3(m.asDiagonal())) * (static_cast<double>(n) * dvl_var);
+  Mat3 bias =
+      (m.sum() * Mat3::Identity() - Mat3(m.asDiagonal())) * (static_cast<double>(n) * dvl_var);
   Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (info - bias + (info - bias).transpose()));
-  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() *
+         es.eigenvectors().transpose();
 }
 
-double dvl_noise_variance(const ResidualNoise& noise) { return 0.5 * noise.sigma_mps.cwiseAbs2().mean(); }
+double dvl_noise_variance(const ResidualNoise& noise) {
+  return 0.5 * noise.sigma_mps.cwiseAbs2().mean();
+}
 
 // ---- stated priors -------------------------------------------------------------------------
 
@@ -86,16 +91,21 @@ bool StatedPriors::is_valid(std::string* why) const {
   };
   for (int a = 0; a < 3; ++a) {
     if (!(euler_sigma_deg[a] > 0 && euler_sigma_deg[a] < 180))
-      return fail("euler_sigma_deg: expected sigmas in (0, 180) deg, got " + format_double(euler_sigma_deg[a]));
+      return fail("euler_sigma_deg: expected sigmas in (0, 180) deg, got " +
+                  format_double(euler_sigma_deg[a]));
     if (!(k_sigma[a] > 0 && k_sigma[a] < 1))
-      return fail("k_sigma_pct: expected sigmas in (0, 100) %, got " + format_double(100 * k_sigma[a]));
+      return fail("k_sigma_pct: expected sigmas in (0, 100) %, got " +
+                  format_double(100 * k_sigma[a]));
     if (!(floor.rotation_deg[a] >= 0 && floor.rotation_deg[a] < 180))
-      return fail("floor.rotation_deg: expected sigmas in [0, 180) deg, got " + format_double(floor.rotation_deg[a]));
+      return fail("floor.rotation_deg: expected sigmas in [0, 180) deg, got " +
+                  format_double(floor.rotation_deg[a]));
     if (!(floor.k[a] >= 0 && floor.k[a] < 1))
-      return fail("floor.k_pct: expected sigmas in [0, 100) %, got " + format_double(100 * floor.k[a]));
+      return fail("floor.k_pct: expected sigmas in [0, 100) %, got " +
+                  format_double(100 * floor.k[a]));
   }
   if (!(bias_beam_sigma_mps > 0 && std::isfinite(bias_beam_sigma_mps)))
-    return fail("bias_beam_sigma_mps: expected a sigma > 0 m/s, got " + format_double(bias_beam_sigma_mps));
+    return fail("bias_beam_sigma_mps: expected a sigma > 0 m/s, got " +
+                format_double(bias_beam_sigma_mps));
   return true;
 }
 
@@ -121,7 +131,8 @@ StatedPriors StatedPriors::load(const std::filesystem::path& file) {
   fr.reject_unknown_keys();
   p.floor.rotation_deg = fr.array<3>("rotation_deg", toml_check_non_negative);
   p.floor.k = fr.array<3>("k_pct", toml_check_non_negative) / 100.0;
-  if (fr.has("windows")) p.floor.windows = static_cast<std::size_t>(fr.number("windows", toml_check_non_negative));
+  if (fr.has("windows"))
+    p.floor.windows = static_cast<std::size_t>(fr.number("windows", toml_check_non_negative));
   if (fr.has("source")) p.floor.source = fr.string("source", false);
   std::string why;
   if (!p.is_valid(&why)) throw ConfigError(f + ": " + why);
@@ -130,14 +141,18 @@ StatedPriors StatedPriors::load(const std::filesystem::path& file) {
 
 std::string StatedPriors::to_toml() const {
   std::ostringstream s;
-  s << "# Stated priors of the window posterior (pipeline/include/dvlinit/pipeline/uncertainty.hpp).\n"
-    << "# 1-sigma of each mounting Euler angle [phi, theta, psi] of T_d^b [deg], of each scale term [%],\n"
+  s << "# Stated priors of the window posterior "
+       "(pipeline/include/dvlinit/pipeline/uncertainty.hpp).\n"
+    << "# 1-sigma of each mounting Euler angle [phi, theta, psi] of T_d^b [deg], of each scale "
+       "term [%],\n"
     << "# of each beam bias [m/s] (b = -T pinv(H) bias in the body frame).\n"
     << "euler_sigma_deg = " << toml_array(euler_sigma_deg) << "\n"
     << "k_sigma_pct = " << toml_array(100.0 * k_sigma) << "\n"
     << "bias_beam_sigma_mps = " << format_double(bias_beam_sigma_mps) << "\n\n"
-    << "# The base sensor's own misalignment (about body x, y, z) and scale, which a window cannot tell\n"
-    << "# from the ETC's; added to every estimate's covariance. 0 where no window determines the term.\n"
+    << "# The base sensor's own misalignment (about body x, y, z) and scale, which a window cannot "
+       "tell\n"
+    << "# from the ETC's; added to every estimate's covariance. 0 where no window determines the "
+       "term.\n"
     << "[floor]\n"
     << "rotation_deg = " << toml_array(floor.rotation_deg) << "\n"
     << "k_pct = " << toml_array(100.0 * floor.k) << "\n"
@@ -171,7 +186,8 @@ TermPrior stated_prior(const StatedPriors& s, const Mat3& T0) {
   // b = -T pinv(H) bias with independent beam biases: cov = s^2 T (H^T H)^-1 T^T.
   const auto& H = noise::janus_H();
   const Mat3 HtH_inv = (H.transpose() * H).inverse();
-  p.covariance.block<3, 3>(6, 6) = s.bias_beam_sigma_mps * s.bias_beam_sigma_mps * T0 * HtH_inv * T0.transpose();
+  p.covariance.block<3, 3>(6, 6) =
+      s.bias_beam_sigma_mps * s.bias_beam_sigma_mps * T0 * HtH_inv * T0.transpose();
   return p;
 }
 
@@ -184,7 +200,8 @@ Mat3 left_jacobian(const Vec3& t) {
   const double a = t.norm();
   const Mat3 K = skew(t);
   if (a < 1e-6) return Mat3::Identity() + 0.5 * K;
-  return Mat3::Identity() + (1 - std::cos(a)) / (a * a) * K + (a - std::sin(a)) / (a * a * a) * K * K;
+  return Mat3::Identity() + (1 - std::cos(a)) / (a * a) * K +
+         (a - std::sin(a)) / (a * a * a) * K * K;
 }
 Mat3 left_jacobian_inverse(const Vec3& t) {
   const double a = t.norm();
@@ -200,8 +217,8 @@ struct Normal {
 };
 
 /// Normal equations of the data at (T, k, b) in left-perturbation coordinates of T.
-Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k, const Vec3& b,
-                   const Vec3& w) {
+Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
+                   const Vec3& b, const Vec3& w) {
   Normal n;
   const Eigen::DiagonalMatrix<double, 3> D(Vec3::Ones() + k);
   for (Eigen::Index i = 0; i < ref.rows(); ++i) {
@@ -218,7 +235,8 @@ Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Ve
   return n;
 }
 
-Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k, const Vec3& b) {
+Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
+                  const Vec3& b) {
   Series3 m = rotate(T, d) * (Vec3::Ones() + k).asDiagonal();
   m.rowwise() += b.transpose();
   return ref - m;
@@ -227,14 +245,16 @@ Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec
 }  // namespace
 
 WindowPosterior window_posterior(std::string method, const Series3& ref, const Series3& d,
-                                 const TermPrior& etc_prior, const PosteriorOptions& opt, const BaseFloor& floor) {
+                                 const TermPrior& etc_prior, const PosteriorOptions& opt,
+                                 const BaseFloor& floor) {
   // The apparent terms' prior: the ETC's plus the floor (file comment).
   const Mat9 F = floor_covariance(floor);
   TermPrior prior = etc_prior;
   prior.covariance += F;
   if (ref.rows() != d.rows() || ref.rows() < 3)
-    throw std::invalid_argument("window_posterior: expected two windows of equal length >= 3, got " +
-                                std::to_string(ref.rows()) + " and " + std::to_string(d.rows()) + " samples");
+    throw std::invalid_argument(
+        "window_posterior: expected two windows of equal length >= 3, got " +
+        std::to_string(ref.rows()) + " and " + std::to_string(d.rows()) + " samples");
   if (!ref.allFinite() || !d.allFinite())
     throw std::invalid_argument("window_posterior: the window holds a non-finite velocity");
   const int n = opt.fit_terms ? 9 : 3;  // the active parameters are the first n
@@ -257,8 +277,8 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
     for (int step = 0; step < steps; ++step) {
       data = data_normal(ref, d, T, k, b, w);
       data.JtWJ.topLeftCorner<3, 3>() = rotation_information_without_noise(
-          data.JtWJ.topLeftCorner<3, 3>(), static_cast<std::size_t>(ref.rows()), outer == 0 ? 0.0 : dvl_noise_variance(noise),
-          w, Vec3::Ones() + k);
+          data.JtWJ.topLeftCorner<3, 3>(), static_cast<std::size_t>(ref.rows()),
+          outer == 0 ? 0.0 : dvl_noise_variance(noise), w, Vec3::Ones() + k);
       // The prior's residual at the current estimate, and its Jacobian in the new coordinates.
       const Vec3 theta = log_so3(T * prior.T0.transpose());
       Vec9 x = Vec9::Zero();
@@ -271,7 +291,8 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
           data.JtWr.head(n) - Jpn.transpose() * P_inv * (x - prior.mean).head(n);
       if (outer == opt.noise_iterations) break;  // the last pass only evaluates A at the solution
       const Eigen::VectorXd dx = A.ldlt().solve(g);
-      if (!dx.allFinite()) throw std::runtime_error("window_posterior: the normal equations are singular");
+      if (!dx.allFinite())
+        throw std::runtime_error("window_posterior: the normal equations are singular");
       T = project_to_so3(exp_so3(dx.head<3>()) * T);
       if (opt.fit_terms) {
         k += dx.segment<3>(3);
@@ -291,7 +312,8 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
   const Eigen::MatrixXd C_app = Jt.topLeftCorner(n, n) * C_eps * Jt.topLeftCorner(n, n).transpose();
   // The ETC's terms: G = P (P + F)^-1, x = x0 + G (x_app - x0), C = P - G P + G C_app G^T.
   const Eigen::MatrixXd Pn = etc_prior.covariance.topLeftCorner(n, n);
-  const Eigen::MatrixXd G = (prior.covariance.topLeftCorner(n, n).transpose().ldlt().solve(Pn.transpose())).transpose();
+  const Eigen::MatrixXd G =
+      (prior.covariance.topLeftCorner(n, n).transpose().ldlt().solve(Pn.transpose())).transpose();
   Vec9 x = Vec9::Zero();
   x.head(n) = etc_prior.mean.head(n) + G * (x_app - etc_prior.mean).head(n);
   Eigen::MatrixXd C = Pn - G * Pn + G * C_app * G.transpose();
@@ -302,13 +324,15 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
   const Eigen::MatrixXd C_out = Je.topLeftCorner(n, n) * C * Je.topLeftCorner(n, n).transpose();
 
   WindowPosterior out;
-  out.correction = opt.fit_terms ? Correction::from_terms(std::move(method), T_hat, x.segment<3>(3), x.segment<3>(6))
+  out.correction = opt.fit_terms ? Correction::from_terms(std::move(method), T_hat, x.segment<3>(3),
+                                                          x.segment<3>(6))
                                  : Correction::rotation_only(std::move(method), T_hat);
   out.correction.covariance.setZero();
   out.correction.covariance.topLeftCorner(n, n) = C_out;
   out.correction.has_covariance = true;
   Vec9 ratio = Vec9::Zero();
-  for (int i = 0; i < n; ++i) ratio[i] = std::sqrt(std::max(0.0, C_app(i, i)) / prior.covariance(i, i));
+  for (int i = 0; i < n; ++i)
+    ratio[i] = std::sqrt(std::max(0.0, C_app(i, i)) / prior.covariance(i, i));
   out.correction.prior_ratio = ratio;
   out.noise = noise;
   out.information = data.JtWJ;
@@ -350,10 +374,12 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors&
     }
     return out;
   };
-  j["covariance"] = {{"order", term_names()},
-                     {"units", "theta: rotation error vector in the body frame [rad], T_true = exp([theta]x) T; "
-                               "k [fraction]; b [m/s]"},
-                     {"matrix", rows(c.covariance)}};
+  j["covariance"] = {
+      {"order", term_names()},
+      {"units",
+       "theta: rotation error vector in the body frame [rad], T_true = exp([theta]x) T; "
+       "k [fraction]; b [m/s]"},
+      {"matrix", rows(c.covariance)}};
   j["euler_covariance_deg2"] = rows(c.euler_covariance_deg2());
   // Each term's sigma over the sigma the stated prior gives it at this rotation.
   const Mat3 T = c.T_d_to_b.value_or(Mat3::Identity());
@@ -364,7 +390,8 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors&
   // without a prior (the baseline) each reported sigma over the stated one.
   json ratio = json::object(), at_prior = json::array();
   for (int i = 0; i < 9; ++i) {
-    const bool fixed = (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b) || (i < 3 && !c.T_d_to_b);
+    const bool fixed =
+        (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b) || (i < 3 && !c.T_d_to_b);
     if (fixed) continue;
     const double s = i < 3 ? es[i] : i < 6 ? ks[i - 3] : bs[i - 6];
     const double prior = i < 3 ? priors.euler_sigma_deg[i] : std::sqrt(p.covariance(i, i));
@@ -386,14 +413,16 @@ BaseFloor measure_base_floor(const std::vector<Trajectory>& trajs, double window
   BaseFloor floor;
   for (const Trajectory& t : trajs) {
     const auto W = static_cast<Eigen::Index>(std::lround(window_s * t.rate_hz));
-    const auto step = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::lround(stride_s * t.rate_hz)));
+    const auto step =
+        std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::lround(stride_s * t.rate_hz)));
     for (Eigen::Index s = 0; s + W <= static_cast<Eigen::Index>(t.size()); s += step) {
       const Series3 gt = t.v_b_gt.middleRows(s, W), dvl = t.v_b_dvl.middleRows(s, W);
       const Series3 centred = gt.rowwise() - gt.colwise().mean();
-      const Vec3 sd = (centred.colwise().squaredNorm() / static_cast<double>(W - 1)).cwiseSqrt().transpose();
+      const Vec3 sd =
+          (centred.colwise().squaredNorm() / static_cast<double>(W - 1)).cwiseSqrt().transpose();
       if (sd.maxCoeff() >= max_std_mps) continue;
-      const WindowPosterior post =
-          window_posterior("floor", gt, dvl, stated_prior(priors, Mat3::Identity()), PosteriorOptions{});
+      const WindowPosterior post = window_posterior(
+          "floor", gt, dvl, stated_prior(priors, Mat3::Identity()), PosteriorOptions{});
       Vec9 est;
       est << log_so3(*post.correction.T_d_to_b), post.correction.k, post.correction.b;
       const Vec9 ratio = *post.correction.prior_ratio;
@@ -409,7 +438,8 @@ BaseFloor measure_base_floor(const std::vector<Trajectory>& trajs, double window
   if (floor.windows == 0)
     throw DataError(trajs.empty() ? std::string("(no trajectories)") : trajs.front().source, 0, 0,
                     "base floor: expected at least one window of " + format_double(window_s) +
-                        " s whose GT body velocity varies by less than " + format_double(max_std_mps) +
+                        " s whose GT body velocity varies by less than " +
+                        format_double(max_std_mps) +
                         " m/s per axis (a nearly constant-velocity run)");
   Vec9 f = Vec9::Zero();
   for (int i = 0; i < 9; ++i)

@@ -5,9 +5,9 @@
 #include <toml++/toml.h>
 
 #include <Eigen/Core>
-#include <utility>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace dvlinit {
@@ -35,7 +35,8 @@ class TomlTableReader {
 
   using Check = std::string (*)(double);  ///< "" when valid, else what was expected
 
-  [[noreturn]] void fail(const std::string& key, const toml::node* node, const std::string& what) const;
+  [[noreturn]] void fail(const std::string& key, const toml::node* node,
+                         const std::string& what) const;
   bool has(const std::string& key) const;
   /// The key's node; a missing key is a ConfigError with its expectation.
   const toml::node& require(const std::string& key) const;

@@ -50,9 +50,9 @@ double ar1_mean_variance_factor(double rho, std::size_t n);
 
 /// Residual statistics of a window fit, per body axis.
 struct ResidualNoise {
-  Vec3 sigma_mps = Vec3::Zero();     ///< RMS of the residuals over N - params_per_axis [m/s]
-  Vec3 rho = Vec3::Zero();           ///< lag-1 autocorrelation
-  Vec3 mean_factor = Vec3::Ones();   ///< ar1_mean_variance_factor of rho
+  Vec3 sigma_mps = Vec3::Zero();    ///< RMS of the residuals over N - params_per_axis [m/s]
+  Vec3 rho = Vec3::Zero();          ///< lag-1 autocorrelation
+  Vec3 mean_factor = Vec3::Ones();  ///< ar1_mean_variance_factor of rho
   /// Weight of one sample per axis, 1 / (sigma^2 f), with sigma at least min_sigma_mps.
   Vec3 weights(double min_sigma_mps) const;
 };
@@ -61,8 +61,8 @@ ResidualNoise residual_noise(const Series3& residual, int params_per_axis);
 /// The errors-in-variables correction of the file comment: `info` (3 x 3, rotation) less
 /// n s^2 (tr(M) I - M), M = diag(one_plus_k) diag(w) diag(one_plus_k), s^2 = dvl_var, projected
 /// onto the positive semi-definite matrices.
-Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var, const Vec3& w,
-                                        const Vec3& one_plus_k);
+Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var,
+                                        const Vec3& w, const Vec3& one_plus_k);
 /// s^2 of the correction from a residual noise: half the mean residual variance.
 double dvl_noise_variance(const ResidualNoise& noise);
 
@@ -116,10 +116,10 @@ struct PosteriorOptions {
 
 /// The window posterior (file comment) with its diagnostics.
 struct WindowPosterior {
-  Correction correction;           ///< MAP estimate and covariance (floor not yet added)
-  ResidualNoise noise;             ///< at the solution
-  Mat9 information = Mat9::Zero(); ///< J^T W J at the solution (the window alone)
-  Vec9 prior_sigma = Vec9::Zero(); ///< sqrt(diag) of the ETC prior's covariance
+  Correction correction;            ///< MAP estimate and covariance (floor not yet added)
+  ResidualNoise noise;              ///< at the solution
+  Mat9 information = Mat9::Zero();  ///< J^T W J at the solution (the window alone)
+  Vec9 prior_sigma = Vec9::Zero();  ///< sqrt(diag) of the ETC prior's covariance
 };
 
 /// A term counts as determined by the window when its prior_ratio is below this.
@@ -127,9 +127,9 @@ inline constexpr double kDeterminedRatio = 0.5;
 
 /// The posterior of the ETC's terms: the apparent terms fitted under the prior P + F, then the
 /// step of the file comment (floor empty: F = 0, the fit itself).
-WindowPosterior window_posterior(std::string method, const Series3& v_b_ref, const Series3& v_d_meas,
-                                 const TermPrior& prior, const PosteriorOptions& options = {},
-                                 const BaseFloor& floor = {});
+WindowPosterior window_posterior(std::string method, const Series3& v_b_ref,
+                                 const Series3& v_d_meas, const TermPrior& prior,
+                                 const PosteriorOptions& options = {}, const BaseFloor& floor = {});
 
 /// F of a floor over [theta, k, b] (b has none).
 Mat9 floor_covariance(const BaseFloor& floor);

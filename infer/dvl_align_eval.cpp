@@ -33,7 +33,8 @@ struct Acc {
   double geo_sum = 0.0, ratio_sum = 0.0;
   std::size_t n = 0, unobservable = 0;
   bool has_sigma = false;
-  void add(const Vec3& err, const Vec3& sigma, bool with_sigma, double geo, const pipeline::Observability& obs) {
+  void add(const Vec3& err, const Vec3& sigma, bool with_sigma, double geo,
+           const pipeline::Observability& obs) {
     abs_sum += err.cwiseAbs();
     for (int a = 0; a < 3; ++a) covered[a] += std::abs(err[a]) <= 2 * sigma[a] ? 1.0 : 0.0;
     has_sigma = with_sigma;
@@ -44,8 +45,11 @@ struct Acc {
   }
   nlohmann::ordered_json json() const {
     const Vec3 m = abs_sum / static_cast<double>(n), c = covered / static_cast<double>(n);
-    nlohmann::ordered_json j{{"mae_roll_deg", m[0]}, {"mae_pitch_deg", m[1]}, {"mae_yaw_deg", m[2]},
-                             {"geodesic_deg", geo_sum / n}, {"windows", n}};
+    nlohmann::ordered_json j{{"mae_roll_deg", m[0]},
+                             {"mae_pitch_deg", m[1]},
+                             {"mae_yaw_deg", m[2]},
+                             {"geodesic_deg", geo_sum / n},
+                             {"windows", n}};
     if (has_sigma) j["coverage_2sigma"] = {c[0], c[1], c[2]};
     return j;
   }
@@ -80,7 +84,8 @@ int main(int argc, char** argv) {
   cfg.bind("threads", threads, "threads");
   cfg.bind("out", out, "write align_eval.md and align_eval.json into this folder");
   std::string priors_file = DVLINIT_DEFAULT_PRIORS;
-  cfg.bind("priors", priors_file, "stated priors and base-sensor floor (TOML, configs/priors.toml)");
+  cfg.bind("priors", priors_file,
+           "stated priors and base-sensor floor (TOML, configs/priors.toml)");
   std::string install;
   cfg.bind("install", install,
            "install.json (dvl_calibrate_install): remove the installation terms from every recorded DVL before "
@@ -93,7 +98,8 @@ int main(int argc, char** argv) {
     const auto eval_ids = parse_id_list(eval, "--eval");
     const pipeline::StatedPriors priors = pipeline::StatedPriors::load(priors_file);
     pipeline::NeuralInitializer net(std::filesystem::path(models_dir) / "resalignnet.pt",
-                                    std::filesystem::path(models_dir) / "dcnet.pt", pipeline::NeuralOptions{priors, true});
+                                    std::filesystem::path(models_dir) / "dcnet.pt",
+                                    pipeline::NeuralOptions{priors, true});
     std::optional<pipeline::InstallTerms> terms;
     if (!install.empty()) terms = pipeline::InstallTerms::load(install);
     std::map<int, Trajectory> trajs;
@@ -120,16 +126,20 @@ int main(int argc, char** argv) {
             const std::map<std::string, pipeline::Correction> est{
                 {"svd", pipeline::Correction::rotation_only("svd", pipeline::align_svd(ref, dvl))},
                 {"resalignnet", pipeline::Correction::rotation_only(
-                                    "resalignnet", euler_deg_to_matrix(Vec3(raw.mean[0], raw.mean[1], raw.mean[2])))},
+                                    "resalignnet", euler_deg_to_matrix(Vec3(
+                                                       raw.mean[0], raw.mean[1], raw.mean[2])))},
                 {"physics", pipeline::physics_correction(ref, dvl, priors)},
                 {"resalign", net.align(ref, dvl)}};
             for (const auto& [name, c] : est) {
               const Mat3& T = *c.T_d_to_b;
               const Vec3 err = pipeline::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
               Vec3 sigma = c.euler_sigma_deg();
-              if (name == "resalignnet" && raw.sigma.size() == 3) sigma = Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]);
-              const bool with_sigma = c.has_covariance || (name == "resalignnet" && raw.sigma.size() == 3);
-              acc[set][name][etc.name].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
+              if (name == "resalignnet" && raw.sigma.size() == 3)
+                sigma = Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]);
+              const bool with_sigma =
+                  c.has_covariance || (name == "resalignnet" && raw.sigma.size() == 3);
+              acc[set][name][etc.name].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true),
+                                           obs);
               acc[set][name]["all"].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
             }
             if (first_only) break;
@@ -159,12 +169,16 @@ int main(int argc, char** argv) {
     if (terms) j["install"] = terms->to_json();
     std::ostringstream md;
     md << "# Alignment error per Euler angle [deg]\n\n"
-       << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << window_s << " s windows; "
-       << repeats << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
+       << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << window_s
+       << " s windows; " << repeats
+       << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
        << "; evaluation windows: every " << stride_s << " s of trajectories " << eval << ".\n"
-       << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the window posterior "
-          "with the stated priors (no network); `resalign` the pipeline's alignment stage (the network's roll "
-          "fused with the window). The 2-sigma column is the fraction of windows with each angle within 2 sigma "
+       << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the "
+          "window posterior "
+          "with the stated priors (no network); `resalign` the pipeline's alignment stage (the "
+          "network's roll "
+          "fused with the window). The 2-sigma column is the fraction of windows with each angle "
+          "within 2 sigma "
           "(roll, pitch, yaw), for the methods that state a sigma.\n\n";
     if (terms)
       md << "Installation terms removed from every recorded DVL before noising (" << install
@@ -172,13 +186,15 @@ int main(int argc, char** argv) {
                         terms->lever_arm_m[0], terms->lever_arm_m[1], terms->lever_arm_m[2], models_dir);
     for (const auto& [set, methods] : acc) {
       md << "## " << set
-         << "\n\n| ETC | method | roll | pitch | yaw | geodesic | 2-sigma | windows | s2/s1 (mean) | not observable |\n"
+         << "\n\n| ETC | method | roll | pitch | yaw | geodesic | 2-sigma | windows | s2/s1 (mean) "
+            "| not observable |\n"
          << "|---|---|---|---|---|---|---|---|---|---|\n";
       auto line = [&](const std::string& etc_cell, const std::string& name, const Acc& a) {
         const Vec3 m = a.abs_sum / static_cast<double>(a.n);
         md << "| " << etc_cell << " | " << name
-           << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {:.2e} | {:.0f} % |\n", m[0], m[1], m[2],
-                          a.geo_sum / a.n, a.coverage_cell(), a.n, a.ratio_sum / a.n, 100.0 * a.unobservable / a.n);
+           << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {:.2e} | {:.0f} % |\n",
+                          m[0], m[1], m[2], a.geo_sum / a.n, a.coverage_cell(), a.n,
+                          a.ratio_sum / a.n, 100.0 * a.unobservable / a.n);
       };
       for (const auto& e : table)
         for (const auto& name : kMethods) line(e.name, name, methods.at(name).at(e.name));

@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
   cfg.bind("seed", seed, "run seed (non-negative)");
   std::string models_dir = DVLINIT_PRETRAINED_DIR;
   cfg.bind("methods", methods,
-           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: all that can run)");
+           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: "
+           "all that can run)");
   cfg.bind("models", models_dir, "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full");
   std::string install_models = std::string(DVLINIT_PRETRAINED_DIR) + "/install";
   cfg.bind("install_models", install_models,
@@ -50,8 +51,9 @@ int main(int argc, char** argv) {
   cfg.bind("out", out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", threads, "threads (default: all cores)");
   std::string priors_file = DVLINIT_DEFAULT_PRIORS;
-  cfg.bind("priors", priors_file,
-           "stated priors and base-sensor floor of the window posterior (TOML, configs/priors.toml)");
+  cfg.bind(
+      "priors", priors_file,
+      "stated priors and base-sensor floor of the window posterior (TOML, configs/priors.toml)");
   std::string install;
   cfg.bind("install", install,
            "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, oracle+install");
@@ -62,7 +64,8 @@ int main(int argc, char** argv) {
   bool quiet = false, dcnet_prior = false;
   app.add_flag("--quiet", quiet, "do not print the table");
   cfg.bind("dcnet_prior", dcnet_prior,
-           "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves undetermined");
+           "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves "
+           "undetermined");
 
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
@@ -112,16 +115,19 @@ int main(int argc, char** argv) {
     if (wants_neural) {
       torch::set_num_threads(threads);
       const pipeline::NeuralOptions nopt{priors, dcnet_prior};
-      net = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(models_dir) / "resalignnet.pt",
-                                                          std::filesystem::path(models_dir) / "dcnet.pt", nopt);
+      net = std::make_shared<pipeline::NeuralInitializer>(
+          std::filesystem::path(models_dir) / "resalignnet.pt",
+          std::filesystem::path(models_dir) / "dcnet.pt", nopt);
       net->check_rate(trajs.at(opt.calib_id).rate_hz, trajs.at(opt.calib_id).source);
       bench.add_estimator("resalign", [net](const Series3& r, const Series3& d) { return net->align(r, d); });
       bench.add_estimator("full", [net](const Series3& r, const Series3& d) { return net->full(r, d); });
       for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-        extra["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
+        extra["models"][m->kind] = {
+            {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
       if (opt.install && std::filesystem::exists(std::filesystem::path(install_models) / "resalignnet.pt")) {
-        auto inet = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(install_models) / "resalignnet.pt",
-                                                                  std::filesystem::path(install_models) / "dcnet.pt", nopt);
+        auto inet = std::make_shared<pipeline::NeuralInitializer>(
+            std::filesystem::path(install_models) / "resalignnet.pt",
+            std::filesystem::path(install_models) / "dcnet.pt", nopt);
         bench.add_estimator("resalign+install", [inet](const Series3& r, const Series3& d) { return inet->align(r, d); });
         bench.add_estimator("full+install", [inet](const Series3& r, const Series3& d) { return inet->full(r, d); });
         for (const auto* m : {&inet->resalign_info(), &inet->dcnet_info()})

@@ -37,12 +37,15 @@ int main(int argc, char** argv) {
   cfg.bind("install", install, "install.json from dvl_calibrate_install: shift by its time offset before the "
                                "initialization, remove its lever arm after the correction");
   cfg.bind("method", method,
-           "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics (the window posterior "
+           "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics "
+           "(the window posterior "
            "with the stated priors, no network) | baseline (SVD + scalar scale)");
   std::string priors_file = DVLINIT_DEFAULT_PRIORS;
   bool dcnet_prior = false;
-  cfg.bind("priors", priors_file, "stated priors and base-sensor floor (TOML, configs/priors.toml)");
-  cfg.bind("dcnet_prior", dcnet_prior, "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
+  cfg.bind("priors", priors_file,
+           "stated priors and base-sensor floor (TOML, configs/priors.toml)");
+  cfg.bind("dcnet_prior", dcnet_prior,
+           "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
   cfg.bind("resalign", resalign, "ResAlignNet TorchScript file");
   cfg.bind("dcnet", dcnet, "DCNet TorchScript file");
   cfg.bind("calib", calib, "calibration log: TrajectoryN folder, trajectory id (with --data) or CSV log with reference columns");
@@ -57,7 +60,8 @@ int main(int argc, char** argv) {
     if (calib.empty()) throw ConfigError("--calib: expected a calibration log");
     if (out.empty()) throw ConfigError("--out: expected an output folder");
     if (method != "neural" && method != "resalign" && method != "baseline" && method != "physics")
-      throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" + method + "'");
+      throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" + method +
+                        "'");
     const pipeline::StatedPriors priors = pipeline::StatedPriors::load(priors_file);
     if (threads < 1) throw ConfigError("--threads: expected at least 1");
     torch::set_num_threads(threads);
@@ -86,10 +90,11 @@ int main(int argc, char** argv) {
     }
     check_output_dir(out);  // the OutputSet below creates it (and removes it again on a failure)
 
-    const pipeline::Correction corr = method == "baseline"  ? pipeline::baseline_correction(ref_w, dvl_w, priors.floor)
-                                      : method == "physics" ? pipeline::physics_correction(ref_w, dvl_w, priors)
-                                      : method == "resalign" ? net->align(ref_w, dvl_w)
-                                                             : net->full(ref_w, dvl_w);
+    const pipeline::Correction corr =
+        method == "baseline"   ? pipeline::baseline_correction(ref_w, dvl_w, priors.floor)
+        : method == "physics"  ? pipeline::physics_correction(ref_w, dvl_w, priors)
+        : method == "resalign" ? net->align(ref_w, dvl_w)
+                               : net->full(ref_w, dvl_w);
     const auto obs = pipeline::observability(ref_w, dvl_w);
     if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
 
@@ -116,15 +121,21 @@ int main(int argc, char** argv) {
     est["priors"]["file"] = priors_file;
     if (net) {
       for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-        est["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty},
+        est["models"][m->kind] = {{"file", m->file},
+                                  {"sha256", m->sha256},
+                                  {"uncertainty", m->uncertainty},
                                   {"metadata", m->metadata}};
       // What the networks said before the window's posterior: the prior of the estimate.
-      auto list = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+      auto list = [](const Eigen::VectorXd& v) {
+        return std::vector<double>(v.data(), v.data() + v.size());
+      };
       const auto ra = net->resalign_output(ref_w, dvl_w);
-      est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)}, {"euler_sigma_deg", list(ra.sigma)}};
+      est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)},
+                                        {"euler_sigma_deg", list(ra.sigma)}};
       if (method == "neural") {
         const auto dc = net->dcnet_output(T, ref_w, dvl_w);
-        est["networks"]["dcnet"] = {{"terms", list(dc.mean)}, {"terms_sigma", list(dc.sigma)},
+        est["networks"]["dcnet"] = {{"terms", list(dc.mean)},
+                                    {"terms_sigma", list(dc.sigma)},
                                     {"order", {"k_x", "k_y", "k_z", "b_x", "b_y", "b_z"}},
                                     {"used_as_prior", dcnet_prior && dc.sigma.size() == 6}};
       }
@@ -154,16 +165,21 @@ int main(int argc, char** argv) {
     bar.finish();
     outputs.add(std::filesystem::path(out) / "estimate.json", [&](std::ostream& o) { o << est.dump(2) << "\n"; });
     outputs.commit();
-    const Vec3 e = matrix_to_euler_deg(T), es = corr.euler_sigma_deg(), ks = corr.k_sigma(), bs = corr.b_sigma();
-    spdlog::info("{}: euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.4f}, {:.4f}, {:.4f}] "
-                 "+- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] mm/s (1-sigma); "
-                 "wrote {}/estimate.json and {} corrected logs",
-                 method, e[0], e[1], e[2], es[0], es[1], es[2], 100 * corr.k[0], 100 * corr.k[1], 100 * corr.k[2],
-                 100 * ks[0], 100 * ks[1], 100 * ks[2], 1000 * corr.b[0], 1000 * corr.b[1], 1000 * corr.b[2],
-                 1000 * bs[0], 1000 * bs[1], 1000 * bs[2], out, apply.size());
+    const Vec3 e = matrix_to_euler_deg(T), es = corr.euler_sigma_deg(), ks = corr.k_sigma(),
+               bs = corr.b_sigma();
+    spdlog::info(
+        "{}: euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.4f}, {:.4f}, "
+        "{:.4f}] "
+        "+- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] "
+        "mm/s (1-sigma); "
+        "wrote {}/estimate.json and {} corrected logs",
+        method, e[0], e[1], e[2], es[0], es[1], es[2], 100 * corr.k[0], 100 * corr.k[1],
+        100 * corr.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2], 1000 * corr.b[0], 1000 * corr.b[1],
+        1000 * corr.b[2], 1000 * bs[0], 1000 * bs[1], 1000 * bs[2], out, apply.size());
     const auto& at_prior = est["uncertainty"]["at_prior"];
     if (!at_prior.empty())
-      spdlog::info("the calibration window does not determine {}: reported at their prior with its sigma",
-                   at_prior.dump());
+      spdlog::info(
+          "the calibration window does not determine {}: reported at their prior with its sigma",
+          at_prior.dump());
   });
 }

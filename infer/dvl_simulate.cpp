@@ -18,30 +18,31 @@
 namespace {
 
 nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
-  return {{"protocol", "dvlinit-akit-v1"},
-          {"scenario", dvlinit::sim::scenario_name(o.scenario)},
-          {"id", o.id},
-          {"speed_mps", o.speed_mps},
-          {"rate_hz", o.rate_hz},
-          {"duration_s", o.duration_s},
-          {"samples", dvlinit::sim::sample_count(o)},
-          {"turn_rate_dps", o.turn_rate_dps},
-          {"leg_s", o.leg_s},
-          {"depth_rate_mps", o.depth_rate_mps},
-          {"attitude_osc_deg", o.attitude_osc_deg},
-          {"osc_period_s", o.osc_period_s},
-          {"turn_ramp_s", o.turn_ramp_s},
-          {"current_mps", o.current_mps},
-          {"lever_arm_m", {o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2]}},
-          {"dvl_time_offset_s", o.dvl_time_offset_s},
-          {"dvl_noise_std", o.dvl_noise_std},
-          {"surge_amplitude_mps", o.surge_amplitude_mps},
-          {"surge_period_s", o.surge_period_s},
-          {"dvl_scale_pct", {o.dvl_scale_pct[0], o.dvl_scale_pct[1], o.dvl_scale_pct[2]}},
-          {"dvl_misalign_deg", {o.dvl_misalign_deg[0], o.dvl_misalign_deg[1], o.dvl_misalign_deg[2]}},
-          {"dvl_slow_std", o.dvl_slow_std},
-          {"dvl_slow_tau_s", o.dvl_slow_tau_s},
-          {"seed", o.seed}};
+  return {
+      {"protocol", "dvlinit-akit-v1"},
+      {"scenario", dvlinit::sim::scenario_name(o.scenario)},
+      {"id", o.id},
+      {"speed_mps", o.speed_mps},
+      {"rate_hz", o.rate_hz},
+      {"duration_s", o.duration_s},
+      {"samples", dvlinit::sim::sample_count(o)},
+      {"turn_rate_dps", o.turn_rate_dps},
+      {"leg_s", o.leg_s},
+      {"depth_rate_mps", o.depth_rate_mps},
+      {"attitude_osc_deg", o.attitude_osc_deg},
+      {"osc_period_s", o.osc_period_s},
+      {"turn_ramp_s", o.turn_ramp_s},
+      {"current_mps", o.current_mps},
+      {"lever_arm_m", {o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2]}},
+      {"dvl_time_offset_s", o.dvl_time_offset_s},
+      {"dvl_noise_std", o.dvl_noise_std},
+      {"surge_amplitude_mps", o.surge_amplitude_mps},
+      {"surge_period_s", o.surge_period_s},
+      {"dvl_scale_pct", {o.dvl_scale_pct[0], o.dvl_scale_pct[1], o.dvl_scale_pct[2]}},
+      {"dvl_misalign_deg", {o.dvl_misalign_deg[0], o.dvl_misalign_deg[1], o.dvl_misalign_deg[2]}},
+      {"dvl_slow_std", o.dvl_slow_std},
+      {"dvl_slow_tau_s", o.dvl_slow_tau_s},
+      {"seed", o.seed}};
 }
 
 void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir,
@@ -64,7 +65,8 @@ int main(int argc, char** argv) {
   dvlinit::ConfigBinder binder(app);
   dvlinit::sim::SimOptions opt;
   std::string scenario = dvlinit::sim::scenario_name(opt.scenario);
-  std::vector<double> lever_arm{0.0, 0.0, 0.0}, dvl_scale{0.0, 0.0, 0.0}, dvl_misalign{0.0, 0.0, 0.0};
+  std::vector<double> lever_arm{0.0, 0.0, 0.0}, dvl_scale{0.0, 0.0, 0.0},
+      dvl_misalign{0.0, 0.0, 0.0};
   int fleet = 0;
   int seed = static_cast<int>(opt.seed);
   std::string out_dir;
@@ -85,11 +87,15 @@ int main(int argc, char** argv) {
   binder.bind("lever_arm_m", lever_arm, "DVL position in the body frame, 3 values x,y,z [m]");
   binder.bind("dvl_time_offset_s", opt.dvl_time_offset_s, "the DVL reports v_b(t + dt) [s]");
   binder.bind("dvl_noise_std", opt.dvl_noise_std, "white noise on the DVL, per axis [m/s]");
-  binder.bind("surge_amplitude_mps", opt.surge_amplitude_mps, "amplitude of a sinusoidal change of the forward speed [m/s]");
+  binder.bind("surge_amplitude_mps", opt.surge_amplitude_mps,
+              "amplitude of a sinusoidal change of the forward speed [m/s]");
   binder.bind("surge_period_s", opt.surge_period_s, "period of that change [s]");
-  binder.bind("dvl_scale_pct", dvl_scale, "the recorded DVL's own scale error per body axis, 3 values [%]");
-  binder.bind("dvl_misalign_deg", dvl_misalign, "the recorded DVL's own misalignment, 3 Euler angles [deg]");
-  binder.bind("dvl_slow_std", opt.dvl_slow_std, "STD of the DVL's slow (Gauss-Markov) error per axis [m/s]");
+  binder.bind("dvl_scale_pct", dvl_scale,
+              "the recorded DVL's own scale error per body axis, 3 values [%]");
+  binder.bind("dvl_misalign_deg", dvl_misalign,
+              "the recorded DVL's own misalignment, 3 Euler angles [deg]");
+  binder.bind("dvl_slow_std", opt.dvl_slow_std,
+              "STD of the DVL's slow (Gauss-Markov) error per axis [m/s]");
   binder.bind("dvl_slow_tau_s", opt.dvl_slow_tau_s, "correlation time of that error [s]");
   binder.bind("seed", seed, "random seed (initial heading, phases, noise); >= 0");
   app.add_option("--out", out_dir, "output data folder (TrajectoryN subfolders are written into it)")
@@ -97,18 +103,23 @@ int main(int argc, char** argv) {
   app.add_flag("--all-scenarios", all_scenarios,
                "write Trajectory1..5, one per scenario (ids 1-5, seed + id)");
   app.add_option("--fleet", fleet,
-                 "write Trajectory1..N, N vehicles with every option drawn at random (sim::VehicleRanges, seeded by "
+                 "write Trajectory1..N, N vehicles with every option drawn at random "
+                 "(sim::VehicleRanges, seeded by "
                  "--seed; --duration-s and --rate-hz as given), for training on many vehicles");
 
   return dvlinit::run_tool(app, argc, argv, [&] {
     binder.apply();
     spdlog::info("options: {}", binder.resolved().dump());
-    for (const auto& [name, v] : {std::pair<const char*, const std::vector<double>*>{"lever_arm_m", &lever_arm},
-                                  {"dvl_scale_pct", &dvl_scale}, {"dvl_misalign_deg", &dvl_misalign}})
+    for (const auto& [name, v] :
+         {std::pair<const char*, const std::vector<double>*>{"lever_arm_m", &lever_arm},
+          {"dvl_scale_pct", &dvl_scale},
+          {"dvl_misalign_deg", &dvl_misalign}})
       if (v->size() != 3)
-        throw dvlinit::ConfigError(std::string(name) + ": expected 3 values x,y,z, got " + std::to_string(v->size()));
+        throw dvlinit::ConfigError(std::string(name) + ": expected 3 values x,y,z, got " +
+                                   std::to_string(v->size()));
     if (fleet < 0) throw dvlinit::ConfigError("--fleet: expected a number of vehicles >= 1");
-    if (fleet > 0 && all_scenarios) throw dvlinit::ConfigError("--fleet and --all-scenarios: give one of them");
+    if (fleet > 0 && all_scenarios)
+      throw dvlinit::ConfigError("--fleet and --all-scenarios: give one of them");
     if (seed < 0) throw dvlinit::ConfigError("seed: expected an integer >= 0, got " + std::to_string(seed));
     opt.scenario = dvlinit::sim::parse_scenario(scenario);
     opt.lever_arm_m = dvlinit::Vec3(lever_arm[0], lever_arm[1], lever_arm[2]);
@@ -122,7 +133,8 @@ int main(int argc, char** argv) {
     dvlinit::OutputSet outputs;
     if (fleet > 0) {
       for (int id = 1; id <= fleet; ++id)
-        write_one(outputs, out_dir, dvlinit::sim::draw_vehicle(opt.seed, id, opt.duration_s, opt.rate_hz));
+        write_one(outputs, out_dir,
+                  dvlinit::sim::draw_vehicle(opt.seed, id, opt.duration_s, opt.rate_hz));
       outputs.commit();
       return;
     }

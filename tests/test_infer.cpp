@@ -1,8 +1,8 @@
 // dvl_infer end to end: a simulated log noised with known terms, initialized
 // from a window and applied to logs; and its error paths (message, non-zero
 // exit, no partial output).
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -84,7 +84,8 @@ TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a stra
     INFO("axis " << a);
     CHECK(std::abs(wrap_deg(est["euler_deg"][a].get<double>() - truth_deg[a])) <=
           2 * est["euler_sigma_deg"][a].get<double>());
-    CHECK(std::abs(est["k"][a].get<double>() - (1.0 / 1.005 - 1.0)) <= 2 * est["k_sigma"][a].get<double>());
+    CHECK(std::abs(est["k"][a].get<double>() - (1.0 / 1.005 - 1.0)) <=
+          2 * est["k_sigma"][a].get<double>());
     CHECK(std::abs(est["b"][a].get<double>()) <= 2 * est["b_sigma"][a].get<double>());
   }
   CHECK(est["euler_sigma_deg"][1].get<double>() < 1.0);

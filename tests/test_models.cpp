@@ -641,9 +641,11 @@ TEST_CASE("Exported DCNet matches the C++ module, forward and calibrate", "[expo
         Approx(0.01));
 }
 
-TEST_CASE("Heads with uncertainty: mean and log sigma, the loss trains the mean as the MSE does", "[uncertainty]") {
+TEST_CASE("Heads with uncertainty: mean and log sigma, the loss trains the mean as the MSE does",
+          "[uncertainty]") {
   setup(21);
-  ResAlignNet r(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
+  ResAlignNet r(
+      ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
   DCNet d(DCNetOptions(25).input_mean(kMean).input_std(kStd).diff_std(kDiffStd).uncertainty(true));
   const auto x = random_input(5, 25);
   const auto ro = r->forward(x), dout = d->forward(x);
@@ -657,25 +659,30 @@ TEST_CASE("Heads with uncertainty: mean and log sigma, the loss trains the mean 
   auto out = torch::tensor({{1.0, 2.0, std::log(0.5), std::log(2.0)}}, torch::requires_grad());
   const auto y = torch::tensor({{0.5, 2.5}});
   const auto loss = mean_sigma_loss(out, y, 0.5);
-  const double expected = (1.0 + 1.0) / 2 + (std::log(0.5) + 0.5 * 0.25 / 0.25 + std::log(2.0) + 0.5 * 0.25 / 4.0) / 2;
+  const double expected =
+      (1.0 + 1.0) / 2 + (std::log(0.5) + 0.5 * 0.25 / 0.25 + std::log(2.0) + 0.5 * 0.25 / 4.0) / 2;
   CHECK(loss.item<double>() == Approx(expected).epsilon(1e-6));
   loss.backward();
   CHECK(out.grad()[0][0].item<double>() == Approx(2 * 0.5 / 0.25 / 2).epsilon(1e-6));  // MSE only
-  CHECK(out.grad()[0][2].item<double>() == Approx((1 - 0.25 / 0.25) / 2).epsilon(1e-6));  // d/d log s
+  CHECK(out.grad()[0][2].item<double>() ==
+        Approx((1 - 0.25 / 0.25) / 2).epsilon(1e-6));  // d/d log s
   CHECK(out.grad()[0][3].item<double>() == Approx((1 - 0.25 / 4.0) / 2).epsilon(1e-6));
   // Without sigmas it is the MSE.
   CHECK(mean_sigma_loss(torch::tensor({{1.0, 2.0}}), y, 1.0).item<double>() == Approx(0.25));
   // sigma_calibration: the RMS of error / sigma per output (2 and 0.5 here).
   const auto errs = torch::tensor({{2.0, 0.5}, {-2.0, -0.5}});
-  const auto cal = sigma_calibration(torch::cat({errs, torch::zeros({2, 2})}, 1), torch::zeros({2, 2}));
+  const auto cal =
+      sigma_calibration(torch::cat({errs, torch::zeros({2, 2})}, 1), torch::zeros({2, 2}));
   CHECK(cal[0].item<double>() == Approx(2.0));
   CHECK(cal[1].item<double>() == Approx(0.5));
 }
 
-TEST_CASE("Exported heads with uncertainty: forward the mean, predict the mean and sigma", "[export][uncertainty]") {
+TEST_CASE("Exported heads with uncertainty: forward the mean, predict the mean and sigma",
+          "[export][uncertainty]") {
   setup(22);
   TempDir dir;
-  ResAlignNet r(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
+  ResAlignNet r(
+      ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
   DCNet d(DCNetOptions(25).input_mean(kMean).input_std(kStd).diff_std(kDiffStd).uncertainty(true));
   randomise_batchnorm(*r);
   {
@@ -697,19 +704,27 @@ TEST_CASE("Exported heads with uncertainty: forward the mean, predict the mean a
   const auto r_sigma = torch::exp(ro.slice(1, 3, 6)) * r->sigma_scale;
   const auto d_sigma = torch::exp(dout.slice(1, 6, 12)) * d->sigma_scale;
   CHECK(torch::allclose(script_call(rl.module, "forward", x), ro.slice(1, 0, 3), 1e-4, 1e-4));
-  CHECK(torch::allclose(script_call(rl.module, "predict", x), torch::cat({ro.slice(1, 0, 3), r_sigma}, 1), 1e-4, 1e-4));
+  CHECK(torch::allclose(script_call(rl.module, "predict", x),
+                        torch::cat({ro.slice(1, 0, 3), r_sigma}, 1), 1e-4, 1e-4));
   CHECK(torch::allclose(script_call(dl.module, "forward", x), dout.slice(1, 0, 6), 1e-5, 1e-7));
-  CHECK(torch::allclose(script_call(dl.module, "predict", x), torch::cat({dout.slice(1, 0, 6), d_sigma}, 1), 1e-5, 1e-7));
+  CHECK(torch::allclose(script_call(dl.module, "predict", x),
+                        torch::cat({dout.slice(1, 0, 6), d_sigma}, 1), 1e-5, 1e-7));
   // A file without uncertainty has no predict.
-  export_torchscript(ResAlignNet(ResAlignNetOptions(25)), nlohmann::json::object(), dir.path / "plain.pt");
-  CHECK_FALSE(load_torchscript(dir.path / "plain.pt", "resalignnet", 25).module.find_method("predict").has_value());
+  export_torchscript(ResAlignNet(ResAlignNetOptions(25)), nlohmann::json::object(),
+                     dir.path / "plain.pt");
+  CHECK_FALSE(load_torchscript(dir.path / "plain.pt", "resalignnet", 25)
+                  .module.find_method("predict")
+                  .has_value());
 }
 
-TEST_CASE("Import of an exported model gives back a module with the same function", "[export][import]") {
+TEST_CASE("Import of an exported model gives back a module with the same function",
+          "[export][import]") {
   setup(23);
   TempDir dir;
   for (const bool prealign : {false, true}) {
-    ResAlignNet r(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(prealign).uncertainty(prealign));
+    ResAlignNet r(
+        ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(prealign).uncertainty(
+            prealign));
     randomise_batchnorm(*r);
     r->eval();
     const auto f = dir.path / "r.pt";
@@ -737,7 +752,9 @@ TEST_CASE("Import of an exported model gives back a module with the same functio
   torch::NoGradGuard no_grad;
   CHECK(torch::allclose(back->forward(x), d->forward(x), 1e-5, 1e-7));
   // A file of another architecture is refused with its name.
-  CHECK(contains(error_of([&] { import_dcnet(load_torchscript(dir.path / "r.pt", "resalignnet", 25), "r.pt"); }),
+  CHECK(contains(error_of([&] {
+                   import_dcnet(load_torchscript(dir.path / "r.pt", "resalignnet", 25), "r.pt");
+                 }),
                  "r.pt"));
 }
 
@@ -842,15 +859,18 @@ TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.pyt
   check("calib", "dcnet", "calibrate", xc, DCNetImpl::calibrate(tc, xc.slice(1, 3, 6)));
 
   // The heads with uncertainty: predict gives the means and the sigmas in Python as in C++.
-  ResAlignNet ru(ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
+  ResAlignNet ru(
+      ResAlignNetOptions(25).input_mean(kMean).input_std(kStd).prealign(true).uncertainty(true));
   DCNet du(DCNetOptions(25).input_mean(kMean).input_std(kStd).diff_std(kDiffStd).uncertainty(true));
   ru->eval();
   du->eval();
   export_torchscript(ru, nlohmann::json::object(), dir.path / "ru.pt");
   export_torchscript(du, nlohmann::json::object(), dir.path / "du.pt");
   const auto ro = ru->forward(xa), dout = du->forward(xc);
-  check("ru", "resalignnet", "predict", xa, torch::cat({ro.slice(1, 0, 3), torch::exp(ro.slice(1, 3, 6))}, 1), "1e-4");
-  check("du", "dcnet", "predict", xc, torch::cat({dout.slice(1, 0, 6), torch::exp(dout.slice(1, 6, 12))}, 1));
+  check("ru", "resalignnet", "predict", xa,
+        torch::cat({ro.slice(1, 0, 3), torch::exp(ro.slice(1, 3, 6))}, 1), "1e-4");
+  check("du", "dcnet", "predict", xc,
+        torch::cat({dout.slice(1, 0, 6), torch::exp(dout.slice(1, 6, 12))}, 1));
 
   // The checker itself must fail on a wrong expectation.
   write_f32(dir.path / "bad.out.f32", tc + 1e-3);

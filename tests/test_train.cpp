@@ -257,50 +257,61 @@ TEST_CASE("training tools: help, bad config, missing pack", "[train][cli]") {
   CHECK_FALSE(std::filesystem::exists(dir.path / "run" / "resalignnet.pt"));
 }
 
-TEST_CASE("fine-tuning: --init-from starts from the exported model's function; sigmas are calibrated and exported",
-          "[train][uncertainty]") {
+TEST_CASE(
+    "fine-tuning: --init-from starts from the exported model's function; sigmas are calibrated and "
+    "exported",
+    "[train][uncertainty]") {
   // A small pack of simulated straight runs, two short trainings with a 1-sigma head, then a
   // fine-tuning run from each export with a learning rate too small to move the weights: its
   // export must give the original's outputs (the import keeps the function, BatchNorm frozen).
   test::TempDir dir;
   const auto d = dir.path.string();
-  REQUIRE(test::run(test::tool("dvl_simulate") + " --fleet 4 --seed 9 --duration-s 120 --out " + d + "/fleet") == 0);
+  REQUIRE(test::run(test::tool("dvl_simulate") + " --fleet 4 --seed 9 --duration-s 120 --out " + d +
+                    "/fleet") == 0);
   std::string out;
   for (const std::string kind : {"resalign", "dcnet"}) {
     const std::string net = kind == "resalign" ? "resalignnet" : "dcnet";
     const std::string train = test::tool(kind == "resalign" ? "train_resalign" : "train_dcnet");
     const std::string arch = kind == "resalign" ? " --arch-base-channels 8 --arch-prealign" : "";
     INFO(kind);
-    REQUIRE(test::run(test::tool("dvl_pack") + " --kind " + kind + " --data " + d + "/fleet --trajectories 1,3,4 " +
-                          "--draws-per-trajectory 3 --stride-s 10 --exclude-etcs '' --out " + d + "/" + kind + ".h5",
+    REQUIRE(test::run(test::tool("dvl_pack") + " --kind " + kind + " --data " + d +
+                          "/fleet --trajectories 1,3,4 " +
+                          "--draws-per-trajectory 3 --stride-s 10 --exclude-etcs '' --out " + d +
+                          "/" + kind + ".h5",
                       &out) == 0);
-    REQUIRE(test::run(train + " --data " + d + "/" + kind + ".h5 --out " + d + "/" + kind + " --epochs 2 " +
-                          "--val-trajectories 4 --threads 1 --arch-uncertainty" + arch,
+    REQUIRE(test::run(train + " --data " + d + "/" + kind + ".h5 --out " + d + "/" + kind +
+                          " --epochs 2 " + "--val-trajectories 4 --threads 1 --arch-uncertainty" +
+                          arch,
                       &out) == 0);
     const auto first = models::load_torchscript(d + "/" + kind + "/" + net + ".pt", net);
     CHECK(first.module.find_method("predict").has_value());
-    CHECK(first.metadata.at("calibration").at("sigma_scale").size() == (kind == "resalign" ? 3u : 6u));
+    CHECK(first.metadata.at("calibration").at("sigma_scale").size() ==
+          (kind == "resalign" ? 3u : 6u));
     CHECK(first.metadata.at("calibration").at("val_windows").get<int>() > 0);
-    REQUIRE(test::run(train + " --data " + d + "/" + kind + ".h5 --out " + d + "/" + kind + "_ft --epochs 1 " +
-                          "--val-trajectories 4 --threads 1 --lr 1e-12 --lr-min 0 --init-from " + d + "/" + kind +
-                          "/" + net + ".pt",
+    REQUIRE(test::run(train + " --data " + d + "/" + kind + ".h5 --out " + d + "/" + kind +
+                          "_ft --epochs 1 " +
+                          "--val-trajectories 4 --threads 1 --lr 1e-12 --lr-min 0 --init-from " +
+                          d + "/" + kind + "/" + net + ".pt",
                       &out) == 0);
     CHECK_THAT(out, Contains("fine-tuning"));
     const auto tuned = models::load_torchscript(d + "/" + kind + "_ft/" + net + ".pt", net);
     CHECK(tuned.metadata.at("fine_tuned_from") == d + "/" + kind + "/" + net + ".pt");
     torch::manual_seed(1);
-    const auto x = torch::randn({3, 6, 25}) * 0.3 + torch::tensor({1.5, 0.0, 0.0, 1.5, 0.0, 0.0}).view({1, 6, 1});
+    const auto x = torch::randn({3, 6, 25}) * 0.3 +
+                   torch::tensor({1.5, 0.0, 0.0, 1.5, 0.0, 0.0}).view({1, 6, 1});
     torch::NoGradGuard no_grad;
     auto a = first.module, b = tuned.module;
-    const auto ya = a.get_method("predict")({x}).toTensor(), yb = b.get_method("predict")({x}).toTensor();
+    const auto ya = a.get_method("predict")({x}).toTensor(),
+               yb = b.get_method("predict")({x}).toTensor();
     INFO("max difference " << (ya - yb).abs().max().item<double>());
     // The means are kept to float rounding; the sigma scale is refitted on the validation windows.
     const int64_t n = kind == "resalign" ? 3 : 6;
     CHECK(torch::allclose(ya.slice(1, 0, n), yb.slice(1, 0, n), 1e-4, 1e-5));
   }
   // A model of another kind, or of another window, is refused before training.
-  CHECK(test::run(test::tool("train_dcnet") + " --data " + d + "/dcnet.h5 --out " + d + "/bad --epochs 1 " +
-                      "--val-trajectories 4 --init-from " + d + "/resalign/resalignnet.pt",
+  CHECK(test::run(test::tool("train_dcnet") + " --data " + d + "/dcnet.h5 --out " + d +
+                      "/bad --epochs 1 " + "--val-trajectories 4 --init-from " + d +
+                      "/resalign/resalignnet.pt",
                   &out) != 0);
   CHECK_THAT(out, Contains("resalignnet.pt"));
 }

@@ -61,8 +61,10 @@ int main(int argc, char** argv) {
               "calibration/evaluation trajectories refused without --allow-eval-trajectories");
   std::string fleet_trajectories;
   binder.bind("fleet", cfg.fleet,
-              "folder of simulated vehicles (dvl_simulate --fleet) packed beside the data (trajectory 1000 + vehicle)");
-  binder.bind("fleet_trajectories", fleet_trajectories, "vehicles of the fleet to pack, e.g. 1-40 (default: all)");
+              "folder of simulated vehicles (dvl_simulate --fleet) packed beside the data "
+              "(trajectory 1000 + vehicle)");
+  binder.bind("fleet_trajectories", fleet_trajectories,
+              "vehicles of the fleet to pack, e.g. 1-40 (default: all)");
   binder.bind("fleet_draws_per_trajectory", cfg.fleet_draws_per_trajectory,
               "random training ETCs per fleet vehicle (0: draws_per_trajectory)");
   noise::bind_etc_ranges(binder, cfg.ranges);
@@ -73,7 +75,8 @@ int main(int argc, char** argv) {
     binder.apply();
     cfg.trajectories = parse_id_list(trajectories, binder.where("trajectories"));
     if (!fleet_trajectories.empty())
-      cfg.fleet_trajectories = parse_id_list(fleet_trajectories, binder.where("fleet_trajectories"));
+      cfg.fleet_trajectories =
+          parse_id_list(fleet_trajectories, binder.where("fleet_trajectories"));
     cfg.seed = seed;
     spdlog::info("dvl_pack config: {}", binder.resolved().dump());
     std::string why;

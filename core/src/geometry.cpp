@@ -89,7 +89,8 @@ Mat3 euler_jacobian_deg(const Mat3& R) {
   for (int j = 0; j < 3; ++j) {
     Vec3 d = Vec3::Zero();
     d[j] = h;
-    const Vec3 plus = matrix_to_euler_deg(exp_so3(d) * R), minus = matrix_to_euler_deg(exp_so3(-d) * R);
+    const Vec3 plus = matrix_to_euler_deg(exp_so3(d) * R),
+               minus = matrix_to_euler_deg(exp_so3(-d) * R);
     for (int i = 0; i < 3; ++i) J(i, j) = wrap_deg(plus[i] - minus[i]) / (2 * h);
   }
   return J;
@@ -102,7 +103,8 @@ Mat3 minimal_rotation(const Vec3& from, const Vec3& to) {
   const double c = a.dot(b);
   if (c < -1.0 + 1e-12) {
     // Opposite directions: a half turn about any axis normal to a.
-    const Vec3 axis = (std::abs(a.x()) < 0.9 ? a.cross(Vec3::UnitX()) : a.cross(Vec3::UnitY())).normalized();
+    const Vec3 axis =
+        (std::abs(a.x()) < 0.9 ? a.cross(Vec3::UnitX()) : a.cross(Vec3::UnitY())).normalized();
     return exp_so3(kPi * axis);
   }
   const Mat3 K = skew(a.cross(b));

@@ -97,15 +97,21 @@ bool SimOptions::is_valid(std::string* why) const {
   if (!lever_arm_m.allFinite()) m << "lever_arm_m must be finite; ";
   if (!finite(dvl_time_offset_s)) m << "dvl_time_offset_s must be finite; ";
   if (!(finite(dvl_noise_std) && dvl_noise_std >= 0)) m << "dvl_noise_std must be >= 0 (got " << dvl_noise_std << "); ";
-  if (!(finite(surge_amplitude_mps) && surge_amplitude_mps >= 0 && surge_amplitude_mps + current_mps < speed_mps))
-    m << "surge_amplitude_mps must be >= 0 and keep the speed positive (got " << surge_amplitude_mps << "); ";
-  if (!(finite(surge_period_s) && surge_period_s > 0)) m << "surge_period_s must be > 0 (got " << surge_period_s << "); ";
-  if (!dvl_scale_pct.allFinite() || (dvl_scale_pct.array() <= -50).any() || (dvl_scale_pct.array() >= 50).any())
+  if (!(finite(surge_amplitude_mps) && surge_amplitude_mps >= 0 &&
+        surge_amplitude_mps + current_mps < speed_mps))
+    m << "surge_amplitude_mps must be >= 0 and keep the speed positive (got " << surge_amplitude_mps
+      << "); ";
+  if (!(finite(surge_period_s) && surge_period_s > 0))
+    m << "surge_period_s must be > 0 (got " << surge_period_s << "); ";
+  if (!dvl_scale_pct.allFinite() || (dvl_scale_pct.array() <= -50).any() ||
+      (dvl_scale_pct.array() >= 50).any())
     m << "dvl_scale_pct must be finite and in (-50, 50) %; ";
   if (!dvl_misalign_deg.allFinite() || (dvl_misalign_deg.array().abs() > 45).any())
     m << "dvl_misalign_deg must be finite and within 45 deg; ";
-  if (!(finite(dvl_slow_std) && dvl_slow_std >= 0)) m << "dvl_slow_std must be >= 0 (got " << dvl_slow_std << "); ";
-  if (!(finite(dvl_slow_tau_s) && dvl_slow_tau_s > 0)) m << "dvl_slow_tau_s must be > 0 (got " << dvl_slow_tau_s << "); ";
+  if (!(finite(dvl_slow_std) && dvl_slow_std >= 0))
+    m << "dvl_slow_std must be >= 0 (got " << dvl_slow_std << "); ";
+  if (!(finite(dvl_slow_tau_s) && dvl_slow_tau_s > 0))
+    m << "dvl_slow_tau_s must be > 0 (got " << dvl_slow_tau_s << "); ";
   const std::string msg = m.str();
   if (why) *why = msg.empty() ? "" : msg.substr(0, msg.size() - 2);
   return msg.empty();
@@ -214,7 +220,8 @@ VehicleState VehicleModel::at(double t) const {
                        -dtheta * std::sin(phi) + dpsi * std::cos(phi) * std::cos(theta));
   s.C_b_to_n = euler_to_matrix(s.rpy_rad);
   const double c = opt_.current_mps;
-  const double surge = opt_.surge_amplitude_mps * std::sin(2 * kPi * t / opt_.surge_period_s + surge_phase_rad_);
+  const double surge =
+      opt_.surge_amplitude_mps * std::sin(2 * kPi * t / opt_.surge_period_s + surge_phase_rad_);
   s.v_b_mps = Vec3(V + surge, c * std::sin(2 * kPi * t / kSwayPeriod + sway_phase_rad_),
                    0.5 * c * std::sin(2 * kPi * t / kHeavePeriod + heave_phase_rad_));
   return s;
@@ -270,11 +277,13 @@ Trajectory simulate(const SimOptions& opt) {
     traj.rpy_rad.row(i) << wrap_rad(s.rpy_rad[0]), s.rpy_rad[1], wrap_rad(s.rpy_rad[2]);
 
     const VehicleState d = model.at(t + opt.dvl_time_offset_s);
-    Vec3 v_dvl = one_plus_s.cwiseProduct(R_mis * (d.v_b_mps + d.omega_b_rps.cross(opt.lever_arm_m)));
+    Vec3 v_dvl =
+        one_plus_s.cwiseProduct(R_mis * (d.v_b_mps + d.omega_b_rps.cross(opt.lever_arm_m)));
     if (opt.dvl_slow_std > 0) {
       if (i > 0)
         for (int k = 0; k < 3; ++k)
-          slow[k] = a_slow * slow[k] + opt.dvl_slow_std * std::sqrt(1 - a_slow * a_slow) * noise(slow_rng);
+          slow[k] = a_slow * slow[k] +
+                    opt.dvl_slow_std * std::sqrt(1 - a_slow * a_slow) * noise(slow_rng);
       v_dvl += slow;
     }
     if (opt.dvl_noise_std > 0)
@@ -285,9 +294,12 @@ Trajectory simulate(const SimOptions& opt) {
   return traj;
 }
 
-SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double rate_hz, const VehicleRanges& r) {
+SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double rate_hz,
+                        const VehicleRanges& r) {
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id));
-  auto u = [&rng](const double (&lohi)[2]) { return std::uniform_real_distribution<double>(lohi[0], lohi[1])(rng); };
+  auto u = [&rng](const double(&lohi)[2]) {
+    return std::uniform_real_distribution<double>(lohi[0], lohi[1])(rng);
+  };
   SimOptions o;
   o.id = id;
   o.duration_s = duration_s;
@@ -305,7 +317,8 @@ SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double ra
   o.dvl_time_offset_s = u(r.dvl_time_offset_s);
   o.dvl_noise_std = u(r.dvl_noise_std);
   const bool surge = std::uniform_int_distribution<int>(0, 1)(rng) == 1;
-  o.surge_amplitude_mps = surge ? std::min(u(r.surge_amplitude_mps), 0.5 * (o.speed_mps - o.current_mps)) : 0.0;
+  o.surge_amplitude_mps =
+      surge ? std::min(u(r.surge_amplitude_mps), 0.5 * (o.speed_mps - o.current_mps)) : 0.0;
   o.surge_period_s = u(r.surge_period_s);
   for (int k = 0; k < 3; ++k) o.dvl_scale_pct[k] = u(r.dvl_scale_pct);
   for (int k = 0; k < 3; ++k) o.dvl_misalign_deg[k] = u(r.dvl_misalign_deg);

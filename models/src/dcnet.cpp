@@ -76,7 +76,8 @@ void DCNetImpl::reset() {
   dropout = register_module("dropout", nn::Dropout(o.dropout()));
   if (o.uncertainty()) {
     sigma_scale = register_buffer("sigma_scale", torch::ones({6}));
-    // Start the sigmas at about half the output scale (the stated prior's order), not at exp(noise).
+    // Start the sigmas at about half the output scale (the stated prior's order), not at
+    // exp(noise).
     torch::NoGradGuard no_grad;
     auto last = fc->ptr<nn::LinearImpl>(fc->size() - 1);
     last->weight.slice(0, 6).mul_(0.01);
@@ -102,7 +103,9 @@ torch::Tensor DCNetImpl::forward(const torch::Tensor& x) {
   const auto head = fc->ptr<nn::LinearImpl>(n - 1)->forward(y);
   const auto terms = head.slice(1, 0, 6) * output_scale;
   if (!options.uncertainty()) return terms;
-  return torch::cat({terms, head.slice(1, 6, 12).clamp(kLogSigmaMin, kLogSigmaMax) + torch::log(output_scale)}, 1);
+  return torch::cat(
+      {terms, head.slice(1, 6, 12).clamp(kLogSigmaMin, kLogSigmaMax) + torch::log(output_scale)},
+      1);
 }
 
 torch::Tensor DCNetImpl::calibrate(const torch::Tensor& terms, const torch::Tensor& u_b) {

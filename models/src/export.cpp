@@ -155,8 +155,9 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   std::ostringstream bounds;
   bounds.precision(17);
   bounds << kLogSigmaMin << ", " << kLogSigmaMax;
-  const std::string angles = o.prealign() ? "self._compose(h[:, 0:" + std::to_string(n_out) + "], q)"
-                                          : "h[:, 0:" + std::to_string(n_out) + "]";
+  const std::string angles = o.prealign()
+                                 ? "self._compose(h[:, 0:" + std::to_string(n_out) + "], q)"
+                                 : "h[:, 0:" + std::to_string(n_out) + "]";
   s << "def forward(self, x):\n"
     << "        h, q = self._head(x)\n"
     << "        return " << angles << "\n";
@@ -164,11 +165,12 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
     const auto scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, -1}));
     s << "def predict(self, x):\n"
       << "        h, q = self._head(x)\n"
-      << "        sigma = torch.exp(h[:, " << n_out << ":" << 2 * n_out << "].clamp(" << bounds.str() << ")) * " << scale
-      << "\n"
+      << "        sigma = torch.exp(h[:, " << n_out << ":" << 2 * n_out << "].clamp("
+      << bounds.str() << ")) * " << scale << "\n"
       << "        return torch.cat([" << angles << ", sigma], 1)\n";
   }
-  s << "def _head(self, x: Tensor) -> Tuple[Tensor, Tensor]:\n" << window_assert("ResAlignNet", o.window());
+  s << "def _head(self, x: Tensor) -> Tuple[Tensor, Tensor]:\n"
+    << window_assert("ResAlignNet", o.window());
   if (o.prealign()) {
     s << "        x, q = self._prealign(x)\n";
   }
@@ -221,8 +223,8 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
       s << "        x = torch.relu(y + x)\n";
     }
   }
-  s << "        h = self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", " << b.add("fc_b", net.fc->bias)
-    << ")\n";
+  s << "        h = self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", "
+    << b.add("fc_b", net.fc->bias) << ")\n";
   s << "        return h, " << (o.prealign() ? "q" : "h") << "\n";
   s << kShortSource << kLinearSource;
   if (o.prealign()) s << kPrealignSource;
@@ -245,8 +247,10 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
       {"input", "[B, 6, W]: v_b_ref xyz (m/s), v_d_meas xyz (m/s)"},
       {"output", "[B, 3]: phi, theta, psi of T_d^b (deg)"},
       {"methods", o.uncertainty() ? json::array({"forward", "predict"}) : json::array({"forward"})},
-      {"predict", o.uncertainty() ? json("[B, 6]: phi, theta, psi of T_d^b (deg), then the 1-sigma of each (deg)")
-                                  : json(nullptr)},
+      {"predict",
+       o.uncertainty()
+           ? json("[B, 6]: phi, theta, psi of T_d^b (deg), then the 1-sigma of each (deg)")
+           : json(nullptr)},
       {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
       {"batchnorm_folded", true},
       {"short_conv", short_layers}};
@@ -278,7 +282,8 @@ void export_torchscript(const DCNet& model, const json& metadata,
     const auto sigma_scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, 6}));
     s << "def predict(self, x):\n"
       << "        y = self._head(x)\n"
-      << "        sigma = torch.exp(y[:, 6:12].clamp(" << bounds.str() << ")) * " << scale << " * " << sigma_scale << "\n"
+      << "        sigma = torch.exp(y[:, 6:12].clamp(" << bounds.str() << ")) * " << scale << " * "
+      << sigma_scale << "\n"
       << "        return torch.cat([y[:, 0:6] * " << scale << ", sigma], 1)\n";
   }
   s << "def _head(self, x):\n" << window_assert("DCNet", o.window());
@@ -363,8 +368,11 @@ void export_torchscript(const DCNet& model, const json& metadata,
         {"diff_std", to_vector(net.diff_std)}}},
       {"input", "[B, 6, W]: v_b_ref xyz (m/s), u = T_d^b v_d_meas xyz (m/s)"},
       {"output", "[B, 6]: k_x, k_y, k_z (fraction), b_x, b_y, b_z (m/s); v_hat = (1 + k) .* u + b"},
-      {"methods", o.uncertainty() ? json::array({"forward", "calibrate", "predict"}) : json::array({"forward", "calibrate"})},
-      {"predict", o.uncertainty() ? json("[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)") : json(nullptr)},
+      {"methods", o.uncertainty() ? json::array({"forward", "calibrate", "predict"})
+                                  : json::array({"forward", "calibrate"})},
+      {"predict", o.uncertainty()
+                      ? json("[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)")
+                      : json(nullptr)},
       {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
       {"batchnorm_folded", false}};
   finish(b, merge_metadata(metadata, std::move(own)), file, o.window());

@@ -168,10 +168,13 @@ torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, 
   return mean_sigma_loss(out, y, torch::full({y.size(1)}, unit, y.options()));
 }
 
-torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, const torch::Tensor& unit) {
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y,
+                              const torch::Tensor& unit) {
   const int64_t n = y.size(1);
-  TORCH_CHECK(out.dim() == 2 && (out.size(1) == n || out.size(1) == 2 * n) && out.size(0) == y.size(0),
-              "mean_sigma_loss: expected out [B, ", n, "] or [B, ", 2 * n, "] for y ", y.sizes(), ", got ", out.sizes());
+  TORCH_CHECK(
+      out.dim() == 2 && (out.size(1) == n || out.size(1) == 2 * n) && out.size(0) == y.size(0),
+      "mean_sigma_loss: expected out [B, ", n, "] or [B, ", 2 * n, "] for y ", y.sizes(), ", got ",
+      out.sizes());
   const auto err = out.slice(1, 0, n) - y;
   const auto mse = (err / unit.view({1, -1})).pow(2).mean();
   if (out.size(1) == n) return mse;
@@ -182,8 +185,8 @@ torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, 
 
 torch::Tensor sigma_calibration(const torch::Tensor& out, const torch::Tensor& y) {
   const int64_t n = y.size(1);
-  TORCH_CHECK(out.dim() == 2 && out.size(1) == 2 * n, "sigma_calibration: expected out [B, ", 2 * n, "], got ",
-              out.sizes());
+  TORCH_CHECK(out.dim() == 2 && out.size(1) == 2 * n, "sigma_calibration: expected out [B, ", 2 * n,
+              "], got ", out.sizes());
   const auto z = (out.slice(1, 0, n) - y) * torch::exp(-out.slice(1, n, 2 * n));
   return z.pow(2).mean(0).sqrt();
 }

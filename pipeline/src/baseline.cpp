@@ -53,7 +53,8 @@ double scalar_scale(const Series3& v_b_ref, const Series3& u) {
   return (v_b_ref.array() * u.array()).sum() / den;
 }
 
-Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, const BaseFloor& floor) {
+Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas,
+                               const BaseFloor& floor) {
   const Mat3 T = align_svd(v_b_ref, v_d_meas);
   const Series3 u = rotate(T, v_d_meas);
   const double s = scalar_scale(v_b_ref, u);
@@ -76,7 +77,8 @@ Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, 
     info += J.transpose() * w.asDiagonal() * J;
   }
   info.topLeftCorner<3, 3>() = rotation_information_without_noise(
-      info.topLeftCorner<3, 3>(), static_cast<std::size_t>(u.rows()), dvl_noise_variance(noise), w, Vec3::Constant(s));
+      info.topLeftCorner<3, 3>(), static_cast<std::size_t>(u.rows()), dvl_noise_variance(noise), w,
+      Vec3::Constant(s));
   info.topLeftCorner<3, 3>().diagonal().array() += 1.0 / (kPi * kPi);
   const Eigen::Matrix4d C = info.ldlt().solve(Eigen::Matrix4d::Identity());
   corr.covariance.topLeftCorner<3, 3>() = C.topLeftCorner<3, 3>();
@@ -89,15 +91,17 @@ Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, 
 }
 
 Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas) {
-  Vec3 e = matrix_to_euler_deg(
-      minimal_rotation(v_d_meas.colwise().mean().transpose(), v_b_ref.colwise().mean().transpose()));
+  Vec3 e = matrix_to_euler_deg(minimal_rotation(v_d_meas.colwise().mean().transpose(),
+                                                v_b_ref.colwise().mean().transpose()));
   e[0] = 0.0;
   return euler_deg_to_matrix(e);
 }
 
-Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas, const StatedPriors& priors) {
+Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas,
+                              const StatedPriors& priors) {
   const Mat3 T0 = direction_rotation(v_b_ref, v_d_meas);
-  return window_posterior("physics", v_b_ref, v_d_meas, stated_prior(priors, T0), {}, priors.floor).correction;
+  return window_posterior("physics", v_b_ref, v_d_meas, stated_prior(priors, T0), {}, priors.floor)
+      .correction;
 }
 
 }  // namespace dvlinit::pipeline

@@ -69,7 +69,9 @@ Benchmark::Benchmark(const StatedPriors& priors) {
   estimators_["baseline"] = [floor = priors.floor](const Series3& r, const Series3& d) {
     return baseline_correction(r, d, floor);
   };
-  estimators_["physics"] = [priors](const Series3& r, const Series3& d) { return physics_correction(r, d, priors); };
+  estimators_["physics"] = [priors](const Series3& r, const Series3& d) {
+    return physics_correction(r, d, priors);
+  };
 }
 
 void Benchmark::add_estimator(const std::string& name, Estimator estimator) {

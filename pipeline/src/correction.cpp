@@ -27,7 +27,9 @@ Correction Correction::rotation_only(std::string method, const Mat3& T) {
   return c;
 }
 
-Vec3 Correction::euler_deg() const { return T_d_to_b ? matrix_to_euler_deg(*T_d_to_b) : Vec3::Zero(); }
+Vec3 Correction::euler_deg() const {
+  return T_d_to_b ? matrix_to_euler_deg(*T_d_to_b) : Vec3::Zero();
+}
 
 Mat3 Correction::euler_covariance_deg2() const {
   if (!T_d_to_b || !has_covariance) return Mat3::Zero();

@@ -44,7 +44,8 @@ NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
                                      const std::filesystem::path& dcnet_file, NeuralOptions options)
     : impl_(std::make_unique<Impl>()) {
   std::string why;
-  if (!options.priors.is_valid(&why)) throw std::invalid_argument("neural pipeline: priors: " + why);
+  if (!options.priors.is_valid(&why))
+    throw std::invalid_argument("neural pipeline: priors: " + why);
   impl_->options = std::move(options);
   impl_->resalign = models::load_torchscript(resalign_file, models::kKindResAlignNet);
   impl_->resalign_info = info_of(resalign_file, impl_->resalign);
@@ -99,11 +100,12 @@ torch::Tensor batch_tensor(const Series3& ref, const Series3& dvl, const std::ve
 /// Outputs of a model over the sub-windows of a window, averaged: `forward`'s [S, n], or with
 /// `predict` [S, 2 n] (means, then sigmas). The sigma of the average is the mean sigma: the
 /// sub-windows overlap and share their errors, so averaging does not shrink them.
-NetworkOutput run_model(const torch::jit::Module& model, int window, const Series3& ref, const Series3& dvl,
-                        bool with_sigma, int n_out) {
+NetworkOutput run_model(const torch::jit::Module& model, int window, const Series3& ref,
+                        const Series3& dvl, bool with_sigma, int n_out) {
   if (ref.rows() < window || dvl.rows() != ref.rows())
-    throw std::runtime_error("neural pipeline: expected a calibration window of at least " + std::to_string(window) +
-                             " samples (the models' window), got " + std::to_string(ref.rows()));
+    throw std::runtime_error("neural pipeline: expected a calibration window of at least " +
+                             std::to_string(window) + " samples (the models' window), got " +
+                             std::to_string(ref.rows()));
   torch::InferenceMode guard;
   const auto starts = sub_windows(ref.rows(), window);
   auto module = model;  // a handle: methods are not const
@@ -128,13 +130,16 @@ Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const 
   return euler_deg_to_matrix(Vec3(o.mean[0], o.mean[1], o.mean[2]));
 }
 
-NetworkOutput NeuralInitializer::resalign_output(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  return run_model(impl_->resalign.module, window(), v_b_ref, v_d_meas, impl_->resalign_info.uncertainty, 3);
+NetworkOutput NeuralInitializer::resalign_output(const Series3& v_b_ref,
+                                                 const Series3& v_d_meas) const {
+  return run_model(impl_->resalign.module, window(), v_b_ref, v_d_meas,
+                   impl_->resalign_info.uncertainty, 3);
 }
 
 NetworkOutput NeuralInitializer::dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
                                               const Series3& v_d_meas) const {
-  return run_model(impl_->dcnet.module, window(), v_b_ref, rotate(T_d_to_b, v_d_meas), impl_->dcnet_info.uncertainty, 6);
+  return run_model(impl_->dcnet.module, window(), v_b_ref, rotate(T_d_to_b, v_d_meas),
+                   impl_->dcnet_info.uncertainty, 6);
 }
 
 namespace {
@@ -156,8 +161,9 @@ Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_m
   const auto& o = impl_->options;
   PosteriorOptions po;
   po.fit_terms = false;
-  return window_posterior("resalign", v_b_ref, v_d_meas, network_prior(o.priors, resalign_output(v_b_ref, v_d_meas)),
-                          po, o.priors.floor)
+  return window_posterior("resalign", v_b_ref, v_d_meas,
+                          network_prior(o.priors, resalign_output(v_b_ref, v_d_meas)), po,
+                          o.priors.floor)
       .correction;
 }
 
@@ -182,7 +188,8 @@ Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_me
     prior.covariance(j, j) = dc.sigma[i] * dc.sigma[i];
     changed = true;
   }
-  return changed ? window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor).correction : post.correction;
+  return changed ? window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor).correction
+                 : post.correction;
 }
 
 }  // namespace dvlinit::pipeline

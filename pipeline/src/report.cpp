@@ -1,10 +1,9 @@
 #include "dvlinit/pipeline/report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
-
-#include <algorithm>
 
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/json.hpp"
@@ -66,8 +65,12 @@ TermDraw term_draw(const Correction& c, const TrueTerms& t) {
 }
 
 json estimate_json(const Correction& c) {
-  json e{{"euler_deg", vec_json(c.euler_deg())}, {"euler_sigma_deg", nullptr}, {"k", vec_json(c.k)},
-         {"k_sigma", nullptr}, {"b", vec_json(c.b)}, {"b_sigma", nullptr}};
+  json e{{"euler_deg", vec_json(c.euler_deg())},
+         {"euler_sigma_deg", nullptr},
+         {"k", vec_json(c.k)},
+         {"k_sigma", nullptr},
+         {"b", vec_json(c.b)},
+         {"b_sigma", nullptr}};
   if (c.has_covariance) {
     e["euler_sigma_deg"] = vec_json(c.euler_sigma_deg());
     e["k_sigma"] = vec_json(c.k_sigma());
@@ -96,7 +99,8 @@ json term_summary(const std::vector<TermDraw>& draws) {
   if (draws.empty()) return j;
   const char* blocks[3] = {"euler_deg", "k", "b"};
   json mae = json::object(), cov = json::object(), med = json::object();
-  const bool sig = std::all_of(draws.begin(), draws.end(), [](const TermDraw& d) { return d.has_sigma; });
+  const bool sig =
+      std::all_of(draws.begin(), draws.end(), [](const TermDraw& d) { return d.has_sigma; });
   std::size_t all_covered = 0;
   for (const TermDraw& d : draws) {
     bool ok = sig;
@@ -133,7 +137,8 @@ json term_summary(const std::vector<TermDraw>& draws) {
   j["abs_err_mean"] = mae;
   j["coverage_2sigma"] = cov;
   j["median_sigma"] = med;
-  j["all_terms_covered"] = sig ? json(static_cast<double>(all_covered) / draws.size()) : json(nullptr);
+  j["all_terms_covered"] =
+      sig ? json(static_cast<double>(all_covered) / draws.size()) : json(nullptr);
   j["max_abs_estimate"] = {{"k", draws.front().estimated[1] ? json(max_k) : json(nullptr)},
                            {"b", draws.front().estimated[2] ? json(max_b) : json(nullptr)}};
   return j;
@@ -175,7 +180,9 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
     je["name"] = e.etc.name;
     je["euler_deg"] = {e.etc.euler_deg[0], e.etc.euler_deg[1], e.etc.euler_deg[2]};
     const TrueTerms truth = true_terms(e.etc);
-    je["true_terms"] = {{"euler_deg", vec_json(truth.euler_deg)}, {"k", vec_json(truth.k)}, {"b", vec_json(truth.b)}};
+    je["true_terms"] = {{"euler_deg", vec_json(truth.euler_deg)},
+                        {"k", vec_json(truth.k)},
+                        {"b", vec_json(truth.b)}};
     je["calib_observability"] = {
         {"singular_values", {e.calib_observability.singular_values[0], e.calib_observability.singular_values[1],
                              e.calib_observability.singular_values[2]}},
@@ -255,11 +262,15 @@ std::string terms_markdown(const json& j, const std::vector<std::string>& method
     if (j["average"][m].contains("terms")) rows.push_back(m);
   if (rows.empty()) return "";
   const std::size_t draws = j["average"][rows.front()]["terms"]["draws"].get<std::size_t>();
-  md << "\n## Terms against the truth (PROTOCOL section 5): " << draws << " draws (ETC x repeat)\n\n"
-     << "The true terms undo each ETC to first order in `v_hat = (1 + k) .* (T v_d_meas) + b`. Mean absolute "
-        "error per term (angles [deg], k [%], b [mm/s]); `-` where the method fixes the term at 0 and does not "
+  md << "\n## Terms against the truth (PROTOCOL section 5): " << draws
+     << " draws (ETC x repeat)\n\n"
+     << "The true terms undo each ETC to first order in `v_hat = (1 + k) .* (T v_d_meas) + b`. "
+        "Mean absolute "
+        "error per term (angles [deg], k [%], b [mm/s]); `-` where the method fixes the term at 0 "
+        "and does not "
         "estimate it.\n\n"
-     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z |\n|---|---|---|---|---|---|---|---|---|---|\n";
+     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z "
+        "|\n|---|---|---|---|---|---|---|---|---|---|\n";
   const char* blocks[3] = {"euler_deg", "k", "b"};
   const double unit[3] = {1.0, 100.0, 1000.0};
   const int digits[3] = {2, 3, 2};
@@ -268,25 +279,33 @@ std::string terms_markdown(const json& j, const std::vector<std::string>& method
     for (int blk = 0; blk < 3; ++blk) {
       const auto& v = t[key][blocks[blk]];
       for (int a = 0; a < 3; ++a)
-        out += " " + (v.is_null() || v[a].is_null()
-                          ? std::string("-")
-                          : fmt(v[a].get<double>() * (scaled ? unit[blk] : 1.0), fixed_digits < 0 ? digits[blk] : fixed_digits)) +
-               " |";
+        out +=
+            " " +
+            (v.is_null() || v[a].is_null() ? std::string("-")
+                                           : fmt(v[a].get<double>() * (scaled ? unit[blk] : 1.0),
+                                                 fixed_digits < 0 ? digits[blk] : fixed_digits)) +
+            " |";
     }
     return out;
   };
-  for (const auto& m : rows) md << "| " << m << " |" << cells(j["average"][m]["terms"], "abs_err_mean", true, -1) << "\n";
-  md << "\nFraction of draws with the term within 2 sigma of the truth, and of draws with every estimated term "
+  for (const auto& m : rows)
+    md << "| " << m << " |" << cells(j["average"][m]["terms"], "abs_err_mean", true, -1) << "\n";
+  md << "\nFraction of draws with the term within 2 sigma of the truth, and of draws with every "
+        "estimated term "
         "within 2 sigma (target for `full`: at least 0.90 per term):\n\n"
      << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z | all |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : rows) {
     const auto& t = j["average"][m]["terms"];
     md << "| " << m << " |" << cells(t, "coverage_2sigma", false, 2) << ' '
-       << (t["all_terms_covered"].is_null() ? std::string("-") : fmt(t["all_terms_covered"].get<double>(), 2)) << " |\n";
+       << (t["all_terms_covered"].is_null() ? std::string("-")
+                                            : fmt(t["all_terms_covered"].get<double>(), 2))
+       << " |\n";
   }
-  md << "\nMedian 1-sigma (angles [deg], k [%], b [mm/s]) and the largest |k| [%] and |b| [mm/s] estimated:\n\n"
-     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z | max abs k | max abs b |\n"
+  md << "\nMedian 1-sigma (angles [deg], k [%], b [mm/s]) and the largest |k| [%] and |b| [mm/s] "
+        "estimated:\n\n"
+     << "| method | roll | pitch | yaw | k_x | k_y | k_z | b_x | b_y | b_z | max abs k | max abs b "
+        "|\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : rows) {
     const auto& t = j["average"][m]["terms"];

@@ -169,7 +169,8 @@ struct Layout {
 /// Draws of a trajectory by its pack id: the fleet's own count, else the data folders'.
 int draws_of(const PackConfig& cfg, int pack_id) {
   const bool fleet = pack_id > PackConfig::kFleetIdOffset && !cfg.fleet.empty();
-  return fleet && cfg.fleet_draws_per_trajectory > 0 ? cfg.fleet_draws_per_trajectory : cfg.draws_per_trajectory;
+  return fleet && cfg.fleet_draws_per_trajectory > 0 ? cfg.fleet_draws_per_trajectory
+                                                     : cfg.draws_per_trajectory;
 }
 
 /// (folder, id in the folder, id in the pack) of every trajectory packed, in pack order.
@@ -182,8 +183,11 @@ std::vector<SourceTrajectory> source_trajectories(const PackConfig& cfg) {
   for (const auto& dir : cfg.data_dirs)
     for (const int id : cfg.trajectories) out.push_back({dir, id, id});
   if (!cfg.fleet.empty()) {
-    const std::vector<int> ids = cfg.fleet_trajectories.empty() ? list_trajectories(cfg.fleet) : cfg.fleet_trajectories;
-    if (ids.empty()) throw ConfigError("fleet: " + cfg.fleet + " holds no TrajectoryN folder (expected dvl_simulate --fleet)");
+    const std::vector<int> ids =
+        cfg.fleet_trajectories.empty() ? list_trajectories(cfg.fleet) : cfg.fleet_trajectories;
+    if (ids.empty())
+      throw ConfigError("fleet: " + cfg.fleet +
+                        " holds no TrajectoryN folder (expected dvl_simulate --fleet)");
     for (const int id : ids) out.push_back({cfg.fleet, id, PackConfig::kFleetIdOffset + id});
   }
   return out;
@@ -367,7 +371,9 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
     source += (i ? ", " : "") + cfg.data_dirs[i];
   source += "; trajectories: " + join_ids(cfg.trajectories);
-  if (!cfg.fleet.empty()) source += "; fleet: " + cfg.fleet + " (trajectory " + std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
+  if (!cfg.fleet.empty())
+    source += "; fleet: " + cfg.fleet + " (trajectory " +
+              std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
   write_attr(file, "protocol", std::string(kPackProtocol));
   write_attr(file, "kind", cfg.kind);
   write_attr_i32(file, "window", l.window);
@@ -426,8 +432,8 @@ bool PackConfig::is_valid(std::string* why) const {
                 std::to_string(fleet_draws_per_trajectory));
   for (const int id : fleet_trajectories)
     if (id < 1 || id >= kFleetIdOffset)
-      return fail("fleet_trajectories: expected vehicle ids in [1, " + std::to_string(kFleetIdOffset - 1) + "], got " +
-                  std::to_string(id));
+      return fail("fleet_trajectories: expected vehicle ids in [1, " +
+                  std::to_string(kFleetIdOffset - 1) + "], got " + std::to_string(id));
   if (!fleet_trajectories.empty() && fleet.empty())
     return fail("fleet_trajectories: given without a fleet folder (fleet)");
   if (seed < 0) return fail("seed: expected an integer >= 0, got " + std::to_string(seed));
@@ -484,7 +490,8 @@ std::vector<noise::Etc> pack_draws(const PackConfig& cfg, std::size_t* rejected)
   std::vector<noise::Etc> draws;
   for (const SourceTrajectory& t : source_trajectories(cfg))
     for (int j = 0; j < draws_of(cfg, t.pack_id); ++j)
-      draws.push_back(sampler.draw("train" + std::to_string(t.pack_id) + "_" + std::to_string(draws.size())));
+      draws.push_back(
+          sampler.draw("train" + std::to_string(t.pack_id) + "_" + std::to_string(draws.size())));
   if (rejected) *rejected = sampler.rejected();
   return draws;
 }

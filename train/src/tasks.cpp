@@ -50,22 +50,26 @@ Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind,
 }
 
 /// The model to fine-tune (cfg.init_from), checked against the pack: kind, window and rate.
-models::LoadedModel model_to_fine_tune(const TrainConfig& cfg, const char* kind, const Prepared& p) {
+models::LoadedModel model_to_fine_tune(const TrainConfig& cfg, const char* kind,
+                                       const Prepared& p) {
   models::LoadedModel m = models::load_torchscript(cfg.init_from, kind, p.pack.window);
   const double rate = m.metadata.value("rate_hz", 0.0);
   if (std::abs(rate - p.pack.rate_hz) > 0.01 * p.pack.rate_hz)
-    throw ConfigError("init_from: " + cfg.init_from + " was trained at " + std::to_string(rate) + " Hz, the pack " +
-                      cfg.data + " is at " + std::to_string(p.pack.rate_hz) + " Hz");
-  spdlog::info("fine-tuning {} (sha256 {}): its architecture and input normalisation are kept; the arch.* "
-               "settings of this run are not used",
-               cfg.init_from, m.sha256);
+    throw ConfigError("init_from: " + cfg.init_from + " was trained at " + std::to_string(rate) +
+                      " Hz, the pack " + cfg.data + " is at " + std::to_string(p.pack.rate_hz) +
+                      " Hz");
+  spdlog::info(
+      "fine-tuning {} (sha256 {}): its architecture and input normalisation are kept; the arch.* "
+      "settings of this run are not used",
+      cfg.init_from, m.sha256);
   return m;
 }
 
 }  // namespace
 
 void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
-  b.bind("arch.uncertainty", a.uncertainty, "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
+  b.bind("arch.uncertainty", a.uncertainty,
+         "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
   if (kind == "resalignnet") {
     b.bind("arch.base_channels", a.base_channels, "ResAlignNet: channels of the stem and first stage");
     b.bind("arch.prealign", a.prealign,
@@ -75,7 +79,8 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
     b.bind("arch.k_scale", a.k_scale, "DCNet: factor on the raw scale outputs");
     b.bind("arch.b_scale", a.b_scale, "DCNet: factor on the raw bias outputs [m/s]");
     b.bind("arch.objective", a.objective,
-           "DCNet: terms (the true terms of each window) | velocity (the seed's calibrated-velocity loss)");
+           "DCNet: terms (the true terms of each window) | velocity (the seed's "
+           "calibrated-velocity loss)");
   }
 }
 
@@ -94,15 +99,18 @@ torch::Tensor outputs_of(Task& task, const TensorSet& set) {
 /// Per output: the fraction of errors within 2 sigma, for the validation log.
 std::vector<double> coverage_2sigma(const torch::Tensor& out, const torch::Tensor& y) {
   const int64_t n = y.size(1);
-  const auto z = ((out.slice(1, 0, n) - y).abs() <= 2.0 * torch::exp(out.slice(1, n, 2 * n))).to(torch::kFloat64);
+  const auto z = ((out.slice(1, 0, n) - y).abs() <= 2.0 * torch::exp(out.slice(1, n, 2 * n)))
+                     .to(torch::kFloat64);
   const auto c = z.mean(0).contiguous();
   return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + n);
 }
 
 /// The finalize step of a head with uncertainty: sigma_scale fitted on the validation set
 /// (models::sigma_calibration) and written into the module's buffer.
-std::function<nlohmann::json(const TensorSet&)> sigma_finalizer(Task& task, torch::Tensor sigma_scale,
-                                                                 torch::Tensor TensorSet::*target, int64_t n) {
+std::function<nlohmann::json(const TensorSet&)> sigma_finalizer(Task& task,
+                                                                torch::Tensor sigma_scale,
+                                                                torch::Tensor TensorSet::*target,
+                                                                int64_t n) {
   return [&task, sigma_scale, target, n](const TensorSet& val) mutable {
     const auto out = outputs_of(task, val);
     const auto y = (val.*target).slice(1, 0, n);
@@ -113,10 +121,11 @@ std::function<nlohmann::json(const TensorSet&)> sigma_finalizer(Task& task, torc
     scaled.slice(1, n, 2 * n) += torch::log(scale).view({1, -1});
     const auto after = coverage_2sigma(scaled, y);
     const auto sc = scale.to(torch::kFloat64).contiguous();
-    nlohmann::json j{{"sigma_scale", std::vector<double>(sc.data_ptr<double>(), sc.data_ptr<double>() + n)},
-                     {"val_windows", val.size()},
-                     {"val_coverage_2sigma_before", before},
-                     {"val_coverage_2sigma_after", after}};
+    nlohmann::json j{
+        {"sigma_scale", std::vector<double>(sc.data_ptr<double>(), sc.data_ptr<double>() + n)},
+        {"val_windows", val.size()},
+        {"val_coverage_2sigma_before", before},
+        {"val_coverage_2sigma_after", after}};
     spdlog::info("sigma calibration on {} validation windows: {}", val.size(), j.dump());
     return j;
   };
@@ -140,7 +149,8 @@ TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch
                                     .uncertainty(arch.uncertainty)
                                     .input_mean(p.mean)
                                     .input_std(p.sd))
-          : models::import_resalignnet(model_to_fine_tune(cfg, models::kKindResAlignNet, p), cfg.init_from);
+          : models::import_resalignnet(model_to_fine_tune(cfg, models::kKindResAlignNet, p),
+                                       cfg.init_from);
   if (!cfg.init_from.empty()) p.metadata["fine_tuned_from"] = cfg.init_from;
   spdlog::info("ResAlignNet: {} parameters", [&] {
     int64_t n = 0;
@@ -152,7 +162,9 @@ TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch
   task.module = net.ptr();
   task.freeze_batchnorm = !cfg.init_from.empty();
   task.forward = [net](const torch::Tensor& x) mutable { return net->forward(x); };
-  task.loss = [](const torch::Tensor& out, const TensorSet& b) { return models::mean_sigma_loss(out, b.euler_deg); };
+  task.loss = [](const torch::Tensor& out, const TensorSet& b) {
+    return models::mean_sigma_loss(out, b.euler_deg);
+  };
   const bool sigma = net->options.uncertainty();
   task.val_metrics = [sigma](const torch::Tensor& out, const TensorSet& b) {
     const auto mae = (out.slice(1, 0, 3) - b.euler_deg).abs().mean(0);
@@ -187,20 +199,24 @@ TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
   if (arch.objective != "terms" && arch.objective != "velocity")
     throw ConfigError("arch.objective: expected terms or velocity, got '" + arch.objective + "'");
   if (arch.uncertainty && arch.objective != "terms")
-    throw ConfigError("arch.uncertainty: needs arch.objective = terms (a sigma is learnt against the true terms)");
-  models::DCNet net = cfg.init_from.empty()
-                          ? models::DCNet(models::DCNetOptions(p.pack.window)
-                                              .dropout(arch.dropout)
-                                              .k_scale(arch.k_scale)
-                                              .b_scale(arch.b_scale)
-                                              .uncertainty(arch.uncertainty)
-                                              .input_mean(p.mean)
-                                              .input_std(p.sd)
-                                              .diff_std(diff_std))
-                          : models::import_dcnet(model_to_fine_tune(cfg, models::kKindDCNet, p), cfg.init_from);
+    throw ConfigError(
+        "arch.uncertainty: needs arch.objective = terms (a sigma is learnt against the true "
+        "terms)");
+  models::DCNet net =
+      cfg.init_from.empty()
+          ? models::DCNet(models::DCNetOptions(p.pack.window)
+                              .dropout(arch.dropout)
+                              .k_scale(arch.k_scale)
+                              .b_scale(arch.b_scale)
+                              .uncertainty(arch.uncertainty)
+                              .input_mean(p.mean)
+                              .input_std(p.sd)
+                              .diff_std(diff_std))
+          : models::import_dcnet(model_to_fine_tune(cfg, models::kKindDCNet, p), cfg.init_from);
   if (!cfg.init_from.empty()) p.metadata["fine_tuned_from"] = cfg.init_from;
   if (net->options.uncertainty() && arch.objective != "terms")
-    throw ConfigError("arch.objective: a DCNet with uncertainty is trained on the terms, got '" + arch.objective + "'");
+    throw ConfigError("arch.objective: a DCNet with uncertainty is trained on the terms, got '" +
+                      arch.objective + "'");
   Task task;
   task.kind = "dcnet";
   task.module = net.ptr();
@@ -208,9 +224,13 @@ TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
   const double ks = net->options.k_scale(), bs = net->options.b_scale();
   const auto unit = torch::tensor({ks, ks, ks, bs, bs, bs}, torch::kFloat32);
   if (arch.objective == "terms")
-    task.loss = [unit](const torch::Tensor& out, const TensorSet& b) { return models::mean_sigma_loss(out, b.terms, unit); };
+    task.loss = [unit](const torch::Tensor& out, const TensorSet& b) {
+      return models::mean_sigma_loss(out, b.terms, unit);
+    };
   else
-    task.loss = [](const torch::Tensor& out, const TensorSet& b) { return models::dcnet_loss(out, b.inputs); };
+    task.loss = [](const torch::Tensor& out, const TensorSet& b) {
+      return models::dcnet_loss(out, b.inputs);
+    };
   const bool sigma = net->options.uncertainty();
   task.val_metrics = [sigma](const torch::Tensor& out, const TensorSet& b) {
     // The calibrated-velocity error with the terms and with no correction (k = b = 0), and the
@@ -221,11 +241,15 @@ TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
     std::vector<std::pair<std::string, double>> m{
         {"rmse_mps", std::sqrt(models::dcnet_loss(terms, b.inputs).item<double>())},
         {"rmse_uncorrected_mps", std::sqrt(none)}};
-    for (int a = 0; a < 3; ++a) m.emplace_back("mae_k" + std::string(1, "xyz"[a]) + "_pct", 100 * mae[a].item<double>());
-    for (int a = 0; a < 3; ++a) m.emplace_back("mae_b" + std::string(1, "xyz"[a]) + "_mmps", 1000 * mae[3 + a].item<double>());
+    for (int a = 0; a < 3; ++a)
+      m.emplace_back("mae_k" + std::string(1, "xyz"[a]) + "_pct", 100 * mae[a].item<double>());
+    for (int a = 0; a < 3; ++a)
+      m.emplace_back("mae_b" + std::string(1, "xyz"[a]) + "_mmps",
+                     1000 * mae[3 + a].item<double>());
     if (sigma) {
       const auto c = coverage_2sigma(out, b.terms);
-      for (int a = 0; a < 6; ++a) m.emplace_back(std::string("cover2_") + (a < 3 ? "k" : "b") + "xyz"[a % 3], c[a]);
+      for (int a = 0; a < 6; ++a)
+        m.emplace_back(std::string("cover2_") + (a < 3 ? "k" : "b") + "xyz"[a % 3], c[a]);
     }
     return m;
   };

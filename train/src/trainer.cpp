@@ -1,5 +1,6 @@
 #include "dvlinit/train/trainer.hpp"
 
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -8,7 +9,6 @@
 #include <csignal>
 #include <cstring>
 #include <fstream>
-#include <malloc.h>
 #include <numeric>
 #include <random>
 #include <set>
@@ -75,11 +75,21 @@ void load_module(torch::nn::Module& module, const std::filesystem::path& file) {
 
 /// The config fields that must match for a resume (threads and resume may change).
 nlohmann::json resume_key(const TrainConfig& c) {
-  return {{"data", c.data},           {"epochs", c.epochs},       {"batch_size", c.batch_size},
-          {"lr", c.lr},               {"weight_decay", c.weight_decay}, {"clip_norm", c.clip_norm},
-          {"schedule", c.schedule},   {"step_epochs", c.step_epochs}, {"step_gamma", c.step_gamma},
-          {"lr_min", c.lr_min},       {"patience", c.patience},   {"val_trajectories", c.val_trajectories},
-          {"seed", c.seed},           {"normalize", c.normalize}, {"max_epoch_fraction", c.max_epoch_fraction},
+  return {{"data", c.data},
+          {"epochs", c.epochs},
+          {"batch_size", c.batch_size},
+          {"lr", c.lr},
+          {"weight_decay", c.weight_decay},
+          {"clip_norm", c.clip_norm},
+          {"schedule", c.schedule},
+          {"step_epochs", c.step_epochs},
+          {"step_gamma", c.step_gamma},
+          {"lr_min", c.lr_min},
+          {"patience", c.patience},
+          {"val_trajectories", c.val_trajectories},
+          {"seed", c.seed},
+          {"normalize", c.normalize},
+          {"max_epoch_fraction", c.max_epoch_fraction},
           {"init_from", c.init_from}};
 }
 
@@ -147,11 +157,13 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("resume", c.resume, "resume the run in this folder from its checkpoint (same settings)");
   b.bind("max_epoch_fraction", c.max_epoch_fraction, "fraction of the training windows used per epoch");
   b.bind("init_from", c.init_from,
-         "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm frozen)");
+         "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm "
+         "frozen)");
 }
 
 TensorSet TensorSet::select(const torch::Tensor& index) const {
-  return {inputs.index_select(0, index), euler_deg.index_select(0, index), trajectory.index_select(0, index),
+  return {inputs.index_select(0, index), euler_deg.index_select(0, index),
+          trajectory.index_select(0, index),
           terms.defined() ? terms.index_select(0, index) : torch::Tensor()};
 }
 
@@ -293,9 +305,12 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     std::string diff;
     for (const auto& [k, v] : key_json.items())
       // Checkpoints written before the model was part of the key resume as before.
-      // Keys newer than the checkpoint (the model, init_from) pass when they hold what older runs had.
-      if (!saved.contains(k) && (k == "model" || (k == "init_from" && v == ""))) continue;
-      else if (saved.value(k, nlohmann::json()) != v) diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
+      // Keys newer than the checkpoint (the model, init_from) pass when they hold what older runs
+      // had.
+      if (!saved.contains(k) && (k == "model" || (k == "init_from" && v == "")))
+        continue;
+      else if (saved.value(k, nlohmann::json()) != v)
+        diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
     if (!diff.empty())
       throw ConfigError(ck.string() + ": resume needs the settings of the interrupted run; differs:" + diff);
     torch::serialize::InputArchive model_archive, opt_archive;

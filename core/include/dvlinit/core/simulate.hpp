@@ -25,27 +25,27 @@ const std::vector<Scenario>& all_scenarios();
 
 struct SimOptions {
   Scenario scenario = Scenario::straight;  ///< manoeuvre pattern
-  int id = 1;                      ///< trajectory number written (TrajectoryN)
-  double speed_mps = 2.0;          ///< forward speed through the water [m/s]
-  double rate_hz = 1.0;            ///< sample rate [Hz]
-  double duration_s = 400.0;       ///< length [s]
-  double turn_rate_dps = 3.0;      ///< heading rate during turns [deg/s]
-  double leg_s = 60.0;             ///< straight leg length of lawnmower/square [s]
-  double depth_rate_mps = 0.2;     ///< vertical speed of dive_and_turn [m/s]
-  double attitude_osc_deg = 0.5;   ///< amplitude of the roll/pitch/yaw oscillation [deg]
-  double osc_period_s = 17.0;      ///< period of that oscillation [s]
-  double turn_ramp_s = 5.0;        ///< raised-cosine ramp of every heading/depth-rate change [s]
-  double current_mps = 0.05;       ///< amplitude of a slowly varying sway/heave drift [m/s]
-  Vec3 lever_arm_m = Vec3::Zero(); ///< DVL position in the body frame l_b [m]
-  double dvl_time_offset_s = 0.0;  ///< dt: the DVL reports v_b(t + dt) [s]
-  double dvl_noise_std = 0.0;      ///< white noise on the recorded DVL, per axis [m/s]
-  double surge_amplitude_mps = 0.0; ///< amplitude of a sinusoidal change of the forward speed [m/s]
-  double surge_period_s = 60.0;    ///< period of that change [s]
-  Vec3 dvl_scale_pct = Vec3::Zero();     ///< the recorded DVL's own scale error s per body axis [%]
-  Vec3 dvl_misalign_deg = Vec3::Zero();  ///< its own residual misalignment R_m (Euler, PROTOCOL 1) [deg]
-  double dvl_slow_std = 0.0;       ///< STD of its slow error c(t) per axis [m/s]
-  double dvl_slow_tau_s = 20.0;    ///< correlation time of c(t) [s]
-  std::uint64_t seed = 1;          ///< seeds the initial heading and the noise
+  int id = 1;                              ///< trajectory number written (TrajectoryN)
+  double speed_mps = 2.0;                  ///< forward speed through the water [m/s]
+  double rate_hz = 1.0;                    ///< sample rate [Hz]
+  double duration_s = 400.0;               ///< length [s]
+  double turn_rate_dps = 3.0;              ///< heading rate during turns [deg/s]
+  double leg_s = 60.0;                     ///< straight leg length of lawnmower/square [s]
+  double depth_rate_mps = 0.2;             ///< vertical speed of dive_and_turn [m/s]
+  double attitude_osc_deg = 0.5;           ///< amplitude of the roll/pitch/yaw oscillation [deg]
+  double osc_period_s = 17.0;              ///< period of that oscillation [s]
+  double turn_ramp_s = 5.0;           ///< raised-cosine ramp of every heading/depth-rate change [s]
+  double current_mps = 0.05;          ///< amplitude of a slowly varying sway/heave drift [m/s]
+  Vec3 lever_arm_m = Vec3::Zero();    ///< DVL position in the body frame l_b [m]
+  double dvl_time_offset_s = 0.0;     ///< dt: the DVL reports v_b(t + dt) [s]
+  double dvl_noise_std = 0.0;         ///< white noise on the recorded DVL, per axis [m/s]
+  double surge_amplitude_mps = 0.0;   ///< amplitude of a sine on the forward speed [m/s]
+  double surge_period_s = 60.0;       ///< period of that change [s]
+  Vec3 dvl_scale_pct = Vec3::Zero();  ///< the recorded DVL's own scale error s per body axis [%]
+  Vec3 dvl_misalign_deg = Vec3::Zero();  ///< its own misalignment R_m (Euler angles) [deg]
+  double dvl_slow_std = 0.0;             ///< STD of its slow error c(t) per axis [m/s]
+  double dvl_slow_tau_s = 20.0;          ///< correlation time of c(t) [s]
+  std::uint64_t seed = 1;                ///< seeds the initial heading and the noise
   bool is_valid(std::string* why) const;
 };
 
@@ -75,9 +75,9 @@ class VehicleModel {
 
  private:
   struct Turn {
-    double start_s;   ///< start of the ramp-up [s]
-    double sign;      ///< +1 starboard, -1 port
-    double hold_s;    ///< heading change / rate (infinite: the rate stays) [s]
+    double start_s;  ///< start of the ramp-up [s]
+    double sign;     ///< +1 starboard, -1 port
+    double hold_s;   ///< heading change / rate (infinite: the rate stays) [s]
   };
   double heading_rate(double t_s, double* accel) const;
   double heading(double t_s) const;
@@ -96,7 +96,8 @@ class VehicleModel {
 /// Number of samples of opt: round(duration_s * rate_hz).
 std::size_t sample_count(const SimOptions& opt);
 
-/// Ranges of the vehicles draw_vehicle makes (uniform [lo, hi] each; the scenario uniform over all).
+/// Ranges of the vehicles draw_vehicle makes (uniform [lo, hi] each; the scenario uniform over
+/// all).
 struct VehicleRanges {
   double speed_mps[2] = {1.0, 3.0};
   double turn_rate_dps[2] = {1.5, 6.0};
@@ -105,13 +106,13 @@ struct VehicleRanges {
   double attitude_osc_deg[2] = {0.0, 2.0};
   double osc_period_s[2] = {8.0, 30.0};
   double current_mps[2] = {0.0, 0.15};
-  double lever_arm_m[2] = {-2.0, 2.0};        ///< each axis
+  double lever_arm_m[2] = {-2.0, 2.0};  ///< each axis
   double dvl_time_offset_s[2] = {-1.5, 1.5};
   double dvl_noise_std[2] = {0.0, 0.015};
   double surge_amplitude_mps[2] = {0.0, 0.3};  ///< drawn 0 for half of the vehicles
   double surge_period_s[2] = {20.0, 120.0};
-  double dvl_scale_pct[2] = {-0.6, 0.6};       ///< each axis
-  double dvl_misalign_deg[2] = {-1.0, 1.0};    ///< each angle
+  double dvl_scale_pct[2] = {-0.6, 0.6};     ///< each axis
+  double dvl_misalign_deg[2] = {-1.0, 1.0};  ///< each angle
   double dvl_slow_std[2] = {0.0, 0.02};
   double dvl_slow_tau_s[2] = {3.0, 40.0};
 };

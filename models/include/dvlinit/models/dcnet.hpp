@@ -84,7 +84,8 @@ class DCNetImpl : public torch::nn::Cloneable<DCNetImpl> {
   torch::Tensor input_mean, input_std;  ///< buffers, shape [6]
   torch::Tensor diff_std;               ///< buffer [3]
   torch::Tensor output_scale;           ///< buffer [6]: k_scale x3, b_scale x3
-  /// Buffer [6], with `uncertainty`: factors on sigma fitted on validation data (sigma_calibration).
+  /// Buffer [6], with `uncertainty`: factors on sigma fitted on validation data
+  /// (sigma_calibration).
   torch::Tensor sigma_scale;
 };
 TORCH_MODULE(DCNet);

@@ -124,7 +124,8 @@ inline constexpr double kLogSigmaMax = 4.0943445622221;     // log 60
 /// `out` is [B, 2 n] (mean, log sigma), `y` [B, n]; without uncertainty (`out` [B, n]) the MSE.
 torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, double unit = 1.0);
 /// The same with a unit per output (`unit` broadcastable to [n]).
-torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y, const torch::Tensor& unit);
+torch::Tensor mean_sigma_loss(const torch::Tensor& out, const torch::Tensor& y,
+                              const torch::Tensor& unit);
 
 /// Per output, the factor that makes sigma fit its errors on data: sqrt(mean((mu - y)^2 / sigma^2))
 /// (1 for a calibrated sigma). `out` [B, 2 n] in the convention of mean_sigma_loss.

@@ -44,12 +44,14 @@ double scalar_scale(const Series3& v_b_ref, const Series3& u);
 
 /// The whole baseline: SVD alignment then the scalar scale factor, with its covariance (k = s - 1
 /// on every axis, fully correlated; b = 0 with sigma 0) and the floor added.
-Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas, const BaseFloor& floor = {});
+Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas,
+                               const BaseFloor& floor = {});
 
 /// The window posterior with the stated priors and no network (the "physics" row): the prior
 /// rotation carries the mean DVL direction onto the mean reference direction (minimal_rotation)
 /// with the stated roll (0); rotation, k and b are then fitted; the floor is added.
-Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas, const StatedPriors& priors);
+Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas,
+                              const StatedPriors& priors);
 
 /// The prior mean rotation of physics_correction: Euler [0, pitch, yaw] of the minimal rotation
 /// between the window's mean DVL and mean reference directions.

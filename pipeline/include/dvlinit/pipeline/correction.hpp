@@ -30,9 +30,9 @@ struct Correction {
   Vec3 b = Vec3::Zero();            ///< per-axis bias terms [m/s], for reports
   /// Covariance of [theta (rad), k, b] (see the file comment); meaningful when has_covariance.
   Mat9 covariance = Mat9::Zero();
-  bool has_covariance = false;      ///< false: the method states no uncertainty
-  bool estimates_k = true;          ///< false: k is fixed at 0 by the method (not an estimate)
-  bool estimates_b = true;          ///< false: b is fixed at 0 by the method (not an estimate)
+  bool has_covariance = false;  ///< false: the method states no uncertainty
+  bool estimates_k = true;      ///< false: k is fixed at 0 by the method (not an estimate)
+  bool estimates_b = true;      ///< false: b is fixed at 0 by the method (not an estimate)
   /// Per term of x, the sigma the window leaves over the prior's (of the apparent terms, before the
   /// floor; uncertainty.hpp): below 0.5 the window determines the term, near 1 the prior does.
   /// Empty when the method has no prior.

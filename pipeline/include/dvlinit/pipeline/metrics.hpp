@@ -9,8 +9,8 @@ namespace dvlinit::pipeline {
 double vrmse(const Series3& v_b_gt, const Series3& v_hat);
 
 /// The true terms of an ETC in the correction model v_hat = (1 + k) .* (T_d^b v_d_meas) + b that
-/// undo it to first order (PROTOCOL section 5): the ETC's Euler angles, k_i = 1 / (1 + scale_i) - 1,
-/// b = -(T_d^b pinv(H) bias_beam) ./ (1 + scale).
+/// undo it to first order (PROTOCOL section 5): the ETC's Euler angles, k_i = 1 / (1 + scale_i) -
+/// 1, b = -(T_d^b pinv(H) bias_beam) ./ (1 + scale).
 struct TrueTerms {
   Vec3 euler_deg = Vec3::Zero();
   Vec3 k = Vec3::Zero();

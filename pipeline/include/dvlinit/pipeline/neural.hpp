@@ -41,7 +41,7 @@ struct NetworkOutput {
 
 /// How the networks and the window are combined.
 struct NeuralOptions {
-  StatedPriors priors;      ///< stated priors and the base sensor's floor
+  StatedPriors priors;  ///< stated priors and the base sensor's floor
   /// full: DCNet's terms as the prior of the terms the window leaves free. Off by default: on
   /// windows that carry no information about b, DCNet's sigma of b sits 20 % below the stated
   /// prior, which is not information it can have (docs/results/README.md, "DCNet as a prior").
@@ -58,8 +58,8 @@ class NeuralInitializer {
  public:
   /// Loads both models; throws std::runtime_error naming the file on a bad
   /// file, a wrong kind, or windows that differ between the two.
-  NeuralInitializer(const std::filesystem::path& resalign_file, const std::filesystem::path& dcnet_file,
-                    NeuralOptions options = {});
+  NeuralInitializer(const std::filesystem::path& resalign_file,
+                    const std::filesystem::path& dcnet_file, NeuralOptions options = {});
   ~NeuralInitializer();
   NeuralInitializer(NeuralInitializer&&) noexcept;
 
@@ -79,7 +79,8 @@ class NeuralInitializer {
   Correction full(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// The raw network outputs on a window (DCNet on the DVL aligned by T_d_to_b).
   NetworkOutput resalign_output(const Series3& v_b_ref, const Series3& v_d_meas) const;
-  NetworkOutput dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref, const Series3& v_d_meas) const;
+  NetworkOutput dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
+                             const Series3& v_d_meas) const;
   const NeuralOptions& options() const;
 
  private:

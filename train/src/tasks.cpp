@@ -198,10 +198,6 @@ TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
   if (!cfg.normalize) diff_std.assign(3, 1.0);
   if (arch.objective != "terms" && arch.objective != "velocity")
     throw ConfigError("arch.objective: expected terms or velocity, got '" + arch.objective + "'");
-  if (arch.uncertainty && arch.objective != "terms")
-    throw ConfigError(
-        "arch.uncertainty: needs arch.objective = terms (a sigma is learnt against the true "
-        "terms)");
   models::DCNet net =
       cfg.init_from.empty()
           ? models::DCNet(models::DCNetOptions(p.pack.window)

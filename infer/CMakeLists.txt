@@ -7,6 +7,10 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp LIBS dvlinit::neural)
   target_compile_definitions(dvl_benchmark PRIVATE DVLINIT_WITH_NEURAL=1)
   dvlinit_tool(dvl_infer SOURCES dvl_infer.cpp LIBS dvlinit::neural)
+  if(DVLINIT_HAVE_ROSBAG)
+    target_link_libraries(dvl_infer PRIVATE dvlinit::bags)
+    target_compile_definitions(dvl_infer PRIVATE DVLINIT_WITH_BAGS=1)
+  endif()
   dvlinit_tool(dvl_align_eval SOURCES dvl_align_eval.cpp LIBS dvlinit::neural)
   target_compile_definitions(dvl_align_eval PRIVATE
     DVLINIT_DEFAULT_PRIORS="${PROJECT_SOURCE_DIR}/configs/priors.toml"

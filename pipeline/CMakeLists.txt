@@ -1,8 +1,18 @@
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/metrics.cpp src/benchmark.cpp src/report.cpp
-          src/logs.cpp src/install.cpp src/uncertainty.cpp
+          src/logs.cpp src/install.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp
   PUBLIC_LIBS dvlinit::noise)
 dvlinit_sanitize(dvlinit_pipeline)
+
+# ROS 1 bags (bags.hpp), when Debian's rosbag_storage is installed (cmake/dvlinitRosbag.cmake).
+if(DVLINIT_HAVE_ROSBAG)
+  dvlinit_library(bags
+    SOURCES src/bags.cpp
+    PUBLIC_LIBS dvlinit::pipeline
+    PRIVATE_LIBS ${DVLINIT_ROSBAG_LIBRARIES})
+  target_include_directories(dvlinit_bags SYSTEM PRIVATE ${DVLINIT_ROSBAG_INCLUDE_DIRS})
+  dvlinit_sanitize(dvlinit_bags)
+endif()
 
 # The neural rows at inference time: TorchScript files only (torch::jit).
 if(DVLINIT_WITH_TORCH)

@@ -1,5 +1,6 @@
 #include "dvlinit/core/csv.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -113,6 +114,67 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
                         (expected_header.empty() ? std::string() : " '" + join(expected_header) + "'") +
                         ", the file is empty");
   return table;
+}
+
+CsvTable parse_csv_columns(const std::string& text, const std::string& file, const std::vector<std::string>& columns) {
+  CsvTable table;
+  table.file = file;
+  std::string_view rest(text);
+  long line_no = 0;
+  std::vector<std::size_t> index;  // field index of each wanted column
+  std::size_t fields_per_row = 0;
+  while (!rest.empty()) {
+    const auto nl = rest.find('\n');
+    std::string_view line = rest.substr(0, nl);
+    rest = nl == std::string_view::npos ? std::string_view{} : rest.substr(nl + 1);
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line_no == 1) {
+      std::vector<std::string> header;
+      for (auto f : split(line)) header.push_back(trim(f));
+      fields_per_row = header.size();
+      for (const auto& want : columns) {
+        const auto it = std::find(header.begin(), header.end(), want);
+        if (it == header.end())
+          throw DataError(file, 1, 0, "header: expected a column '" + want + "', the file has '" + join(header) + "'");
+        index.push_back(static_cast<std::size_t>(it - header.begin()));
+      }
+      table.header = columns;
+      table.columns.resize(columns.size());
+      continue;
+    }
+    if (trim(line).empty()) continue;  // blank lines carry no sample
+    const auto fields = split(line);
+    if (fields.size() != fields_per_row)
+      throw DataError(file, line_no, 0,
+                      "expected " + std::to_string(fields_per_row) + " columns, got " + std::to_string(fields.size()));
+    for (std::size_t c = 0; c < index.size(); ++c) {
+      const std::string f = trim(fields[index[c]]);
+      double v = std::nan("");
+      if (!f.empty()) {
+        const char* first = f.data();
+        const char* last = f.data() + f.size();
+        if (*first == '+') ++first;
+        const auto [ptr, ec] = std::from_chars(first, last, v);
+        if (ec != std::errc() || ptr != last || !std::isfinite(v))
+          throw DataError(file, line_no, static_cast<long>(index[c] + 1),
+                          "column '" + columns[c] + "': expected a finite number or an empty cell, got '" + f + "'");
+      }
+      table.columns[c].push_back(v);
+    }
+  }
+  if (line_no == 0) throw DataError(file, 1, 0, "header: expected a header line, the file is empty");
+  return table;
+}
+
+CsvTable read_csv_columns(const std::filesystem::path& file, const std::vector<std::string>& columns) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in)
+    throw DataError(file.string(), 0, 0,
+                    std::filesystem::exists(file) ? "cannot open the file for reading" : "expected a file, none exists");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_csv_columns(ss.str(), file.string(), columns);
 }
 
 CsvTable read_csv(const std::filesystem::path& file,

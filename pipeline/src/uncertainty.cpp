@@ -354,6 +354,17 @@ void add_floor(Correction& c, const BaseFloor& floor, bool scale_terms) {
   if (scale_terms) c.covariance.block<3, 3>(3, 3) += F.block<3, 3>(3, 3);
 }
 
+Mat3 corrected_velocity_covariance(const Correction& c, const Vec3& v, const Mat3* input) {
+  Mat3 out = input ? Mat3(c.A * *input * c.A.transpose()) : Mat3::Zero();
+  if (!c.has_covariance) return out;
+  const Vec3 u = c.T_d_to_b.value_or(Mat3::Identity()) * v;
+  Eigen::Matrix<double, 3, 9> J;
+  J.leftCols<3>() = -((Vec3::Ones() + c.k).asDiagonal() * skew(u));
+  J.block<3, 3>(0, 3) = u.asDiagonal();
+  J.rightCols<3>() = Mat3::Identity();
+  return out + J * c.covariance * J.transpose();
+}
+
 const std::vector<std::string>& term_names() {
   static const std::vector<std::string> names{"theta_x", "theta_y", "theta_z", "k_x", "k_y",
                                               "k_z",     "b_x",     "b_y",     "b_z"};

@@ -151,3 +151,63 @@ TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][c
   }
   CHECK_FALSE(std::filesystem::exists(dir.path / "r" / "estimate.json"));
 }
+
+TEST_CASE("dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected message per DVL message, 4 Hz too",
+          "[infer][bags]") {
+  DVLINIT_REQUIRE_AKIT();
+  const std::string py = "/usr/bin/python3";
+  if (test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") != 0) {
+    WARN("SKIPPED: " << py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
+    return;
+  }
+  test::TempDir dir;
+  const auto d = dir.path.string();
+  const std::string make = py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised ";
+  std::string out;
+  // The public data noised with ETC1, as A-KIT folders and as bags: the DVL at its own stamps with
+  // +-40 ms jitter, the applied log with two dropouts of 7 and 6.5 s, the odometry at 10 Hz in
+  // base_link (FLU); and the calibration log at 4 Hz.
+  REQUIRE(test::run(test::tool("dvl_noise") + " --data " + test::akit_dir().string() + " --trajectories 7,2 --etcs " +
+                        std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml --etc ETC1 --role calib --out " + d +
+                        "/noised", &out) == 0);
+  REQUIRE(test::run(make + "7 " + d + "/cal.bag --jitter-s 0.04 --seed 1 --csv-prefix " + d + "/cal", &out) == 0);
+  REQUIRE(test::run(make + "2 " + d + "/app.bag --jitter-s 0.04 --dropout 100,7 --dropout 250,6.5 --seed 2", &out) == 0);
+  REQUIRE(test::run(make + "7 " + d + "/cal4.bag --dvl-rate-hz 4 --seed 3", &out) == 0);
+  auto infer = [&](const std::string& args, const std::string& res) {
+    INFO(args);
+    REQUIRE(test::run(test::tool("dvl_infer") + " " + args + " --out " + d + "/" + res, &out) == 0);
+    nlohmann::json est;
+    std::ifstream(d + "/" + res + "/estimate.json") >> est;
+    return est;
+  };
+  const auto folders = infer("--calib " + d + "/noised/Trajectory7 --apply " + d + "/noised/Trajectory2", "csv");
+  const auto bags = infer("--calib " + d + "/cal.bag --apply " + d + "/app.bag", "bag");
+  const auto bags4 = infer("--calib " + d + "/cal4.bag", "bag4");
+  const auto mapped = infer("--calib " + d + "/cal.csv --csv-map " + std::string(DVLINIT_SOURCE_DIR) +
+                                "/configs/csv_map_rostopic.toml", "map");
+  auto T_of = [](const nlohmann::json& e) {
+    return euler_deg_to_matrix(Vec3(e["euler_deg"][0], e["euler_deg"][1], e["euler_deg"][2]));
+  };
+  const Mat3 P = Vec3(1, -1, -1).asDiagonal();
+  CHECK(folders["body_frame"] == "frd");
+  CHECK(bags["body_frame"] == "flu");
+  // The same data: the bag's rotation, in FLU, is P T P of the folders' (jitter, dropouts and the
+  // resampled 10 Hz reference move it by a few hundredths of a degree; target 0.5 deg).
+  const double diff = geodesic_angle_deg(T_of(bags), P * T_of(folders) * P);
+  INFO("bag vs A-KIT folders: " << diff << " deg");
+  CHECK(diff < 0.5);
+  CHECK(geodesic_angle_deg(T_of(bags4), T_of(bags)) < 0.5);
+  CHECK(geodesic_angle_deg(T_of(mapped), T_of(bags)) < 1e-6);  // the rostopic CSVs are the bag
+  // One corrected message per DVL message of the applied bag, in base_link.
+  const auto& a = bags["applied"][0];
+  CHECK(a["messages"] == a["dvl_messages"]);
+  CHECK(a["messages"].get<int>() > 380);
+  CHECK(bags["ros"]["parent_frame"] == "base_link");
+  CHECK(bags["ros"]["child_frame"] == "dvl_link");
+  CHECK_THAT(bags["ros"]["static_transform_publisher"].get<std::string>(), Contains("base_link dvl_link"));
+  REQUIRE(test::run(py + " -c \"import rosbag; b = rosbag.Bag('" + d + "/bag/app_corrected.bag'); "
+                         "m = [x for _, x, _ in b.read_messages()]; assert len(m) == " +
+                         std::to_string(a["messages"].get<int>()) + "; assert m[0].header.frame_id == 'base_link'; "
+                         "assert b.get_type_and_topic_info().topics['/dvl/twist_corrected'].msg_type == "
+                         "'geometry_msgs/TwistWithCovarianceStamped'\"", &out) == 0);
+}

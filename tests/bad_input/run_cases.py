@@ -43,6 +43,36 @@ HERE = Path(__file__).resolve().parent
 TIMEOUT_S = 120
 
 
+# Bags with one defect each, from log.bag: no messages; the DVL topic of another type; DVL stamps
+# going backwards at message 6; odometry only over the first 10 s.
+BAD_BAGS = """
+import rosbag
+import rospy
+rosbag.Bag("empty.bag", "w").close()
+def src():
+    return list(rosbag.Bag("log.bag").read_messages())
+with rosbag.Bag("wrong.bag", "w") as b:
+    for topic, m, t in src():
+        if topic == "/nav/odom":
+            b.write(topic, m, t)
+            b.write("/dvl/twist", m, t)
+with rosbag.Bag("backwards.bag", "w") as b:
+    n = 0
+    for topic, m, t in src():
+        if topic == "/dvl/twist":
+            n += 1
+            if n == 6:
+                m.header.stamp = m.header.stamp - rospy.Duration(3.0)
+        b.write(topic, m, t)
+with rosbag.Bag("shortref.bag", "w") as b:
+    t0 = None
+    for topic, m, t in src():
+        t0 = t0 or m.header.stamp.to_sec()
+        if topic == "/nav/odom" and m.header.stamp.to_sec() - t0 > 10:
+            continue
+        b.write(topic, m, t)
+"""
+
 # Good inputs written by the driver itself: the cases name their line numbers.
 PRIORS_TOML = """\
 euler_sigma_deg = [4.04, 4.04, 4.04]
@@ -486,6 +516,18 @@ class Fixtures:
                          "log_noref.csv", "--out", str(self.root / "control_csv"), cwd=d)
         elif name == "etcs":  # etcs.toml: two ETCs (line numbers are part of the cases)
             (d / "etcs.toml").write_text(ETCS_TOML)
+        elif name == "bags":  # log.bag (the sim log as a vehicle logs it) and bags with one defect each
+            sim = self.get("sim")
+            r = subprocess.run(["/usr/bin/python3", "-c", "import rosbag, geometry_msgs.msg, nav_msgs.msg"],
+                               capture_output=True)
+            if r.returncode != 0:
+                raise Skip("/usr/bin/python3 cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)")
+            make = self.src / "tests" / "python" / "make_bags.py"
+            self.run("/usr/bin/python3", make, sim / "data", "1", "log.bag", "--jitter-s", "0.04", cwd=d)
+            self.run("/usr/bin/python3", "-c", BAD_BAGS, cwd=d)
+            if self.tool("dvl_infer").exists():  # control: the good bag initializes
+                self.run(self.tool("dvl_infer"), "--method", "baseline", "--calib", "log.bag", "--out",
+                         str(self.root / "control_bag"), cwd=d)
         elif name == "priors":  # priors.toml: the stated priors (line numbers are part of the cases)
             (d / "priors.toml").write_text(PRIORS_TOML)
         elif name == "configs":  # train.toml, pack.toml: tiny runs (line numbers are part of the cases)

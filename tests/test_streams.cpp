@@ -1,0 +1,166 @@
+// Asynchronous streams (spans, sampling, the calibration window), body-frame conventions and CSV
+// logs read through a column map (pipeline/streams.hpp, csv_map.hpp, logs.hpp).
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/pipeline/csv_map.hpp"
+#include "dvlinit/pipeline/logs.hpp"
+#include "dvlinit/pipeline/streams.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using namespace dvlinit::pipeline;
+using Catch::Matchers::Contains;
+
+namespace {
+
+/// v(t) = (2 + 0.1 t, sin t, t / 100) sampled at the given stamps.
+Stream ramp_stream(const std::vector<double>& t, const std::string& source = "s") {
+  Stream s;
+  s.source = source;
+  s.t_s = t;
+  s.v.resize(static_cast<Eigen::Index>(t.size()), 3);
+  for (std::size_t i = 0; i < t.size(); ++i)
+    s.v.row(static_cast<Eigen::Index>(i)) << 2 + 0.1 * t[i], std::sin(t[i]), t[i] / 100;
+  check_stream(s);
+  return s;
+}
+
+std::vector<double> stamps(double t0, double t1, double step) {
+  std::vector<double> t;
+  for (int i = 0; t0 + i * step <= t1 + 1e-9; ++i) t.push_back(t0 + i * step);
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("Spans: a dropout or a flagged sample splits them, jitter does not", "[streams]") {
+  std::vector<double> t = stamps(0, 100, 1.0);
+  for (std::size_t i = 0; i < t.size(); ++i) t[i] += 0.04 * std::sin(7.0 * i);  // +-40 ms jitter
+  t.erase(t.begin() + 40, t.begin() + 47);                                    // a 7 s dropout
+  Stream s = ramp_stream(t);
+  s.valid.assign(s.size(), 1);
+  s.valid[70] = 0;  // a message flagged invalid
+  const auto spans = valid_spans(s, default_max_gap_s(s));
+  REQUIRE(spans.size() == 3);
+  CHECK(spans[0].t1_s == Approx(39).margin(0.05));
+  CHECK(spans[1].t0_s == Approx(47).margin(0.05));
+  CHECK(spans[1].end == 70);
+  CHECK(spans[2].begin == 71);
+  CHECK(default_max_gap_s(s) == Approx(2.5).margin(0.1));
+}
+
+TEST_CASE("sample_at interpolates a slow stream, averages a fast one, never crosses a gap", "[streams]") {
+  const Stream slow = ramp_stream(stamps(0, 50, 1.0));
+  // At 1 Hz grid times between samples: linear interpolation of the neighbours.
+  const auto v = sample_at(slow, 10.25, 1.0, 2.5);
+  REQUIRE(v);
+  CHECK((*v)[0] == Approx(2 + 0.1 * 10.25));
+  CHECK((*v)[1] == Approx(0.75 * std::sin(10.0) + 0.25 * std::sin(11.0)));
+  CHECK_FALSE(sample_at(slow, -0.5, 1.0, 2.5));  // no extrapolation
+  CHECK_FALSE(sample_at(slow, 50.5, 1.0, 2.5));
+  // A 50 Hz stream sampled at 1 Hz: the mean of its 51 samples over [t - 0.5, t + 0.5], for the
+  // sine sin(t) * sum_k cos(0.02 k) / 51 = 0.9572 sin(t), not its value sin(t).
+  const Stream fast = ramp_stream(stamps(0, 50, 0.02));
+  const auto f = sample_at(fast, 20.0, 1.0, 0.05);
+  REQUIRE(f);
+  CHECK((*f)[1] == Approx(std::sin(20.0) * std::sin(51 * 0.01) / std::sin(0.01) / 51).margin(1e-6));
+  CHECK((*f)[0] == Approx(4.0).margin(1e-9));
+  // A gap: samples 20 s apart are not bridged.
+  std::vector<double> t = stamps(0, 10, 1.0), t2 = stamps(30, 40, 1.0);
+  t.insert(t.end(), t2.begin(), t2.end());
+  const Stream gappy = ramp_stream(t);
+  CHECK_FALSE(sample_at(gappy, 20.0, 1.0, 2.5));
+  CHECK(sample_at(gappy, 30.0, 1.0, 2.5));
+}
+
+TEST_CASE("The calibration window: the first W s inside one span that the reference covers", "[streams]") {
+  // The DVL has a dropout from 10 to 17 s; the reference starts at 20 s: the window starts at 20 s.
+  std::vector<double> t = stamps(0, 10, 1.0), t2 = stamps(17, 80, 1.0);
+  t.insert(t.end(), t2.begin(), t2.end());
+  const Stream dvl = ramp_stream(t, "log.bag:/dvl/twist");
+  const Stream ref = ramp_stream(stamps(20, 80, 0.1), "log.bag:/nav/odom");
+  ResampleOptions o;
+  o.rate_hz = 1.0;
+  const StreamWindow w = calibration_window(dvl, ref, nullptr, 0.0, 25.0, o);
+  REQUIRE(w.time_s.size() == 25);
+  CHECK(w.time_s.front() == Approx(20.0));
+  CHECK(w.span.t0_s == Approx(17.0));
+  CHECK_THAT(w.description, Contains("span 2 of 2"));
+  // Both streams are the same function: the window's DVL and reference agree (to the averaging).
+  CHECK((w.dvl.col(0) - w.ref.col(0)).cwiseAbs().maxCoeff() < 1e-9);
+  // No span long enough: the error names the DVL, the reference and the spans.
+  CHECK_THROWS_WITH(calibration_window(dvl, ref, nullptr, 0.0, 70.0, o),
+                    Contains("log.bag:/dvl/twist: calibration window: expected 70 s of valid DVL data") &&
+                        Contains("log.bag:/nav/odom") && Contains("0.000-10.000 s, 17.000-80.000 s"));
+}
+
+TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams]") {
+  Stream s;
+  s.source = "log.bag:/dvl/twist";
+  s.t_s = {0, 1, 0.5};
+  s.v = Series3::Zero(3, 3);
+  CHECK_THROWS_WITH(check_stream(s), Contains("log.bag:/dvl/twist: message 3: time goes backwards"));
+  s.t_s = {0, 1, 2};
+  s.v(1, 2) = NAN;
+  CHECK_THROWS_WITH(check_stream(s), Contains("message 2: expected a finite velocity"));
+  s.valid = {1, 0, 1};  // a flagged message may hold anything
+  CHECK_NOTHROW(check_stream(s));
+}
+
+TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta, -psi]", "[streams][geometry]") {
+  Correction c = Correction::from_terms("x", euler_deg_to_matrix(Vec3(2, 3, -4)), Vec3(0.01, 0.02, 0.03),
+                                        Vec3(0.001, 0.002, 0.003));
+  c.has_covariance = true;
+  c.covariance = Mat9::Identity() * 1e-6;
+  c.covariance(0, 1) = c.covariance(1, 0) = 5e-7;
+  const Correction f = in_body_frame(c, BodyFrame::flu);
+  CHECK(f.euler_deg().isApprox(Vec3(2, -3, 4), 1e-9));
+  CHECK(f.b.isApprox(Vec3(0.001, -0.002, -0.003)));
+  CHECK(f.k == c.k);
+  CHECK(f.covariance(0, 1) == Approx(-5e-7));  // theta_x, theta_y: the y axis turned
+  // The same velocity corrected in either frame is the same vector, turned.
+  Series3 v(1, 3);
+  v << 2.0, 0.3, -0.1;
+  const Mat3 P = flu_frd();
+  CHECK(((c.apply(v) * P.transpose()) - f.apply(v * P.transpose())).norm() < 1e-12);
+  CHECK_THROWS_WITH(parse_body_frame("ned", "--body-frame"), Contains("--body-frame: expected frd"));
+}
+
+TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units, FLU, errors", "[streams][io]") {
+  test::TempDir dir;
+  // A merged log: DVL rows and odometry rows interleaved, blanks where a sensor did not report,
+  // text columns, times in milliseconds, FLU axes.
+  std::ofstream(dir.path / "log.csv") << "t_ms,frame,vx,vy,vz,ux,uy,uz,ok\n"
+                                         "0,dvl,2.0,0.1,0.0,,,,1\n"
+                                         "50,odom,,,,2.0,0.1,0.0,\n"
+                                         "1000,dvl,2.1,0.2,0.1,,,,0\n"
+                                         "1050,odom,,,,2.1,0.2,0.1,\n"
+                                         "2000,dvl,2.2,0.3,0.2,,,,1\n";
+  std::ofstream(dir.path / "map.toml") << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"ms\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
+                                          "frame = \"flu\"\nvalid = \"ok\"\n"
+                                          "[reference]\ntime = \"t_ms\"\ntime_unit = \"ms\"\n"
+                                          "velocity = [\"ux\", \"uy\", \"uz\"]\nframe = \"flu\"\n";
+  const VehicleLog log = read_mapped_log(dir.path / "log.csv", CsvMap::load(dir.path / "map.toml"));
+  CHECK(log.format == "csv-map");
+  CHECK(log.body_frame == BodyFrame::flu);
+  REQUIRE(log.dvl.size() == 3);
+  REQUIRE(log.ref->size() == 2);
+  CHECK(log.dvl.t_s[1] == Approx(1.0));
+  CHECK(log.ref->t_s[0] == Approx(0.05));
+  CHECK(log.dvl.v.row(0).isApprox(Eigen::RowVector3d(2.0, -0.1, -0.0)));  // FLU -> FRD
+  CHECK_FALSE(log.dvl.is_valid(1));
+  // Errors name the file, table, key and line, or the CSV's line and column.
+  std::ofstream(dir.path / "bad.toml") << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"minutes\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
+                                          "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
+  CHECK_THROWS_WITH(CsvMap::load(dir.path / "bad.toml"),
+                    Contains("bad.toml: [dvl]: key 'time_unit' (line 3): expected s, ms, us or ns, got 'minutes'"));
+  std::ofstream(dir.path / "typo.toml") << "[dvl]\ntime = \"t_ms\"\nvelocity = [\"vx\", \"vy\", \"vq\"]\n"
+                                           "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
+  CHECK_THROWS_WITH(read_mapped_log(dir.path / "log.csv", CsvMap::load(dir.path / "typo.toml")),
+                    Contains("log.csv:1: header: expected a column 'vq'"));
+  std::ofstream(dir.path / "half.csv") << "t_ms,frame,vx,vy,vz,ux,uy,uz,ok\n0,dvl,2.0,,0.0,,,,1\n";
+  CHECK_THROWS_WITH(read_mapped_log(dir.path / "half.csv", CsvMap::load(dir.path / "map.toml")),
+                    Contains("half.csv:2: dvl: expected all of vx, vy, vz or none of them"));
+}

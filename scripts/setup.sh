@@ -14,6 +14,10 @@ packages=(
   libtomlplusplus-dev nlohmann-json3-dev
   libopenblas0-openmp
   python3-torch python3-numpy python3-h5py python3-matplotlib
+  # ROS 1 bags without ROS (../shared/ROS1_BAGS.md: rosbag/bag.h needs ROS 2's pluginlib headers)
+  librosbag-storage-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
+  pluginlib-dev librcpputils-dev libament-index-cpp-dev
+  python3-rosbag python3-geometry-msgs python3-nav-msgs python3-sensor-msgs
 )
 
 missing=()

@@ -4,6 +4,8 @@
 #include <cctype>
 #include <sstream>
 
+#include <spdlog/fmt/fmt.h>
+
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -140,6 +142,15 @@ StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, doubl
                     std::to_string(start) + " (the log's own samples at " + format_double(log.rate_hz) + " Hz)";
     return w;
   }
+  // Resampling averages a faster DVL down and interpolates between close samples; a DVL much
+  // slower than the grid would have most of its window invented.
+  const double step = log.dvl.step_s > 0 ? log.dvl.step_s : median_step(log.dvl);
+  if (step * rate_hz > 1.5)
+    throw DataError(log.source, 0, 0,
+                    fmt::format("calibration window: expected a DVL at {:g} Hz or faster (2/3 of the {:g} Hz the window "
+                                "is resampled at), the DVL runs at {:g} Hz: most of the window would be interpolated, "
+                                "not measured",
+                                rate_hz / 1.5, rate_hz, 1.0 / step));
   ResampleOptions o = options;
   o.rate_hz = rate_hz;
   return calibration_window(log.dvl, *log.ref, log.omega ? &*log.omega : nullptr, start_s, window_s, o);

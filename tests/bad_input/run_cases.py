@@ -501,6 +501,10 @@ class Fixtures:
             for tid in (1, 3):
                 self.run(self.tool("dvl_simulate"), "--scenario", "straight", "--id", str(tid),
                          "--duration-s", "40", "--rate-hz", "1", "--seed", str(tid), "--out", "data", cwd=d)
+        elif name == "sim05hz":  # data/Trajectory1 at 0.5 Hz, 120 s
+            self.need_tool("dvl_simulate")
+            self.run(self.tool("dvl_simulate"), "--scenario", "straight", "--id", "1", "--duration-s", "120",
+                     "--rate-hz", "0.5", "--out", "data", cwd=d)
         elif name == "sim2hz":  # data/Trajectory1 at 2 Hz, 40 s
             self.need_tool("dvl_simulate")
             self.run(self.tool("dvl_simulate"), "--scenario", "straight", "--id", "1", "--duration-s", "40",

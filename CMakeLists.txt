@@ -42,6 +42,7 @@ find_package(HDF5 REQUIRED COMPONENTS CXX)
 include(dvlinitRosbag)
 if(DVLINIT_WITH_TORCH)
   find_package(Torch REQUIRED)
+  find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of model files (models/sha256.hpp)
 endif()
 
 add_subdirectory(core)

@@ -11,4 +11,5 @@ dvlinit_library(models
     src/torchscript_io.cpp
     src/sha256.cpp
   PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog
-              dvlinit::core)  # torchscript_io.hpp includes core's model_metadata.hpp
+              dvlinit::core  # torchscript_io.hpp includes core's model_metadata.hpp
+  PRIVATE_LIBS OpenSSL::Crypto)  # SHA-256 of model files

@@ -1,6 +1,6 @@
 #pragma once
-/// SHA-256 (FIPS 180-4), so that a loaded model can be identified in reports
-/// without an extra dependency.
+/// SHA-256 (FIPS 180-4) of model files, so that a loaded model can be identified in reports;
+/// computed by OpenSSL (libcrypto).
 #include <filesystem>
 #include <string>
 

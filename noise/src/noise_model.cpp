@@ -60,6 +60,14 @@ const char* role_name(Role role) {
   return "unknown";
 }
 
+const char* base_velocity_name(BaseVelocity base) { return base == BaseVelocity::gt ? "gt" : "dvl"; }
+
+BaseVelocity parse_base_velocity(const std::string& name, const std::string& what) {
+  if (name == "dvl") return BaseVelocity::recorded_dvl;
+  if (name == "gt") return BaseVelocity::gt;
+  throw ConfigError(what + ": expected dvl or gt, got '" + name + "'");
+}
+
 std::uint64_t derive_seed(std::uint64_t run_seed, const std::string& etc_name, int trajectory_id,
                           Role role) {
   // Each step is a bijection of the running state, so changing any one input

@@ -43,11 +43,6 @@ std::string join_ids(const std::vector<int>& ids) {
   return s;
 }
 
-noise::BaseVelocity parse_base(const std::string& s) {
-  if (s == "gt") return noise::BaseVelocity::gt;
-  return noise::BaseVelocity::recorded_dvl;  // is_valid admits only "dvl" and "gt"
-}
-
 /// Innermost-first descriptions of the current HDF5 error stack ("" when empty).
 std::string hdf5_error_stack() {
   std::string out;
@@ -241,7 +236,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   const auto N = static_cast<hsize_t>(l.n_windows);
   const auto W = static_cast<hsize_t>(l.window);
   const bool dcnet = cfg.kind == "dcnet";
-  const noise::BaseVelocity base = parse_base(cfg.base);
+  const noise::BaseVelocity base = noise::parse_base_velocity(cfg.base, "base");
   const auto& F32 = H5::PredType::IEEE_F32LE;
   const auto& I32 = H5::PredType::STD_I32LE;
   const auto& MF = H5::PredType::NATIVE_FLOAT;
@@ -420,7 +415,11 @@ bool PackConfig::is_valid(std::string* why) const {
   }
   if (kind != "resalign" && kind != "dcnet")
     return fail("kind: expected resalign or dcnet, got '" + kind + "'");
-  if (base != "dvl" && base != "gt") return fail("base: expected dvl or gt, got '" + base + "'");
+  try {
+    noise::parse_base_velocity(base, "base");
+  } catch (const ConfigError& e) {
+    return fail(e.what());
+  }
   if (!std::isfinite(window_s) || window_s <= 0.0)
     return fail("window_s: expected a positive number of seconds, got " + format_double(window_s));
   if (!std::isfinite(stride_s) || stride_s <= 0.0)

@@ -8,10 +8,12 @@
 #include <optional>
 #include <string>
 
+#include "dvlinit/core/protocol.hpp"
+
 namespace dvlinit {
 
 /// Protocol version written into and required from every model file.
-inline constexpr const char* kModelProtocol = "dvlinit-akit-v1";
+inline constexpr const char* kModelProtocol = kProtocol;
 /// Name of the JSON extra file inside the TorchScript archive.
 inline constexpr const char* kModelMetadataFile = "metadata.json";
 /// Model kinds.

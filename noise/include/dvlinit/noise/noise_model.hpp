@@ -37,6 +37,11 @@ enum class BaseVelocity {
   gt             ///< the GT body velocity v_b_gt (clean synthetic studies)
 };
 
+/// The names of the bases in configs, flags and reports: "dvl" and "gt".
+const char* base_velocity_name(BaseVelocity base);
+/// Parses "dvl" or "gt"; throws ConfigError "<what>: expected dvl or gt, got '...'".
+BaseVelocity parse_base_velocity(const std::string& name, const std::string& what);
+
 /// The two inputs of both pipelines for one trajectory.
 struct NoisedInputs {
   Series3 v_b_ref;   ///< reference velocity, body frame [m/s]

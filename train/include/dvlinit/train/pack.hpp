@@ -27,13 +27,14 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 
 namespace dvlinit::train {
 
 /// Protocol tag written to and required in every pack file.
-inline constexpr const char* kPackProtocol = "dvlinit-akit-v1";
+inline constexpr const char* kPackProtocol = kProtocol;
 
 /// Options of one packing run.
 struct PackConfig {

@@ -89,15 +89,34 @@ TEST_CASE("body rates from attitude differencing match the simulator's rates", "
 
 TEST_CASE("install.json round trip and bad files", "[install][io]") {
   test::TempDir dir;
-  pipeline::InstallTerms t;
+  pipeline::InstallTerms t;  // every field set, to values a lost field would not give back
   t.dt_s = 1.25;
   t.lever_arm_m = Vec3(-1.9, 0.05, 0.2);
   t.rotation_deg = Vec3(0.1, -0.2, 0.3);
+  t.dt_sigma_s = 0.0061;
+  t.lever_arm_sigma_m = Vec3(0.009, 0.011, 0.044);
+  t.rotation_sigma_deg = Vec3(0.5, 0.02, 0.03);
+  t.residual_rms_mps = 0.025;
+  t.raw_rms_mps = 0.1996;
+  t.yaw_rate_rms_dps = 4.2;
+  t.trajectories = {1, 3};
   const auto file = dir.path / "install.json";
   std::ofstream(file) << t.to_json().dump(2);
   const auto back = pipeline::InstallTerms::load(file);
   CHECK(back.dt_s == t.dt_s);
   CHECK(back.lever_arm_m == t.lever_arm_m);
+  CHECK(back.rotation_deg == t.rotation_deg);
+  CHECK(back.dt_sigma_s == t.dt_sigma_s);
+  CHECK(back.lever_arm_sigma_m == t.lever_arm_sigma_m);
+  CHECK(back.rotation_sigma_deg == t.rotation_sigma_deg);
+  CHECK(back.residual_rms_mps == t.residual_rms_mps);
+  CHECK(back.raw_rms_mps == t.raw_rms_mps);
+  CHECK(back.yaw_rate_rms_dps == t.yaw_rate_rms_dps);
+  CHECK(back.trajectories == t.trajectories);
+  CHECK(back.to_json() == t.to_json());  // and nothing else is written that load() drops
+  std::ofstream(dir.path / "neg.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2, 3], \"rotation_deg\": [0, 0, 0], "
+                                          "\"dt_sigma_s\": -1}";
+  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "neg.json"), Contains("neg.json") && Contains(">= 0"));
   std::ofstream(dir.path / "bad.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2]}";
   CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "bad.json"), Contains("bad.json") && Contains("lever_arm_m"));
   CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "none.json"), Contains("none.json"));

@@ -1,8 +1,11 @@
 #include "dvlinit/pipeline/install.hpp"
 
+#include "dvlinit/core/protocol.hpp"
+
 #include "dvlinit/core/json.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -192,7 +195,7 @@ Series3 install_dvl_from_gt(const Trajectory& traj, const InstallTerms& terms) {
 
 nlohmann::ordered_json InstallTerms::to_json() const {
   const auto& v = vec_json;
-  return {{"protocol", "dvlinit-akit-v1"},
+  return {{"protocol", kProtocol},
           {"model", "v_dvl(t) = R (v_b(t + dt) + omega_b(t + dt) x l_b), R = exp([rotation]x)"},
           {"dt_s", dt_s},
           {"dt_sigma_s", dt_sigma_s},
@@ -215,18 +218,46 @@ InstallTerms InstallTerms::load(const std::filesystem::path& file) {
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
   }
-  auto vec = [&](const char* key) {
-    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3 || !j[key][0].is_number() ||
-        !j[key][1].is_number() || !j[key][2].is_number())
+  if (!j.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object (install.json)");
+  // Every field to_json writes; the terms are required, their sigmas and the fit's statistics
+  // optional (older files and hand-written ones have only the terms), but checked when present.
+  auto vec = [&](const char* key, bool required, Vec3 fallback = Vec3::Zero()) {
+    if (!j.contains(key)) {
+      if (required) throw std::runtime_error(file.string() + ": key '" + key + "': missing; expected an array of 3 numbers");
+      return fallback;
+    }
+    const auto& a = j[key];
+    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() || !a[2].is_number())
       throw std::runtime_error(file.string() + ": key '" + key + "': expected an array of 3 numbers");
-    return Vec3(j[key][0].get<double>(), j[key][1].get<double>(), j[key][2].get<double>());
+    return Vec3(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
   };
-  if (!j.contains("dt_s") || !j["dt_s"].is_number())
-    throw std::runtime_error(file.string() + ": key 'dt_s': expected a number (seconds)");
+  auto num = [&](const char* key, bool required, const char* unit) {
+    if (!j.contains(key)) {
+      if (required) throw std::runtime_error(file.string() + ": key '" + key + "': missing; expected a number (" + unit + ")");
+      return 0.0;
+    }
+    if (!j[key].is_number())
+      throw std::runtime_error(file.string() + ": key '" + key + "': expected a number (" + unit + ")");
+    return j[key].get<double>();
+  };
   InstallTerms t;
-  t.dt_s = j["dt_s"].get<double>();
-  t.lever_arm_m = vec("lever_arm_m");
-  t.rotation_deg = vec("rotation_deg");
+  t.dt_s = num("dt_s", true, "seconds");
+  t.lever_arm_m = vec("lever_arm_m", true);
+  t.rotation_deg = vec("rotation_deg", true);
+  t.dt_sigma_s = num("dt_sigma_s", false, "seconds");
+  t.lever_arm_sigma_m = vec("lever_arm_sigma_m", false);
+  t.rotation_sigma_deg = vec("rotation_sigma_deg", false);
+  t.residual_rms_mps = num("residual_rms_mps", false, "m/s");
+  t.raw_rms_mps = num("raw_rms_mps", false, "m/s");
+  t.yaw_rate_rms_dps = num("yaw_rate_rms_dps", false, "deg/s");
+  if (j.contains("trajectories")) {
+    const auto& a = j["trajectories"];
+    if (!a.is_array() || !std::all_of(a.begin(), a.end(), [](const nlohmann::json& x) { return x.is_number_integer(); }))
+      throw std::runtime_error(file.string() + ": key 'trajectories': expected an array of trajectory ids");
+    t.trajectories = a.get<std::vector<int>>();
+  }
+  for (const double s : {t.dt_sigma_s, t.lever_arm_sigma_m.minCoeff(), t.rotation_sigma_deg.minCoeff()})
+    if (!(s >= 0)) throw std::runtime_error(file.string() + ": the sigmas must be >= 0");
   return t;
 }
 

@@ -38,7 +38,8 @@ struct InstallTerms {
   std::vector<int> trajectories;        ///< logs it was estimated from
 
   nlohmann::ordered_json to_json() const;
-  /// Reads install.json; throws std::runtime_error naming the file and key.
+  /// Reads install.json, every field to_json writes (the sigmas and fit statistics optional for
+  /// older files, 0 then); throws std::runtime_error naming the file and key.
   static InstallTerms load(const std::filesystem::path& file);
 };
 

@@ -14,6 +14,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
@@ -102,6 +103,118 @@ nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, s
           {"translation", lever_known ? "the lever arm of --install" : "0: the lever arm is not estimated (give --install)"}};
 }
 
+/// The estimate as estimate.json gives it: in the calibration log's body frame (FRD internally,
+/// PROTOCOL section 1), with its uncertainty, the ROS transform for an FLU body, the priors, the
+/// models and what the networks said.
+nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLog& cal, const pipeline::StreamWindow& win,
+                                     const pipeline::Correction& corr, const pipeline::StatedPriors& priors,
+                                     const std::optional<pipeline::NeuralInitializer>& net,
+                                     const std::optional<pipeline::InstallTerms>& terms) {
+  const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
+  const auto obs = pipeline::observability(win.ref, win.dvl);
+  if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
+  nlohmann::ordered_json est;
+  est["protocol"] = kProtocol;
+  est["method"] = o.method;
+  est["body_frame"] = pipeline::body_frame_name(cal.body_frame);
+  est["calibration"] = {{"log", cal.source},     {"format", cal.format},         {"start_s", o.calib_start_s},
+                        {"window_s", o.calib_window_s}, {"samples", win.dvl.rows()}, {"rate_hz", win.rate_hz},
+                        {"window", win.description}};
+  const Mat3 T = shown.T_d_to_b.value_or(Mat3::Identity());
+  est["euler_deg"] = vec_json(matrix_to_euler_deg(T));
+  est["euler_sigma_deg"] = vec_json(shown.euler_sigma_deg());
+  est["T_d_to_b"] = mat_json(T);
+  est["k"] = vec_json(shown.k);
+  est["k_sigma"] = vec_json(shown.k_sigma());
+  est["b"] = vec_json(shown.b);
+  est["b_sigma"] = vec_json(shown.b_sigma());
+  est["uncertainty"] = pipeline::uncertainty_json(shown, priors);
+  est["correction"] = {{"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
+  if (cal.body_frame != pipeline::BodyFrame::frd)
+    est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())}, {"k", vec_json(corr.k)}, {"b", vec_json(corr.b)}};
+  if (terms) {
+    est["install"] = terms->to_json();
+    est["install"]["frame"] = "frd (as dvl_calibrate_install writes it)";
+  }
+  if (cal.body_frame == pipeline::BodyFrame::flu) {
+    const Vec3 lever = terms ? Vec3(pipeline::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
+    est["ros"] = ros_transform(T, lever, cal.body_frame_id, cal.dvl_frame_id, terms.has_value());
+  }
+  est["observability"] = {{"singular_values", vec_json(obs.singular_values)}, {"ratio_21", obs.ratio_21},
+                          {"rotation_observable", obs.rotation_observable}, {"message", obs.message}};
+  est["priors"] = priors.to_json();
+  est["priors"]["file"] = o.priors_file;
+  if (net) {
+    for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
+      est["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty},
+                                {"metadata", m->metadata}};
+    // What the networks said before the window's posterior (FRD): the prior of the estimate.
+    auto list = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+    const auto ra = net->resalign_output(win.ref, win.dvl);
+    est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)}, {"euler_sigma_deg", list(ra.sigma)}};
+    if (o.method == "neural") {
+      const auto dc = net->dcnet_output(*corr.T_d_to_b, win.ref, win.dvl);
+      est["networks"]["dcnet"] = {{"terms", list(dc.mean)}, {"terms_sigma", list(dc.sigma)},
+                                  {"order", {"k_x", "k_y", "k_z", "b_x", "b_y", "b_z"}},
+                                  {"used_as_prior", o.dcnet_prior && dc.sigma.size() == 6}};
+    }
+  }
+  est["applied"] = nlohmann::ordered_json::array();
+  return est;
+}
+
+/// One applied log corrected into outputs (<log>_corrected.bag for a bag, .csv otherwise, in the
+/// log's body frame); its entry of estimate.json.
+nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const pipeline::VehicleLog& log,
+                                 const pipeline::Correction& corr, const std::optional<pipeline::InstallTerms>& terms) {
+  const pipeline::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
+  const bool bag = log.format == "bag";
+  const std::filesystem::path file = std::filesystem::path(o.out) / (log.name + (bag ? "_corrected.bag" : "_corrected.csv"));
+  if (outputs.contains(file)) throw ConfigError("--apply: two logs would both be written to " + file.string());
+#ifdef DVLINIT_WITH_BAGS
+  if (bag) {
+    pipeline::write_corrected_bag(outputs, file, o.corrected_topic.empty() ? log.dvl_topic + "_corrected" : o.corrected_topic,
+                                  log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c, log.body_frame);
+  } else
+#endif
+  {
+    const Mat3 P = log.body_frame == pipeline::BodyFrame::flu ? pipeline::flu_frd() : Mat3::Identity();
+    const Series3 v_out = c.v_b * P.transpose();
+    outputs.add(file, [&](std::ostream& f) { pipeline::write_corrected_csv(f, c.time_s, v_out); });
+  }
+  nlohmann::ordered_json a{{"log", log.source},          {"output", file.string()}, {"messages", c.time_s.size()},
+                           {"dvl_messages", log.size()}, {"invalid", c.invalid},    {"skipped", c.skipped}};
+  if (log.ref) {
+    // Against the log's reference at the corrected stamps (where it has one).
+    double sum = 0;
+    std::size_t n = 0;
+    const double gap = pipeline::default_max_gap_s(*log.ref);
+    for (std::size_t i = 0; i < c.time_s.size(); ++i) {
+      const auto r = log.regular ? std::optional<Vec3>(log.ref->v.row(static_cast<Eigen::Index>(c.sample[i])).transpose())
+                                 : pipeline::sample_at(*log.ref, c.time_s[i], 1e9, gap);
+      if (!r) continue;
+      sum += (c.v_b.row(static_cast<Eigen::Index>(i)).transpose() - *r).squaredNorm();
+      ++n;
+    }
+    if (n > 0) a["vrmse_vs_reference"] = std::sqrt(sum / n);
+  }
+  return a;
+}
+
+void log_estimate(const Options& o, const pipeline::Correction& shown, pipeline::BodyFrame frame,
+                  const nlohmann::ordered_json& est) {
+  const Vec3 e = shown.euler_deg(), es = shown.euler_sigma_deg(), ks = shown.k_sigma(), bs = shown.b_sigma();
+  spdlog::info("{} ({} body frame): euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.4f}, {:.4f}, "
+               "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] mm/s "
+               "(1-sigma); wrote {}/estimate.json and {} corrected logs",
+               o.method, pipeline::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2], 100 * shown.k[0],
+               100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2], 1000 * shown.b[0],
+               1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1], 1000 * bs[2], o.out, o.apply.size());
+  const auto& at_prior = est["uncertainty"]["at_prior"];
+  if (!at_prior.empty())
+    spdlog::info("the calibration window does not determine {}: reported at their prior with its sigma", at_prior.dump());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -123,24 +236,21 @@ int main(int argc, char** argv) {
     lo.data_dir = o.data;
     lo.csv_map = o.csv_map;
 #ifdef DVLINIT_WITH_BAGS
-    pipeline::BagTopics topics{o.dvl_topic, o.ref_topic, o.imu_topic,
-                               pipeline::parse_body_frame(o.body_frame, "--body-frame")};
+    const pipeline::BagTopics topics{o.dvl_topic, o.ref_topic, o.imu_topic,
+                                     pipeline::parse_body_frame(o.body_frame, "--body-frame")};
 #else
     const int topics = 0;
 #endif
 
-    // Everything is read and checked before anything is written.
+    // Everything about the calibration is read and checked before anything is written.
     const pipeline::VehicleLog cal = read(o.calib, lo, topics);
-    if (!cal.ref)
-      throw DataError(cal.source, 1, 0, "calibration log: expected a reference velocity (columns ref_x, ref_y, ref_z, a "
-                                        "reference topic or the [reference] of a column map)");
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::InstallTerms::load(o.install);
     std::optional<pipeline::NeuralInitializer> net;
     if (o.method == "neural" || o.method == "resalign") net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{priors, o.dcnet_prior});
-    const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
     pipeline::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
+    const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
     const pipeline::StreamWindow win = pipeline::log_calibration_window(
         terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal, rate, o.calib_start_s, o.calib_window_s, ro);
     if (net) {
@@ -151,118 +261,23 @@ int main(int argc, char** argv) {
     }
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
-
-    const Series3 &ref_w = win.ref, &dvl_w = win.dvl;
-    const pipeline::Correction corr = o.method == "baseline"  ? pipeline::baseline_correction(ref_w, dvl_w, priors.floor)
-                                      : o.method == "physics" ? pipeline::physics_correction(ref_w, dvl_w, priors)
-                                      : o.method == "resalign" ? net->align(ref_w, dvl_w)
-                                                               : net->full(ref_w, dvl_w);
-    const auto obs = pipeline::observability(ref_w, dvl_w);
-    if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
-
-    // The estimate in the input's own body frame (FRD internally, PROTOCOL section 1).
-    const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
-    nlohmann::ordered_json est;
-    est["protocol"] = "dvlinit-akit-v1";
-    est["method"] = o.method;
-    est["body_frame"] = pipeline::body_frame_name(cal.body_frame);
-    est["calibration"] = {{"log", cal.source},     {"format", cal.format},       {"start_s", o.calib_start_s},
-                          {"window_s", o.calib_window_s}, {"samples", dvl_w.rows()}, {"rate_hz", win.rate_hz},
-                          {"window", win.description}};
-    const Mat3 T = shown.T_d_to_b.value_or(Mat3::Identity());
-    est["euler_deg"] = vec_json(matrix_to_euler_deg(T));
-    est["euler_sigma_deg"] = vec_json(shown.euler_sigma_deg());
-    est["T_d_to_b"] = mat_json(T);
-    est["k"] = vec_json(shown.k);
-    est["k_sigma"] = vec_json(shown.k_sigma());
-    est["b"] = vec_json(shown.b);
-    est["b_sigma"] = vec_json(shown.b_sigma());
-    est["uncertainty"] = pipeline::uncertainty_json(shown, priors);
-    est["correction"] = {{"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
-    if (cal.body_frame != pipeline::BodyFrame::frd)
-      est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())}, {"k", vec_json(corr.k)}, {"b", vec_json(corr.b)}};
-    if (terms) est["install"] = terms->to_json();
-    if (cal.body_frame == pipeline::BodyFrame::flu) {
-      const Vec3 lever = terms ? Vec3(pipeline::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
-      est["ros"] = ros_transform(T, lever, cal.body_frame_id, cal.dvl_frame_id, terms.has_value());
-    }
-    est["observability"] = {{"singular_values", vec_json(obs.singular_values)}, {"ratio_21", obs.ratio_21},
-                            {"rotation_observable", obs.rotation_observable}, {"message", obs.message}};
-    est["priors"] = priors.to_json();
-    est["priors"]["file"] = o.priors_file;
-    if (net) {
-      for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-        est["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty},
-                                  {"metadata", m->metadata}};
-      // What the networks said before the window's posterior (FRD): the prior of the estimate.
-      auto list = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-      const auto ra = net->resalign_output(ref_w, dvl_w);
-      est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)}, {"euler_sigma_deg", list(ra.sigma)}};
-      if (o.method == "neural") {
-        const auto dc = net->dcnet_output(*corr.T_d_to_b, ref_w, dvl_w);
-        est["networks"]["dcnet"] = {{"terms", list(dc.mean)}, {"terms_sigma", list(dc.sigma)},
-                                    {"order", {"k_x", "k_y", "k_z", "b_x", "b_y", "b_z"}},
-                                    {"used_as_prior", o.dcnet_prior && dc.sigma.size() == 6}};
-      }
-    }
-    est["applied"] = nlohmann::ordered_json::array();
+    const pipeline::Correction corr = o.method == "baseline"  ? pipeline::baseline_correction(win.ref, win.dvl, priors.floor)
+                                      : o.method == "physics" ? pipeline::physics_correction(win.ref, win.dvl, priors)
+                                      : o.method == "resalign" ? net->align(win.ref, win.dvl)
+                                                               : net->full(win.ref, win.dvl);
+    nlohmann::ordered_json est = estimate_json(o, cal, win, corr, priors, net, terms);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a
     // kill (even SIGKILL) leaves the previous results.
     OutputSet outputs;
     Progress bar("applying", o.apply.size(), "logs");
     for (const auto& spec : o.apply) {
-      const pipeline::VehicleLog log = read(spec, lo, topics);
-      const pipeline::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
-      const bool bag = log.format == "bag";
-      const std::filesystem::path file =
-          std::filesystem::path(o.out) / (log.name + (bag ? "_corrected.bag" : "_corrected.csv"));
-      if (outputs.contains(file)) throw ConfigError("--apply: two logs would both be written to " + file.string());
-#ifdef DVLINIT_WITH_BAGS
-      if (bag) {
-        pipeline::write_corrected_bag(outputs, file, o.corrected_topic.empty() ? log.dvl_topic + "_corrected" : o.corrected_topic,
-                                      log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c, log.body_frame);
-      } else
-#endif
-      {
-        const Mat3 P = log.body_frame == pipeline::BodyFrame::flu ? pipeline::flu_frd() : Mat3::Identity();
-        const Series3 v_out = c.v_b * P.transpose();
-        outputs.add(file, [&](std::ostream& f) { pipeline::write_corrected_csv(f, c.time_s, v_out); });
-      }
-      nlohmann::ordered_json a{{"log", log.source},           {"output", file.string()},
-                               {"messages", c.time_s.size()},  {"dvl_messages", log.size()},
-                               {"invalid", c.invalid},         {"skipped", c.skipped}};
-      if (log.ref) {
-        // Against the log's reference at the corrected stamps (where it has one).
-        double sum = 0;
-        std::size_t n = 0;
-        const double gap = pipeline::default_max_gap_s(*log.ref);
-        for (std::size_t i = 0; i < c.time_s.size(); ++i) {
-          const auto r = log.regular ? std::optional<Vec3>(log.ref->v.row(static_cast<Eigen::Index>(c.sample[i])).transpose())
-                                     : pipeline::sample_at(*log.ref, c.time_s[i], 1e9, gap);
-          if (!r) continue;
-          sum += (c.v_b.row(static_cast<Eigen::Index>(i)).transpose() - *r).squaredNorm();
-          ++n;
-        }
-        if (n > 0) a["vrmse_vs_reference"] = std::sqrt(sum / n);
-      }
-      est["applied"].push_back(a);
+      est["applied"].push_back(apply_log(outputs, o, read(spec, lo, topics), corr, terms));
       bar.tick();
     }
     bar.finish();
     outputs.add(std::filesystem::path(o.out) / "estimate.json", [&](std::ostream& f) { f << est.dump(2) << "\n"; });
     outputs.commit();
-    const Vec3 e = matrix_to_euler_deg(T), es = shown.euler_sigma_deg(), ks = shown.k_sigma(), bs = shown.b_sigma();
-    spdlog::info("{} ({} body frame): euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.4f}, {:.4f}, "
-                 "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] mm/s "
-                 "(1-sigma); wrote {}/estimate.json and {} corrected logs",
-                 o.method, pipeline::body_frame_name(cal.body_frame), e[0], e[1], e[2], es[0], es[1], es[2],
-                 100 * shown.k[0], 100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2],
-                 1000 * shown.b[0], 1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1], 1000 * bs[2],
-                 o.out, o.apply.size());
-    const auto& at_prior = est["uncertainty"]["at_prior"];
-    if (!at_prior.empty())
-      spdlog::info("the calibration window does not determine {}: reported at their prior with its sigma",
-                   at_prior.dump());
+    log_estimate(o, pipeline::in_body_frame(corr, cal.body_frame), cal.body_frame, est);
   });
 }

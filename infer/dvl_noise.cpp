@@ -19,6 +19,7 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
@@ -50,12 +51,6 @@ noise::Role parse_role(const std::string& s) {
   throw ConfigError("--role: expected train, calib or eval, got '" + s + "'");
 }
 
-noise::BaseVelocity parse_base(const std::string& s) {
-  if (s == "dvl") return noise::BaseVelocity::recorded_dvl;
-  if (s == "gt") return noise::BaseVelocity::gt;
-  throw ConfigError("--base: expected dvl or gt, got '" + s + "'");
-}
-
 const noise::Etc& find_etc(const std::vector<noise::Etc>& etcs, const std::string& name,
                            const std::string& file) {
   std::string names;
@@ -73,7 +68,7 @@ nlohmann::json truth_json(const noise::Etc& etc, int id, std::uint64_t seed,
   const Vec3 k = etc.k();
   const Vec3 bias_d = noise::janus_pinv() * etc.bias_beam;
   nlohmann::json j;
-  j["protocol"] = "dvlinit-akit-v1";
+  j["protocol"] = kProtocol;
   j["trajectory"] = id;
   j["etc"] = etc.name;
   j["euler_deg"] = {etc.euler_deg[0], etc.euler_deg[1], etc.euler_deg[2]};
@@ -115,7 +110,7 @@ void run(const NoiseToolOptions& o) {
     throw ConfigError("--out: must differ from --data (" + o.data_dir +
                       "); refusing to overwrite the input");
   const noise::Role role = parse_role(o.role);
-  const noise::BaseVelocity base = parse_base(o.base);
+  const noise::BaseVelocity base = noise::parse_base_velocity(o.base, "--base");
   const auto etcs = noise::load_etc_table(o.etcs_file);
   const noise::Etc& etc = find_etc(etcs, o.etc_name, o.etcs_file);
   const std::vector<int> ids = o.trajectories.empty()

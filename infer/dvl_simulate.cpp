@@ -11,6 +11,7 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
@@ -19,7 +20,7 @@ namespace {
 
 nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
   return {
-      {"protocol", "dvlinit-akit-v1"},
+      {"protocol", dvlinit::kProtocol},
       {"scenario", dvlinit::sim::scenario_name(o.scenario)},
       {"id", o.id},
       {"speed_mps", o.speed_mps},

@@ -1,6 +1,6 @@
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/metrics.cpp src/benchmark.cpp src/report.cpp
-          src/logs.cpp src/install.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp
+          src/logs.cpp src/install.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp src/methods.cpp
   PUBLIC_LIBS dvlinit::noise)
 dvlinit_sanitize(dvlinit_pipeline)
 

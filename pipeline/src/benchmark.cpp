@@ -66,22 +66,22 @@ std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, doubl
 }
 
 Benchmark::Benchmark(const StatedPriors& priors) {
-  estimators_["baseline"] = [floor = priors.floor](const Series3& r, const Series3& d) {
-    return baseline_correction(r, d, floor);
-  };
-  estimators_["physics"] = [priors](const Series3& r, const Series3& d) {
-    return physics_correction(r, d, priors);
-  };
+  for (auto& m : model_free_methods(priors)) add(std::move(m));
 }
 
-void Benchmark::add_estimator(const std::string& name, Estimator estimator) {
-  estimators_[name] = std::move(estimator);
-}
+void Benchmark::add(MethodPtr method) { methods_[method->name()] = std::move(method); }
 
 std::vector<std::string> Benchmark::available() const {
   std::vector<std::string> names{kOracle, kHindsight};
-  for (const auto& [name, _] : estimators_) names.push_back(name);
+  for (const auto& [name, _] : methods_) names.push_back(name);
   return names;
+}
+
+int Benchmark::min_window(const std::string& row) const {
+  bool inst = false;
+  auto it = methods_.find(row);
+  if (it == methods_.end()) it = methods_.find(base_method(row, &inst));
+  return it == methods_.end() ? 3 : it->second->min_window();
 }
 
 std::pair<double, double> mean_std(const std::vector<double>& v) {
@@ -92,114 +92,162 @@ std::pair<double, double> mean_std(const std::vector<double>& v) {
   return {mean, v.size() > 1 ? std::sqrt(ss / (v.size() - 1)) : 0.0};
 }
 
-BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<noise::Etc>& etcs,
-                               const std::map<int, Trajectory>& trajectories) const {
-  std::string why;
-  if (!opt.is_valid(&why)) throw ConfigError("benchmark options: " + why);
+namespace {
+
+/// One row of a run: a method of the window, or the oracle / hindsight.
+struct Row {
+  std::string name;
+  MethodPtr method;  ///< null for oracle and hindsight
+  bool oracle = false, hindsight = false;
+  const InstallTerms* install = nullptr;  ///< the terms the row is applied with
+};
+
+/// The rows asked for, each resolved to a method ("X+install": a method of that name, or X
+/// decorated with the run's installation terms); ConfigError naming a bad name.
+std::vector<Row> resolve_rows(const BenchmarkOptions& opt, const std::map<std::string, MethodPtr>& methods,
+                              const std::vector<std::string>& available) {
+  std::vector<Row> rows;
   for (const auto& name : opt.methods) {
     bool inst = false;
     const std::string m = base_method(name, &inst);
     if (inst && !opt.install)
       throw ConfigError("methods: '" + name + "' needs installation terms (--install install.json)");
     if (inst && m == kHindsight) throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
-    if (m != kOracle && m != kHindsight && !estimators_.count(m) && !estimators_.count(name)) {
-      std::string names;
-      for (const auto& n : available()) names += (names.empty() ? "" : ", ") + n;
-      throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names +
-                        " (each but hindsight also as <name>+install)");
+    Row row;
+    row.name = name;
+    row.oracle = m == kOracle;
+    row.hindsight = m == kHindsight;
+    if (inst) row.install = &*opt.install;
+    if (!row.oracle && !row.hindsight) {
+      const auto own = methods.find(name), plain = methods.find(m);
+      if (own != methods.end())  // an install row with models of its own: still sees the shifted DVL
+        row.method = inst && !own->second->install() ? with_install(name, own->second, *opt.install) : own->second;
+      else if (plain != methods.end())
+        row.method = inst ? with_install(name, plain->second, *opt.install) : plain->second;
+      else {
+        std::string names;
+        for (const auto& n : available) names += (names.empty() ? "" : ", ") + n;
+        throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names +
+                          " (each but hindsight also as <name>+install)");
+      }
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+/// The run's fixed inputs, shared by its parts.
+struct RunContext {
+  const BenchmarkOptions& opt;
+  const std::vector<Row>& rows;
+  const std::map<int, Trajectory>& trajs;
+  std::size_t start = 0, count = 0;
+  const Trajectory& get(int id) const {
+    const auto it = trajs.find(id);
+    if (it == trajs.end()) throw ConfigError("trajectory " + std::to_string(id) + " was not loaded");
+    return it->second;
+  }
+};
+
+/// Each row's estimate from the calibration window of one repeat (hindsight: none).
+std::map<std::string, Correction> calibration_estimates(const RunContext& ctx, const noise::Etc& etc, std::uint64_t rs,
+                                                        EtcResult& er, bool first_repeat) {
+  const Trajectory& calib = ctx.get(ctx.opt.calib_id);
+  const noise::NoisedInputs cal = noise::apply_etc(
+      calib, etc, noise::derive_seed(rs, etc.name, calib.id, noise::Role::calib), ctx.opt.base);
+  const CalibrationData data{cal.v_b_ref, cal.v_d_meas, ctx.start, ctx.count, calib.rate_hz};
+  if (first_repeat) er.calib_observability = observability(data.ref_window(), data.dvl_window());
+  std::map<std::string, Correction> fixed;
+  for (const Row& row : ctx.rows) {
+    if (row.hindsight) continue;
+    fixed[row.name] = row.oracle ? oracle_correction(etc) : row.method->estimate(data);
+    fixed[row.name].method = row.name;
+  }
+  return fixed;
+}
+
+/// Per row, the running sums of one repeat over the evaluation trajectories.
+struct RepeatSums {
+  std::map<std::string, double> vrmse;
+  std::optional<Correction> hindsight_first;
+  double hindsight_align = 0.0;
+  Vec3 hindsight_euler = Vec3::Zero();
+};
+
+/// Every row applied to one evaluation trajectory of one repeat.
+void evaluate_trajectory(const RunContext& ctx, const noise::Etc& etc, std::uint64_t rs, int id,
+                         const std::map<std::string, Correction>& fixed, EtcResult& er, RepeatSums& sums,
+                         bool first_repeat) {
+  const Trajectory& ev = ctx.get(id);
+  const noise::NoisedInputs noised =
+      noise::apply_etc(ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), ctx.opt.base);
+  Series3 omega_b;
+  if (ctx.opt.install) omega_b = body_rates(ev);
+  const double n_eval = static_cast<double>(ctx.opt.eval_ids.size());
+  for (const Row& row : ctx.rows) {
+    const Correction corr = row.hindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(row.name);
+    const Series3 v_hat = apply_estimate(corr, noised.v_d_meas, ev.rate_hz, row.install, &omega_b,
+                                         row.oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method);
+    const double e = vrmse(ev.v_b_gt, v_hat);
+    if (first_repeat && id == ctx.opt.eval_ids.front()) {
+      const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();
+      er.error_series[row.name].assign(err.data(), err.data() + err.size());
+      er.error_time_s = ev.time_s;
+    }
+    er.methods[row.name].per_traj[id].push_back(e);
+    sums.vrmse[row.name] += e;
+    if (row.hindsight) {
+      if (!sums.hindsight_first) sums.hindsight_first = corr;
+      sums.hindsight_align += geodesic_angle_deg(*corr.T_d_to_b, etc.T_d_to_b()) / n_eval;
+      sums.hindsight_euler +=
+          euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg).cwiseAbs() / n_eval;
     }
   }
-  auto get = [&](int id) -> const Trajectory& {
-    const auto it = trajectories.find(id);
-    if (it == trajectories.end())
-      throw ConfigError("trajectory " + std::to_string(id) + " was not loaded");
-    return it->second;
-  };
-  const Trajectory& calib = get(opt.calib_id);
-  const auto [start, count] = window_samples(calib, opt.calib_start_s, opt.window_s);
+}
+
+/// A repeat's figures into the ETC's results.
+void record_repeat(const RunContext& ctx, const noise::Etc& etc, const std::map<std::string, Correction>& fixed,
+                   const RepeatSums& sums, EtcResult& er) {
+  for (const Row& row : ctx.rows) {
+    MethodResult& mr = er.methods[row.name];
+    mr.vrmse.push_back(sums.vrmse.at(row.name) / ctx.opt.eval_ids.size());
+    const Correction& corr = row.hindsight ? *sums.hindsight_first : fixed.at(row.name);
+    mr.corrections.push_back(corr);
+    if (row.hindsight) {
+      mr.align_err_deg.push_back(sums.hindsight_align);
+      mr.euler_err_deg.push_back(sums.hindsight_euler);
+    } else if (corr.T_d_to_b) {
+      mr.align_err_deg.push_back(geodesic_angle_deg(*corr.T_d_to_b, etc.T_d_to_b()));
+      mr.euler_err_deg.push_back(euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg));
+    }
+  }
+}
+
+}  // namespace
+
+BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<noise::Etc>& etcs,
+                               const std::map<int, Trajectory>& trajectories) const {
+  std::string why;
+  if (!opt.is_valid(&why)) throw ConfigError("benchmark options: " + why);
+  const std::vector<Row> rows = resolve_rows(opt, methods_, available());
+  RunContext ctx{opt, rows, trajectories};
+  const Trajectory& calib = ctx.get(opt.calib_id);
+  std::tie(ctx.start, ctx.count) = window_samples(calib, opt.calib_start_s, opt.window_s);
+  for (int id : opt.eval_ids) ctx.get(id);
 
   BenchmarkResult result;
   result.options = opt;
-  result.window = static_cast<int>(count);
+  result.window = static_cast<int>(ctx.count);
   result.rate_hz = calib.rate_hz;
   for (const auto& etc : etcs) {
     EtcResult er;
     er.etc = etc;
-    const Mat3 T_true = etc.T_d_to_b();
     for (int r = 0; r < opt.repeats; ++r) {
       const std::uint64_t rs = repeat_seed(opt.seed, r);
-      const noise::NoisedInputs cal = noise::apply_etc(
-          calib, etc, noise::derive_seed(rs, etc.name, calib.id, noise::Role::calib), opt.base);
-      const Series3 ref_w = cal.v_b_ref.middleRows(start, count);
-      const Series3 dvl_w = cal.v_d_meas.middleRows(start, count);
-      if (r == 0) er.calib_observability = observability(ref_w, dvl_w);
-      // The install rows see the DVL shifted by the installation's time offset.
-      Series3 dvl_shift_w;
-      if (opt.install)
-        dvl_shift_w = shift_series(cal.v_d_meas, calib.rate_hz, opt.install->dt_s).middleRows(start, count);
-      std::map<std::string, Correction> fixed;  // corrections from the calibration window
-      for (const auto& name : opt.methods) {
-        bool inst = false;
-        const std::string m = base_method(name, &inst);
-        if (m == kOracle) fixed[name] = oracle_correction(etc);
-        else if (m != kHindsight) {
-          // An install row may have its own estimator (networks trained without the installation terms).
-          const auto own = estimators_.find(name);
-          const Estimator& est = own != estimators_.end() ? own->second : estimators_.at(m);
-          fixed[name] = est(ref_w, inst ? dvl_shift_w : dvl_w);
-        }
-        if (m != kHindsight) fixed[name].method = name;
-      }
-      std::map<std::string, double> sum;
-      std::map<std::string, Correction> hindsight_first;
-      double hindsight_align = 0.0;
-      Vec3 hindsight_euler = Vec3::Zero();
-      for (int id : opt.eval_ids) {
-        const Trajectory& ev = get(id);
-        const noise::NoisedInputs noised = noise::apply_etc(
-            ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), opt.base);
-        Series3 shifted, omega_b;
-        if (opt.install) {
-          shifted = shift_series(noised.v_d_meas, ev.rate_hz, opt.install->dt_s);
-          omega_b = body_rates(ev);
-        }
-        for (const auto& m : opt.methods) {
-          bool inst = false;
-          const bool is_oracle = base_method(m, &inst) == kOracle;
-          Correction corr = m == kHindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(m);
-          const Series3 v_hat =
-              inst ? remove_lever_arm(corr.apply(shifted), omega_b, *opt.install,
-                                      is_oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method)
-                   : corr.apply(noised.v_d_meas);
-          const double e = vrmse(ev.v_b_gt, v_hat);
-          if (r == 0 && id == opt.eval_ids.front()) {
-            const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();
-            er.error_series[m].assign(err.data(), err.data() + err.size());
-            er.error_time_s = ev.time_s;
-          }
-          er.methods[m].per_traj[id].push_back(e);
-          sum[m] += e;
-          if (m == kHindsight) {
-            if (!hindsight_first.count(m)) hindsight_first[m] = corr;
-            hindsight_align += geodesic_angle_deg(*corr.T_d_to_b, T_true) / opt.eval_ids.size();
-            hindsight_euler += euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg).cwiseAbs() /
-                               static_cast<double>(opt.eval_ids.size());
-          }
-        }
-      }
-      for (const auto& m : opt.methods) {
-        MethodResult& mr = er.methods[m];
-        mr.vrmse.push_back(sum[m] / opt.eval_ids.size());
-        const Correction& corr = m == kHindsight ? hindsight_first.at(m) : fixed.at(m);
-        mr.corrections.push_back(corr);
-        if (m == kHindsight) {
-          mr.align_err_deg.push_back(hindsight_align);
-          mr.euler_err_deg.push_back(hindsight_euler);
-        } else if (corr.T_d_to_b) {
-          mr.align_err_deg.push_back(geodesic_angle_deg(*corr.T_d_to_b, T_true));
-          mr.euler_err_deg.push_back(euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg));
-        }
-      }
+      const auto fixed = calibration_estimates(ctx, etc, rs, er, r == 0);
+      RepeatSums sums;
+      for (int id : opt.eval_ids) evaluate_trajectory(ctx, etc, rs, id, fixed, er, sums, r == 0);
+      record_repeat(ctx, etc, fixed, sums, er);
     }
     result.etcs.push_back(std::move(er));
   }

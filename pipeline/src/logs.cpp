@@ -126,7 +126,8 @@ VehicleLog with_time_offset(const VehicleLog& log, double dt_s) {
 StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, double start_s, double window_s,
                                     const ResampleOptions& options) {
   if (!log.ref)
-    throw DataError(log.source, 1, 0, "calibration log: expected a reference velocity (reference columns or topic)");
+    throw DataError(log.source, 1, 0, "calibration log: expected a reference velocity (columns ref_x, ref_y, ref_z, a "
+                                      "reference topic or the [reference] of a column map)");
   if (log.regular && std::abs(log.rate_hz - rate_hz) <= 0.01 * rate_hz) {
     const auto [start, count] = window_samples(log.source, log.size(), log.rate_hz, start_s, window_s);
     StreamWindow w;

@@ -8,13 +8,12 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
 
 namespace dvlinit::pipeline {
 
 namespace {
-
-constexpr const char* kProtocol = "dvlinit-akit-v1";
 
 std::string fmt(double v, int digits = 4) {
   if (!std::isfinite(v)) return "-";
@@ -171,7 +170,7 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
   j["calibration"] = json::array({o.calib_id});
   j["evaluation"] = o.eval_ids;
   j["methods"] = o.methods;
-  j["base_velocity"] = o.base == noise::BaseVelocity::gt ? "gt" : "dvl";
+  j["base_velocity"] = noise::base_velocity_name(o.base);
   j["data"] = r.data_dir;
   j["etc_file"] = r.etc_file;
   j["etcs"] = json::array();

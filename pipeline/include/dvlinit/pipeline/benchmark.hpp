@@ -4,8 +4,8 @@
 /// eval), run each method on the calibration window, apply its correction to each
 /// whole evaluation trajectory, and take the VRMSE against the GT body velocity;
 /// an ETC's figure is the mean over evaluation trajectories, then mean and STD
-/// over repeats. Methods are named estimators, so that higher layers (the neural
-/// rows) plug in without this file knowing about them.
+/// over repeats. Methods are objects (methods.hpp), so that higher layers (the neural
+/// rows) plug in without this file knowing about them; oracle and hindsight are its own rows.
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -17,13 +17,10 @@
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/correction.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/methods.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
-
-/// A calibration method: a correction from a calibration window
-/// (v_b_ref, v_d_meas), both W x 3.
-using Estimator = std::function<Correction(const Series3& v_b_ref, const Series3& v_d_meas)>;
 
 /// Options of one benchmark run; the defaults are the public split.
 struct BenchmarkOptions {
@@ -35,8 +32,8 @@ struct BenchmarkOptions {
   std::uint64_t seed = 1;                   ///< run seed
   std::vector<std::string> methods{"baseline", "oracle", "hindsight"};  ///< rows, in order
   noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;          ///< noising base
-  /// Installation terms for the "<method>+install" rows (time shift before the
-  /// method, lever arm removed after it); needed only when such a row is asked for.
+  /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
+  /// method of that name was added); needed only when such a row is asked for.
   std::optional<InstallTerms> install;
   bool is_valid(std::string* why) const;
 };
@@ -81,19 +78,22 @@ std::pair<std::size_t, std::size_t> window_samples(const std::string& source, st
 
 class Benchmark {
  public:
-  /// Registers baseline (its covariance with the priors' floor) and physics (the window
-  /// posterior with the stated priors); oracle and hindsight are built in.
+  /// Registers the model-free methods (baseline with the priors' floor, physics); oracle and
+  /// hindsight are built in.
   explicit Benchmark(const StatedPriors& priors = {});
-  /// Adds (or replaces) a named method.
-  void add_estimator(const std::string& name, Estimator estimator);
+  /// Adds (or replaces) a method under its name.
+  void add(MethodPtr method);
   /// Names that can be asked for.
   std::vector<std::string> available() const;
+  /// The shortest calibration window a row takes [samples] (3 for oracle, hindsight and rows of
+  /// unknown methods; "X+install" that of X).
+  int min_window(const std::string& row) const;
   /// Runs the procedure on trajectories keyed by id (must hold calib and eval ids).
   BenchmarkResult run(const BenchmarkOptions& opt, const std::vector<noise::Etc>& etcs,
                       const std::map<int, Trajectory>& trajectories) const;
 
  private:
-  std::map<std::string, Estimator> estimators_;
+  std::map<std::string, MethodPtr> methods_;
 };
 
 /// Mean and sample standard deviation (n - 1; 0 for one value).

@@ -41,6 +41,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS CXX)
 if(DVLINIT_WITH_TORCH)
   find_package(Torch REQUIRED)
+  find_package(GlooHeaders REQUIRED)  # c10d's ProcessGroupGloo (data-parallel training)
 endif()
 
 add_subdirectory(core)

@@ -10,7 +10,7 @@ build_dir="${BUILD_DIR:-$here/build}"
 
 packages=(
   build-essential cmake pkg-config git time bc
-  libtorch-dev libeigen3-dev libcli11-dev libspdlog-dev libhdf5-dev catch2
+  libtorch-dev libgloo-dev libeigen3-dev libcli11-dev libspdlog-dev libhdf5-dev catch2
   libtomlplusplus-dev nlohmann-json3-dev
   libopenblas0-openmp
   python3-torch python3-numpy python3-h5py python3-matplotlib

@@ -19,8 +19,12 @@ target_compile_definitions(dvl_pack PRIVATE
 
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer
-    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp
+    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp
     PUBLIC_LIBS dvlinit::pack dvlinit::models)
+  # c10d's ProcessGroupGloo (src/distributed.cpp alone includes it): declared only with
+  # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
+  target_compile_definitions(dvlinit_trainer PRIVATE USE_C10D_GLOO)
+  target_include_directories(dvlinit_trainer SYSTEM PRIVATE ${GlooHeaders_INCLUDE_DIR})
   # sqrt without errno lets the compiler vectorize FusedAdam's loop (3x faster, measured).
   set_source_files_properties(src/fused_adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
   dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::trainer)

@@ -9,7 +9,9 @@
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
-  CLI::App app{"train_dcnet: train DCNet (calibration) on packed windows; --resume continues an interrupted run"};
+  CLI::App app{
+      "train_dcnet: train DCNet (calibration) on packed windows; --resume continues an interrupted "
+      "run; under torchrun, data-parallel over the ranks (Gloo)"};
   ConfigBinder binder(app);
   train::TrainConfig cfg;
   train::ArchConfig arch;
@@ -17,12 +19,14 @@ int main(int argc, char** argv) {
   train::bind_arch_config(binder, arch, "dcnet");
   return run_tool(app, argc, argv, [&] {
     binder.apply();
-    spdlog::info("resolved options: {}", binder.resolved().dump());
     // Checked here, before the pack is read, so a message names the config line or flag.
     std::string why;
     if (!cfg.is_valid(&why)) throw binder.error(why);
+    // Started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): data-parallel.
+    const auto dist = train::join_from_environment(cfg.dist);
+    spdlog::info("resolved options: {}", binder.resolved().dump());
     train::install_stop_handlers();
-    const auto result = train::run_dcnet_training(cfg, arch);
+    const auto result = train::run_dcnet_training(cfg, arch, dist.get());
     if (result.interrupted)
       throw Interrupted(train::stop_signal(), "interrupted; the checkpoint is saved: continue with --resume " +
                                                   (cfg.resume.empty() ? cfg.out : cfg.resume));

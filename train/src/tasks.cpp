@@ -133,7 +133,9 @@ std::function<nlohmann::json(const TensorSet&)> sigma_finalizer(Task& task,
 
 }  // namespace
 
-TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch) {
+namespace {
+
+TrainResult resalign_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
   // With prealign the normalisation describes what the stem sees: the pre-aligned windows.
   std::function<torch::Tensor(const torch::Tensor&)> seen;
   if (arch.prealign) seen = [](const torch::Tensor& x) {
@@ -186,10 +188,10 @@ TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch
   task.export_model = [net](const nlohmann::json& meta, const std::filesystem::path& f) {
     models::export_torchscript(net, meta, f);
   };
-  return train(task, p.train_set, p.val_set, cfg, p.metadata);
+  return train(task, p.train_set, p.val_set, cfg, p.metadata, dist);
 }
 
-TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
+TrainResult dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
   Prepared p = prepare(cfg, "dcnet");
   // Head 1 sees u - v_b_ref: normalise it by its own per-axis spread.
   const auto diff = p.train_set.inputs.slice(1, 3, 6) - p.train_set.inputs.slice(1, 0, 3);
@@ -253,7 +255,18 @@ TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch) {
   task.export_model = [net](const nlohmann::json& meta, const std::filesystem::path& f) {
     models::export_torchscript(net, meta, f);
   };
-  return train(task, p.train_set, p.val_set, cfg, p.metadata);
+  return train(task, p.train_set, p.val_set, cfg, p.metadata, dist);
+}
+
+}  // namespace
+
+TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch,
+                                  Distributed* dist) {
+  return reporting_failures(dist, [&] { return resalign_training(cfg, arch, dist); });
+}
+
+TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
+  return reporting_failures(dist, [&] { return dcnet_training(cfg, arch, dist); });
 }
 
 }  // namespace dvlinit::train

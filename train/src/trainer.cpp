@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -22,6 +23,7 @@
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/models/import.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/train/distributed.hpp"
 #include "dvlinit/train/fused_adam.hpp"
 
 namespace dvlinit::train {
@@ -100,6 +102,445 @@ void on_signal(int sig) {
   stop_requested().store(true);
 }
 
+/// Seed of a rank's generator (dropout) at one step of a data-parallel run: a stream of its own
+/// per rank and step, so that a run resumed at a step needs no generator state.
+std::uint64_t step_seed(int seed, int epoch, int64_t step, int rank) {
+  return splitmix64(epoch_seed(seed, epoch) ^
+                    splitmix64(static_cast<std::uint64_t>(step) * kSplitMixGamma +
+                               static_cast<std::uint64_t>(rank)));
+}
+
+/// The columns after the validation figures; world_size and allreduce_share were appended.
+constexpr const char* kTailColumns = ",seconds,train_samples_per_s";
+constexpr const char* kNewColumns = ",world_size,allreduce_share";
+
+/// metrics.csv of a run resumed from a checkpoint older than the new columns: the columns
+/// appended, its rows (one process) filled with world_size 1 and allreduce_share 0.
+std::string upgrade_metrics(const std::string& csv) {
+  const auto eol = csv.find('\n');
+  if (csv.empty() || csv.substr(0, eol).find(kNewColumns) != std::string::npos) return csv;
+  std::istringstream in(csv);
+  std::string line, out;
+  for (bool header = true; std::getline(in, line); header = false)
+    out += line + (header ? kNewColumns : ",1,0") + "\n";
+  return out;
+}
+
+/// The resume key: the settings, the architecture (the weights of one model would load into
+/// another where the shapes agree, prealign or short_conv, and silently mean another model) and
+/// the world size (it sets the global batch).
+nlohmann::json run_key(const TrainConfig& cfg, torch::nn::Module& module, int world_size) {
+  nlohmann::json key = resume_key(cfg);
+  std::ostringstream m;
+  module.pretty_print(m);
+  key["model"] = m.str();
+  key["world_size"] = world_size;
+  return key;
+}
+
+/// What a checkpoint holds besides the weights and the optimizer.
+struct RunState {
+  int epochs_done = 0;
+  double best_val = std::numeric_limits<double>::infinity();
+  int best_epoch = -1;
+  int bad_epochs = 0;
+  std::string metrics_csv;
+  /// Inside an epoch (SIGINT/SIGTERM): the steps done of the next epoch (0: at its start),
+  /// their loss sum and windows (all ranks), torch's CPU generator (dropout) at that step.
+  int64_t step = 0;
+  double loss_sum = 0.0;
+  int64_t seen = 0;
+  torch::Tensor generator;
+};
+
+/// One run: the task, its data and settings, and what every step uses.
+struct Run {
+  Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c, Distributed& d)
+      : task(t),
+        train_set(tr),
+        val_set(va),
+        cfg(c),
+        dist(d),
+        dir(c.resume.empty() ? c.out : c.resume),
+        optimizer(t.module->parameters(),
+                  torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay)),
+        key(run_key(c, *t.module, d.size())) {}
+  Task& task;
+  const TensorSet& train_set;
+  const TensorSet& val_set;
+  const TrainConfig& cfg;
+  Distributed& dist;
+  std::filesystem::path dir;
+  FusedAdam optimizer;
+  nlohmann::json key;                                  ///< what a resume must match
+  int64_t per_epoch = 0, global_batch = 0, steps = 0;  ///< windows, windows per step, steps
+  std::vector<std::string> val_names;
+  int64_t weight_checks = 0;  ///< dist.check_every: checks passed
+};
+
+/// One epoch's training pass (windows and loss summed over ranks).
+struct EpochStats {
+  std::chrono::steady_clock::time_point started;
+  double loss_sum = 0.0;
+  int64_t seen = 0, seen_before = 0;  ///< windows done after / before this process's part
+  int64_t step = 0;                   ///< the step it stopped at (steps when complete)
+  double train_secs = 0.0, wait_secs = 0.0;
+  bool interrupted = false;
+};
+
+/// The validation loss and the task's figures, averaged over the validation windows.
+struct Validation {
+  double loss = 0.0;
+  std::vector<double> extra;
+};
+
+/// Writes checkpoint.pt (rank 0 alone): everything needed to continue after st.epochs_done
+/// epochs plus st.step steps of the next.
+void save_checkpoint(Run& r, const RunState& st) {
+  if (!r.dist.is_root()) return;
+  torch::serialize::OutputArchive archive, model_archive, opt_archive;
+  r.task.module->save(model_archive);
+  r.optimizer.save(opt_archive);
+  archive.write("model", model_archive);
+  archive.write("optimizer", opt_archive);
+  archive.write("epoch", torch::tensor(static_cast<int64_t>(st.epochs_done)));
+  archive.write("step", torch::tensor(st.step));
+  archive.write("loss_sum", torch::tensor(st.loss_sum, torch::kFloat64));
+  archive.write("seen", torch::tensor(st.seen));
+  {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    archive.write("generator", gen.get_state());
+  }
+  archive.write("best_val", torch::tensor(st.best_val, torch::kFloat64));
+  archive.write("best_epoch", torch::tensor(static_cast<int64_t>(st.best_epoch)));
+  archive.write("bad_epochs", torch::tensor(static_cast<int64_t>(st.bad_epochs)));
+  archive.write("metrics_csv", string_tensor(st.metrics_csv));
+  archive.write("config", string_tensor(r.key.dump()));
+  PendingFile checkpoint(r.dir / kCheckpoint);
+  archive.save_to(checkpoint.write_path().string());
+  checkpoint.commit();
+}
+
+/// The bytes of checkpoint.pt as rank 0 reads them, on every rank.
+std::string checkpoint_bytes(Run& r) {
+  const auto ck = r.dir / kCheckpoint;
+  std::string bytes;
+  r.dist.agree([&] {
+    if (!r.dist.is_root()) return;
+    if (!std::filesystem::exists(ck))
+      throw std::runtime_error(ck.string() + ": expected a checkpoint to resume from, none exists");
+    std::ifstream in(ck, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    if (!in.good() && !in.eof()) throw std::runtime_error(ck.string() + ": could not be read");
+  });
+  return r.dist.broadcast_bytes(std::move(bytes));
+}
+
+/// Restores the weights, the optimizer and the run state from checkpoint.pt: every rank from
+/// the same bytes (rank 0's file). Throws ConfigError when the settings differ from the run's.
+RunState load_checkpoint(Run& r) {
+  const auto ck = r.dir / kCheckpoint;
+  const std::string bytes = checkpoint_bytes(r);
+  torch::serialize::InputArchive archive;
+  archive.load_from(bytes.data(), bytes.size());
+  // A fresh tensor per key: read() into a defined tensor keeps its dtype.
+  auto read = [&](const char* name) {
+    torch::Tensor t;
+    archive.read(name, t);
+    return t;
+  };
+  const auto saved = nlohmann::json::parse(tensor_string(read("config")));
+  std::string diff;
+  for (const auto& [k, v] : r.key.items())
+    // Keys newer than the checkpoint (the model, init_from, world_size) pass when they hold
+    // what older runs had: checkpoints written before them resume as before.
+    if (!saved.contains(k) &&
+        (k == "model" || (k == "init_from" && v == "") || (k == "world_size" && v == 1)))
+      continue;
+    else if (saved.value(k, nlohmann::json()) != v)
+      diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
+  if (!diff.empty())
+    throw ConfigError(ck.string() +
+                      ": resume needs the settings of the interrupted run; differs:" + diff);
+  torch::serialize::InputArchive model_archive, opt_archive;
+  archive.read("model", model_archive);
+  archive.read("optimizer", opt_archive);
+  r.task.module->load(model_archive);
+  r.optimizer.load(opt_archive);
+  RunState st;
+  st.epochs_done = static_cast<int>(read("epoch").item<int64_t>());
+  st.best_val = read("best_val").item<double>();
+  st.best_epoch = static_cast<int>(read("best_epoch").item<int64_t>());
+  st.bad_epochs = static_cast<int>(read("bad_epochs").item<int64_t>());
+  st.metrics_csv = upgrade_metrics(tensor_string(read("metrics_csv")));
+  torch::Tensor step;
+  if (archive.try_read("step", step) && step.item<int64_t>() > 0) {
+    // Saved by SIGINT/SIGTERM inside an epoch: continue at that step.
+    st.step = step.item<int64_t>();
+    st.loss_sum = read("loss_sum").item<double>();
+    st.seen = read("seen").item<int64_t>();
+    st.generator = read("generator");
+  }
+  spdlog::info("resumed {} at epoch {}{} (best validation loss {:.6g} at epoch {})", r.dir.string(),
+               st.epochs_done + 1, st.step ? fmt::format(", step {}", st.step + 1) : "",
+               st.best_val, st.best_epoch);
+  return st;
+}
+
+[[noreturn]] void diverged(const Run& r, const std::string& value, int epoch, int64_t s) {
+  throw std::runtime_error("training diverged: the loss is " + value + " at epoch " +
+                           std::to_string(epoch + 1) + ", step " + std::to_string(s + 1) +
+                           "; lower --lr or check the pack file " + r.cfg.data);
+}
+
+/// Forward pass and loss of some training windows.
+std::pair<torch::Tensor, double> batch_loss(Run& r, const torch::Tensor& index) {
+  const TensorSet batch = r.train_set.select(index);
+  const auto out = r.task.forward(batch.inputs);
+  const auto loss = r.task.loss(out, batch);
+  return {loss, loss.item<double>()};
+}
+
+void apply_gradients(Run& r) {
+  if (r.cfg.clip_norm > 0)
+    torch::nn::utils::clip_grad_norm_(r.task.module->parameters(), r.cfg.clip_norm);
+  r.optimizer.step();
+}
+
+/// One step's loss sum and windows over all ranks, and whether any rank was asked to stop.
+struct StepResult {
+  double loss_sum = 0.0;
+  int64_t seen = 0;
+  bool stop = false;
+};
+
+/// One optimizer step of a single process on windows [b0, b1) of the epoch's order.
+StepResult local_step(Run& r, const torch::Tensor& perm, int epoch, int64_t s) {
+  const int64_t b0 = s * r.global_batch, b1 = std::min(r.per_epoch, b0 + r.global_batch);
+  const auto [loss, lv] = batch_loss(r, perm.slice(0, b0, b1));
+  if (!std::isfinite(lv)) diverged(r, std::to_string(lv), epoch, s);
+  drop_gradients(r.optimizer);
+  loss.backward();
+  apply_gradients(r);
+  return {lv * (b1 - b0), b1 - b0, false};
+}
+
+/// One data-parallel step: the global batch's windows split into one contiguous part per rank
+/// (as even as possible), each rank's gradient weighted by its part, so that the all-reduced
+/// sum is the gradient of the global batch's mean loss, as one process with the global batch.
+/// The loss, the windows and the stop and divergence flags travel with the gradients.
+StepResult distributed_step(Run& r, const torch::Tensor& perm, int epoch, int64_t s,
+                            GradientReducer& reducer) {
+  const int64_t world = r.dist.size(), rank = r.dist.rank();
+  const int64_t g0 = s * r.global_batch, n = std::min(r.per_epoch, g0 + r.global_batch) - g0;
+  const int64_t b0 = g0 + rank * (n / world) + std::min(rank, n % world);
+  const int64_t b1 = b0 + n / world + (rank < n % world ? 1 : 0);
+  torch::manual_seed(step_seed(r.cfg.seed, epoch, s, r.dist.rank()) & 0x7FFFFFFFFFFFull);
+  double lv = 0.0;
+  drop_gradients(r.optimizer);
+  reducer.begin_step(static_cast<double>(b1 - b0) / n);
+  if (b1 > b0) {
+    auto [loss, value] = batch_loss(r, perm.slice(0, b0, b1));
+    lv = value;
+    if (std::isfinite(lv)) loss.backward();
+  }
+  const bool stop = stop_requested().load();
+  const auto sums = reducer.finish_step(
+      torch::tensor({lv * (b1 - b0), static_cast<double>(b1 - b0), std::isfinite(lv) ? 0.0 : 1.0,
+                     stop ? 1.0 : 0.0, static_cast<double>(stop_signal())},
+                    torch::kFloat64));
+  const double* c = sums.data_ptr<double>();
+  if (c[2] > 0)
+    diverged(r,
+             std::isfinite(lv)
+                 ? "not finite on " + std::to_string(static_cast<int>(c[2])) + " other rank(s)"
+                 : std::to_string(lv) + " on rank " + std::to_string(rank),
+             epoch, s);
+  apply_gradients(r);
+  const int64_t done = epoch * r.steps + s + 1;
+  if (r.cfg.dist.check_every > 0 && done % r.cfg.dist.check_every == 0) {
+    if (!r.dist.identical_on_all_ranks(r.task.module->parameters()))
+      throw DistributedError("the weights differ across ranks after epoch " +
+                             std::to_string(epoch + 1) + ", step " + std::to_string(s + 1));
+    ++r.weight_checks;
+  }
+  // A rank asked to stop stops every rank after this step; the others exit as signalled.
+  if (c[3] > 0 && g_stop_signal.load() == 0) g_stop_signal.store(static_cast<int>(c[4] / c[3]));
+  return {c[0], static_cast<int64_t>(std::llround(c[1])), c[3] > 0};
+}
+
+/// The training pass of one epoch, from st's step when resuming inside it. The shuffle is
+/// seeded from (seed, epoch), the same order on every rank; torch's generator (dropout) from
+/// (seed, epoch) in a single process, and from (seed, epoch, step, rank) with several.
+EpochStats run_epoch(Run& r, int epoch, RunState& st, GradientReducer& reducer) {
+  EpochStats e;
+  e.started = std::chrono::steady_clock::now();
+  const double lr = learning_rate(r.cfg, epoch);
+  for (auto& group : r.optimizer.param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  std::vector<int64_t> order(static_cast<std::size_t>(r.train_set.size()));
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 rng(epoch_seed(r.cfg.seed, epoch));
+  std::shuffle(order.begin(), order.end(), rng);
+  torch::manual_seed(epoch_seed(r.cfg.seed, epoch) & 0x7FFFFFFFFFFFull);
+  const auto perm = torch::from_blob(order.data(), {r.per_epoch}, torch::kLong).clone();
+  r.task.module->train();
+  if (r.task.freeze_batchnorm) models::freeze_batchnorm(*r.task.module);
+  int64_t first_step = 0;
+  if (st.step > 0) {
+    first_step = st.step;
+    e.loss_sum = st.loss_sum;
+    e.seen = e.seen_before = st.seen;
+    if (r.dist.size() == 1) {
+      auto gen = at::detail::getDefaultCPUGenerator();
+      std::lock_guard<std::mutex> lock(gen.mutex());
+      gen.set_state(st.generator);
+    }
+    st.step = 0;
+  }
+  std::optional<Progress> bar;
+  if (r.dist.is_root()) {
+    bar.emplace("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(r.cfg.epochs),
+                static_cast<std::size_t>(r.per_epoch), "samples");
+    if (e.seen > 0) bar->tick(static_cast<std::size_t>(e.seen));
+  }
+  bool stop = false;
+  int64_t s = first_step;
+  for (; s < r.steps; ++s) {
+    if (r.dist.size() == 1 ? stop_requested().load() : stop) break;
+    const StepResult step = r.dist.size() == 1 ? local_step(r, perm, epoch, s)
+                                               : distributed_step(r, perm, epoch, s, reducer);
+    e.loss_sum += step.loss_sum;
+    e.seen += step.seen;
+    stop = step.stop;
+    if (bar) {
+      char extra[64];
+      std::snprintf(extra, sizeof extra, "loss %.4g", e.loss_sum / e.seen);
+      bar->tick(static_cast<std::size_t>(step.seen), extra);
+    }
+  }
+  e.step = s;
+  e.interrupted = s < r.steps && (r.dist.size() == 1 ? stop_requested().load() : stop);
+  if (bar && !e.interrupted) bar->finish();
+  e.train_secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - e.started).count();
+  e.wait_secs = reducer.take_wait_seconds();
+  return e;
+}
+
+/// Loss and figures on the validation set in eval mode, in batches of 1024. With several ranks
+/// batch k is evaluated by rank k mod N and the sums are all-reduced (then broadcast from rank
+/// 0, so that every rank takes the same early-stopping decision); BatchNorm's running
+/// statistics are rank 0's, broadcast first, as DDP's default (broadcast_buffers) makes them.
+Validation validate(Run& r) {
+  r.dist.broadcast(r.task.module->buffers());
+  r.task.module->eval();
+  torch::NoGradGuard no_grad;
+  const int64_t n = r.val_set.size(), world = r.dist.size();
+  double val_sum = 0.0;
+  std::vector<double> extra_sum;
+  auto add_batch = [&](int64_t b0, int64_t b1, double weight) {
+    const TensorSet batch = r.val_set.select(torch::arange(b0, b1, torch::kLong));
+    const auto out = r.task.forward(batch.inputs);
+    val_sum += weight * r.task.loss(out, batch).item<double>() * (b1 - b0);
+    if (!r.task.val_metrics) return;
+    const auto m = r.task.val_metrics(out, batch);
+    if (extra_sum.empty()) {
+      extra_sum.assign(m.size(), 0.0);
+      r.val_names.clear();
+      for (const auto& [name, _] : m) r.val_names.push_back(name);
+    }
+    for (std::size_t i = 0; i < m.size(); ++i) extra_sum[i] += weight * m[i].second * (b1 - b0);
+  };
+  for (int64_t b0 = 0, k = 0; b0 < n; b0 += 1024, ++k)
+    if (k % world == r.dist.rank()) add_batch(b0, std::min(n, b0 + 1024), 1.0);
+  if (world > 1) {
+    // A rank without a batch takes the figures' names from one window, weighted 0.
+    if (r.task.val_metrics && extra_sum.empty()) add_batch(0, 1, 0.0);
+    extra_sum.insert(extra_sum.begin(), val_sum);
+    auto sums = torch::tensor(extra_sum, torch::kFloat64);
+    r.dist.allreduce_sum(sums);
+    r.dist.broadcast({sums});
+    extra_sum.assign(sums.data_ptr<double>(), sums.data_ptr<double>() + sums.numel());
+    val_sum = extra_sum.front();
+    extra_sum.erase(extra_sum.begin());
+  }
+  Validation v{val_sum / n, {}};
+  for (double x : extra_sum) v.extra.push_back(x / n);
+  return v;
+}
+
+/// Appends the epoch's row to the metrics and logs it.
+void record_epoch(Run& r, RunState& st, int epoch, const EpochStats& e, const Validation& v) {
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - e.started).count();
+  const double lr = learning_rate(r.cfg, epoch), rate = (e.seen - e.seen_before) / e.train_secs;
+  const double train_loss = e.loss_sum / std::max<int64_t>(e.seen, 1);
+  if (st.metrics_csv.empty()) {
+    st.metrics_csv = "epoch,lr,train_loss,val_loss";
+    for (const auto& n : r.val_names) st.metrics_csv += "," + n;
+    st.metrics_csv += std::string(kTailColumns) + kNewColumns + "\n";
+  }
+  std::ostringstream row;
+  row.precision(8);
+  row << epoch + 1 << ',' << lr << ',' << train_loss << ',' << v.loss;
+  for (double x : v.extra) row << ',' << x;
+  row << ',' << secs << ',' << rate << ',' << r.dist.size() << ',' << e.wait_secs / e.train_secs
+      << '\n';
+  st.metrics_csv += row.str();
+  std::string extra_log;
+  for (std::size_t i = 0; i < v.extra.size(); ++i)
+    extra_log += fmt::format(" {} {:.4g}", r.val_names[i], v.extra[i]);
+  spdlog::info(
+      "epoch {}/{}: lr {:.3g}, train loss {:.5g}, validation loss {:.5g}{} ({:.1f} s, {:.0f} "
+      "training samples/s{})",
+      epoch + 1, r.cfg.epochs, lr, train_loss, v.loss, extra_log, secs, rate,
+      r.dist.size() > 1 ? fmt::format(" over {} ranks, {:.1f} % of it waiting for the all-reduce",
+                                      r.dist.size(), 100 * e.wait_secs / e.train_secs)
+                        : "");
+}
+
+/// Early stopping: keeps the best epoch (best.pt, written by rank 0) and counts the epochs
+/// without improvement. True when the patience has run out. Every rank decides on the same
+/// (all-reduced, broadcast) validation loss.
+bool early_stop(Run& r, RunState& st, int epoch, double val_loss) {
+  if (!std::isfinite(val_loss))
+    throw std::runtime_error("validation loss is not finite at epoch " + std::to_string(epoch + 1));
+  if (val_loss < st.best_val) {
+    st.best_val = val_loss;
+    st.best_epoch = epoch + 1;
+    st.bad_epochs = 0;
+    if (r.dist.is_root()) save_module_atomic(*r.task.module, r.dir / kBest);
+    return false;
+  }
+  if (++st.bad_epochs < r.cfg.patience) return false;
+  spdlog::info("early stop: no validation improvement for {} epochs (best {:.5g} at epoch {})",
+               r.cfg.patience, st.best_val, st.best_epoch);
+  return true;
+}
+
+/// The best weights (best.pt), finalized (the sigma calibration) and exported as TorchScript
+/// with metadata.json (rank 0 alone).
+std::filesystem::path export_best(Run& r, const RunState& st, const nlohmann::json& metadata) {
+  auto& module = *r.task.module;
+  load_module(module, r.dir / kBest);
+  module.eval();
+  nlohmann::json meta = metadata;
+  if (r.task.finalize) {
+    torch::NoGradGuard no_grad;
+    meta["calibration"] = r.task.finalize(r.val_set);
+  }
+  meta["training"]["best_epoch"] = st.best_epoch;
+  meta["training"]["best_val_loss"] = st.best_val;
+  meta["training"]["config"] = resume_key(r.cfg);
+  meta["training"]["world_size"] = r.dist.size();
+  const auto file = r.dir / (r.task.kind + ".pt");
+  r.task.export_model(meta, file);
+  spdlog::info("exported the best model (epoch {}, validation loss {:.5g}) to {}", st.best_epoch,
+               st.best_val, file.string());
+  return file;
+}
 }  // namespace
 
 bool TrainConfig::is_valid(std::string* why) const {
@@ -134,7 +575,7 @@ bool TrainConfig::is_valid(std::string* why) const {
   if (seed < 0) return fail("seed: expected a non-negative integer");
   if (threads < 0) return fail("threads: expected >= 0 (0: all cores)");
   if (!(max_epoch_fraction > 0 && max_epoch_fraction <= 1)) return fail("max_epoch_fraction: expected (0, 1]");
-  return true;
+  return dist.is_valid(why);
 }
 
 void bind_train_config(ConfigBinder& b, TrainConfig& c) {
@@ -159,6 +600,14 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("init_from", c.init_from,
          "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm "
          "frozen)");
+  b.bind("dist.timeout_s", c.dist.timeout_s,
+         "data-parallel: seconds after which a rank that hangs or never connects ends the run");
+  b.bind("dist.bucket_mb", c.dist.bucket_mb,
+         "data-parallel: gradient all-reduce bucket size [MiB]");
+  b.bind("dist.overlap", c.dist.overlap,
+         "data-parallel: all-reduce gradient buckets during the backward pass (false: after it)");
+  b.bind("dist.check_every", c.dist.check_every,
+         "data-parallel: check every N steps that all ranks hold identical weights (0: off)");
 }
 
 TensorSet TensorSet::select(const torch::Tensor& index) const {
@@ -234,246 +683,72 @@ double learning_rate(const TrainConfig& c, int epoch) {
   return c.lr_min + 0.5 * (c.lr - c.lr_min) * (1.0 + std::cos(3.14159265358979323846 * t));
 }
 
-TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set, const TrainConfig& cfg,
-                  const nlohmann::json& metadata) {
+TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
+                  const TrainConfig& cfg, const nlohmann::json& metadata, Distributed* dist) {
   std::string why;
   if (!cfg.is_valid(&why)) throw ConfigError(why);
   torch::set_num_threads(cfg.threads > 0 ? cfg.threads : default_threads());
   keep_freed_memory();
-  const std::filesystem::path dir = cfg.resume.empty() ? cfg.out : cfg.resume;
-  ensure_writable_dir(dir);
+  Distributed single;
+  Distributed& group = dist ? *dist : single;
   auto& module = *task.module;
-  FusedAdam optimizer(module.parameters(), torch::optim::AdamOptions(cfg.lr).weight_decay(cfg.weight_decay));
-
+  Run r(task, train_set, val_set, cfg, group);
+  group.agree([&] {
+    if (group.is_root()) ensure_writable_dir(r.dir);
+  });
+  // Every rank starts from rank 0's weights and buffers, as DDP's constructor makes it.
+  auto state = module.parameters();
+  for (const auto& b : module.buffers()) state.push_back(b);
+  group.broadcast(state);
+  RunState st;
   TrainResult result;
-  int start_epoch = 0, bad_epochs = 0;
-  double best_val = std::numeric_limits<double>::infinity();
-  std::string metrics_csv;
-  // The architecture (the module's description) is part of the key: the weights of one would
-  // load into the other where the shapes agree (prealign, short_conv) and silently mean another model.
-  nlohmann::json key_json = resume_key(cfg);
-  key_json["model"] = [&] {
-    std::ostringstream m;
-    module.pretty_print(m);
-    return m.str();
-  }();
-  const std::string key = key_json.dump();
-  struct {
-    int64_t step = 0;  ///< steps done in the epoch being resumed (0: resume at an epoch boundary)
-    double loss_sum = 0.0;
-    int64_t seen = 0;
-    torch::Tensor generator;  ///< torch's CPU generator (dropout) at that step
-  } resume_at;
-  // Everything needed to continue after `epochs_done` epochs plus `step` steps of the next.
-  auto save_checkpoint = [&](int epochs_done, int64_t step, double loss_sum, int64_t seen) {
-    torch::serialize::OutputArchive archive, model_archive, opt_archive;
-    module.save(model_archive);
-    optimizer.save(opt_archive);
-    archive.write("model", model_archive);
-    archive.write("optimizer", opt_archive);
-    archive.write("epoch", torch::tensor(static_cast<int64_t>(epochs_done)));
-    archive.write("step", torch::tensor(step));
-    archive.write("loss_sum", torch::tensor(loss_sum, torch::kFloat64));
-    archive.write("seen", torch::tensor(seen));
-    {
-      auto gen = at::detail::getDefaultCPUGenerator();
-      std::lock_guard<std::mutex> lock(gen.mutex());
-      archive.write("generator", gen.get_state());
-    }
-    archive.write("best_val", torch::tensor(best_val, torch::kFloat64));
-    archive.write("best_epoch", torch::tensor(static_cast<int64_t>(result.best_epoch)));
-    archive.write("bad_epochs", torch::tensor(static_cast<int64_t>(bad_epochs)));
-    archive.write("metrics_csv", string_tensor(metrics_csv));
-    archive.write("config", string_tensor(key));
-    PendingFile checkpoint(dir / kCheckpoint);
-    archive.save_to(checkpoint.write_path().string());
-    checkpoint.commit();
-  };
   if (!cfg.resume.empty()) {
-    const auto ck = dir / kCheckpoint;
-    if (!std::filesystem::exists(ck))
-      throw std::runtime_error(ck.string() + ": expected a checkpoint to resume from, none exists");
-    torch::serialize::InputArchive archive;
-    archive.load_from(ck.string());
-    // A fresh tensor per key: read() into a defined tensor keeps its dtype.
-    auto read = [&](const char* name) {
-      torch::Tensor t;
-      archive.read(name, t);
-      return t;
-    };
-    const auto saved = nlohmann::json::parse(tensor_string(read("config")));
-    std::string diff;
-    for (const auto& [k, v] : key_json.items())
-      // Checkpoints written before the model was part of the key resume as before.
-      // Keys newer than the checkpoint (the model, init_from) pass when they hold what older runs
-      // had.
-      if (!saved.contains(k) && (k == "model" || (k == "init_from" && v == "")))
-        continue;
-      else if (saved.value(k, nlohmann::json()) != v)
-        diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
-    if (!diff.empty())
-      throw ConfigError(ck.string() + ": resume needs the settings of the interrupted run; differs:" + diff);
-    torch::serialize::InputArchive model_archive, opt_archive;
-    archive.read("model", model_archive);
-    archive.read("optimizer", opt_archive);
-    module.load(model_archive);
-    optimizer.load(opt_archive);
-    start_epoch = static_cast<int>(read("epoch").item<int64_t>());
-    best_val = read("best_val").item<double>();
-    result.best_epoch = static_cast<int>(read("best_epoch").item<int64_t>());
-    bad_epochs = static_cast<int>(read("bad_epochs").item<int64_t>());
-    metrics_csv = tensor_string(read("metrics_csv"));
-    torch::Tensor step;
-    if (archive.try_read("step", step) && step.item<int64_t>() > 0) {
-      // Saved by SIGINT/SIGTERM inside an epoch: continue at that step.
-      resume_at = {step.item<int64_t>(), read("loss_sum").item<double>(), read("seen").item<int64_t>(),
-                   read("generator")};
-    }
-    spdlog::info("resumed {} at epoch {}{} (best validation loss {:.6g} at epoch {})", dir.string(), start_epoch + 1,
-                 resume_at.step ? fmt::format(", step {}", resume_at.step + 1) : "", best_val, result.best_epoch);
-    if (bad_epochs >= cfg.patience) result.stopped_early = true;
+    st = load_checkpoint(r);
+    result.stopped_early = st.bad_epochs >= cfg.patience;
   }
-
+  GradientReducer reducer(group, module.parameters());
   const int64_t n_train = train_set.size();
-  const int64_t per_epoch = std::max<int64_t>(1, static_cast<int64_t>(std::llround(cfg.max_epoch_fraction * n_train)));
-  const int64_t steps = (per_epoch + cfg.batch_size - 1) / cfg.batch_size;
-  std::vector<std::string> val_names;
-  for (int epoch = start_epoch; epoch < cfg.epochs && !result.stopped_early; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double lr = learning_rate(cfg, epoch);
-    for (auto& group : optimizer.param_groups())
-      static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-    // Shuffle and dropout seeded from (seed, epoch): a resumed run repeats them exactly.
-    std::vector<int64_t> order(static_cast<std::size_t>(n_train));
-    std::iota(order.begin(), order.end(), 0);
-    std::mt19937_64 rng(epoch_seed(cfg.seed, epoch));
-    std::shuffle(order.begin(), order.end(), rng);
-    torch::manual_seed(epoch_seed(cfg.seed, epoch) & 0x7FFFFFFFFFFFull);
-    const auto perm = torch::from_blob(order.data(), {per_epoch}, torch::kLong).clone();
-
-    module.train();
-    if (task.freeze_batchnorm) models::freeze_batchnorm(module);
-    double loss_sum = 0.0;
-    int64_t seen = 0, first_step = 0, seen_before = 0;
-    if (resume_at.step > 0) {
-      first_step = resume_at.step;
-      loss_sum = resume_at.loss_sum;
-      seen = seen_before = resume_at.seen;
-      auto gen = at::detail::getDefaultCPUGenerator();
-      std::lock_guard<std::mutex> lock(gen.mutex());
-      gen.set_state(resume_at.generator);
-      resume_at.step = 0;
-    }
-    Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), static_cast<std::size_t>(per_epoch), "samples");
-    if (seen > 0) bar.tick(static_cast<std::size_t>(seen));
-    int64_t s = first_step;
-    for (; s < steps; ++s) {
-      if (stop_requested().load()) break;
-      const int64_t b0 = s * cfg.batch_size, b1 = std::min(per_epoch, b0 + cfg.batch_size);
-      const TensorSet batch = train_set.select(perm.slice(0, b0, b1));
-      const auto out = task.forward(batch.inputs);
-      const auto loss = task.loss(out, batch);
-      const double lv = loss.item<double>();
-      if (!std::isfinite(lv))
-        throw std::runtime_error("training diverged: the loss is " + std::to_string(lv) + " at epoch " +
-                                 std::to_string(epoch + 1) + ", step " + std::to_string(s + 1) +
-                                 "; lower --lr or check the pack file " + cfg.data);
-      drop_gradients(optimizer);
-      loss.backward();
-      if (cfg.clip_norm > 0) torch::nn::utils::clip_grad_norm_(module.parameters(), cfg.clip_norm);
-      optimizer.step();
-      loss_sum += lv * (b1 - b0);
-      seen += b1 - b0;
-      char extra[64];
-      std::snprintf(extra, sizeof extra, "loss %.4g", loss_sum / seen);
-      bar.tick(static_cast<std::size_t>(b1 - b0), extra);
-    }
-    if (stop_requested().load() && s < steps) {
-      // Stopped between two steps: save where, so that --resume continues at
-      // this step exactly as the uninterrupted run would have.
-      save_checkpoint(epoch, s, loss_sum, seen);
+  r.per_epoch =
+      std::max<int64_t>(1, static_cast<int64_t>(std::llround(cfg.max_epoch_fraction * n_train)));
+  r.global_batch = static_cast<int64_t>(cfg.batch_size) * group.size();
+  r.steps = (r.per_epoch + r.global_batch - 1) / r.global_batch;
+  for (int epoch = st.epochs_done; epoch < cfg.epochs && !result.stopped_early; ++epoch) {
+    const EpochStats e = run_epoch(r, epoch, st, reducer);
+    if (e.interrupted) {
+      // Stopped between two steps: save where, so that --resume continues at this step
+      // exactly as the uninterrupted run would have.
+      st.epochs_done = epoch;
+      st.step = e.step;
+      st.loss_sum = e.loss_sum;
+      st.seen = e.seen;
+      save_checkpoint(r, st);
       result.interrupted = true;
       result.epochs_run = epoch;
-      spdlog::warn("interrupted at epoch {}, step {} of {}; checkpoint saved in {}; continue with --resume {}",
-                   epoch + 1, s + 1, steps, dir.string(), dir.string());
+      spdlog::warn(
+          "interrupted at epoch {}, step {} of {}; checkpoint saved in {}; continue with --resume "
+          "{}",
+          epoch + 1, e.step + 1, r.steps, r.dir.string(), r.dir.string());
       break;
     }
-    bar.finish();
-    const double train_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-    // Validation in eval mode, in batches.
-    module.eval();
-    torch::NoGradGuard no_grad;
-    double val_sum = 0.0;
-    std::vector<double> extra_sum;
-    for (int64_t b0 = 0; b0 < val_set.size(); b0 += 1024) {
-      const int64_t b1 = std::min(val_set.size(), b0 + 1024);
-      const auto idx = torch::arange(b0, b1, torch::kLong);
-      const TensorSet batch = val_set.select(idx);
-      const auto out = task.forward(batch.inputs);
-      val_sum += task.loss(out, batch).item<double>() * (b1 - b0);
-      if (task.val_metrics) {
-        const auto m = task.val_metrics(out, batch);
-        if (extra_sum.empty()) {
-          extra_sum.assign(m.size(), 0.0);
-          val_names.clear();
-          for (const auto& [name, _] : m) val_names.push_back(name);
-        }
-        for (std::size_t i = 0; i < m.size(); ++i) extra_sum[i] += m[i].second * (b1 - b0);
-      }
-    }
-    const double val_loss = val_sum / val_set.size();
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (metrics_csv.empty()) {
-      metrics_csv = "epoch,lr,train_loss,val_loss";
-      for (const auto& n : val_names) metrics_csv += "," + n;
-      metrics_csv += ",seconds,train_samples_per_s\n";
-    }
-    std::ostringstream row;
-    row.precision(8);
-    row << epoch + 1 << ',' << lr << ',' << loss_sum / std::max<int64_t>(seen, 1) << ',' << val_loss;
-    for (double v : extra_sum) row << ',' << v / val_set.size();
-    row << ',' << secs << ',' << (seen - seen_before) / train_secs << '\n';
-    metrics_csv += row.str();
-    std::string extra_log;
-    for (std::size_t i = 0; i < extra_sum.size(); ++i)
-      extra_log += fmt::format(" {} {:.4g}", val_names[i], extra_sum[i] / val_set.size());
-    spdlog::info("epoch {}/{}: lr {:.3g}, train loss {:.5g}, validation loss {:.5g}{} ({:.1f} s, {:.0f} training samples/s)",
-                 epoch + 1, cfg.epochs, lr, loss_sum / std::max<int64_t>(seen, 1), val_loss, extra_log, secs,
-                 (seen - seen_before) / train_secs);
-    if (!std::isfinite(val_loss))
-      throw std::runtime_error("validation loss is not finite at epoch " + std::to_string(epoch + 1));
-    if (val_loss < best_val) {
-      best_val = val_loss;
-      result.best_epoch = epoch + 1;
-      bad_epochs = 0;
-      save_module_atomic(module, dir / kBest);
-    } else if (++bad_epochs >= cfg.patience) {
-      result.stopped_early = true;
-      spdlog::info("early stop: no validation improvement for {} epochs (best {:.5g} at epoch {})", cfg.patience,
-                   best_val, result.best_epoch);
-    }
-    save_checkpoint(epoch + 1, 0, 0.0, 0);
-    write_text_atomic(dir / kMetrics, metrics_csv);
+    const Validation v = validate(r);
+    record_epoch(r, st, epoch, e, v);
+    result.stopped_early = early_stop(r, st, epoch, v.loss);
+    st.epochs_done = epoch + 1;
+    st.step = 0;
+    st.loss_sum = 0.0;
+    st.seen = 0;
+    save_checkpoint(r, st);
+    if (group.is_root()) write_text_atomic(r.dir / kMetrics, st.metrics_csv);
     result.epochs_run = epoch + 1;
   }
-  result.best_val_loss = best_val;
+  if (r.weight_checks > 0)
+    spdlog::info("the weights were bit-identical on all {} ranks at {} checks", group.size(),
+                 r.weight_checks);
+  result.best_epoch = st.best_epoch;
+  result.best_val_loss = st.best_val;
   if (result.interrupted) return result;
   if (result.best_epoch < 0) throw std::runtime_error("no epoch finished; nothing to export");
-  load_module(module, dir / kBest);
-  module.eval();
-  nlohmann::json meta = metadata;
-  if (task.finalize) {
-    torch::NoGradGuard no_grad;
-    meta["calibration"] = task.finalize(val_set);
-  }
-  meta["training"]["best_epoch"] = result.best_epoch;
-  meta["training"]["best_val_loss"] = best_val;
-  meta["training"]["config"] = resume_key(cfg);
-  result.model_file = dir / (task.kind + ".pt");
-  task.export_model(meta, result.model_file);
-  spdlog::info("exported the best model (epoch {}, validation loss {:.5g}) to {}", result.best_epoch, best_val,
-               result.model_file.string());
+  result.model_file = group.is_root() ? export_best(r, st, metadata) : r.dir / (task.kind + ".pt");
   return result;
 }
 

@@ -30,10 +30,13 @@ struct ArchConfig {
 void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
 
 /// ResAlignNet on a "resalign" pack: MSE on [phi, theta, psi] [deg^2] (plus the Gaussian NLL of
-/// the sigmas with uncertainty).
-TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch);
+/// the sigmas with uncertainty). With dist (join_from_environment), data-parallel: every rank
+/// reads the pack; an error on one rank is published for the others (reporting_failures).
+TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch,
+                                  Distributed* dist = nullptr);
 /// DCNet on a "dcnet" pack: by arch.objective, the squared error of the terms in units of
 /// k_scale / b_scale (plus the NLL of the sigmas), or the MSE of the calibrated velocity.
-TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch);
+TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch,
+                               Distributed* dist = nullptr);
 
 }  // namespace dvlinit::train

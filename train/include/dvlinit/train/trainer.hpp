@@ -10,6 +10,16 @@
 /// Reproducibility: the shuffle of epoch e and torch's generator (dropout) are
 /// seeded from (seed, e), so a run resumed from the checkpoint of epoch e goes
 /// on exactly as the uninterrupted run (bit for bit with 1 thread).
+///
+/// Data-parallel (distributed.hpp, WORLD_SIZE > 1): every rank takes the same shuffle and
+/// its contiguous part of every global batch of batch_size x WORLD_SIZE windows; the
+/// gradients are all-reduced (weighted by each rank's part: the gradient of the global
+/// batch's mean loss); rank 0's weights and BatchNorm statistics are the model's; rank 0
+/// alone writes checkpoints, metrics.csv, best.pt and the export; validation batch k is
+/// rank k mod N's and the sums are all-reduced; a stop request on any rank stops every
+/// rank after the same step. Dropout is seeded per (seed, epoch, step, rank).
+#include <torch/torch.h>
+
 #include <atomic>
 #include <filesystem>
 #include <functional>
@@ -18,8 +28,7 @@
 #include <string>
 #include <vector>
 
-#include <torch/torch.h>
-
+#include "dvlinit/train/distributed.hpp"
 #include "dvlinit/train/pack.hpp"
 
 namespace dvlinit {
@@ -51,6 +60,7 @@ struct TrainConfig {
   /// Fine-tuning: start from this exported model (TorchScript, its architecture and
   /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
   std::string init_from;
+  DistConfig dist;  ///< data-parallel settings ([dist]; used when WORLD_SIZE > 1)
   bool is_valid(std::string* why) const;
 };
 
@@ -112,9 +122,12 @@ std::atomic<bool>& stop_requested();
 int stop_signal();
 void install_stop_handlers();
 
-/// Runs (or resumes) training; metadata is merged into the export's metadata.json.
+/// Runs (or resumes) training; metadata is merged into the export's metadata.json. With a
+/// group of several ranks (dist), data-parallel; every rank calls it with the same data and
+/// settings. The returned model_file is written by rank 0.
 TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
-                  const TrainConfig& cfg, const nlohmann::json& metadata);
+                  const TrainConfig& cfg, const nlohmann::json& metadata,
+                  Distributed* dist = nullptr);
 
 /// Learning rate of an epoch under cfg's schedule.
 double learning_rate(const TrainConfig& cfg, int epoch);

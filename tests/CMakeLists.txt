@@ -4,14 +4,17 @@ add_library(dvlinit_catch_main STATIC catch_main.cpp)
 target_link_libraries(dvlinit_catch_main PUBLIC Catch2::Catch2)
 dvlinit_sanitize(dvlinit_catch_main)
 
+# NO_CTEST: the executable only (its cases are registered as CTests by tag).
 function(dvlinit_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_CTEST" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE dvlinit_catch_main ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE DVLINIT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              DVLINIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   dvlinit_set_warnings(${name})
-  add_test(NAME ${name} COMMAND ${name})
+  if(NOT ARG_NO_CTEST)
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
 endfunction()
 
 # Torch-free tests (also built with sanitizers).
@@ -54,6 +57,13 @@ endif()
 # The training loop (needs LibTorch).
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer)
+  # Data-parallel training, 2 processes on loopback (free ports; every wait has a deadline):
+  # one CTest per part, so that they run side by side.
+  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::trainer NO_CTEST)
+  foreach(part equivalence resume failure)
+    add_test(NAME distributed_${part} COMMAND test_distributed "[${part}]")
+    set_tests_properties(distributed_${part} PROPERTIES TIMEOUT 300)
+  endforeach()
 endif()
 
 # dvl_infer end to end (needs LibTorch).

@@ -724,10 +724,11 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       save_checkpoint(r, st);
       result.interrupted = true;
       result.epochs_run = epoch;
-      spdlog::warn(
-          "interrupted at epoch {}, step {} of {}; checkpoint saved in {}; continue with --resume "
-          "{}",
-          epoch + 1, e.step + 1, r.steps, r.dir.string(), r.dir.string());
+      if (group.is_root())
+        spdlog::warn(
+            "interrupted at epoch {}, step {} of {}; checkpoint saved in {}; continue with "
+            "--resume {}",
+            epoch + 1, e.step + 1, r.steps, r.dir.string(), r.dir.string());
       break;
     }
     const Validation v = validate(r);

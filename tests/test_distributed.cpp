@@ -1,0 +1,379 @@
+// Data-parallel training (issue 16), with processes on loopback: 2 ranks x batch 16 follow the
+// loss curve of 1 rank x batch 32 (torchrun with 2 processes, and as 2 "nodes"); the weights are
+// bit-identical on every rank after every step; a run stopped by SIGTERM on one rank and resumed
+// ends bit for bit as the uninterrupted one; a rank that dies, or never connects, ends the other
+// with a non-zero exit and a message naming it, the last checkpoint intact.
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <torch/torch.h>
+#include <unistd.h>
+#undef CHECK  // glog's CHECK (pulled in by torch) must not shadow Catch's
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "dvlinit/models/torchscript_io.hpp"
+#include "test_helpers.hpp"
+
+extern char** environ;
+
+using namespace dvlinit;
+using Catch::Matchers::Contains;
+
+namespace {
+
+const std::string kPython = "/usr/bin/python3";
+
+/// A TCP port that was free a moment ago (bound to port 0 on loopback, then released).
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  REQUIRE(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+  REQUIRE(getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+/// A child process with its stdout and stderr in a log file; killed when the test ends.
+struct Proc {
+  pid_t pid = -1;
+  std::filesystem::path log;
+  int status = -1;
+  Proc() = default;
+  Proc(const Proc&) = delete;
+  Proc& operator=(const Proc&) = delete;
+  ~Proc() {
+    if (pid > 0 && status < 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+  std::string output() const {
+    std::ifstream in(log);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  }
+  /// The exit code (128 + signal when killed), or -1 after killing it at the deadline.
+  int wait(double seconds) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (status < 0) {
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        status = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        break;
+      }
+      if (std::chrono::steady_clock::now() > end) {
+        kill(pid, SIGKILL);
+        waitpid(pid, nullptr, 0);
+        status = 999;
+        return -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return status;
+  }
+};
+
+/// Starts argv with the current environment plus env, output to log.
+void spawn(Proc& p, const std::vector<std::string>& argv,
+           const std::map<std::string, std::string>& env, const std::filesystem::path& log) {
+  std::vector<std::string> envs;
+  for (char** e = environ; *e; ++e) {
+    const std::string kv = *e;
+    if (!env.count(kv.substr(0, kv.find('=')))) envs.push_back(kv);
+  }
+  for (const auto& [k, v] : env) envs.push_back(k + "=" + v);
+  std::vector<char*> cargv, cenv;
+  for (const auto& a : argv) cargv.push_back(const_cast<char*>(a.c_str()));
+  for (const auto& e : envs) cenv.push_back(const_cast<char*>(e.c_str()));
+  cargv.push_back(nullptr);
+  cenv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  p.log = log;
+  REQUIRE(posix_spawn(&p.pid, cargv[0], &fa, nullptr, cargv.data(), cenv.data()) == 0);
+  posix_spawn_file_actions_destroy(&fa);
+}
+
+/// A tiny pack of 3 simulated vehicles (trajectory 4 for validation): 60 training windows.
+std::string tiny_pack(const std::filesystem::path& dir, const std::string& kind) {
+  const std::string d = dir.string();
+  if (!std::filesystem::exists(dir / "fleet"))
+    REQUIRE(test::run(test::tool("dvl_simulate") + " --fleet 4 --seed 9 --duration-s 120 --out " +
+                      d + "/fleet") == 0);
+  const std::string pack = d + "/" + kind + ".h5";
+  REQUIRE(test::run(test::tool("dvl_pack") + " --kind " + kind + " --data " + d +
+                    "/fleet --trajectories 1,3,4 --draws-per-trajectory 3 --stride-s 10 "
+                    "--exclude-etcs '' --out " +
+                    pack) == 0);
+  return pack;
+}
+
+std::vector<std::string> split(const std::string& s, const std::string& args) {
+  std::vector<std::string> v{s};
+  std::istringstream in(args);
+  for (std::string a; in >> a;) v.push_back(a);
+  return v;
+}
+
+/// Starts `world` ranks by hand (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT: rank 0 serves the
+/// store) of tool with args; rank r's output goes to log_stem.r<r>.log.
+void start_ranks(std::vector<Proc>& ranks, const std::string& tool, const std::string& args,
+                 int port, const std::filesystem::path& log_stem) {
+  for (std::size_t r = 0; r < ranks.size(); ++r)
+    spawn(ranks[r], split(test::tool(tool), args),
+          {{"RANK", std::to_string(r)},
+           {"WORLD_SIZE", std::to_string(ranks.size())},
+           {"MASTER_ADDR", "127.0.0.1"},
+           {"MASTER_PORT", std::to_string(port)},
+           {"OMP_NUM_THREADS", "1"}},
+          log_stem.string() + ".r" + std::to_string(r) + ".log");
+}
+
+/// The rows of a metrics.csv by column name.
+std::vector<std::map<std::string, double>> metrics(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::vector<std::string> head;
+  std::vector<std::map<std::string, double>> rows;
+  for (bool first = true; std::getline(in, line); first = false) {
+    std::istringstream cells(line);
+    std::vector<std::string> v;
+    for (std::string c; std::getline(cells, c, ',');) v.push_back(c);
+    if (first) {
+      head = v;
+      continue;
+    }
+    REQUIRE(v.size() == head.size());
+    rows.emplace_back();
+    for (std::size_t i = 0; i < v.size(); ++i) rows.back()[head[i]] = std::stod(v[i]);
+  }
+  return rows;
+}
+
+std::map<std::string, torch::Tensor> tensors_of(const std::filesystem::path& model_file) {
+  auto m = torch::jit::load(model_file.string());
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& p : m.named_parameters()) out[p.name] = p.value;
+  for (const auto& b : m.named_buffers()) out[b.name] = b.value;
+  return out;
+}
+
+/// The epoch count of a checkpoint (it must load).
+int64_t checkpoint_epoch(const std::filesystem::path& file) {
+  torch::serialize::InputArchive archive;
+  archive.load_from(file.string());
+  torch::Tensor epoch;
+  archive.read("epoch", epoch);
+  return epoch.item<int64_t>();
+}
+
+bool have_torchrun() { return test::run(kPython + " -c 'import torch.distributed.run'") == 0; }
+
+}  // namespace
+
+TEST_CASE(
+    "2 ranks x batch 16 follow the loss curve of 1 rank x batch 32, with bit-identical weights on "
+    "every rank after every step (torchrun, 2 processes and 2 nodes)",
+    "[distributed][equivalence]") {
+  if (!have_torchrun()) {
+    WARN("SKIPPED: " << kPython << " cannot import torch.distributed.run (python3-torch)");
+    return;
+  }
+  test::TempDir dir;
+  const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "dcnet");
+  // DCNet without dropout has no per-sample randomness and no BatchNorm: one process with the
+  // global batch computes the same function, so only the order of float sums differs.
+  const std::string args = "--data " + pack + " --epochs 3 --val-trajectories 4 --threads 1 " +
+                           "--arch-dropout 0 --patience 10 --dist-timeout-s 30";
+  std::string out;
+  REQUIRE(test::run(test::tool("train_dcnet") + " " + args + " --batch-size 32 --out " + d + "/one",
+                    &out) == 0);
+  const std::string run = kPython + " -m torch.distributed.run --no_python -r 1 -t 1 ";
+  const std::string ddp =
+      " " + test::tool("train_dcnet") + " " + args + " --batch-size 16 --dist-check-every 1 --out ";
+  // One node with 2 processes (torchrun's agent serves the store).
+  REQUIRE(test::run("OMP_NUM_THREADS=1 timeout 90 " + run + "--nproc_per_node 2 --master_port " +
+                        std::to_string(free_port()) + " --log_dir " + d + "/logs2" + ddp + d +
+                        "/two",
+                    &out) == 0);
+  INFO(out);
+  // 60 windows at a global batch of 32: 2 steps per epoch, each checked on both ranks.
+  CHECK_THAT(out, Contains("the weights were bit-identical on all 2 ranks at 6 checks"));
+  // Two "nodes" of one process each (--nnodes 2 --node_rank N), as across machines.
+  const int port = free_port();
+  Proc nodes[2];
+  for (int n = 0; n < 2; ++n)
+    spawn(nodes[n],
+          split(kPython, "-m torch.distributed.run --no_python -r 1 -t 1 --nnodes 2 --node_rank " +
+                             std::to_string(n) +
+                             " --nproc_per_node 1 --master_addr 127.0.0.1 --master_port " +
+                             std::to_string(port) + " --log_dir " + d + "/logsn" +
+                             std::to_string(n) + ddp + d + "/nodes"),
+          {{"OMP_NUM_THREADS", "1"}}, dir.path / ("node" + std::to_string(n) + ".log"));
+  for (auto& n : nodes) {
+    INFO(n.output());
+    REQUIRE(n.wait(90) == 0);
+  }
+
+  const auto one = metrics(dir.path / "one" / "metrics.csv");
+  const auto two = metrics(dir.path / "two" / "metrics.csv");
+  const auto nodes_m = metrics(dir.path / "nodes" / "metrics.csv");
+  REQUIRE(one.size() == 3);
+  REQUIRE(two.size() == 3);
+  REQUIRE(nodes_m.size() == 3);
+  for (std::size_t e = 0; e < one.size(); ++e) {
+    INFO("epoch " << e + 1);
+    CHECK(one[e].at("world_size") == 1);
+    CHECK(two[e].at("world_size") == 2);
+    CHECK(two[e].at("allreduce_share") >= 0);
+    for (const char* k : {"train_loss", "val_loss", "rmse_mps", "mae_kx_pct"}) {
+      INFO(k << ": 1 rank " << one[e].at(k) << ", 2 ranks " << two[e].at(k));
+      CHECK(two[e].at(k) == Approx(one[e].at(k)).epsilon(1e-5));
+      // The same 2-rank reduction on one node or two: the same numbers.
+      CHECK(nodes_m[e].at(k) == two[e].at(k));
+    }
+  }
+  // The loss moved: the curve compared is a curve.
+  CHECK(one[2].at("train_loss") < 0.95 * one[0].at("train_loss"));
+  const auto a = tensors_of(dir.path / "one" / "dcnet.pt"),
+             b = tensors_of(dir.path / "two" / "dcnet.pt");
+  REQUIRE(a.size() == b.size());
+  for (const auto& [name, t] : a) {
+    INFO(name << ": max difference " << (t - b.at(name)).abs().max().item<double>());
+    CHECK(torch::allclose(t, b.at(name), 1e-4, 1e-6));
+  }
+  const auto meta = models::load_torchscript(dir.path / "two" / "dcnet.pt", models::kKindDCNet);
+  CHECK(meta.metadata.at("training").at("world_size") == 2);
+}
+
+TEST_CASE(
+    "2 ranks: SIGTERM to one rank stops both after the same step; --resume on 2 ranks ends bit "
+    "for bit as the uninterrupted run",
+    "[distributed][resume]") {
+  test::TempDir dir;
+  const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "resalign");
+  // ResAlignNet with BatchNorm: each rank's batch statistics, rank 0's running statistics.
+  auto args = [&](const std::string& out) {
+    return "--data " + pack + " --out " + d + "/" + out +
+           " --epochs 6 --batch-size 2 --val-trajectories 4 --threads 1 --arch-base-channels 8 "
+           "--patience 10 --dist-timeout-s 30 --dist-check-every 5";
+  };
+  std::vector<Proc> ref(2);
+  start_ranks(ref, "train_resalign", args("ref"), free_port(), dir.path / "ref");
+  for (auto& p : ref) {
+    INFO(p.output());
+    REQUIRE(p.wait(120) == 0);
+  }
+  CHECK_THAT(ref[0].output(), Contains("bit-identical on all 2 ranks"));
+  // Interrupted: SIGTERM to rank 0 alone, once epoch 2 is under way.
+  std::vector<Proc> cut(2);
+  start_ranks(cut, "train_resalign", args("cut"), free_port(), dir.path / "cut");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (cut[0].output().find("epoch 2/6") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(cut[0].pid, SIGTERM);
+  for (auto& p : cut) {
+    INFO(p.output());
+    CHECK(p.wait(60) == 128 + SIGTERM);  // both: the other rank stops with it
+  }
+  CHECK_THAT(cut[0].output(), Contains("checkpoint saved"));
+  std::vector<Proc> resumed(2);
+  start_ranks(resumed, "train_resalign", args("cut") + " --resume " + d + "/cut", free_port(),
+              dir.path / "resumed");
+  for (auto& p : resumed) {
+    INFO(p.output());
+    REQUIRE(p.wait(120) == 0);
+  }
+  CHECK_THAT(resumed[0].output(), Contains("resumed"));
+  const auto a = tensors_of(dir.path / "ref" / "resalignnet.pt"),
+             b = tensors_of(dir.path / "cut" / "resalignnet.pt");
+  REQUIRE(a.size() == b.size());
+  for (const auto& [name, t] : a) {
+    INFO(name);
+    CHECK(torch::equal(t, b.at(name)));
+  }
+  const auto ma = metrics(dir.path / "ref" / "metrics.csv"),
+             mb = metrics(dir.path / "cut" / "metrics.csv");
+  REQUIRE(ma.size() == mb.size());
+  for (std::size_t e = 0; e < ma.size(); ++e)
+    CHECK(ma[e].at("train_loss") == mb[e].at("train_loss"));
+  // Another world size is another global batch: refused, naming it.
+  std::string out;
+  CHECK(test::run(test::tool("train_resalign") + " " + args("cut") + " --resume " + d + "/cut",
+                  &out) != 0);
+  CHECK_THAT(out, Contains("world_size"));
+}
+
+TEST_CASE(
+    "a rank that dies or never connects ends the run with an error naming it; the last "
+    "checkpoint stays intact",
+    "[distributed][failure]") {
+  test::TempDir dir;
+  const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "resalign");
+  auto args = [&](const std::string& out, int timeout_s) {
+    return "--data " + pack + " --out " + d + "/" + out +
+           " --epochs 1000 --patience 1000 --batch-size 4 --val-trajectories 4 --threads 1 "
+           "--arch-base-channels 8 --dist-timeout-s " +
+           std::to_string(timeout_s);
+  };
+  const int timeout_s = 20;
+  for (int victim : {1, 0}) {
+    const int survivor = 1 - victim;
+    INFO("rank " << victim << " killed");
+    const std::string out = "run" + std::to_string(victim);
+    const auto ck = dir.path / out / "checkpoint.pt";
+    std::vector<Proc> ranks(2);
+    start_ranks(ranks, "train_resalign", args(out, timeout_s), free_port(), dir.path / out);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+    while (!std::filesystem::exists(ck) && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    REQUIRE(std::filesystem::exists(ck));
+    kill(ranks[victim].pid, SIGKILL);
+    CHECK(ranks[victim].wait(10) == 128 + SIGKILL);
+    // It dies at once; the other notices at its next collective, well within the timeout.
+    const int rc = ranks[survivor].wait(timeout_s + 10);
+    const std::string log = ranks[survivor].output();
+    INFO(log);
+    CHECK(rc == 1);
+    CHECK_THAT(log, Contains("distributed training failed on rank " + std::to_string(survivor)) &&
+                        Contains("rank " + std::to_string(victim)));
+    // Rank 0 writes it atomically: it loads, and holds at least the first epoch.
+    CHECK(checkpoint_epoch(ck) >= 1);
+    CHECK_FALSE(std::filesystem::exists(dir.path / out / "resalignnet.pt"));
+  }
+  // Rank 1 never starts: rank 0 gives up after the timeout, naming it.
+  Proc alone;
+  spawn(alone, split(test::tool("train_resalign"), args("alone", 2)),
+        {{"RANK", "0"},
+         {"WORLD_SIZE", "2"},
+         {"MASTER_ADDR", "127.0.0.1"},
+         {"MASTER_PORT", std::to_string(free_port())}},
+        dir.path / "alone.log");
+  const int rc = alone.wait(30);
+  INFO(alone.output());
+  CHECK(rc == 1);
+  CHECK_THAT(alone.output(), Contains("rank 1 of WORLD_SIZE=2 did not join"));
+  // The launcher's environment is checked.
+  std::string out;
+  CHECK(test::run("RANK=2 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=1 " +
+                      test::tool("train_resalign") + " " + args("bad", 2),
+                  &out) == 1);
+  CHECK_THAT(out, Contains("RANK: expected an integer in [0, 1], got '2'"));
+  CHECK(test::run("env -u MASTER_ADDR RANK=0 WORLD_SIZE=2 MASTER_PORT=1 " +
+                      test::tool("train_resalign") + " " + args("bad", 2),
+                  &out) == 1);
+  CHECK_THAT(out, Contains("MASTER_ADDR: expected the address"));
+}

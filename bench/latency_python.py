@@ -1,6 +1,7 @@
 #!/usr/bin/python3
-"""The Python reference of bench_latency: the whole neural pipeline in eager
-PyTorch. The two networks of bench/train_python.py (the layers of
+"""The Python references of bench_latency: the whole neural pipeline in eager
+PyTorch, or (--jit) the shipped TorchScript files run from Python with
+torch.jit.load, what a Python user deploys. The two networks of bench/train_python.py (the layers of
 models/src/resalignnet.cpp and dcnet.cpp, BatchNorm as layers) get the weights
 of the pretrained TorchScript files (the exported ResAlignNet has its BN folded
 into the convolutions: the BN layers here get weight 1, bias the folded bias,
@@ -12,7 +13,10 @@ angles -> T_d^b (double) -> u = T_d^b v_d_meas -> DCNet -> k, b as Python
 floats; inference mode, batch 1; median and p99 over N calls after 20 warm-up
 calls. Then batched throughput: both networks at batch 256 (windows/s).
 
-  /usr/bin/python3 bench/latency_python.py --calls 1000 --threads 1 [--models models/pretrained]
+  /usr/bin/python3 bench/latency_python.py --calls 1000 --threads 1 [--models models/pretrained] [--jit]
+
+--jit: the same pipeline through torch.jit.load(...) of resalignnet.pt and dcnet.pt (eval mode,
+inference mode, the default profiling executor warmed up by the same 20 calls).
 """
 import argparse
 import json
@@ -53,7 +57,8 @@ def load_resalignnet(path):
     sd = torch.jit.load(path, _extra_files=extra).state_dict()
     meta = json.loads(extra["metadata.json"])
     short = meta.get("short_conv", {})
-    net = ResAlignNet(prealign=meta["architecture"].get("prealign", False))
+    # A 1-sigma head (arch.uncertainty) doubles the last layer; forward gives the angles alone.
+    net = ResAlignNet(prealign=meta["architecture"].get("prealign", False), outputs=sd["fc_w"].shape[0])
     convs = [(net.stem[0], net.stem[1], "stem")]
     for i, b in enumerate(net.blocks):
         convs += [(b.conv1, b.bn1, f"block{i}_conv1"), (b.conv2, b.bn2, f"block{i}_conv2")]
@@ -76,7 +81,7 @@ def load_resalignnet(path):
 
 def load_dcnet(path, window):
     sd = torch.jit.load(path).state_dict()
-    net = DCNet(window)
+    net = DCNet(window, outputs=sd["fc3_w"].shape[0])
     fcs = list(net.hidden) + [net.out]
     with torch.no_grad():
         for i, c in enumerate(net.head1):
@@ -113,12 +118,15 @@ def main():
     ap.add_argument("--calls", type=int, default=1000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--models", default=os.path.join(HERE, "..", "models", "pretrained"))
+    ap.add_argument("--jit", action="store_true", help="run the TorchScript files (torch.jit.load) instead")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     ra_file, dc_file = os.path.join(a.models, "resalignnet.pt"), os.path.join(a.models, "dcnet.pt")
-    ra = load_resalignnet(ra_file)
     w = 25
-    dc = load_dcnet(dc_file, w)
+    if a.jit:
+        ra, dc = torch.jit.load(ra_file).eval(), torch.jit.load(dc_file).eval()
+    else:
+        ra, dc = load_resalignnet(ra_file), load_dcnet(dc_file, w)
     torch.manual_seed(1)
     # The same kind of window as bench_latency: 2 m/s forward, small noise.
     ref = torch.randn(1, 3, w, dtype=torch.float64) * 0.05
@@ -157,7 +165,7 @@ def main():
         for _ in range(reps):
             dc(xb + ra(xb).sum() * 0)  # the data dependency of the pipeline, at no cost
         s = time.perf_counter() - t0
-    print(json.dumps({"impl": "python-eager", "threads": a.threads, "calls": a.calls, "median_us": us[len(us) // 2],
+    print(json.dumps({"impl": "python-jit" if a.jit else "python-eager", "threads": a.threads, "calls": a.calls, "median_us": us[len(us) // 2],
                       "p99_us": us[int(0.99 * (len(us) - 1))], "batch256_windows_per_s": reps * 256 / s,
                       "max_abs_diff_vs_torchscript": diff, "torch": torch.__version__}))
 

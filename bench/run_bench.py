@@ -13,13 +13,18 @@ and prints the table.
                     against train_python.py --epoch (h5py + DataLoader)
   figure 3  latency single-window latency of ResAlignNet + DCNet (batch 1, 1 thread,
                     median and p99 over 1000 calls) and batch-256 throughput:
-                    bench_latency (TorchScript) against latency_python.py (eager)
+                    bench_latency (TorchScript) against latency_python.py (eager, and
+                    --jit: the TorchScript files through torch.jit.load)
   figure 4  infer   dvl_infer on 100 logs of 400 s: wall time and peak RSS
   figure 5  gemm    achieved GFLOP/s of training and inference as a fraction of the
                     GEMM peak (torch::mm 1024 x 1024 float32, bench_gemm), FLOPs per
                     window from bench_flops (checked against flops_python.py)
+  figure 6  ddp     data-parallel scaling: global samples/s of 2 ranks x 1 thread
+                    (torchrun, Gloo on loopback) against 2 x one rank x 1 thread at the
+                    same per-rank batch, with the all-reduce's share of the step time,
+                    the all-reduce overlapped with backward and after it
 
-  /usr/bin/python3 bench/run_bench.py [--quick] [--only train,epoch,latency,infer,gemm]
+  /usr/bin/python3 bench/run_bench.py [--quick] [--only train,epoch,latency,infer,gemm,ddp]
       [--repeats N] [--build-dir build] [--data DIR] [--work runs/bench] [--out bench/results.json]
   /usr/bin/python3 bench/run_bench.py --table bench/results.json   # print the table of a results file
 """
@@ -39,7 +44,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PY = "/usr/bin/python3"  # Debian's python3 with python3-torch (the same LibTorch as dvlinit)
-FIGURES = ["train", "epoch", "latency", "infer", "gemm"]
+FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp"]
 NETS = {"resalign": ("train_resalign", "configs/train_resalign.toml", "configs/pack_resalign.toml", "resalignnet"),
         "dcnet": ("train_dcnet", "configs/train_dcnet.toml", "configs/pack_dcnet.toml", "dcnet")}
 
@@ -239,12 +244,16 @@ def fig_epoch(R, packs, rep):
 
 def fig_latency(R, rep):
     models = os.path.join(ROOT, "models", "pretrained")
-    for impl in interleave(rep):
+    order = interleave(rep)
+    order.insert(order.index("python") + (1 if rep % 2 == 0 else 0), "python_jit")
+    for impl in order:
         if impl == "dvlinit":
             so, t = R.run([R.b("bench_latency"), models, str(R.a.calls), "1"], threads=1, what="latency_cpp")
         else:
+            # Eager Python, and the shipped TorchScript files run from Python (torch.jit.load).
             so, t = R.run([PY, os.path.join(HERE, "latency_python.py"), "--calls", str(R.a.calls), "--threads", "1",
-                           "--models", models], threads=1, what="latency_py")
+                           "--models", models] + (["--jit"] if impl == "python_jit" else []), threads=1,
+                          what="latency_" + ("pyjit" if impl == "python_jit" else "py"))
         v = json.loads(so.strip().splitlines()[-1])
         R.record("latency", "pipeline_t1", impl, rep, {**v, "process_wall_s": t["wall_s"],
                                                        "load1_before": t["load1_before"]})
@@ -306,6 +315,53 @@ def fig_gemm(R, rep):
             log(f"gemm dvlinit, OPENBLAS_CORETYPE unset, {v['threads']} threads: best {v['gflops_best']:.1f} GFLOP/s")
 
 
+def free_port():
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def ddp_train(R, net, pk, batch, frac, ranks, tag, extra=()):
+    """Two passes of train_* on `ranks` processes x 1 thread (torchrun when ranks > 1); the
+    global samples/s of each pass and the all-reduce's share of the warm pass (rank 0)."""
+    tool, cfg, _, _ = NETS[net]
+    out = os.path.join(R.work, "run_ddp")
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [R.b(tool), "--config", os.path.join(ROOT, cfg), "--data", pk, "--out", out, "--epochs", "2",
+           "--batch-size", str(batch), "--threads", "1", "--max-epoch-fraction", repr(frac), *extra]
+    if ranks > 1:
+        cmd = [PY, "-m", "torch.distributed.run", "--no_python", "--nproc_per_node", str(ranks), "--master_port",
+               str(free_port()), "-r", "1", "-t", "1", "--log_dir", os.path.join(R.log_dir, f"torchrun_{R.n_log + 1}"),
+               *cmd]
+    _, t = R.run(cmd, threads=1, what=f"ddp_{tag}_{net}_b{batch}")
+    lines = open(os.path.join(out, "metrics.csv")).read().strip().splitlines()
+    head = lines[0].split(",")
+    first, last = dict(zip(head, lines[1].split(","))), dict(zip(head, lines[-1].split(",")))
+    return {"samples_per_s": float(first["train_samples_per_s"]),
+            "steady_samples_per_s": float(last["train_samples_per_s"]),
+            "allreduce_share": float(last.get("allreduce_share", 0)),
+            "world_size": int(last.get("world_size", 1)), **t}
+
+
+def fig_ddp(R, packs, rep, cases):
+    """Figure 6: 1 rank x 1 thread, then 2 ranks x 1 thread at the same per-rank batch and the
+    same steps per rank (twice the windows per epoch), with the all-reduce overlapped with
+    backward and, for comparison, after it; the order rotates every repeat."""
+    for net, batch in cases:
+        pk, _, n_train = packs[("thr", net)]
+        per_rank = (n_train // 2) // batch * batch  # two ranks' worth must fit in the pack
+        runs = [("single", 1, ()), ("ddp", 2, ()), ("ddp_no_overlap", 2, ("--dist-overlap=false",))]
+        k = rep % len(runs)
+        for impl, ranks, extra in runs[k:] + runs[:k]:
+            frac = ranks * per_rank / n_train
+            v = ddp_train(R, net, pk, batch, frac, ranks, impl, extra)
+            R.record("ddp", f"{net}_b{batch}", impl, rep, {"net": net, "batch": batch, "threads": 1,
+                                                           "ranks": ranks, "samples_per_rank": per_rank, **v})
+            log(f"ddp {net} b{batch} {impl}: {v['steady_samples_per_s']:.0f} samples/s (warm pass, global), "
+                f"all-reduce {100 * v['allreduce_share']:.1f} % of the step")
+
+
 def flop_counts(R):
     so, _ = R.run([R.b("bench_flops"), "25"], what="flops_cpp")
     cpp = json.loads(so)
@@ -326,13 +382,13 @@ def flop_counts(R):
 
 # -- summary ----------------------------------------------------------------
 
-def pairs(raw, fig, case, key):
-    """Per-repeat (dvlinit, python) values of key."""
+def pairs(raw, fig, case, key, a="dvlinit", b="python"):
+    """Per-repeat (a, b) values of key (default: dvlinit, python)."""
     out = {}
     for r in raw:
         if r["figure"] == fig and r["case"] == case and key in r:
             out.setdefault(r["repeat"], {})[r["impl"]] = r[key]
-    return [(v.get("dvlinit"), v.get("python")) for _, v in sorted(out.items())]
+    return [(v.get(a), v.get(b)) for _, v in sorted(out.items())]
 
 
 def side(raw, fig, case, impl, key):
@@ -466,6 +522,17 @@ def summarise(raw, flops):
             lat["dvlinit_batch256_gemm_fraction"] = lat["dvlinit_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
             lat["python_batch256_gemm_fraction"] = lat["python_batch256_gflops"] / gemm[1]["dvlinit_gflops"]
             s["infer_gemm_fraction_b256"] = lat["dvlinit_batch256_gemm_fraction"]
+        pj = [(c, q) for c, q in pairs(raw, "latency", "pipeline_t1", "median_us", "dvlinit", "python_jit") if c and q]
+        if pj:
+            lat["python_jit_median_us"] = median([q for _, q in pj])
+            lat["python_jit_p99_us"] = median(side(raw, "latency", "pipeline_t1", "python_jit", "p99_us"))
+            lat["ratio_vs_python_jit"] = median([q / c for c, q in pj])
+            lat["python_jit_runs"] = [q for _, q in pj]
+            pjb = [(c, q) for c, q in pairs(raw, "latency", "pipeline_t1", "batch256_windows_per_s", "dvlinit",
+                                            "python_jit") if c and q]
+            lat["python_jit_batch256_windows_per_s"] = median([q for _, q in pjb])
+            lat["batch256_ratio_vs_python_jit"] = median([c / q for c, q in pjb])
+            s["latency_ratio_vs_python_jit"] = lat["ratio_vs_python_jit"]
         s["latency"] = lat
         s["latency_ratio_vs_python"] = lat["ratio_vs_python"]
         s["latency_p99_ratio_vs_python"] = lat["python_p99_us"] / lat["dvlinit_p99_us"]
@@ -483,6 +550,37 @@ def summarise(raw, flops):
         s["infer"] = inf
         s["infer_wall_s"] = inf["wall_s"]
         s["infer_peak_rss_mb"] = inf["peak_rss_mb"]
+
+    # Figure 6.
+    ddp = []
+    for case in sorted({r["case"] for r in raw if r["figure"] == "ddp"},
+                       key=lambda c: (c.split("_b")[0] != "resalign", int(c.split("_b")[1]))):
+        rows = [r for r in raw if r["figure"] == "ddp" and r["case"] == case]
+        e = {"net": rows[0]["net"], "batch_per_rank": rows[0]["batch"], "threads_per_rank": 1,
+             "samples_per_rank": rows[0]["samples_per_rank"], "max_load1": max_load(raw, "ddp", case)}
+        for impl, name in (("ddp", ""), ("ddp_no_overlap", "_no_overlap")):
+            for key, suffix in (("steady_samples_per_s", ""), ("samples_per_s", "_first_pass")):
+                p = [(d, q) for d, q in pairs(raw, "ddp", case, key, impl, "single") if d and q]
+                if not p:
+                    continue
+                e[f"scaling_efficiency{name}{suffix}"] = median([d / (2 * q) for d, q in p])
+                e[f"{impl}_samples_per_s{suffix}"] = median([d for d, _ in p])
+                e[f"single_samples_per_s{suffix}"] = median([q for _, q in p])
+                if not suffix:
+                    e[f"scaling_efficiency{name}_runs"] = [d / (2 * q) for d, q in p]
+            share = side(raw, "ddp", case, impl, "allreduce_share")
+            if share:
+                e[f"allreduce_share{name}"] = median(share)
+        ddp.append(e)
+    if ddp:
+        s["ddp"] = ddp
+        head = [e for e in ddp if e["net"] == "resalign" and e["batch_per_rank"] == 64 and "scaling_efficiency" in e]
+        if head:
+            s["ddp_scaling_efficiency_2proc"] = head[0]["scaling_efficiency"]
+            s["ddp_allreduce_share_2proc"] = head[0].get("allreduce_share")
+            if "scaling_efficiency_no_overlap" in head[0]:
+                s["ddp_scaling_efficiency_2proc_no_overlap"] = head[0]["scaling_efficiency_no_overlap"]
+                s["ddp_allreduce_share_2proc_no_overlap"] = head[0].get("allreduce_share_no_overlap")
     return s
 
 
@@ -511,6 +609,17 @@ DEFINITIONS = {
                  "above the number of cores)",
     "infer_gemm_fraction_b256": "batch-256 windows/s through both networks (1 thread) x the forward FLOPs "
                                 "dvlinit executes / 1-thread GEMM peak",
+    "latency_ratio_vs_python_jit": "Python median with the shipped TorchScript files (torch.jit.load, eval, "
+                                   "inference mode) / dvlinit median, the same pipeline and window as "
+                                   "latency_ratio_vs_python, median over repeats of the paired ratio",
+    "ddp_scaling_efficiency_2proc": "ResAlignNet training, warm pass: global samples/s of 2 ranks x 1 thread "
+                                    "(torchrun, Gloo on loopback, batch 64 per rank, all-reduce overlapped with "
+                                    "backward) / (2 x the samples/s of one rank x 1 thread at batch 64, alone on "
+                                    "the machine), median over repeats of the paired ratio; target >= 0.8",
+    "ddp_allreduce_share_2proc": "the fraction of rank 0's training time spent waiting for the gradient "
+                                 "all-reduce after the backward pass (what the overlap did not hide), warm pass",
+    "ddp_scaling_efficiency_2proc_no_overlap": "the same with every bucket all-reduced after the backward pass "
+                                               "(--dist-overlap=false)",
 }
 
 
@@ -544,6 +653,11 @@ def table(res):
         lines.append(f"| 3 | batch-256 throughput, both networks, 1 thread (windows/s) | "
                      f"{fmt(l['dvlinit_batch256_windows_per_s'])} | {fmt(l['python_batch256_windows_per_s'])} | "
                      f"{l['batch256_ratio_vs_python']:.2f} |")
+        if "ratio_vs_python_jit" in l:
+            lines.append(f"| 3 | the same latency against Python running the TorchScript files (torch.jit.load), "
+                         f"median / p99 | {l['dvlinit_median_us'] / 1000:.2f} / {l['dvlinit_p99_us'] / 1000:.2f} ms | "
+                         f"{l['python_jit_median_us'] / 1000:.2f} / {l['python_jit_p99_us'] / 1000:.2f} ms | "
+                         f"{l['ratio_vs_python_jit']:.2f} |")
     if "infer" in s:
         i = s["infer"]
         lines.append(f"| 4 | `dvl_infer` on 100 logs of 400 s: wall, peak RSS | {i['wall_s']:.2f} s, "
@@ -570,8 +684,20 @@ def table(res):
             lines.append(f"| 5 | inference, both networks, batch 256, 1 thread: GFLOP/s, fraction of GEMM peak | "
                          f"{l['dvlinit_batch256_gflops']:.2f}, {100 * l['dvlinit_batch256_gemm_fraction']:.1f} % | "
                          f"{l['python_batch256_gflops']:.2f}, {100 * l['python_batch256_gemm_fraction']:.1f} % | - |")
-    keys = [k for k in ("latency_ratio_vs_python", "train_ratio_vs_python_b64", "train_gemm_fraction_b256",
-                        "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb", "epoch_ratio_vs_python") if k in s]
+    for e in s.get("ddp", []):
+        name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
+        if "scaling_efficiency" not in e:
+            continue
+        no = (f"; all-reduce after backward: {fmt(e.get('ddp_no_overlap_samples_per_s'))}, efficiency "
+              f"{e['scaling_efficiency_no_overlap']:.2f}, waiting {100 * e['allreduce_share_no_overlap']:.1f} %"
+              if "scaling_efficiency_no_overlap" in e else "")
+        lines.append(f"| 6 | data-parallel {name}, batch {e['batch_per_rank']} per rank, 1 thread per rank, warm "
+                     f"pass: 2 ranks' global samples/s; 1 rank's (waiting for the all-reduce "
+                     f"{100 * e['allreduce_share']:.1f} % of the step{no}) | {fmt(e['ddp_samples_per_s'])}; "
+                     f"{fmt(e['single_samples_per_s'])} | - | efficiency {e['scaling_efficiency']:.2f} |")
+    keys = [k for k in ("latency_ratio_vs_python", "latency_ratio_vs_python_jit", "train_ratio_vs_python_b64",
+                        "train_gemm_fraction_b256", "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb",
+                        "epoch_ratio_vs_python", "ddp_scaling_efficiency_2proc", "ddp_allreduce_share_2proc") if k in s]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)
@@ -711,7 +837,8 @@ def main():
     a.epoch_fraction_factor = 0.25 if a.quick else 1.0  # quick: a quarter of the configs' epoch
     tools = {"train": ["train_resalign", "train_dcnet", "dvl_pack", "bench_flops", "bench_gemm"],
              "epoch": ["train_resalign", "train_dcnet", "dvl_pack"], "latency": ["bench_latency", "bench_flops"],
-             "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"]}
+             "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"],
+             "ddp": ["train_resalign", "train_dcnet", "dvl_pack"]}
     missing = sorted({t for f in only for t in tools[f] if not os.path.exists(os.path.join(a.build_dir, "bin", t))})
     if missing:
         sys.exit(f"bench: {', '.join(missing)} not in {a.build_dir}/bin; build first: scripts/setup.sh, or "
@@ -731,9 +858,9 @@ def main():
         log(f"WARNING: the machine is busy (load average {load_before[0]:.2f} on {os.cpu_count()} cores): "
             "timings, above all the 2-thread ones, will be noisy; results.json records the load of every run")
 
-    data, data_kind = prepare_data(R) if any(f in only for f in ("train", "epoch", "infer")) else (None, None)
+    data, data_kind = prepare_data(R) if any(f in only for f in ("train", "epoch", "infer", "ddp")) else (None, None)
     packs = {}
-    if "train" in only or "epoch" in only:
+    if "train" in only or "epoch" in only or "ddp" in only:
         # Throughput packs: a few draws (the rate does not depend on the pack size, the
         # validation pass of each dvlinit run does). Epoch packs: the configs' own.
         # ResAlignNet's config draws many ETCs at a long stride: a fifth of them (a hundredth for
@@ -743,7 +870,7 @@ def main():
                  "dcnet": (4, int(config_value(NETS["dcnet"][2], "draws_per_trajectory")),
                            int(config_value(NETS["dcnet"][2], "draws_per_trajectory")))}
         for net, (q, thr, full) in draws.items():
-            if "train" in only:
+            if "train" in only or "ddp" in only:
                 packs[("thr", net)] = pack(R, data, net, q if a.quick else thr, "thr")
             if "epoch" in only:
                 packs[("epoch", net)] = pack(R, data, net, q if a.quick else full, "quick" if a.quick else "full")
@@ -766,6 +893,8 @@ def main():
             fig_train(R, packs, rep, cases)
         if "epoch" in only:
             fig_epoch(R, packs, rep)
+        if "ddp" in only:
+            fig_ddp(R, packs, rep, [("resalign", 64), ("resalign", 256), ("dcnet", 64)])
     # The peak once more at the end of the run: the machine may have changed under us.
     if "gemm" in only and a.repeats > 1:
         fig_gemm(R, a.repeats)

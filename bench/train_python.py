@@ -88,7 +88,8 @@ class ResAlignNet(nn.Module):
     BasicBlocks at 64, 128, 256, 512 channels, global average pool, FC to 3.
     With prealign: the DVL rotated by Q0 first, the angles read as R(e) Q0."""
 
-    def __init__(self, mean=None, std=None, base: int = 64, blocks=(2, 2, 2, 2), prealign: bool = False):
+    def __init__(self, mean=None, std=None, base: int = 64, blocks=(2, 2, 2, 2), prealign: bool = False,
+                 outputs: int = 3):
         super().__init__()
         self.prealign = prealign
         self.register_buffer("input_mean", (torch.zeros(6) if mean is None else mean).view(1, 6, 1).float())
@@ -102,11 +103,11 @@ class ResAlignNet(nn.Module):
                 layers.append(BasicBlock(cin, c, 2 if (b == 0 and s > 0) else 1))
                 cin = c
         self.blocks = nn.Sequential(*layers)
-        self.fc = nn.Linear(cin, 3)
+        self.fc = nn.Linear(cin, outputs)  # 6 with a 1-sigma head (arch.uncertainty): the angles first
 
     def angles(self, x):
         x = (x - self.input_mean) / self.input_std
-        return self.fc(self.blocks(self.stem(x)).mean(2))
+        return self.fc(self.blocks(self.stem(x)).mean(2))[:, 0:3]
 
     def forward(self, x):
         if self.prealign:
@@ -123,7 +124,7 @@ class DCNet(nn.Module):
     k_scale (k) and b_scale (b)."""
 
     def __init__(self, w: int = 25, mean=None, std=None, diff_std=None, dropout: float = 0.3,
-                 k_scale: float = 0.01, b_scale: float = 0.01, slope: float = 0.05):
+                 k_scale: float = 0.01, b_scale: float = 0.01, slope: float = 0.05, outputs: int = 6):
         super().__init__()
         self.slope = slope
         self.register_buffer("input_mean", (torch.zeros(6) if mean is None else mean).view(1, 6, 1).float())
@@ -135,7 +136,7 @@ class DCNet(nn.Module):
                                     nn.Conv2d(16, 16, (1, 3))])
         feats = 32 * (w - 2 * 3 - 2) + 16 * 3 * (w - 3 * 2)
         self.hidden = nn.ModuleList([nn.Linear(feats, 128), nn.Linear(128, 256), nn.Linear(256, 128)])
-        self.out = nn.Linear(128, 6)
+        self.out = nn.Linear(128, outputs)  # 12 with a 1-sigma head: the terms first
         self.dropout = nn.Dropout(dropout)
 
     def forward(self, x):
@@ -149,7 +150,7 @@ class DCNet(nn.Module):
         y = torch.cat([h1.flatten(1), h2.flatten(1)], 1)
         for l in self.hidden:
             y = self.dropout(F.leaky_relu(l(y), self.slope))
-        return self.out(y) * self.output_scale
+        return self.out(y)[:, 0:6] * self.output_scale
 
 
 def dcnet_loss(terms, x):

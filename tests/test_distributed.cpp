@@ -211,7 +211,8 @@ TEST_CASE(
   INFO(out);
   // 60 windows at a global batch of 32: 2 steps per epoch, each checked on both ranks.
   CHECK_THAT(out, Contains("the weights were bit-identical on all 2 ranks at 6 checks"));
-  // Two "nodes" of one process each (--nnodes 2 --node_rank N), as across machines.
+  // Two "nodes" of one process each (--nnodes 2 --node_rank N), as across machines: the
+  // gradients through Gloo (one node's ranks share memory for them, ShmReduce).
   const int port = free_port();
   Proc nodes[2];
   for (int n = 0; n < 2; ++n)
@@ -220,7 +221,7 @@ TEST_CASE(
                              std::to_string(n) +
                              " --nproc_per_node 1 --master_addr 127.0.0.1 --master_port " +
                              std::to_string(port) + " --log_dir " + d + "/logsn" +
-                             std::to_string(n) + ddp + d + "/nodes"),
+                             std::to_string(n) + ddp + d + "/nodes --dist-shared-memory=false"),
           {{"OMP_NUM_THREADS", "1"}}, dir.path / ("node" + std::to_string(n) + ".log"));
   for (auto& n : nodes) {
     INFO(n.output());
@@ -241,7 +242,7 @@ TEST_CASE(
     for (const char* k : {"train_loss", "val_loss", "rmse_mps", "mae_kx_pct"}) {
       INFO(k << ": 1 rank " << one[e].at(k) << ", 2 ranks " << two[e].at(k));
       CHECK(two[e].at(k) == Approx(one[e].at(k)).epsilon(1e-5));
-      // The same 2-rank reduction on one node or two: the same numbers.
+      // The same 2-rank sums (a + b) by shared memory or by Gloo: the same numbers.
       CHECK(nodes_m[e].at(k) == two[e].at(k));
     }
   }
@@ -332,11 +333,14 @@ TEST_CASE(
   const int timeout_s = 20;
   for (int victim : {1, 0}) {
     const int survivor = 1 - victim;
-    INFO("rank " << victim << " killed");
+    // Rank 1 with the gradients in shared memory, rank 0 (the store's server) with Gloo.
+    const std::string transport = victim == 1 ? "" : " --dist-shared-memory=false";
+    INFO("rank " << victim << " killed" << transport);
     const std::string out = "run" + std::to_string(victim);
     const auto ck = dir.path / out / "checkpoint.pt";
     std::vector<Proc> ranks(2);
-    start_ranks(ranks, "train_resalign", args(out, timeout_s), free_port(), dir.path / out);
+    start_ranks(ranks, "train_resalign", args(out, timeout_s) + transport, free_port(),
+                dir.path / out);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
     while (!std::filesystem::exists(ck) && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));

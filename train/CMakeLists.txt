@@ -19,9 +19,9 @@ target_compile_definitions(dvl_pack PRIVATE
 
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer
-    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp
+    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp src/shm_reduce.cpp
     PUBLIC_LIBS dvlinit::pack dvlinit::models)
-  # c10d's ProcessGroupGloo (src/distributed.cpp alone includes it): declared only with
+  # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
   target_compile_definitions(dvlinit_trainer PRIVATE USE_C10D_GLOO)
   target_include_directories(dvlinit_trainer SYSTEM PRIVATE ${GlooHeaders_INCLUDE_DIR})

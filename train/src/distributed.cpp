@@ -20,6 +20,7 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/seed.hpp"
+#include "shm_reduce.hpp"
 
 namespace dvlinit::train {
 
@@ -476,7 +477,8 @@ struct GradientReducer::Impl {
   Distributed::Impl* d = nullptr;  ///< null: a single process
   std::vector<torch::Tensor> params;
   struct Bucket {
-    torch::Tensor flat;
+    torch::Tensor in;   ///< the hooks write the scaled gradients here (in the segment with shm)
+    torch::Tensor out;  ///< the sum over ranks (with Gloo the same tensor as in)
     std::vector<std::size_t> members;
     int pending = 0;
     c10::intrusive_ptr<c10d::Work> work;
@@ -486,33 +488,60 @@ struct GradientReducer::Impl {
   std::vector<int64_t> offset_of;
   std::vector<char> arrived;
   std::vector<unsigned> hooks;
-  std::size_t next = 0;  ///< the first bucket not launched yet
+  std::unique_ptr<ShmReduce> shm;  ///< every rank on one machine: the all-reduce by shared memory
+  std::size_t next = 0;            ///< the first bucket not launched yet
   torch::Tensor share = torch::scalar_tensor(1.0f);
   bool in_step = false, overlap = true;
   double wait_s = 0.0;
 
-  torch::Tensor view_of(std::size_t i) {
-    return buckets[bucket_of[i]]
-        .flat.narrow(0, offset_of[i], params[i].numel())
-        .view(params[i].sizes());
+  torch::Tensor view_of(const torch::Tensor& flat, std::size_t i) {
+    return flat.narrow(0, offset_of[i], params[i].numel()).view(params[i].sizes());
   }
   /// Launches, in bucket order, every bucket that is full and has none unlaunched before it.
   void launch_ready() {
     while (next < buckets.size() && buckets[next].pending == 0) {
-      std::vector<at::Tensor> v{buckets[next].flat};
-      buckets[next].work = d->pg->allreduce(v);
+      if (shm) {
+        shm->queue(next, buckets[next].out.data_ptr<float>());
+      } else {
+        std::vector<at::Tensor> v{buckets[next].in};
+        buckets[next].work = d->pg->allreduce(v);
+      }
       ++next;
     }
   }
   torch::Tensor on_gradient(std::size_t i, const torch::Tensor& g) {
     if (!in_step) return g;
-    auto view = view_of(i);
+    auto view = view_of(buckets[bucket_of[i]].in, i);
     at::mul_out(view, g, share);
     arrived[i] = 1;
     if (--buckets[bucket_of[i]].pending == 0) launch_ready();
-    return view;  // kept by autograd as the parameter's grad: the reduced values land in it
+    return view;  // kept by autograd as the parameter's grad (with Gloo the sums land in it)
   }
+  void open_shared_memory(const std::vector<int64_t>& sizes);
 };
+
+/// The segment of ShmReduce when every rank can map it, agreed on by all ranks (otherwise Gloo).
+void GradientReducer::Impl::open_shared_memory(const std::vector<int64_t>& sizes) {
+  std::string why;
+  try {
+    shm = ShmReduce::open(*d->store, d->env.rank, d->env.world_size, sizes, d->timeout(), &why);
+  } catch (const std::exception& e) {
+    shm.reset();
+    why = message_of(e);
+  }
+  auto failed = torch::tensor({shm ? 0.0 : 1.0}, torch::kFloat64);
+  std::vector<at::Tensor> v{failed};
+  d->collective("shared-memory set-up", [&] { return d->pg->allreduce(v); });
+  if (shm && d->env.rank == 0) shm->unlink();  // every rank has it open (or never will)
+  if (failed.item<double>() > 0) {
+    if (shm) why = "another rank could not map it";
+    shm.reset();
+    spdlog::info("gradient all-reduce through Gloo (shared memory not used: {})", why);
+    return;
+  }
+  for (std::size_t b = 0; b < buckets.size(); ++b)
+    buckets[b].in = torch::from_blob(shm->slot(b), {sizes[b]}, torch::kFloat32);
+}
 
 GradientReducer::GradientReducer(Distributed& dist, std::vector<torch::Tensor> params)
     : impl_(new Impl) {
@@ -542,15 +571,17 @@ GradientReducer::GradientReducer(Distributed& dist, std::vector<torch::Tensor> p
     m.buckets.back().members.push_back(k);
   }
   for (std::size_t b = 0; b < m.buckets.size(); ++b)
-    m.buckets[b].flat = torch::zeros({sizes[b]}, torch::kFloat32);
+    m.buckets[b].in = m.buckets[b].out = torch::zeros({sizes[b]}, torch::kFloat32);
+  if (dist.config().shared_memory) m.open_shared_memory(sizes);
   if (m.overlap)
     for (std::size_t i = 0; i < m.params.size(); ++i)
       m.hooks.push_back(m.params[i].register_hook(
           [impl = impl_.get(), i](const torch::Tensor& g) { return impl->on_gradient(i, g); }));
-  spdlog::info("gradient all-reduce: {} parameters in {} buckets of up to {} MiB, {}",
+  spdlog::info("gradient all-reduce: {} parameters in {} buckets of up to {} MiB, {}, {}",
                m.params.size(), m.buckets.size(), dist.config().bucket_mb,
                m.overlap ? "launched from autograd hooks during the backward pass"
-                         : "after the backward pass");
+                         : "after the backward pass",
+               m.shm ? "through shared memory (every rank on this machine)" : "through Gloo");
 }
 
 GradientReducer::~GradientReducer() {
@@ -562,6 +593,7 @@ void GradientReducer::begin_step(double share) {
   auto& m = *impl_;
   if (!m.d) return;
   m.share = torch::scalar_tensor(static_cast<float>(share));
+  if (m.shm) m.shm->begin_step();
   std::fill(m.arrived.begin(), m.arrived.end(), 0);
   for (auto& b : m.buckets) {
     b.pending = static_cast<int>(b.members.size());
@@ -581,7 +613,7 @@ torch::Tensor GradientReducer::finish_step(const torch::Tensor& control) {
   for (std::size_t b = m.next; b < m.buckets.size(); ++b) {
     for (std::size_t i : m.buckets[b].members) {
       if (m.arrived[i]) continue;
-      auto view = m.view_of(i);
+      auto view = m.view_of(m.buckets[b].in, i);
       const auto& g = m.params[i].grad();
       if (g.defined()) {
         at::mul_out(view, g, m.share);
@@ -601,7 +633,15 @@ torch::Tensor GradientReducer::finish_step(const torch::Tensor& control) {
   } catch (const std::exception& e) {
     m.d->fail("gradient all-reduce", e);
   }
-  for (auto& b : m.buckets) m.d->wait(b.work, "gradient all-reduce");
+  if (m.shm) {
+    try {
+      m.shm->wait_all();
+    } catch (const std::exception& e) {
+      m.d->fail("gradient all-reduce (shared memory)", e);
+    }
+  } else {
+    for (auto& b : m.buckets) m.d->wait(b.work, "gradient all-reduce");
+  }
   m.d->collective("gradient all-reduce", [&] { return m.d->pg->allreduce(ctl); });
   const double* given = ctl[0].data_ptr<double>() + control.numel();
   for (std::size_t i = 0; i < m.params.size(); ++i) {
@@ -610,8 +650,8 @@ torch::Tensor GradientReducer::finish_step(const torch::Tensor& control) {
       p.mutable_grad() = torch::Tensor();  // no rank had a gradient: as a single process
       continue;
     }
-    auto view = m.view_of(i);
-    if (!p.grad().defined())
+    auto view = m.view_of(m.buckets[m.bucket_of[i]].out, i);
+    if (!p.grad().defined() || m.shm)  // with shm the hooks' grad is this rank's own slot
       p.mutable_grad() = view;
     else if (p.grad().data_ptr() != view.data_ptr())
       p.mutable_grad().copy_(view);  // autograd kept a copy of the hook's tensor

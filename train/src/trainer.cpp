@@ -606,6 +606,9 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
          "data-parallel: gradient all-reduce bucket size [MiB]");
   b.bind("dist.overlap", c.dist.overlap,
          "data-parallel: all-reduce gradient buckets during the backward pass (false: after it)");
+  b.bind("dist.shared_memory", c.dist.shared_memory,
+         "data-parallel: all-reduce gradients through shared memory when every rank is on this "
+         "machine (false: Gloo)");
   b.bind("dist.check_every", c.dist.check_every,
          "data-parallel: check every N steps that all ranks hold identical weights (0: off)");
 }

@@ -37,6 +37,10 @@ struct DistConfig {
   /// All-reduce each bucket from the autograd hooks as soon as its gradients are ready, during
   /// the rest of the backward pass (false: every bucket after the backward pass).
   bool overlap = true;
+  /// When every rank is on one machine, all-reduce the gradients through a shared-memory
+  /// segment (train/src/shm_reduce.hpp) instead of Gloo's loopback TCP: the same sums, a third
+  /// of the CPU time. Falls back to Gloo, on every rank, when any rank cannot map it.
+  bool shared_memory = true;
   /// Every N steps, check that every rank holds bit-identical weights (0: never; for tests).
   int check_every = 0;
   bool is_valid(std::string* why) const;

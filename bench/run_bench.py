@@ -346,12 +346,14 @@ def ddp_train(R, net, pk, batch, frac, ranks, tag, extra=()):
 
 def fig_ddp(R, packs, rep, cases):
     """Figure 6: 1 rank x 1 thread, then 2 ranks x 1 thread at the same per-rank batch and the
-    same steps per rank (twice the windows per epoch), with the all-reduce overlapped with
-    backward and, for comparison, after it; the order rotates every repeat."""
+    same steps per rank (twice the windows per epoch): the defaults (the gradients summed in
+    shared memory, overlapped with backward), through Gloo's loopback TCP instead, and after
+    the backward pass; the order rotates every repeat."""
     for net, batch in cases:
         pk, _, n_train = packs[("thr", net)]
         per_rank = (n_train // 2) // batch * batch  # two ranks' worth must fit in the pack
-        runs = [("single", 1, ()), ("ddp", 2, ()), ("ddp_no_overlap", 2, ("--dist-overlap=false",))]
+        runs = [("single", 1, ()), ("ddp", 2, ()), ("ddp_gloo", 2, ("--dist-shared-memory=false",)),
+                ("ddp_no_overlap", 2, ("--dist-overlap=false",))]
         k = rep % len(runs)
         for impl, ranks, extra in runs[k:] + runs[:k]:
             frac = ranks * per_rank / n_train
@@ -558,7 +560,7 @@ def summarise(raw, flops):
         rows = [r for r in raw if r["figure"] == "ddp" and r["case"] == case]
         e = {"net": rows[0]["net"], "batch_per_rank": rows[0]["batch"], "threads_per_rank": 1,
              "samples_per_rank": rows[0]["samples_per_rank"], "max_load1": max_load(raw, "ddp", case)}
-        for impl, name in (("ddp", ""), ("ddp_no_overlap", "_no_overlap")):
+        for impl, name in (("ddp", ""), ("ddp_gloo", "_gloo"), ("ddp_no_overlap", "_no_overlap")):
             for key, suffix in (("steady_samples_per_s", ""), ("samples_per_s", "_first_pass")):
                 p = [(d, q) for d, q in pairs(raw, "ddp", case, key, impl, "single") if d and q]
                 if not p:
@@ -578,9 +580,10 @@ def summarise(raw, flops):
         if head:
             s["ddp_scaling_efficiency_2proc"] = head[0]["scaling_efficiency"]
             s["ddp_allreduce_share_2proc"] = head[0].get("allreduce_share")
-            if "scaling_efficiency_no_overlap" in head[0]:
-                s["ddp_scaling_efficiency_2proc_no_overlap"] = head[0]["scaling_efficiency_no_overlap"]
-                s["ddp_allreduce_share_2proc_no_overlap"] = head[0].get("allreduce_share_no_overlap")
+            for name in ("_gloo", "_no_overlap"):
+                if "scaling_efficiency" + name in head[0]:
+                    s["ddp_scaling_efficiency_2proc" + name] = head[0]["scaling_efficiency" + name]
+                    s["ddp_allreduce_share_2proc" + name] = head[0].get("allreduce_share" + name)
     return s
 
 
@@ -613,13 +616,15 @@ DEFINITIONS = {
                                    "inference mode) / dvlinit median, the same pipeline and window as "
                                    "latency_ratio_vs_python, median over repeats of the paired ratio",
     "ddp_scaling_efficiency_2proc": "ResAlignNet training, warm pass: global samples/s of 2 ranks x 1 thread "
-                                    "(torchrun, Gloo on loopback, batch 64 per rank, all-reduce overlapped with "
-                                    "backward) / (2 x the samples/s of one rank x 1 thread at batch 64, alone on "
+                                    "(torchrun, Gloo on loopback, the gradients summed in shared memory, batch 64 "
+                                    "per rank, all-reduce overlapped with backward) / (2 x the samples/s of one rank x 1 thread at batch 64, alone on "
                                     "the machine), median over repeats of the paired ratio; target >= 0.8",
     "ddp_allreduce_share_2proc": "the fraction of rank 0's training time spent waiting for the gradient "
                                  "all-reduce after the backward pass (what the overlap did not hide), warm pass",
     "ddp_scaling_efficiency_2proc_no_overlap": "the same with every bucket all-reduced after the backward pass "
                                                "(--dist-overlap=false)",
+    "ddp_scaling_efficiency_2proc_gloo": "the same with the gradients all-reduced by Gloo over loopback TCP "
+                                         "(--dist-shared-memory=false), as between machines",
 }
 
 
@@ -688,9 +693,10 @@ def table(res):
         name = "ResAlignNet" if e["net"] == "resalign" else "DCNet"
         if "scaling_efficiency" not in e:
             continue
-        no = (f"; all-reduce after backward: {fmt(e.get('ddp_no_overlap_samples_per_s'))}, efficiency "
-              f"{e['scaling_efficiency_no_overlap']:.2f}, waiting {100 * e['allreduce_share_no_overlap']:.1f} %"
-              if "scaling_efficiency_no_overlap" in e else "")
+        no = "".join(f"; {what}: {fmt(e.get(f'ddp{name}_samples_per_s'))}, efficiency "
+                     f"{e['scaling_efficiency' + name]:.2f}, waiting {100 * e['allreduce_share' + name]:.1f} %"
+                     for name, what in (("_gloo", "through Gloo"), ("_no_overlap", "after backward"))
+                     if "scaling_efficiency" + name in e)
         lines.append(f"| 6 | data-parallel {name}, batch {e['batch_per_rank']} per rank, 1 thread per rank, warm "
                      f"pass: 2 ranks' global samples/s; 1 rank's (waiting for the all-reduce "
                      f"{100 * e['allreduce_share']:.1f} % of the step{no}) | {fmt(e['ddp_samples_per_s'])}; "

@@ -20,6 +20,7 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/seed.hpp"
+#include "dvlinit/core/tool.hpp"
 #include "shm_reduce.hpp"
 
 namespace dvlinit::train {
@@ -139,6 +140,7 @@ DistEnv DistEnv::from_environment() {
   if (e.world_size == 1) return e;
   e.rank = env_int("RANK", 0, e.world_size - 1, nullptr);
   e.local_rank = env_int("LOCAL_RANK", 0, e.world_size - 1, &e.rank);
+  e.local_world_size = env_int("LOCAL_WORLD_SIZE", 1, e.world_size, &e.world_size);
   const char* addr = std::getenv("MASTER_ADDR");
   if (!addr || !*addr)
     throw ConfigError("MASTER_ADDR: expected the address of the rendezvous store (WORLD_SIZE is " +
@@ -385,6 +387,11 @@ int Distributed::size() const { return impl_ ? impl_->env.world_size : 1; }
 const DistConfig& Distributed::config() const {
   static const DistConfig single;
   return impl_ ? impl_->cfg : single;
+}
+
+int Distributed::default_threads() const {
+  const int cores = dvlinit::default_threads();
+  return impl_ ? std::max(1, cores / impl_->env.local_world_size) : cores;
 }
 
 void Distributed::allreduce_sum(torch::Tensor& t) {

@@ -593,7 +593,8 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("patience", c.patience, "early stopping: epochs without validation improvement");
   b.bind("val_trajectories", c.val_trajectories, "trajectories held out for validation (split by trajectory)");
   b.bind("seed", c.seed, "run seed (shuffles, initial weights, dropout)");
-  b.bind("threads", c.threads, "intra-op threads (0: all cores)");
+  b.bind("threads", c.threads,
+         "intra-op threads (0: all cores; data-parallel, the cores / the ranks on this machine)");
   b.bind("normalize", c.normalize, "store per-channel input mean/std from the training split in the model");
   b.bind("resume", c.resume, "resume the run in this folder from its checkpoint (same settings)");
   b.bind("max_epoch_fraction", c.max_epoch_fraction, "fraction of the training windows used per epoch");
@@ -690,10 +691,10 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
                   const TrainConfig& cfg, const nlohmann::json& metadata, Distributed* dist) {
   std::string why;
   if (!cfg.is_valid(&why)) throw ConfigError(why);
-  torch::set_num_threads(cfg.threads > 0 ? cfg.threads : default_threads());
-  keep_freed_memory();
   Distributed single;
   Distributed& group = dist ? *dist : single;
+  torch::set_num_threads(cfg.threads > 0 ? cfg.threads : group.default_threads());
+  keep_freed_memory();
   auto& module = *task.module;
   Run r(task, train_set, val_set, cfg, group);
   group.agree([&] {

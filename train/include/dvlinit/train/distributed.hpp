@@ -52,6 +52,7 @@ struct DistEnv {
   int rank = 0;
   int world_size = 1;
   int local_rank = 0;
+  int local_world_size = 1;  ///< ranks on this machine (LOCAL_WORLD_SIZE; default WORLD_SIZE)
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
   bool agent_store = false;  ///< torchrun's agent serves the store: every rank is a client
@@ -84,6 +85,9 @@ class Distributed {
   int size() const;
   bool is_root() const { return rank() == 0; }
   const DistConfig& config() const;
+  /// Intra-op threads for `--threads 0`: the cores shared by the ranks on this machine (all
+  /// cores for a single process).
+  int default_threads() const;
 
   /// In place: the sum over ranks (blocking).
   void allreduce_sum(torch::Tensor& t);

@@ -53,7 +53,7 @@ struct TrainConfig {
   int patience = 8;                  ///< early stopping: epochs without validation improvement
   std::vector<int> val_trajectories{6};  ///< trajectories held out for validation
   int seed = 1;                      ///< run seed (>= 0)
-  int threads = 0;                   ///< intra-op threads (0: all cores)
+  int threads = 0;                   ///< intra-op threads (0: all cores, shared by the ranks on a machine)
   bool normalize = true;             ///< store per-channel input mean/std (from the training split) in the model
   std::string resume;                ///< run folder to resume (its checkpoint.pt)
   double max_epoch_fraction = 1.0;   ///< fraction of the training windows used per epoch (0, 1]

@@ -43,6 +43,7 @@ include(dvlinitRosbag)
 if(DVLINIT_WITH_TORCH)
   find_package(Torch REQUIRED)
   find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of model files (models/sha256.hpp)
+  find_package(GlooHeaders REQUIRED)  # c10d's ProcessGroupGloo (data-parallel training)
 endif()
 
 add_subdirectory(core)

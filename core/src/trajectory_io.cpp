@@ -77,9 +77,13 @@ double check_regular_time(const std::vector<double>& t, const std::string& file,
         << rate_tolerance * 100 << " %), got a step of " << steps[i] << " s";
       // A step of about two or more nominal steps is missing samples; anything
       // else (a late or early stamp) is jitter in the rate.
-      const long missing = std::lround(steps[i] / dt) - 1;
-      if (steps[i] > 1.5 * dt)
+      // The ratio overflows for a denormal median step (5e-324 s): counted only while it fits.
+      const double ratio = steps[i] / dt;
+      if (ratio > 1.5 && ratio < 1e15) {
+        const long long missing = std::llround(ratio) - 1;
         m << " (a gap of about " << missing << (missing == 1 ? " sample)" : " samples)");
+      } else if (ratio > 1.5)
+        m << " (a gap of more than 1e15 samples)";
       else
         m << " (an irregular rate)";
       throw DataError(file, first_line + static_cast<long>(i + 1), 1, m.str());

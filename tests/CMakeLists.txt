@@ -5,31 +5,39 @@ target_link_libraries(dvlinit_catch_main PUBLIC Catch2::Catch2)
 dvlinit_sanitize(dvlinit_catch_main)
 
 # NO_CTEST: the executable only (its cases are registered as CTests by tag).
+# AKIT: the cases tagged [akit] (they read DVLINIT_AKIT_DIR) are their own CTest, <name>_akit,
+# so that without the data it shows as Skipped and the others still as Passed.
 function(dvlinit_test name)
-  cmake_parse_arguments(ARG "NO_CTEST" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_CTEST;AKIT" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE dvlinit_catch_main ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE DVLINIT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              DVLINIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   dvlinit_set_warnings(${name})
-  if(NOT ARG_NO_CTEST)
+  if(ARG_AKIT)
+    add_test(NAME ${name} COMMAND ${name} "~[akit]")
+    add_test(NAME ${name}_akit COMMAND ${name} "[akit]")
+  elseif(NOT ARG_NO_CTEST)
     add_test(NAME ${name} COMMAND ${name})
   endif()
 endfunction()
 
 # Torch-free tests (also built with sanitizers).
-set(_core_tests test_geometry test_io test_simulate test_cli test_output_set)
-foreach(t ${_core_tests})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
-    dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::core)
-    dvlinit_sanitize(${t})
-  endif()
+foreach(t test_geometry test_simulate test_cli test_output_set)
+  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::core)
+  dvlinit_sanitize(${t})
 endforeach()
+dvlinit_test(test_io SOURCES test_io.cpp LIBS dvlinit::core AKIT)
+dvlinit_sanitize(test_io)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_noise.cpp)
-  dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::noise)
+  dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::noise AKIT)
   dvlinit_sanitize(test_noise)
 endif()
-foreach(t test_baseline test_install test_uncertainty test_streams)
+foreach(t test_baseline test_install)
+  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::pipeline AKIT)
+  dvlinit_sanitize(${t})
+endforeach()
+foreach(t test_uncertainty test_streams)
   dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::pipeline)
   dvlinit_sanitize(${t})
 endforeach()
@@ -49,7 +57,7 @@ add_test(NAME consumer_find_package
 # HDF5 window packing (torch-free library; the folder is only built with torch).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)
   # The test also writes malformed files with the HDF5 C++ API directly.
-  dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+  dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} AKIT)
   target_include_directories(test_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
   dvlinit_sanitize(test_pack)
 endif()
@@ -68,19 +76,19 @@ endif()
 
 # dvl_infer end to end (needs LibTorch).
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+  dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json AKIT)
 endif()
 
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json AKIT)
 endif()
 
 # Fuzz targets: replayed over their corpus and regressions in every build
 # (fuzz_<t>_regression); libFuzzer binaries with -DDVLINIT_FUZZ=ON (scripts/fuzz.sh).
 add_subdirectory(fuzz)
 
-# The table of bad inputs (issue 6): every tool run as a subprocess on one bad
+# The table of bad inputs: every tool run as a subprocess on one bad
 # input per case (tests/bad_input/cases.toml), asserting a non-zero exit, a
 # message naming the file and line/column/key and what was expected, and no
 # output. Cases that need the A-KIT data (DVLINIT_AKIT_DIR), a tool this build
@@ -92,7 +100,7 @@ if(EXISTS /usr/bin/python3)
   set_tests_properties(bad_input PROPERTIES TIMEOUT 600)
 endif()
 
-# Kill tests (issue 6, "no data lost"): train_resalign killed with SIGKILL at 5
+# Kill tests ("no data lost"): train_resalign killed with SIGKILL at 5
 # seeded random moments, then --resume, must end with the reference model bit
 # for bit (SIGTERM and SIGINT too); dvl_pack, dvl_infer and dvl_benchmark
 # killed midway must leave their output folder exactly as it was.
@@ -103,3 +111,7 @@ if(DVLINIT_WITH_TORCH)
                                      ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR} 3 7)
   set_tests_properties(kill_train kill_outputs PROPERTIES TIMEOUT 900)
 endif()
+
+# A test that could not run exits 77 (tests/test_skip.hpp, run_cases.py, the scripts): Skipped.
+get_property(_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${_tests} PROPERTIES SKIP_RETURN_CODE 77)

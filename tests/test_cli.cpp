@@ -213,10 +213,7 @@ TEST_CASE("parse_id_list", "[cli]") {
 }
 
 TEST_CASE("dvl_simulate takes its options from a config, flags overriding", "[cli]") {
-  if (!fs::exists(test::tool("dvl_simulate"))) {
-    WARN("SKIPPED: dvl_simulate is not built");
-    return;
-  }
+  if (!fs::exists(test::tool("dvl_simulate"))) DVLINIT_SKIP("dvl_simulate is not built (a build without LibTorch)");
   test::TempDir dir;
   const auto cfg = write_toml(dir, R"(
 scenario = "long_turn"

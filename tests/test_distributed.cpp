@@ -1,4 +1,4 @@
-// Data-parallel training (issue 16), with processes on loopback: 2 ranks x batch 16 follow the
+// Data-parallel training, with processes on loopback: 2 ranks x batch 16 follow the
 // loss curve of 1 rank x batch 32 (torchrun with 2 processes, and as 2 "nodes"); the weights are
 // bit-identical on every rank after every step; a run stopped by SIGTERM on one rank and resumed
 // ends bit for bit as the uninterrupted one; a rank that dies, or never connects, ends the other
@@ -187,10 +187,7 @@ TEST_CASE(
     "2 ranks x batch 16 follow the loss curve of 1 rank x batch 32, with bit-identical weights on "
     "every rank after every step (torchrun, 2 processes and 2 nodes)",
     "[distributed][equivalence]") {
-  if (!have_torchrun()) {
-    WARN("SKIPPED: " << kPython << " cannot import torch.distributed.run (python3-torch)");
-    return;
-  }
+  DVLINIT_NEEDS(have_torchrun(), kPython << " cannot import torch.distributed.run (python3-torch)");
   test::TempDir dir;
   const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "dcnet");
   // DCNet without dropout has no per-sample randomness and no BatchNorm: one process with the

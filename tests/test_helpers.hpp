@@ -6,6 +6,8 @@
 #include <string>
 #include <sys/wait.h>
 
+#include "test_skip.hpp"
+
 namespace dvlinit::test {
 
 /// The A-KIT folder from DVLINIT_AKIT_DIR, or empty when not given.
@@ -54,11 +56,7 @@ inline int run(const std::string& cmd, std::string* out = nullptr) {
 
 }  // namespace dvlinit::test
 
-/// Skips a test case with a visible message when no A-KIT path is given.
-#define DVLINIT_REQUIRE_AKIT()                                                         \
-  do {                                                                                 \
-    if (dvlinit::test::akit_dir().empty()) {                                           \
-      WARN("SKIPPED: DVLINIT_AKIT_DIR is not set; this test needs the A-KIT data");    \
-      return;                                                                          \
-    }                                                                                  \
-  } while (0)
+/// A case that reads the A-KIT data (tagged [akit], its own CTest): skipped without
+/// DVLINIT_AKIT_DIR, failed under CI.
+#define DVLINIT_REQUIRE_AKIT() \
+  DVLINIT_NEEDS(!dvlinit::test::akit_dir().empty(), "DVLINIT_AKIT_DIR is not set; this test needs the A-KIT data")

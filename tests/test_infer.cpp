@@ -57,10 +57,7 @@ TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting
 }
 
 TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a straight window", "[infer]") {
-  if (!std::filesystem::exists(kPretrained + "/resalignnet.pt")) {
-    WARN("SKIPPED: no pretrained models in models/pretrained");
-    return;
-  }
+  DVLINIT_NEEDS(std::filesystem::exists(kPretrained + "/resalignnet.pt"), "no pretrained models in models/pretrained");
   test::TempDir dir;
   make_noised_logs(dir.path, kEtc);
   std::string out;
@@ -153,13 +150,11 @@ TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][c
 }
 
 TEST_CASE("dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected message per DVL message, 4 Hz too",
-          "[infer][bags]") {
+          "[infer][bags][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const std::string py = "/usr/bin/python3";
-  if (test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") != 0) {
-    WARN("SKIPPED: " << py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
-    return;
-  }
+  DVLINIT_NEEDS(test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
+                py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
   test::TempDir dir;
   const auto d = dir.path.string();
   const std::string make = py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised ";

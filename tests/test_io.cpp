@@ -101,7 +101,7 @@ std::vector<Eigen::Index> straight_samples(const Trajectory& t) {
 
 }  // namespace
 
-TEST_CASE("A-KIT trajectories 1-10 read with the published shape", "[io]") {
+TEST_CASE("A-KIT trajectories 1-10 read with the published shape", "[io][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const fs::path data = test::akit_dir();
   CHECK(list_trajectories(data) == std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
@@ -434,7 +434,7 @@ TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_
     FAIL("expected a std::runtime_error");
     return std::string();
   };
-  // Fields of the wrong JSON type used to escape as nlohmann::json::type_error.
+  // Fields of the wrong JSON type are ConfigErrors, not nlohmann::json::type_error.
   CHECK_THAT(error(with("protocol", "1")), Contains("m.pt") && Contains("expected protocol dvlinit-akit-v1, got 1"));
   CHECK_THAT(error(with("kind", R"(["dcnet"])")), Contains("expected a dcnet model") && Contains("[\"dcnet\"]"));
   CHECK_THAT(error(with("rate_hz", R"("1")")), Contains("m.pt") && Contains("rate_hz"));

@@ -818,10 +818,7 @@ TEST_CASE("SHA-256 of known vectors", "[export]") {
 TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.python]") {
   setup(16);
   const std::string python = "/usr/bin/python3";
-  if (dvlinit::test::run(python + " -c 'import torch'") != 0) {
-    WARN("SKIPPED: " << python << " cannot import torch");
-    return;
-  }
+  DVLINIT_NEEDS(dvlinit::test::run(python + " -c 'import torch'") == 0, python << " cannot import torch");
   TempDir dir;
   const std::string script = std::string(DVLINIT_SOURCE_DIR) + "/tests/python/check_torchscript.py";
   auto check = [&](const std::string& name, const std::string& kind, const std::string& method,

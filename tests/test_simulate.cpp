@@ -266,10 +266,8 @@ TEST_CASE("invalid simulator options are rejected", "[sim]") {
 }
 
 TEST_CASE("dvl_simulate writes the five scenarios and the truth", "[sim][cli]") {
-  if (!std::filesystem::exists(test::tool("dvl_simulate"))) {
-    WARN("SKIPPED: dvl_simulate is not built");
-    return;
-  }
+  if (!std::filesystem::exists(test::tool("dvl_simulate")))
+    DVLINIT_SKIP("dvl_simulate is not built (a build without LibTorch)");
   test::TempDir dir;
   std::string out;
   const int rc = test::run(test::tool("dvl_simulate") + " --out '" + dir.path.string() +

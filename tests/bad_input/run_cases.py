@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The table of bad inputs (issue 6): every case runs a real tool on one bad
+"""The table of bad inputs: every case runs a real tool on one bad
 input and asserts a non-zero exit, an error message that names the file and
 the line, column, field or key and what was expected, and that nothing in the
 case folder was created, changed or removed (no output, no temp file).
@@ -18,7 +18,10 @@ are skipped when it is missing). Cases that need the A-KIT data skip without
 it; the full-disk cases (a small tmpfs) skip when mount is not permitted, and
 so do the read-only ones for root (a user who is not root gets file modes
 instead). A skip is printed as SKIP, never counted as a pass. Exit status: 0
-when no case failed, 1 when one did, 2 when the case table itself is bad.
+when every case passed, 77 (CTest's SKIP_RETURN_CODE) when none failed but some
+skipped, 1 when one failed or, under CI=true, when cases skipped for want of
+the A-KIT data or a package scripts/setup.sh installs; 2 when the case table
+itself is bad.
 """
 from __future__ import annotations
 
@@ -38,6 +41,8 @@ import time
 import tomllib
 import zipfile
 from pathlib import Path
+
+SKIP_RETURN_CODE = 77
 
 HERE = Path(__file__).resolve().parent
 TIMEOUT_S = 120
@@ -229,7 +234,12 @@ def error_message(stderr: str) -> str:
 # Each step is a table {op = "...", ...}; paths are relative to the case folder.
 
 class Skip(Exception):
-    pass
+    """A case that cannot run here. `required`: what it lacks is the A-KIT data or a package
+    that scripts/setup.sh installs, so under CI (CI=true) it fails instead."""
+
+    def __init__(self, why: str, required: bool = False):
+        super().__init__(why)
+        self.required = required
 
 
 class Mounts:
@@ -343,7 +353,7 @@ def h5_edit(case: Path, s: dict) -> None:
         import h5py  # noqa: F401  (Debian's python3-h5py)
         import numpy as np
     except ImportError:
-        raise Skip("h5py is not importable by this python (apt-get install python3-h5py)")
+        raise Skip("h5py is not importable by this python (apt-get install python3-h5py)", required=True)
     with h5py.File(case / s["file"], "r+") as f:
         action = s["action"]
         if action == "delete":
@@ -484,9 +494,9 @@ class Fixtures:
                 self.built[name] = self._build(name)
             except Skip as e:
                 self.built[name] = None
-                self.why[name] = str(e)
+                self.why[name] = e
         if self.built[name] is None:
-            raise Skip(self.why[name])
+            raise Skip(str(self.why[name]), self.why[name].required)
         return self.built[name]
 
     def need_tool(self, name: str) -> None:
@@ -525,7 +535,8 @@ class Fixtures:
             r = subprocess.run(["/usr/bin/python3", "-c", "import rosbag, geometry_msgs.msg, nav_msgs.msg"],
                                capture_output=True)
             if r.returncode != 0:
-                raise Skip("/usr/bin/python3 cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)")
+                raise Skip("/usr/bin/python3 cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)",
+                           required=True)
             make = self.src / "tests" / "python" / "make_bags.py"
             self.run("/usr/bin/python3", make, sim / "data", "1", "log.bag", "--jitter-s", "0.04", cwd=d)
             self.run("/usr/bin/python3", "-c", BAD_BAGS, cwd=d)
@@ -561,7 +572,7 @@ class Fixtures:
             (d / "models").mkdir()
             for f in ("resalignnet.pt", "dcnet.pt"):
                 if not (pre / f).exists():
-                    raise Skip(f"no pretrained {f} in {pre}")
+                    raise Skip(f"no pretrained {f} in {pre}", required=True)
                 shutil.copy(pre / f, d / "models" / f)
             shutil.copy(pre / "install" / "install_traj1.json", d / "models" / "install.json")
             if self.tool("dvl_infer").exists():  # control: the models run on the simulated log
@@ -570,7 +581,7 @@ class Fixtures:
                          "--out", str(self.root / "control_infer"), cwd=d)
         elif name == "akit":  # data/Trajectory7: the first 40 rows of the real trajectory 7
             if self.akit is None:
-                raise Skip("no A-KIT data (set DVLINIT_AKIT_DIR or pass --akit-dir)")
+                raise Skip("no A-KIT data (set DVLINIT_AKIT_DIR or pass --akit-dir)", required=True)
             t = d / "data" / "Trajectory7"
             t.mkdir(parents=True)
             for f in ("DVL_trajectory7.csv", "GT_trajectory7.csv"):
@@ -593,8 +604,10 @@ def tool_env() -> dict[str, str]:
 # ---- one case -----------------------------------------------------------------------
 
 class Result:
-    def __init__(self, case: dict, status: str, detail: str = "", message: str = "", seconds: float = 0.0):
+    def __init__(self, case: dict, status: str, detail: str = "", message: str = "", seconds: float = 0.0,
+                 required: bool = False):
         self.case, self.status, self.detail, self.message, self.seconds = case, status, detail, message, seconds
+        self.required = required  # a SKIP for want of the data or a package setup installs
 
 
 def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
@@ -619,7 +632,7 @@ def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
                 else:
                     MUTATIONS[op](cdir, step)
         except Skip as e:
-            return Result(case, "SKIP", str(e), seconds=time.monotonic() - t0)
+            return Result(case, "SKIP", str(e), seconds=time.monotonic() - t0, required=e.required)
         subst = {"src": str(fx.src), "pretrained": str(fx.src / "models" / "pretrained")}
         args = [a.format(**subst) for a in case["args"]]
         before = snapshot(cdir)
@@ -787,7 +800,14 @@ def main() -> int:
                    "--bin-dir build/bin --markdown docs/RELIABILITY.md")
         write_markdown(a.markdown, results, command)
         print(f"run_cases: wrote {a.markdown}")
-    return 1 if n["FAIL"] else 0
+    if n["FAIL"]:
+        return 1
+    required = [r for r in results if r.status == "SKIP" and r.required]
+    if required and os.environ.get("CI") in ("true", "1"):
+        print(f"run_cases: CI={os.environ['CI']}: {len(required)} case(s) could not run for want of the data or a "
+              f"package setup installs (first: {required[0].case['name']}: {required[0].detail}): failing")
+        return 1
+    return SKIP_RETURN_CODE if n["SKIP"] else 0
 
 
 if __name__ == "__main__":

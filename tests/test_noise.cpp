@@ -637,16 +637,23 @@ TEST_CASE("dvl_noise refuses a bad ETC name, --out equal to --data, and a bad ro
   CHECK_FALSE(fs::exists(out));
 }
 
-TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the noise", "[noise]") {
+TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the noise", "[noise][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const Trajectory t = read_akit(test::akit_dir(), 7);
   const Etc etc = load_etc_table(kPaperTable)[0];
   const NoisedInputs out = apply_etc(t, etc, derive_seed(1, etc.name, 7, Role::calib));
   const Series3 err = invert_etc(out.v_d_meas, etc) - t.v_b_dvl;
   const double rms = std::sqrt(err.squaredNorm() / double(err.rows()));
-  // Per-axis STD of pinv(H) n is at most 2.07 dvl_std (x, y), so the 3-axis RMS is < 3 dvl_std.
-  CHECK(rms < 3.0 * etc.dvl_std);
-  CHECK(rms > 0.5 * etc.dvl_std);
+  // err = T_d^b ((pinv(H) n) ./ (1 + k)) per row, white with covariance C, so E|err|^2 = tr(C)
+  // (about (2.07^2 + 2.07^2 + 0.53^2) dvl_std^2: the RMS is about 2.97 dvl_std) and, for
+  // Gaussian n, Var|err|^2 = 2 tr(C^2); over n rows the RMS spreads by about
+  // sqrt(2 tr(C^2)) / (2 sqrt(tr C) sqrt(n)) (2.4 % of it for the 401 rows here). Bound: 4 of that.
+  const Eigen::Matrix3d D = (Vec3::Ones() + etc.k()).cwiseInverse().asDiagonal();
+  const Eigen::Matrix<double, 3, 4> A = etc.T_d_to_b() * D * janus_pinv();
+  const Eigen::Matrix3d C = etc.dvl_std * etc.dvl_std * A * A.transpose();
+  const double expected = std::sqrt(C.trace());
+  const double spread = std::sqrt(2.0 * (C * C).trace()) / (2.0 * expected * std::sqrt(double(err.rows())));
+  CHECK(std::abs(rms - expected) < 4.0 * spread);
   CHECK((invert_etc(apply_etc(t, noiseless(etc), 1).v_d_meas, etc) - t.v_b_dvl)
             .cwiseAbs()
             .maxCoeff() < 1e-9);

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <thread>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -77,12 +78,6 @@ std::size_t temp_files_in(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
   return n;
-}
-
-double inputs_sum(const train::PackData& p) {
-  double s = 0.0;
-  for (const float x : p.inputs) s += static_cast<double>(x);
-  return s;
 }
 
 }  // namespace
@@ -592,11 +587,8 @@ TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli
   }
 }
 
-TEST_CASE("pack files read with h5py give the same shapes and checksum", "[io][pack][python]") {
-  if (test::run("/usr/bin/python3 -c 'import h5py'") != 0) {
-    WARN("SKIPPED: /usr/bin/python3 cannot import h5py");
-    return;
-  }
+TEST_CASE("pack files read with h5py give every dataset and attribute of our reader", "[io][pack][python]") {
+  DVLINIT_NEEDS(test::run("/usr/bin/python3 -c 'import h5py'") == 0, "/usr/bin/python3 cannot import h5py");
   TempDir dir;
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
@@ -604,28 +596,42 @@ TEST_CASE("pack files read with h5py give the same shapes and checksum", "[io][p
   const fs::path file = dir.path / "x.h5";
   train::pack_windows(cfg, file);
   const auto p = train::read_pack(file);
+  const fs::path seen = dir.path / "h5py";
+  fs::create_directories(seen);
   std::string out;
-  const int rc = test::run(std::string("/usr/bin/python3 '") + DVLINIT_SOURCE_DIR +
-                               "/tests/python/check_pack_h5py.py' '" + file.string() + "'",
+  const int rc = test::run(std::string("/usr/bin/python3 '") + DVLINIT_SOURCE_DIR + "/tests/python/check_pack_h5py.py' '" +
+                               file.string() + "' '" + seen.string() + "'",
                            &out);
   INFO(out);
   REQUIRE(rc == 0);
-  std::istringstream lines(out);
-  std::string word;
-  std::size_t n = 0;
-  int window = 0;
-  double checksum = std::nan("");
-  while (lines >> word) {
-    if (word == "n") lines >> n >> word >> window;
-    if (word == "checksum") lines >> checksum;
-  }
-  CHECK(n == p.n);
-  CHECK(window == p.window);
-  const double ours = inputs_sum(p);
-  CHECK(std::abs(checksum - ours) <= 1e-6 * std::abs(ours));
+  // The bytes h5py read, against ours (both little-endian C order on this machine).
+  const auto same_bytes = [&](const std::string& name, const auto& ours) {
+    std::ifstream in(seen / (name + ".bin"), std::ios::binary);
+    const std::string theirs((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    INFO(name);
+    REQUIRE(theirs.size() == ours.size() * sizeof(ours[0]));
+    CHECK(std::memcmp(theirs.data(), ours.data(), theirs.size()) == 0);
+  };
+  REQUIRE(p.n > 0);
+  same_bytes("inputs", p.inputs);
+  same_bytes("targets.euler_deg", p.euler_deg);
+  same_bytes("targets.scale", p.scale);
+  same_bytes("targets.bias_beam", p.bias_beam);
+  same_bytes("meta.trajectory", p.trajectory);
+  same_bytes("meta.etc_index", p.etc_index);
+  same_bytes("meta.start_index", p.start_index);
+  std::ifstream attrs_in(seen / "attrs.json");
+  std::stringstream attrs;
+  attrs << attrs_in.rdbuf();
+  const std::string a = attrs.str();
+  CHECK(a.find("\"protocol\": \"" + std::string(train::kPackProtocol) + "\"") != std::string::npos);
+  CHECK(a.find("\"kind\": \"" + p.kind + "\"") != std::string::npos);
+  CHECK(a.find("\"n\": " + std::to_string(p.n) + ",") != std::string::npos);
+  CHECK(a.find("\"window\": " + std::to_string(p.window) + ",") != std::string::npos);
+  CHECK(a.find("\"seed\": " + std::to_string(p.seed)) != std::string::npos);
 }
 
-TEST_CASE("A-KIT trajectory 1 packs into 2 x 376 windows at stride 1", "[io][pack]") {
+TEST_CASE("A-KIT trajectory 1 packs into 2 x 376 windows at stride 1", "[io][pack][akit]") {
   DVLINIT_REQUIRE_AKIT();
   TempDir dir;
   train::PackConfig cfg;

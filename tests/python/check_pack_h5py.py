@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """Interop check of a dvl_pack file (PROTOCOL section 6) with h5py.
 
-Usage: check_pack_h5py.py FILE.h5
-Checks datasets, dtypes, shapes and attributes; prints "n <N> window <W>" and
-"checksum <float64 sum of /inputs>" for the C++ test to compare. Exit 1 on failure.
+Usage: check_pack_h5py.py FILE.h5 OUTDIR
+Checks datasets, dtypes, shapes and attributes, then writes what h5py read for
+the C++ test to compare with its own reader, element by element: every dataset
+of the window table as raw little-endian C-order bytes, OUTDIR/<name>.bin ("/"
+as "."), and the attributes as OUTDIR/attrs.json. Exit 1 on failure.
 """
+import json
+import os
 import sys
 
 import h5py
@@ -16,7 +20,7 @@ def fail(msg):
     sys.exit(1)
 
 
-def main(path):
+def main(path, out):
     with h5py.File(path, "r") as f:
         for key in ("protocol", "window", "rate_hz", "seed", "source", "kind"):
             if key not in f.attrs:
@@ -24,8 +28,6 @@ def main(path):
         protocol = f.attrs["protocol"]
         if isinstance(protocol, bytes):
             protocol = protocol.decode()
-        if protocol != "dvlinit-akit-v1":
-            fail("protocol %r" % protocol)
         x = f["inputs"]
         if x.dtype != np.float32 or x.ndim != 3 or x.shape[1] != 6:
             fail("/inputs dtype %s shape %s" % (x.dtype, x.shape))
@@ -50,12 +52,21 @@ def main(path):
         data = x[...]
         if not np.all(np.isfinite(data)):
             fail("/inputs has non-finite values")
-        print("n %d window %d" % (n, w))
-        print("checksum %.17g" % data.astype(np.float64).sum())
+        for name in ["inputs"] + list(expected):
+            a = f[name][...]
+            with open(os.path.join(out, name.replace("/", ".") + ".bin"), "wb") as o:
+                o.write(a.astype(a.dtype.newbyteorder("<"), copy=False).tobytes(order="C"))
+        attrs = {}
+        for key in ("protocol", "kind", "source"):
+            v = f.attrs[key]
+            attrs[key] = v.decode() if isinstance(v, bytes) else str(v)
+        attrs.update(n=int(n), window=int(w), rate_hz=float(f.attrs["rate_hz"]), seed=int(f.attrs["seed"]))
+        with open(os.path.join(out, "attrs.json"), "w") as o:
+            json.dump(attrs, o)
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) != 3:
         print(__doc__)
         sys.exit(2)
-    main(sys.argv[1])
+    main(sys.argv[1], sys.argv[2])

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Kill test of the tools that write outputs (issue 6, "no data lost"): dvl_pack,
+# Kill test of the tools that write outputs ("no data lost"): dvl_pack,
 # dvl_infer and dvl_benchmark are killed with SIGKILL at random (seeded)
 # moments while they work. After each kill their output folder must be exactly
 # as before (the previous results, byte for byte, and no other file) or, when

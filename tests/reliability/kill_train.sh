@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Kill test of train_resalign (issue 6, "no data lost"):
+# Kill test of train_resalign ("no data lost"):
 #  1. an uninterrupted reference run (1 thread);
 #  2. N trials, each killed with SIGKILL at a random (seeded) moment, then
 #     --resume until it finishes: the exported (best) model and the weights of
@@ -100,16 +100,13 @@ check_trial() {  # check_trial NAME DIR DELAY RC EXPECTED_RC
     failures=$((failures + 1))
     return
   fi
-  if [ "$rc" != 0 ]; then
-    if [ ! -f "$dir/checkpoint.pt" ]; then
-      # Killed before the first checkpoint: nothing to resume; a fresh run is the recovery.
-      train "$dir" 2>> "$dir.log"
-      note="killed before the first checkpoint (${delay} s); restarted"
-    else
-      train "$dir" --resume "$dir" 2>> "$dir.log"
-      note="signal at ${delay} s, exit $rc, resumed at $(sed -n 's/.*resumed [^ ]* at \(epoch [0-9]*\(, step [0-9]*\)\?\).*/\1/p' "$dir.log" | tail -1)"
-    fi
+  if [ ! -f "$dir/checkpoint.pt" ]; then
+    echo "FAIL $name: every attempt was stopped before the first checkpoint (last delay ${delay} s): nothing was resumed"
+    failures=$((failures + 1))
+    return
   fi
+  train "$dir" --resume "$dir" 2>> "$dir.log"
+  note="signal at ${delay} s, exit $rc, resumed at $(sed -n 's/.*resumed [^ ]* at \(epoch [0-9]*\(, step [0-9]*\)\?\).*/\1/p' "$dir.log" | tail -1)"
   if msg=$(same_run "$work/ref" "$dir" 2>&1); then
     recovered=$((recovered + 1))
     echo "ok   $name: $note; exported model and last weights equal the reference bit for bit"
@@ -121,14 +118,22 @@ check_trial() {  # check_trial NAME DIR DELAY RC EXPECTED_RC
 
 # A run that finished before its signal is not a trial: it is run again with
 # the delay halved (the machine's speed varies), so every trial is a real kill.
+# Nor is one stopped before its first checkpoint (a fresh start, not a resume):
+# it is run again with the delay moved halfway to the reference's end.
 signal_trial() {  # signal_trial NAME DIR SIGNAL EXPECTED_RC
   local name="$1" dir="$2" sig="$3" expect="$4" rc
   next_delay
   for attempt in 1 2 3 4; do
     rm -rf "$dir" "$dir.log"
     read -r delay rc < <(run_killed "$dir" "$sig" "$delay")
-    [ "$rc" = 0 ] || break
-    delay=$(echo "scale=3; $delay / 2" | bc)
+    if [ "$rc" = 0 ]; then
+      delay=$(echo "scale=3; $delay / 2" | bc)
+    elif [ ! -f "$dir/checkpoint.pt" ]; then
+      echo "     $name: stopped at ${delay} s, before the first checkpoint; again later"
+      delay=$(echo "scale=3; ($delay + $duration) / 2" | bc)
+    else
+      break
+    fi
   done
   check_trial "$name" "$dir" "$delay" "$rc" "$expect"
 }

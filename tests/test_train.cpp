@@ -205,6 +205,13 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   // So is a resume into another architecture whose weights would load all the same.
   Run e = make_run(25, /*prealign=*/false);
   CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}), Contains("model") && Contains("prealign=false"));
+  // And one with another intra-op thread count (its sums run in another order), naming the fix.
+  Run f = make_run(25, true);
+  auto cfg4 = cfg2;
+  cfg4.threads = cfg2.threads + 1;
+  CHECK_THROWS_WITH(train::train(f.task, tr, va, cfg4, {}),
+                    Contains("threads (checkpoint " + std::to_string(cfg2.threads)) &&
+                        Contains("--threads " + std::to_string(cfg2.threads)));
 }
 
 TEST_CASE("determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)", "[train]") {

@@ -44,11 +44,6 @@ constexpr const char* kCheckpoint = "checkpoint.pt";
 constexpr const char* kBest = "best.pt";
 constexpr const char* kMetrics = "metrics.csv";
 
-std::uint64_t epoch_seed(int seed, int epoch) {
-  // seed * gamma + epoch + 1 before the finalizer (splitmix64 adds gamma itself).
-  return splitmix64(static_cast<std::uint64_t>(seed) * kSplitMixGamma + static_cast<std::uint64_t>(epoch) + 1 -
-                    kSplitMixGamma);
-}
 
 torch::Tensor string_tensor(const std::string& s) {
   auto t = torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
@@ -102,13 +97,6 @@ void on_signal(int sig) {
   stop_requested().store(true);
 }
 
-/// Seed of a rank's generator (dropout) at one step of a data-parallel run: a stream of its own
-/// per rank and step, so that a run resumed at a step needs no generator state.
-std::uint64_t step_seed(int seed, int epoch, int64_t step, int rank) {
-  return splitmix64(epoch_seed(seed, epoch) ^
-                    splitmix64(static_cast<std::uint64_t>(step) * kSplitMixGamma +
-                               static_cast<std::uint64_t>(rank)));
-}
 
 /// The columns after the validation figures; world_size and allreduce_share were appended.
 constexpr const char* kTailColumns = ",seconds,train_samples_per_s";
@@ -127,14 +115,16 @@ std::string upgrade_metrics(const std::string& csv) {
 }
 
 /// The resume key: the settings, the architecture (the weights of one model would load into
-/// another where the shapes agree, prealign or short_conv, and silently mean another model) and
-/// the world size (it sets the global batch).
+/// another where the shapes agree, prealign or short_conv, and silently mean another model),
+/// the world size (it sets the global batch) and the intra-op thread count in use (it sets the
+/// order of the floating-point sums, so another count would not resume bit for bit).
 nlohmann::json run_key(const TrainConfig& cfg, torch::nn::Module& module, int world_size) {
   nlohmann::json key = resume_key(cfg);
   std::ostringstream m;
   module.pretty_print(m);
   key["model"] = m.str();
   key["world_size"] = world_size;
+  key["threads"] = torch::get_num_threads();
   return key;
 }
 
@@ -253,13 +243,16 @@ RunState load_checkpoint(Run& r) {
   const auto saved = nlohmann::json::parse(tensor_string(read("config")));
   std::string diff;
   for (const auto& [k, v] : r.key.items())
-    // Keys newer than the checkpoint (the model, init_from, world_size) pass when they hold
+    // Keys newer than the checkpoint (the model, threads, init_from, world_size) pass when they hold
     // what older runs had: checkpoints written before them resume as before.
-    if (!saved.contains(k) &&
-        (k == "model" || (k == "init_from" && v == "") || (k == "world_size" && v == 1)))
+    if (!saved.contains(k) && (k == "model" || k == "threads" || (k == "init_from" && v == "") ||
+                               (k == "world_size" && v == 1)))
       continue;
     else if (saved.value(k, nlohmann::json()) != v)
-      diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")";
+      diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")" +
+              (k == "threads" ? ": another thread count sums in another order and would not resume bit for "
+                                "bit; pass --threads " + saved[k].dump()
+                              : "");
   if (!diff.empty())
     throw ConfigError(ck.string() +
                       ": resume needs the settings of the interrupted run; differs:" + diff);

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -11,57 +12,87 @@
 
 namespace dvlinit {
 
+namespace {
+
+/// The first value given to an INT or FLOAT option that does not convert (CLI11's
+/// ConversionError carries no option, only its message text): the option's name and the value.
+std::optional<std::pair<const CLI::Option*, std::string>> unconvertible(const CLI::App& app) {
+  for (const CLI::Option* o : app.get_options()) {
+    const std::string type = o->get_type_name();
+    for (const std::string& v : o->results()) {
+      bool ok = true;
+      if (type == "INT") {
+        long long i = 0;
+        ok = CLI::detail::lexical_cast(v, i);
+      } else if (type == "UINT") {
+        unsigned long long u = 0;
+        ok = CLI::detail::lexical_cast(v, u);
+      } else if (type == "FLOAT") {
+        double d = 0;
+        ok = CLI::detail::lexical_cast(v, d);
+      }
+      if (!ok) return std::make_pair(o, v);
+    }
+  }
+  return std::nullopt;
+}
+
+std::string expected_of(const std::string& type) {
+  return type == "INT" || type == "UINT" ? "an integer" : type == "FLOAT" ? "a number" : "a value of type " + type;
+}
+
+/// The error for arguments no option took (CLI11's app.remaining()): the first unknown option
+/// and the known ones it resembles.
+void report_extras(const CLI::App& app, const std::vector<std::string>& extras) {
+  std::string rest;
+  for (const auto& w : extras) rest += (rest.empty() ? "" : " ") + w;
+  std::string unknown;
+  for (const auto& w : extras)
+    if (w.size() > 1 && w[0] == '-') {
+      unknown = w.substr(0, w.find('='));
+      break;
+    }
+  if (unknown.empty()) {
+    std::cerr << "'" << extras.front() << "': unexpected argument; expected options only (see --help)\n";
+    return;
+  }
+  std::string near;
+  const auto b = unknown.find_first_not_of('-');
+  const std::string stem = b == std::string::npos ? std::string() : unknown.substr(b);
+  for (const CLI::Option* o : app.get_options())
+    for (const auto& n : o->get_lnames())
+      if (!stem.empty() && (n.rfind(stem, 0) == 0 || stem.rfind(n, 0) == 0))
+        near += (near.empty() ? "" : ", ") + ("--" + n);
+  std::cerr << unknown << ": unknown option; expected "
+            << (near.empty() ? "one of the options of --help" : near + " or another option of --help")
+            << " (not expected: " << rest << ")\n";
+}
+
+}  // namespace
+
 int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& body) {
   // Logs and progress go to stderr; stdout carries only a tool's result (tables).
   if (!spdlog::get("dvlinit")) spdlog::set_default_logger(spdlog::stderr_color_mt("dvlinit"));
+  // Leftover arguments are collected (app.remaining()) and reported here, with the options
+  // they resemble, rather than read back out of CLI11's ExtrasError text.
+  app.allow_extras();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ConversionError& e) {
-    // CLI11 says "Could not convert: --rate-hz = fast"; say what the option takes.
-    const std::string what = e.what(), lead = "Could not convert: ";
-    const auto eq = what.find(" = ");
-    const CLI::Option* opt = nullptr;
-    if (what.rfind(lead, 0) == 0 && eq != std::string::npos) {
-      try {
-        opt = app.get_option(what.substr(lead.size(), eq - lead.size()));
-      } catch (const CLI::OptionNotFound&) {
-      }
-    }
-    if (!opt) return app.exit(e) == 0 ? 0 : 2;
-    const std::string type = opt->get_type_name();
-    std::cerr << what.substr(lead.size(), eq - lead.size()) << ": expected "
-              << (type == "INT" ? "an integer" : type == "FLOAT" ? "a number" : "a value of type " + type)
-              << ", got '" << what.substr(eq + 3) << "'\nRun with --help for more information.\n";
-    return 2;
-  } catch (const CLI::ExtrasError& e) {
-    // CLI11 lists the leftovers ("... not expected: 3 --bogus"); name the first
-    // unknown option and the known ones it resembles.
-    const std::string what = e.what();
-    const auto colon = what.find(": ");
-    const std::string rest = colon == std::string::npos ? what : what.substr(colon + 2);
-    std::istringstream words(rest);
-    std::string unknown;
-    for (std::string w; words >> w;)
-      if (w.size() > 1 && w[0] == '-') {
-        unknown = w.substr(0, w.find('='));
-        break;
-      }
-    if (unknown.empty()) return app.exit(e) == 0 ? 0 : 2;
-    std::string near;
-    const auto b = unknown.find_first_not_of('-');
-    const std::string stem = b == std::string::npos ? std::string() : unknown.substr(b);
-    for (const CLI::Option* o : app.get_options())
-      for (const auto& n : o->get_lnames())
-        if (!stem.empty() && (n.rfind(stem, 0) == 0 || stem.rfind(n, 0) == 0))
-          near += (near.empty() ? "" : ", ") + ("--" + n);
-    std::cerr << unknown << ": unknown option; expected "
-              << (near.empty() ? "one of the options of --help" : near + " or another option of --help")
-              << " (not expected: " << rest << ")\n";
+    const auto bad = unconvertible(app);
+    if (!bad) return app.exit(e) == 0 ? 0 : 2;
+    std::cerr << bad->first->get_name() << ": expected "
+              << expected_of(bad->first->get_type_name()) << ", got '" << bad->second
+              << "'\nRun with --help for more information.\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     // --help gives 0; a usage error prints the message and gives 2 (CLI11's own
     // codes, e.g. 106 for a missing required option, are not the documented contract).
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (!app.remaining().empty()) {
+    report_extras(app, app.remaining());
+    return 2;
   }
   try {
     body();

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -192,7 +193,7 @@ int main(int argc, char** argv) {
     Accumulators acc;
     for (const auto& etc : table)
       for (int r = 0; r < o.repeats; ++r) {
-        const std::uint64_t rs = pipeline::repeat_seed(static_cast<std::uint64_t>(o.seed), r);
+        const std::uint64_t rs = dvlinit::repeat_seed(static_cast<std::uint64_t>(o.seed), r);
         run_windows(o, net, priors, etc, rs, trajs.at(o.calib), noise::Role::calib, "calibration window", true, acc);
         for (int id : eval_ids)
           run_windows(o, net, priors, etc, rs, trajs.at(id), noise::Role::eval, "evaluation windows", false, acc);

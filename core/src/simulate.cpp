@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/seed.hpp"
 
 namespace dvlinit::sim {
 
@@ -296,7 +297,7 @@ Trajectory simulate(const SimOptions& opt) {
 
 SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double rate_hz,
                         const VehicleRanges& r) {
-  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id));
+  std::mt19937_64 rng(vehicle_draw_seed(seed, id));
   auto u = [&rng](const double(&lohi)[2]) {
     return std::uniform_real_distribution<double>(lohi[0], lohi[1])(rng);
   };
@@ -324,7 +325,7 @@ SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double ra
   for (int k = 0; k < 3; ++k) o.dvl_misalign_deg[k] = u(r.dvl_misalign_deg);
   o.dvl_slow_std = u(r.dvl_slow_std);
   o.dvl_slow_tau_s = u(r.dvl_slow_tau_s);
-  o.seed = seed * 1000003ULL + static_cast<std::uint64_t>(id);
+  o.seed = vehicle_sim_seed(seed, id);
   return o;
 }
 

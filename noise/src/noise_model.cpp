@@ -14,14 +14,6 @@ namespace dvlinit::noise {
 
 namespace {
 
-std::uint64_t fnv1a64(const std::string& s) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const char c : s) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
 
 BeamMatrix make_janus_H() {
   const double s = kJanusTiltDeg * kDegToRad;

@@ -41,9 +41,6 @@ bool BenchmarkOptions::is_valid(std::string* why) const {
   return true;
 }
 
-std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat) {
-  return splitmix64(run_seed + kSplitMixGamma * static_cast<std::uint64_t>(repeat));
-}
 
 std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
                                                    double rate_hz, double start_s, double window_s) {

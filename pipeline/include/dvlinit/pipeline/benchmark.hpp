@@ -65,8 +65,6 @@ struct BenchmarkResult {
   std::vector<EtcResult> etcs;
 };
 
-/// Seed of repeat r of a run (splitmix64 of the run seed and r).
-std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat);
 
 /// Calibration window [start, start + count) in samples for a trajectory; throws
 /// DataError naming the trajectory when it does not fit.

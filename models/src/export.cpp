@@ -135,40 +135,12 @@ std::string window_assert(const std::string& what, int64_t window) {
   return s.str();
 }
 
-}  // namespace
-
-void export_torchscript(const ResAlignNet& model, const json& metadata,
-                        const std::filesystem::path& file) {
-  const auto& net = *model;
+/// ResAlignNet's trunk as `_head(x) -> (fc output, pre-alignment rotation)`, BatchNorm folded;
+/// the convolutions stored as ShortConvPlan matrices are described in the returned JSON.
+json resalign_trunk(ScriptBuilder& b, const ResAlignNetImpl& net, const std::string& mean,
+                    const std::string& std_) {
   const auto& o = net.options;
-  TORCH_CHECK(o.in_channels() == 6,
-              "export_torchscript: ResAlignNet export needs 6 input channels, got ",
-              o.in_channels());
-  torch::NoGradGuard no_grad;
-  ScriptBuilder b("ResAlignNet");
-  const auto mean = b.add_buffer("input_mean", net.input_mean.view({1, -1, 1}));
-  const auto std_ = b.add_buffer("input_std", net.input_std.view({1, -1, 1}));
-
   auto& s = b.src;
-  // The trunk is _head(x) -> (fc output, pre-alignment rotation); forward and predict read it.
-  const int64_t n_out = o.outputs();
-  std::ostringstream bounds;
-  bounds.precision(17);
-  bounds << kLogSigmaMin << ", " << kLogSigmaMax;
-  const std::string angles = o.prealign()
-                                 ? "self._compose(h[:, 0:" + std::to_string(n_out) + "], q)"
-                                 : "h[:, 0:" + std::to_string(n_out) + "]";
-  s << "def forward(self, x):\n"
-    << "        h, q = self._head(x)\n"
-    << "        return " << angles << "\n";
-  if (o.uncertainty()) {
-    const auto scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, -1}));
-    s << "def predict(self, x):\n"
-      << "        h, q = self._head(x)\n"
-      << "        sigma = torch.exp(h[:, " << n_out << ":" << 2 * n_out << "].clamp("
-      << bounds.str() << ")) * " << scale << "\n"
-      << "        return torch.cat([" << angles << ", sigma], 1)\n";
-  }
   s << "def _head(self, x: Tensor) -> Tuple[Tensor, Tensor]:\n"
     << window_assert("ResAlignNet", o.window());
   if (o.prealign()) {
@@ -226,10 +198,12 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   s << "        h = self._linear(x.mean(2), " << b.add("fc_w", net.fc->weight) << ", "
     << b.add("fc_b", net.fc->bias) << ")\n";
   s << "        return h, " << (o.prealign() ? "q" : "h") << "\n";
-  s << kShortSource << kLinearSource;
-  if (o.prealign()) s << kPrealignSource;
+  return short_layers;
+}
 
-  json own = {
+json resalign_metadata(const ResAlignNetImpl& net, json short_layers) {
+  const auto& o = net.options;
+  return {
       {"kind", kKindResAlignNet},
       {"protocol", kModelProtocol},
       {"window", o.window()},
@@ -253,9 +227,118 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
            : json(nullptr)},
       {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
       {"batchnorm_folded", true},
-      {"short_conv", short_layers}};
-  finish(b, merge_metadata(metadata, std::move(own)), file, o.window());
+      {"short_conv", std::move(short_layers)}};
 }
+
+}  // namespace
+
+void export_torchscript(const ResAlignNet& model, const json& metadata,
+                        const std::filesystem::path& file) {
+  const auto& net = *model;
+  const auto& o = net.options;
+  TORCH_CHECK(o.in_channels() == 6,
+              "export_torchscript: ResAlignNet export needs 6 input channels, got ",
+              o.in_channels());
+  torch::NoGradGuard no_grad;
+  ScriptBuilder b("ResAlignNet");
+  const auto mean = b.add_buffer("input_mean", net.input_mean.view({1, -1, 1}));
+  const auto std_ = b.add_buffer("input_std", net.input_std.view({1, -1, 1}));
+
+  auto& s = b.src;
+  // The trunk is _head(x) -> (fc output, pre-alignment rotation); forward and predict read it.
+  const int64_t n_out = o.outputs();
+  std::ostringstream bounds;
+  bounds.precision(17);
+  bounds << kLogSigmaMin << ", " << kLogSigmaMax;
+  const std::string angles = o.prealign()
+                                 ? "self._compose(h[:, 0:" + std::to_string(n_out) + "], q)"
+                                 : "h[:, 0:" + std::to_string(n_out) + "]";
+  s << "def forward(self, x):\n"
+    << "        h, q = self._head(x)\n"
+    << "        return " << angles << "\n";
+  if (o.uncertainty()) {
+    const auto scale = b.add_buffer("sigma_scale", net.sigma_scale.view({1, -1}));
+    s << "def predict(self, x):\n"
+      << "        h, q = self._head(x)\n"
+      << "        sigma = torch.exp(h[:, " << n_out << ":" << 2 * n_out << "].clamp("
+      << bounds.str() << ")) * " << scale << "\n"
+      << "        return torch.cat([" << angles << ", sigma], 1)\n";
+  }
+  json short_layers = resalign_trunk(b, net, mean, std_);
+  s << kShortSource << kLinearSource;
+  if (o.prealign()) s << kPrealignSource;
+  finish(b, merge_metadata(metadata, resalign_metadata(net, std::move(short_layers))), file, o.window());
+}
+
+namespace {
+
+/// DCNet's head 1 (the DVL minus reference channels), on `h1`.
+void dcnet_head1(ScriptBuilder& b, const DCNetImpl& net, const std::string& slope) {
+  const auto& o = net.options;
+  auto& s = b.src;
+  // The dilated layers as undilated products (exact): PyTorch's dilated convolution is a slow
+  // generic path, several times slower than the rest of DCNet together at batch 1.
+  int64_t length = o.window();
+  for (std::size_t i = 0; i < net.head1->size(); ++i) {
+    const auto conv = net.head1->ptr<nn::Conv1dImpl>(i);
+    const std::string p = "head1_" + std::to_string(i) + "_";
+    const int64_t k = o.kernel_size(), d = i == 0 ? o.head1_dilation() : 1;
+    const int64_t out_length = length - d * (k - 1);
+    std::string call;
+    if (d > 1) {
+      // im2col by k slices (tap-major rows), times the weight as [C_out, k * C_in].
+      const auto& w = conv->weight;
+      std::ostringstream cols;
+      for (int64_t j = 0; j < k; ++j)
+        cols << (j ? ", " : "") << "h1[:, :, " << j * d << ":" << j * d + out_length << "]";
+      call = "torch.matmul(" + b.add(p + "m", w.permute({0, 2, 1}).reshape({w.size(0), -1})) +
+             ", torch.cat([" + cols.str() + "], 1)) + " +
+             b.add(p + "b", conv->bias.view({1, -1, 1}));
+    } else {
+      call = "torch.conv1d(h1, " + b.add(p + "w", conv->weight) + ", " + b.add(p + "b", conv->bias) +
+             ")";
+    }
+    s << "        h1 = torch.leaky_relu(" << call << ", " << slope << ")\n";
+    length = out_length;
+  }
+}
+
+json dcnet_metadata(const DCNetImpl& net) {
+  const auto& o = net.options;
+  return {
+      {"kind", kKindDCNet},
+      {"protocol", kModelProtocol},
+      {"window", o.window()},
+      {"architecture",
+       {{"head1_channels", o.head1_channels()},
+        {"head1_layers", o.head1_layers()},
+        {"head1_dilation", o.head1_dilation()},
+        {"head2_channels", o.head2_channels()},
+        {"head2_layers", o.head2_layers()},
+        {"kernel_size", o.kernel_size()},
+        {"fc_hidden", o.fc_hidden()},
+        {"negative_slope", o.negative_slope()},
+        {"dropout", o.dropout()},
+        {"k_scale", o.k_scale()},
+        {"b_scale", o.b_scale()},
+        {"uncertainty", o.uncertainty()},
+        {"parameters", count_parameters(net)}}},
+      {"normalisation",
+       {{"input_mean", to_vector(net.input_mean)},
+        {"input_std", to_vector(net.input_std)},
+        {"diff_std", to_vector(net.diff_std)}}},
+      {"input", "[B, 6, W]: v_b_ref xyz (m/s), u = T_d^b v_d_meas xyz (m/s)"},
+      {"output", "[B, 6]: k_x, k_y, k_z (fraction), b_x, b_y, b_z (m/s); v_hat = (1 + k) .* u + b"},
+      {"methods", o.uncertainty() ? json::array({"forward", "calibrate", "predict"})
+                                  : json::array({"forward", "calibrate"})},
+      {"predict", o.uncertainty()
+                      ? json("[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)")
+                      : json(nullptr)},
+      {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
+      {"batchnorm_folded", false}};
+}
+
+}  // namespace
 
 void export_torchscript(const DCNet& model, const json& metadata,
                         const std::filesystem::path& file) {
@@ -289,31 +372,7 @@ void export_torchscript(const DCNet& model, const json& metadata,
   s << "def _head(self, x):\n" << window_assert("DCNet", o.window());
   s << "        xn = (x - " << mean << ") / " << std_ << "\n";
   s << "        h1 = (x[:, 3:6, :] - x[:, 0:3, :]) / " << diff_std << "\n";
-  // The dilated layers as undilated products (exact): PyTorch's dilated convolution is a slow
-  // generic path, several times slower than the rest of DCNet together at batch 1.
-  int64_t length = o.window();
-  for (std::size_t i = 0; i < net.head1->size(); ++i) {
-    const auto conv = net.head1->ptr<nn::Conv1dImpl>(i);
-    const std::string p = "head1_" + std::to_string(i) + "_";
-    const int64_t k = o.kernel_size(), d = i == 0 ? o.head1_dilation() : 1;
-    const int64_t out_length = length - d * (k - 1);
-    std::string call;
-    if (d > 1) {
-      // im2col by k slices (tap-major rows), times the weight as [C_out, k * C_in].
-      const auto& w = conv->weight;
-      std::ostringstream cols;
-      for (int64_t j = 0; j < k; ++j)
-        cols << (j ? ", " : "") << "h1[:, :, " << j * d << ":" << j * d + out_length << "]";
-      call = "torch.matmul(" + b.add(p + "m", w.permute({0, 2, 1}).reshape({w.size(0), -1})) +
-             ", torch.cat([" + cols.str() + "], 1)) + " +
-             b.add(p + "b", conv->bias.view({1, -1, 1}));
-    } else {
-      call = "torch.conv1d(h1, " + b.add(p + "w", conv->weight) + ", " + b.add(p + "b", conv->bias) +
-             ")";
-    }
-    s << "        h1 = torch.leaky_relu(" << call << ", " << slope << ")\n";
-    length = out_length;
-  }
+  dcnet_head1(b, net, slope);
   // Head 2's first layer pairs row r with row r + 3 of the 6 rows: on the rows viewed as
   // [2, 3] (pair member, axis) it is an undilated convolution with 2 input channels.
   s << "        h2 = xn.view(xn.size(0), 2, 3, " << o.window() << ")\n";
@@ -344,38 +403,7 @@ void export_torchscript(const DCNet& model, const json& metadata,
     << "        b = terms[:, 3:6].unsqueeze(2)\n"
     << "        return (1.0 + k) * x[:, 3:6, :] + b\n";
 
-  json own = {
-      {"kind", kKindDCNet},
-      {"protocol", kModelProtocol},
-      {"window", o.window()},
-      {"architecture",
-       {{"head1_channels", o.head1_channels()},
-        {"head1_layers", o.head1_layers()},
-        {"head1_dilation", o.head1_dilation()},
-        {"head2_channels", o.head2_channels()},
-        {"head2_layers", o.head2_layers()},
-        {"kernel_size", o.kernel_size()},
-        {"fc_hidden", o.fc_hidden()},
-        {"negative_slope", o.negative_slope()},
-        {"dropout", o.dropout()},
-        {"k_scale", o.k_scale()},
-        {"b_scale", o.b_scale()},
-        {"uncertainty", o.uncertainty()},
-        {"parameters", count_parameters(net)}}},
-      {"normalisation",
-       {{"input_mean", to_vector(net.input_mean)},
-        {"input_std", to_vector(net.input_std)},
-        {"diff_std", to_vector(net.diff_std)}}},
-      {"input", "[B, 6, W]: v_b_ref xyz (m/s), u = T_d^b v_d_meas xyz (m/s)"},
-      {"output", "[B, 6]: k_x, k_y, k_z (fraction), b_x, b_y, b_z (m/s); v_hat = (1 + k) .* u + b"},
-      {"methods", o.uncertainty() ? json::array({"forward", "calibrate", "predict"})
-                                  : json::array({"forward", "calibrate"})},
-      {"predict", o.uncertainty()
-                      ? json("[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)")
-                      : json(nullptr)},
-      {"sigma_scale", o.uncertainty() ? json(to_vector(net.sigma_scale)) : json(nullptr)},
-      {"batchnorm_folded", false}};
-  finish(b, merge_metadata(metadata, std::move(own)), file, o.window());
+  finish(b, merge_metadata(metadata, dcnet_metadata(net)), file, o.window());
 }
 
 }  // namespace dvlinit::models

@@ -76,8 +76,11 @@ Fit fit_at(const std::vector<Trajectory>& trajs, const std::vector<Series3>& rat
   return f;
 }
 
-double lag1_autocorrelation(const std::vector<double>& e) {
-  // Per axis the residuals are interleaved x, y, z: compare sample i with i + 3.
+/// The lag-1 autocorrelation of the fit's residuals, pooled over the three axes (interleaved
+/// x, y, z: sample i against i + 3) and uncentred, unlike uncertainty.hpp's per-series one:
+/// the residuals of all trajectories share one variance in this fit, and the committed
+/// installation sigmas are computed this way.
+double pooled_lag1_autocorrelation(const std::vector<double>& e) {
   double num = 0, den = 0;
   for (std::size_t i = 0; i + 3 < e.size(); ++i) num += e[i] * e[i + 3];
   for (double v : e) den += v * v;
@@ -143,7 +146,7 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
 
   const int dof = std::max(1, f.rows - 7);
   const double sigma2 = f.rss / dof;
-  const double rho = lag1_autocorrelation(f.residual);
+  const double rho = pooled_lag1_autocorrelation(f.residual);
   const double inflate = std::sqrt((1 + rho) / (1 - rho));
   const Eigen::Matrix<double, 6, 6> cov = sigma2 * f.AtA.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
   terms.dt_s = dt;

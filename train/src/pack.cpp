@@ -230,145 +230,155 @@ Layout plan(const PackConfig& cfg, const std::vector<Trajectory>& trajs) {
   return l;
 }
 
-void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignModel& align_model,
-                     const std::vector<Trajectory>& trajs, const std::vector<noise::Etc>& draws,
-                     const Layout& l) {
-  const auto N = static_cast<hsize_t>(l.n_windows);
-  const auto W = static_cast<hsize_t>(l.window);
+const H5::PredType& kF32 = H5::PredType::IEEE_F32LE;
+const H5::PredType& kI32 = H5::PredType::STD_I32LE;
+const H5::PredType& kMemF = H5::PredType::NATIVE_FLOAT;
+const H5::PredType& kMemI = H5::PredType::NATIVE_INT32;
+
+/// The windows of one (trajectory, ETC draw), row-major as the datasets of the file.
+struct DrawWindows {
+  std::size_t n = 0;
+  std::vector<float> inputs;                       ///< n * 6 * W
+  std::vector<float> euler, scale, bias, perturb;  ///< n * 3, n * 3, n * 4, n * 3
+  std::vector<std::int32_t> trajectory, etc_index, start_index;
+};
+
+/// The noised windows of one draw and their targets (PROTOCOL section 6). For DCNet the DVL
+/// channels are aligned by `align_model` per window, or else by the truth perturbed by a seeded
+/// rotation, as ResAlignNet would leave them.
+DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model, const Trajectory& traj,
+                         const noise::Etc& etc, std::size_t d, int j, std::size_t n_win, const Layout& l) {
+  const auto W = static_cast<std::size_t>(l.window);
   const bool dcnet = cfg.kind == "dcnet";
-  const noise::BaseVelocity base = noise::parse_base_velocity(cfg.base, "base");
-  const auto& F32 = H5::PredType::IEEE_F32LE;
-  const auto& I32 = H5::PredType::STD_I32LE;
-  const auto& MF = H5::PredType::NATIVE_FLOAT;
-  const auto& MI = H5::PredType::NATIVE_INT32;
-
-  // The file is built in memory (HDF5's core driver) and its image written to the
-  // pending output in one go: HDF5 cannot open the unnamed file by its
-  // /proc/self/fd path, and packs (a few MB at the public split) fit in memory.
-  H5::FileAccPropList fapl;
-  fapl.setCore(std::size_t{16} << 20, false);
-  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
-  create_group(file, "/targets");
-  create_group(file, "/meta");
-  create_group(file, "/etc_table");
-  RowWriter<float> inputs(file, "/inputs", F32, MF, {N, 6, W});
-  RowWriter<float> euler(file, "/targets/euler_deg", F32, MF, {N, 3});
-  RowWriter<float> scale(file, "/targets/scale", F32, MF, {N, 3});
-  RowWriter<float> bias(file, "/targets/bias_beam", F32, MF, {N, 4});
-  RowWriter<std::int32_t> traj_id(file, "/meta/trajectory", I32, MI, {N});
-  RowWriter<std::int32_t> etc_index(file, "/meta/etc_index", I32, MI, {N});
-  RowWriter<std::int32_t> start_index(file, "/meta/start_index", I32, MI, {N});
-  std::unique_ptr<RowWriter<float>> perturb;
-  if (dcnet)
-    perturb = std::make_unique<RowWriter<float>>(file, "/meta/align_perturb_deg", F32, MF,
-                                                 std::vector<hsize_t>{N, 3});
-
-  const auto D = static_cast<hsize_t>(draws.size());
-  std::vector<float> t_euler, t_scale, t_bias, t_dvl_std, t_gnss_std;
-  Progress progress("pack", draws.size(), "draw");
-  std::size_t d = 0;
-  for (std::size_t ti = 0; ti < trajs.size(); ++ti) {
-    const Trajectory& traj = trajs[ti];
-    const std::size_t n_win = l.windows_per_traj[ti];
-    for (int j = 0; j < l.draws_per_traj[ti]; ++j, ++d) {
-      const noise::Etc& etc = draws[d];
-      for (int a = 0; a < 3; ++a) t_euler.push_back(static_cast<float>(etc.euler_deg[a]));
-      for (int a = 0; a < 3; ++a) t_scale.push_back(static_cast<float>(etc.scale_pct[a]));
-      for (int a = 0; a < 4; ++a) t_bias.push_back(static_cast<float>(etc.bias_beam[a]));
-      t_dvl_std.push_back(static_cast<float>(etc.dvl_std));
-      t_gnss_std.push_back(static_cast<float>(etc.gnss_std));
-      if (n_win == 0) {
-        progress.tick(1, etc.name);
-        continue;
-      }
-      const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
-                                                    traj.id, noise::Role::train);
-      const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
-      const std::size_t first = cfg.stagger ? static_cast<std::size_t>(j % l.stride) : 0;
-      Series3 dvl = noised.v_d_meas;
-      Vec3 r_deg = Vec3::Zero();
-      std::vector<Vec3> window_r_deg;  // per window, when a model aligns each window
-      if (dcnet && align_model) {
-        for (std::size_t w = 0; w < n_win; ++w) {
-          const auto s0 = static_cast<Eigen::Index>(first + w * static_cast<std::size_t>(l.stride));
-          const auto n = static_cast<Eigen::Index>(W);
-          const Mat3 T_hat = align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
-          // Windows overlap: each keeps its own aligned copy in the buffer below.
-          window_r_deg.push_back(log_so3(etc.T_d_to_b().transpose() * T_hat) * kRadToDeg);
-        }
-      } else if (dcnet) {
-        // u = T_hat v_d_meas with a slightly wrong alignment, as ResAlignNet would give.
-        r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id,
-                                       cfg.align_perturb_deg);
-        const Mat3 T_hat = etc.T_d_to_b() * exp_so3(r_deg * kDegToRad);
-        dvl = noised.v_d_meas * T_hat.transpose();
-      }
-      std::vector<float> in(n_win * 6 * W);
-      for (std::size_t w = 0; w < n_win; ++w) {
-        const std::size_t s0 = first + w * static_cast<std::size_t>(l.stride);
-        for (int c = 0; c < 3; ++c)
-          for (hsize_t k = 0; k < W; ++k) {
-            const auto row = static_cast<Eigen::Index>(s0 + k);
-            in[(w * 6 + c) * W + k] = static_cast<float>(noised.v_b_ref(row, c));
-            in[(w * 6 + 3 + c) * W + k] = static_cast<float>(
-                window_r_deg.empty()
-                    ? dvl(row, c)
-                    : (etc.T_d_to_b() * exp_so3(window_r_deg[w] * kDegToRad) * noised.v_d_meas.row(row).transpose())[c]);
-          }
-      }
-      inputs.append(in.data(), n_win);
-      std::vector<float> e(n_win * 3), sc(n_win * 3), b(n_win * 4), p(n_win * 3);
-      std::vector<std::int32_t> tid(n_win, traj.id), di(n_win, static_cast<std::int32_t>(d)),
-          si(n_win);
-      for (std::size_t w = 0; w < n_win; ++w) {
-        for (int a = 0; a < 3; ++a) {
-          e[w * 3 + a] = static_cast<float>(etc.euler_deg[a]);
-          sc[w * 3 + a] = static_cast<float>(etc.scale_pct[a] / 100.0);
-          p[w * 3 + a] = static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
-        }
-        for (int a = 0; a < 4; ++a) b[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
-        si[w] = static_cast<std::int32_t>(first + w * static_cast<std::size_t>(l.stride));
-      }
-      euler.append(e.data(), n_win);
-      scale.append(sc.data(), n_win);
-      bias.append(b.data(), n_win);
-      traj_id.append(tid.data(), n_win);
-      etc_index.append(di.data(), n_win);
-      start_index.append(si.data(), n_win);
-      if (perturb) perturb->append(p.data(), n_win);
-      progress.tick(1, etc.name);
+  const std::uint64_t seed =
+      noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id, noise::Role::train);
+  const noise::NoisedInputs noised =
+      noise::apply_etc(traj, etc, seed, noise::parse_base_velocity(cfg.base, "base"));
+  const std::size_t first = cfg.stagger ? static_cast<std::size_t>(j % l.stride) : 0;
+  auto start = [&](std::size_t w) { return first + w * static_cast<std::size_t>(l.stride); };
+  Series3 dvl = noised.v_d_meas;
+  Vec3 r_deg = Vec3::Zero();
+  std::vector<Vec3> window_r_deg;  // per window, when a model aligns each window
+  if (dcnet && align_model) {
+    for (std::size_t w = 0; w < n_win; ++w) {
+      const auto s0 = static_cast<Eigen::Index>(start(w));
+      const auto n = static_cast<Eigen::Index>(W);
+      const Mat3 T_hat = align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
+      // Windows overlap: each keeps its own aligned copy in the buffer below.
+      window_r_deg.push_back(log_so3(etc.T_d_to_b().transpose() * T_hat) * kRadToDeg);
     }
+  } else if (dcnet) {
+    // u = T_hat v_d_meas with a slightly wrong alignment, as ResAlignNet would give.
+    r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id, cfg.align_perturb_deg);
+    const Mat3 T_hat = etc.T_d_to_b() * exp_so3(r_deg * kDegToRad);
+    dvl = noised.v_d_meas * T_hat.transpose();
   }
-  inputs.finish();
-  euler.finish();
-  scale.finish();
-  bias.finish();
-  traj_id.finish();
-  etc_index.finish();
-  start_index.finish();
-  if (perturb) perturb->finish();
-  progress.finish();
+  DrawWindows out;
+  out.n = n_win;
+  out.inputs.resize(n_win * 6 * W);
+  for (std::size_t w = 0; w < n_win; ++w)
+    for (int c = 0; c < 3; ++c)
+      for (std::size_t k = 0; k < W; ++k) {
+        const auto row = static_cast<Eigen::Index>(start(w) + k);
+        out.inputs[(w * 6 + c) * W + k] = static_cast<float>(noised.v_b_ref(row, c));
+        out.inputs[(w * 6 + 3 + c) * W + k] = static_cast<float>(
+            window_r_deg.empty()
+                ? dvl(row, c)
+                : (etc.T_d_to_b() * exp_so3(window_r_deg[w] * kDegToRad) * noised.v_d_meas.row(row).transpose())[c]);
+      }
+  out.euler.resize(n_win * 3);
+  out.scale.resize(n_win * 3);
+  out.bias.resize(n_win * 4);
+  out.perturb.resize(n_win * 3);
+  out.trajectory.assign(n_win, traj.id);
+  out.etc_index.assign(n_win, static_cast<std::int32_t>(d));
+  out.start_index.resize(n_win);
+  for (std::size_t w = 0; w < n_win; ++w) {
+    for (int a = 0; a < 3; ++a) {
+      out.euler[w * 3 + a] = static_cast<float>(etc.euler_deg[a]);
+      out.scale[w * 3 + a] = static_cast<float>(etc.scale_pct[a] / 100.0);
+      out.perturb[w * 3 + a] = static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
+    }
+    for (int a = 0; a < 4; ++a) out.bias[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
+    out.start_index[w] = static_cast<std::int32_t>(start(w));
+  }
+  return out;
+}
 
+/// The window datasets of a pack, appended draw by draw.
+class WindowTable {
+ public:
+  WindowTable(H5::H5File& file, hsize_t N, hsize_t W, bool dcnet)
+      : inputs_(file, "/inputs", kF32, kMemF, {N, 6, W}),
+        euler_(file, "/targets/euler_deg", kF32, kMemF, {N, 3}),
+        scale_(file, "/targets/scale", kF32, kMemF, {N, 3}),
+        bias_(file, "/targets/bias_beam", kF32, kMemF, {N, 4}),
+        trajectory_(file, "/meta/trajectory", kI32, kMemI, {N}),
+        etc_index_(file, "/meta/etc_index", kI32, kMemI, {N}),
+        start_index_(file, "/meta/start_index", kI32, kMemI, {N}) {
+    if (dcnet)
+      perturb_ = std::make_unique<RowWriter<float>>(file, "/meta/align_perturb_deg", kF32, kMemF,
+                                                    std::vector<hsize_t>{N, 3});
+  }
+  void append(const DrawWindows& w) {
+    inputs_.append(w.inputs.data(), w.n);
+    euler_.append(w.euler.data(), w.n);
+    scale_.append(w.scale.data(), w.n);
+    bias_.append(w.bias.data(), w.n);
+    trajectory_.append(w.trajectory.data(), w.n);
+    etc_index_.append(w.etc_index.data(), w.n);
+    start_index_.append(w.start_index.data(), w.n);
+    if (perturb_) perturb_->append(w.perturb.data(), w.n);
+  }
+  void finish() {
+    inputs_.finish();
+    euler_.finish();
+    scale_.finish();
+    bias_.finish();
+    trajectory_.finish();
+    etc_index_.finish();
+    start_index_.finish();
+    if (perturb_) perturb_->finish();
+  }
+
+ private:
+  RowWriter<float> inputs_, euler_, scale_, bias_;
+  RowWriter<std::int32_t> trajectory_, etc_index_, start_index_;
+  std::unique_ptr<RowWriter<float>> perturb_;
+};
+
+/// /etc_table: every ETC draw, in draw order (row d of /meta/etc_index).
+void write_etc_table(H5::H5File& file, const std::vector<noise::Etc>& draws) {
+  const auto D = static_cast<hsize_t>(draws.size());
+  std::vector<float> euler, scale, bias, dvl_std, gnss_std;
+  for (const noise::Etc& etc : draws) {
+    for (int a = 0; a < 3; ++a) euler.push_back(static_cast<float>(etc.euler_deg[a]));
+    for (int a = 0; a < 3; ++a) scale.push_back(static_cast<float>(etc.scale_pct[a]));
+    for (int a = 0; a < 4; ++a) bias.push_back(static_cast<float>(etc.bias_beam[a]));
+    dvl_std.push_back(static_cast<float>(etc.dvl_std));
+    gnss_std.push_back(static_cast<float>(etc.gnss_std));
+  }
   auto table = [&](const std::string& name, const std::vector<float>& v, hsize_t cols) {
     std::vector<hsize_t> dims{D};
     if (cols > 1) dims.push_back(cols);
-    RowWriter<float> w(file, "/etc_table/" + name, F32, MF, dims);
+    RowWriter<float> w(file, "/etc_table/" + name, kF32, kMemF, dims);
     w.append(v.data(), D);
     w.finish();
   };
-  table("euler_deg", t_euler, 3);
-  table("scale_pct", t_scale, 3);
-  table("bias_beam", t_bias, 4);
-  table("dvl_std", t_dvl_std, 1);
-  table("gnss_std", t_gnss_std, 1);
+  table("euler_deg", euler, 3);
+  table("scale_pct", scale, 3);
+  table("bias_beam", bias, 4);
+  table("dvl_std", dvl_std, 1);
+  table("gnss_std", gnss_std, 1);
+}
 
+void write_pack_attributes(H5::H5File& file, const PackConfig& cfg, const Layout& l, std::size_t n_draws) {
   std::string source = "data: ";
-  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
-    source += (i ? ", " : "") + cfg.data_dirs[i];
+  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i) source += (i ? ", " : "") + cfg.data_dirs[i];
   source += "; trajectories: " + join_ids(cfg.trajectories);
   if (!cfg.fleet.empty())
-    source += "; fleet: " + cfg.fleet + " (trajectory " +
-              std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
+    source += "; fleet: " + cfg.fleet + " (trajectory " + std::to_string(PackConfig::kFleetIdOffset) +
+              " + vehicle)";
   write_attr(file, "protocol", std::string(kPackProtocol));
   write_attr(file, "kind", cfg.kind);
   write_attr_i32(file, "window", l.window);
@@ -380,16 +390,49 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   write_attr(file, "base", cfg.base);
   write_attr(file, "source", source);
   write_attr(file, "config", config_json(cfg));
-  write_attr(file, "n_windows", static_cast<std::int64_t>(N));
-  write_attr(file, "n_draws", static_cast<std::int64_t>(D));
+  write_attr(file, "n_windows", static_cast<std::int64_t>(l.n_windows));
+  write_attr(file, "n_draws", static_cast<std::int64_t>(n_draws));
   write_attr_i32(file, "draws_per_trajectory", cfg.draws_per_trajectory);
   write_attr(file, "channels", std::string("ref_x,ref_y,ref_z,dvl_x,dvl_y,dvl_z"));
+}
+
+/// The bytes of an in-memory (core driver) HDF5 file.
+std::vector<char> file_image(H5::H5File& file, const std::filesystem::path& target) {
   file.flush(H5F_SCOPE_GLOBAL);
   const ssize_t size = H5Fget_file_image(file.getId(), nullptr, 0);
-  if (size < 0) throw std::runtime_error(out.target().string() + ": HDF5 could not give the file image");
+  if (size < 0) throw std::runtime_error(target.string() + ": HDF5 could not give the file image");
   std::vector<char> image(static_cast<std::size_t>(size));
   if (H5Fget_file_image(file.getId(), image.data(), image.size()) != size)
-    throw std::runtime_error(out.target().string() + ": HDF5 could not give the file image");
+    throw std::runtime_error(target.string() + ": HDF5 could not give the file image");
+  return image;
+}
+
+void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignModel& align_model,
+                     const std::vector<Trajectory>& trajs, const std::vector<noise::Etc>& draws,
+                     const Layout& l) {
+  // The file is built in memory (HDF5's core driver) and its image written to the
+  // pending output in one go: HDF5 cannot open the unnamed file by its
+  // /proc/self/fd path, and packs (a few MB at the public split) fit in memory.
+  H5::FileAccPropList fapl;
+  fapl.setCore(std::size_t{16} << 20, false);
+  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
+  create_group(file, "/targets");
+  create_group(file, "/meta");
+  create_group(file, "/etc_table");
+  WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window), cfg.kind == "dcnet");
+  Progress progress("pack", draws.size(), "draw");
+  std::size_t d = 0;
+  for (std::size_t ti = 0; ti < trajs.size(); ++ti)
+    for (int j = 0; j < l.draws_per_traj[ti]; ++j, ++d) {
+      if (l.windows_per_traj[ti] > 0)
+        windows.append(draw_windows(cfg, align_model, trajs[ti], draws[d], d, j, l.windows_per_traj[ti], l));
+      progress.tick(1, draws[d].name);
+    }
+  windows.finish();
+  progress.finish();
+  write_etc_table(file, draws);
+  write_pack_attributes(file, cfg, l, draws.size());
+  const std::vector<char> image = file_image(file, out.target());
   file.close();
   write_pending(out, [&](std::ostream& o) { o.write(image.data(), static_cast<std::streamsize>(image.size())); });
 }

@@ -377,8 +377,16 @@ def flop_counts(R):
                       "layers": len(c["layers"]), "per_layer_match": same_layers,
                       "parameters_match": c["parameters"] == p["parameters"],
                       "uncounted_elementwise_fraction": p["uncounted_elementwise"] / p["forward_flops"]}
-        if c["forward_flops"] != p["forward_flops"]:
-            log(f"WARNING: FLOP counts differ for {net}: C++ {c['forward_flops']}, Python {p['forward_flops']}")
+    # The GFLOP/s fractions divide by these counts: a mismatch means one side counts another
+    # network, and every figure built on it would be wrong, so the run stops.
+    bad = [f"{net}: C++ {v['cpp_forward_flops']} FLOPs, Python {v['python_forward_flops']}"
+           + ("" if v["per_layer_match"] else " (per-layer counts differ)")
+           + ("" if v["parameters_match"] else " (parameter counts differ)")
+           for net, v in check.items()
+           if v["cpp_forward_flops"] != v["python_forward_flops"] or not v["per_layer_match"]
+           or not v["parameters_match"]]
+    if bad:
+        sys.exit("bench: bench_flops and flops_python.py count different networks: " + "; ".join(bad))
     return cpp, check
 
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The benchmark suite (issue 7): the five figures of docs/PERFORMANCE.md, dvlinit
+# The benchmark suite: the six figures of docs/PERFORMANCE.md, dvlinit
 # against the Python PyTorch reference (Debian's python3-torch, the same LibTorch),
 # measured in one run, interleaved, median of repeats; writes bench/results.json
 # (atomically) and prints the table. Needs a build (scripts/setup.sh).

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Process time of reading, noising and running the baseline on all 10 A-KIT
-# trajectories x 5 ETCs x 5 repeats (issue 2's figure; target < 2 s).
+# trajectories x 5 ETCs x 5 repeats (target < 2 s).
 #   scripts/bench_baseline.sh [DATA_DIR]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

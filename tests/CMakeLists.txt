@@ -71,6 +71,12 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
 endif()
 
+# Stand-in models (tests/standin_models.hpp: given outputs, real file format) through the
+# pipeline, dvl_infer and dvl_benchmark: their terms must come out as the oracle's.
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_standin SOURCES test_standin.cpp LIBS dvlinit::neural nlohmann_json::nlohmann_json)
+endif()
+
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)

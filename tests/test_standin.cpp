@@ -1,0 +1,364 @@
+// Stand-in models (tests/standin_models.hpp) that output the true terms of a noised window: the
+// pipeline, dvl_infer and dvl_benchmark must then give the oracle's correction. These tests fail
+// on index-order errors of k and b, on T_d^b taken for its transpose, on a wrong
+// Correction::from_terms and on a DCNet fed the wrong frame or channel order; the last case shows
+// that each comparison does fail on a mutated stand-in.
+//
+// What the pipeline takes from the networks (neural.hpp): ResAlignNet's roll with its sigma is the
+// prior of the rotation about the DVL x axis, pitch and yaw carry the stated prior's sigma, and
+// DCNet's terms (with --dcnet-prior) replace the stated prior of every term the window leaves at
+// its prior. So the networks' values come out exactly only when every prior is pinned: the stated
+// priors and the stand-ins' sigmas are all kPin (1e-10 rad, fraction or m/s) with no floor, so
+// the window determines nothing (every term at its prior, hence DCNet's) and the posterior moves
+// off the prior by at most (information) x kPin^2 x (data - prior): with the residual sigma
+// floored at 1e-4 m/s (PosteriorOptions), 25 samples and |u| <= 3 m/s the information is at most
+// 25 x 1e8 x 9 = 2.3e10, times 1e-20 is 2.3e-10 of a disagreement of at most 0.1: 2e-11, the
+// margin under every 1e-9 below.
+//
+// The oracle and the true terms: the protocol's true terms undo an ETC to first order (PROTOCOL
+// section 5). With D = diag(1 / (1 + scale)) and T = T_d^b the oracle is v = T D (v_d - pinv(H)
+// bias) and the true terms give D T v_d - D T pinv(H) bias, so the two differ by exactly
+//   delta_i = (D T - T D) (v_d_meas_i - pinv(H) bias_beam),
+// which vanishes when the scale is the same on every axis. The checks compare against the oracle
+// plus delta (ETC1 as configs/etc_paper.toml gives it: |delta| up to 1e-3 m/s) and against the
+// oracle alone (ETC1 with its scale replaced by the mean of its three: delta = 0).
+#include "standin_models.hpp"
+#undef CHECK
+
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "dvlinit/core/csv.hpp"
+#include "dvlinit/core/simulate.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/methods.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/neural.hpp"
+#include "test_helpers.hpp"
+
+using namespace dvlinit;
+using namespace dvlinit::pipeline;
+
+namespace {
+
+const std::filesystem::path kSource(DVLINIT_SOURCE_DIR);
+
+/// Every prior's 1-sigma in the pinned configuration (file comment) [rad, fraction, m/s].
+constexpr double kPin = 1e-10;
+/// The models' window [samples] at 1 Hz.
+constexpr int kWindow = 25;
+
+noise::Etc paper_etc(const std::string& name) {
+  for (const auto& e : noise::load_etc_table(kSource / "configs" / "etc_paper.toml"))
+    if (e.name == name) return e;
+  throw std::runtime_error("configs/etc_paper.toml has no " + name);
+}
+
+/// The ETC with its scale replaced by the mean of its three (named "<name>iso"): the form the
+/// neural correction model undoes exactly (file comment).
+noise::Etc isotropic(noise::Etc e) {
+  e.name += "iso";
+  e.scale_pct = Vec3::Constant(e.scale_pct.mean());
+  return e;
+}
+
+/// ETC1 as the paper table gives it, and its isotropic twin.
+std::vector<noise::Etc> test_etcs() { return {paper_etc("ETC1"), isotropic(paper_etc("ETC1"))}; }
+
+/// The oracle's corrected velocity minus the true terms' (file comment), from the ETC alone.
+Series3 first_order_remainder(const noise::Etc& etc, const Series3& v_d_meas) {
+  const Mat3 D = (Vec3::Ones() + etc.k()).cwiseInverse().asDiagonal();
+  const Mat3 T = etc.T_d_to_b();
+  const Mat3 C = D * T - T * D;
+  const Vec3 bias_d = noise::janus_pinv() * etc.bias_beam;
+  return (v_d_meas.rowwise() - bias_d.transpose()) * C.transpose();
+}
+
+/// The pinned stated priors (file comment): every sigma kPin, no floor.
+StatedPriors pinned_priors() {
+  StatedPriors p;
+  p.euler_sigma_deg = Vec3::Constant(kPin * kRadToDeg);
+  p.k_sigma = Vec3::Constant(kPin);
+  p.bias_beam_sigma_mps = kPin;
+  return p;
+}
+
+/// What the stand-ins say.
+struct StandIn {
+  Vec3 euler_deg, k, b;
+};
+StandIn standin_of(const TrueTerms& t) { return {t.euler_deg, t.k, t.b}; }
+
+/// Writes dir/resalignnet.pt and dir/dcnet.pt saying `s`, every sigma kPin.
+void write_standins(const std::filesystem::path& dir, const StandIn& s) {
+  std::filesystem::create_directories(dir);
+  test::write_standin_resalignnet(dir / "resalignnet.pt", s.euler_deg,
+                                  Vec3::Constant(kPin * kRadToDeg), kWindow);
+  test::write_standin_dcnet(dir / "dcnet.pt", s.k, s.b, Vec3::Constant(kPin), Vec3::Constant(kPin),
+                            kWindow);
+}
+
+double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
+
+/// A clean simulated trajectory: the simulator's DVL without errors of its own.
+Trajectory clean_trajectory(sim::Scenario scenario, int id, std::uint64_t seed) {
+  sim::SimOptions o;
+  o.scenario = scenario;
+  o.id = id;
+  o.seed = seed;
+  o.duration_s = 300.0;
+  return sim::simulate(o);
+}
+
+/// How far the pinned pipeline is from the oracle on one noised trajectory: the largest of the
+/// rotation's (T_d^b elements and Euler angles [deg]), the terms' and the corrected velocity's
+/// differences (after the first-order remainder), for resalign and full.
+struct Deviation {
+  double rotation = 0, euler_deg = 0, k = 0, b = 0, velocity = 0;
+  double max() const { return std::max({rotation, euler_deg, k, b, velocity}); }
+};
+std::ostream& operator<<(std::ostream& o, const Deviation& d) {
+  return o << "rotation " << d.rotation << ", euler " << d.euler_deg << " deg, k " << d.k << ", b "
+           << d.b << " m/s, velocity " << d.velocity << " m/s";
+}
+
+Deviation pinned_deviation(const std::filesystem::path& models, const noise::Etc& etc,
+                           const noise::NoisedInputs& in, double rate_hz) {
+  const NeuralInitializer net(models / "resalignnet.pt", models / "dcnet.pt",
+                              NeuralOptions{pinned_priors(), true});
+  // As the benchmark runs them: methods on the calibration data, applied by apply_estimate.
+  const MethodPtr resalign = make_method(
+      "resalign", [&net](const Series3& r, const Series3& d) { return net.align(r, d); }, kWindow);
+  const MethodPtr full = make_method(
+      "full", [&net](const Series3& r, const Series3& d) { return net.full(r, d); }, kWindow);
+  const CalibrationData data{in.v_b_ref, in.v_d_meas, 0, kWindow, rate_hz};
+  const Correction a = resalign->estimate(data), f = full->estimate(data);
+  const Correction oracle = oracle_correction(etc);
+  const TrueTerms truth = true_terms(etc);
+  Deviation d;
+  d.rotation =
+      std::max(max_abs(*a.T_d_to_b - *oracle.T_d_to_b), max_abs(*f.T_d_to_b - *oracle.T_d_to_b));
+  d.euler_deg =
+      std::max(max_abs(a.euler_deg() - truth.euler_deg), max_abs(f.euler_deg() - truth.euler_deg));
+  d.k = max_abs(f.k - oracle.k);
+  d.b = max_abs(f.b - oracle.b);
+  const Series3 v_full = apply_estimate(f, in.v_d_meas, rate_hz);
+  const Series3 v_oracle = apply_estimate(oracle, in.v_d_meas, rate_hz);
+  d.velocity = max_abs(v_full - v_oracle - first_order_remainder(etc, in.v_d_meas));
+  return d;
+}
+
+noise::NoisedInputs noised(const Trajectory& traj, const noise::Etc& etc) {
+  return noise::apply_etc(traj, etc, noise::derive_seed(1, etc.name, traj.id, noise::Role::calib),
+                          noise::BaseVelocity::gt);
+}
+
+}  // namespace
+
+TEST_CASE("stand-ins: pinned resalign and full give the oracle's rotation, terms and velocity",
+          "[standin]") {
+  const Trajectory traj = clean_trajectory(sim::Scenario::lawnmower, 1, 3);
+  for (const noise::Etc& etc : test_etcs()) {
+    INFO(etc.name);
+    test::TempDir dir;
+    write_standins(dir.path, standin_of(true_terms(etc)));
+    const noise::NoisedInputs in = noised(traj, etc);
+    const Deviation d = pinned_deviation(dir.path, etc, in, traj.rate_hz);
+    INFO(d);
+    // 1e-9 each: the pinned posterior's 2e-11 (file comment) with margin.
+    CHECK(d.rotation < 1e-9);
+    CHECK(d.euler_deg < 1e-9);
+    CHECK(d.k < 1e-9);
+    CHECK(d.b < 1e-9);
+    CHECK(d.velocity < 1e-9);
+    const double delta = max_abs(first_order_remainder(etc, in.v_d_meas));
+    INFO("first-order remainder " << delta << " m/s");
+    if (etc.name == "ETC1iso")
+      CHECK(delta < 1e-15);  // the commutator of an isotropic scale: rounding only
+    else
+      CHECK(delta > 1e-4);  // ETC1's: the comparison above really includes it
+  }
+}
+
+TEST_CASE("stand-ins: a mutated stand-in fails the same comparison", "[standin]") {
+  // Each mutation is what a bug upstream of the correction would do to the terms; each must move
+  // the pipeline far beyond the 1e-9 of the test above (the smallest effect, a swap of k_y and
+  // k_z on ETC1, is |k_y - k_z| = 1e-3 of a velocity of 1-2 m/s).
+  const noise::Etc etc = paper_etc("ETC1");
+  const Trajectory traj = clean_trajectory(sim::Scenario::lawnmower, 1, 3);
+  const noise::NoisedInputs in = noised(traj, etc);
+  const StandIn good = standin_of(true_terms(etc));
+  const Mat3 T = euler_deg_to_matrix(good.euler_deg);
+  std::vector<std::pair<std::string, StandIn>> mutants;
+  {
+    StandIn m = good;
+    std::swap(m.k[1], m.k[2]);
+    mutants.emplace_back("k_y and k_z swapped", m);
+  }
+  {
+    StandIn m = good;
+    std::swap(m.b[0], m.b[1]);
+    mutants.emplace_back("b_x and b_y swapped", m);
+  }
+  {
+    StandIn m = good;
+    std::swap(m.k, m.b);
+    mutants.emplace_back("k and b swapped", m);
+  }
+  {
+    StandIn m = good;
+    m.euler_deg = matrix_to_euler_deg(T.transpose());
+    mutants.emplace_back("T_b^d for T_d^b", m);
+  }
+  {
+    StandIn m = good;
+    m.euler_deg = Vec3(good.euler_deg[2], good.euler_deg[1], good.euler_deg[0]);
+    mutants.emplace_back("angles in the order [psi, theta, phi]", m);
+  }
+  for (const auto& [what, m] : mutants) {
+    INFO(what);
+    test::TempDir dir;
+    write_standins(dir.path, m);
+    const Deviation d = pinned_deviation(dir.path, etc, in, traj.rate_hz);
+    INFO(d);
+    CHECK(d.max() > 1e-6);
+    CHECK(d.velocity > 1e-6);
+  }
+}
+
+TEST_CASE("stand-ins: DCNet is given the reference, then the DVL aligned by T_d^b", "[standin]") {
+  // The probe's b is the window mean of (its channels 0-2 minus 3-5); pinned, full reports it. It
+  // must equal mean(v_b_ref - T_d^b v_d_meas) over the window: T_b^d instead moves it by about
+  // |(T - T^T) v| = 0.3 m/s, the channels swapped flip its sign (2 x 1e-2 m/s here), against the
+  // float32 rounding of the probe's input: 2^-24 of |v| <= 3 m/s on each of the two terms, 4e-7.
+  const noise::Etc etc = paper_etc("ETC1");
+  const Trajectory traj = clean_trajectory(sim::Scenario::lawnmower, 1, 3);
+  const noise::NoisedInputs in = noised(traj, etc);
+  const TrueTerms truth = true_terms(etc);
+  test::TempDir dir;
+  test::write_standin_resalignnet(dir.path / "resalignnet.pt", truth.euler_deg,
+                                  Vec3::Constant(kPin * kRadToDeg), kWindow);
+  test::write_probe_dcnet(dir.path / "dcnet.pt", kPin, kWindow);
+  const NeuralInitializer net(dir.path / "resalignnet.pt", dir.path / "dcnet.pt",
+                              NeuralOptions{pinned_priors(), true});
+  const Series3 ref = in.v_b_ref.topRows(kWindow), dvl = in.v_d_meas.topRows(kWindow);
+  const Correction full = net.full(ref, dvl);
+  const Vec3 expected = (ref - rotate(etc.T_d_to_b(), dvl)).colwise().mean().transpose();
+  INFO("expected b " << expected.transpose() << ", full's " << full.b.transpose());
+  CHECK(max_abs(full.b - expected) < 4e-7);
+  CHECK(max_abs(full.k) < 1e-9);
+  CHECK(expected.cwiseAbs().maxCoeff() > 1e-3);  // the sign flip would show
+}
+
+TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected log",
+          "[standin][infer]") {
+  test::TempDir dir;
+  const auto d = dir.path;
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario lawnmower --id 1 --seed 3 --duration-s 300 --out " +
+                        (d / "sim").string(),
+                    &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario square --id 2 --seed 4 --duration-s 300 --out " +
+                        (d / "sim").string(),
+                    &out) == 0);
+  const auto etcs = test_etcs();
+  std::ofstream(d / "etcs.toml") << noise::format_etc_table(etcs);
+  std::ofstream(d / "priors.toml") << pinned_priors().to_toml();
+  for (const noise::Etc& etc : etcs) {
+    INFO(etc.name);
+    const auto noised_dir = d / ("noised_" + etc.name), models = d / ("models_" + etc.name),
+               res = d / ("res_" + etc.name);
+    REQUIRE(test::run(test::tool("dvl_noise") + " --data " + (d / "sim").string() + " --etcs " +
+                          (d / "etcs.toml").string() + " --etc " + etc.name +
+                          " --seed 1 --role calib --base gt --out " + noised_dir.string(),
+                      &out) == 0);
+    const TrueTerms truth = true_terms(etc);
+    write_standins(models, standin_of(truth));
+    REQUIRE(test::run(test::tool("dvl_infer") + " --resalign " +
+                          (models / "resalignnet.pt").string() + " --dcnet " +
+                          (models / "dcnet.pt").string() + " --priors " +
+                          (d / "priors.toml").string() + " --dcnet-prior --threads 1 --calib " +
+                          (noised_dir / "Trajectory1").string() + " --apply " +
+                          (noised_dir / "Trajectory1").string() + "," +
+                          (noised_dir / "Trajectory2").string() + " --out " + res.string(),
+                      &out) == 0);
+    nlohmann::json est;
+    std::ifstream(res / "estimate.json") >> est;
+    REQUIRE(est["body_frame"] == "frd");  // A-KIT folders: no FLU turn of the terms
+    CHECK(est["networks"]["dcnet"]["used_as_prior"] == true);
+    // estimate.json and the corrected CSVs print doubles to round trip (%.17g, nlohmann), so the
+    // files add nothing to the pinned posterior's 2e-11 (file comment): 1e-9 again.
+    for (int a = 0; a < 3; ++a) {
+      INFO("axis " << a);
+      CHECK(std::abs(est["euler_deg"][a].get<double>() - truth.euler_deg[a]) < 1e-9);
+      CHECK(std::abs(est["k"][a].get<double>() - truth.k[a]) < 1e-9);
+      CHECK(std::abs(est["b"][a].get<double>() - truth.b[a]) < 1e-9);
+      for (int c = 0; c < 3; ++c)
+        CHECK(std::abs(est["T_d_to_b"][a][c].get<double>() - etc.T_d_to_b()(a, c)) < 1e-9);
+    }
+    for (int id : {1, 2}) {
+      INFO("Trajectory" << id);
+      const Series3 v_d_meas =
+          read_akit(noised_dir, id).v_b_dvl;  // dvl_noise writes v_d_meas there
+      const CsvTable c = read_csv(res / ("Trajectory" + std::to_string(id) + "_corrected.csv"),
+                                  {"time", "v_x", "v_y", "v_z"});
+      REQUIRE(c.rows() == static_cast<std::size_t>(v_d_meas.rows()));
+      Series3 v(v_d_meas.rows(), 3);
+      for (Eigen::Index i = 0; i < v.rows(); ++i)
+        for (int a = 0; a < 3; ++a)
+          v(i, a) = c.columns[static_cast<std::size_t>(1 + a)][static_cast<std::size_t>(i)];
+      const Series3 oracle = noise::invert_etc(v_d_meas, etc);
+      CHECK(max_abs(v - oracle - first_order_remainder(etc, v_d_meas)) < 1e-9);
+    }
+  }
+}
+
+TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
+          "[standin][benchmark]") {
+  // On ETC1iso the true terms are the oracle (delta = 0): the full row's correction equals the
+  // oracle's to 2e-11 in every term (file comment), so every VRMSE agrees to 1e-9 relative (the
+  // report prints doubles to round trip). The resalign row (rotation alone) must not: it keeps the
+  // scale and bias, so the comparison can tell rows apart.
+  test::TempDir dir;
+  const auto d = dir.path;
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --all-scenarios --seed 1 --duration-s 300 --out " + (d / "sim").string(),
+                    &out) == 0);
+  const noise::Etc etc = isotropic(paper_etc("ETC1"));
+  std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
+  std::ofstream(d / "priors.toml") << pinned_priors().to_toml();
+  write_standins(d / "models", standin_of(true_terms(etc)));
+  INFO(out);
+  REQUIRE(test::run(test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +
+                        (d / "etcs.toml").string() +
+                        " --calib 1 --eval 2,3,4,5 --repeats 2 --methods " +
+                        "full,resalign,oracle --models " + (d / "models").string() + " --priors " +
+                        (d / "priors.toml").string() + " --dcnet-prior --threads 1 --quiet --out " +
+                        (d / "report").string(),
+                    &out) == 0);
+  nlohmann::json report;
+  std::ifstream(d / "report" / "report.json") >> report;
+  const auto& m = report["etcs"][0]["methods"];
+  const double full = m["full"]["vrmse_mean"], oracle = m["oracle"]["vrmse_mean"];
+  INFO("full " << full << ", oracle " << oracle << ", resalign "
+               << m["resalign"]["vrmse_mean"].get<double>());
+  REQUIRE(oracle > 0);
+  CHECK(std::abs(full - oracle) <= 1e-9 * oracle);
+  for (const auto& [id, o] : m["oracle"]["per_trajectory"].items()) {
+    INFO("trajectory " << id);
+    CHECK(std::abs(m["full"]["per_trajectory"][id].get<double>() - o.get<double>()) <=
+          1e-9 * o.get<double>());
+  }
+  for (std::size_t r = 0; r < m["oracle"]["vrmse_per_repeat"].size(); ++r) {
+    INFO("repeat " << r);
+    const double f = m["full"]["vrmse_per_repeat"][r], o = m["oracle"]["vrmse_per_repeat"][r];
+    CHECK(std::abs(f - o) <= 1e-9 * o);
+  }
+  CHECK(std::abs(m["resalign"]["vrmse_mean"].get<double>() - oracle) > 1e-6);
+  CHECK(std::abs(report["average"]["full"]["vrmse_mean"].get<double>() - oracle) <= 1e-9 * oracle);
+}

@@ -462,10 +462,13 @@ TEST_CASE("DCNet fixed weights give known outputs", "[dcnet]") {
   CHECK_THROWS(DCNetImpl::calibrate(terms, torch::zeros({2, 6, 25})));
 }
 
-TEST_CASE("DCNet overfits 64 windows with known scale and bias", "[dcnet]") {
+TEST_CASE("DCNet overfits 64 windows: the calibrated-velocity loss falls 10x", "[dcnet]") {
   setup(10);
   DCNet net(DCNetOptions(25).diff_std(kDiffStd));
-  auto [x, terms] = dcnet_windows(64, 25);
+  // Only the loss is judged: u varies by 5 cm/s of white noise about 0.5-2 m/s, which tells k
+  // from b too weakly for 300 steps to find them. The terms are judged by the test below, on
+  // windows whose speed changes.
+  const auto x = dcnet_windows(64, 25).first;
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
   // The loss is judged in eval mode (no dropout): the quantity inference sees.
   auto eval_loss = [&] {
@@ -487,6 +490,116 @@ TEST_CASE("DCNet overfits 64 windows with known scale and bias", "[dcnet]") {
   loss = eval_loss();
   INFO("initial " << initial << " final " << loss << " after " << steps << " steps");
   CHECK(loss < initial / 10.0);
+}
+
+namespace {
+
+/// DCNet windows `[B, 6, W]` with known terms `[B, 6]` (uniform in +-0.01, fraction and m/s) and a
+/// reference `(1 + k) .* u + b + n`, n white of `noise_sd` per sample and axis. With `changing`
+/// every axis of u changes within the window (forward speed a ramp of 1-2 m/s about 1-2 m/s; sway
+/// and heave one period of a 0.3 and 0.2 m/s sine about offsets of up to 0.3 and 0.1 m/s), so
+/// that each axis's k and b are told apart by the window; without, u is constant and only
+/// (1 + k) u + b is. Built in double; also returns, per window and axis, the variance the least
+/// squares fit of (k, b) to that window has under the noise (the floor no estimator beats):
+/// var_k = s^2 N / det, var_b = s^2 sum(u^2) / det, det = N sum(u^2) - (sum u)^2.
+struct TermWindows {
+  torch::Tensor x, terms;      ///< [B, 6, W] float32, [B, 6] float64
+  torch::Tensor var_k, var_b;  ///< [B, 3] float64 (infinite for constant u)
+};
+
+TermWindows term_windows(int64_t batch, int64_t window, double noise_sd, bool changing) {
+  const auto opt = torch::TensorOptions().dtype(torch::kFloat64);
+  const auto t =
+      (torch::arange(window, opt) / static_cast<double>(window - 1) - 0.5).view({1, window});
+  const auto on = changing ? 1.0 : 0.0;
+  auto uni = [&](double lo, double hi) { return torch::empty({batch, 1}, opt).uniform_(lo, hi); };
+  const auto sign =
+      torch::where(uni(0, 1) < 0.5, -torch::ones({batch, 1}, opt), torch::ones({batch, 1}, opt));
+  const double two_pi = 2.0 * dvlinit::kPi;
+  const auto ux = uni(1.0, 2.0) + on * sign * uni(1.0, 2.0) * t;
+  const auto uy = uni(-0.3, 0.3) + on * 0.3 * torch::sin(two_pi * t + uni(0, two_pi));
+  const auto uz = uni(-0.1, 0.1) + on * 0.2 * torch::sin(two_pi * t + uni(0, two_pi));
+  const auto u = torch::stack({ux, uy, uz}, 1);  // [B, 3, W]
+  TermWindows w;
+  w.terms = torch::empty({batch, 6}, opt).uniform_(-0.01, 0.01);
+  const auto ref =
+      DCNetImpl::calibrate(w.terms, u) + noise_sd * torch::randn({batch, 3, window}, opt);
+  w.x = torch::cat({ref, u}, 1).to(torch::kFloat);
+  const double n = static_cast<double>(window);
+  const auto s1 = u.sum(2), s2 = u.pow(2).sum(2);
+  const auto det = n * s2 - s1.pow(2);
+  w.var_k = noise_sd * noise_sd * n / det;
+  w.var_b = noise_sd * noise_sd * s2 / det;
+  return w;
+}
+
+/// A small DCNet (no dropout: the fit is judged as inference runs it) trained with the
+/// calibrated-velocity loss on the windows for `steps` full-batch Adam steps; its terms on them
+/// [B, 6] float64. One thread: at this size a second one only waits (several times slower on a
+/// busy machine).
+torch::Tensor fitted_terms(const TermWindows& w, int steps) {
+  torch::set_num_threads(1);
+  DCNet net(DCNetOptions(w.x.size(2))
+                .input_mean(kMean)
+                .input_std(kStd)
+                .diff_std(kDiffStd)
+                .head1_channels(16)
+                .head2_channels(8)
+                .fc_hidden({64})
+                .dropout(0.0));
+  net->train();
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(2e-3));
+  for (int i = 0; i < steps; ++i) {
+    opt.zero_grad();
+    dcnet_loss(net->forward(w.x), w.x).backward();
+    opt.step();
+  }
+  net->eval();
+  torch::NoGradGuard no_grad;
+  return net->forward(w.x).to(torch::kFloat64);
+}
+
+double rms(const torch::Tensor& t) { return t.pow(2).mean().sqrt().item<double>(); }
+
+}  // namespace
+
+TEST_CASE("DCNet recovers k and b to the noise floor where the speed changes in the window",
+          "[dcnet]") {
+  // Trained only on the calibrated velocity (dcnet_loss), a network can find each window's terms
+  // only where the window tells k from b: per axis the loss is lowest at the least-squares fit of
+  // (k, b), whose error has the variances of term_windows. Over the 64 x 3 terms of each kind the
+  // RMS error of that fit is E = sqrt(mean var) (computed below: about 5.1e-4 for k, 2.4e-4 m/s
+  // for b), with a relative spread of sqrt(2 / 192) / 2 = 5 % (a chi-square of 192 terms); the
+  // network's own fitting error adds to it (its regularised fit may also come out a little under
+  // E). Measured with this seed: 0.88 E for k, 1.15 E for b. The bound 2 E sits 17 spreads above
+  // the larger; the second bound, 0.4 of the terms' own RMS (0.0058, uniform in +-0.01; measured
+  // 0.08 and 0.05 of it), is what a network that cannot tell k from b does not reach: the
+  // constant-speed control below, the same network and training, is left at 0.9 of it.
+  setup(14);
+  constexpr double kNoise = 0.0005;  // m/s per sample and axis
+  constexpr int kSteps = 1500;       // about 15 s on one core
+  const TermWindows w = term_windows(64, 25, kNoise, true);
+  const auto terms = fitted_terms(w, kSteps);
+  const double floor_k = std::sqrt(w.var_k.mean().item<double>());
+  const double floor_b = std::sqrt(w.var_b.mean().item<double>());
+  const double err_k = rms(terms.slice(1, 0, 3) - w.terms.slice(1, 0, 3));
+  const double err_b = rms(terms.slice(1, 3, 6) - w.terms.slice(1, 3, 6));
+  const double spread_k = rms(w.terms.slice(1, 0, 3)), spread_b = rms(w.terms.slice(1, 3, 6));
+  INFO("k: RMS error " << err_k << ", noise floor " << floor_k << ", terms' RMS " << spread_k);
+  INFO("b: RMS error " << err_b << " m/s, noise floor " << floor_b << ", terms' RMS " << spread_b);
+  CHECK(err_k < 2.0 * floor_k);
+  CHECK(err_b < 2.0 * floor_b);
+  CHECK(err_k < 0.4 * spread_k);
+  CHECK(err_b < 0.4 * spread_b);
+
+  // The control: the same on windows of constant u, where only (1 + k) u + b is determined.
+  setup(14);
+  const TermWindows c = term_windows(64, 25, kNoise, false);
+  const auto control = fitted_terms(c, kSteps);
+  const double ctrl_k = rms(control.slice(1, 0, 3) - c.terms.slice(1, 0, 3));
+  INFO("constant-speed control: k RMS error " << ctrl_k << " (terms' RMS "
+                                              << rms(c.terms.slice(1, 0, 3)) << ")");
+  CHECK(ctrl_k > 0.4 * rms(c.terms.slice(1, 0, 3)));
 }
 
 TEST_CASE("DCNet torch::save / torch::load round trip", "[dcnet]") {

@@ -79,7 +79,7 @@ endif()
 
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json)
+  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::neural nlohmann_json::nlohmann_json)
 endif()
 
 # Fuzz targets: replayed over their corpus and regressions in every build

@@ -1,10 +1,17 @@
-// The shipped models: they load as the right kinds, match their checksums, and
-// reproduce the committed public-split report's `full` average.
+// The shipped models: they load as the right kinds, match their checksums, track the true
+// rotation of windows they were not trained on (roll included), and reproduce the committed
+// public-split report's `full` average.
+#include "standin_models.hpp"
+#undef CHECK
+
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "dvlinit/core/simulate.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/neural.hpp"
 #include "test_helpers.hpp"
 
 using Catch::Matchers::Contains;
@@ -22,6 +29,157 @@ TEST_CASE("shipped models match SHA256SUMS", "[pretrained]") {
   REQUIRE(dvlinit::test::run("cd '" + kPretrained.string() + "' && sha256sum -c SHA256SUMS", &out) == 0);
   CHECK_THAT(out, Contains("resalignnet.pt: OK"));
   CHECK_THAT(out, Contains("dcnet.pt: OK"));
+}
+
+namespace {
+
+/// ResAlignNet's own angles (the network's output, before the window posterior) against the truth
+/// on windows of simulated vehicles it has not seen.
+struct Tracking {
+  std::vector<dvlinit::Vec3> truth, net, sigma;  ///< per window [deg]
+  /// Per angle: RMS of the wrapped error, and the standard deviation of the truths.
+  dvlinit::Vec3 rmse() const;
+  dvlinit::Vec3 truth_sd() const;
+};
+
+dvlinit::Vec3 Tracking::rmse() const {
+  dvlinit::Vec3 s = dvlinit::Vec3::Zero();
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    for (int a = 0; a < 3; ++a) s[a] += std::pow(dvlinit::wrap_deg(net[i][a] - truth[i][a]), 2);
+  return (s / static_cast<double>(truth.size())).cwiseSqrt();
+}
+
+dvlinit::Vec3 Tracking::truth_sd() const {
+  dvlinit::Vec3 m = dvlinit::Vec3::Zero(), s = dvlinit::Vec3::Zero();
+  for (const auto& t : truth) m += t;
+  m /= static_cast<double>(truth.size());
+  for (const auto& t : truth) s += (t - m).cwiseAbs2();
+  return (s / static_cast<double>(truth.size() - 1)).cwiseSqrt();
+}
+
+/// Every window of 25 s of the trajectories, each noised with its own training-range ETC (PROTOCOL
+/// section 3: each angle U(-7, 7) deg) on the recorded DVL, as the training packs are.
+Tracking track(const std::filesystem::path& resalign, const std::vector<dvlinit::Trajectory>& trajs,
+               int stride = 25) {
+  using namespace dvlinit;
+  const pipeline::NeuralInitializer net(resalign, kPretrained / "dcnet.pt");
+  noise::EtcSampler sampler(noise::EtcRanges{}, {}, 2027);
+  Tracking t;
+  for (const Trajectory& traj : trajs) {
+    for (Eigen::Index start = 0; start + 25 <= static_cast<Eigen::Index>(traj.size());
+         start += stride) {
+      const noise::Etc etc = sampler.draw("draw");
+      const noise::NoisedInputs in = noise::apply_etc(
+          traj, etc,
+          noise::derive_seed(2027, etc.name, traj.id * 10000 + static_cast<int>(start),
+                             noise::Role::eval));
+      const auto o =
+          net.resalign_output(in.v_b_ref.middleRows(start, 25), in.v_d_meas.middleRows(start, 25));
+      t.truth.push_back(etc.euler_deg);
+      t.net.emplace_back(o.mean[0], o.mean[1], o.mean[2]);
+      Vec3 sigma = Vec3::Zero();
+      if (o.sigma.size() == 3) sigma = Vec3(o.sigma[0], o.sigma[1], o.sigma[2]);
+      t.sigma.push_back(sigma);
+    }
+  }
+  return t;
+}
+
+/// Vehicles of a fleet the models were not trained on (dvl_simulate --fleet with seed 2027; the
+/// training fleet is seed 101).
+std::vector<dvlinit::Trajectory> unseen_vehicles(int n) {
+  std::vector<dvlinit::Trajectory> out;
+  for (int v = 1; v <= n; ++v)
+    out.push_back(dvlinit::sim::simulate(dvlinit::sim::draw_vehicle(2027, v, 400.0, 1.0)));
+  return out;
+}
+
+/// The windows of t whose roll sigma (the network's own) is under limit_deg.
+Tracking confident(const Tracking& t, double limit_deg) {
+  Tracking out;
+  for (std::size_t i = 0; i < t.truth.size(); ++i)
+    if (t.sigma[i][0] < limit_deg) {
+      out.truth.push_back(t.truth[i]);
+      out.net.push_back(t.net[i]);
+      out.sigma.push_back(t.sigma[i]);
+    }
+  return out;
+}
+
+/// Pitch and yaw track the truth on the simulated vehicles: RMS error under half the truths' SD.
+bool tracks_pitch_yaw(const Tracking& t) {
+  return t.rmse()[1] < 0.5 * t.truth_sd()[1] && t.rmse()[2] < 0.5 * t.truth_sd()[2];
+}
+
+/// Roll tracks the truth on A-KIT (the test comment): MSE under 0.8 of the truths' variance over
+/// all windows; on at least a quarter of them the network claims a roll sigma under 2 deg, and
+/// there its RMS error is under 0.6 of the truths' SD.
+bool tracks_roll(const Tracking& t) {
+  const Tracking c = confident(t, 2.0);
+  return std::pow(t.rmse()[0], 2) < 0.8 * std::pow(t.truth_sd()[0], 2) &&
+         c.truth.size() >= t.truth.size() / 4 && c.rmse()[0] < 0.6 * c.truth_sd()[0];
+}
+
+std::string summary(const Tracking& t) {
+  std::ostringstream s;
+  s << t.truth.size() << " windows: RMS error " << t.rmse().transpose() << " deg, truths' SD "
+    << t.truth_sd().transpose() << " deg";
+  const Tracking c = confident(t, 2.0);
+  if (c.truth.size() > 2)
+    s << "; roll sigma < 2 deg on " << c.truth.size() << ": roll RMS error " << c.rmse()[0]
+      << ", SD " << c.truth_sd()[0];
+  return s.str();
+}
+
+}  // namespace
+
+TEST_CASE("shipped ResAlignNet's own angles track the truth, roll included where it claims to know",
+          "[pretrained]") {
+  // The network's output before the window posterior, on windows it was not trained on, each
+  // with its own ETC drawn from the training ranges (every angle U(-7, 7) deg, SD 4.04). Any
+  // network that says the same angles of every window fails each check below: its squared error
+  // about a constant is at least the truths' variance about their mean, on any set of windows.
+  // The pre-alignment layer alone (roll 0) passes the pitch and yaw checks but none of roll's.
+  //
+  // Simulated vehicles (not the training fleet, seed 101): pitch and yaw come from the window's
+  // mean directions; measured RMS errors 0.9 and 1.4 deg against SDs of 4.1 and 4.4, bound 0.5 SD.
+  // Their roll is not determined by these windows and the network says so: its roll sigma is the
+  // prior's (4.0 deg, measured mean 4.03; bound 0.75 of it).
+  //
+  // Roll, on A-KIT's calibration and evaluation trajectories 2, 7, 8, 9, 10 (never in a training
+  // pack; windows every 5 s): the model card claims a validation MAE of 2.77 deg, about 3.5 deg
+  // RMS for Gaussian errors, i.e. 1 - (3.5 / 4.04)^2 = 25 % of the truths' variance explained;
+  // the bound asks 20 % (MSE < 0.8 of the variance; measured 44 %: RMS 3.09 against 4.11 deg over
+  // 380 windows). Where the network claims a roll sigma under 2 deg (measured 140 of the 380; the
+  // bound asks a quarter) its sigma says RMS errors of 2 deg or less against an SD of 4: the bound
+  // is 0.6 SD, measured 1.90 deg against 4.42 (0.43 SD).
+  using namespace dvlinit;
+  const auto vehicles = unseen_vehicles(8);
+  const Tracking sim = track(kPretrained / "resalignnet.pt", vehicles);
+  INFO("simulated vehicles, " << summary(sim));
+  CHECK(tracks_pitch_yaw(sim));
+  double roll_sigma = 0;
+  for (const auto& s : sim.sigma) roll_sigma += s[0] / static_cast<double>(sim.sigma.size());
+  INFO("mean roll sigma " << roll_sigma << " deg");
+  CHECK(roll_sigma > 0.75 * pipeline::StatedPriors{}.euler_sigma_deg[0]);
+  // The mutation: a network that says roll 0, pitch 0, yaw 0 of every window, with a roll sigma
+  // of 1 deg (under 2: every window "confident") or of the prior's.
+  test::TempDir dir;
+  test::write_standin_resalignnet(dir.path / "zero.pt", Vec3::Zero(), Vec3::Constant(1.0));
+  test::write_standin_resalignnet(dir.path / "zero_prior.pt", Vec3::Zero(), Vec3::Constant(4.0));
+  CHECK_FALSE(tracks_pitch_yaw(track(dir.path / "zero.pt", vehicles)));
+
+  DVLINIT_REQUIRE_AKIT();
+  std::vector<Trajectory> akit;
+  for (int id : {2, 7, 8, 9, 10}) akit.push_back(read_akit(test::akit_dir(), id));
+  const Tracking a = track(kPretrained / "resalignnet.pt", akit, 5);
+  INFO("A-KIT, " << summary(a));
+  CHECK(tracks_roll(a));
+  for (const char* f : {"zero.pt", "zero_prior.pt"}) {
+    const Tracking z = track(dir.path / f, akit, 5);
+    INFO(f << ": " << summary(z));
+    CHECK_FALSE(tracks_roll(z));
+  }
 }
 
 TEST_CASE("shipped models reproduce the committed report's full average", "[pretrained][akit]") {

@@ -71,7 +71,9 @@ TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a stra
   nlohmann::json est;
   std::ifstream(res / "estimate.json") >> est;
   // Trained on A-KIT only, used on simulated data (Sim2Real in reverse): pitch
-  // and yaw are observable from a straight window; roll is not.
+  // and yaw are observable from a straight window; roll is not. These pass for any network (the
+  // window posterior decides pitch and yaw); that the network's own angles track the truth, roll
+  // included, is tests/test_pretrained.cpp's "own angles track the truth".
   CHECK(std::abs(est["euler_deg"][1].get<double>() - 3.0) < 2.0);
   CHECK(std::abs(est["euler_deg"][2].get<double>() - 4.0) < 2.0);
   CHECK(est["models"]["resalignnet"]["sha256"].get<std::string>().size() == 64);

@@ -1,8 +1,8 @@
 // Stand-in models (tests/standin_models.hpp) that output the true terms of a noised window: the
 // pipeline, dvl_infer and dvl_benchmark must then give the oracle's correction. These tests fail
 // on index-order errors of k and b, on T_d^b taken for its transpose, on a wrong
-// Correction::from_terms and on a DCNet fed the wrong frame or channel order; the last case shows
-// that each comparison does fail on a mutated stand-in.
+// Correction::from_terms and on a DCNet fed the wrong frame or channel order; the second case
+// shows that the comparison does fail on mutated stand-ins.
 //
 // What the pipeline takes from the networks (neural.hpp): ResAlignNet's roll with its sigma is the
 // prior of the rotation about the DVL x axis, pitch and yaw carry the stated prior's sigma, and
@@ -20,8 +20,8 @@
 // bias) and the true terms give D T v_d - D T pinv(H) bias, so the two differ by exactly
 //   delta_i = (D T - T D) (v_d_meas_i - pinv(H) bias_beam),
 // which vanishes when the scale is the same on every axis. The checks compare against the oracle
-// plus delta (ETC1 as configs/etc_paper.toml gives it: |delta| up to 1e-3 m/s) and against the
-// oracle alone (ETC1 with its scale replaced by the mean of its three: delta = 0).
+// plus delta (ETC1 as configs/etc_paper.toml gives it: |delta| up to 5e-4 m/s on this trajectory)
+// and against the oracle alone (ETC1 with its scale replaced by the mean of its three: delta = 0).
 #include "standin_models.hpp"
 #undef CHECK
 

@@ -33,6 +33,20 @@ list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(dvlinitHelpers)
 include(GNUInstallDirs)
 
+# The data the tools ship with (core/include/dvlinit/core/data_dir.hpp): configs/ and
+# models/pretrained/ under <prefix>/share/dvlinit, found by the tools relative to their own
+# folder. A build tree's binaries find the source tree through a file beside them instead, so
+# that no path of this machine is compiled into an installed binary.
+set(DVLINIT_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/dvlinit)
+if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_DATADIR}")
+  message(FATAL_ERROR "CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_DATADIR must be relative to the prefix: "
+                      "the tools find their data relative to their own folder")
+endif()
+file(RELATIVE_PATH DVLINIT_BIN_TO_DATA_DIR /prefix/${CMAKE_INSTALL_BINDIR} /prefix/${DVLINIT_INSTALL_DATADIR})
+set(DVLINIT_BUILD_DATA_FILE dvlinit-data-dir)
+file(CONFIGURE OUTPUT ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/${DVLINIT_BUILD_DATA_FILE}
+     CONTENT "${PROJECT_SOURCE_DIR}\n")
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)

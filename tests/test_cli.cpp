@@ -1,11 +1,15 @@
-// ConfigBinder (TOML config + CLI11 flag overrides), parse_id_list, and the
-// config path of a real tool (dvl_simulate).
+// ConfigBinder (TOML config + CLI11 flag overrides), parse_id_list, the config path of a real
+// tool (dvl_simulate), and the data folder of the shipped files (data_dir.hpp).
 #include <catch2/catch.hpp>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "test_helpers.hpp"
@@ -289,5 +293,73 @@ TEST_CASE("ConfigBinder::where and error name the config line or the flag of a b
     bare.parse({});
     CHECK(bare.binder.where("name") == "key 'name' not set (nor --name)");
     CHECK(std::string(bare.binder.error("something else is wrong").what()) == "something else is wrong");
+  }
+}
+
+TEST_CASE("ConfigBinder::given tells a value given, even an empty one, from the default", "[cli]") {
+  test::TempDir dir;
+  const auto cfg = write_toml(dir, "lr = 0.5\n");
+  Cli cli;
+  cli.parse({"--config", cfg.string(), "--name", ""});
+  CHECK(cli.binder.given("lr"));
+  CHECK(cli.binder.given("name"));
+  CHECK(cli.o.name.empty());
+  CHECK_FALSE(cli.binder.given("window_s"));
+  CHECK_THROWS_AS(cli.binder.given("no_such_key"), std::logic_error);
+}
+
+namespace {
+
+/// Sets DVLINIT_DATA_DIR for a scope (unset when value is null), then puts the previous back.
+struct DataDirEnv {
+  std::optional<std::string> old;
+  explicit DataDirEnv(const char* value) {
+    if (const char* o = std::getenv(kDataDirEnv)) old = o;
+    if (value)
+      setenv(kDataDirEnv, value, 1);
+    else
+      unsetenv(kDataDirEnv);
+  }
+  ~DataDirEnv() {
+    if (old)
+      setenv(kDataDirEnv, old->c_str(), 1);
+    else
+      unsetenv(kDataDirEnv);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("the data folder: DVLINIT_DATA_DIR, the install layout, then the build tree", "[cli]") {
+  SECTION("a build tree's binary finds the source tree through the file beside it") {
+    DataDirEnv env(nullptr);
+    const DataDirSearch s = find_data_dir();
+    REQUIRE(s.found);
+    CHECK(fs::equivalent(*s.found, DVLINIT_SOURCE_DIR));
+    REQUIRE(s.tried.size() == 2);
+    CHECK_THAT(s.tried[0], Contains("share/dvlinit (installed beside "));
+    CHECK_THAT(s.tried[1], Contains("dvlinit-data-dir"));
+    CHECK(fs::exists(shipped_path(kStatedPriors, "--priors")));
+    CHECK(fs::exists(shipped_path(kPaperEtcs, "--etcs")));
+    CHECK(shipped_default(kPretrainedModels) == (*s.found / kPretrainedModels).string());
+  }
+  SECTION("DVLINIT_DATA_DIR overrides the search") {
+    test::TempDir dir;
+    DataDirEnv env(dir.path.c_str());
+    CHECK(data_dir("--priors") == dir.path);
+    CHECK(shipped_path(kStatedPriors, "--priors") == dir.path / "configs/priors.toml");
+  }
+  SECTION("a DVLINIT_DATA_DIR that is no folder is an error naming it and the flag, no fallback") {
+    DataDirEnv env("/nonexistent/dvlinit-data");
+    CHECK_FALSE(find_data_dir().found);
+    CHECK(shipped_default(kStatedPriors).empty());
+    try {
+      shipped_path(kStatedPriors, "--priors");
+      FAIL("expected a ConfigError");
+    } catch (const ConfigError& e) {
+      CHECK_THAT(e.what(), Contains("--priors: not given"));
+      CHECK_THAT(e.what(), Contains("DVLINIT_DATA_DIR=/nonexistent/dvlinit-data (not a folder)"));
+      CHECK_THAT(e.what(), Contains("Pass --priors, or set DVLINIT_DATA_DIR"));
+    }
   }
 }

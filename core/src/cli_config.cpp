@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <limits>
+#include <stdexcept>
 #include <type_traits>
 
 #include "dvlinit/core/errors.hpp"
@@ -172,6 +173,13 @@ void ConfigBinder::apply() {
     it->second.from_file = true;
     it->second.line = node->source().begin.line;
   }
+}
+
+bool ConfigBinder::given(const std::string& key) const {
+  const auto it = bindings_.find(key);
+  if (it == bindings_.end())
+    throw std::logic_error("ConfigBinder::given: key '" + key + "' is not bound");
+  return it->second.option->count() > 0 || it->second.from_file;
 }
 
 std::string ConfigBinder::where(const std::string& key) const {

@@ -31,6 +31,9 @@ class ConfigBinder {
   void apply();
   /// The resolved values, for logging and for run folders.
   nlohmann::json resolved() const;
+  /// Whether the flag or the config file set the key (after apply()), so that a tool can tell
+  /// its in-class default from a value given, even an empty one.
+  bool given(const std::string& key) const;
   /// Path of the config file given, or empty.
   const std::string& config_file() const { return config_file_; }
   /// Flag name of a key ("ranges.euler_deg" -> "--ranges-euler-deg").

@@ -1,8 +1,8 @@
 // bench_latency: single-window latency of the whole neural pipeline (ResAlignNet
 // then DCNet, batch 1) through the exported TorchScript, median and p99 over N
 // calls, plus batched throughput at batch 256. Compare with bench/latency_python.py.
-#include <torch/script.h>
 #include <ATen/Parallel.h>
+#include <torch/script.h>
 
 #include <algorithm>
 #include <chrono>
@@ -11,10 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 
 int main(int argc, char** argv) {
-  const std::string dir = argc > 1 ? argv[1] : DVLINIT_PRETRAINED_DIR;
+  const std::string dir =
+      argc > 1 ? argv[1]
+               : dvlinit::shipped_path(dvlinit::kPretrainedModels, "argument 1 (a models folder)")
+                     .string();
   const int calls = argc > 2 ? std::stoi(argv[2]) : 1000;
   const int threads = argc > 3 ? std::stoi(argv[3]) : 1;
   at::set_num_threads(threads);

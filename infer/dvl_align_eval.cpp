@@ -15,14 +15,15 @@
 
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 
 using namespace dvlinit;
@@ -64,8 +65,9 @@ struct Acc {
 const std::vector<std::string> kMethods{"svd", "resalignnet", "physics", "resalign"};
 
 struct Options {
-  std::string data, etcs = DVLINIT_DEFAULT_ETCS, models_dir = DVLINIT_PRETRAINED_DIR, eval = "2,8,9,10", out,
-                    priors_file = DVLINIT_DEFAULT_PRIORS, install;
+  std::string data, etcs = shipped_default(kPaperEtcs),
+                    models_dir = shipped_default(kPretrainedModels), eval = "2,8,9,10", out,
+                    priors_file = shipped_default(kStatedPriors), install;
   int calib = 7, repeats = 5, seed = 1, threads = default_threads();
   double window_s = 25.0, stride_s = 5.0;
 };
@@ -73,8 +75,9 @@ struct Options {
 void bind(ConfigBinder& cfg, Options& o) {
   if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
   cfg.bind("data", o.data, "data folder (default: $DVLINIT_AKIT_DIR)");
-  cfg.bind("etcs", o.etcs, "ETC table");
-  cfg.bind("models", o.models_dir, "folder with resalignnet.pt and dcnet.pt");
+  cfg.bind("etcs", o.etcs, "ETC table (default: the shipped configs/etc_paper.toml)");
+  cfg.bind("models", o.models_dir,
+           "folder with resalignnet.pt and dcnet.pt (default: the shipped models/pretrained)");
   cfg.bind("calib", o.calib, "calibration trajectory (its first window)");
   cfg.bind("eval", o.eval, "evaluation trajectories (all windows)");
   cfg.bind("window_s", o.window_s, "window length [s]");
@@ -83,10 +86,12 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("seed", o.seed, "run seed");
   cfg.bind("threads", o.threads, "threads");
   cfg.bind("out", o.out, "write align_eval.md and align_eval.json into this folder");
-  cfg.bind("priors", o.priors_file, "stated priors and base-sensor floor (TOML, configs/priors.toml)");
+  cfg.bind("priors", o.priors_file,
+           "stated priors and base-sensor floor (TOML; default: the shipped configs/priors.toml)");
   cfg.bind("install", o.install,
-           "install.json (dvl_calibrate_install): remove the installation terms from every recorded DVL before "
-           "noising, as dvl_pack --install does for the +install models (use --models models/pretrained/install)");
+           "install.json (dvl_calibrate_install): remove the installation terms from every "
+           "recorded DVL before noising, as dvl_pack --install does for the +install models (use "
+           "--models with the shipped models/pretrained/install)");
 }
 
 /// [set][method][etc] accumulators; set "calibration window" or "evaluation windows".
@@ -174,6 +179,9 @@ int main(int argc, char** argv) {
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
     if (o.data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
+    if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
+    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     torch::set_num_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
     const auto eval_ids = parse_id_list(o.eval, "--eval");

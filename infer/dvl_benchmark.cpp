@@ -8,6 +8,7 @@
 
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/tool.hpp"
@@ -24,10 +25,10 @@ using namespace dvlinit;
 namespace {
 
 struct Options {
-  std::string data, etcs = DVLINIT_DEFAULT_ETCS, eval = "2,8,9,10", methods, out = "report", base = "dvl",
-                    models_dir = DVLINIT_PRETRAINED_DIR,
-                    install_models = std::string(DVLINIT_PRETRAINED_DIR) + "/install",
-                    priors_file = DVLINIT_DEFAULT_PRIORS, install;
+  std::string data, etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods, out = "report",
+                    base = "dvl", models_dir = shipped_default(kPretrainedModels),
+                    install_models = shipped_default(kPretrainedInstallModels),
+                    priors_file = shipped_default(kStatedPriors), install;
   pipeline::BenchmarkOptions run;
   int seed = 1, threads = default_threads();
   std::vector<double> sweep_windows;
@@ -37,7 +38,8 @@ struct Options {
 void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
   cfg.bind("data", o.data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
-  cfg.bind("etcs", o.etcs, "ETC table (TOML, PROTOCOL section 3)");
+  cfg.bind("etcs", o.etcs,
+           "ETC table (TOML, PROTOCOL section 3; default: the shipped configs/etc_paper.toml)");
   cfg.bind("calib", o.run.calib_id, "calibration trajectory id");
   cfg.bind("eval", o.eval, "evaluation trajectory ids, e.g. 2,8,9,10 or 1-10");
   cfg.bind("window_s", o.run.window_s, "calibration window length [s]");
@@ -46,14 +48,19 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   cfg.bind("seed", o.seed, "run seed (non-negative)");
   cfg.bind("methods", o.methods,
            "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: all that can run)");
-  cfg.bind("models", o.models_dir, "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full");
+  cfg.bind("models", o.models_dir,
+           "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full "
+           "(default: the shipped models/pretrained; without them the default rows have none)");
   cfg.bind("install_models", o.install_models,
-           "models for the resalign+install and full+install rows, trained on data with the installation terms "
-           "removed (dvl_pack --install); if the folder has none, --models is used");
+           "models for the resalign+install and full+install rows, trained on data with the "
+           "installation terms removed (dvl_pack --install; default: the shipped "
+           "models/pretrained/install); if the folder has none, --models is used");
   cfg.bind("base", o.base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", o.out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", o.threads, "threads (default: all cores)");
-  cfg.bind("priors", o.priors_file, "stated priors and base-sensor floor of the window posterior (TOML, configs/priors.toml)");
+  cfg.bind("priors", o.priors_file,
+           "stated priors and base-sensor floor of the window posterior (TOML; default: the "
+           "shipped configs/priors.toml)");
   cfg.bind("install", o.install,
            "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, oracle+install");
   cfg.bind("dcnet_prior", o.dcnet_prior,
@@ -103,7 +110,8 @@ void add_neural_methods(pipeline::Benchmark& bench, const Options& o, const pipe
       extra[key][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
   };
   add(o.models_dir, "", "models");
-  if (!o.install.empty() && std::filesystem::exists(std::filesystem::path(o.install_models) / "resalignnet.pt"))
+  if (!o.install.empty() && !o.install_models.empty() &&
+      std::filesystem::exists(std::filesystem::path(o.install_models) / "resalignnet.pt"))
     add(o.install_models, "+install", "install_models");
 }
 #endif
@@ -147,12 +155,21 @@ int main(int argc, char** argv) {
     o.run.base = noise::parse_base_velocity(o.base, "--base");
     o.run.eval_ids = parse_id_list(o.eval, "--eval");
 #ifdef DVLINIT_WITH_NEURAL
-    const bool have_models = std::filesystem::exists(std::filesystem::path(o.models_dir) / "resalignnet.pt");
+    const bool have_models =
+        !o.models_dir.empty() &&
+        std::filesystem::exists(std::filesystem::path(o.models_dir) / "resalignnet.pt");
+    if (!have_models && o.methods.empty())
+      spdlog::warn("--models: {}: the rows resalign and full are left out",
+                   o.models_dir.empty()
+                       ? "no data folder with the shipped models (set DVLINIT_DATA_DIR)"
+                       : "no resalignnet.pt in " + o.models_dir);
 #else
     const bool have_models = false;
 #endif
     o.run.methods = rows_of(o, have_models);
     if (!o.install.empty()) o.run.install = pipeline::InstallTerms::load(o.install);
+    if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
+    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());
     const auto table = noise::load_etc_table(o.etcs);
     std::map<int, Trajectory> trajs;
@@ -166,6 +183,7 @@ int main(int argc, char** argv) {
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
 #ifdef DVLINIT_WITH_NEURAL
       torch::set_num_threads(o.threads);
+      if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
       const Trajectory& calib = trajs.at(o.run.calib_id);
       add_neural_methods(bench, o, priors, calib.rate_hz, calib.source, extra);
 #else

@@ -11,11 +11,12 @@
 #include <nlohmann/json.hpp>
 
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
-#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/progress.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
@@ -32,9 +33,11 @@ using namespace dvlinit;
 namespace {
 
 struct Options {
-  std::string method = "neural", resalign = std::string(DVLINIT_PRETRAINED_DIR) + "/resalignnet.pt",
-              dcnet = std::string(DVLINIT_PRETRAINED_DIR) + "/dcnet.pt", calib, data, out, install,
-              priors_file = DVLINIT_DEFAULT_PRIORS, csv_map, body_frame = "flu", corrected_topic;
+  std::string method = "neural",
+              resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
+              dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
+              out, install, priors_file = shipped_default(kStatedPriors), csv_map,
+              body_frame = "flu", corrected_topic;
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -48,10 +51,12 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("method", o.method,
            "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics (the window posterior "
            "with the stated priors, no network) | baseline (SVD + scalar scale)");
-  cfg.bind("priors", o.priors_file, "stated priors and base-sensor floor (TOML, configs/priors.toml)");
+  cfg.bind("priors", o.priors_file,
+           "stated priors and base-sensor floor (TOML; default: the shipped configs/priors.toml)");
   cfg.bind("dcnet_prior", o.dcnet_prior, "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
-  cfg.bind("resalign", o.resalign, "ResAlignNet TorchScript file");
-  cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file");
+  cfg.bind("resalign", o.resalign,
+           "ResAlignNet TorchScript file (default: the shipped models/pretrained)");
+  cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file (default: the shipped models/pretrained)");
   cfg.bind("calib", o.calib,
            "calibration log: TrajectoryN folder, trajectory id (with --data), CSV log with a reference, or ROS bag");
   cfg.bind("calib_start_s", o.calib_start_s, "start of the calibration window, after the log's first DVL stamp [s]");
@@ -231,6 +236,7 @@ int main(int argc, char** argv) {
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
     if (o.rate_hz < 0 || o.max_gap_s < 0) throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
+    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
     pipeline::LogOptions lo;
     lo.data_dir = o.data;
@@ -247,7 +253,13 @@ int main(int argc, char** argv) {
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::InstallTerms::load(o.install);
     std::optional<pipeline::NeuralInitializer> net;
-    if (o.method == "neural" || o.method == "resalign") net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{priors, o.dcnet_prior});
+    if (o.method == "neural" || o.method == "resalign") {
+      const std::string models = kPretrainedModels;
+      if (!cfg.given("resalign"))
+        o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
+      if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
+      net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{priors, o.dcnet_prior});
+    }
     pipeline::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
     const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;

@@ -14,8 +14,6 @@ if(DVLINIT_WITH_TORCH)  # --align-model: DCNet windows aligned by a trained ResA
   target_link_libraries(dvl_pack PRIVATE dvlinit::neural)
   target_compile_definitions(dvl_pack PRIVATE DVLINIT_WITH_TORCH=1)
 endif()
-target_compile_definitions(dvl_pack PRIVATE
-  DVLINIT_DEFAULT_ETCS="${PROJECT_SOURCE_DIR}/configs/etc_paper.toml")
 
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/noise/etc.hpp"
@@ -20,17 +21,13 @@
 #include "dvlinit/pipeline/neural.hpp"
 #endif
 
-#ifndef DVLINIT_DEFAULT_ETCS
-#define DVLINIT_DEFAULT_ETCS "configs/etc_paper.toml"
-#endif
-
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
   CLI::App app{"Packs noised A-KIT training windows into HDF5 (PROTOCOL section 6)"};
   ConfigBinder binder(app);
   train::PackConfig cfg;
-  cfg.exclude_etcs = DVLINIT_DEFAULT_ETCS;
+  cfg.exclude_etcs = shipped_default(kPaperEtcs);
   std::string trajectories = "1,3,4,5,6";
   int seed = static_cast<int>(cfg.seed);
   std::string out, align_model_file;
@@ -56,7 +53,8 @@ int main(int argc, char** argv) {
   binder.bind("align_perturb_deg", cfg.align_perturb_deg,
               "dcnet: per-axis STD of the rotation that perturbs the true alignment [deg]");
   binder.bind("exclude_etcs", cfg.exclude_etcs,
-              "ETC table whose entries are excluded from the draws (\"\" = none)");
+              "ETC table whose entries are excluded from the draws (\"\" = none; default: the "
+              "shipped configs/etc_paper.toml, the evaluation ETCs)");
   binder.bind("forbid_ids", cfg.forbid_ids,
               "calibration/evaluation trajectories refused without --allow-eval-trajectories");
   std::string fleet_trajectories;
@@ -78,6 +76,8 @@ int main(int argc, char** argv) {
       cfg.fleet_trajectories =
           parse_id_list(fleet_trajectories, binder.where("fleet_trajectories"));
     cfg.seed = seed;
+    if (!binder.given("exclude_etcs"))
+      cfg.exclude_etcs = shipped_path(kPaperEtcs, "--exclude-etcs").string();
     spdlog::info("dvl_pack config: {}", binder.resolved().dump());
     std::string why;
     if (!cfg.is_valid(&why)) throw binder.error("dvl_pack: " + why);

@@ -49,8 +49,9 @@ struct PackConfig {
   /// a trajectory is dropped for every draw, to keep a fixed count per draw).
   bool stagger = false;
   noise::EtcRanges ranges;        ///< ranges of the ETC draws
-  std::string exclude_etcs =
-      "configs/etc_paper.toml";    ///< ETC table excluded from the draws ("" = none)
+  /// ETC table excluded from the draws ("" = none); relative to the working directory (dvl_pack
+  /// defaults to the shipped one, dvlinit/core/data_dir.hpp).
+  std::string exclude_etcs = "configs/etc_paper.toml";
   std::int64_t seed = 1;           ///< run seed (>= 0): sampler, noise, perturbations
   std::string base = "dvl";        ///< base velocity: "dvl" (recorded) | "gt"
   double align_perturb_deg = 0.5;  ///< dcnet: per-axis STD of the T_hat perturbation [deg]

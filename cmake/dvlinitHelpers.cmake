@@ -5,6 +5,13 @@ function(dvlinit_set_warnings target)
     $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>)
 endfunction()
 
+# __FILE__ relative to the checkout (TORCH_CHECK messages name it): an installed library or tool
+# carries no path of the machine that built it.
+function(dvlinit_relative_file_macros target)
+  target_compile_options(${target} PRIVATE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-fmacro-prefix-map=${PROJECT_SOURCE_DIR}/=>)
+endfunction()
+
 # Adds ASan+UBSan to a target when DVLINIT_SANITIZE is on. Only used on targets
 # that do not link LibTorch (its prebuilt library is not instrumented).
 # DVLINIT_FUZZ implies it and adds libFuzzer's coverage instrumentation.
@@ -30,6 +37,7 @@ function(dvlinit_library name)
   target_link_libraries(dvlinit_${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
   target_compile_features(dvlinit_${name} PUBLIC cxx_std_17)
   dvlinit_set_warnings(dvlinit_${name})
+  dvlinit_relative_file_macros(dvlinit_${name})
   install(TARGETS dvlinit_${name} EXPORT dvlinitTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
@@ -41,6 +49,7 @@ function(dvlinit_tool name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS})
   dvlinit_set_warnings(${name})
+  dvlinit_relative_file_macros(${name})
   # Eigen switches allocators under ASan: a tool must be built like its libraries.
   if(NOT DVLINIT_WITH_TORCH)
     dvlinit_sanitize(${name})

@@ -83,9 +83,11 @@ include(CMakePackageConfigHelpers)
 install(EXPORT dvlinitTargets NAMESPACE dvlinit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
 configure_package_config_file(cmake/dvlinitConfig.cmake.in
   ${PROJECT_BINARY_DIR}/dvlinitConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit
+  PATH_VARS DVLINIT_INSTALL_DATADIR)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/dvlinitConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/dvlinitConfig.cmake ${PROJECT_BINARY_DIR}/dvlinitConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dvlinit)
-install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/dvlinit/configs)
+install(DIRECTORY configs/ DESTINATION ${DVLINIT_INSTALL_DATADIR}/configs)
+install(DIRECTORY models/pretrained/ DESTINATION ${DVLINIT_INSTALL_DATADIR}/models/pretrained)

@@ -42,9 +42,12 @@ if(DVLINIT_WITH_TORCH)
   add_test(NAME test_models_python COMMAND test_models "[python]")
 endif()
 
-# find_package(dvlinit) from an installed tree, in a downstream project.
+# The installed package on its own (tests/consumer/run.sh): no path of the trees in its binaries,
+# its data folder, find_package(dvlinit) from a downstream project, its tools on their defaults.
 add_test(NAME consumer_find_package
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 $<BOOL:${DVLINIT_WITH_TORCH}>)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 
 # HDF5 window packing (torch-free library; the folder is only built with torch).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)

@@ -2,9 +2,9 @@
 // its layers (models/include/dvlinit/models): the networks are built with their
 // default options at window W, each Conv1d/Conv2d/Linear/BatchNorm1d layer is
 // run once on a zero batch of 1 to get its output shape, and counted as
-//   Conv:      2 * (C_in / groups) * prod(kernel) * C_out * prod(output size), + C_out * prod(output size) with bias
-//   Linear:    2 * in * out, + out with bias
-//   BatchNorm: 2 per output element (scale and shift, as at inference)
+//   Conv:      2 * (C_in / groups) * prod(kernel) * C_out * prod(output size), + C_out *
+//   prod(output size) with bias Linear:    2 * in * out, + out with bias BatchNorm: 2 per output
+//   element (scale and shift, as at inference)
 // Activations, pooling, residual adds and the input normalisation are not
 // counted (< 0.5 % of either network). Training is counted as 3 x the forward
 // pass (backward: the gradients of the inputs and of the weights, each about a
@@ -19,11 +19,10 @@
 #include <torch/torch.h>
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "dvlinit/models/dcnet.hpp"
 #include "dvlinit/models/resalignnet.hpp"
@@ -40,7 +39,10 @@ struct Counter {
   void add(const std::string& name, const std::string& type, int64_t flops, const at::Tensor& out,
            int64_t executed_flops = -1) {
     if (executed_flops < 0) executed_flops = flops;
-    layers.push_back({{"name", name}, {"type", type}, {"flops", flops}, {"executed_flops", executed_flops},
+    layers.push_back({{"name", name},
+                      {"type", type},
+                      {"flops", flops},
+                      {"executed_flops", executed_flops},
                       {"output", out.sizes().vec()}});
     total += flops;
     executed += executed_flops;
@@ -65,7 +67,8 @@ struct Counter {
   at::Tensor linear(const std::string& name, nn::Linear l, const at::Tensor& x) {
     const auto y = l->forward(x);
     const auto& o = l->options;
-    add(name, "linear", 2 * o.in_features() * o.out_features() + (o.bias() ? o.out_features() : 0), y);
+    add(name, "linear", 2 * o.in_features() * o.out_features() + (o.bias() ? o.out_features() : 0),
+        y);
     return y;
   }
 
@@ -90,15 +93,19 @@ json count_resalignnet(int64_t w) {
     auto y = c.bn(p + "bn1", b.bn1, c.conv(p + "conv1", b.conv1, x, b.plan1));
     c.bn(p + "bn2", b.bn2, c.conv(p + "conv2", b.conv2, torch::relu(y), b.plan2));
     if (b.has_projection())
-      c.bn(p + "shortcut_bn", b.shortcut_bn, c.conv(p + "shortcut_conv", b.shortcut_conv, x, b.plan_shortcut));
+      c.bn(p + "shortcut_bn", b.shortcut_bn,
+           c.conv(p + "shortcut_conv", b.shortcut_conv, x, b.plan_shortcut));
     x = blocks[i]->forward(x);  // the block's own output for the next block
   }
   c.linear("fc", net->fc, x.mean(2));
   int64_t params = 0;
   for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total},          {"train_flops", 3 * c.total},
-          {"forward_flops_executed", c.executed}, {"train_flops_executed", 3 * c.executed},
-          {"parameters", params},                {"layers", c.layers}};
+  return {{"forward_flops", c.total},
+          {"train_flops", 3 * c.total},
+          {"forward_flops_executed", c.executed},
+          {"train_flops_executed", 3 * c.executed},
+          {"parameters", params},
+          {"layers", c.layers}};
 }
 
 json count_dcnet(int64_t w) {
@@ -122,9 +129,12 @@ json count_dcnet(int64_t w) {
   }
   int64_t params = 0;
   for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total},          {"train_flops", 3 * c.total},
-          {"forward_flops_executed", c.executed}, {"train_flops_executed", 3 * c.executed},
-          {"parameters", params},                {"layers", c.layers}};
+  return {{"forward_flops", c.total},
+          {"train_flops", 3 * c.total},
+          {"forward_flops_executed", c.executed},
+          {"train_flops_executed", 3 * c.executed},
+          {"parameters", params},
+          {"layers", c.layers}};
 }
 
 }  // namespace
@@ -132,10 +142,12 @@ json count_dcnet(int64_t w) {
 int main(int argc, char** argv) {
   const int64_t w = argc > 1 ? std::stoll(argv[1]) : 25;
   torch::NoGradGuard no_grad;
-  const json out = {{"window", w},
-                    {"convention", "2 FLOPs per multiply-add of Conv/Linear, + bias adds, BatchNorm 2 per element; "
-                                   "training = 3 x forward (optimizer not counted)"},
-                    {"resalignnet", count_resalignnet(w)},
-                    {"dcnet", count_dcnet(w)}};
+  const json out = {
+      {"window", w},
+      {"convention",
+       "2 FLOPs per multiply-add of Conv/Linear, + bias adds, BatchNorm 2 per element; "
+       "training = 3 x forward (optimizer not counted)"},
+      {"resalignnet", count_resalignnet(w)},
+      {"dcnet", count_dcnet(w)}};
   std::printf("%s\n", out.dump().c_str());
 }

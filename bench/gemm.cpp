@@ -4,8 +4,8 @@
 // calls lasting about 0.1 s each; reports the best and the median block
 // (GFLOP/s, 2 N^3 per call). bench/gemm_python.py is the same in Python.
 //   bench_gemm [N] [THREADS,...] [BLOCKS]   -> one JSON line per thread count
-#include <torch/torch.h>
 #include <ATen/Parallel.h>
+#include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
@@ -45,9 +45,11 @@ int main(int argc, char** argv) {
       rates.push_back(flop * per_block / s / 1e9);
     }
     std::sort(rates.begin(), rates.end());
-    std::printf("{\"impl\": \"dvlinit\", \"n\": %lld, \"threads\": %d, \"calls_per_block\": %d, \"blocks\": %d, "
-                "\"gflops_best\": %.2f, \"gflops_median\": %.2f, \"torch\": \"%s\"}\n",
-                static_cast<long long>(n), at::get_num_threads(), per_block, blocks, rates.back(),
-                rates[rates.size() / 2], TORCH_VERSION);
+    std::printf(
+        "{\"impl\": \"dvlinit\", \"n\": %lld, \"threads\": %d, \"calls_per_block\": %d, "
+        "\"blocks\": %d, "
+        "\"gflops_best\": %.2f, \"gflops_median\": %.2f, \"torch\": \"%s\"}\n",
+        static_cast<long long>(n), at::get_num_threads(), per_block, blocks, rates.back(),
+        rates[rates.size() / 2], TORCH_VERSION);
   }
 }

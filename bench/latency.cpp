@@ -36,7 +36,8 @@ int main(int argc, char** argv) {
   for (int i = 0; i < calls; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     net.full(ref, dvl);
-    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(us.begin(), us.end());
   // Batched: the raw modules at batch 256 (windows/s through both networks).
@@ -53,7 +54,10 @@ int main(int argc, char** argv) {
     dc.forward({x + e.sum() * 0});  // the data dependency of the pipeline, at no cost
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("{\"impl\": \"dvlinit\", \"threads\": %d, \"calls\": %d, \"median_us\": %.1f, \"p99_us\": %.1f, "
-              "\"batch256_windows_per_s\": %.1f}\n",
-              threads, calls, us[us.size() / 2], us[static_cast<std::size_t>(0.99 * (us.size() - 1))], reps * 256 / s);
+  std::printf(
+      "{\"impl\": \"dvlinit\", \"threads\": %d, \"calls\": %d, \"median_us\": %.1f, \"p99_us\": "
+      "%.1f, "
+      "\"batch256_windows_per_s\": %.1f}\n",
+      threads, calls, us[us.size() / 2], us[static_cast<std::size_t>(0.99 * (us.size() - 1))],
+      reps * 256 / s);
 }

@@ -13,13 +13,13 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
+#include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
@@ -99,13 +99,15 @@ void bind(ConfigBinder& cfg, Options& o) {
 using Accumulators = std::map<std::string, std::map<std::string, std::map<std::string, Acc>>>;
 
 /// Every method on the windows of one noised trajectory (only its first with first_only).
-void run_windows(const Options& o, const pipeline::NeuralInitializer& net, const pipeline::StatedPriors& priors,
-                 const noise::Etc& etc, std::uint64_t rs, const Trajectory& t, noise::Role role, const std::string& set,
-                 bool first_only, Accumulators& acc) {
+void run_windows(const Options& o, const pipeline::NeuralInitializer& net,
+                 const pipeline::StatedPriors& priors, const noise::Etc& etc, std::uint64_t rs,
+                 const Trajectory& t, noise::Role role, const std::string& set, bool first_only,
+                 Accumulators& acc) {
   const Mat3 T_true = etc.T_d_to_b();
   const auto in = noise::apply_etc(t, etc, noise::derive_seed(rs, etc.name, t.id, role));
   const auto [start0, w] = pipeline::window_samples(t, 0.0, o.window_s);
-  const auto stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(o.stride_s * t.rate_hz)));
+  const auto stride =
+      std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(o.stride_s * t.rate_hz)));
   for (std::size_t s = start0; s + w <= t.size(); s += stride) {
     const Series3 ref = in.v_b_ref.middleRows(s, w), dvl = in.v_d_meas.middleRows(s, w);
     const auto obs = pipeline::observability(ref, dvl);
@@ -113,14 +115,16 @@ void run_windows(const Options& o, const pipeline::NeuralInitializer& net, const
     const std::map<std::string, pipeline::Correction> est{
         {"svd", pipeline::Correction::rotation_only("svd", pipeline::align_svd(ref, dvl))},
         {"resalignnet",
-         pipeline::Correction::rotation_only("resalignnet", euler_deg_to_matrix(Vec3(raw.mean[0], raw.mean[1], raw.mean[2])))},
+         pipeline::Correction::rotation_only(
+             "resalignnet", euler_deg_to_matrix(Vec3(raw.mean[0], raw.mean[1], raw.mean[2])))},
         {"physics", pipeline::physics_correction(ref, dvl, priors)},
         {"resalign", net.align(ref, dvl)}};
     for (const auto& [name, c] : est) {
       const Mat3& T = *c.T_d_to_b;
       const Vec3 err = pipeline::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
       const bool raw_sigma = name == "resalignnet" && raw.sigma.size() == 3;
-      const Vec3 sigma = raw_sigma ? Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]) : c.euler_sigma_deg();
+      const Vec3 sigma =
+          raw_sigma ? Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]) : c.euler_sigma_deg();
       const bool with_sigma = c.has_covariance || raw_sigma;
       acc[set][name][etc.name].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
       acc[set][name]["all"].add(err, sigma, with_sigma, geodesic_angle_deg(T, T_true), obs);
@@ -130,42 +134,51 @@ void run_windows(const Options& o, const pipeline::NeuralInitializer& net, const
 }
 
 /// The tables of align_eval.md, and their figures into `j`.
-std::string tables_markdown(const Accumulators& acc, const std::vector<noise::Etc>& table, nlohmann::ordered_json& j) {
+std::string tables_markdown(const Accumulators& acc, const std::vector<noise::Etc>& table,
+                            nlohmann::ordered_json& j) {
   std::ostringstream md;
   for (const auto& [set, methods] : acc) {
-    md << "## " << set << "\n\n| ETC | method | roll | pitch | yaw | geodesic | 2-sigma | windows | s2/s1 (mean) | not observable |\n"
+    md << "## " << set
+       << "\n\n| ETC | method | roll | pitch | yaw | geodesic | 2-sigma | windows | s2/s1 (mean) | "
+          "not observable |\n"
        << "|---|---|---|---|---|---|---|---|---|---|\n";
     auto line = [&](const std::string& etc_cell, const std::string& name, const Acc& a) {
       const Vec3 m = a.abs_sum / static_cast<double>(a.n);
       md << "| " << etc_cell << " | " << name
-         << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {:.2e} | {:.0f} % |\n", m[0], m[1], m[2],
-                        a.geo_sum / a.n, a.coverage_cell(), a.n, a.ratio_sum / a.n, 100.0 * a.unobservable / a.n);
+         << fmt::format(" | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {:.2e} | {:.0f} % |\n",
+                        m[0], m[1], m[2], a.geo_sum / a.n, a.coverage_cell(), a.n,
+                        a.ratio_sum / a.n, 100.0 * a.unobservable / a.n);
     };
     for (const auto& e : table)
       for (const auto& name : kMethods) line(e.name, name, methods.at(name).at(e.name));
     for (const auto& name : kMethods) {
       line("**all**", name, methods.at(name).at("all"));
       j[set][name] = methods.at(name).at("all").json();
-      for (const auto& e : table) j[set][name]["per_etc"][e.name] = methods.at(name).at(e.name).json();
+      for (const auto& e : table)
+        j[set][name]["per_etc"][e.name] = methods.at(name).at(e.name).json();
     }
     md << '\n';
   }
   return md.str();
 }
 
-/// The recorded DVL against the GT over each whole trajectory (SVD rotation, no ETC), and its table.
+/// The recorded DVL against the GT over each whole trajectory (SVD rotation, no ETC), and its
+/// table.
 std::string offsets_markdown(const std::map<int, Trajectory>& trajs, nlohmann::ordered_json& j) {
   nlohmann::ordered_json offsets;
   std::ostringstream md;
-  md << "## The recorded DVL against the GT over whole trajectories (SVD rotation, no ETC) [roll, pitch, yaw] deg\n\n"
+  md << "## The recorded DVL against the GT over whole trajectories (SVD rotation, no ETC) [roll, "
+        "pitch, yaw] deg\n\n"
      << "| trajectory | roll | pitch | yaw |\n|---|---|---|---|\n";
   for (const auto& [id, t] : trajs) {
     const Vec3 e = matrix_to_euler_deg(pipeline::align_svd(t.v_b_gt, t.v_b_dvl));
     offsets[std::to_string(id)] = {e[0], e[1], e[2]};
     md << "| " << id << fmt::format(" | {:.3f} | {:.3f} | {:.3f} |\n", e[0], e[1], e[2]);
   }
-  md << "\nThese offsets are in the data itself (the labels only know the ETC), so no method can remove them; "
-        "the roll about the forward axis is barely observable on straight windows (s2/s1 well below 1e-2).\n";
+  md << "\nThese offsets are in the data itself (the labels only know the ETC), so no method can "
+        "remove them; "
+        "the roll about the forward axis is barely observable on straight windows (s2/s1 well "
+        "below 1e-2).\n";
   j["recorded_dvl_vs_gt_euler_deg"] = offsets;
   return md.str();
 }
@@ -173,13 +186,16 @@ std::string offsets_markdown(const std::map<int, Trajectory>& trajs, nlohmann::o
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_align_eval: per-angle alignment error of the SVD baseline, ResAlignNet and the alignment stage"};
+  CLI::App app{
+      "dvl_align_eval: per-angle alignment error of the SVD baseline, ResAlignNet and the "
+      "alignment stage"};
   ConfigBinder cfg(app);
   Options o;
   bind(cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    if (o.data.empty())
+      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
     if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
@@ -188,7 +204,8 @@ int main(int argc, char** argv) {
     const auto eval_ids = parse_id_list(o.eval, "--eval");
     const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
     const pipeline::NeuralInitializer net(std::filesystem::path(o.models_dir) / "resalignnet.pt",
-                                          std::filesystem::path(o.models_dir) / "dcnet.pt", pipeline::NeuralOptions{priors});
+                                          std::filesystem::path(o.models_dir) / "dcnet.pt",
+                                          pipeline::NeuralOptions{priors});
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::InstallTerms::load(o.install);
     std::map<int, Trajectory> trajs;
@@ -202,9 +219,11 @@ int main(int argc, char** argv) {
     for (const auto& etc : table)
       for (int r = 0; r < o.repeats; ++r) {
         const std::uint64_t rs = dvlinit::repeat_seed(static_cast<std::uint64_t>(o.seed), r);
-        run_windows(o, net, priors, etc, rs, trajs.at(o.calib), noise::Role::calib, "calibration window", true, acc);
+        run_windows(o, net, priors, etc, rs, trajs.at(o.calib), noise::Role::calib,
+                    "calibration window", true, acc);
         for (int id : eval_ids)
-          run_windows(o, net, priors, etc, rs, trajs.at(id), noise::Role::eval, "evaluation windows", false, acc);
+          run_windows(o, net, priors, etc, rs, trajs.at(id), noise::Role::eval,
+                      "evaluation windows", false, acc);
       }
     nlohmann::ordered_json j;
     j["protocol"] = kProtocol;
@@ -218,24 +237,31 @@ int main(int argc, char** argv) {
     if (terms) j["install"] = terms->to_json();
     std::ostringstream md;
     md << "# Alignment error per Euler angle [deg]\n\n"
-       << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; " << o.window_s << " s windows; "
-       << o.repeats << " noise seeds per ETC; calibration window: the first window of trajectory " << o.calib
+       << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; "
+       << o.window_s << " s windows; " << o.repeats
+       << " noise seeds per ETC; calibration window: the first window of trajectory " << o.calib
        << "; evaluation windows: every " << o.stride_s << " s of trajectories " << o.eval << ".\n"
-       << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the window posterior "
-          "with the stated priors (no network); `resalign` the pipeline's alignment stage (the network's roll "
-          "fused with the window). The 2-sigma column is the fraction of windows with each angle within 2 sigma "
+       << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the "
+          "window posterior "
+          "with the stated priors (no network); `resalign` the pipeline's alignment stage (the "
+          "network's roll "
+          "fused with the window). The 2-sigma column is the fraction of windows with each angle "
+          "within 2 sigma "
           "(roll, pitch, yaw), for the methods that state a sigma.\n\n";
     if (terms)
       md << "Installation terms removed from every recorded DVL before noising (" << o.install
-         << fmt::format("): dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m; models: {}.\n\n", terms->dt_s,
-                        terms->lever_arm_m[0], terms->lever_arm_m[1], terms->lever_arm_m[2], o.models_dir);
+         << fmt::format("): dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m; models: {}.\n\n",
+                        terms->dt_s, terms->lever_arm_m[0], terms->lever_arm_m[1],
+                        terms->lever_arm_m[2], o.models_dir);
     md << tables_markdown(acc, table, j) << offsets_markdown(trajs, j);
     std::cout << md.str();
     if (!o.out.empty()) {
       OutputSet outputs;  // both or neither; creates the folder
       const std::string md_text = md.str(), json_text = j.dump(2) + "\n";
-      outputs.add(std::filesystem::path(o.out) / "align_eval.md", [&](std::ostream& f) { f << md_text; });
-      outputs.add(std::filesystem::path(o.out) / "align_eval.json", [&](std::ostream& f) { f << json_text; });
+      outputs.add(std::filesystem::path(o.out) / "align_eval.md",
+                  [&](std::ostream& f) { f << md_text; });
+      outputs.add(std::filesystem::path(o.out) / "align_eval.json",
+                  [&](std::ostream& f) { f << json_text; });
       outputs.commit();
     }
   });

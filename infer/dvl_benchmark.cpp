@@ -47,7 +47,8 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   cfg.bind("repeats", o.run.repeats, "noise realisations per ETC");
   cfg.bind("seed", o.seed, "run seed (non-negative)");
   cfg.bind("methods", o.methods,
-           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: all that can run)");
+           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: "
+           "all that can run)");
   cfg.bind("models", o.models_dir,
            "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full "
            "(default: the shipped models/pretrained; without them the default rows have none)");
@@ -62,11 +63,14 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
            "stated priors and base-sensor floor of the window posterior (TOML; default: the "
            "shipped configs/priors.toml)");
   cfg.bind("install", o.install,
-           "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, oracle+install");
+           "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, "
+           "oracle+install");
   cfg.bind("dcnet_prior", o.dcnet_prior,
-           "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves undetermined");
-  app.add_option("--sweep-window-s", o.sweep_windows,
-                 "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
+           "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves "
+           "undetermined");
+  app.add_option(
+         "--sweep-window-s", o.sweep_windows,
+         "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
       ->delimiter(',');
   app.add_flag("--quiet", o.quiet, "do not print the table");
 }
@@ -85,29 +89,38 @@ std::vector<std::string> split_commas(const std::string& s) {
 /// The rows: the ones asked for, or all that can run.
 std::vector<std::string> rows_of(const Options& o, bool with_networks) {
   if (!o.methods.empty()) return split_commas(o.methods);
-  std::string rows = with_networks ? "baseline,physics,resalign,full,oracle,hindsight" : "baseline,physics,oracle,hindsight";
-  if (!o.install.empty()) rows += with_networks ? ",baseline+install,full+install,oracle+install" : ",baseline+install,oracle+install";
+  std::string rows = with_networks ? "baseline,physics,resalign,full,oracle,hindsight"
+                                   : "baseline,physics,oracle,hindsight";
+  if (!o.install.empty())
+    rows += with_networks ? ",baseline+install,full+install,oracle+install"
+                          : ",baseline+install,oracle+install";
   return split_commas(rows);
 }
 
-bool is_neural(const std::string& row) { return row.rfind("resalign", 0) == 0 || row.rfind("full", 0) == 0; }
+bool is_neural(const std::string& row) {
+  return row.rfind("resalign", 0) == 0 || row.rfind("full", 0) == 0;
+}
 
 #ifdef DVLINIT_WITH_NEURAL
 /// The neural rows as methods ("resalign", "full"; with an installation folder of models, their
 /// "+install" twins run those); the models' files and checksums go into the report.
-void add_neural_methods(pipeline::Benchmark& bench, const Options& o, const pipeline::StatedPriors& priors,
-                        double data_rate_hz, const std::string& data_source, nlohmann::ordered_json& extra) {
+void add_neural_methods(pipeline::Benchmark& bench, const Options& o,
+                        const pipeline::StatedPriors& priors, double data_rate_hz,
+                        const std::string& data_source, nlohmann::ordered_json& extra) {
   auto add = [&](const std::string& dir, const std::string& suffix, const char* key) {
-    auto net = std::make_shared<pipeline::NeuralInitializer>(std::filesystem::path(dir) / "resalignnet.pt",
-                                                             std::filesystem::path(dir) / "dcnet.pt",
-                                                             pipeline::NeuralOptions{priors, o.dcnet_prior});
+    auto net = std::make_shared<pipeline::NeuralInitializer>(
+        std::filesystem::path(dir) / "resalignnet.pt", std::filesystem::path(dir) / "dcnet.pt",
+        pipeline::NeuralOptions{priors, o.dcnet_prior});
     net->check_rate(data_rate_hz, data_source);
     bench.add(pipeline::make_method(
-        "resalign" + suffix, [net](const Series3& r, const Series3& d) { return net->align(r, d); }, net->window()));
+        "resalign" + suffix, [net](const Series3& r, const Series3& d) { return net->align(r, d); },
+        net->window()));
     bench.add(pipeline::make_method(
-        "full" + suffix, [net](const Series3& r, const Series3& d) { return net->full(r, d); }, net->window()));
+        "full" + suffix, [net](const Series3& r, const Series3& d) { return net->full(r, d); },
+        net->window()));
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-      extra[key][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
+      extra[key][m->kind] = {
+          {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
   };
   add(o.models_dir, "", "models");
   if (!o.install.empty() && !o.install_models.empty() &&
@@ -118,7 +131,8 @@ void add_neural_methods(pipeline::Benchmark& bench, const Options& o, const pipe
 
 /// The sweep of calibration-window lengths: every row that can run at each length.
 std::vector<pipeline::SweepPoint> run_sweep(const pipeline::Benchmark& bench, const Options& o,
-                                            const std::vector<noise::Etc>& table, const std::map<int, Trajectory>& trajs) {
+                                            const std::vector<noise::Etc>& table,
+                                            const std::map<int, Trajectory>& trajs) {
   std::vector<pipeline::SweepPoint> sweep;
   for (double w : o.sweep_windows) {
     pipeline::BenchmarkOptions run = o.run;
@@ -148,8 +162,10 @@ int main(int argc, char** argv) {
   bind(app, cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
-    if (o.seed < 0) throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));
+    if (o.data.empty())
+      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    if (o.seed < 0)
+      throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
     o.run.seed = static_cast<std::uint64_t>(o.seed);
     o.run.base = noise::parse_base_velocity(o.base, "--base");
@@ -211,7 +227,8 @@ int main(int argc, char** argv) {
     for (const auto& e : result.etcs)
       if (!e.calib_observability.rotation_observable)
         spdlog::warn("{}: calibration window: {}", e.etc.name, e.calib_observability.message);
-    if (!o.quiet) std::cout << pipeline::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
+    if (!o.quiet)
+      std::cout << pipeline::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
     spdlog::info("wrote {}/report.md, report.json, report.csv", o.out);
   });
 }

@@ -46,73 +46,98 @@ struct Options {
 };
 
 void bind(ConfigBinder& cfg, Options& o) {
-  cfg.bind("install", o.install, "install.json from dvl_calibrate_install: shift by its time offset before the "
-                                 "initialization, remove its lever arm after the correction");
+  cfg.bind("install", o.install,
+           "install.json from dvl_calibrate_install: shift by its time offset before the "
+           "initialization, remove its lever arm after the correction");
   cfg.bind("method", o.method,
-           "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics (the window posterior "
+           "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics "
+           "(the window posterior "
            "with the stated priors, no network) | baseline (SVD + scalar scale)");
   cfg.bind("priors", o.priors_file,
            "stated priors and base-sensor floor (TOML; default: the shipped configs/priors.toml)");
-  cfg.bind("dcnet_prior", o.dcnet_prior, "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
+  cfg.bind("dcnet_prior", o.dcnet_prior,
+           "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
   cfg.bind("resalign", o.resalign,
            "ResAlignNet TorchScript file (default: the shipped models/pretrained)");
   cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file (default: the shipped models/pretrained)");
   cfg.bind("calib", o.calib,
-           "calibration log: TrajectoryN folder, trajectory id (with --data), CSV log with a reference, or ROS bag");
-  cfg.bind("calib_start_s", o.calib_start_s, "start of the calibration window, after the log's first DVL stamp [s]");
+           "calibration log: TrajectoryN folder, trajectory id (with --data), CSV log with a "
+           "reference, or ROS bag");
+  cfg.bind("calib_start_s", o.calib_start_s,
+           "start of the calibration window, after the log's first DVL stamp [s]");
   cfg.bind("calib_window_s", o.calib_window_s, "length of the calibration window [s]");
-  cfg.bind("apply", o.apply, "logs to correct (folders, ids, CSV logs or bags), comma-separated or repeated");
+  cfg.bind("apply", o.apply,
+           "logs to correct (folders, ids, CSV logs or bags), comma-separated or repeated");
   cfg.bind("data", o.data, "data folder for trajectory ids");
   cfg.bind("out", o.out, "output folder: estimate.json and <log>_corrected.csv or .bag");
   cfg.bind("threads", o.threads, "intra-op threads (default: all cores)");
-  cfg.bind("csv_map", o.csv_map, "column map (TOML) for CSV logs of any layout (configs/csv_map_rostopic.toml)");
-  cfg.bind("dvl_topic", o.dvl_topic, "bags: the DVL topic (TwistWithCovarianceStamped, TwistStamped, Vector3Stamped)");
-  cfg.bind("ref_topic", o.ref_topic, "bags: the reference topic (nav_msgs/Odometry, TwistWithCovarianceStamped, TwistStamped)");
-  cfg.bind("imu_topic", o.imu_topic, "bags: an optional sensor_msgs/Imu topic for the body rate (--install)");
-  cfg.bind("body_frame", o.body_frame, "bags: the body frame's convention, flu (REP-103 base_link) or frd");
-  cfg.bind("corrected_topic", o.corrected_topic, "bags: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
+  cfg.bind("csv_map", o.csv_map,
+           "column map (TOML) for CSV logs of any layout (configs/csv_map_rostopic.toml)");
+  cfg.bind("dvl_topic", o.dvl_topic,
+           "bags: the DVL topic (TwistWithCovarianceStamped, TwistStamped, Vector3Stamped)");
+  cfg.bind(
+      "ref_topic", o.ref_topic,
+      "bags: the reference topic (nav_msgs/Odometry, TwistWithCovarianceStamped, TwistStamped)");
+  cfg.bind("imu_topic", o.imu_topic,
+           "bags: an optional sensor_msgs/Imu topic for the body rate (--install)");
+  cfg.bind("body_frame", o.body_frame,
+           "bags: the body frame's convention, flu (REP-103 base_link) or frd");
+  cfg.bind("corrected_topic", o.corrected_topic,
+           "bags: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
   cfg.bind("rate_hz", o.rate_hz,
-           "rate the calibration window is resampled at when the log's own differs or is irregular (default: the "
+           "rate the calibration window is resampled at when the log's own differs or is irregular "
+           "(default: the "
            "models' rate, or the DVL's median rate without models) [Hz]");
-  cfg.bind("max_gap_s", o.max_gap_s, "a step between DVL messages longer than this splits a span (default: 2.5 median steps) [s]");
+  cfg.bind(
+      "max_gap_s", o.max_gap_s,
+      "a step between DVL messages longer than this splits a span (default: 2.5 median steps) [s]");
 }
 
 #ifdef DVLINIT_WITH_BAGS
-pipeline::VehicleLog read(const std::string& spec, const pipeline::LogOptions& lo, const pipeline::BagTopics& topics) {
+pipeline::VehicleLog read(const std::string& spec, const pipeline::LogOptions& lo,
+                          const pipeline::BagTopics& topics) {
   return pipeline::read_any_log(spec, lo, topics);
 }
 #else
 pipeline::VehicleLog read(const std::string& spec, const pipeline::LogOptions& lo, const int&) {
   if (spec.size() > 4 && spec.compare(spec.size() - 4, 4, ".bag") == 0)
-    throw ConfigError(spec + ": this build has no ROS bag support (install librosbag-storage-dev, scripts/setup.sh)");
+    throw ConfigError(
+        spec +
+        ": this build has no ROS bag support (install librosbag-storage-dev, scripts/setup.sh)");
   return pipeline::read_log(spec, lo);
 }
 #endif
 
 /// The ROS forms of a mounting: the arguments of tf2_ros' static_transform_publisher and a URDF
 /// joint, parent the body frame, child the DVL frame; translation the lever arm (both FLU).
-nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, std::string parent, std::string child,
-                                     bool lever_known) {
+nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, std::string parent,
+                                     std::string child, bool lever_known) {
   if (parent.empty()) parent = "base_link";
   if (child.empty() || child == parent) child = "dvl_link";
   const Vec3 e = matrix_to_euler(T_flu);  // [roll, pitch, yaw] rad: R = Rz(yaw) Ry(pitch) Rx(roll)
-  const std::string xyz = fmt::format("{:.6f} {:.6f} {:.6f}", lever_flu[0], lever_flu[1], lever_flu[2]);
+  const std::string xyz =
+      fmt::format("{:.6f} {:.6f} {:.6f}", lever_flu[0], lever_flu[1], lever_flu[2]);
   return {{"parent_frame", parent},
           {"child_frame", child},
           {"static_transform_publisher",
-           fmt::format("rosrun tf2_ros static_transform_publisher {} {:.9f} {:.9f} {:.9f} {} {}", xyz, e[2], e[1], e[0],
-                       parent, child)},
-          {"urdf_joint", fmt::format("<joint name=\"{}_joint\" type=\"fixed\"><parent link=\"{}\"/><child link=\"{}\"/>"
-                                     "<origin xyz=\"{}\" rpy=\"{:.9f} {:.9f} {:.9f}\"/></joint>",
-                                     child, parent, child, xyz, e[0], e[1], e[2])},
-          {"translation", lever_known ? "the lever arm of --install" : "0: the lever arm is not estimated (give --install)"}};
+           fmt::format("rosrun tf2_ros static_transform_publisher {} {:.9f} {:.9f} {:.9f} {} {}",
+                       xyz, e[2], e[1], e[0], parent, child)},
+          {"urdf_joint",
+           fmt::format(
+               "<joint name=\"{}_joint\" type=\"fixed\"><parent link=\"{}\"/><child link=\"{}\"/>"
+               "<origin xyz=\"{}\" rpy=\"{:.9f} {:.9f} {:.9f}\"/></joint>",
+               child, parent, child, xyz, e[0], e[1], e[2])},
+          {"translation", lever_known ? "the lever arm of --install"
+                                      : "0: the lever arm is not estimated (give --install)"}};
 }
 
 /// The estimate as estimate.json gives it: in the calibration log's body frame (FRD internally,
 /// PROTOCOL section 1), with its uncertainty, the ROS transform for an FLU body, the priors, the
 /// models and what the networks said.
-nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLog& cal, const pipeline::StreamWindow& win,
-                                     const pipeline::Correction& corr, const pipeline::StatedPriors& priors,
+nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLog& cal,
+                                     const pipeline::StreamWindow& win,
+                                     const pipeline::Correction& corr,
+                                     const pipeline::StatedPriors& priors,
                                      const std::optional<pipeline::NeuralInitializer>& net,
                                      const std::optional<pipeline::InstallTerms>& terms) {
   const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
@@ -122,8 +147,9 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
   est["protocol"] = kProtocol;
   est["method"] = o.method;
   est["body_frame"] = pipeline::body_frame_name(cal.body_frame);
-  est["calibration"] = {{"log", cal.source},     {"format", cal.format},         {"start_s", o.calib_start_s},
-                        {"window_s", o.calib_window_s}, {"samples", win.dvl.rows()}, {"rate_hz", win.rate_hz},
+  est["calibration"] = {{"log", cal.source},          {"format", cal.format},
+                        {"start_s", o.calib_start_s}, {"window_s", o.calib_window_s},
+                        {"samples", win.dvl.rows()},  {"rate_hz", win.rate_hz},
                         {"window", win.description}};
   const Mat3 T = shown.T_d_to_b.value_or(Mat3::Identity());
   est["euler_deg"] = vec_json(matrix_to_euler_deg(T));
@@ -134,9 +160,12 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
   est["b"] = vec_json(shown.b);
   est["b_sigma"] = vec_json(shown.b_sigma());
   est["uncertainty"] = pipeline::uncertainty_json(shown, priors);
-  est["correction"] = {{"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
+  est["correction"] = {
+      {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
   if (cal.body_frame != pipeline::BodyFrame::frd)
-    est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())}, {"k", vec_json(corr.k)}, {"b", vec_json(corr.b)}};
+    est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())},
+                           {"k", vec_json(corr.k)},
+                           {"b", vec_json(corr.b)}};
   if (terms) {
     est["install"] = terms->to_json();
     est["install"]["frame"] = "frd (as dvl_calibrate_install writes it)";
@@ -145,21 +174,29 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
     const Vec3 lever = terms ? Vec3(pipeline::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
     est["ros"] = ros_transform(T, lever, cal.body_frame_id, cal.dvl_frame_id, terms.has_value());
   }
-  est["observability"] = {{"singular_values", vec_json(obs.singular_values)}, {"ratio_21", obs.ratio_21},
-                          {"rotation_observable", obs.rotation_observable}, {"message", obs.message}};
+  est["observability"] = {{"singular_values", vec_json(obs.singular_values)},
+                          {"ratio_21", obs.ratio_21},
+                          {"rotation_observable", obs.rotation_observable},
+                          {"message", obs.message}};
   est["priors"] = priors.to_json();
   est["priors"]["file"] = o.priors_file;
   if (net) {
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-      est["models"][m->kind] = {{"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty},
+      est["models"][m->kind] = {{"file", m->file},
+                                {"sha256", m->sha256},
+                                {"uncertainty", m->uncertainty},
                                 {"metadata", m->metadata}};
     // What the networks said before the window's posterior (FRD): the prior of the estimate.
-    auto list = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+    auto list = [](const Eigen::VectorXd& v) {
+      return std::vector<double>(v.data(), v.data() + v.size());
+    };
     const auto ra = net->resalign_output(win.ref, win.dvl);
-    est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)}, {"euler_sigma_deg", list(ra.sigma)}};
+    est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)},
+                                      {"euler_sigma_deg", list(ra.sigma)}};
     if (o.method == "neural") {
       const auto dc = net->dcnet_output(*corr.T_d_to_b, win.ref, win.dvl);
-      est["networks"]["dcnet"] = {{"terms", list(dc.mean)}, {"terms_sigma", list(dc.sigma)},
+      est["networks"]["dcnet"] = {{"terms", list(dc.mean)},
+                                  {"terms_sigma", list(dc.sigma)},
                                   {"order", {"k_x", "k_y", "k_z", "b_x", "b_y", "b_z"}},
                                   {"used_as_prior", o.dcnet_prior && dc.sigma.size() == 6}};
     }
@@ -170,33 +207,41 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
 
 /// One applied log corrected into outputs (<log>_corrected.bag for a bag, .csv otherwise, in the
 /// log's body frame); its entry of estimate.json.
-nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const pipeline::VehicleLog& log,
-                                 const pipeline::Correction& corr, const std::optional<pipeline::InstallTerms>& terms) {
+nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o,
+                                 const pipeline::VehicleLog& log, const pipeline::Correction& corr,
+                                 const std::optional<pipeline::InstallTerms>& terms) {
   const pipeline::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
   const bool bag = log.format == "bag";
-  const std::filesystem::path file = std::filesystem::path(o.out) / (log.name + (bag ? "_corrected.bag" : "_corrected.csv"));
-  if (outputs.contains(file)) throw ConfigError("--apply: two logs would both be written to " + file.string());
+  const std::filesystem::path file =
+      std::filesystem::path(o.out) / (log.name + (bag ? "_corrected.bag" : "_corrected.csv"));
+  if (outputs.contains(file))
+    throw ConfigError("--apply: two logs would both be written to " + file.string());
 #ifdef DVLINIT_WITH_BAGS
   if (bag) {
-    pipeline::write_corrected_bag(outputs, file, o.corrected_topic.empty() ? log.dvl_topic + "_corrected" : o.corrected_topic,
-                                  log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c, log.body_frame);
+    pipeline::write_corrected_bag(
+        outputs, file, o.corrected_topic.empty() ? log.dvl_topic + "_corrected" : o.corrected_topic,
+        log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c, log.body_frame);
   } else
 #endif
   {
-    const Mat3 P = log.body_frame == pipeline::BodyFrame::flu ? pipeline::flu_frd() : Mat3::Identity();
+    const Mat3 P =
+        log.body_frame == pipeline::BodyFrame::flu ? pipeline::flu_frd() : Mat3::Identity();
     const Series3 v_out = c.v_b * P.transpose();
     outputs.add(file, [&](std::ostream& f) { pipeline::write_corrected_csv(f, c.time_s, v_out); });
   }
-  nlohmann::ordered_json a{{"log", log.source},          {"output", file.string()}, {"messages", c.time_s.size()},
-                           {"dvl_messages", log.size()}, {"invalid", c.invalid},    {"skipped", c.skipped}};
+  nlohmann::ordered_json a{{"log", log.source},           {"output", file.string()},
+                           {"messages", c.time_s.size()}, {"dvl_messages", log.size()},
+                           {"invalid", c.invalid},        {"skipped", c.skipped}};
   if (log.ref) {
     // Against the log's reference at the corrected stamps (where it has one).
     double sum = 0;
     std::size_t n = 0;
     const double gap = pipeline::default_max_gap_s(*log.ref);
     for (std::size_t i = 0; i < c.time_s.size(); ++i) {
-      const auto r = log.regular ? std::optional<Vec3>(log.ref->v.row(static_cast<Eigen::Index>(c.sample[i])).transpose())
-                                 : pipeline::sample_at(*log.ref, c.time_s[i], 1e9, gap);
+      const auto r = log.regular
+                         ? std::optional<Vec3>(
+                               log.ref->v.row(static_cast<Eigen::Index>(c.sample[i])).transpose())
+                         : pipeline::sample_at(*log.ref, c.time_s[i], 1e9, gap);
       if (!r) continue;
       sum += (c.v_b.row(static_cast<Eigen::Index>(i)).transpose() - *r).squaredNorm();
       ++n;
@@ -208,22 +253,30 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const pip
 
 void log_estimate(const Options& o, const pipeline::Correction& shown, pipeline::BodyFrame frame,
                   const nlohmann::ordered_json& est) {
-  const Vec3 e = shown.euler_deg(), es = shown.euler_sigma_deg(), ks = shown.k_sigma(), bs = shown.b_sigma();
-  spdlog::info("{} ({} body frame): euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.4f}, {:.4f}, "
-               "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] mm/s "
-               "(1-sigma); wrote {}/estimate.json and {} corrected logs",
-               o.method, pipeline::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2], 100 * shown.k[0],
-               100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2], 1000 * shown.b[0],
-               1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1], 1000 * bs[2], o.out, o.apply.size());
+  const Vec3 e = shown.euler_deg(), es = shown.euler_sigma_deg(), ks = shown.k_sigma(),
+             bs = shown.b_sigma();
+  spdlog::info(
+      "{} ({} body frame): euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k "
+      "[{:.4f}, {:.4f}, "
+      "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, "
+      "{:.2f}] mm/s "
+      "(1-sigma); wrote {}/estimate.json and {} corrected logs",
+      o.method, pipeline::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2],
+      100 * shown.k[0], 100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2],
+      1000 * shown.b[0], 1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1],
+      1000 * bs[2], o.out, o.apply.size());
   const auto& at_prior = est["uncertainty"]["at_prior"];
   if (!at_prior.empty())
-    spdlog::info("the calibration window does not determine {}: reported at their prior with its sigma", at_prior.dump());
+    spdlog::info(
+        "the calibration window does not determine {}: reported at their prior with its sigma",
+        at_prior.dump());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
+  CLI::App app{
+      "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
   ConfigBinder cfg(app);
   Options o;
   bind(cfg, o);
@@ -231,10 +284,13 @@ int main(int argc, char** argv) {
     cfg.apply();
     if (o.calib.empty()) throw ConfigError("--calib: expected a calibration log");
     if (o.out.empty()) throw ConfigError("--out: expected an output folder");
-    if (o.method != "neural" && o.method != "resalign" && o.method != "baseline" && o.method != "physics")
-      throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" + o.method + "'");
+    if (o.method != "neural" && o.method != "resalign" && o.method != "baseline" &&
+        o.method != "physics")
+      throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" +
+                        o.method + "'");
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
-    if (o.rate_hz < 0 || o.max_gap_s < 0) throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
+    if (o.rate_hz < 0 || o.max_gap_s < 0)
+      throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
     if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
@@ -263,20 +319,23 @@ int main(int argc, char** argv) {
     pipeline::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
     const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
-    const pipeline::StreamWindow win = pipeline::log_calibration_window(
-        terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal, rate, o.calib_start_s, o.calib_window_s, ro);
+    const pipeline::StreamWindow win =
+        pipeline::log_calibration_window(terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal,
+                                         rate, o.calib_start_s, o.calib_window_s, ro);
     if (net) {
       net->check_rate(win.rate_hz, cal.source);
       if (win.dvl.rows() != net->window())
-        throw ConfigError(fmt::format("--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
-                                      o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
+        throw ConfigError(fmt::format(
+            "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
+            o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
-    const pipeline::Correction corr = o.method == "baseline"  ? pipeline::baseline_correction(win.ref, win.dvl, priors.floor)
-                                      : o.method == "physics" ? pipeline::physics_correction(win.ref, win.dvl, priors)
-                                      : o.method == "resalign" ? net->align(win.ref, win.dvl)
-                                                               : net->full(win.ref, win.dvl);
+    const pipeline::Correction corr =
+        o.method == "baseline"   ? pipeline::baseline_correction(win.ref, win.dvl, priors.floor)
+        : o.method == "physics"  ? pipeline::physics_correction(win.ref, win.dvl, priors)
+        : o.method == "resalign" ? net->align(win.ref, win.dvl)
+                                 : net->full(win.ref, win.dvl);
     nlohmann::ordered_json est = estimate_json(o, cal, win, corr, priors, net, terms);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a
@@ -288,7 +347,8 @@ int main(int argc, char** argv) {
       bar.tick();
     }
     bar.finish();
-    outputs.add(std::filesystem::path(o.out) / "estimate.json", [&](std::ostream& f) { f << est.dump(2) << "\n"; });
+    outputs.add(std::filesystem::path(o.out) / "estimate.json",
+                [&](std::ostream& f) { f << est.dump(2) << "\n"; });
     outputs.commit();
     log_estimate(o, pipeline::in_body_frame(corr, cal.body_frame), cal.body_frame, est);
   });

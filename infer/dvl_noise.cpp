@@ -19,8 +19,8 @@
 #include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/noise/etc.hpp"
@@ -41,7 +41,8 @@ struct NoiseToolOptions {
   std::string role = "eval";  ///< train | calib | eval
   std::string base = "dvl";   ///< base velocity: dvl (recorded) | gt
   std::string out_dir;        ///< output A-KIT folder
-  std::string inject_install; ///< install.json whose dt and lever arm the DVL gets (base = GT with them)
+  std::string
+      inject_install;  ///< install.json whose dt and lever arm the DVL gets (base = GT with them)
 };
 
 noise::Role parse_role(const std::string& s) {
@@ -85,7 +86,8 @@ nlohmann::json truth_json(const noise::Etc& etc, int id, std::uint64_t seed,
   j["role"] = o.role;
   j["base"] = o.base;
   j["dvl_columns"] = "v_d_meas, DVL frame";
-  if (!o.inject_install.empty()) j["injected_install"] = pipeline::InstallTerms::load(o.inject_install).to_json();
+  if (!o.inject_install.empty())
+    j["injected_install"] = pipeline::InstallTerms::load(o.inject_install).to_json();
   return j;
 }
 
@@ -123,12 +125,14 @@ void run(const NoiseToolOptions& o) {
   if (!o.inject_install.empty()) {
     // The base becomes the GT as an installation with these terms records it.
     if (base != noise::BaseVelocity::recorded_dvl)
-      throw ConfigError("--inject-install: replaces the recorded DVL by the GT with the installation terms; "
-                        "it cannot be combined with --base gt");
+      throw ConfigError(
+          "--inject-install: replaces the recorded DVL by the GT with the installation terms; "
+          "it cannot be combined with --base gt");
     const pipeline::InstallTerms terms = pipeline::InstallTerms::load(o.inject_install);
     for (Trajectory& t : trajs) t.v_b_dvl = pipeline::install_dvl_from_gt(t, terms);
     spdlog::info("injected dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m from {}", terms.dt_s,
-                 terms.lever_arm_m[0], terms.lever_arm_m[1], terms.lever_arm_m[2], o.inject_install);
+                 terms.lever_arm_m[0], terms.lever_arm_m[1], terms.lever_arm_m[2],
+                 o.inject_install);
   }
 
   check_output_dir(out);  // the OutputSet below creates it
@@ -171,9 +175,10 @@ int main(int argc, char** argv) {
   binder.bind("role", o.role, "train | calib | eval");
   binder.bind("base", o.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
   binder.bind("out", o.out_dir, "output A-KIT data folder (must differ from --data)");
-  binder.bind("inject_install", o.inject_install,
-              "install.json (dvl_calibrate_install's format): noise the GT as a DVL with this time offset, "
-              "lever arm and rotation would record it, instead of the recorded DVL");
+  binder.bind(
+      "inject_install", o.inject_install,
+      "install.json (dvl_calibrate_install's format): noise the GT as a DVL with this time offset, "
+      "lever arm and rotation would record it, instead of the recorded DVL");
   return run_tool(app, argc, argv, [&] {
     binder.apply();
     spdlog::info("dvl_noise config: {}", binder.resolved().dump());

@@ -54,15 +54,17 @@ void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir
   const auto meta = dir / ("SIM_trajectory" + std::to_string(o.id) + ".json");
   const std::string text = options_json(o).dump(2) + "\n";
   outputs.add(meta, [&](std::ostream& f) { f << text; });
-  spdlog::info("wrote {} ({}, {} samples at {} Hz, seed {}, lever arm [{}, {}, {}] m, DVL offset {} s)",
-               dir.string(), dvlinit::sim::scenario_name(o.scenario), traj.size(), o.rate_hz, o.seed,
-               o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2], o.dvl_time_offset_s);
+  spdlog::info(
+      "wrote {} ({}, {} samples at {} Hz, seed {}, lever arm [{}, {}, {}] m, DVL offset {} s)",
+      dir.string(), dvlinit::sim::scenario_name(o.scenario), traj.size(), o.rate_hz, o.seed,
+      o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2], o.dvl_time_offset_s);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Simulate AUV trajectories with a DVL (lever arm, time offset, noise) in the A-KIT layout"};
+  CLI::App app{
+      "Simulate AUV trajectories with a DVL (lever arm, time offset, noise) in the A-KIT layout"};
   dvlinit::ConfigBinder binder(app);
   dvlinit::sim::SimOptions opt;
   std::string scenario = dvlinit::sim::scenario_name(opt.scenario);
@@ -81,9 +83,11 @@ int main(int argc, char** argv) {
   binder.bind("turn_rate_dps", opt.turn_rate_dps, "heading rate in turns [deg/s]");
   binder.bind("leg_s", opt.leg_s, "straight leg length of lawnmower and square [s]");
   binder.bind("depth_rate_mps", opt.depth_rate_mps, "vertical speed of dive_and_turn [m/s]");
-  binder.bind("attitude_osc_deg", opt.attitude_osc_deg, "roll/pitch/yaw oscillation amplitude [deg]");
+  binder.bind("attitude_osc_deg", opt.attitude_osc_deg,
+              "roll/pitch/yaw oscillation amplitude [deg]");
   binder.bind("osc_period_s", opt.osc_period_s, "period of the attitude oscillation [s]");
-  binder.bind("turn_ramp_s", opt.turn_ramp_s, "ramp time of heading-rate and depth-rate changes [s]");
+  binder.bind("turn_ramp_s", opt.turn_ramp_s,
+              "ramp time of heading-rate and depth-rate changes [s]");
   binder.bind("current_mps", opt.current_mps, "amplitude of the slow sway/heave drift [m/s]");
   binder.bind("lever_arm_m", lever_arm, "DVL position in the body frame, 3 values x,y,z [m]");
   binder.bind("dvl_time_offset_s", opt.dvl_time_offset_s, "the DVL reports v_b(t + dt) [s]");
@@ -99,7 +103,8 @@ int main(int argc, char** argv) {
               "STD of the DVL's slow (Gauss-Markov) error per axis [m/s]");
   binder.bind("dvl_slow_tau_s", opt.dvl_slow_tau_s, "correlation time of that error [s]");
   binder.bind("seed", seed, "random seed (initial heading, phases, noise); >= 0");
-  app.add_option("--out", out_dir, "output data folder (TrajectoryN subfolders are written into it)")
+  app.add_option("--out", out_dir,
+                 "output data folder (TrajectoryN subfolders are written into it)")
       ->required();
   app.add_flag("--all-scenarios", all_scenarios,
                "write Trajectory1..5, one per scenario (ids 1-5, seed + id)");
@@ -121,7 +126,8 @@ int main(int argc, char** argv) {
     if (fleet < 0) throw dvlinit::ConfigError("--fleet: expected a number of vehicles >= 1");
     if (fleet > 0 && all_scenarios)
       throw dvlinit::ConfigError("--fleet and --all-scenarios: give one of them");
-    if (seed < 0) throw dvlinit::ConfigError("seed: expected an integer >= 0, got " + std::to_string(seed));
+    if (seed < 0)
+      throw dvlinit::ConfigError("seed: expected an integer >= 0, got " + std::to_string(seed));
     opt.scenario = dvlinit::sim::parse_scenario(scenario);
     opt.lever_arm_m = dvlinit::Vec3(lever_arm[0], lever_arm[1], lever_arm[2]);
     opt.dvl_scale_pct = dvlinit::Vec3(dvl_scale[0], dvl_scale[1], dvl_scale[2]);

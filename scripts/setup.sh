@@ -9,7 +9,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$here/build}"
 
 packages=(
-  build-essential cmake pkg-config git time bc
+  build-essential cmake pkg-config git time bc clang-format
   libtorch-dev libgloo-dev libeigen3-dev libcli11-dev libspdlog-dev libhdf5-dev catch2
   libtomlplusplus-dev nlohmann-json3-dev libssl-dev
   libopenblas0-openmp

@@ -2,18 +2,25 @@
 # Sets up (packages + Release build), then runs every test with ctest.
 # Tests that need the A-KIT data read DVLINIT_AKIT_DIR; it defaults to
 # ../shared/data/akit next to the checkout when that exists. Without it those
-# tests are skipped with a visible message.
+# tests show as Skipped in ctest (exit 77, SKIP_RETURN_CODE); under CI=true they
+# fail instead, as do tests whose Python packages (torch, h5py, rosbag) are missing.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$here/build}"
 "$here/scripts/setup.sh"
+# The sources match .clang-format (fails fast, before the tests).
+"$here/scripts/format.sh" --check
 if [ -z "${DVLINIT_AKIT_DIR:-}" ] && [ -d "$here/../shared/data/akit" ]; then
   export DVLINIT_AKIT_DIR="$(cd "$here/../shared/data/akit" && pwd)"
 fi
 if [ -n "${DVLINIT_AKIT_DIR:-}" ]; then
   echo "test: A-KIT data from $DVLINIT_AKIT_DIR"
 else
-  echo "test: DVLINIT_AKIT_DIR is not set and ../shared/data/akit does not exist: tests that need real data will be SKIPPED"
+  if [ "${CI:-}" = true ] || [ "${CI:-}" = 1 ]; then
+    echo "test: CI=$CI but DVLINIT_AKIT_DIR is not set and ../shared/data/akit does not exist: the tests that need real data will FAIL" >&2
+  else
+    echo "test: DVLINIT_AKIT_DIR is not set and ../shared/data/akit does not exist: tests that need real data will be Skipped"
+  fi
 fi
 (cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" "$@")
 

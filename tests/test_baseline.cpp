@@ -27,7 +27,8 @@ Trajectory exciting_trajectory(int n, int id = 1) {
   t.rpy_rad = Series3::Zero(n, 3);
   for (int i = 0; i < n; ++i) {
     t.time_s[i] = i;
-    t.v_n_gt.row(i) << 2.0 * std::cos(0.11 * i), 1.5 * std::sin(0.07 * i) + 0.3, 0.4 * std::sin(0.23 * i);
+    t.v_n_gt.row(i) << 2.0 * std::cos(0.11 * i), 1.5 * std::sin(0.07 * i) + 0.3,
+        0.4 * std::sin(0.23 * i);
     t.rpy_rad.row(i) << 0.02 * std::sin(0.3 * i), 0.03 * std::cos(0.2 * i), 0.05 * i;
   }
   t.update_body_velocity();
@@ -159,12 +160,13 @@ TEST_CASE("benchmark procedure on synthetic data gives the expected ordering", "
   const auto& m = r1.etcs.at(0).methods;
   REQUIRE(m.at("baseline").vrmse.size() == 3);
   CHECK(m.at("baseline").vrmse == r2.etcs.at(0).methods.at("baseline").vrmse);  // reproducible
-  CHECK(m.at("baseline").vrmse[0] != m.at("baseline").vrmse[1]);               // repeats differ
+  CHECK(m.at("baseline").vrmse[0] != m.at("baseline").vrmse[1]);                // repeats differ
   // The oracle removes everything but the beam noise: 0.002 m/s per beam gives
   // about 2.97 x 0.002 = 0.006 m/s in the DVL frame (pinv(H) of the Janus geometry).
   CHECK(pipeline::mean_std(m.at("oracle").vrmse).first < 0.008);
   CHECK(pipeline::mean_std(m.at("oracle").vrmse).first > 0.004);
-  CHECK(pipeline::mean_std(m.at("hindsight").vrmse).first <= pipeline::mean_std(m.at("oracle").vrmse).first + 1e-4);
+  CHECK(pipeline::mean_std(m.at("hindsight").vrmse).first <=
+        pipeline::mean_std(m.at("oracle").vrmse).first + 1e-4);
   const auto j = pipeline::report_json(r1);
   CHECK(j["protocol"] == "dvlinit-akit-v1");
   CHECK(j["etcs"][0]["methods"]["baseline"].contains("align_err_deg"));
@@ -191,11 +193,13 @@ TEST_CASE("benchmark rejects bad options with a clear message", "[benchmark]") {
   CHECK_THROWS_WITH(bench.run(opt, {etc}, trajs), Contains("trajectory 5"));
 }
 
-TEST_CASE("public split on A-KIT: the baseline is far from the oracle on a straight window", "[benchmark][akit]") {
+TEST_CASE("public split on A-KIT: the baseline is far from the oracle on a straight window",
+          "[benchmark][akit]") {
   DVLINIT_REQUIRE_AKIT();
   std::map<int, Trajectory> trajs;
   for (int id : {7, 2, 8, 9, 10}) trajs[id] = read_akit(test::akit_dir(), id);
-  const auto etcs = noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
+  const auto etcs =
+      noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
   pipeline::BenchmarkOptions opt;
   opt.repeats = 2;
   const auto r = pipeline::Benchmark().run(opt, etcs, trajs);

@@ -147,8 +147,9 @@ TEST_CASE("unknown and mistyped config keys are ConfigErrors naming file and key
   SECTION("unknown nested key") {
     const auto cfg = write_toml(dir, "[etc_ranges]\nscale_pct = [-1.0, 1.0]\n");
     Cli cli;
-    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
-               Contains(cfg.string()) && Contains("etc_ranges.scale_pct") && Contains("unknown key"));
+    CHECK_THAT(
+        config_error(cli, {"--config", cfg.string()}),
+        Contains(cfg.string()) && Contains("etc_ranges.scale_pct") && Contains("unknown key"));
   }
   SECTION("wrong scalar type") {
     const auto cfg = write_toml(dir, "window_s = \"thirty\"\n");
@@ -166,23 +167,27 @@ TEST_CASE("unknown and mistyped config keys are ConfigErrors naming file and key
   SECTION("a fraction for an integer") {
     const auto cfg = write_toml(dir, "window_s = 2.5\n");
     Cli cli;
-    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("window_s") && Contains("expected an integer"));
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains("window_s") && Contains("expected an integer"));
   }
   SECTION("wrong element type in an array") {
     const auto cfg = write_toml(dir, "[etc_ranges]\neuler_deg = [-7.0, \"seven\"]\n");
     Cli cli;
-    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
-               Contains("etc_ranges.euler_deg") && Contains("[1]") && Contains("expected a number"));
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("etc_ranges.euler_deg") &&
+                                                                  Contains("[1]") &&
+                                                                  Contains("expected a number"));
   }
   SECTION("scalar for an array") {
     const auto cfg = write_toml(dir, "ids = 3\n");
     Cli cli;
-    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("ids") && Contains("expected an array"));
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains("ids") && Contains("expected an array"));
   }
   SECTION("boolean given as a string") {
     const auto cfg = write_toml(dir, "verbose = \"yes\"\n");
     Cli cli;
-    CHECK_THAT(config_error(cli, {"--config", cfg.string()}), Contains("verbose") && Contains("expected a boolean"));
+    CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
+               Contains("verbose") && Contains("expected a boolean"));
   }
   SECTION("a TOML syntax error names the file and line") {
     const auto cfg = write_toml(dir, "window_s = 30\nlr = = 2\n");
@@ -191,7 +196,8 @@ TEST_CASE("unknown and mistyped config keys are ConfigErrors naming file and key
   }
   SECTION("a config file that does not exist is a usage error") {
     Cli cli;
-    CHECK_THROWS_AS(cli.parse({"--config", (dir.path / "none.toml").string()}), CLI::ValidationError);
+    CHECK_THROWS_AS(cli.parse({"--config", (dir.path / "none.toml").string()}),
+                    CLI::ValidationError);
   }
 }
 
@@ -201,11 +207,13 @@ TEST_CASE("parse_id_list", "[cli]") {
   CHECK(parse_id_list("1,3-5,7", "--train") == std::vector<int>{1, 3, 4, 5, 7});
   CHECK(parse_id_list("7", "--calib") == std::vector<int>{7});
   // Ranges up to INT_MAX neither overflow the loop nor build billions of ids (fuzz_etc).
-  CHECK(parse_id_list("2147483646-2147483647", "--eval") == std::vector<int>{2147483646, 2147483647});
+  CHECK(parse_id_list("2147483646-2147483647", "--eval") ==
+        std::vector<int>{2147483646, 2147483647});
   for (const std::string huge : {"1-2147483647", "1-5,3-999999999"})
     CHECK_THROWS_WITH(parse_id_list(huge, "--train"),
                       Contains("--train") && Contains("at most 100000") && Contains(huge));
-  for (const std::string bad : {"", "a", "1,,2", "1,", ",1", "5-1", "2x", "1-", "-", "1-5x", "1-2-3", "x-3", "-3", "0"}) {
+  for (const std::string bad :
+       {"", "a", "1,,2", "1,", ",1", "5-1", "2x", "1-", "-", "1-5x", "1-2-3", "x-3", "-3", "0"}) {
     CAPTURE(bad);
     try {
       parse_id_list(bad, "--eval");
@@ -217,7 +225,8 @@ TEST_CASE("parse_id_list", "[cli]") {
 }
 
 TEST_CASE("dvl_simulate takes its options from a config, flags overriding", "[cli]") {
-  if (!fs::exists(test::tool("dvl_simulate"))) DVLINIT_SKIP("dvl_simulate is not built (a build without LibTorch)");
+  if (!fs::exists(test::tool("dvl_simulate")))
+    DVLINIT_SKIP("dvl_simulate is not built (a build without LibTorch)");
   test::TempDir dir;
   const auto cfg = write_toml(dir, R"(
 scenario = "long_turn"
@@ -247,11 +256,14 @@ seed = 12
   // An unknown key fails with exit code 1 and names it.
   const auto bad = dir.path / "bad.toml";
   std::ofstream(bad) << "scenaro = \"straight\"\n";
-  CHECK(test::run(test::tool("dvl_simulate") + " --config '" + bad.string() + "' --out '" + dir.path.string() + "'",
+  CHECK(test::run(test::tool("dvl_simulate") + " --config '" + bad.string() + "' --out '" +
+                      dir.path.string() + "'",
                   &out) == 1);
   CHECK_THAT(out, Contains("scenaro") && Contains("unknown key"));
   // A lever arm of the wrong size is rejected.
-  CHECK(test::run(test::tool("dvl_simulate") + " --lever-arm-m 1,2 --out '" + dir.path.string() + "'", &out) == 1);
+  CHECK(
+      test::run(test::tool("dvl_simulate") + " --lever-arm-m 1,2 --out '" + dir.path.string() + "'",
+                &out) == 1);
   CHECK_THAT(out, Contains("lever_arm_m"));
 }
 
@@ -260,10 +272,12 @@ TEST_CASE("an empty config table is a ConfigError listing its keys", "[cli]") {
   const auto cfg = write_toml(dir, "window_s = 30\n[etc_ranges]\n# euler_deg = [-7.0, 7.0]\n");
   Cli cli;
   CHECK_THAT(config_error(cli, {"--config", cfg.string()}),
-             Contains(cfg.string() + ": table [etc_ranges] (line 2): empty") && Contains("etc_ranges.euler_deg"));
+             Contains(cfg.string() + ": table [etc_ranges] (line 2): empty") &&
+                 Contains("etc_ranges.euler_deg"));
 }
 
-TEST_CASE("ConfigBinder::where and error name the config line or the flag of a bad value", "[cli]") {
+TEST_CASE("ConfigBinder::where and error name the config line or the flag of a bad value",
+          "[cli]") {
   test::TempDir dir;
   const auto cfg = write_toml(dir, "window_s = 30\nlr = -1.0\n");
   SECTION("from the config file") {
@@ -273,14 +287,16 @@ TEST_CASE("ConfigBinder::where and error name the config line or the flag of a b
     CHECK(std::string(cli.binder.error("lr: expected a positive learning rate").what()) ==
           cfg.string() + ": key 'lr' (line 2): lr: expected a positive learning rate");
     // The first key the message names as a word: "lr_min" (not bound here) is not "lr".
-    CHECK_THAT(cli.binder.error("tool: window_s: expected more").what(), Contains("(line 1): tool: window_s"));
+    CHECK_THAT(cli.binder.error("tool: window_s: expected more").what(),
+               Contains("(line 1): tool: window_s"));
     CHECK(std::string(cli.binder.error("lr_min: expected <= lr").what()) ==
           cfg.string() + ": key 'lr' (line 2): lr_min: expected <= lr");
   }
   SECTION("a flag wins and is named") {
     Cli cli;
     cli.parse({"--config", cfg.string(), "--lr=-2"});
-    CHECK(std::string(cli.binder.error("lr: expected > 0").what()) == "flag --lr: lr: expected > 0");
+    CHECK(std::string(cli.binder.error("lr: expected > 0").what()) ==
+          "flag --lr: lr: expected > 0");
   }
   SECTION("a key set nowhere") {
     Cli cli;
@@ -289,7 +305,8 @@ TEST_CASE("ConfigBinder::where and error name the config line or the flag of a b
     Cli bare;
     bare.parse({});
     CHECK(bare.binder.where("name") == "key 'name' not set (nor --name)");
-    CHECK(std::string(bare.binder.error("something else is wrong").what()) == "something else is wrong");
+    CHECK(std::string(bare.binder.error("something else is wrong").what()) ==
+          "something else is wrong");
   }
 }
 

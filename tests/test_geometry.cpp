@@ -50,9 +50,10 @@ TEST_CASE("R(roll, pitch, yaw) = Rz(yaw) Ry(pitch) Rx(roll)", "[geometry]") {
     const Vec3 rpy(u(rng), u(rng) / 2, u(rng));
     const Mat3 R = euler_to_matrix(rpy);
     CHECK(max_abs(R - rot_z(rpy[2]) * rot_y(rpy[1]) * rot_x(rpy[0])) == 0.0);
-    const Mat3 ref = (Eigen::AngleAxisd(rpy[2], Vec3::UnitZ()) * Eigen::AngleAxisd(rpy[1], Vec3::UnitY()) *
-                      Eigen::AngleAxisd(rpy[0], Vec3::UnitX()))
-                         .toRotationMatrix();
+    const Mat3 ref =
+        (Eigen::AngleAxisd(rpy[2], Vec3::UnitZ()) * Eigen::AngleAxisd(rpy[1], Vec3::UnitY()) *
+         Eigen::AngleAxisd(rpy[0], Vec3::UnitX()))
+            .toRotationMatrix();
     CHECK(max_abs(R - ref) < 1e-14);
     CHECK(max_abs(euler_deg_to_matrix(rpy * kRadToDeg) - R) < 1e-14);
   }
@@ -64,8 +65,8 @@ TEST_CASE("identity and near-identity round trips", "[geometry]") {
   CHECK(log_so3(Mat3::Identity()).norm() == 0.0);
   CHECK(exp_so3(Vec3::Zero()) == Mat3::Identity());
   CHECK(geodesic_angle_deg(Mat3::Identity(), Mat3::Identity()) == 0.0);
-  for (const Vec3& rpy : {Vec3(1e-8, 0, 0), Vec3(0, 1e-8, 0), Vec3(0, 0, 1e-8), Vec3(1e-8, -1e-8, 1e-8),
-                          Vec3(-3e-9, 2e-8, -1e-8)}) {
+  for (const Vec3& rpy : {Vec3(1e-8, 0, 0), Vec3(0, 1e-8, 0), Vec3(0, 0, 1e-8),
+                          Vec3(1e-8, -1e-8, 1e-8), Vec3(-3e-9, 2e-8, -1e-8)}) {
     CAPTURE(rpy.transpose());
     const Vec3 back = matrix_to_euler(euler_to_matrix(rpy));
     CHECK((back - rpy).cwiseAbs().maxCoeff() < 1e-15);
@@ -147,7 +148,8 @@ TEST_CASE("wrap_deg and wrap_rad map onto (-180, 180]", "[geometry]") {
   }
 }
 
-TEST_CASE("geodesic angle: known angle about an axis, symmetric, accurate near 0 and 180 deg", "[geometry]") {
+TEST_CASE("geodesic angle: known angle about an axis, symmetric, accurate near 0 and 180 deg",
+          "[geometry]") {
   std::mt19937_64 rng(3);
   for (double angle_deg : {0.0, 1e-7, 1e-3, 0.5, 10.0, 90.0, 179.0, 180.0 - 1e-6, 180.0}) {
     for (int k = 0; k < 20; ++k) {
@@ -179,8 +181,10 @@ TEST_CASE("exp/log round trip", "[geometry]") {
   const Vec3 axis = Vec3(1, 2, -0.5).normalized();
   const double a = 0.7;
   const Mat3 K = skew(axis);
-  CHECK(max_abs(exp_so3(axis * a) - (Mat3::Identity() + std::sin(a) * K + (1 - std::cos(a)) * K * K)) < 1e-15);
-  CHECK((skew(Vec3(1, 2, 3)) * Vec3(-1, 0.5, 2) - Vec3(1, 2, 3).cross(Vec3(-1, 0.5, 2))).norm() == 0.0);
+  CHECK(max_abs(exp_so3(axis * a) -
+                (Mat3::Identity() + std::sin(a) * K + (1 - std::cos(a)) * K * K)) < 1e-15);
+  CHECK((skew(Vec3(1, 2, 3)) * Vec3(-1, 0.5, 2) - Vec3(1, 2, 3).cross(Vec3(-1, 0.5, 2))).norm() ==
+        0.0);
   // The angle of log is in [0, pi], also at pi.
   CHECK(log_so3(rot_z(kPi)).norm() == Approx(kPi).margin(1e-12));
 }

@@ -1,10 +1,11 @@
 #pragma once
 /// Shared test helpers: the A-KIT data path, temporary folders, running tools.
+#include <sys/wait.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <string>
-#include <sys/wait.h>
 
 #include "test_skip.hpp"
 
@@ -34,7 +35,9 @@ struct TempDir {
 };
 
 /// Path of a built tool.
-inline std::string tool(const std::string& name) { return std::string(DVLINIT_BIN_DIR) + "/" + name; }
+inline std::string tool(const std::string& name) {
+  return std::string(DVLINIT_BIN_DIR) + "/" + name;
+}
 
 /// Runs a shell command, stdout+stderr captured to out; returns the exit code.
 inline int run(const std::string& cmd, std::string* out = nullptr) {
@@ -58,5 +61,6 @@ inline int run(const std::string& cmd, std::string* out = nullptr) {
 
 /// A case that reads the A-KIT data (tagged [akit], its own CTest): skipped without
 /// DVLINIT_AKIT_DIR, failed under CI.
-#define DVLINIT_REQUIRE_AKIT() \
-  DVLINIT_NEEDS(!dvlinit::test::akit_dir().empty(), "DVLINIT_AKIT_DIR is not set; this test needs the A-KIT data")
+#define DVLINIT_REQUIRE_AKIT()                      \
+  DVLINIT_NEEDS(!dvlinit::test::akit_dir().empty(), \
+                "DVLINIT_AKIT_DIR is not set; this test needs the A-KIT data")

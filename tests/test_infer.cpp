@@ -17,17 +17,24 @@ namespace {
 const std::string kPretrained = std::string(DVLINIT_SOURCE_DIR) + "/models/pretrained";
 
 /// Simulates two lawnmower trajectories and noises them with a known ETC.
-void make_noised_logs(const std::filesystem::path& dir, const std::string& etc_toml, double current_mps = 0.05) {
+void make_noised_logs(const std::filesystem::path& dir, const std::string& etc_toml,
+                      double current_mps = 0.05) {
   const std::string current = " --current-mps " + std::to_string(current_mps);
   std::string out;
-  REQUIRE(test::run(test::tool("dvl_simulate") + " --scenario lawnmower --id 1 --seed 3 --duration-s 300" + current + " --out " +
-                        (dir / "sim").string(), &out) == 0);
-  REQUIRE(test::run(test::tool("dvl_simulate") + " --scenario square --id 2 --seed 4 --duration-s 300" + current + " --out " +
-                        (dir / "sim").string(), &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario lawnmower --id 1 --seed 3 --duration-s 300" + current +
+                        " --out " + (dir / "sim").string(),
+                    &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario square --id 2 --seed 4 --duration-s 300" + current +
+                        " --out " + (dir / "sim").string(),
+                    &out) == 0);
   std::ofstream(dir / "etc.toml") << etc_toml;
   REQUIRE(test::run(test::tool("dvl_noise") + " --data " + (dir / "sim").string() + " --etcs " +
-                        (dir / "etc.toml").string() + " --etc K --seed 1 --role calib --base gt --out " +
-                        (dir / "noised").string(), &out) == 0);
+                        (dir / "etc.toml").string() +
+                        " --etc K --seed 1 --role calib --base gt --out " +
+                        (dir / "noised").string(),
+                    &out) == 0);
 }
 
 const char* kEtc =
@@ -36,16 +43,19 @@ const char* kEtc =
 
 }  // namespace
 
-TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting window", "[infer]") {
+TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting window",
+          "[infer]") {
   test::TempDir dir;
   make_noised_logs(dir.path, kEtc, 0.3);
   std::string out;
   const auto res = dir.path / "res";
   // Body-frame velocity varies only through sway and heave (0.3 m/s drift here):
   // over 200 s that excites all axes, so the SVD sees the whole rotation.
-  REQUIRE(test::run(test::tool("dvl_infer") + " --method baseline --calib " + (dir.path / "noised" / "Trajectory1").string() +
-                        " --calib-window-s 200 --apply " + (dir.path / "noised" / "Trajectory2").string() + " --out " +
-                        res.string(), &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_infer") + " --method baseline --calib " +
+                        (dir.path / "noised" / "Trajectory1").string() +
+                        " --calib-window-s 200 --apply " +
+                        (dir.path / "noised" / "Trajectory2").string() + " --out " + res.string(),
+                    &out) == 0);
   nlohmann::json est;
   std::ifstream(res / "estimate.json") >> est;
   const Vec3 e(est["euler_deg"][0], est["euler_deg"][1], est["euler_deg"][2]);
@@ -56,15 +66,19 @@ TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting
   CHECK(est["applied"][0]["vrmse_vs_reference"].get<double>() < 0.01);
 }
 
-TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a straight window", "[infer]") {
-  DVLINIT_NEEDS(std::filesystem::exists(kPretrained + "/resalignnet.pt"), "no pretrained models in models/pretrained");
+TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a straight window",
+          "[infer]") {
+  DVLINIT_NEEDS(std::filesystem::exists(kPretrained + "/resalignnet.pt"),
+                "no pretrained models in models/pretrained");
   test::TempDir dir;
   make_noised_logs(dir.path, kEtc);
   std::string out;
   const auto res = dir.path / "res";
-  REQUIRE(test::run(test::tool("dvl_infer") + " --calib " + (dir.path / "noised" / "Trajectory1").string() +
-                        " --apply " + (dir.path / "noised" / "Trajectory1").string() + "," +
-                        (dir.path / "noised" / "Trajectory2").string() + " --out " + res.string(), &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_infer") + " --calib " +
+                        (dir.path / "noised" / "Trajectory1").string() + " --apply " +
+                        (dir.path / "noised" / "Trajectory1").string() + "," +
+                        (dir.path / "noised" / "Trajectory2").string() + " --out " + res.string(),
+                    &out) == 0);
   nlohmann::json est;
   std::ifstream(res / "estimate.json") >> est;
   // Trained on A-KIT only, used on simulated data (Sim2Real in reverse): pitch
@@ -106,21 +120,24 @@ TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][c
   const std::string calib = (dir.path / "noised" / "Trajectory1").string();
   std::string out;
   SECTION("missing calibration log") {
-    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + (dir.path / "nope.csv").string() +
-                        " --out " + (dir.path / "r").string(), &out) != 0);
+    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " +
+                        (dir.path / "nope.csv").string() + " --out " + (dir.path / "r").string(),
+                    &out) != 0);
     CHECK_THAT(out, Contains("nope.csv"));
   }
   SECTION("a model file that is not TorchScript") {
     std::ofstream(dir.path / "fake.pt") << "not a model";
-    CHECK(test::run(test::tool("dvl_infer") + " --resalign " + (dir.path / "fake.pt").string() + " --dcnet " +
-                        (dir.path / "fake.pt").string() + " --calib " + calib + " --out " + (dir.path / "r").string(),
+    CHECK(test::run(test::tool("dvl_infer") + " --resalign " + (dir.path / "fake.pt").string() +
+                        " --dcnet " + (dir.path / "fake.pt").string() + " --calib " + calib +
+                        " --out " + (dir.path / "r").string(),
                     &out) != 0);
     CHECK_THAT(out, Contains("fake.pt"));
   }
   SECTION("a CSV log with a bad header") {
     std::ofstream(dir.path / "log.csv") << "time,dvl_x,dvl_y\n0,1,2\n";
-    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + (dir.path / "log.csv").string() +
-                        " --out " + (dir.path / "r").string(), &out) != 0);
+    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " +
+                        (dir.path / "log.csv").string() + " --out " + (dir.path / "r").string(),
+                    &out) != 0);
     CHECK_THAT(out, Contains("log.csv:1"));
     CHECK_THAT(out, Contains("header"));
   }
@@ -129,18 +146,22 @@ TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][c
     f << "time,dvl_x,dvl_y,dvl_z\n";
     for (int i = 0; i < 40; ++i) f << i << ",2,0,0\n";
     f.close();
-    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + (dir.path / "log.csv").string() +
-                        " --out " + (dir.path / "r").string(), &out) != 0);
+    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " +
+                        (dir.path / "log.csv").string() + " --out " + (dir.path / "r").string(),
+                    &out) != 0);
     CHECK_THAT(out, Contains("ref_x"));
   }
   SECTION("a log shorter than the calibration window") {
-    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + calib + " --calib-window-s 1000 --out " +
-                        (dir.path / "r").string(), &out) != 0);
+    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + calib +
+                        " --calib-window-s 1000 --out " + (dir.path / "r").string(),
+                    &out) != 0);
     CHECK_THAT(out, Contains("calibration window"));
   }
   SECTION("an applied log that does not exist: nothing is written") {
-    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + calib + " --apply " + calib + "," +
-                        (dir.path / "missing.csv").string() + " --out " + (dir.path / "r").string(), &out) != 0);
+    CHECK(test::run(test::tool("dvl_infer") + " --method baseline --calib " + calib + " --apply " +
+                        calib + "," + (dir.path / "missing.csv").string() + " --out " +
+                        (dir.path / "r").string(),
+                    &out) != 0);
     CHECK_THAT(out, Contains("missing.csv"));
     CHECK_FALSE(std::filesystem::exists(dir.path / "r" / "estimate.json"));
   }
@@ -151,24 +172,33 @@ TEST_CASE("dvl_infer error paths: message, non-zero exit, no output", "[infer][c
   CHECK_FALSE(std::filesystem::exists(dir.path / "r" / "estimate.json"));
 }
 
-TEST_CASE("dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected message per DVL message, 4 Hz too",
-          "[infer][bags][akit]") {
+TEST_CASE(
+    "dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected message per DVL message, 4 Hz "
+    "too",
+    "[infer][bags][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const std::string py = "/usr/bin/python3";
-  DVLINIT_NEEDS(test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
-                py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
+  DVLINIT_NEEDS(
+      test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
+      py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
   test::TempDir dir;
   const auto d = dir.path.string();
-  const std::string make = py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised ";
+  const std::string make =
+      py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised ";
   std::string out;
   // The public data noised with ETC1, as A-KIT folders and as bags: the DVL at its own stamps with
   // +-40 ms jitter, the applied log with two dropouts of 7 and 6.5 s, the odometry at 10 Hz in
   // base_link (FLU); and the calibration log at 4 Hz.
-  REQUIRE(test::run(test::tool("dvl_noise") + " --data " + test::akit_dir().string() + " --trajectories 7,2 --etcs " +
-                        std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml --etc ETC1 --role calib --out " + d +
-                        "/noised", &out) == 0);
-  REQUIRE(test::run(make + "7 " + d + "/cal.bag --jitter-s 0.04 --seed 1 --csv-prefix " + d + "/cal", &out) == 0);
-  REQUIRE(test::run(make + "2 " + d + "/app.bag --jitter-s 0.04 --dropout 100,7 --dropout 250,6.5 --seed 2", &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_noise") + " --data " + test::akit_dir().string() +
+                        " --trajectories 7,2 --etcs " + std::string(DVLINIT_SOURCE_DIR) +
+                        "/configs/etc_paper.toml --etc ETC1 --role calib --out " + d + "/noised",
+                    &out) == 0);
+  REQUIRE(
+      test::run(make + "7 " + d + "/cal.bag --jitter-s 0.04 --seed 1 --csv-prefix " + d + "/cal",
+                &out) == 0);
+  REQUIRE(test::run(make + "2 " + d +
+                        "/app.bag --jitter-s 0.04 --dropout 100,7 --dropout 250,6.5 --seed 2",
+                    &out) == 0);
   REQUIRE(test::run(make + "7 " + d + "/cal4.bag --dvl-rate-hz 4 --seed 3", &out) == 0);
   auto infer = [&](const std::string& args, const std::string& res) {
     INFO(args);
@@ -177,11 +207,13 @@ TEST_CASE("dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected messa
     std::ifstream(d + "/" + res + "/estimate.json") >> est;
     return est;
   };
-  const auto folders = infer("--calib " + d + "/noised/Trajectory7 --apply " + d + "/noised/Trajectory2", "csv");
+  const auto folders =
+      infer("--calib " + d + "/noised/Trajectory7 --apply " + d + "/noised/Trajectory2", "csv");
   const auto bags = infer("--calib " + d + "/cal.bag --apply " + d + "/app.bag", "bag");
   const auto bags4 = infer("--calib " + d + "/cal4.bag", "bag4");
-  const auto mapped = infer("--calib " + d + "/cal.csv --csv-map " + std::string(DVLINIT_SOURCE_DIR) +
-                                "/configs/csv_map_rostopic.toml", "map");
+  const auto mapped = infer("--calib " + d + "/cal.csv --csv-map " +
+                                std::string(DVLINIT_SOURCE_DIR) + "/configs/csv_map_rostopic.toml",
+                            "map");
   auto T_of = [](const nlohmann::json& e) {
     return euler_deg_to_matrix(Vec3(e["euler_deg"][0], e["euler_deg"][1], e["euler_deg"][2]));
   };
@@ -201,10 +233,15 @@ TEST_CASE("dvl_infer on ROS bags: the A-KIT estimate in FLU, one corrected messa
   CHECK(a["messages"].get<int>() > 380);
   CHECK(bags["ros"]["parent_frame"] == "base_link");
   CHECK(bags["ros"]["child_frame"] == "dvl_link");
-  CHECK_THAT(bags["ros"]["static_transform_publisher"].get<std::string>(), Contains("base_link dvl_link"));
-  REQUIRE(test::run(py + " -c \"import rosbag; b = rosbag.Bag('" + d + "/bag/app_corrected.bag'); "
-                         "m = [x for _, x, _ in b.read_messages()]; assert len(m) == " +
-                         std::to_string(a["messages"].get<int>()) + "; assert m[0].header.frame_id == 'base_link'; "
-                         "assert b.get_type_and_topic_info().topics['/dvl/twist_corrected'].msg_type == "
-                         "'geometry_msgs/TwistWithCovarianceStamped'\"", &out) == 0);
+  CHECK_THAT(bags["ros"]["static_transform_publisher"].get<std::string>(),
+             Contains("base_link dvl_link"));
+  REQUIRE(
+      test::run(py + " -c \"import rosbag; b = rosbag.Bag('" + d +
+                    "/bag/app_corrected.bag'); "
+                    "m = [x for _, x, _ in b.read_messages()]; assert len(m) == " +
+                    std::to_string(a["messages"].get<int>()) +
+                    "; assert m[0].header.frame_id == 'base_link'; "
+                    "assert b.get_type_and_topic_info().topics['/dvl/twist_corrected'].msg_type == "
+                    "'geometry_msgs/TwistWithCovarianceStamped'\"",
+                &out) == 0);
 }

@@ -35,8 +35,8 @@ TEST_CASE("installation terms of a simulated log are recovered", "[install]") {
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const sim::SimOptions o = turning_log(seed);
     const auto terms = pipeline::estimate_install({sim::simulate(o)});
-    INFO("seed " << seed << ": dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l " << terms.lever_arm_m.transpose()
-                 << " +- " << terms.lever_arm_sigma_m.transpose());
+    INFO("seed " << seed << ": dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l "
+                 << terms.lever_arm_m.transpose() << " +- " << terms.lever_arm_sigma_m.transpose());
     CHECK(std::abs(terms.dt_s - o.dvl_time_offset_s) < 0.05);
     // The stated uncertainty covers the truth (3 sigma: three seeds, three axes).
     CHECK(std::abs(terms.dt_s - o.dvl_time_offset_s) < 3 * terms.dt_sigma_s + 1e-3);
@@ -55,8 +55,9 @@ TEST_CASE("a straight line is refused with the observability message", "[install
   o.dvl_time_offset_s = 1.0;
   Trajectory t = sim::simulate(o);
   t.source = "straight.csv";
-  CHECK_THROWS_WITH(pipeline::estimate_install({t}), Contains("straight.csv") && Contains("not observable") &&
-                                                          Contains("yaw rate") && Contains("turns"));
+  CHECK_THROWS_WITH(pipeline::estimate_install({t}), Contains("straight.csv") &&
+                                                         Contains("not observable") &&
+                                                         Contains("yaw rate") && Contains("turns"));
 }
 
 TEST_CASE("the installation stage undoes the terms", "[install]") {
@@ -66,9 +67,9 @@ TEST_CASE("the installation stage undoes the terms", "[install]") {
   pipeline::InstallTerms truth;
   truth.dt_s = o.dvl_time_offset_s;
   truth.lever_arm_m = o.lever_arm_m;
-  const Series3 corrected = pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, truth.dt_s),
-                                                       pipeline::body_rates(t), truth,
-                                                       pipeline::ResidualRotation::undo);
+  const Series3 corrected =
+      pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, truth.dt_s),
+                                 pipeline::body_rates(t), truth, pipeline::ResidualRotation::undo);
   const Series3 inner = corrected.middleRows(5, t.size() - 10);  // away from the clamped ends
   const double before = pipeline::vrmse(t.v_b_gt, t.v_b_dvl);
   const double after = pipeline::vrmse(t.v_b_gt.middleRows(5, t.size() - 10), inner);
@@ -114,11 +115,14 @@ TEST_CASE("install.json round trip and bad files", "[install][io]") {
   CHECK(back.yaw_rate_rms_dps == t.yaw_rate_rms_dps);
   CHECK(back.trajectories == t.trajectories);
   CHECK(back.to_json() == t.to_json());  // and nothing else is written that load() drops
-  std::ofstream(dir.path / "neg.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2, 3], \"rotation_deg\": [0, 0, 0], "
-                                          "\"dt_sigma_s\": -1}";
-  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "neg.json"), Contains("neg.json") && Contains(">= 0"));
+  std::ofstream(dir.path / "neg.json")
+      << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2, 3], \"rotation_deg\": [0, 0, 0], "
+         "\"dt_sigma_s\": -1}";
+  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "neg.json"),
+                    Contains("neg.json") && Contains(">= 0"));
   std::ofstream(dir.path / "bad.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2]}";
-  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "bad.json"), Contains("bad.json") && Contains("lever_arm_m"));
+  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "bad.json"),
+                    Contains("bad.json") && Contains("lever_arm_m"));
   CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "none.json"), Contains("none.json"));
 }
 
@@ -131,7 +135,8 @@ TEST_CASE("A-KIT trajectory 1: the installation terms of PROTOCOL section 5", "[
   CHECK(terms.residual_rms_mps < 0.25 * terms.raw_rms_mps);
 }
 
-TEST_CASE("the noise model injects known installation terms that the calibration recovers", "[install][noise]") {
+TEST_CASE("the noise model injects known installation terms that the calibration recovers",
+          "[install][noise]") {
   // A log without installation terms, given dt and l_b by install_dvl_from_gt,
   // then noised with ETC1 (recorded-DVL base) and inverted with the truth.
   sim::SimOptions o = turning_log(4);
@@ -151,14 +156,18 @@ TEST_CASE("the noise model injects known installation terms that the calibration
   const Trajectory simulated = sim::simulate(with);
   const std::size_t margin = 5;  // the ends are clamped differently
   const auto n = static_cast<Eigen::Index>(t.size() - 2 * margin);
-  CHECK(pipeline::vrmse(simulated.v_b_dvl.middleRows(margin, n), t.v_b_dvl.middleRows(margin, n)) < 0.02);
+  CHECK(pipeline::vrmse(simulated.v_b_dvl.middleRows(margin, n), t.v_b_dvl.middleRows(margin, n)) <
+        0.02);
 
-  const auto etcs = noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
+  const auto etcs =
+      noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
   const noise::NoisedInputs noised = noise::apply_etc(t, etcs.front(), 17);
   Trajectory recovered = t;
   recovered.v_b_dvl = noise::invert_etc(noised.v_d_meas, etcs.front());
   const auto terms = pipeline::estimate_install({recovered});
-  INFO("dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l " << terms.lever_arm_m.transpose());
+  INFO("dt " << terms.dt_s << " +- " << terms.dt_sigma_s << ", l "
+             << terms.lever_arm_m.transpose());
   CHECK(std::abs(terms.dt_s - injected.dt_s) < 0.05);
-  for (int i = 0; i < 3; ++i) CHECK(std::abs(terms.lever_arm_m[i] - injected.lever_arm_m[i]) < 0.05);
+  for (int i = 0; i < 3; ++i)
+    CHECK(std::abs(terms.lever_arm_m[i] - injected.lever_arm_m[i]) < 0.05);
 }

@@ -4,9 +4,8 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
-
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -79,7 +78,8 @@ DataError read_error(const fs::path& data, int id = 1) {
 
 // "file:line:column: ..." (column only where it applies).
 std::string at(const fs::path& file, long line, long column = 0) {
-  return file.string() + ":" + std::to_string(line) + (column ? ":" + std::to_string(column) : "") + ": ";
+  return file.string() + ":" + std::to_string(line) + (column ? ":" + std::to_string(column) : "") +
+         ": ";
 }
 
 // Straight, steady runs at depth: body rate < 0.3 deg/s and body acceleration
@@ -157,14 +157,16 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
   SECTION("missing trajectory folder") {
     write_files(data, Files());
     const DataError e = read_error(data, 7);
-    CHECK_THAT(e.what(), Contains("Trajectory7") && Contains("expected the folder of trajectory 7"));
+    CHECK_THAT(e.what(),
+               Contains("Trajectory7") && Contains("expected the folder of trajectory 7"));
   }
   SECTION("missing file") {
     write_files(data, Files());
     fs::remove(gt);
     const DataError e = read_error(data);
     CHECK(e.file() == gt.string());
-    CHECK_THAT(e.what(), Contains("GT_trajectory1.csv") && Contains("expected a file, none exists"));
+    CHECK_THAT(e.what(),
+               Contains("GT_trajectory1.csv") && Contains("expected a file, none exists"));
   }
   SECTION("empty file") {
     write_files(data, Files());
@@ -177,7 +179,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     f.dvl.resize(1);
     write_files(data, f);
     const DataError e = read_error(data);
-    CHECK_THAT(e.what(), Contains("DVL_trajectory1.csv") && Contains("expected at least 2 rows, got 0"));
+    CHECK_THAT(e.what(),
+               Contains("DVL_trajectory1.csv") && Contains("expected at least 2 rows, got 0"));
   }
   SECTION("wrong header") {
     Files f;
@@ -185,7 +188,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     write_files(data, f);
     const DataError e = read_error(data);
     CHECK(e.line() == 1);
-    CHECK_THAT(e.what(), Contains(at(gt, 1)) && Contains("header: expected '" + join(akit_gt_header())) &&
+    CHECK_THAT(e.what(), Contains(at(gt, 1)) &&
+                             Contains("header: expected '" + join(akit_gt_header())) &&
                              Contains("got 'Time [s],Lon"));
   }
   SECTION("wrong column count") {
@@ -198,7 +202,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     f = Files();
     f.gt[2] += ",0.0";
     write_files(data, f);
-    CHECK_THAT(read_error(data).what(), Contains(at(gt, 3)) && Contains("expected 10 columns, got 11"));
+    CHECK_THAT(read_error(data).what(),
+               Contains(at(gt, 3)) && Contains("expected 10 columns, got 11"));
   }
   SECTION("non-numeric field") {
     Files f;
@@ -211,7 +216,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
                              Contains("expected a number, got 'abc'"));
     f.gt[4] = format_double(3 * 1.0025) + ",0.609,0.5733,-20.0,2.0,,-0.01,0.001,-0.002,0.3";
     write_files(data, f);
-    CHECK_THAT(read_error(data).what(), Contains(at(gt, 5, 6)) && Contains("expected a number, got ''"));
+    CHECK_THAT(read_error(data).what(),
+               Contains(at(gt, 5, 6)) && Contains("expected a number, got ''"));
     f.gt[4] = format_double(3 * 1.0025) + ",0.609,0.5733,-20.0,2.0,1.5x,-0.01,0.001,-0.002,0.3";
     write_files(data, f);
     CHECK_THAT(read_error(data).what(), Contains(at(gt, 5, 6)) && Contains("got '1.5x'"));
@@ -236,7 +242,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     const DataError e = read_error(data);
     CHECK(e.line() == 7);
     CHECK(e.column() == 1);
-    CHECK_THAT(e.what(), Contains(at(dvl, 7, 1)) && Contains("expected strictly increasing time stamps"));
+    CHECK_THAT(e.what(),
+               Contains(at(dvl, 7, 1)) && Contains("expected strictly increasing time stamps"));
   }
   SECTION("gap") {
     Files f;
@@ -245,8 +252,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     write_files(data, f);
     const DataError e = read_error(data);
     CHECK(e.line() == 6);  // the first row after the gap
-    CHECK_THAT(e.what(), Contains(at(dvl, 6, 1)) && Contains("expected a regular step of 1.0025 s") &&
-                             Contains("a gap"));
+    CHECK_THAT(e.what(), Contains(at(dvl, 6, 1)) &&
+                             Contains("expected a regular step of 1.0025 s") && Contains("a gap"));
   }
   SECTION("irregular rate") {
     Files f;
@@ -258,7 +265,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
   }
   SECTION("DVL and GT stamps differ") {
     Files f;
-    f.gt[7] = format_double(6 * 1.0025 + 0.001) + ",0.609,0.5733,-20.0,2.0,0.1,-0.01,0.001,-0.002,0.3";
+    f.gt[7] =
+        format_double(6 * 1.0025 + 0.001) + ",0.609,0.5733,-20.0,2.0,0.1,-0.01,0.001,-0.002,0.3";
     write_files(data, f);
     const DataError e = read_error(data);
     CHECK(e.file() == gt.string());
@@ -273,7 +281,8 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     const DataError e = read_error(data);
     CHECK(e.file() == gt.string());
     CHECK(e.line() == 11);  // where the missing row should be
-    CHECK_THAT(e.what(), Contains(at(gt, 11)) && Contains("expected 10 rows as in") && Contains("got 9"));
+    CHECK_THAT(e.what(),
+               Contains(at(gt, 11)) && Contains("expected 10 rows as in") && Contains("got 9"));
   }
   SECTION("blank line inside the data") {
     Files f;
@@ -303,7 +312,8 @@ TEST_CASE("write_akit then read_akit is bit exact", "[io]") {
   REQUIRE(r.size() == t.size());
   auto same = [](const Series3& a, const Series3& b) {
     return a.rows() == b.rows() &&
-           std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+           std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) ==
+               0;
   };
   CHECK(std::memcmp(r.time_s.data(), t.time_s.data(), sizeof(double) * t.size()) == 0);
   CHECK(same(r.v_b_dvl, t.v_b_dvl));
@@ -328,7 +338,8 @@ TEST_CASE("write_akit then read_akit is bit exact", "[io]") {
   }
 }
 
-TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact and no temp file", "[io]") {
+TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact and no temp file",
+          "[io]") {
   test::TempDir dir;
   const fs::path target = dir.path / "report.json";
   write_text_atomic(target, "old contents\n");
@@ -362,7 +373,9 @@ TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact a
   CHECK_FALSE(fs::exists(nowhere));
 }
 
-TEST_CASE("a pending output killed with SIGKILL mid-write leaves the previous file and nothing else", "[io]") {
+TEST_CASE(
+    "a pending output killed with SIGKILL mid-write leaves the previous file and nothing else",
+    "[io]") {
   test::TempDir dir;
   const fs::path target = dir.path / "pack.h5";
   write_text_atomic(target, "previous\n");
@@ -412,7 +425,8 @@ TEST_CASE("check_regular_time refuses stamps whose step or rate is not finite (f
   CHECK(check_regular_time({0.0, 0.5, 1.0}, "t.csv", 0.01) == 2.0);
 }
 
-TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_metadata)", "[io]") {
+TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_metadata)",
+          "[io]") {
   const std::string good =
       R"({"protocol": "dvlinit-akit-v1", "kind": "dcnet", "window": 25, "rate_hz": 0.9975, "x": [1]})";
   const ModelMetadata m = parse_model_metadata(good, "m.pt", kModelKindDCNet, 25);
@@ -435,16 +449,21 @@ TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_
     return std::string();
   };
   // Fields of the wrong JSON type are ConfigErrors, not nlohmann::json::type_error.
-  CHECK_THAT(error(with("protocol", "1")), Contains("m.pt") && Contains("expected protocol dvlinit-akit-v1, got 1"));
-  CHECK_THAT(error(with("kind", R"(["dcnet"])")), Contains("expected a dcnet model") && Contains("[\"dcnet\"]"));
+  CHECK_THAT(error(with("protocol", "1")),
+             Contains("m.pt") && Contains("expected protocol dvlinit-akit-v1, got 1"));
+  CHECK_THAT(error(with("kind", R"(["dcnet"])")),
+             Contains("expected a dcnet model") && Contains("[\"dcnet\"]"));
   CHECK_THAT(error(with("rate_hz", R"("1")")), Contains("m.pt") && Contains("rate_hz"));
   CHECK_THAT(error(with("rate_hz", "0")), Contains("positive rate_hz"));
   // A window that an int would wrap to 25 (2^32 + 25), and a negative one.
-  CHECK_THAT(error(with("window", "4294967321"), 25), Contains("1 to 1000000") && Contains("4294967321"));
+  CHECK_THAT(error(with("window", "4294967321"), 25),
+             Contains("1 to 1000000") && Contains("4294967321"));
   CHECK_THAT(error(with("window", "-25")), Contains("-25"));
   CHECK_THAT(error(with("window", "25.0")), Contains("no integer window"));
   CHECK_THAT(error(good, 50), Contains("expected a window of 50") && Contains("25"));
-  CHECK_THAT(error(R"({"protocol": "dvlinit-akit-v1")"), Contains("m.pt") && Contains("not valid JSON"));
+  CHECK_THAT(error(R"({"protocol": "dvlinit-akit-v1")"),
+             Contains("m.pt") && Contains("not valid JSON"));
   CHECK_THAT(error("[1, 2]"), Contains("not a JSON object"));
-  CHECK_THAT(error(with("x", std::string(1000, '[') + std::string(1000, ']'))), Contains("nested deeper than 64"));
+  CHECK_THAT(error(with("x", std::string(1000, '[') + std::string(1000, ']'))),
+             Contains("nested deeper than 64"));
 }

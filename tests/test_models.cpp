@@ -145,7 +145,8 @@ TEST_CASE("ResAlignNet gradients reach every parameter", "[resalign]") {
   require_gradients_everywhere(*net);
 }
 
-TEST_CASE("prealign: Q0 carries the mean DVL direction onto the reference's, no twist", "[resalign][prealign]") {
+TEST_CASE("prealign: Q0 carries the mean DVL direction onto the reference's, no twist",
+          "[resalign][prealign]") {
   setup(21);
   auto m = prealign_module();
   const dvlinit::Mat3 T = dvlinit::euler_deg_to_matrix(dvlinit::Vec3(4.0, -5.5, 6.5));  // T_d^b
@@ -174,10 +175,13 @@ TEST_CASE("prealign: Q0 carries the mean DVL direction onto the reference's, no 
   // Zero input gives the identity; anti-parallel means stay finite.
   const auto [in0, q0] = prealign_inputs(m, torch::zeros({2, 6, 25}));
   CHECK(torch::equal(q0, torch::eye(3).expand({2, 3, 3})));
-  CHECK(torch::isfinite(prealign_inputs(m, torch::cat({vb, -vb}, 1).to(torch::kFloat)).second).all().item<bool>());
+  CHECK(torch::isfinite(prealign_inputs(m, torch::cat({vb, -vb}, 1).to(torch::kFloat)).second)
+            .all()
+            .item<bool>());
 }
 
-TEST_CASE("prealign: compose gives the Euler angles of R(e) Q0 (PROTOCOL section 1)", "[resalign][prealign]") {
+TEST_CASE("prealign: compose gives the Euler angles of R(e) Q0 (PROTOCOL section 1)",
+          "[resalign][prealign]") {
   setup(22);
   auto m = prealign_module();
   const auto e = torch::empty({16, 3}).uniform_(-20.0, 20.0);
@@ -200,7 +204,8 @@ TEST_CASE("prealign: compose gives the Euler angles of R(e) Q0 (PROTOCOL section
   }
 }
 
-TEST_CASE("ResAlignNet with prealign: output shape, gradients reach every parameter", "[resalign][prealign]") {
+TEST_CASE("ResAlignNet with prealign: output shape, gradients reach every parameter",
+          "[resalign][prealign]") {
   setup(23);
   ResAlignNet net(ResAlignNetOptions(25).prealign(true));
   net->train();
@@ -295,11 +300,13 @@ TEST_CASE("short_conv_plan: which convolutions become one matrix product", "[sho
 
 TEST_CASE("short_conv equals conv1d in values and gradients", "[short_conv]") {
   setup(21);
-  struct Case { int64_t length, kernel, stride, padding; };
+  struct Case {
+    int64_t length, kernel, stride, padding;
+  };
   for (const Case c : {Case{1, 3, 1, 1}, Case{2, 3, 1, 1}, Case{2, 3, 2, 1}, Case{2, 1, 2, 0},
                        Case{1, 1, 1, 0}, Case{3, 5, 1, 2}}) {
-    INFO("length " << c.length << ", kernel " << c.kernel << ", stride " << c.stride
-                   << ", padding " << c.padding);
+    INFO("length " << c.length << ", kernel " << c.kernel << ", stride " << c.stride << ", padding "
+                   << c.padding);
     const auto plan = short_conv_plan(c.length, c.kernel, c.stride, c.padding);
     REQUIRE(plan);
     const auto opts = torch::TensorOptions().dtype(torch::kDouble).requires_grad(true);
@@ -308,7 +315,8 @@ TEST_CASE("short_conv equals conv1d in values and gradients", "[short_conv]") {
     auto w2 = w1.detach().clone().requires_grad_(), b2 = b1.detach().clone().requires_grad_();
     auto x2 = x1.detach().clone().requires_grad_();
     const auto expected = torch::conv1d(x1, w1, b1, c.stride, c.padding);
-    const auto got = short_conv(x2, short_conv_matrix(w2, *plan), *plan, short_conv_bias(b2, *plan));
+    const auto got =
+        short_conv(x2, short_conv_matrix(w2, *plan), *plan, short_conv_bias(b2, *plan));
     REQUIRE(got.sizes() == expected.sizes());
     CHECK(torch::allclose(got, expected, 1e-12, 1e-12));
     const auto g = torch::randn_like(expected);
@@ -709,7 +717,8 @@ TEST_CASE("Exported ResAlignNet matches the C++ module and carries its metadata"
   CHECK_THROWS(script_call(loaded.module, "forward", random_input(1, 24)));
 }
 
-TEST_CASE("Exported ResAlignNet with prealign matches the C++ module", "[export][resalign][prealign]") {
+TEST_CASE("Exported ResAlignNet with prealign matches the C++ module",
+          "[export][resalign][prealign]") {
   setup(13);
   TempDir dir;
   auto net = trained_resalignnet(25, true);
@@ -931,7 +940,8 @@ TEST_CASE("SHA-256 of known vectors", "[export]") {
 TEST_CASE("Python torch.jit.load reproduces the exported models", "[export][.python]") {
   setup(16);
   const std::string python = "/usr/bin/python3";
-  DVLINIT_NEEDS(dvlinit::test::run(python + " -c 'import torch'") == 0, python << " cannot import torch");
+  DVLINIT_NEEDS(dvlinit::test::run(python + " -c 'import torch'") == 0,
+                python << " cannot import torch");
   TempDir dir;
   const std::string script = std::string(DVLINIT_SOURCE_DIR) + "/tests/python/check_torchscript.py";
   auto check = [&](const std::string& name, const std::string& kind, const std::string& method,

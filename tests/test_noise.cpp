@@ -637,7 +637,8 @@ TEST_CASE("dvl_noise refuses a bad ETC name, --out equal to --data, and a bad ro
   CHECK_FALSE(fs::exists(out));
 }
 
-TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the noise", "[noise][akit]") {
+TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the noise",
+          "[noise][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const Trajectory t = read_akit(test::akit_dir(), 7);
   const Etc etc = load_etc_table(kPaperTable)[0];
@@ -652,7 +653,8 @@ TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the no
   const Eigen::Matrix<double, 3, 4> A = etc.T_d_to_b() * D * janus_pinv();
   const Eigen::Matrix3d C = etc.dvl_std * etc.dvl_std * A * A.transpose();
   const double expected = std::sqrt(C.trace());
-  const double spread = std::sqrt(2.0 * (C * C).trace()) / (2.0 * expected * std::sqrt(double(err.rows())));
+  const double spread =
+      std::sqrt(2.0 * (C * C).trace()) / (2.0 * expected * std::sqrt(double(err.rows())));
   CHECK(std::abs(rms - expected) < 4.0 * spread);
   CHECK((invert_etc(apply_etc(t, noiseless(etc), 1).v_d_meas, etc) - t.v_b_dvl)
             .cwiseAbs()

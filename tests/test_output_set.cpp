@@ -22,7 +22,9 @@ std::string read(const fs::path& p) {
 
 std::size_t entries(const fs::path& dir) {
   std::size_t n = 0;
-  for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator(); ++it) ++n;
+  for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator();
+       ++it)
+    ++n;
   return n;
 }
 
@@ -73,14 +75,16 @@ TEST_CASE("a set of one folder is swapped in whole: other files kept, no staging
   CHECK(siblings == 1);  // only the live pid's folder
 }
 
-TEST_CASE("an OutputSet dropped before commit leaves nothing, not even the folders it made", "[io]") {
+TEST_CASE("an OutputSet dropped before commit leaves nothing, not even the folders it made",
+          "[io]") {
   test::TempDir dir;
   std::ofstream(dir.path / "old.txt") << "previous\n";
   try {
     OutputSet set;
     set.add(dir.path / "old.txt", [](std::ostream& o) { o << "new\n"; });
     set.add(dir.path / "out" / "T1" / "a.csv", [](std::ostream& o) { o << "a\n"; });
-    set.add(dir.path / "out" / "T3" / "b.csv", [](std::ostream&) { throw std::runtime_error("bad input found late"); });
+    set.add(dir.path / "out" / "T3" / "b.csv",
+            [](std::ostream&) { throw std::runtime_error("bad input found late"); });
     FAIL("expected the writer's exception");
   } catch (const std::runtime_error& e) {
     CHECK_THAT(e.what(), Contains("bad input found late"));
@@ -95,7 +99,8 @@ TEST_CASE("check_output_dir creates nothing and names what is wrong", "[io]") {
   check_output_dir(dir.path / "new" / "run");  // can be created
   CHECK(entries(dir.path) == 0);
   std::ofstream(dir.path / "file") << "x";
-  CHECK_THROWS_WITH(check_output_dir(dir.path / "file"),
-                    Contains((dir.path / "file").string() + ": expected an output folder, found a file"));
+  CHECK_THROWS_WITH(
+      check_output_dir(dir.path / "file"),
+      Contains((dir.path / "file").string() + ": expected an output folder, found a file"));
   CHECK_THROWS_WITH(check_output_dir(dir.path / "file" / "out"), Contains("is not a folder"));
 }

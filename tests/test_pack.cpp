@@ -4,14 +4,14 @@
 #include <H5Cpp.h>
 
 #include <catch2/catch.hpp>
-#include <iterator>
 #include <chrono>
-#include <thread>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/geometry.hpp"
@@ -161,7 +161,8 @@ TEST_CASE("pack round trip: shapes, attributes, targets = sampler draws, inputs 
   }
 }
 
-TEST_CASE("stagger: draw j's windows start at sample j mod stride, one count per draw", "[io][pack]") {
+TEST_CASE("stagger: draw j's windows start at sample j mod stride, one count per draw",
+          "[io][pack]") {
   TempDir dir;
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
@@ -219,18 +220,19 @@ TEST_CASE("dcnet pack with an alignment model aligns every window with it", "[io
   CHECK(calls == static_cast<int>(s.n_windows));
   const train::PackData p = train::read_pack(out, {"dcnet", 10});
   const Trajectory traj = read_akit(dir.path, 1);
-  const auto noised = noise::apply_etc(traj, first, noise::derive_seed(7, first.name, 1, noise::Role::train));
+  const auto noised =
+      noise::apply_etc(traj, first, noise::derive_seed(7, first.name, 1, noise::Role::train));
   const Mat3 T_hat = T_true * off;
   bool exact = true;
   for (int c = 0; c < 3; ++c)
     for (int k = 0; k < 10; ++k)  // row 0: the first window of the first draw
-      exact = exact && std::abs(p.inputs[(3 + c) * 10 + k] -
-                                static_cast<float>((T_hat * noised.v_d_meas.row(k).transpose())[c])) < 1e-6f;
+      exact = exact &&
+              std::abs(p.inputs[(3 + c) * 10 + k] -
+                       static_cast<float>((T_hat * noised.v_d_meas.row(k).transpose())[c])) < 1e-6f;
   CHECK(exact);
 }
 
-TEST_CASE("pack is reproducible: same config, the same bytes; another seed differs",
-          "[io][pack]") {
+TEST_CASE("pack is reproducible: same config, the same bytes; another seed differs", "[io][pack]") {
   TempDir dir;
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
@@ -490,7 +492,8 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
     // 4 reserved, size (8 bytes), data padded to 8. Object 0 is the free space.
     auto le = [&](std::size_t at, int n) {
       std::uint64_t v = 0;
-      for (int i = 0; i < n; ++i) v |= std::uint64_t(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+      for (int i = 0; i < n; ++i)
+        v |= std::uint64_t(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
       return v;
     };
     const std::size_t at = bytes.find("GCOL");
@@ -501,10 +504,11 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
     REQUIRE(p + 16 <= end);  // the free-space object
     for (int i = 0; i < 8; ++i) bytes[p + 8 + i] = '\0';
     const fs::path bad = dir.path / "bad.h5";
-    std::ofstream(bad, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    std::ofstream(bad, std::ios::binary)
+        .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     // Without the check libhdf5 loops forever reading the protocol attribute.
-    REQUIRE_THROWS_WITH(train::read_pack(bad), Contains(bad.string()) && Contains("global heap") &&
-                                                   Contains("size 0"));
+    REQUIRE_THROWS_WITH(train::read_pack(bad),
+                        Contains(bad.string()) && Contains("global heap") && Contains("size 0"));
   }
   SECTION("a dataset shape that the file does not store") {
     // /inputs [100000, 6, 100] (240 MB) chunked, with no chunk written.
@@ -516,18 +520,22 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
       f.createAttribute("protocol", str, scalar).write(str, std::string(train::kPackProtocol));
       f.createAttribute("source", str, scalar).write(str, std::string("hand-made"));
       const int w = 100;
-      f.createAttribute("window", H5::PredType::STD_I32LE, scalar).write(H5::PredType::NATIVE_INT, &w);
+      f.createAttribute("window", H5::PredType::STD_I32LE, scalar)
+          .write(H5::PredType::NATIVE_INT, &w);
       const double rate = 1.0;
-      f.createAttribute("rate_hz", H5::PredType::IEEE_F64LE, scalar).write(H5::PredType::NATIVE_DOUBLE, &rate);
+      f.createAttribute("rate_hz", H5::PredType::IEEE_F64LE, scalar)
+          .write(H5::PredType::NATIVE_DOUBLE, &rate);
       const long long seed = 1;
-      f.createAttribute("seed", H5::PredType::STD_I64LE, scalar).write(H5::PredType::NATIVE_LLONG, &seed);
+      f.createAttribute("seed", H5::PredType::STD_I64LE, scalar)
+          .write(H5::PredType::NATIVE_LLONG, &seed);
       const hsize_t dims[3] = {100000, 6, 100}, chunk[3] = {256, 6, 100};
       H5::DSetCreatPropList plist;
       plist.setChunk(3, chunk);
       f.createDataSet("/inputs", H5::PredType::IEEE_F32LE, H5::DataSpace(3, dims), plist);
     }
     REQUIRE_THROWS_WITH(train::read_pack(p), Contains(p.string()) && Contains("/inputs") &&
-                                                 Contains("240000000 bytes") && Contains("stores only 0"));
+                                                 Contains("240000000 bytes") &&
+                                                 Contains("stores only 0"));
   }
 }
 
@@ -587,8 +595,10 @@ TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli
   }
 }
 
-TEST_CASE("pack files read with h5py give every dataset and attribute of our reader", "[io][pack][python]") {
-  DVLINIT_NEEDS(test::run("/usr/bin/python3 -c 'import h5py'") == 0, "/usr/bin/python3 cannot import h5py");
+TEST_CASE("pack files read with h5py give every dataset and attribute of our reader",
+          "[io][pack][python]") {
+  DVLINIT_NEEDS(test::run("/usr/bin/python3 -c 'import h5py'") == 0,
+                "/usr/bin/python3 cannot import h5py");
   TempDir dir;
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
@@ -599,15 +609,17 @@ TEST_CASE("pack files read with h5py give every dataset and attribute of our rea
   const fs::path seen = dir.path / "h5py";
   fs::create_directories(seen);
   std::string out;
-  const int rc = test::run(std::string("/usr/bin/python3 '") + DVLINIT_SOURCE_DIR + "/tests/python/check_pack_h5py.py' '" +
-                               file.string() + "' '" + seen.string() + "'",
+  const int rc = test::run(std::string("/usr/bin/python3 '") + DVLINIT_SOURCE_DIR +
+                               "/tests/python/check_pack_h5py.py' '" + file.string() + "' '" +
+                               seen.string() + "'",
                            &out);
   INFO(out);
   REQUIRE(rc == 0);
   // The bytes h5py read, against ours (both little-endian C order on this machine).
   const auto same_bytes = [&](const std::string& name, const auto& ours) {
     std::ifstream in(seen / (name + ".bin"), std::ios::binary);
-    const std::string theirs((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string theirs((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
     INFO(name);
     REQUIRE(theirs.size() == ours.size() * sizeof(ours[0]));
     CHECK(std::memcmp(theirs.data(), ours.data(), theirs.size()) == 0);

@@ -34,11 +34,14 @@ TEST_CASE("shipped models match SHA256SUMS", "[pretrained]") {
   REQUIRE(std::filesystem::exists(kPretrained / "SHA256SUMS"));
   std::string out;
   // sha256sum -c prints "<file>: OK" per file and fails on any mismatch.
-  REQUIRE(dvlinit::test::run("cd '" + kPretrained.string() + "' && sha256sum -c SHA256SUMS", &out) == 0);
+  REQUIRE(dvlinit::test::run("cd '" + kPretrained.string() + "' && sha256sum -c SHA256SUMS",
+                             &out) == 0);
   CHECK_THAT(out, Contains("resalignnet.pt: OK"));
   CHECK_THAT(out, Contains("dcnet.pt: OK"));
   // The models trained with the installation terms removed (the +install rows).
-  REQUIRE(dvlinit::test::run("cd '" + (kPretrained / "install").string() + "' && sha256sum -c SHA256SUMS", &out) == 0);
+  REQUIRE(dvlinit::test::run(
+              "cd '" + (kPretrained / "install").string() + "' && sha256sum -c SHA256SUMS", &out) ==
+          0);
   CHECK_THAT(out, Contains("resalignnet.pt: OK"));
   CHECK_THAT(out, Contains("dcnet.pt: OK"));
 }
@@ -209,9 +212,11 @@ TEST_CASE("shipped models reproduce the committed report's full average", "[pret
   std::ifstream(kReport) >> committed;
   dvlinit::test::TempDir dir;
   std::string out;
-  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" + dvlinit::test::akit_dir().string() +
-                                 "' --models '" + kPretrained.string() + "' --methods full,oracle --threads 1 --quiet --out " +
-                                 (dir.path / "r").string(), &out) == 0);
+  REQUIRE(dvlinit::test::run(
+              dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                  dvlinit::test::akit_dir().string() + "' --models '" + kPretrained.string() +
+                  "' --methods full,oracle --threads 1 --quiet --out " + (dir.path / "r").string(),
+              &out) == 0);
   nlohmann::json now;
   std::ifstream(dir.path / "r" / "report.json") >> now;
   CHECK(now["average"]["full"]["vrmse_mean"].get<double>() ==
@@ -221,14 +226,17 @@ TEST_CASE("shipped models reproduce the committed report's full average", "[pret
   CHECK(now["models"]["resalignnet"]["sha256"] == committed["models"]["resalignnet"]["sha256"]);
 }
 
-TEST_CASE("shipped install models reproduce the committed +install report's averages", "[pretrained][akit]") {
+TEST_CASE("shipped install models reproduce the committed +install report's averages",
+          "[pretrained][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const auto committed = read_json(kInstallDir / "report.json");
   dvlinit::test::TempDir dir;
   std::string out;
-  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" + dvlinit::test::akit_dir().string() +
-                                 "' --install '" + (kInstallDir / "install.json").string() + "' --models '" +
-                                 kPretrained.string() + "' --install-models '" + (kPretrained / "install").string() +
+  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                                 dvlinit::test::akit_dir().string() + "' --install '" +
+                                 (kInstallDir / "install.json").string() + "' --models '" +
+                                 kPretrained.string() + "' --install-models '" +
+                                 (kPretrained / "install").string() +
                                  "' --threads 1 --quiet --out " + (dir.path / "r").string(),
                              &out) == 0);
   const auto now = read_json(dir.path / "r" / "report.json");

@@ -40,7 +40,8 @@ Vec3 omega_from_attitude(const Trajectory& t, Eigen::Index i) {
 
 }  // namespace
 
-TEST_CASE("every scenario has the expected length and rate and round-trips through A-KIT files", "[sim]") {
+TEST_CASE("every scenario has the expected length and rate and round-trips through A-KIT files",
+          "[sim]") {
   test::TempDir dir;
   int id = 1;
   for (sim::Scenario s : sim::all_scenarios()) {
@@ -69,7 +70,8 @@ TEST_CASE("every scenario has the expected length and rate and round-trips throu
     CHECK(t.pos_llh(0, 1) == Approx(0.5733));
     CHECK(t.pos_llh(0, 2) == Approx(-20.0));
     // Speed through the water ~ 2 m/s.
-    for (Eigen::Index i = 0; i < t.v_b_gt.rows(); ++i) CHECK(t.v_b_gt.row(i).norm() == Approx(2.0).epsilon(0.05));
+    for (Eigen::Index i = 0; i < t.v_b_gt.rows(); ++i)
+      CHECK(t.v_b_gt.row(i).norm() == Approx(2.0).epsilon(0.05));
 
     write_akit(dir.path, t);
     const Trajectory r = read_akit(dir.path, o.id);
@@ -138,7 +140,9 @@ TEST_CASE("the analytic body rate equals the rotation's central difference", "[s
   }
 }
 
-TEST_CASE("straight run: no yaw rate, and the DVL is the GT body velocity without installation terms", "[sim]") {
+TEST_CASE(
+    "straight run: no yaw rate, and the DVL is the GT body velocity without installation terms",
+    "[sim]") {
   auto o = clean(sim::Scenario::straight);
   const Trajectory t = sim::simulate(o);
   REQUIRE(t.size() == 400);
@@ -168,7 +172,8 @@ TEST_CASE("a lever arm in a long turn gives DVL - GT = omega x l", "[sim]") {
     const Vec3 resid = (t.v_b_dvl.row(i) - t.v_b_gt.row(i)).transpose();
     const Vec3 omega = model.at(t.time_s[i]).omega_b_rps;
     max_err_model = std::max(max_err_model, (resid - omega.cross(o.lever_arm_m)).norm());
-    max_err_fd = std::max(max_err_fd, (resid - omega_from_attitude(t, i).cross(o.lever_arm_m)).norm());
+    max_err_fd =
+        std::max(max_err_fd, (resid - omega_from_attitude(t, i).cross(o.lever_arm_m)).norm());
     mean_lateral += resid[1];
   }
   mean_lateral /= static_cast<double>(t.size() - 2);
@@ -194,7 +199,8 @@ TEST_CASE("a DVL time offset shows up as the best-matching shift", "[sim]") {
     for (int k = -5; k <= 5; ++k) {
       // Compare DVL[i] with GT[i + k] over the common samples.
       double err = 0.0;
-      for (Eigen::Index i = 5; i + 5 < n; ++i) err += (t.v_b_dvl.row(i) - t.v_b_gt.row(i + k)).squaredNorm();
+      for (Eigen::Index i = 5; i + 5 < n; ++i)
+        err += (t.v_b_dvl.row(i) - t.v_b_gt.row(i + k)).squaredNorm();
       if (err < best_err) best_err = err, best = k;
     }
     CHECK(best == static_cast<int>(offset));
@@ -251,17 +257,20 @@ TEST_CASE("invalid simulator options are rejected", "[sim]") {
   bad([](sim::SimOptions& o) { o.attitude_osc_deg = -1; }, "attitude_osc_deg");
   bad([](sim::SimOptions& o) { o.current_mps = -0.1; }, "current_mps");
   bad([](sim::SimOptions& o) { o.dvl_noise_std = -0.1; }, "dvl_noise_std");
-  bad([](sim::SimOptions& o) { o.lever_arm_m[1] = std::numeric_limits<double>::infinity(); }, "lever_arm_m");
+  bad([](sim::SimOptions& o) { o.lever_arm_m[1] = std::numeric_limits<double>::infinity(); },
+      "lever_arm_m");
   bad([](sim::SimOptions& o) { o.id = 0; }, "id");
 
   CHECK(sim::parse_scenario("long_turn") == sim::Scenario::long_turn);
-  for (sim::Scenario s : sim::all_scenarios()) CHECK(sim::parse_scenario(sim::scenario_name(s)) == s);
+  for (sim::Scenario s : sim::all_scenarios())
+    CHECK(sim::parse_scenario(sim::scenario_name(s)) == s);
   try {
     sim::parse_scenario("zigzag");
     FAIL("expected a ConfigError");
   } catch (const ConfigError& e) {
     CHECK_THAT(e.what(), Contains("zigzag") && Contains("straight") && Contains("lawnmower") &&
-                             Contains("long_turn") && Contains("square") && Contains("dive_and_turn"));
+                             Contains("long_turn") && Contains("square") &&
+                             Contains("dive_and_turn"));
   }
 }
 
@@ -270,19 +279,24 @@ TEST_CASE("dvl_simulate writes the five scenarios and the truth", "[sim][cli]") 
     DVLINIT_SKIP("dvl_simulate is not built (a build without LibTorch)");
   test::TempDir dir;
   std::string out;
-  const int rc = test::run(test::tool("dvl_simulate") + " --out '" + dir.path.string() +
-                               "' --all-scenarios --duration-s 100 --lever-arm-m 1.9,0,0.3 --seed 3",
-                           &out);
+  const int rc =
+      test::run(test::tool("dvl_simulate") + " --out '" + dir.path.string() +
+                    "' --all-scenarios --duration-s 100 --lever-arm-m 1.9,0,0.3 --seed 3",
+                &out);
   INFO(out);
   REQUIRE(rc == 0);
   CHECK(list_trajectories(dir.path) == std::vector<int>{1, 2, 3, 4, 5});
   for (int id = 1; id <= 5; ++id) {
     const Trajectory t = read_akit(dir.path, id);
     CHECK(t.size() == 100);
-    CHECK(std::filesystem::exists(trajectory_dir(dir.path, id) / ("SIM_trajectory" + std::to_string(id) + ".json")));
+    CHECK(std::filesystem::exists(trajectory_dir(dir.path, id) /
+                                  ("SIM_trajectory" + std::to_string(id) + ".json")));
   }
   // A bad scenario is a clean error, no crash.
-  CHECK(test::run(test::tool("dvl_simulate") + " --out '" + dir.path.string() + "' --scenario zigzag", &out) == 1);
+  CHECK(
+      test::run(test::tool("dvl_simulate") + " --out '" + dir.path.string() + "' --scenario zigzag",
+                &out) == 1);
   CHECK_THAT(out, Contains("zigzag"));
-  CHECK(test::run(test::tool("dvl_simulate") + " --scenario straight", &out) == 2);  // --out is required
+  CHECK(test::run(test::tool("dvl_simulate") + " --scenario straight", &out) ==
+        2);  // --out is required
 }

@@ -25,18 +25,18 @@ inline bool in_ci() {
 }  // namespace dvlinit::test
 
 /// Ends the test case as skipped, with the reason in the output.
-#define DVLINIT_SKIP(reason)                   \
-  do {                                         \
-    WARN("SKIPPED: " << reason);               \
-    dvlinit::test::any_skipped() = true;       \
-    return;                                    \
+#define DVLINIT_SKIP(reason)             \
+  do {                                   \
+    WARN("SKIPPED: " << reason);         \
+    dvlinit::test::any_skipped() = true; \
+    return;                              \
   } while (0)
 
 /// A case that needs data or a dependency: skipped when `ok` is false, failed under CI.
-#define DVLINIT_NEEDS(ok, reason)                                                        \
-  do {                                                                                   \
-    if (!(ok)) {                                                                         \
-      if (dvlinit::test::in_ci()) FAIL("cannot run under CI=true: " << reason);          \
-      DVLINIT_SKIP(reason);                                                              \
-    }                                                                                    \
+#define DVLINIT_NEEDS(ok, reason)                                               \
+  do {                                                                          \
+    if (!(ok)) {                                                                \
+      if (dvlinit::test::in_ci()) FAIL("cannot run under CI=true: " << reason); \
+      DVLINIT_SKIP(reason);                                                     \
+    }                                                                           \
   } while (0)

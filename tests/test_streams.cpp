@@ -38,7 +38,7 @@ std::vector<double> stamps(double t0, double t1, double step) {
 TEST_CASE("Spans: a dropout or a flagged sample splits them, jitter does not", "[streams]") {
   std::vector<double> t = stamps(0, 100, 1.0);
   for (std::size_t i = 0; i < t.size(); ++i) t[i] += 0.04 * std::sin(7.0 * i);  // +-40 ms jitter
-  t.erase(t.begin() + 40, t.begin() + 47);                                    // a 7 s dropout
+  t.erase(t.begin() + 40, t.begin() + 47);                                      // a 7 s dropout
   Stream s = ramp_stream(t);
   s.valid.assign(s.size(), 1);
   s.valid[70] = 0;  // a message flagged invalid
@@ -51,7 +51,8 @@ TEST_CASE("Spans: a dropout or a flagged sample splits them, jitter does not", "
   CHECK(default_max_gap_s(s) == Approx(2.5).margin(0.1));
 }
 
-TEST_CASE("sample_at interpolates a slow stream, averages a fast one, never crosses a gap", "[streams]") {
+TEST_CASE("sample_at interpolates a slow stream, averages a fast one, never crosses a gap",
+          "[streams]") {
   const Stream slow = ramp_stream(stamps(0, 50, 1.0));
   // At 1 Hz grid times between samples: linear interpolation of the neighbours.
   const auto v = sample_at(slow, 10.25, 1.0, 2.5);
@@ -75,7 +76,8 @@ TEST_CASE("sample_at interpolates a slow stream, averages a fast one, never cros
   CHECK(sample_at(gappy, 30.0, 1.0, 2.5));
 }
 
-TEST_CASE("The calibration window: the first W s inside one span that the reference covers", "[streams]") {
+TEST_CASE("The calibration window: the first W s inside one span that the reference covers",
+          "[streams]") {
   // The DVL has a dropout from 10 to 17 s; the reference starts at 20 s: the window starts at 20 s.
   std::vector<double> t = stamps(0, 10, 1.0), t2 = stamps(17, 80, 1.0);
   t.insert(t.end(), t2.begin(), t2.end());
@@ -91,9 +93,10 @@ TEST_CASE("The calibration window: the first W s inside one span that the refere
   // Both streams are the same function: the window's DVL and reference agree (to the averaging).
   CHECK((w.dvl.col(0) - w.ref.col(0)).cwiseAbs().maxCoeff() < 1e-9);
   // No span long enough: the error names the DVL, the reference and the spans.
-  CHECK_THROWS_WITH(calibration_window(dvl, ref, nullptr, 0.0, 70.0, o),
-                    Contains("log.bag:/dvl/twist: calibration window: expected 70 s of valid DVL data") &&
-                        Contains("log.bag:/nav/odom") && Contains("0.000-10.000 s, 17.000-80.000 s"));
+  CHECK_THROWS_WITH(
+      calibration_window(dvl, ref, nullptr, 0.0, 70.0, o),
+      Contains("log.bag:/dvl/twist: calibration window: expected 70 s of valid DVL data") &&
+          Contains("log.bag:/nav/odom") && Contains("0.000-10.000 s, 17.000-80.000 s"));
 }
 
 TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams]") {
@@ -101,7 +104,8 @@ TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams
   s.source = "log.bag:/dvl/twist";
   s.t_s = {0, 1, 0.5};
   s.v = Series3::Zero(3, 3);
-  CHECK_THROWS_WITH(check_stream(s), Contains("log.bag:/dvl/twist: message 3: time goes backwards"));
+  CHECK_THROWS_WITH(check_stream(s),
+                    Contains("log.bag:/dvl/twist: message 3: time goes backwards"));
   s.t_s = {0, 1, 2};
   s.v(1, 2) = NAN;
   CHECK_THROWS_WITH(check_stream(s), Contains("message 2: expected a finite velocity"));
@@ -109,9 +113,10 @@ TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams
   CHECK_NOTHROW(check_stream(s));
 }
 
-TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta, -psi]", "[streams][geometry]") {
-  Correction c = Correction::from_terms("x", euler_deg_to_matrix(Vec3(2, 3, -4)), Vec3(0.01, 0.02, 0.03),
-                                        Vec3(0.001, 0.002, 0.003));
+TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta, -psi]",
+          "[streams][geometry]") {
+  Correction c = Correction::from_terms("x", euler_deg_to_matrix(Vec3(2, 3, -4)),
+                                        Vec3(0.01, 0.02, 0.03), Vec3(0.001, 0.002, 0.003));
   c.has_covariance = true;
   c.covariance = Mat9::Identity() * 1e-6;
   c.covariance(0, 1) = c.covariance(1, 0) = 5e-7;
@@ -125,10 +130,12 @@ TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta,
   v << 2.0, 0.3, -0.1;
   const Mat3 P = flu_frd();
   CHECK(((c.apply(v) * P.transpose()) - f.apply(v * P.transpose())).norm() < 1e-12);
-  CHECK_THROWS_WITH(parse_body_frame("ned", "--body-frame"), Contains("--body-frame: expected frd"));
+  CHECK_THROWS_WITH(parse_body_frame("ned", "--body-frame"),
+                    Contains("--body-frame: expected frd"));
 }
 
-TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units, FLU, errors", "[streams][io]") {
+TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units, FLU, errors",
+          "[streams][io]") {
   test::TempDir dir;
   // A merged log: DVL rows and odometry rows interleaved, blanks where a sensor did not report,
   // text columns, times in milliseconds, FLU axes.
@@ -138,10 +145,11 @@ TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units,
                                          "1000,dvl,2.1,0.2,0.1,,,,0\n"
                                          "1050,odom,,,,2.1,0.2,0.1,\n"
                                          "2000,dvl,2.2,0.3,0.2,,,,1\n";
-  std::ofstream(dir.path / "map.toml") << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"ms\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
-                                          "frame = \"flu\"\nvalid = \"ok\"\n"
-                                          "[reference]\ntime = \"t_ms\"\ntime_unit = \"ms\"\n"
-                                          "velocity = [\"ux\", \"uy\", \"uz\"]\nframe = \"flu\"\n";
+  std::ofstream(dir.path / "map.toml")
+      << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"ms\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
+         "frame = \"flu\"\nvalid = \"ok\"\n"
+         "[reference]\ntime = \"t_ms\"\ntime_unit = \"ms\"\n"
+         "velocity = [\"ux\", \"uy\", \"uz\"]\nframe = \"flu\"\n";
   const VehicleLog log = read_mapped_log(dir.path / "log.csv", CsvMap::load(dir.path / "map.toml"));
   CHECK(log.format == "csv-map");
   CHECK(log.body_frame == BodyFrame::flu);
@@ -152,12 +160,16 @@ TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units,
   CHECK(log.dvl.v.row(0).isApprox(Eigen::RowVector3d(2.0, -0.1, -0.0)));  // FLU -> FRD
   CHECK_FALSE(log.dvl.is_valid(1));
   // Errors name the file, table, key and line, or the CSV's line and column.
-  std::ofstream(dir.path / "bad.toml") << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"minutes\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
-                                          "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
-  CHECK_THROWS_WITH(CsvMap::load(dir.path / "bad.toml"),
-                    Contains("bad.toml: [dvl]: key 'time_unit' (line 3): expected s, ms, us or ns, got 'minutes'"));
-  std::ofstream(dir.path / "typo.toml") << "[dvl]\ntime = \"t_ms\"\nvelocity = [\"vx\", \"vy\", \"vq\"]\n"
-                                           "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
+  std::ofstream(dir.path / "bad.toml")
+      << "[dvl]\ntime = \"t_ms\"\ntime_unit = \"minutes\"\nvelocity = [\"vx\", \"vy\", \"vz\"]\n"
+         "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
+  CHECK_THROWS_WITH(
+      CsvMap::load(dir.path / "bad.toml"),
+      Contains(
+          "bad.toml: [dvl]: key 'time_unit' (line 3): expected s, ms, us or ns, got 'minutes'"));
+  std::ofstream(dir.path / "typo.toml")
+      << "[dvl]\ntime = \"t_ms\"\nvelocity = [\"vx\", \"vy\", \"vq\"]\n"
+         "[reference]\ntime = \"t_ms\"\nvelocity = [\"ux\", \"uy\", \"uz\"]\n";
   CHECK_THROWS_WITH(read_mapped_log(dir.path / "log.csv", CsvMap::load(dir.path / "typo.toml")),
                     Contains("log.csv:1: header: expected a column 'vq'"));
   std::ofstream(dir.path / "half.csv") << "t_ms,frame,vx,vy,vz,ux,uy,uz,ok\n0,dvl,2.0,,0.0,,,,1\n";

@@ -39,7 +39,9 @@ Run make_run(int64_t w, bool prealign = false) {
   r.task.kind = "resalignnet";
   r.task.module = net.ptr();
   r.task.forward = [net](const torch::Tensor& x) mutable { return net->forward(x); };
-  r.task.loss = [](const torch::Tensor& out, const train::TensorSet& b) { return torch::mse_loss(out, b.euler_deg); };
+  r.task.loss = [](const torch::Tensor& out, const train::TensorSet& b) {
+    return torch::mse_loss(out, b.euler_deg);
+  };
   r.task.export_model = [net](const nlohmann::json& m, const std::filesystem::path& f) {
     models::export_torchscript(net, m, f);
   };
@@ -75,7 +77,8 @@ TEST_CASE("split by trajectory never splits a trajectory", "[train]") {
   CHECK(va.trajectory.eq(2).all().item<bool>());
   CHECK(tr.trajectory.ne(2).all().item<bool>());
   CHECK_THROWS_WITH(train::split_by_trajectory(all, {9}), Contains("no window of trajectories 9"));
-  CHECK_THROWS_WITH(train::split_by_trajectory(all, {1, 2, 3}), Contains("nothing is left to train on"));
+  CHECK_THROWS_WITH(train::split_by_trajectory(all, {1, 2, 3}),
+                    Contains("nothing is left to train on"));
 }
 
 TEST_CASE("learning-rate schedules", "[train]") {
@@ -145,7 +148,8 @@ TEST_CASE("FusedAdam follows torch::optim::Adam and shares its checkpoints", "[t
   for (const auto& t : b) CHECK_FALSE(t.grad().defined());
 }
 
-TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-identical", "[train]") {
+TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-identical",
+          "[train]") {
   test::TempDir dir;
   const auto all = synthetic_set(96, 25);
   const auto [tr, va] = train::split_by_trajectory(all, {3});
@@ -204,7 +208,8 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
   CHECK_THROWS_WITH(train::train(d.task, tr, va, cfg3, {}), Contains("lr"));
   // So is a resume into another architecture whose weights would load all the same.
   Run e = make_run(25, /*prealign=*/false);
-  CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}), Contains("model") && Contains("prealign=false"));
+  CHECK_THROWS_WITH(train::train(e.task, tr, va, cfg2, {}),
+                    Contains("model") && Contains("prealign=false"));
   // And one with another intra-op thread count (its sums run in another order), naming the fix.
   Run f = make_run(25, true);
   auto cfg4 = cfg2;
@@ -214,7 +219,9 @@ TEST_CASE("a run writes metrics, checkpoint and model; a resumed run ends bit-id
                         Contains("--threads " + std::to_string(cfg2.threads)));
 }
 
-TEST_CASE("determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)", "[train]") {
+TEST_CASE(
+    "determinism: the same seed gives the same weights after 2 epochs, bit for bit (1 thread)",
+    "[train]") {
   test::TempDir dir;
   const auto all = synthetic_set(96, 25);
   const auto [tr, va] = train::split_by_trajectory(all, {3});
@@ -242,8 +249,11 @@ TEST_CASE("a NaN loss stops the run with a clear error", "[train]") {
   const auto all = synthetic_set(48, 25);
   const auto [tr, va] = train::split_by_trajectory(all, {3});
   Run r = make_run(25);
-  r.task.loss = [](const torch::Tensor& out, const train::TensorSet&) { return out.sum() * std::nan(""); };
-  CHECK_THROWS_WITH(train::train(r.task, tr, va, small_config(dir.path), {}), Contains("the loss is nan"));
+  r.task.loss = [](const torch::Tensor& out, const train::TensorSet&) {
+    return out.sum() * std::nan("");
+  };
+  CHECK_THROWS_WITH(train::train(r.task, tr, va, small_config(dir.path), {}),
+                    Contains("the loss is nan"));
 }
 
 TEST_CASE("training tools: help, bad config, missing pack", "[train][cli]") {
@@ -255,11 +265,13 @@ TEST_CASE("training tools: help, bad config, missing pack", "[train][cli]") {
   const auto cfg = dir.path / "bad.toml";
   std::ofstream(cfg) << "epochs = 3\nbatch_sise = 4\n";
   CHECK(test::run(test::tool("train_dcnet") + " --config " + cfg.string() + " --data x.h5 --out " +
-                      (dir.path / "run").string(), &out) != 0);
+                      (dir.path / "run").string(),
+                  &out) != 0);
   CHECK_THAT(out, Contains("batch_sise"));
   CHECK_THAT(out, Contains("bad.toml"));
-  CHECK(test::run(test::tool("train_resalign") + " --data " + (dir.path / "none.h5").string() + " --out " +
-                      (dir.path / "run").string(), &out) != 0);
+  CHECK(test::run(test::tool("train_resalign") + " --data " + (dir.path / "none.h5").string() +
+                      " --out " + (dir.path / "run").string(),
+                  &out) != 0);
   CHECK_THAT(out, Contains("none.h5"));
   CHECK_FALSE(std::filesystem::exists(dir.path / "run" / "resalignnet.pt"));
 }

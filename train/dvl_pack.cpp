@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
   std::string out, align_model_file;
   binder.bind("data", cfg.data_dirs, "A-KIT data folder(s)");
   binder.bind("align_model", align_model_file,
-              "dcnet packs: align each window with this ResAlignNet (TorchScript) instead of the perturbed truth");
+              "dcnet packs: align each window with this ResAlignNet (TorchScript) instead of the "
+              "perturbed truth");
   binder.bind("trajectories", trajectories,
               "trajectory ids, e.g. 1,3,4,5,6 or 3-6 (default: the public training split)");
   binder.bind("kind", cfg.kind,
@@ -43,13 +44,16 @@ int main(int argc, char** argv) {
   binder.bind("draws_per_trajectory", cfg.draws_per_trajectory,
               "random training ETCs per trajectory");
   binder.bind("stagger", cfg.stagger,
-              "start draw j's windows at sample j mod stride (many draws at a long stride cover every start)");
+              "start draw j's windows at sample j mod stride (many draws at a long stride cover "
+              "every start)");
   binder.bind("seed", seed, "run seed (>= 0): ETC draws, noise and alignment perturbations");
   binder.bind("base", cfg.base, "base velocity: dvl (recorded DVL) | gt (GT body velocity)");
   binder.bind("install", cfg.install,
-              "install.json: remove the installation terms from each recorded DVL before noising (for +install models)");
+              "install.json: remove the installation terms from each recorded DVL before noising "
+              "(for +install models)");
   binder.bind("debias_recorded_dvl", cfg.debias_recorded_dvl,
-              "rotate each trajectory's recorded DVL onto its GT (whole-trajectory Wahba fit) before noising");
+              "rotate each trajectory's recorded DVL onto its GT (whole-trajectory Wahba fit) "
+              "before noising");
   binder.bind("align_perturb_deg", cfg.align_perturb_deg,
               "dcnet: per-axis STD of the rotation that perturbs the true alignment [deg]");
   binder.bind("exclude_etcs", cfg.exclude_etcs,
@@ -85,7 +89,8 @@ int main(int argc, char** argv) {
     if (!align_model_file.empty()) {
       if (cfg.kind != "dcnet") throw ConfigError("--align-model: only for --kind dcnet");
 #ifdef DVLINIT_WITH_TORCH
-      auto model = std::make_shared<models::LoadedModel>(models::load_torchscript(align_model_file, models::kKindResAlignNet));
+      auto model = std::make_shared<models::LoadedModel>(
+          models::load_torchscript(align_model_file, models::kKindResAlignNet));
       align = [model](const Series3& ref, const Series3& dvl) {
         return pipeline::resalign_rotation(model->module, static_cast<int>(ref.rows()), ref, dvl);
       };

@@ -28,8 +28,9 @@ int main(int argc, char** argv) {
     train::install_stop_handlers();
     const auto result = train::run_dcnet_training(cfg, arch, dist.get());
     if (result.interrupted)
-      throw Interrupted(train::stop_signal(), "interrupted; the checkpoint is saved: continue with --resume " +
-                                                  (cfg.resume.empty() ? cfg.out : cfg.resume));
+      throw Interrupted(train::stop_signal(),
+                        "interrupted; the checkpoint is saved: continue with --resume " +
+                            (cfg.resume.empty() ? cfg.out : cfg.resume));
     spdlog::info("done: {} epochs, best epoch {}, model {}", result.epochs_run, result.best_epoch,
                  result.model_file.string());
   });

@@ -15,7 +15,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path parent_of(const fs::path& target) { return target.has_parent_path() ? target.parent_path() : fs::path("."); }
+fs::path parent_of(const fs::path& target) {
+  return target.has_parent_path() ? target.parent_path() : fs::path(".");
+}
 
 fs::path named_temp_for(const fs::path& target) {
   return fs::path(target.string() + ".tmp." + std::to_string(::getpid()));
@@ -43,7 +45,8 @@ PendingFile::PendingFile(fs::path target) : target_(std::move(target)) {
     return;
   }
   const int err = errno;
-  if (err == ENOENT || err == ENOTDIR) fail(target_, "cannot create the output file: no folder " + dir.string(), err);
+  if (err == ENOENT || err == ENOTDIR)
+    fail(target_, "cannot create the output file: no folder " + dir.string(), err);
   if (err == EACCES || err == EROFS || err == ENOSPC || err == EDQUOT)
     fail(target_, "cannot create the output file in " + dir.string(), err);
   // The filesystem has no unnamed files (EOPNOTSUPP, EISDIR on old kernels): a named temp.
@@ -54,7 +57,10 @@ PendingFile::PendingFile(fs::path target) : target_(std::move(target)) {
 }
 
 PendingFile::PendingFile(PendingFile&& o) noexcept
-    : target_(std::move(o.target_)), write_path_(std::move(o.write_path_)), fd_(o.fd_), done_(o.done_) {
+    : target_(std::move(o.target_)),
+      write_path_(std::move(o.write_path_)),
+      fd_(o.fd_),
+      done_(o.done_) {
   o.fd_ = -1;
   o.done_ = true;
 }
@@ -114,7 +120,8 @@ void write_pending(const PendingFile& file, const std::function<void(std::ostrea
   out.flush();
   if (!out) throw std::runtime_error(file.target().string() + ": write failed (disk full?)");
   out.close();
-  if (out.fail()) throw std::runtime_error(file.target().string() + ": closing the output failed (disk full?)");
+  if (out.fail())
+    throw std::runtime_error(file.target().string() + ": closing the output failed (disk full?)");
 }
 
 void write_file_atomic(const fs::path& target, const std::function<void(std::ostream&)>& write) {
@@ -133,8 +140,9 @@ void raise_open_file_limit(std::size_t count) {
   const rlim_t want = static_cast<rlim_t>(count) + 64;  // + what the process holds anyway
   if (lim.rlim_cur != RLIM_INFINITY && lim.rlim_cur >= want) return;
   if (lim.rlim_max != RLIM_INFINITY && lim.rlim_max < want)
-    throw std::runtime_error("writing " + std::to_string(count) + " outputs at once needs " + std::to_string(want) +
-                             " open files, but the limit is " + std::to_string(lim.rlim_max) +
+    throw std::runtime_error("writing " + std::to_string(count) + " outputs at once needs " +
+                             std::to_string(want) + " open files, but the limit is " +
+                             std::to_string(lim.rlim_max) +
                              " (ulimit -Hn); apply fewer logs per run");
   lim.rlim_cur = want;
   ::setrlimit(RLIMIT_NOFILE, &lim);
@@ -144,7 +152,8 @@ void ensure_writable_dir(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw std::runtime_error(dir.string() + ": cannot create the output folder (" + ec.message() + ")");
+    throw std::runtime_error(dir.string() + ": cannot create the output folder (" + ec.message() +
+                             ")");
   if (::access(dir.c_str(), W_OK) != 0)
     throw std::runtime_error(dir.string() + ": the output folder is not writable");
 }

@@ -18,11 +18,16 @@ struct is_vector<std::vector<T>> : std::true_type {};
 
 template <class T>
 const char* type_name() {
-  if constexpr (std::is_same_v<T, bool>) return "a boolean";
-  else if constexpr (std::is_same_v<T, int>) return "an integer";
-  else if constexpr (std::is_same_v<T, double>) return "a number";
-  else if constexpr (std::is_same_v<T, std::string>) return "a string";
-  else return "an array";
+  if constexpr (std::is_same_v<T, bool>)
+    return "a boolean";
+  else if constexpr (std::is_same_v<T, int>)
+    return "an integer";
+  else if constexpr (std::is_same_v<T, double>)
+    return "a number";
+  else if constexpr (std::is_same_v<T, std::string>)
+    return "a string";
+  else
+    return "an array";
 }
 
 std::string line_of(const toml::node& n) {
@@ -59,10 +64,13 @@ T scalar(const toml::node& n, const std::string& where) {
 void flatten(const toml::table& t, const std::string& prefix,
              std::vector<std::pair<std::string, const toml::node*>>& out) {
   for (const auto& [k, v] : t) {
-    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
     const auto* sub = v.as_table();
-    if (sub && !sub->empty()) flatten(*sub, key, out);
-    else out.emplace_back(key, &v);
+    if (sub && !sub->empty())
+      flatten(*sub, key, out);
+    else
+      out.emplace_back(key, &v);
   }
 }
 
@@ -77,7 +85,9 @@ T toml_value(const toml::node& node, const std::string& where) {
   if constexpr (is_vector<T>::value) {
     using E = typename T::value_type;
     const auto* arr = node.as_array();
-    if (!arr) throw ConfigError(where + line_of(node) + ": expected an array of " + std::string(type_name<E>()).substr(type_name<E>()[1] == 'n' ? 3 : 2) + "s");
+    if (!arr)
+      throw ConfigError(where + line_of(node) + ": expected an array of " +
+                        std::string(type_name<E>()).substr(type_name<E>()[1] == 'n' ? 3 : 2) + "s");
     T out;
     for (std::size_t i = 0; i < arr->size(); ++i)
       out.push_back(scalar<E>((*arr)[i], where + "[" + std::to_string(i) + "]"));
@@ -97,7 +107,8 @@ template std::vector<std::string> toml_value<std::vector<std::string>>(const tom
                                                                        const std::string&);
 
 ConfigBinder::ConfigBinder(CLI::App& app) : app_(app) {
-  app_.add_option("--config", config_file_, "TOML config file; flags given on the command line override it")
+  app_.add_option("--config", config_file_,
+                  "TOML config file; flags given on the command line override it")
       ->check(CLI::ExistingFile);
 }
 
@@ -148,7 +159,8 @@ void ConfigBinder::apply() {
     root = toml::parse_file(config_file_);
   } catch (const toml::parse_error& e) {
     throw ConfigError(config_file_ + ":" + std::to_string(e.source().begin.line) + ":" +
-                      std::to_string(e.source().begin.column) + ": " + std::string(e.description()));
+                      std::to_string(e.source().begin.column) + ": " +
+                      std::string(e.description()));
   }
   std::vector<std::pair<std::string, const toml::node*>> entries;
   flatten(root, "", entries);

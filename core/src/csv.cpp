@@ -69,9 +69,9 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
     if (!have_header) {
       for (auto f : split(line)) table.header.push_back(trim(f));
       if (!expected_header.empty() && table.header != expected_header)
-        throw DataError(file, line_no, 0,
-                        "header: expected '" + join(expected_header) + "', got '" +
-                            std::string(line) + "'");
+        throw DataError(
+            file, line_no, 0,
+            "header: expected '" + join(expected_header) + "', got '" + std::string(line) + "'");
       if (table.header.empty() || (table.header.size() == 1 && table.header[0].empty()))
         throw DataError(file, line_no, 0, "header: expected column names, got an empty line");
       table.columns.resize(table.header.size());
@@ -102,21 +102,23 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
         throw DataError(file, line_no, static_cast<long>(c + 1),
                         "column '" + table.header[c] + "': expected a number, got '" + f + "'");
       if (!std::isfinite(v))
-        throw DataError(file, line_no, static_cast<long>(c + 1),
-                        "column '" + table.header[c] + "': expected a finite number, got '" + f +
-                            "'");
+        throw DataError(
+            file, line_no, static_cast<long>(c + 1),
+            "column '" + table.header[c] + "': expected a finite number, got '" + f + "'");
       table.columns[c].push_back(v);
     }
   }
   if (!have_header)
-    throw DataError(file, 1, 0,
-                    "header: expected a header line" +
-                        (expected_header.empty() ? std::string() : " '" + join(expected_header) + "'") +
-                        ", the file is empty");
+    throw DataError(
+        file, 1, 0,
+        "header: expected a header line" +
+            (expected_header.empty() ? std::string() : " '" + join(expected_header) + "'") +
+            ", the file is empty");
   return table;
 }
 
-CsvTable parse_csv_columns(const std::string& text, const std::string& file, const std::vector<std::string>& columns) {
+CsvTable parse_csv_columns(const std::string& text, const std::string& file,
+                           const std::vector<std::string>& columns) {
   CsvTable table;
   table.file = file;
   std::string_view rest(text);
@@ -136,7 +138,9 @@ CsvTable parse_csv_columns(const std::string& text, const std::string& file, con
       for (const auto& want : columns) {
         const auto it = std::find(header.begin(), header.end(), want);
         if (it == header.end())
-          throw DataError(file, 1, 0, "header: expected a column '" + want + "', the file has '" + join(header) + "'");
+          throw DataError(
+              file, 1, 0,
+              "header: expected a column '" + want + "', the file has '" + join(header) + "'");
         index.push_back(static_cast<std::size_t>(it - header.begin()));
       }
       table.header = columns;
@@ -147,7 +151,8 @@ CsvTable parse_csv_columns(const std::string& text, const std::string& file, con
     const auto fields = split(line);
     if (fields.size() != fields_per_row)
       throw DataError(file, line_no, 0,
-                      "expected " + std::to_string(fields_per_row) + " columns, got " + std::to_string(fields.size()));
+                      "expected " + std::to_string(fields_per_row) + " columns, got " +
+                          std::to_string(fields.size()));
     for (std::size_t c = 0; c < index.size(); ++c) {
       const std::string f = trim(fields[index[c]]);
       double v = std::nan("");
@@ -158,20 +163,24 @@ CsvTable parse_csv_columns(const std::string& text, const std::string& file, con
         const auto [ptr, ec] = std::from_chars(first, last, v);
         if (ec != std::errc() || ptr != last || !std::isfinite(v))
           throw DataError(file, line_no, static_cast<long>(index[c] + 1),
-                          "column '" + columns[c] + "': expected a finite number or an empty cell, got '" + f + "'");
+                          "column '" + columns[c] +
+                              "': expected a finite number or an empty cell, got '" + f + "'");
       }
       table.columns[c].push_back(v);
     }
   }
-  if (line_no == 0) throw DataError(file, 1, 0, "header: expected a header line, the file is empty");
+  if (line_no == 0)
+    throw DataError(file, 1, 0, "header: expected a header line, the file is empty");
   return table;
 }
 
-CsvTable read_csv_columns(const std::filesystem::path& file, const std::vector<std::string>& columns) {
+CsvTable read_csv_columns(const std::filesystem::path& file,
+                          const std::vector<std::string>& columns) {
   std::ifstream in(file, std::ios::binary);
   if (!in)
     throw DataError(file.string(), 0, 0,
-                    std::filesystem::exists(file) ? "cannot open the file for reading" : "expected a file, none exists");
+                    std::filesystem::exists(file) ? "cannot open the file for reading"
+                                                  : "expected a file, none exists");
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse_csv_columns(ss.str(), file.string(), columns);

@@ -15,8 +15,8 @@ using nlohmann::json;
 /// A value as it appears in a message: strings as they are, anything else as
 /// JSON; cut to a readable length.
 std::string shown(const json& v) {
-  std::string s = v.is_string() ? v.get<std::string>()
-                                : v.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string s =
+      v.is_string() ? v.get<std::string>() : v.dump(-1, ' ', false, json::error_handler_t::replace);
   constexpr std::size_t kMax = 80;
   if (s.size() > kMax) s = s.substr(0, kMax) + "...";
   return s;
@@ -58,8 +58,7 @@ ModelMetadata parse_model_metadata(const std::string& text, const std::string& f
     throw std::runtime_error(file + ": expected protocol " + kModelProtocol + ", got " +
                              string_field(m, "protocol"));
   const auto kind = m.find("kind");
-  if (kind == m.end() || !kind->is_string() ||
-      kind->get_ref<const std::string&>() != expected_kind)
+  if (kind == m.end() || !kind->is_string() || kind->get_ref<const std::string&>() != expected_kind)
     throw std::runtime_error(file + ": expected a " + expected_kind + " model, got " +
                              string_field(m, "kind"));
   out.kind = expected_kind;

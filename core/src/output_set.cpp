@@ -7,9 +7,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <set>
 #include <cerrno>
 #include <cstring>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -22,7 +22,9 @@ namespace {
 constexpr const char* kStagingInfix = ".publishing.";
 
 /// The name of the hidden siblings in which sets for folder dir are assembled, but the pid.
-std::string staging_prefix(const fs::path& dir) { return "." + dir.filename().string() + kStagingInfix; }
+std::string staging_prefix(const fs::path& dir) {
+  return "." + dir.filename().string() + kStagingInfix;
+}
 
 /// This process's staging sibling of dir: ".<name>.publishing.<pid>".
 fs::path staging_for(const fs::path& dir) {
@@ -60,7 +62,8 @@ bool OutputSet::publish_by_exchange() {
     if (ec || t.parent_path() != dir) return false;
     names.insert(t.filename().string());
     const fs::path w = fs::absolute(f.write_path(), ec);
-    if (!ec && w.parent_path() == dir) pending.insert(w.filename().string());  // not /proc/self/fd/N
+    if (!ec && w.parent_path() == dir)
+      pending.insert(w.filename().string());  // not /proc/self/fd/N
   }
   struct stat st {};
   if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return false;
@@ -84,11 +87,13 @@ bool OutputSet::publish_by_exchange() {
     if (::link((dir / name).c_str(), (staging / name).c_str()) != 0) return give_up();
   for (const auto& f : files_) {
     const fs::path to = staging / f.target().filename();
-    if (::linkat(AT_FDCWD, f.write_path().c_str(), AT_FDCWD, to.c_str(), AT_SYMLINK_FOLLOW) != 0) return give_up();
+    if (::linkat(AT_FDCWD, f.write_path().c_str(), AT_FDCWD, to.c_str(), AT_SYMLINK_FOLLOW) != 0)
+      return give_up();
   }
   ::chmod(staging.c_str(), st.st_mode & 07777);
   fsync_dir(staging);
-  if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, dir.c_str(), RENAME_EXCHANGE) != 0) return give_up();
+  if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, dir.c_str(), RENAME_EXCHANGE) != 0)
+    return give_up();
   // The staging name now holds the previous set: gone with it. A kill here leaves it behind
   // as a hidden sibling, which the next publish into dir removes.
   fs::remove_all(staging, ec);
@@ -101,10 +106,13 @@ void OutputSet::add(const fs::path& target, const std::function<void(std::ostrea
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::vector<fs::path> missing;  // deepest first
   std::error_code ec;
-  for (fs::path p = dir; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) missing.push_back(p);
+  for (fs::path p = dir; !p.empty() && !fs::exists(p, ec); p = p.parent_path())
+    missing.push_back(p);
   if (!missing.empty()) {
     fs::create_directories(dir, ec);
-    if (ec) throw std::runtime_error(dir.string() + ": cannot create the output folder (" + ec.message() + ")");
+    if (ec)
+      throw std::runtime_error(dir.string() + ": cannot create the output folder (" + ec.message() +
+                               ")");
     created_dirs_.insert(created_dirs_.end(), missing.begin(), missing.end());
   }
   raise_open_file_limit(files_.size() + 1);  // each pending file holds a descriptor until commit()
@@ -132,15 +140,17 @@ void OutputSet::commit() {
 }
 
 bool OutputSet::contains(const fs::path& target) const {
-  return std::any_of(files_.begin(), files_.end(), [&](const PendingFile& f) { return f.target() == target; });
+  return std::any_of(files_.begin(), files_.end(),
+                     [&](const PendingFile& f) { return f.target() == target; });
 }
 
 OutputSet::~OutputSet() {
   if (committed_) return;
   files_.clear();  // unnamed files are freed with their descriptors
   // Deeper folders first; fs::remove leaves any folder that is not empty.
-  std::sort(created_dirs_.begin(), created_dirs_.end(),
-            [](const fs::path& a, const fs::path& b) { return a.string().size() > b.string().size(); });
+  std::sort(created_dirs_.begin(), created_dirs_.end(), [](const fs::path& a, const fs::path& b) {
+    return a.string().size() > b.string().size();
+  });
   for (const auto& d : created_dirs_) {
     std::error_code ec;
     fs::remove(d, ec);
@@ -154,7 +164,8 @@ void check_output_dir(const fs::path& dir) {
     if (!fs::is_directory(p, ec))
       throw std::runtime_error(dir.string() + ": expected an output folder, found a file");
     if (::access(p.c_str(), W_OK) != 0)
-      throw std::runtime_error(dir.string() + ": the output folder is not writable (" + std::strerror(errno) + ")");
+      throw std::runtime_error(dir.string() + ": the output folder is not writable (" +
+                               std::strerror(errno) + ")");
     return;
   }
   fs::path a = p;
@@ -162,10 +173,11 @@ void check_output_dir(const fs::path& dir) {
     a = a.has_parent_path() && a.parent_path() != a ? a.parent_path() : fs::path(".");
   } while (!fs::exists(a, ec) && a != ".");
   if (!fs::is_directory(a, ec))
-    throw std::runtime_error(dir.string() + ": cannot create the output folder: " + a.string() + " is not a folder");
+    throw std::runtime_error(dir.string() + ": cannot create the output folder: " + a.string() +
+                             " is not a folder");
   if (::access(a.c_str(), W_OK) != 0)
-    throw std::runtime_error(dir.string() + ": cannot create the output folder in " + a.string() + " (" +
-                             std::strerror(errno) + ")");
+    throw std::runtime_error(dir.string() + ": cannot create the output folder in " + a.string() +
+                             " (" + std::strerror(errno) + ")");
 }
 
 }  // namespace dvlinit

@@ -17,14 +17,14 @@ namespace dvlinit::sim {
 
 namespace {
 
-constexpr double kGravity = 9.80665;       // [m/s^2]
-constexpr double kWgs84A = 6378137.0;      // semi-major axis [m]
+constexpr double kGravity = 9.80665;           // [m/s^2]
+constexpr double kWgs84A = 6378137.0;          // semi-major axis [m]
 constexpr double kWgs84E2 = 6.69437999014e-3;  // first eccentricity squared
-constexpr double kStartLon = 0.609;        // [rad], near the A-KIT trials off Haifa
-constexpr double kStartLat = 0.5733;       // [rad]
-constexpr double kStartAlt = -20.0;        // [m], altitude = -depth
-constexpr double kSwayPeriod = 150.0;      // [s], slow drift of the sway velocity
-constexpr double kHeavePeriod = 110.0;     // [s], slow drift of the heave velocity
+constexpr double kStartLon = 0.609;            // [rad], near the A-KIT trials off Haifa
+constexpr double kStartLat = 0.5733;           // [rad]
+constexpr double kStartAlt = -20.0;            // [m], altitude = -depth
+constexpr double kSwayPeriod = 150.0;          // [s], slow drift of the sway velocity
+constexpr double kHeavePeriod = 110.0;         // [s], slow drift of the heave velocity
 
 // Raised-cosine step of length ramp: 0 before 0, 1 after ramp, C1 in between.
 double ramp(double u, double len) {
@@ -52,24 +52,31 @@ Scenario parse_scenario(const std::string& name) {
   for (Scenario s : all_scenarios())
     if (name == scenario_name(s)) return s;
   std::string valid;
-  for (Scenario s : all_scenarios()) valid += (valid.empty() ? "" : ", ") + std::string(scenario_name(s));
+  for (Scenario s : all_scenarios())
+    valid += (valid.empty() ? "" : ", ") + std::string(scenario_name(s));
   throw ConfigError("scenario: expected one of " + valid + ", got '" + name + "'");
 }
 
 const char* scenario_name(Scenario s) {
   switch (s) {
-    case Scenario::straight: return "straight";
-    case Scenario::lawnmower: return "lawnmower";
-    case Scenario::long_turn: return "long_turn";
-    case Scenario::square: return "square";
-    case Scenario::dive_and_turn: return "dive_and_turn";
+    case Scenario::straight:
+      return "straight";
+    case Scenario::lawnmower:
+      return "lawnmower";
+    case Scenario::long_turn:
+      return "long_turn";
+    case Scenario::square:
+      return "square";
+    case Scenario::dive_and_turn:
+      return "dive_and_turn";
   }
   return "unknown";
 }
 
 const std::vector<Scenario>& all_scenarios() {
-  static const std::vector<Scenario> all{Scenario::straight, Scenario::lawnmower, Scenario::long_turn,
-                                         Scenario::square, Scenario::dive_and_turn};
+  static const std::vector<Scenario> all{Scenario::straight, Scenario::lawnmower,
+                                         Scenario::long_turn, Scenario::square,
+                                         Scenario::dive_and_turn};
   return all;
 }
 
@@ -78,26 +85,33 @@ bool SimOptions::is_valid(std::string* why) const {
   auto finite = [](double v) { return std::isfinite(v); };
   if (id < 1) m << "id must be >= 1 (got " << id << "); ";
   if (!(finite(rate_hz) && rate_hz > 0)) m << "rate_hz must be > 0 (got " << rate_hz << "); ";
-  if (!(finite(duration_s) && duration_s > 0)) m << "duration_s must be > 0 (got " << duration_s << "); ";
+  if (!(finite(duration_s) && duration_s > 0))
+    m << "duration_s must be > 0 (got " << duration_s << "); ";
   if (finite(rate_hz) && rate_hz > 0 && finite(duration_s) && duration_s > 0 &&
       std::llround(duration_s * rate_hz) < 2)
     m << "duration_s * rate_hz must give at least 2 samples; ";
-  if (!(finite(speed_mps) && speed_mps > 0)) m << "speed_mps must be > 0 (got " << speed_mps << "); ";
+  if (!(finite(speed_mps) && speed_mps > 0))
+    m << "speed_mps must be > 0 (got " << speed_mps << "); ";
   if (turns(scenario) && !(finite(turn_rate_dps) && turn_rate_dps > 0))
-    m << "turn_rate_dps must be > 0 for " << scenario_name(scenario) << " (got " << turn_rate_dps << "); ";
+    m << "turn_rate_dps must be > 0 for " << scenario_name(scenario) << " (got " << turn_rate_dps
+      << "); ";
   if (has_legs(scenario) && !(finite(leg_s) && leg_s > 0))
     m << "leg_s must be > 0 for " << scenario_name(scenario) << " (got " << leg_s << "); ";
   if (!(finite(depth_rate_mps) && std::abs(depth_rate_mps) < speed_mps))
-    m << "depth_rate_mps must be finite and smaller in size than speed_mps (got " << depth_rate_mps << "); ";
+    m << "depth_rate_mps must be finite and smaller in size than speed_mps (got " << depth_rate_mps
+      << "); ";
   if (!(finite(attitude_osc_deg) && attitude_osc_deg >= 0 && attitude_osc_deg <= 20))
     m << "attitude_osc_deg must be in [0, 20] (got " << attitude_osc_deg << "); ";
-  if (!(finite(osc_period_s) && osc_period_s > 0)) m << "osc_period_s must be > 0 (got " << osc_period_s << "); ";
-  if (!(finite(turn_ramp_s) && turn_ramp_s > 0)) m << "turn_ramp_s must be > 0 (got " << turn_ramp_s << "); ";
+  if (!(finite(osc_period_s) && osc_period_s > 0))
+    m << "osc_period_s must be > 0 (got " << osc_period_s << "); ";
+  if (!(finite(turn_ramp_s) && turn_ramp_s > 0))
+    m << "turn_ramp_s must be > 0 (got " << turn_ramp_s << "); ";
   if (!(finite(current_mps) && current_mps >= 0 && current_mps < speed_mps))
     m << "current_mps must be in [0, speed_mps) (got " << current_mps << "); ";
   if (!lever_arm_m.allFinite()) m << "lever_arm_m must be finite; ";
   if (!finite(dvl_time_offset_s)) m << "dvl_time_offset_s must be finite; ";
-  if (!(finite(dvl_noise_std) && dvl_noise_std >= 0)) m << "dvl_noise_std must be >= 0 (got " << dvl_noise_std << "); ";
+  if (!(finite(dvl_noise_std) && dvl_noise_std >= 0))
+    m << "dvl_noise_std must be >= 0 (got " << dvl_noise_std << "); ";
   if (!(finite(surge_amplitude_mps) && surge_amplitude_mps >= 0 &&
         surge_amplitude_mps + current_mps < speed_mps))
     m << "surge_amplitude_mps must be >= 0 and keep the speed positive (got " << surge_amplitude_mps
@@ -138,8 +152,11 @@ VehicleModel::VehicleModel(const SimOptions& opt) : opt_(opt) {
   // Turns are laid out beyond the end, so that t + dt of the DVL is covered too.
   const double end_s = opt.duration_s + std::abs(opt.dvl_time_offset_s) + opt.turn_ramp_s;
   switch (opt.scenario) {
-    case Scenario::straight: break;
-    case Scenario::long_turn: base_rate_rps_ = rate; break;
+    case Scenario::straight:
+      break;
+    case Scenario::long_turn:
+      base_rate_rps_ = rate;
+      break;
     case Scenario::lawnmower:
     case Scenario::square: {
       const double turn_rad = opt.scenario == Scenario::lawnmower ? kPi : kPi / 2;
@@ -263,11 +280,13 @@ Trajectory simulate(const SimOptions& opt) {
     if (i > 0) {
       // Simpson's rule of the analytic v_n over the step, radii at the step start.
       const double t0 = traj.time_s[static_cast<std::size_t>(i - 1)];
-      const Vec3 v_mean = (traj.v_n_gt.row(i - 1).transpose() + 4.0 * model.at(0.5 * (t0 + t)).v_n_mps() + v_n) / 6.0;
+      const Vec3 v_mean =
+          (traj.v_n_gt.row(i - 1).transpose() + 4.0 * model.at(0.5 * (t0 + t)).v_n_mps() + v_n) /
+          6.0;
       const double h = t - t0;
       const double sl = std::sin(lat);
       const double den = std::sqrt(1.0 - kWgs84E2 * sl * sl);
-      const double R_n = kWgs84A / den;                            // prime vertical
+      const double R_n = kWgs84A / den;                                   // prime vertical
       const double R_m = kWgs84A * (1.0 - kWgs84E2) / (den * den * den);  // meridian
       lat += h * v_mean[0] / (R_m + alt);
       lon += h * v_mean[1] / ((R_n + alt) * std::cos(lat));

@@ -38,7 +38,9 @@ std::optional<std::pair<const CLI::Option*, std::string>> unconvertible(const CL
 }
 
 std::string expected_of(const std::string& type) {
-  return type == "INT" || type == "UINT" ? "an integer" : type == "FLOAT" ? "a number" : "a value of type " + type;
+  return type == "INT" || type == "UINT" ? "an integer"
+         : type == "FLOAT"               ? "a number"
+                                         : "a value of type " + type;
 }
 
 /// The error for arguments no option took (CLI11's app.remaining()): the first unknown option
@@ -53,7 +55,8 @@ void report_extras(const CLI::App& app, const std::vector<std::string>& extras) 
       break;
     }
   if (unknown.empty()) {
-    std::cerr << "'" << extras.front() << "': unexpected argument; expected options only (see --help)\n";
+    std::cerr << "'" << extras.front()
+              << "': unexpected argument; expected options only (see --help)\n";
     return;
   }
   std::string near;
@@ -64,7 +67,8 @@ void report_extras(const CLI::App& app, const std::vector<std::string>& extras) 
       if (!stem.empty() && (n.rfind(stem, 0) == 0 || stem.rfind(n, 0) == 0))
         near += (near.empty() ? "" : ", ") + ("--" + n);
   std::cerr << unknown << ": unknown option; expected "
-            << (near.empty() ? "one of the options of --help" : near + " or another option of --help")
+            << (near.empty() ? "one of the options of --help"
+                             : near + " or another option of --help")
             << " (not expected: " << rest << ")\n";
 }
 
@@ -81,9 +85,8 @@ int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& 
   } catch (const CLI::ConversionError& e) {
     const auto bad = unconvertible(app);
     if (!bad) return app.exit(e) == 0 ? 0 : 2;
-    std::cerr << bad->first->get_name() << ": expected "
-              << expected_of(bad->first->get_type_name()) << ", got '" << bad->second
-              << "'\nRun with --help for more information.\n";
+    std::cerr << bad->first->get_name() << ": expected " << expected_of(bad->first->get_type_name())
+              << ", got '" << bad->second << "'\nRun with --help for more information.\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     // --help gives 0; a usage error prints the message and gives 2 (CLI11's own
@@ -117,7 +120,8 @@ std::vector<int> parse_id_list(const std::string& text, const std::string& what)
   std::size_t pos = 0;
   while (pos <= text.size()) {
     const auto comma = text.find(',', pos);
-    const std::string item = text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const std::string item =
+        text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
     try {
       std::size_t used = 0;
       const auto dash = item.find('-', 1);
@@ -139,8 +143,8 @@ std::vector<int> parse_id_list(const std::string& text, const std::string& what)
         if (ids.back() < 1) throw std::invalid_argument("ids start at 1");  // "-3", "0"
       }
     } catch (const std::logic_error&) {
-      throw ConfigError(what + ": expected a list of trajectory ids such as 2,8,9,10 or 1-5, got '" +
-                        text + "'");
+      throw ConfigError(
+          what + ": expected a list of trajectory ids such as 2,8,9,10 or 1-5, got '" + text + "'");
     }
     if (comma == std::string::npos) break;
     pos = comma + 1;

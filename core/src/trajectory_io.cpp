@@ -17,8 +17,8 @@ const std::vector<std::string>& akit_dvl_header() {
 
 const std::vector<std::string>& akit_gt_header() {
   static const std::vector<std::string> h{
-      "Time [s]",      "Longitude [rad]", "Latitude [rad]", "Altitude [m]", "V North [m/s]",
-      "V East [m/s]",  "V Down [m/s]",    "Roll [rad]",     "Pitch [rad]",  "Yaw [rad]"};
+      "Time [s]",     "Longitude [rad]", "Latitude [rad]", "Altitude [m]", "V North [m/s]",
+      "V East [m/s]", "V Down [m/s]",    "Roll [rad]",     "Pitch [rad]",  "Yaw [rad]"};
   return h;
 }
 
@@ -52,7 +52,8 @@ void Trajectory::update_body_velocity() {
 
 double check_regular_time(const std::vector<double>& t, const std::string& file,
                           double rate_tolerance, long first_line) {
-  if (t.size() < 2) throw DataError(file, 0, 0, "expected at least 2 samples, got " + std::to_string(t.size()));
+  if (t.size() < 2)
+    throw DataError(file, 0, 0, "expected at least 2 samples, got " + std::to_string(t.size()));
   for (std::size_t i = 1; i < t.size(); ++i)
     if (!(t[i] > t[i - 1]))
       throw DataError(file, first_line + static_cast<long>(i), 1,
@@ -73,8 +74,8 @@ double check_regular_time(const std::vector<double>& t, const std::string& file,
   for (std::size_t i = 0; i < steps.size(); ++i)
     if (std::abs(steps[i] - dt) > rate_tolerance * dt) {
       std::ostringstream m;
-      m << "time: expected a regular step of " << dt << " s (tolerance "
-        << rate_tolerance * 100 << " %), got a step of " << steps[i] << " s";
+      m << "time: expected a regular step of " << dt << " s (tolerance " << rate_tolerance * 100
+        << " %), got a step of " << steps[i] << " s";
       // A step of about two or more nominal steps is missing samples; anything
       // else (a late or early stamp) is jitter in the rate.
       // The ratio overflows for a denormal median step (5e-324 s): counted only while it fits.
@@ -156,28 +157,28 @@ void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj, O
     for (std::size_t i = 0; i < h.size(); ++i) s += (i ? "," : "") + h[i];
     return s;
   };
-  auto write = [set](const std::filesystem::path& file, const std::function<void(std::ostream&)>& body) {
-    if (set) set->add(file, body);
-    else write_file_atomic(file, body);
+  auto write = [set](const std::filesystem::path& file,
+                     const std::function<void(std::ostream&)>& body) {
+    if (set)
+      set->add(file, body);
+    else
+      write_file_atomic(file, body);
   };
-  write(dir / ("DVL_trajectory" + std::to_string(traj.id) + ".csv"),
-        [&](std::ostream& out) {
-          out << join(akit_dvl_header()) << '\n';
-          for (Eigen::Index i = 0; i < n; ++i)
-            out << format_double(traj.time_s[i]) << ',' << format_double(traj.v_b_dvl(i, 0))
-                << ',' << format_double(traj.v_b_dvl(i, 1)) << ','
-                << format_double(traj.v_b_dvl(i, 2)) << '\n';
-        });
-  write(dir / ("GT_trajectory" + std::to_string(traj.id) + ".csv"),
-        [&](std::ostream& out) {
-          out << join(akit_gt_header()) << '\n';
-          for (Eigen::Index i = 0; i < n; ++i) {
-            out << format_double(traj.time_s[i]);
-            for (const Series3* s : {&traj.pos_llh, &traj.v_n_gt, &traj.rpy_rad})
-              for (int c = 0; c < 3; ++c) out << ',' << format_double((*s)(i, c));
-            out << '\n';
-          }
-        });
+  write(dir / ("DVL_trajectory" + std::to_string(traj.id) + ".csv"), [&](std::ostream& out) {
+    out << join(akit_dvl_header()) << '\n';
+    for (Eigen::Index i = 0; i < n; ++i)
+      out << format_double(traj.time_s[i]) << ',' << format_double(traj.v_b_dvl(i, 0)) << ','
+          << format_double(traj.v_b_dvl(i, 1)) << ',' << format_double(traj.v_b_dvl(i, 2)) << '\n';
+  });
+  write(dir / ("GT_trajectory" + std::to_string(traj.id) + ".csv"), [&](std::ostream& out) {
+    out << join(akit_gt_header()) << '\n';
+    for (Eigen::Index i = 0; i < n; ++i) {
+      out << format_double(traj.time_s[i]);
+      for (const Series3* s : {&traj.pos_llh, &traj.v_n_gt, &traj.rpy_rad})
+        for (int c = 0; c < 3; ++c) out << ',' << format_double((*s)(i, c));
+      out << '\n';
+    }
+  });
 }
 
 std::vector<int> list_trajectories(const std::filesystem::path& data_dir) {
@@ -188,7 +189,8 @@ std::vector<int> list_trajectories(const std::filesystem::path& data_dir) {
     const std::string name = e.path().filename().string();
     if (!e.is_directory() || name.rfind("Trajectory", 0) != 0) continue;
     const std::string num = name.substr(10);
-    if (!num.empty() && std::all_of(num.begin(), num.end(), ::isdigit)) ids.push_back(std::stoi(num));
+    if (!num.empty() && std::all_of(num.begin(), num.end(), ::isdigit))
+      ids.push_back(std::stoi(num));
   }
   std::sort(ids.begin(), ids.end());
   return ids;

@@ -114,7 +114,8 @@ void finish(ScriptBuilder& b, const json& metadata, const std::filesystem::path&
 
 // A single window (batch 1) goes through addmv: GEMM with a one-column right-hand side runs
 // several times slower than the matrix-vector product on the same weights.
-constexpr const char* kLinearSource = R"(def _linear(self, x: Tensor, w: Tensor, b: Tensor) -> Tensor:
+constexpr const char* kLinearSource =
+    R"(def _linear(self, x: Tensor, w: Tensor, b: Tensor) -> Tensor:
         if x.size(0) == 1:
             return torch.addmv(b, w, x[0]).unsqueeze(0)
         return torch.addmm(b, x, w.t())
@@ -165,8 +166,10 @@ json resalign_trunk(ScriptBuilder& b, const ResAlignNetImpl& net, const std::str
     if (plan) {
       const auto taps = plan->taps.contiguous();
       short_layers[name] = {
-          {"length_in", plan->length_in}, {"length_out", plan->length_out},
-          {"first", plan->first},         {"used", plan->used},
+          {"length_in", plan->length_in},
+          {"length_out", plan->length_out},
+          {"first", plan->first},
+          {"used", plan->used},
           {"kernel", w.size(2)},
           {"taps", std::vector<int64_t>(taps.data_ptr<int64_t>(),
                                         taps.data_ptr<int64_t>() + taps.numel())}};
@@ -267,7 +270,8 @@ void export_torchscript(const ResAlignNet& model, const json& metadata,
   json short_layers = resalign_trunk(b, net, mean, std_);
   s << kShortSource << kLinearSource;
   if (o.prealign()) s << kPrealignSource;
-  finish(b, merge_metadata(metadata, resalign_metadata(net, std::move(short_layers))), file, o.window());
+  finish(b, merge_metadata(metadata, resalign_metadata(net, std::move(short_layers))), file,
+         o.window());
 }
 
 namespace {
@@ -295,8 +299,8 @@ void dcnet_head1(ScriptBuilder& b, const DCNetImpl& net, const std::string& slop
              ", torch.cat([" + cols.str() + "], 1)) + " +
              b.add(p + "b", conv->bias.view({1, -1, 1}));
     } else {
-      call = "torch.conv1d(h1, " + b.add(p + "w", conv->weight) + ", " + b.add(p + "b", conv->bias) +
-             ")";
+      call = "torch.conv1d(h1, " + b.add(p + "w", conv->weight) + ", " +
+             b.add(p + "b", conv->bias) + ")";
     }
     s << "        h1 = torch.leaky_relu(" << call << ", " << slope << ")\n";
     length = out_length;

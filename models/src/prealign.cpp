@@ -45,7 +45,8 @@ namespace {
 // from symbolic gradients instead of each operation's own, and they round differently: a
 // training run resumed from a checkpoint (whose first steps are the process's first calls)
 // would not repeat the uninterrupted run bit for bit.
-torch::IValue run(torch::jit::Module& m, const std::string& method, std::vector<torch::IValue> args) {
+torch::IValue run(torch::jit::Module& m, const std::string& method,
+                  std::vector<torch::IValue> args) {
   torch::jit::GraphOptimizerEnabledGuard as_written(false);
   return m.get_method(method)(std::move(args));
 }
@@ -57,13 +58,16 @@ torch::jit::Module prealign_module() {
   return m;
 }
 
-std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m, const torch::Tensor& x) {
-  TORCH_CHECK(x.dim() == 3 && x.size(1) == 6, "prealign: expected input [B, 6, W], got ", x.sizes());
+std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m,
+                                                        const torch::Tensor& x) {
+  TORCH_CHECK(x.dim() == 3 && x.size(1) == 6, "prealign: expected input [B, 6, W], got ",
+              x.sizes());
   const auto out = run(m, "_prealign", {x}).toTuple();
   return {out->elements()[0].toTensor(), out->elements()[1].toTensor()};
 }
 
-torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg, const torch::Tensor& q) {
+torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg,
+                                 const torch::Tensor& q) {
   return run(m, "_compose", {e_deg, q}).toTensor();
 }
 

@@ -60,7 +60,8 @@ void BasicBlock1dImpl::reset() {
 }
 
 namespace {
-torch::Tensor run(nn::Conv1d& conv, const std::optional<ShortConvPlan>& plan, const torch::Tensor& x) {
+torch::Tensor run(nn::Conv1d& conv, const std::optional<ShortConvPlan>& plan,
+                  const torch::Tensor& x) {
   if (plan && x.size(2) == plan->length_in)
     return short_conv(x, short_conv_matrix(conv->weight, *plan), *plan);  // no bias (BN follows)
   return conv(x);
@@ -140,8 +141,8 @@ void ResAlignNetImpl::reset() {
   }
   if (o.prealign()) {
     TORCH_CHECK(o.in_channels() == 6 && o.outputs() == 3,
-                "ResAlignNet: prealign needs 6 input channels and 3 outputs, got ", o.in_channels(), " and ",
-                o.outputs());
+                "ResAlignNet: prealign needs 6 input channels and 3 outputs, got ", o.in_channels(),
+                " and ", o.outputs());
     prealign_methods = prealign_module();
   }
 }

@@ -20,12 +20,14 @@ struct Digest {
       throw std::runtime_error("sha256: OpenSSL could not start a SHA-256 digest");
   }
   void update(const void* data, std::size_t n) {
-    if (EVP_DigestUpdate(ctx.get(), data, n) != 1) throw std::runtime_error("sha256: OpenSSL digest update failed");
+    if (EVP_DigestUpdate(ctx.get(), data, n) != 1)
+      throw std::runtime_error("sha256: OpenSSL digest update failed");
   }
   std::string hex() {
     unsigned char md[EVP_MAX_MD_SIZE];
     unsigned int len = 0;
-    if (EVP_DigestFinal_ex(ctx.get(), md, &len) != 1) throw std::runtime_error("sha256: OpenSSL digest failed");
+    if (EVP_DigestFinal_ex(ctx.get(), md, &len) != 1)
+      throw std::runtime_error("sha256: OpenSSL digest failed");
     static const char* digits = "0123456789abcdef";
     std::string out;
     for (unsigned int i = 0; i < len; ++i) {

@@ -138,9 +138,10 @@ std::vector<Etc> load_etc_table(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     std::error_code ec;
-    throw ConfigError(file.string() + (std::filesystem::exists(file, ec)
-                                           ? ": cannot open the ETC table for reading"
-                                           : ": expected an ETC table (TOML, [[etc]] entries), none exists"));
+    throw ConfigError(file.string() +
+                      (std::filesystem::exists(file, ec)
+                           ? ": cannot open the ETC table for reading"
+                           : ": expected an ETC table (TOML, [[etc]] entries), none exists"));
   }
   std::ostringstream ss;
   ss << in.rdbuf();

@@ -14,7 +14,6 @@ namespace dvlinit::noise {
 
 namespace {
 
-
 BeamMatrix make_janus_H() {
   const double s = kJanusTiltDeg * kDegToRad;
   BeamMatrix H;
@@ -52,7 +51,9 @@ const char* role_name(Role role) {
   return "unknown";
 }
 
-const char* base_velocity_name(BaseVelocity base) { return base == BaseVelocity::gt ? "gt" : "dvl"; }
+const char* base_velocity_name(BaseVelocity base) {
+  return base == BaseVelocity::gt ? "gt" : "dvl";
+}
 
 BaseVelocity parse_base_velocity(const std::string& name, const std::string& what) {
   if (name == "dvl") return BaseVelocity::recorded_dvl;

@@ -5,19 +5,19 @@
 /// is published with the run's other outputs or not at all.
 #include "dvlinit/pipeline/bags.hpp"
 
+#include <geometry_msgs/TwistStamped.h>
+#include <geometry_msgs/TwistWithCovarianceStamped.h>
+#include <geometry_msgs/Vector3Stamped.h>
+#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/Imu.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <geometry_msgs/TwistStamped.h>
-#include <geometry_msgs/TwistWithCovarianceStamped.h>
-#include <geometry_msgs/Vector3Stamped.h>
 #include <map>
-#include <nav_msgs/Odometry.h>
 #include <random>
-#include <sensor_msgs/Imu.h>
 
 #include "dvlinit/core/errors.hpp"
 
@@ -57,16 +57,19 @@ std::string listing(const std::map<std::string, std::string>& types) {
 }
 
 /// The type of a wanted topic; DataError naming the file and topic otherwise.
-std::string type_of(const std::string& file, const std::map<std::string, std::string>& types, const std::string& topic,
-                    const std::vector<std::string>& allowed, const std::string& role) {
+std::string type_of(const std::string& file, const std::map<std::string, std::string>& types,
+                    const std::string& topic, const std::vector<std::string>& allowed,
+                    const std::string& role) {
   const auto it = types.find(topic);
   std::string want;
   for (const auto& a : allowed) want += (want.empty() ? "" : ", ") + a;
   if (it == types.end())
-    throw DataError(file, 0, 0, role + " topic " + topic + ": not in the bag (expected " + want + "); the bag has " +
-                                    listing(types));
+    throw DataError(file, 0, 0,
+                    role + " topic " + topic + ": not in the bag (expected " + want +
+                        "); the bag has " + listing(types));
   if (std::find(allowed.begin(), allowed.end(), it->second) == allowed.end())
-    throw DataError(file, 0, 0, role + " topic " + topic + ": expected " + want + ", found " + it->second);
+    throw DataError(file, 0, 0,
+                    role + " topic " + topic + ": expected " + want + ", found " + it->second);
   return it->second;
 }
 
@@ -79,11 +82,14 @@ std::map<std::string, std::string> connection_types(rosbag::Bag& bag) {
 
 /// Opens a bag for reading; every failure names the file.
 void open_bag(rosbag::Bag& bag, const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) throw DataError(file.string(), 0, 0, "expected a ROS 1 bag, none exists");
+  if (!std::filesystem::exists(file))
+    throw DataError(file.string(), 0, 0, "expected a ROS 1 bag, none exists");
   try {
     bag.open(file.string(), rosbag::bagmode::Read);
   } catch (const std::exception& e) {
-    throw DataError(file.string(), 0, 0, std::string("cannot read the ROS 1 bag (not a bag, or truncated?): ") + e.what());
+    throw DataError(
+        file.string(), 0, 0,
+        std::string("cannot read the ROS 1 bag (not a bag, or truncated?): ") + e.what());
   }
 }
 
@@ -92,7 +98,8 @@ Stream to_stream(const std::string& source, const Samples& s, const Mat3& P) {
   out.source = source;
   out.t_s = s.t;
   out.v.resize(static_cast<Eigen::Index>(s.v.size()), 3);
-  for (std::size_t i = 0; i < s.v.size(); ++i) out.v.row(static_cast<Eigen::Index>(i)) = (P * s.v[i]).transpose();
+  for (std::size_t i = 0; i < s.v.size(); ++i)
+    out.v.row(static_cast<Eigen::Index>(i)) = (P * s.v[i]).transpose();
   out.valid = s.valid;
   check_stream(out);
   return out;
@@ -116,9 +123,12 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
   rosbag::Bag bag;
   open_bag(bag, path);
   const auto types = connection_types(bag);
-  if (types.empty()) throw DataError(file, 0, 0, "expected a bag with messages, found an empty bag");
-  const std::string dvl_type = type_of(file, types, topics.dvl, {kTwistCov, kTwist, kVector3}, "DVL");
-  const std::string ref_type = type_of(file, types, topics.reference, {kOdometry, kTwistCov, kTwist}, "reference");
+  if (types.empty())
+    throw DataError(file, 0, 0, "expected a bag with messages, found an empty bag");
+  const std::string dvl_type =
+      type_of(file, types, topics.dvl, {kTwistCov, kTwist, kVector3}, "DVL");
+  const std::string ref_type =
+      type_of(file, types, topics.reference, {kOdometry, kTwistCov, kTwist}, "reference");
   if (!topics.imu.empty()) type_of(file, types, topics.imu, {kImu}, "IMU");
 
   Samples dvl, ref, imu;
@@ -165,7 +175,8 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
           ref.v.push_back(vec(b->twist.linear));
           ref.angular.push_back(vec(b->twist.angular));
         } else {
-          throw DataError(file, 0, 0, "reference topic " + topic + ": a message is not a " + ref_type);
+          throw DataError(file, 0, 0,
+                          "reference topic " + topic + ": a message is not a " + ref_type);
         }
         ref.valid.push_back(ref.v.back().allFinite() ? 1 : 0);
       } else if (auto i = m.instantiate<sensor_msgs::Imu>()) {
@@ -177,10 +188,14 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
   } catch (const DataError&) {
     throw;
   } catch (const std::exception& e) {
-    throw DataError(file, 0, 0, std::string("cannot read the messages of the bag (truncated?): ") + e.what());
+    throw DataError(file, 0, 0,
+                    std::string("cannot read the messages of the bag (truncated?): ") + e.what());
   }
-  if (dvl.t.empty()) throw DataError(file, 0, 0, "DVL topic " + topics.dvl + ": expected messages, found none");
-  if (ref.t.empty()) throw DataError(file, 0, 0, "reference topic " + topics.reference + ": expected messages, found none");
+  if (dvl.t.empty())
+    throw DataError(file, 0, 0, "DVL topic " + topics.dvl + ": expected messages, found none");
+  if (ref.t.empty())
+    throw DataError(file, 0, 0,
+                    "reference topic " + topics.reference + ": expected messages, found none");
 
   const Mat3 P = topics.body_frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
   VehicleLog log;
@@ -195,9 +210,11 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
   log.body_frame_id = ref.frame_id;
   log.dvl_topic = topics.dvl;
   if (!topics.imu.empty()) {
-    if (imu.t.empty()) throw DataError(file, 0, 0, "IMU topic " + topics.imu + ": expected messages, found none");
+    if (imu.t.empty())
+      throw DataError(file, 0, 0, "IMU topic " + topics.imu + ": expected messages, found none");
     log.omega = to_stream(file + ":" + topics.imu, imu, P);
-  } else if (std::any_of(ref.angular.begin(), ref.angular.end(), [](const Vec3& w) { return w.squaredNorm() > 0; })) {
+  } else if (std::any_of(ref.angular.begin(), ref.angular.end(),
+                         [](const Vec3& w) { return w.squaredNorm() > 0; })) {
     Samples w = ref;
     w.v = ref.angular;
     log.omega = to_stream(file + ":" + topics.reference + " (angular twist)", w, P);
@@ -206,12 +223,14 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
   return log;
 }
 
-VehicleLog read_any_log(const std::string& spec, const LogOptions& options, const BagTopics& topics) {
+VehicleLog read_any_log(const std::string& spec, const LogOptions& options,
+                        const BagTopics& topics) {
   return is_bag(spec) ? read_bag(spec, topics) : read_log(spec, options);
 }
 
-void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target, const std::string& topic,
-                         const std::string& frame_id, const CorrectedLog& c, BodyFrame frame) {
+void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target,
+                         const std::string& topic, const std::string& frame_id,
+                         const CorrectedLog& c, BodyFrame frame) {
   std::random_device rd;
   const auto dir = std::filesystem::temp_directory_path() /
                    ("dvlinit_bag_" + std::to_string(rd()) + "_" + std::to_string(rd()));
@@ -239,8 +258,10 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
       const Mat3 cov = P * c.covariance[i] * P;
       m.twist.covariance.fill(0.0);
       for (int r = 0; r < 3; ++r) {
-        for (int k = 0; k < 3; ++k) m.twist.covariance[static_cast<std::size_t>(6 * r + k)] = cov(r, k);
-        m.twist.covariance[static_cast<std::size_t>(6 * (r + 3) + r + 3)] = 1e6;  // angular: not measured
+        for (int k = 0; k < 3; ++k)
+          m.twist.covariance[static_cast<std::size_t>(6 * r + k)] = cov(r, k);
+        m.twist.covariance[static_cast<std::size_t>(6 * (r + 3) + r + 3)] =
+            1e6;  // angular: not measured
       }
       bag.write(topic, m.header.stamp, m);
     }
@@ -250,7 +271,9 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
   }
   std::ifstream in(tmp, std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  outputs.add(target, [&bytes](std::ostream& o) { o.write(bytes.data(), static_cast<std::streamsize>(bytes.size())); });
+  outputs.add(target, [&bytes](std::ostream& o) {
+    o.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
 }
 
 }  // namespace dvlinit::pipeline

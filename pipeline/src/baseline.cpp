@@ -29,7 +29,8 @@ Observability observability(const Series3& v_b_ref, const Series3& v_d_meas, dou
   std::ostringstream m;
   m.precision(3);
   m << "singular values of the velocity cross-covariance " << obs.singular_values[0] << ", "
-    << obs.singular_values[1] << ", " << obs.singular_values[2] << " (s2/s1 = " << obs.ratio_21 << ")";
+    << obs.singular_values[1] << ", " << obs.singular_values[2] << " (s2/s1 = " << obs.ratio_21
+    << ")";
   if (!obs.rotation_observable)
     m << ": the window does not excite the rotation about the velocity direction (s2/s1 < "
       << threshold << "); the SVD roll estimate is unreliable";
@@ -43,7 +44,8 @@ Mat3 align_svd(const Series3& v_b_ref, const Series3& v_d_meas) {
   const Mat3 U = svd.matrixU(), V = svd.matrixV();
   const double d = (U * V.transpose()).determinant() < 0 ? -1.0 : 1.0;
   const Mat3 T = U * Vec3(1, 1, d).asDiagonal() * V.transpose();
-  if (!is_rotation(T, 1e-9)) throw std::runtime_error("align_svd: the SVD result is not a rotation");
+  if (!is_rotation(T, 1e-9))
+    throw std::runtime_error("align_svd: the SVD result is not a rotation");
   return T;
 }
 

@@ -37,22 +37,23 @@ bool BenchmarkOptions::is_valid(std::string* why) const {
   if (methods.empty()) return fail("methods: expected at least one method");
   std::set<int> seen;
   for (int id : eval_ids)
-    if (!seen.insert(id).second) return fail("eval: trajectory " + std::to_string(id) + " is listed twice");
+    if (!seen.insert(id).second)
+      return fail("eval: trajectory " + std::to_string(id) + " is listed twice");
   return true;
 }
 
-
 std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
-                                                   double rate_hz, double start_s, double window_s) {
+                                                   double rate_hz, double start_s,
+                                                   double window_s) {
   const auto start = static_cast<std::size_t>(std::llround(start_s * rate_hz));
   const auto count = static_cast<std::size_t>(std::llround(window_s * rate_hz));
   if (count < 3 || start + count > samples) {
     char span[128];  // "25 s from 0 s at 0.9975 Hz", not std::to_string's "25.000000"
     std::snprintf(span, sizeof span, "%g s from %g s at %g Hz", window_s, start_s, rate_hz);
     throw DataError(source, 0, 0,
-                    "calibration window: expected " + std::to_string(count) + " samples from sample " +
-                        std::to_string(start) + " (" + span + ", at least 3), the trajectory has " +
-                        std::to_string(samples));
+                    "calibration window: expected " + std::to_string(count) +
+                        " samples from sample " + std::to_string(start) + " (" + span +
+                        ", at least 3), the trajectory has " + std::to_string(samples));
   }
   return {start, count};
 }
@@ -101,15 +102,18 @@ struct Row {
 
 /// The rows asked for, each resolved to a method ("X+install": a method of that name, or X
 /// decorated with the run's installation terms); ConfigError naming a bad name.
-std::vector<Row> resolve_rows(const BenchmarkOptions& opt, const std::map<std::string, MethodPtr>& methods,
+std::vector<Row> resolve_rows(const BenchmarkOptions& opt,
+                              const std::map<std::string, MethodPtr>& methods,
                               const std::vector<std::string>& available) {
   std::vector<Row> rows;
   for (const auto& name : opt.methods) {
     bool inst = false;
     const std::string m = base_method(name, &inst);
     if (inst && !opt.install)
-      throw ConfigError("methods: '" + name + "' needs installation terms (--install install.json)");
-    if (inst && m == kHindsight) throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
+      throw ConfigError("methods: '" + name +
+                        "' needs installation terms (--install install.json)");
+    if (inst && m == kHindsight)
+      throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
     Row row;
     row.name = name;
     row.oracle = m == kOracle;
@@ -117,8 +121,10 @@ std::vector<Row> resolve_rows(const BenchmarkOptions& opt, const std::map<std::s
     if (inst) row.install = &*opt.install;
     if (!row.oracle && !row.hindsight) {
       const auto own = methods.find(name), plain = methods.find(m);
-      if (own != methods.end())  // an install row with models of its own: still sees the shifted DVL
-        row.method = inst && !own->second->install() ? with_install(name, own->second, *opt.install) : own->second;
+      if (own !=
+          methods.end())  // an install row with models of its own: still sees the shifted DVL
+        row.method = inst && !own->second->install() ? with_install(name, own->second, *opt.install)
+                                                     : own->second;
       else if (plain != methods.end())
         row.method = inst ? with_install(name, plain->second, *opt.install) : plain->second;
       else {
@@ -141,13 +147,15 @@ struct RunContext {
   std::size_t start = 0, count = 0;
   const Trajectory& get(int id) const {
     const auto it = trajs.find(id);
-    if (it == trajs.end()) throw ConfigError("trajectory " + std::to_string(id) + " was not loaded");
+    if (it == trajs.end())
+      throw ConfigError("trajectory " + std::to_string(id) + " was not loaded");
     return it->second;
   }
 };
 
 /// Each row's estimate from the calibration window of one repeat (hindsight: none).
-std::map<std::string, Correction> calibration_estimates(const RunContext& ctx, const noise::Etc& etc, std::uint64_t rs,
+std::map<std::string, Correction> calibration_estimates(const RunContext& ctx,
+                                                        const noise::Etc& etc, std::uint64_t rs,
                                                         EtcResult& er, bool first_repeat) {
   const Trajectory& calib = ctx.get(ctx.opt.calib_id);
   const noise::NoisedInputs cal = noise::apply_etc(
@@ -173,18 +181,20 @@ struct RepeatSums {
 
 /// Every row applied to one evaluation trajectory of one repeat.
 void evaluate_trajectory(const RunContext& ctx, const noise::Etc& etc, std::uint64_t rs, int id,
-                         const std::map<std::string, Correction>& fixed, EtcResult& er, RepeatSums& sums,
-                         bool first_repeat) {
+                         const std::map<std::string, Correction>& fixed, EtcResult& er,
+                         RepeatSums& sums, bool first_repeat) {
   const Trajectory& ev = ctx.get(id);
-  const noise::NoisedInputs noised =
-      noise::apply_etc(ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), ctx.opt.base);
+  const noise::NoisedInputs noised = noise::apply_etc(
+      ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), ctx.opt.base);
   Series3 omega_b;
   if (ctx.opt.install) omega_b = body_rates(ev);
   const double n_eval = static_cast<double>(ctx.opt.eval_ids.size());
   for (const Row& row : ctx.rows) {
-    const Correction corr = row.hindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(row.name);
-    const Series3 v_hat = apply_estimate(corr, noised.v_d_meas, ev.rate_hz, row.install, &omega_b,
-                                         row.oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method);
+    const Correction corr =
+        row.hindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(row.name);
+    const Series3 v_hat =
+        apply_estimate(corr, noised.v_d_meas, ev.rate_hz, row.install, &omega_b,
+                       row.oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method);
     const double e = vrmse(ev.v_b_gt, v_hat);
     if (first_repeat && id == ctx.opt.eval_ids.front()) {
       const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();
@@ -203,8 +213,9 @@ void evaluate_trajectory(const RunContext& ctx, const noise::Etc& etc, std::uint
 }
 
 /// A repeat's figures into the ETC's results.
-void record_repeat(const RunContext& ctx, const noise::Etc& etc, const std::map<std::string, Correction>& fixed,
-                   const RepeatSums& sums, EtcResult& er) {
+void record_repeat(const RunContext& ctx, const noise::Etc& etc,
+                   const std::map<std::string, Correction>& fixed, const RepeatSums& sums,
+                   EtcResult& er) {
   for (const Row& row : ctx.rows) {
     MethodResult& mr = er.methods[row.name];
     mr.vrmse.push_back(sums.vrmse.at(row.name) / ctx.opt.eval_ids.size());
@@ -215,7 +226,8 @@ void record_repeat(const RunContext& ctx, const noise::Etc& etc, const std::map<
       mr.euler_err_deg.push_back(sums.hindsight_euler);
     } else if (corr.T_d_to_b) {
       mr.align_err_deg.push_back(geodesic_angle_deg(*corr.T_d_to_b, etc.T_d_to_b()));
-      mr.euler_err_deg.push_back(euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg));
+      mr.euler_err_deg.push_back(
+          euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg));
     }
   }
 }

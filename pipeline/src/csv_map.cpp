@@ -57,7 +57,8 @@ CsvStreamMap read_stream(const toml::table& t, const std::string& where, bool ra
 
 std::string substitute(std::string pattern, const std::filesystem::path& log) {
   auto replace = [&](const std::string& key, const std::string& value) {
-    for (std::size_t p; (p = pattern.find(key)) != std::string::npos;) pattern.replace(p, key.size(), value);
+    for (std::size_t p; (p = pattern.find(key)) != std::string::npos;)
+      pattern.replace(p, key.size(), value);
   };
   const std::string dir = log.has_parent_path() ? log.parent_path().string() : std::string(".");
   replace("{dir}", dir);
@@ -67,14 +68,17 @@ std::string substitute(std::string pattern, const std::filesystem::path& log) {
 
 /// One stream of the map from its file: rows with all value cells empty carry no sample; a row
 /// with some but not all is an error naming the line.
-Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& log_file, const std::string& what) {
-  const std::filesystem::path file = m.file.empty() ? log_file : std::filesystem::path(substitute(m.file, log_file));
+Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& log_file,
+                          const std::string& what) {
+  const std::filesystem::path file =
+      m.file.empty() ? log_file : std::filesystem::path(substitute(m.file, log_file));
   std::vector<std::string> cols{m.time};
   cols.insert(cols.end(), m.columns.begin(), m.columns.end());
   if (!m.valid.empty()) cols.push_back(m.valid);
   const CsvTable t = read_csv_columns(file, cols);
   Stream s;
-  s.source = t.file + " (" + what + ": " + m.columns[0] + ", " + m.columns[1] + ", " + m.columns[2] + ")";
+  s.source =
+      t.file + " (" + what + ": " + m.columns[0] + ", " + m.columns[1] + ", " + m.columns[2] + ")";
   const Mat3 P = m.frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
   std::vector<Vec3> rows;
   for (std::size_t i = 0; i < t.rows(); ++i) {
@@ -83,19 +87,25 @@ Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& lo
     if (present == 0) continue;
     const long line = static_cast<long>(i + 2);
     if (present != 3)
-      throw DataError(t.file, line, 0, what + ": expected all of " + m.columns[0] + ", " + m.columns[1] + ", " +
-                                           m.columns[2] + " or none of them");
+      throw DataError(t.file, line, 0,
+                      what + ": expected all of " + m.columns[0] + ", " + m.columns[1] + ", " +
+                          m.columns[2] + " or none of them");
     if (!std::isfinite(t.columns[0][i]))
-      throw DataError(t.file, line, 0, what + ": column '" + m.time + "': expected a time stamp in a row with values");
+      throw DataError(
+          t.file, line, 0,
+          what + ": column '" + m.time + "': expected a time stamp in a row with values");
     s.t_s.push_back(t.columns[0][i] * m.time_scale);
     rows.push_back(m.value_scale * (P * Vec3(t.columns[1][i], t.columns[2][i], t.columns[3][i])));
-    if (!m.valid.empty()) s.valid.push_back(std::isfinite(t.columns[4][i]) && t.columns[4][i] != 0.0 ? 1 : 0);
+    if (!m.valid.empty())
+      s.valid.push_back(std::isfinite(t.columns[4][i]) && t.columns[4][i] != 0.0 ? 1 : 0);
   }
   if (rows.empty())
-    throw DataError(t.file, 0, 0, what + ": expected rows with values in " + m.columns[0] + ", " + m.columns[1] + ", " +
-                                      m.columns[2] + ", found none");
+    throw DataError(t.file, 0, 0,
+                    what + ": expected rows with values in " + m.columns[0] + ", " + m.columns[1] +
+                        ", " + m.columns[2] + ", found none");
   s.v.resize(static_cast<Eigen::Index>(rows.size()), 3);
-  for (std::size_t i = 0; i < rows.size(); ++i) s.v.row(static_cast<Eigen::Index>(i)) = rows[i].transpose();
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    s.v.row(static_cast<Eigen::Index>(i)) = rows[i].transpose();
   check_stream(s);
   return s;
 }
@@ -114,7 +124,8 @@ CsvMap CsvMap::load(const std::filesystem::path& file) {
   m.file = f;
   m.dvl = read_stream(*top.table("dvl"), f + ": [dvl]", false);
   m.reference = read_stream(*top.table("reference"), f + ": [reference]", false);
-  if (const toml::table* a = top.table("angular_rate", true)) m.angular_rate = read_stream(*a, f + ": [angular_rate]", true);
+  if (const toml::table* a = top.table("angular_rate", true))
+    m.angular_rate = read_stream(*a, f + ": [angular_rate]", true);
   return m;
 }
 

@@ -1,15 +1,14 @@
 #include "dvlinit/pipeline/install.hpp"
 
-#include "dvlinit/core/protocol.hpp"
-
-#include "dvlinit/core/json.hpp"
-
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "dvlinit/core/json.hpp"
+#include "dvlinit/core/protocol.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -22,7 +21,9 @@ Vec3 sample_at(const Series3& s, double x) {
   if (x >= n - 1) return s.row(n - 1).transpose();
   const auto i = static_cast<Eigen::Index>(std::floor(x));
   const double u = x - i;
-  auto at = [&](Eigen::Index k) -> Vec3 { return s.row(std::clamp<Eigen::Index>(k, 0, n - 1)).transpose(); };
+  auto at = [&](Eigen::Index k) -> Vec3 {
+    return s.row(std::clamp<Eigen::Index>(k, 0, n - 1)).transpose();
+  };
   const Vec3 p0 = at(i - 1), p1 = at(i), p2 = at(i + 1), p3 = at(i + 2);
   return 0.5 * ((2 * p1) + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u * u +
                 (-p0 + 3 * p1 - 3 * p2 + p3) * u * u * u);
@@ -31,7 +32,8 @@ Vec3 sample_at(const Series3& s, double x) {
 struct Fit {
   double rss = 0.0;
   int rows = 0;
-  Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();  ///< l_b (3), dtheta (3, rad)
+  Eigen::Matrix<double, 6, 1> x =
+      Eigen::Matrix<double, 6, 1>::Zero();  ///< l_b (3), dtheta (3, rad)
   Eigen::Matrix<double, 6, 6> AtA = Eigen::Matrix<double, 6, 6>::Zero();
   std::vector<double> residual;  ///< per row, in sample order
 };
@@ -54,8 +56,8 @@ Fit fit_at(const std::vector<Trajectory>& trajs, const std::vector<Series3>& rat
       if (x < 1 || x > static_cast<double>(t.size()) - 2) continue;  // no extrapolation
       const Vec3 v = sample_at(t.v_b_gt, x), w = sample_at(rates[k], x);
       Row r;
-      r.A.block<3, 3>(0, 0) = skew(w);    // omega x l
-      r.A.block<3, 3>(0, 3) = -skew(v);   // dtheta x v
+      r.A.block<3, 3>(0, 0) = skew(w);   // omega x l
+      r.A.block<3, 3>(0, 3) = -skew(v);  // dtheta x v
       r.b = t.v_b_dvl.row(i).transpose() - v;
       f.AtA += r.A.transpose() * r.A;
       Atb += r.A.transpose() * r.b;
@@ -96,7 +98,8 @@ Series3 body_rates(const Trajectory& t) {
   std::vector<Mat3> C(n);
   for (Eigen::Index i = 0; i < n; ++i) C[i] = euler_to_matrix(t.rpy_rad.row(i).transpose());
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Index a = std::max<Eigen::Index>(0, i - 1), b = std::min<Eigen::Index>(n - 1, i + 1);
+    const Eigen::Index a = std::max<Eigen::Index>(0, i - 1),
+                       b = std::min<Eigen::Index>(n - 1, i + 1);
     // C(t_b) = C(t_a) exp([w]x (t_b - t_a)): the rate in the body frame.
     w.row(i) = (log_so3(C[a].transpose() * C[b]) / (t.time_s[b] - t.time_s[a])).transpose();
   }
@@ -104,7 +107,8 @@ Series3 body_rates(const Trajectory& t) {
 }
 
 InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const InstallOptions& opt) {
-  if (trajs.empty()) throw std::runtime_error("installation calibration: expected at least one log");
+  if (trajs.empty())
+    throw std::runtime_error("installation calibration: expected at least one log");
   std::vector<Series3> rates;
   InstallTerms terms;
   double yaw_ss = 0, raw_ss = 0;
@@ -115,7 +119,8 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
     if (yaw_rms < opt.min_yaw_rate_dps) {
       std::ostringstream m;
       m.precision(3);
-      m << t.source << ": not observable: the yaw rate is " << yaw_rms << " deg/s RMS; estimating a time offset "
+      m << t.source << ": not observable: the yaw rate is " << yaw_rms
+        << " deg/s RMS; estimating a time offset "
         << "and a lever arm needs turns (at least " << opt.min_yaw_rate_dps
         << " deg/s RMS of yaw rate): use a log with manoeuvres, not a straight line";
       throw std::runtime_error(m.str());
@@ -148,7 +153,8 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
   const double sigma2 = f.rss / dof;
   const double rho = pooled_lag1_autocorrelation(f.residual);
   const double inflate = std::sqrt((1 + rho) / (1 - rho));
-  const Eigen::Matrix<double, 6, 6> cov = sigma2 * f.AtA.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
+  const Eigen::Matrix<double, 6, 6> cov =
+      sigma2 * f.AtA.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
   terms.dt_s = dt;
   terms.dt_sigma_s = curvature > 0 ? inflate * std::sqrt(2 * sigma2 / curvature) : INFINITY;
   terms.lever_arm_m = f.x.head<3>();
@@ -163,13 +169,15 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
 
 Series3 shift_series(const Series3& v, double rate_hz, double dt_s) {
   Series3 out(v.rows(), 3);
-  for (Eigen::Index i = 0; i < v.rows(); ++i) out.row(i) = sample_at(v, i - dt_s * rate_hz).transpose();
+  for (Eigen::Index i = 0; i < v.rows(); ++i)
+    out.row(i) = sample_at(v, i - dt_s * rate_hz).transpose();
   return out;
 }
 
 Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const InstallTerms& terms,
                          ResidualRotation rotation) {
-  const Mat3 R = rotation == ResidualRotation::undo ? exp_so3(terms.rotation_deg * kDegToRad) : Mat3::Identity();
+  const Mat3 R = rotation == ResidualRotation::undo ? exp_so3(terms.rotation_deg * kDegToRad)
+                                                    : Mat3::Identity();
   Series3 out(v_b.rows(), 3);
   for (Eigen::Index i = 0; i < v_b.rows(); ++i) {
     const Vec3 w = omega_b.row(i).transpose();
@@ -179,8 +187,8 @@ Series3 remove_lever_arm(const Series3& v_b, const Series3& omega_b, const Insta
 }
 
 Series3 recorded_dvl_without_install(const Trajectory& traj, const InstallTerms& terms) {
-  return remove_lever_arm(shift_series(traj.v_b_dvl, traj.rate_hz, terms.dt_s), body_rates(traj), terms,
-                          ResidualRotation::undo);
+  return remove_lever_arm(shift_series(traj.v_b_dvl, traj.rate_hz, terms.dt_s), body_rates(traj),
+                          terms, ResidualRotation::undo);
 }
 
 Series3 install_dvl_from_gt(const Trajectory& traj, const InstallTerms& terms) {
@@ -214,33 +222,43 @@ nlohmann::ordered_json InstallTerms::to_json() const {
 
 InstallTerms InstallTerms::load(const std::filesystem::path& file) {
   std::ifstream in(file);
-  if (!in) throw std::runtime_error(file.string() + ": expected an install.json from dvl_calibrate_install, none exists");
+  if (!in)
+    throw std::runtime_error(file.string() +
+                             ": expected an install.json from dvl_calibrate_install, none exists");
   nlohmann::json j;
   try {
     in >> j;
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
   }
-  if (!j.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object (install.json)");
+  if (!j.is_object())
+    throw std::runtime_error(file.string() + ": expected a JSON object (install.json)");
   // Every field to_json writes; the terms are required, their sigmas and the fit's statistics
   // optional (older files and hand-written ones have only the terms), but checked when present.
   auto vec = [&](const char* key, bool required, Vec3 fallback = Vec3::Zero()) {
     if (!j.contains(key)) {
-      if (required) throw std::runtime_error(file.string() + ": key '" + key + "': missing; expected an array of 3 numbers");
+      if (required)
+        throw std::runtime_error(file.string() + ": key '" + key +
+                                 "': missing; expected an array of 3 numbers");
       return fallback;
     }
     const auto& a = j[key];
-    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() || !a[2].is_number())
-      throw std::runtime_error(file.string() + ": key '" + key + "': expected an array of 3 numbers");
+    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() ||
+        !a[2].is_number())
+      throw std::runtime_error(file.string() + ": key '" + key +
+                               "': expected an array of 3 numbers");
     return Vec3(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
   };
   auto num = [&](const char* key, bool required, const char* unit) {
     if (!j.contains(key)) {
-      if (required) throw std::runtime_error(file.string() + ": key '" + key + "': missing; expected a number (" + unit + ")");
+      if (required)
+        throw std::runtime_error(file.string() + ": key '" + key +
+                                 "': missing; expected a number (" + unit + ")");
       return 0.0;
     }
     if (!j[key].is_number())
-      throw std::runtime_error(file.string() + ": key '" + key + "': expected a number (" + unit + ")");
+      throw std::runtime_error(file.string() + ": key '" + key + "': expected a number (" + unit +
+                               ")");
     return j[key].get<double>();
   };
   InstallTerms t;
@@ -255,11 +273,15 @@ InstallTerms InstallTerms::load(const std::filesystem::path& file) {
   t.yaw_rate_rms_dps = num("yaw_rate_rms_dps", false, "deg/s");
   if (j.contains("trajectories")) {
     const auto& a = j["trajectories"];
-    if (!a.is_array() || !std::all_of(a.begin(), a.end(), [](const nlohmann::json& x) { return x.is_number_integer(); }))
-      throw std::runtime_error(file.string() + ": key 'trajectories': expected an array of trajectory ids");
+    if (!a.is_array() || !std::all_of(a.begin(), a.end(), [](const nlohmann::json& x) {
+          return x.is_number_integer();
+        }))
+      throw std::runtime_error(file.string() +
+                               ": key 'trajectories': expected an array of trajectory ids");
     t.trajectories = a.get<std::vector<int>>();
   }
-  for (const double s : {t.dt_sigma_s, t.lever_arm_sigma_m.minCoeff(), t.rotation_sigma_deg.minCoeff()})
+  for (const double s :
+       {t.dt_sigma_s, t.lever_arm_sigma_m.minCoeff(), t.rotation_sigma_deg.minCoeff()})
     if (!(s >= 0)) throw std::runtime_error(file.string() + ": the sigmas must be >= 0");
   return t;
 }

@@ -53,17 +53,23 @@ MethodPtr with_install(std::string name, MethodPtr inner, InstallTerms terms) {
 }
 
 std::vector<MethodPtr> model_free_methods(const StatedPriors& priors) {
-  return {make_method("baseline", [floor = priors.floor](const Series3& r, const Series3& d) {
-            return baseline_correction(r, d, floor);
-          }),
-          make_method("physics", [priors](const Series3& r, const Series3& d) { return physics_correction(r, d, priors); })};
+  return {make_method("baseline",
+                      [floor = priors.floor](const Series3& r, const Series3& d) {
+                        return baseline_correction(r, d, floor);
+                      }),
+          make_method("physics", [priors](const Series3& r, const Series3& d) {
+            return physics_correction(r, d, priors);
+          })};
 }
 
-Series3 apply_estimate(const Correction& c, const Series3& v_d_meas, double rate_hz, const InstallTerms* install,
-                       const Series3* omega_b, ResidualRotation rotation) {
+Series3 apply_estimate(const Correction& c, const Series3& v_d_meas, double rate_hz,
+                       const InstallTerms* install, const Series3* omega_b,
+                       ResidualRotation rotation) {
   if (!install) return c.apply(v_d_meas);
-  if (!omega_b) throw std::invalid_argument("apply_estimate: installation terms need the body rates");
-  return remove_lever_arm(c.apply(shift_series(v_d_meas, rate_hz, install->dt_s)), *omega_b, *install, rotation);
+  if (!omega_b)
+    throw std::invalid_argument("apply_estimate: installation terms need the body rates");
+  return remove_lever_arm(c.apply(shift_series(v_d_meas, rate_hz, install->dt_s)), *omega_b,
+                          *install, rotation);
 }
 
 }  // namespace dvlinit::pipeline

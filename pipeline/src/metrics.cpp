@@ -105,7 +105,8 @@ Correction hindsight_correction(const Series3& v_b_gt, const Series3& v_d_meas) 
 }
 
 Vec3 euler_error_deg(const Vec3& est, const Vec3& truth) {
-  return Vec3(wrap_deg(est[0] - truth[0]), wrap_deg(est[1] - truth[1]), wrap_deg(est[2] - truth[2]));
+  return Vec3(wrap_deg(est[0] - truth[0]), wrap_deg(est[1] - truth[1]),
+              wrap_deg(est[2] - truth[2]));
 }
 
 }  // namespace dvlinit::pipeline

@@ -49,12 +49,14 @@ NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
   impl_->options = std::move(options);
   impl_->resalign = models::load_torchscript(resalign_file, models::kKindResAlignNet);
   impl_->resalign_info = info_of(resalign_file, impl_->resalign);
-  impl_->dcnet = models::load_torchscript(dcnet_file, models::kKindDCNet, impl_->resalign_info.window);
+  impl_->dcnet =
+      models::load_torchscript(dcnet_file, models::kKindDCNet, impl_->resalign_info.window);
   impl_->dcnet_info = info_of(dcnet_file, impl_->dcnet);
-  if (std::abs(impl_->dcnet_info.rate_hz - impl_->resalign_info.rate_hz) > 0.01 * impl_->resalign_info.rate_hz)
-    throw std::runtime_error(dcnet_file.string() + ": expected the rate of " + resalign_file.string() + " (" +
-                             hz(impl_->resalign_info.rate_hz) + " Hz), got " + hz(impl_->dcnet_info.rate_hz) +
-                             " Hz");
+  if (std::abs(impl_->dcnet_info.rate_hz - impl_->resalign_info.rate_hz) >
+      0.01 * impl_->resalign_info.rate_hz)
+    throw std::runtime_error(dcnet_file.string() + ": expected the rate of " +
+                             resalign_file.string() + " (" + hz(impl_->resalign_info.rate_hz) +
+                             " Hz), got " + hz(impl_->dcnet_info.rate_hz) + " Hz");
 }
 
 NeuralInitializer::~NeuralInitializer() = default;
@@ -68,8 +70,9 @@ const NeuralOptions& NeuralInitializer::options() const { return impl_->options;
 
 void NeuralInitializer::check_rate(double data_rate_hz, const std::string& what) const {
   if (std::abs(data_rate_hz - rate_hz()) > 0.01 * rate_hz())
-    throw std::runtime_error(what + ": expected data at the models' rate of " + hz(rate_hz()) + " Hz (" +
-                             impl_->resalign_info.file + "), got " + hz(data_rate_hz) + " Hz");
+    throw std::runtime_error(what + ": expected data at the models' rate of " + hz(rate_hz()) +
+                             " Hz (" + impl_->resalign_info.file + "), got " + hz(data_rate_hz) +
+                             " Hz");
 }
 
 namespace {
@@ -85,7 +88,8 @@ std::vector<Eigen::Index> sub_windows(Eigen::Index length, int w) {
 }
 
 /// [S, 6, W] float32: the sub-windows of two series.
-torch::Tensor batch_tensor(const Series3& ref, const Series3& dvl, const std::vector<Eigen::Index>& starts, int w) {
+torch::Tensor batch_tensor(const Series3& ref, const Series3& dvl,
+                           const std::vector<Eigen::Index>& starts, int w) {
   auto t = torch::empty({static_cast<int64_t>(starts.size()), 6, w}, torch::kFloat32);
   auto a = t.accessor<float, 3>();
   for (std::size_t k = 0; k < starts.size(); ++k)

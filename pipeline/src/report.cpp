@@ -42,7 +42,9 @@ bool has(const BenchmarkResult& r, const std::string& m) {
   return false;
 }
 
-double improvement(double baseline, double method) { return 100.0 * (baseline - method) / baseline; }
+double improvement(double baseline, double method) {
+  return 100.0 * (baseline - method) / baseline;
+}
 
 using json = nlohmann::ordered_json;
 
@@ -149,10 +151,24 @@ bool judged(const std::string& m) { return m != "hindsight"; }
 }  // namespace
 
 const SeedFigures& seed_figures() {
-  static const SeedFigures f{
-      {{"ETC1", 0.2018}, {"ETC2", 0.5933}, {"ETC3", 0.9843}, {"ETC4", 0.5791}, {"ETC5", 0.5253}, {"average", 0.5768}},
-      {{"ETC1", 0.1687}, {"ETC2", 0.1866}, {"ETC3", 0.1623}, {"ETC4", 0.1831}, {"ETC5", 0.2008}, {"average", 0.1803}},
-      {{"ETC1", 0.1740}, {"ETC2", 0.1870}, {"ETC3", 0.1528}, {"ETC4", 0.1976}, {"ETC5", 0.2103}, {"average", 0.1843}}};
+  static const SeedFigures f{{{"ETC1", 0.2018},
+                              {"ETC2", 0.5933},
+                              {"ETC3", 0.9843},
+                              {"ETC4", 0.5791},
+                              {"ETC5", 0.5253},
+                              {"average", 0.5768}},
+                             {{"ETC1", 0.1687},
+                              {"ETC2", 0.1866},
+                              {"ETC3", 0.1623},
+                              {"ETC4", 0.1831},
+                              {"ETC5", 0.2008},
+                              {"average", 0.1803}},
+                             {{"ETC1", 0.1740},
+                              {"ETC2", 0.1870},
+                              {"ETC3", 0.1528},
+                              {"ETC4", 0.1976},
+                              {"ETC5", 0.2103},
+                              {"average", 0.1843}}};
   return f;
 }
 
@@ -183,8 +199,9 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
                         {"k", vec_json(truth.k)},
                         {"b", vec_json(truth.b)}};
     je["calib_observability"] = {
-        {"singular_values", {e.calib_observability.singular_values[0], e.calib_observability.singular_values[1],
-                             e.calib_observability.singular_values[2]}},
+        {"singular_values",
+         {e.calib_observability.singular_values[0], e.calib_observability.singular_values[1],
+          e.calib_observability.singular_values[2]}},
         {"ratio_21", e.calib_observability.ratio_21},
         {"rotation_observable", e.calib_observability.rotation_observable}};
     json jm = json::object();
@@ -206,7 +223,8 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
       for (const auto& [id, v] : mr.per_traj) pt[std::to_string(id)] = mean_std(v).first;
       x["per_trajectory"] = pt;
       const Correction& c0 = mr.corrections.front();
-      x["first_estimate"] = {{"k", {c0.k[0], c0.k[1], c0.k[2]}}, {"b", {c0.b[0], c0.b[1], c0.b[2]}}};
+      x["first_estimate"] = {{"k", {c0.k[0], c0.k[1], c0.k[2]}},
+                             {"b", {c0.b[0], c0.b[1], c0.b[2]}}};
       if (c0.T_d_to_b) {
         const Vec3 eu = matrix_to_euler_deg(*c0.T_d_to_b);
         x["first_estimate"]["euler_deg"] = {eu[0], eu[1], eu[2]};
@@ -246,7 +264,9 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
     j["improvement_pct"] = imp;
   }
   const auto& s = seed_figures();
-  j["seed_paper"] = {{"baseline", s.baseline}, {"full", s.full}, {"resalign", s.resalign},
+  j["seed_paper"] = {{"baseline", s.baseline},
+                     {"full", s.full},
+                     {"resalign", s.resalign},
                      {"improvement_pct_average", 68.7}};
   return j;
 }
@@ -328,8 +348,9 @@ std::string report_markdown(const BenchmarkResult& r) {
     return it == m.end() ? std::string("-") : fmt(it->second);
   };
   md << "# dvlinit benchmark report\n\n";
-  md << "Protocol `" << kProtocol << "`; calibration trajectory " << o.calib_id << " (" << o.window_s
-     << " s = " << r.window << " samples from " << o.calib_start_s << " s); evaluation trajectories ";
+  md << "Protocol `" << kProtocol << "`; calibration trajectory " << o.calib_id << " ("
+     << o.window_s << " s = " << r.window << " samples from " << o.calib_start_s
+     << " s); evaluation trajectories ";
   for (std::size_t i = 0; i < o.eval_ids.size(); ++i) md << (i ? ", " : "") << o.eval_ids[i];
   md << "; " << o.repeats << " repeats, seed " << o.seed << "; noise base "
      << (o.base == noise::BaseVelocity::gt ? "GT body velocity" : "recorded DVL") << ".\n";
@@ -348,7 +369,8 @@ std::string report_markdown(const BenchmarkResult& r) {
     for (const auto& m : o.methods)
       md << ' ' << fmt(methods[m]["vrmse_mean"].get<double>()) << " ± "
          << fmt(methods[m]["vrmse_std"].get<double>()) << " |";
-    if (j.contains("improvement_pct")) md << " **" << fmt(j["improvement_pct"][name].get<double>(), 1) << "** |";
+    if (j.contains("improvement_pct"))
+      md << " **" << fmt(j["improvement_pct"][name].get<double>(), 1) << "** |";
     md << ' ' << seed_of(s.baseline, name) << " | " << seed_of(s.full, name) << " |\n";
   };
   for (const auto& e : j["etcs"]) row(e["name"].get<std::string>(), e["methods"]);
@@ -361,15 +383,16 @@ std::string report_markdown(const BenchmarkResult& r) {
     for (const auto& e : j["etcs"]) {
       const std::string n = e["name"];
       md << "| " << n << " | " << fmt(e["methods"]["resalign"]["vrmse_mean"].get<double>()) << " | "
-         << fmt(e["methods"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, n) << " | "
-         << seed_of(s.full, n) << " |\n";
+         << fmt(e["methods"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, n)
+         << " | " << seed_of(s.full, n) << " |\n";
     }
     md << "| average | " << fmt(j["average"]["resalign"]["vrmse_mean"].get<double>()) << " | "
-       << fmt(j["average"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, "average")
-       << " | " << seed_of(s.full, "average") << " |\n";
+       << fmt(j["average"]["full"]["vrmse_mean"].get<double>()) << " | "
+       << seed_of(s.resalign, "average") << " | " << seed_of(s.full, "average") << " |\n";
   }
 
-  md << "\n## Alignment error [deg]: geodesic angle of T_d^b (mean over repeats); |roll|, |pitch|, |yaw| errors\n\n";
+  md << "\n## Alignment error [deg]: geodesic angle of T_d^b (mean over repeats); |roll|, |pitch|, "
+        "|yaw| errors\n\n";
   md << "| ETC | s2/s1 of calib window |";
   std::vector<std::string> rot;
   for (const auto& m : o.methods)
@@ -379,19 +402,22 @@ std::string report_markdown(const BenchmarkResult& r) {
   for (std::size_t i = 0; i < rot.size(); ++i) md << "---|";
   md << '\n';
   for (const auto& e : j["etcs"]) {
-    md << "| " << e["name"].get<std::string>() << " | " << fmt(e["calib_observability"]["ratio_21"].get<double>(), 5)
-       << " |";
+    md << "| " << e["name"].get<std::string>() << " | "
+       << fmt(e["calib_observability"]["ratio_21"].get<double>(), 5) << " |";
     for (const auto& m : rot) {
       const auto& x = e["methods"][m];
-      md << ' ' << fmt(x["align_err_deg"].get<double>(), 2) << " (" << fmt(x["euler_abs_err_deg"][0].get<double>(), 2)
-         << ", " << fmt(x["euler_abs_err_deg"][1].get<double>(), 2) << ", "
+      md << ' ' << fmt(x["align_err_deg"].get<double>(), 2) << " ("
+         << fmt(x["euler_abs_err_deg"][0].get<double>(), 2) << ", "
+         << fmt(x["euler_abs_err_deg"][1].get<double>(), 2) << ", "
          << fmt(x["euler_abs_err_deg"][2].get<double>(), 2) << ") |";
     }
     md << '\n';
   }
   md << terms_markdown(j, o.methods);
-  md << "\n`hindsight` is fitted on each evaluation trajectory: its alignment error is the mean over the "
-        "evaluation trajectories of its rotation against the ETC's, and shows how far the recorded DVL itself sits "
+  md << "\n`hindsight` is fitted on each evaluation trajectory: its alignment error is the mean "
+        "over the "
+        "evaluation trajectories of its rotation against the ETC's, and shows how far the recorded "
+        "DVL itself sits "
         "from the GT. `oracle` uses the true terms (error 0 by construction).\n";
   return md.str();
 }
@@ -408,7 +434,8 @@ std::string report_csv(const BenchmarkResult& r) {
         << (x.contains("align_err_deg") ? fmt(x["align_err_deg"].get<double>(), 6) : "");
     for (int id : r.options.eval_ids) {
       const auto key = std::to_string(id);
-      csv << ',' << (x.contains("per_trajectory") ? fmt(x["per_trajectory"][key].get<double>(), 6) : "");
+      csv << ','
+          << (x.contains("per_trajectory") ? fmt(x["per_trajectory"][key].get<double>(), 6) : "");
     }
     csv << '\n';
   };
@@ -418,8 +445,8 @@ std::string report_csv(const BenchmarkResult& r) {
   return csv.str();
 }
 
-void write_report(OutputSet& outputs, const std::filesystem::path& dir, const BenchmarkResult& result,
-                  const nlohmann::ordered_json& extra) {
+void write_report(OutputSet& outputs, const std::filesystem::path& dir,
+                  const BenchmarkResult& result, const nlohmann::ordered_json& extra) {
   check_output_dir(dir);  // the OutputSet below creates it
   auto j = report_json(result);
   for (const auto& [k, v] : extra.items()) j[k] = v;
@@ -432,8 +459,8 @@ void write_report(OutputSet& outputs, const std::filesystem::path& dir, const Be
   if (!result.etcs.empty() && !result.etcs.front().error_time_s.empty()) {
     const EtcResult& e = result.etcs.front();
     std::ostringstream ts;
-    ts << "# |v_b_gt - v_hat| [m/s] on trajectory " << result.options.eval_ids.front() << ", " << e.etc.name
-       << ", first repeat\ntime_s";
+    ts << "# |v_b_gt - v_hat| [m/s] on trajectory " << result.options.eval_ids.front() << ", "
+       << e.etc.name << ", first repeat\ntime_s";
     for (const auto& m : result.options.methods) ts << ',' << m;
     ts << '\n';
     for (std::size_t i = 0; i < e.error_time_s.size(); ++i) {
@@ -454,11 +481,13 @@ nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep) {
   return j;
 }
 
-std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods) {
+std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
+                           const std::vector<std::string>& methods) {
   const auto j = sweep_json(sweep);
   std::ostringstream md;
   md << "## VRMSE [m/s] and alignment error [deg] against the calibration window length\n\n"
-     << "Averaged over the ETCs; `-` where a method cannot run (the networks need at least their window).\n\n| window [s] |";
+     << "Averaged over the ETCs; `-` where a method cannot run (the networks need at least their "
+        "window).\n\n| window [s] |";
   for (const auto& m : methods) md << ' ' << m << " |";
   md << "\n|---|";
   for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
@@ -472,7 +501,8 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vect
       }
       const auto& a = p["average"][m];
       md << ' ' << fmt(a["vrmse_mean"].get<double>());
-      if (a.contains("align_err_deg")) md << " (" << fmt(a["align_err_deg"].get<double>(), 2) << " deg)";
+      if (a.contains("align_err_deg"))
+        md << " (" << fmt(a["align_err_deg"].get<double>(), 2) << " deg)";
       md << " |";
     }
     md << '\n';
@@ -480,10 +510,11 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vect
   return md.str();
 }
 
-void write_sweep(OutputSet& outputs, const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
-                 const std::vector<std::string>& methods) {
+void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
+                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods) {
   check_output_dir(dir);
-  const std::string json_text = sweep_json(sweep).dump(2) + "\n", md = sweep_markdown(sweep, methods);
+  const std::string json_text = sweep_json(sweep).dump(2) + "\n",
+                    md = sweep_markdown(sweep, methods);
   outputs.add(dir / "sweep.json", [&](std::ostream& out) { out << json_text; });
   outputs.add(dir / "sweep.md", [&](std::ostream& out) { out << md; });
 }

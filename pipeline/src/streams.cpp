@@ -17,7 +17,9 @@ BodyFrame parse_body_frame(const std::string& name, const std::string& what) {
   for (auto& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (n == "frd") return BodyFrame::frd;
   if (n == "flu") return BodyFrame::flu;
-  throw ConfigError(what + ": expected frd (forward-right-down) or flu (forward-left-up, REP-103), got '" + name + "'");
+  throw ConfigError(what +
+                    ": expected frd (forward-right-down) or flu (forward-left-up, REP-103), got '" +
+                    name + "'");
 }
 
 Mat3 flu_frd() { return Vec3(1.0, -1.0, -1.0).asDiagonal(); }
@@ -48,31 +50,37 @@ std::string secs(double v) {
 }  // namespace
 
 void check_stream(Stream& s) {
-  if (static_cast<std::size_t>(s.v.rows()) != s.size() || (!s.valid.empty() && s.valid.size() != s.size()))
+  if (static_cast<std::size_t>(s.v.rows()) != s.size() ||
+      (!s.valid.empty() && s.valid.size() != s.size()))
     throw std::logic_error(s.source + ": stamps, values and flags of different lengths");
   std::size_t n_valid = 0;
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (!std::isfinite(s.t_s[i]))
-      throw DataError(s.source, 0, 0, "message " + std::to_string(i + 1) + ": expected a finite time stamp");
+      throw DataError(s.source, 0, 0,
+                      "message " + std::to_string(i + 1) + ": expected a finite time stamp");
     if (i > 0 && s.t_s[i] < s.t_s[i - 1])
       throw DataError(s.source, 0, 0,
-                      "message " + std::to_string(i + 1) + ": time goes backwards (" + format_double(s.t_s[i]) +
-                          " s after " + format_double(s.t_s[i - 1]) + " s); expected non-decreasing stamps");
+                      "message " + std::to_string(i + 1) + ": time goes backwards (" +
+                          format_double(s.t_s[i]) + " s after " + format_double(s.t_s[i - 1]) +
+                          " s); expected non-decreasing stamps");
     if (s.is_valid(i)) {
       if (!s.v.row(static_cast<Eigen::Index>(i)).allFinite())
-        throw DataError(s.source, 0, 0,
-                        "message " + std::to_string(i + 1) + ": expected a finite velocity in a valid message");
+        throw DataError(
+            s.source, 0, 0,
+            "message " + std::to_string(i + 1) + ": expected a finite velocity in a valid message");
       ++n_valid;
     }
   }
-  if (n_valid == 0) throw DataError(s.source, 0, 0, "expected at least one valid message, found none");
+  if (n_valid == 0)
+    throw DataError(s.source, 0, 0, "expected at least one valid message, found none");
   s.step_s = median_step(s);
 }
 
 double median_step(const Stream& s) {
   std::vector<double> d;
   for (std::size_t i = 1; i < s.size(); ++i)
-    if (s.is_valid(i) && s.is_valid(i - 1) && s.t_s[i] > s.t_s[i - 1]) d.push_back(s.t_s[i] - s.t_s[i - 1]);
+    if (s.is_valid(i) && s.is_valid(i - 1) && s.t_s[i] > s.t_s[i - 1])
+      d.push_back(s.t_s[i] - s.t_s[i - 1]);
   if (d.empty()) return 0.0;
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
@@ -104,7 +112,8 @@ std::vector<Span> valid_spans(const Stream& s, double max_gap_s) {
 std::optional<Vec3> sample_at(const Stream& s, double t, double rate_hz, double max_gap_s) {
   constexpr double tol = 1e-9;
   const std::size_t n = s.size();
-  const auto k = static_cast<std::size_t>(std::lower_bound(s.t_s.begin(), s.t_s.end(), t - tol) - s.t_s.begin());
+  const auto k = static_cast<std::size_t>(std::lower_bound(s.t_s.begin(), s.t_s.end(), t - tol) -
+                                          s.t_s.begin());
   // The valid neighbours i0 <= t <= i1 with no gap between them (a sample exactly at t is both).
   std::size_t i0 = 0, i1 = 0;
   if (k < n && s.t_s[k] <= t + tol) {
@@ -114,10 +123,13 @@ std::optional<Vec3> sample_at(const Stream& s, double t, double rate_hz, double 
     if (k == 0 || k >= n) return std::nullopt;  // no extrapolation beyond the first or last stamp
     i0 = k - 1;
     i1 = k;
-    if (!s.is_valid(i0) || !s.is_valid(i1) || s.t_s[i1] - s.t_s[i0] > max_gap_s) return std::nullopt;
+    if (!s.is_valid(i0) || !s.is_valid(i1) || s.t_s[i1] - s.t_s[i0] > max_gap_s)
+      return std::nullopt;
   }
   const double step = s.step_s > 0 ? s.step_s : median_step(s);
-  const auto row = [&s](std::size_t j) { return s.v.row(static_cast<Eigen::Index>(j)).transpose(); };
+  const auto row = [&s](std::size_t j) {
+    return s.v.row(static_cast<Eigen::Index>(j)).transpose();
+  };
   if (step > 0 && step * 1.5 < 1.0 / rate_hz) {
     // Faster than the grid: the mean of the valid run around t within [t - h, t + h], when the
     // run covers the interval on both sides (else, at the start or end of a span, a one-sided
@@ -126,9 +138,11 @@ std::optional<Vec3> sample_at(const Stream& s, double t, double rate_hz, double 
     Vec3 sum = row(i0);
     int count = 1;
     std::size_t lo = i0, hi = i0;
-    while (lo > 0 && s.is_valid(lo - 1) && s.t_s[lo - 1] >= t - h && s.t_s[lo] - s.t_s[lo - 1] <= max_gap_s)
+    while (lo > 0 && s.is_valid(lo - 1) && s.t_s[lo - 1] >= t - h &&
+           s.t_s[lo] - s.t_s[lo - 1] <= max_gap_s)
       sum += row(--lo), ++count;
-    while (hi + 1 < n && s.is_valid(hi + 1) && s.t_s[hi + 1] <= t + h && s.t_s[hi + 1] - s.t_s[hi] <= max_gap_s)
+    while (hi + 1 < n && s.is_valid(hi + 1) && s.t_s[hi + 1] <= t + h &&
+           s.t_s[hi + 1] - s.t_s[hi] <= max_gap_s)
       sum += row(++hi), ++count;
     if (s.t_s[lo] <= t - h + step && s.t_s[hi] >= t + h - step) return Vec3(sum / count);
   }
@@ -137,13 +151,15 @@ std::optional<Vec3> sample_at(const Stream& s, double t, double rate_hz, double 
   return Vec3((1 - a) * row(i0) + a * row(i1));
 }
 
-StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stream* omega, double start_s,
-                                double window_s, const ResampleOptions& o) {
-  if (!(o.rate_hz > 0)) throw ConfigError("calibration window: expected a positive rate, got " + format_double(o.rate_hz));
+StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stream* omega,
+                                double start_s, double window_s, const ResampleOptions& o) {
+  if (!(o.rate_hz > 0))
+    throw ConfigError("calibration window: expected a positive rate, got " +
+                      format_double(o.rate_hz));
   const auto n = static_cast<std::size_t>(std::llround(window_s * o.rate_hz));
   if (n < 3)
-    throw ConfigError("calibration window: " + format_double(window_s) + " s at " + format_double(o.rate_hz) +
-                      " Hz is fewer than 3 samples");
+    throw ConfigError("calibration window: " + format_double(window_s) + " s at " +
+                      format_double(o.rate_hz) + " Hz is fewer than 3 samples");
   const double dvl_gap = o.dvl_max_gap_s > 0 ? o.dvl_max_gap_s : default_max_gap_s(dvl);
   const double ref_gap = o.ref_max_gap_s > 0 ? o.ref_max_gap_s : default_max_gap_s(ref);
   const double omega_gap = omega ? default_max_gap_s(*omega) : 0.0;
@@ -166,7 +182,8 @@ StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stre
         const double t = t0 + static_cast<double>(i) * step;
         const auto d = sample_at(dvl, t, o.rate_hz, dvl_gap);
         const auto r = sample_at(ref, t, o.rate_hz, ref_gap);
-        const auto w_b = omega ? sample_at(*omega, t, o.rate_hz, omega_gap) : std::optional<Vec3>(Vec3::Zero());
+        const auto w_b =
+            omega ? sample_at(*omega, t, o.rate_hz, omega_gap) : std::optional<Vec3>(Vec3::Zero());
         if (!d || !r || !w_b) {
           failed_at = t;
           break;
@@ -177,9 +194,10 @@ StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stre
         if (omega) w.omega->row(static_cast<Eigen::Index>(i)) = w_b->transpose();
       }
       if (failed_at < 0) {
-        w.description = format_double(window_s) + " s from " + secs(t0 - t_first) + " s after the first DVL stamp (span " +
-                        std::to_string(si + 1) + " of " + std::to_string(spans.size()) + ": " +
-                        secs(sp.t0_s - t_first) + "-" + secs(sp.t1_s - t_first) + " s)";
+        w.description = format_double(window_s) + " s from " + secs(t0 - t_first) +
+                        " s after the first DVL stamp (span " + std::to_string(si + 1) + " of " +
+                        std::to_string(spans.size()) + ": " + secs(sp.t0_s - t_first) + "-" +
+                        secs(sp.t1_s - t_first) + " s)";
         return w;
       }
       t0 = failed_at + step;  // the reference (or the rate) has a gap there: start after it
@@ -187,11 +205,14 @@ StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stre
   }
   std::string found;
   for (const Span& sp : spans)
-    found += (found.empty() ? "" : ", ") + secs(sp.t0_s - t_first) + "-" + secs(sp.t1_s - t_first) + " s";
+    found += (found.empty() ? "" : ", ") + secs(sp.t0_s - t_first) + "-" + secs(sp.t1_s - t_first) +
+             " s";
   throw DataError(dvl.source, 0, 0,
-                  "calibration window: expected " + format_double(window_s) + " s of valid DVL data from " +
-                      format_double(start_s) + " s on, inside one span and covered by the reference " + ref.source +
-                      "; the DVL's spans (gaps over " + secs(dvl_gap) + " s split them) are " + found);
+                  "calibration window: expected " + format_double(window_s) +
+                      " s of valid DVL data from " + format_double(start_s) +
+                      " s on, inside one span and covered by the reference " + ref.source +
+                      "; the DVL's spans (gaps over " + secs(dvl_gap) + " s split them) are " +
+                      found);
 }
 
 Stream stream_of(const std::string& source, const std::vector<double>& time_s, const Series3& v) {

@@ -35,7 +35,8 @@ void check_table(const CsvTable& t) {
 
 void check_rate(double rate_hz, const char* what) {
   if (!std::isfinite(rate_hz) || rate_hz <= 0.0)
-    fuzz::finding(std::string(what) + ": accepted a time column with rate " + format_double(rate_hz) + " Hz");
+    fuzz::finding(std::string(what) + ": accepted a time column with rate " +
+                  format_double(rate_hz) + " Hz");
 }
 
 void check_trajectory(const Trajectory& t) {
@@ -54,7 +55,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const CsvTable t = parse_csv(text, name);
     check_table(t);
-    if (t.rows() >= 2) check_rate(check_regular_time(t.columns[0], name, 0.01), "check_regular_time");
+    if (t.rows() >= 2)
+      check_rate(check_regular_time(t.columns[0], name, 0.01), "check_regular_time");
   } catch (const DataError& e) {
     fuzz::expect_clear(e, name);
   }

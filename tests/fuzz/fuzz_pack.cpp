@@ -29,7 +29,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       fuzz::finding("read_pack accepted inconsistent sizes");
     for (const float x : p.inputs)
       if (!std::isfinite(x)) fuzz::finding("read_pack accepted non-finite inputs");
-    if (!std::isfinite(p.rate_hz) || p.rate_hz <= 0.0) fuzz::finding("read_pack accepted a bad rate");
+    if (!std::isfinite(p.rate_hz) || p.rate_hz <= 0.0)
+      fuzz::finding("read_pack accepted a bad rate");
   } catch (const std::runtime_error& e) {
     fuzz::expect_clear(e, file.string());
   }

@@ -34,7 +34,8 @@ struct Mapped {
     if (fd < 0) return;
     struct stat st {};
     if (::fstat(fd, &st) == 0 && st.st_size > 0) {
-      void* m = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
+      void* m =
+          ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
       if (m != MAP_FAILED) {
         data = static_cast<const unsigned char*>(m);
         size = static_cast<std::size_t>(st.st_size);

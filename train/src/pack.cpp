@@ -4,10 +4,6 @@
 /// write whole chunks -> temp HDF5 file -> fsync + rename onto the target.
 #include "dvlinit/train/pack.hpp"
 
-#include <optional>
-
-#include "dvlinit/pipeline/install.hpp"
-
 #include <H5Cpp.h>
 #include <spdlog/spdlog.h>
 
@@ -17,6 +13,7 @@
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -26,6 +23,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/pipeline/install.hpp"
 #include "h5_precheck.hpp"
 
 namespace fs = std::filesystem;
@@ -73,7 +71,8 @@ H5::DataSet create_dataset(H5::H5File& file, const std::string& name, const H5::
   std::vector<hsize_t> chunk = dims;
   chunk[0] = std::max<hsize_t>(1, std::min(dims[0], kChunkRows));
   H5::DSetCreatPropList plist;
-  H5Pset_obj_track_times(plist.getId(), 0);  // no creation times: the same inputs give the same bytes
+  H5Pset_obj_track_times(plist.getId(),
+                         0);  // no creation times: the same inputs give the same bytes
   plist.setChunk(static_cast<int>(chunk.size()), chunk.data());
   if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) plist.setShuffle();
   if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) plist.setDeflate(kDeflateLevel);
@@ -246,12 +245,13 @@ struct DrawWindows {
 /// The noised windows of one draw and their targets (PROTOCOL section 6). For DCNet the DVL
 /// channels are aligned by `align_model` per window, or else by the truth perturbed by a seeded
 /// rotation, as ResAlignNet would leave them.
-DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model, const Trajectory& traj,
-                         const noise::Etc& etc, std::size_t d, int j, std::size_t n_win, const Layout& l) {
+DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model,
+                         const Trajectory& traj, const noise::Etc& etc, std::size_t d, int j,
+                         std::size_t n_win, const Layout& l) {
   const auto W = static_cast<std::size_t>(l.window);
   const bool dcnet = cfg.kind == "dcnet";
-  const std::uint64_t seed =
-      noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id, noise::Role::train);
+  const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
+                                                traj.id, noise::Role::train);
   const noise::NoisedInputs noised =
       noise::apply_etc(traj, etc, seed, noise::parse_base_velocity(cfg.base, "base"));
   const std::size_t first = cfg.stagger ? static_cast<std::size_t>(j % l.stride) : 0;
@@ -263,13 +263,15 @@ DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model, c
     for (std::size_t w = 0; w < n_win; ++w) {
       const auto s0 = static_cast<Eigen::Index>(start(w));
       const auto n = static_cast<Eigen::Index>(W);
-      const Mat3 T_hat = align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
+      const Mat3 T_hat =
+          align_model(noised.v_b_ref.middleRows(s0, n), noised.v_d_meas.middleRows(s0, n));
       // Windows overlap: each keeps its own aligned copy in the buffer below.
       window_r_deg.push_back(log_so3(etc.T_d_to_b().transpose() * T_hat) * kRadToDeg);
     }
   } else if (dcnet) {
     // u = T_hat v_d_meas with a slightly wrong alignment, as ResAlignNet would give.
-    r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id, cfg.align_perturb_deg);
+    r_deg = align_perturbation_deg(static_cast<std::uint64_t>(cfg.seed), etc.name, traj.id,
+                                   cfg.align_perturb_deg);
     const Mat3 T_hat = etc.T_d_to_b() * exp_so3(r_deg * kDegToRad);
     dvl = noised.v_d_meas * T_hat.transpose();
   }
@@ -282,9 +284,9 @@ DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model, c
         const auto row = static_cast<Eigen::Index>(start(w) + k);
         out.inputs[(w * 6 + c) * W + k] = static_cast<float>(noised.v_b_ref(row, c));
         out.inputs[(w * 6 + 3 + c) * W + k] = static_cast<float>(
-            window_r_deg.empty()
-                ? dvl(row, c)
-                : (etc.T_d_to_b() * exp_so3(window_r_deg[w] * kDegToRad) * noised.v_d_meas.row(row).transpose())[c]);
+            window_r_deg.empty() ? dvl(row, c)
+                                 : (etc.T_d_to_b() * exp_so3(window_r_deg[w] * kDegToRad) *
+                                    noised.v_d_meas.row(row).transpose())[c]);
       }
   out.euler.resize(n_win * 3);
   out.scale.resize(n_win * 3);
@@ -297,7 +299,8 @@ DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model, c
     for (int a = 0; a < 3; ++a) {
       out.euler[w * 3 + a] = static_cast<float>(etc.euler_deg[a]);
       out.scale[w * 3 + a] = static_cast<float>(etc.scale_pct[a] / 100.0);
-      out.perturb[w * 3 + a] = static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
+      out.perturb[w * 3 + a] =
+          static_cast<float>(window_r_deg.empty() ? r_deg[a] : window_r_deg[w][a]);
     }
     for (int a = 0; a < 4; ++a) out.bias[w * 4 + a] = static_cast<float>(etc.bias_beam[a]);
     out.start_index[w] = static_cast<std::int32_t>(start(w));
@@ -372,13 +375,15 @@ void write_etc_table(H5::H5File& file, const std::vector<noise::Etc>& draws) {
   table("gnss_std", gnss_std, 1);
 }
 
-void write_pack_attributes(H5::H5File& file, const PackConfig& cfg, const Layout& l, std::size_t n_draws) {
+void write_pack_attributes(H5::H5File& file, const PackConfig& cfg, const Layout& l,
+                           std::size_t n_draws) {
   std::string source = "data: ";
-  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i) source += (i ? ", " : "") + cfg.data_dirs[i];
+  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
+    source += (i ? ", " : "") + cfg.data_dirs[i];
   source += "; trajectories: " + join_ids(cfg.trajectories);
   if (!cfg.fleet.empty())
-    source += "; fleet: " + cfg.fleet + " (trajectory " + std::to_string(PackConfig::kFleetIdOffset) +
-              " + vehicle)";
+    source += "; fleet: " + cfg.fleet + " (trajectory " +
+              std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
   write_attr(file, "protocol", std::string(kPackProtocol));
   write_attr(file, "kind", cfg.kind);
   write_attr_i32(file, "window", l.window);
@@ -415,17 +420,20 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   // /proc/self/fd path, and packs (a few MB at the public split) fit in memory.
   H5::FileAccPropList fapl;
   fapl.setCore(std::size_t{16} << 20, false);
-  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
+  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT,
+                  fapl);
   create_group(file, "/targets");
   create_group(file, "/meta");
   create_group(file, "/etc_table");
-  WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window), cfg.kind == "dcnet");
+  WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window),
+                      cfg.kind == "dcnet");
   Progress progress("pack", draws.size(), "draw");
   std::size_t d = 0;
   for (std::size_t ti = 0; ti < trajs.size(); ++ti)
     for (int j = 0; j < l.draws_per_traj[ti]; ++j, ++d) {
       if (l.windows_per_traj[ti] > 0)
-        windows.append(draw_windows(cfg, align_model, trajs[ti], draws[d], d, j, l.windows_per_traj[ti], l));
+        windows.append(
+            draw_windows(cfg, align_model, trajs[ti], draws[d], d, j, l.windows_per_traj[ti], l));
       progress.tick(1, draws[d].name);
     }
   windows.finish();
@@ -434,7 +442,9 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   write_pack_attributes(file, cfg, l, draws.size());
   const std::vector<char> image = file_image(file, out.target());
   file.close();
-  write_pending(out, [&](std::ostream& o) { o.write(image.data(), static_cast<std::streamsize>(image.size())); });
+  write_pending(out, [&](std::ostream& o) {
+    o.write(image.data(), static_cast<std::streamsize>(image.size()));
+  });
 }
 
 }  // namespace
@@ -548,7 +558,8 @@ Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int
   return r;
 }
 
-PackSummary pack_windows(const PackConfig& cfg, const fs::path& out, const AlignModel& align_model) {
+PackSummary pack_windows(const PackConfig& cfg, const fs::path& out,
+                         const AlignModel& align_model) {
   std::string why;
   if (!cfg.is_valid(&why)) throw ConfigError("pack config: " + why);
   if (out.empty()) throw ConfigError("out: no output file given");
@@ -684,9 +695,11 @@ std::vector<T> read_dataset(const H5::H5File& file, const std::string& fname,
   std::size_t count = 1, bytes = 0;
   for (const hsize_t d : dims)
     if (__builtin_mul_overflow(count, static_cast<std::size_t>(d), &count))
-      fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
+      fail(fname,
+           "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
   if (__builtin_mul_overflow(count, sizeof(T), &bytes))
-    fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
+    fail(fname,
+         "dataset " + name + ": shape " + shape_name(dims) + " is too large to hold in memory");
   // The shape comes from the file: before allocating it, check that the file
   // stores that much (deflate packs at most about 1032:1, so more than 2048
   // bytes per stored byte is a damaged header, not compression).
@@ -694,9 +707,9 @@ std::vector<T> read_dataset(const H5::H5File& file, const std::string& fname,
     constexpr hsize_t kMaxRatio = 2048;
     const hsize_t stored = H5Dget_storage_size(ds.getId());
     if (stored == 0 || bytes / kMaxRatio > stored)
-      fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is " + std::to_string(bytes) +
-                      " bytes, but the file stores only " + std::to_string(stored) +
-                      " bytes of it (damaged or incomplete?)");
+      fail(fname, "dataset " + name + ": shape " + shape_name(dims) + " is " +
+                      std::to_string(bytes) + " bytes, but the file stores only " +
+                      std::to_string(stored) + " bytes of it (damaged or incomplete?)");
   }
   std::vector<T> v(count);
   if (count > 0)
@@ -786,8 +799,9 @@ PackData read_open(const H5::H5File& file, const std::string& f, const PackExpec
   for (std::size_t i = 0; i < p.inputs.size(); ++i)
     if (!std::isfinite(p.inputs[i])) {
       const std::size_t w = i / (6 * W), c = i / W % 6, k = i % W;
-      fail(f, "dataset /inputs: expected finite values, found " + format_double(p.inputs[i]) + " at [" +
-                  std::to_string(w) + ", " + std::to_string(c) + ", " + std::to_string(k) + "]");
+      fail(f, "dataset /inputs: expected finite values, found " + format_double(p.inputs[i]) +
+                  " at [" + std::to_string(w) + ", " + std::to_string(c) + ", " +
+                  std::to_string(k) + "]");
     }
   return p;
 }
@@ -797,7 +811,8 @@ PackData read_open(const H5::H5File& file, const std::string& f, const PackExpec
 PackData read_pack(const fs::path& path, const PackExpect& expect) {
   const std::string f = path.string();
   std::error_code ec;
-  if (!fs::exists(path, ec)) fail(f, "pack file: no such file (expected an HDF5 file written by dvl_pack)");
+  if (!fs::exists(path, ec))
+    fail(f, "pack file: no such file (expected an HDF5 file written by dvl_pack)");
   if (!fs::is_regular_file(path, ec)) fail(f, "pack file: not a regular file");
   H5::Exception::dontPrint();
   const htri_t is_h5 = H5Fis_hdf5(f.c_str());

@@ -38,13 +38,19 @@ Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind,
     p.mean.assign(6, 0.0);
     p.sd.assign(6, 1.0);
   }
-  spdlog::info("pack {}: {} windows of {} samples at {:.4f} Hz; {} for training, {} for validation (trajectories {})",
-               cfg.data, p.pack.n, p.pack.window, p.pack.rate_hz, p.train_set.size(), p.val_set.size(),
-               nlohmann::json(cfg.val_trajectories).dump());
+  spdlog::info(
+      "pack {}: {} windows of {} samples at {:.4f} Hz; {} for training, {} for validation "
+      "(trajectories {})",
+      cfg.data, p.pack.n, p.pack.window, p.pack.rate_hz, p.train_set.size(), p.val_set.size(),
+      nlohmann::json(cfg.val_trajectories).dump());
   p.metadata["rate_hz"] = p.pack.rate_hz;
-  p.metadata["training_data"] = {{"pack", cfg.data},     {"source", p.pack.source}, {"seed", p.pack.seed},
-                                 {"windows", p.pack.n}, {"train_windows", p.train_set.size()},
-                                 {"val_windows", p.val_set.size()}, {"val_trajectories", cfg.val_trajectories}};
+  p.metadata["training_data"] = {{"pack", cfg.data},
+                                 {"source", p.pack.source},
+                                 {"seed", p.pack.seed},
+                                 {"windows", p.pack.n},
+                                 {"train_windows", p.train_set.size()},
+                                 {"val_windows", p.val_set.size()},
+                                 {"val_trajectories", cfg.val_trajectories}};
   torch::manual_seed(static_cast<uint64_t>(cfg.seed));  // the initial weights
   return p;
 }
@@ -71,9 +77,11 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
   b.bind("arch.uncertainty", a.uncertainty,
          "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
   if (kind == "resalignnet") {
-    b.bind("arch.base_channels", a.base_channels, "ResAlignNet: channels of the stem and first stage");
+    b.bind("arch.base_channels", a.base_channels,
+           "ResAlignNet: channels of the stem and first stage");
     b.bind("arch.prealign", a.prealign,
-           "ResAlignNet: rotate the DVL by the window's mean-direction rotation first; the network gives the rest");
+           "ResAlignNet: rotate the DVL by the window's mean-direction rotation first; the network "
+           "gives the rest");
   } else {
     b.bind("arch.dropout", a.dropout, "DCNet: dropout after each hidden FC layer");
     b.bind("arch.k_scale", a.k_scale, "DCNet: factor on the raw scale outputs");
@@ -138,10 +146,11 @@ namespace {
 TrainResult resalign_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
   // With prealign the normalisation describes what the stem sees: the pre-aligned windows.
   std::function<torch::Tensor(const torch::Tensor&)> seen;
-  if (arch.prealign) seen = [](const torch::Tensor& x) {
-    auto m = models::prealign_module();
-    return models::prealign_inputs(m, x).first;
-  };
+  if (arch.prealign)
+    seen = [](const torch::Tensor& x) {
+      auto m = models::prealign_module();
+      return models::prealign_inputs(m, x).first;
+    };
   Prepared p = prepare(cfg, "resalign", seen);
   models::ResAlignNet net =
       cfg.init_from.empty()
@@ -195,7 +204,10 @@ TrainResult dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distr
   Prepared p = prepare(cfg, "dcnet");
   // Head 1 sees u - v_b_ref: normalise it by its own per-axis spread.
   const auto diff = p.train_set.inputs.slice(1, 3, 6) - p.train_set.inputs.slice(1, 0, 3);
-  const auto dsd = diff.to(torch::kFloat64).std(std::vector<int64_t>{0, 2}, /*unbiased=*/true).clamp_min(1e-6).contiguous();
+  const auto dsd = diff.to(torch::kFloat64)
+                       .std(std::vector<int64_t>{0, 2}, /*unbiased=*/true)
+                       .clamp_min(1e-6)
+                       .contiguous();
   std::vector<double> diff_std(dsd.data_ptr<double>(), dsd.data_ptr<double>() + 3);
   if (!cfg.normalize) diff_std.assign(3, 1.0);
   if (arch.objective != "terms" && arch.objective != "velocity")

@@ -44,7 +44,6 @@ constexpr const char* kCheckpoint = "checkpoint.pt";
 constexpr const char* kBest = "best.pt";
 constexpr const char* kMetrics = "metrics.csv";
 
-
 torch::Tensor string_tensor(const std::string& s) {
   auto t = torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
   std::memcpy(t.data_ptr(), s.data(), s.size());
@@ -96,7 +95,6 @@ void on_signal(int sig) {
   g_stop_signal.store(sig);
   stop_requested().store(true);
 }
-
 
 /// The columns after the validation figures; world_size and allreduce_share were appended.
 constexpr const char* kTailColumns = ",seconds,train_samples_per_s";
@@ -243,16 +241,18 @@ RunState load_checkpoint(Run& r) {
   const auto saved = nlohmann::json::parse(tensor_string(read("config")));
   std::string diff;
   for (const auto& [k, v] : r.key.items())
-    // Keys newer than the checkpoint (the model, threads, init_from, world_size) pass when they hold
-    // what older runs had: checkpoints written before them resume as before.
+    // Keys newer than the checkpoint (the model, threads, init_from, world_size) pass when they
+    // hold what older runs had: checkpoints written before them resume as before.
     if (!saved.contains(k) && (k == "model" || k == "threads" || (k == "init_from" && v == "") ||
                                (k == "world_size" && v == 1)))
       continue;
     else if (saved.value(k, nlohmann::json()) != v)
       diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")" +
-              (k == "threads" ? ": another thread count sums in another order and would not resume bit for "
-                                "bit; pass --threads " + saved[k].dump()
-                              : "");
+              (k == "threads"
+                   ? ": another thread count sums in another order and would not resume bit for "
+                     "bit; pass --threads " +
+                         saved[k].dump()
+                   : "");
   if (!diff.empty())
     throw ConfigError(ck.string() +
                       ": resume needs the settings of the interrupted run; differs:" + diff);
@@ -567,7 +567,8 @@ bool TrainConfig::is_valid(std::string* why) const {
   if (val_trajectories.empty()) return fail("val_trajectories: expected at least one trajectory");
   if (seed < 0) return fail("seed: expected a non-negative integer");
   if (threads < 0) return fail("threads: expected >= 0 (0: all cores)");
-  if (!(max_epoch_fraction > 0 && max_epoch_fraction <= 1)) return fail("max_epoch_fraction: expected (0, 1]");
+  if (!(max_epoch_fraction > 0 && max_epoch_fraction <= 1))
+    return fail("max_epoch_fraction: expected (0, 1]");
   return dist.is_valid(why);
 }
 
@@ -584,13 +585,16 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("step_gamma", c.step_gamma, "step schedule: factor per decay");
   b.bind("lr_min", c.lr_min, "cosine schedule: final learning rate");
   b.bind("patience", c.patience, "early stopping: epochs without validation improvement");
-  b.bind("val_trajectories", c.val_trajectories, "trajectories held out for validation (split by trajectory)");
+  b.bind("val_trajectories", c.val_trajectories,
+         "trajectories held out for validation (split by trajectory)");
   b.bind("seed", c.seed, "run seed (shuffles, initial weights, dropout)");
   b.bind("threads", c.threads,
          "intra-op threads (0: all cores; data-parallel, the cores / the ranks on this machine)");
-  b.bind("normalize", c.normalize, "store per-channel input mean/std from the training split in the model");
+  b.bind("normalize", c.normalize,
+         "store per-channel input mean/std from the training split in the model");
   b.bind("resume", c.resume, "resume the run in this folder from its checkpoint (same settings)");
-  b.bind("max_epoch_fraction", c.max_epoch_fraction, "fraction of the training windows used per epoch");
+  b.bind("max_epoch_fraction", c.max_epoch_fraction,
+         "fraction of the training windows used per epoch");
   b.bind("init_from", c.init_from,
          "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm "
          "frozen)");
@@ -616,9 +620,13 @@ TensorSet TensorSet::select(const torch::Tensor& index) const {
 TensorSet to_tensors(const PackData& p) {
   const auto n = static_cast<int64_t>(p.n);
   TensorSet s;
-  s.inputs = torch::from_blob(const_cast<float*>(p.inputs.data()), {n, 6, p.window}, torch::kFloat32).clone();
-  s.euler_deg = torch::from_blob(const_cast<float*>(p.euler_deg.data()), {n, 3}, torch::kFloat32).clone();
-  s.trajectory = torch::from_blob(const_cast<std::int32_t*>(p.trajectory.data()), {n}, torch::kInt32).clone();
+  s.inputs =
+      torch::from_blob(const_cast<float*>(p.inputs.data()), {n, 6, p.window}, torch::kFloat32)
+          .clone();
+  s.euler_deg =
+      torch::from_blob(const_cast<float*>(p.euler_deg.data()), {n, 3}, torch::kFloat32).clone();
+  s.trajectory =
+      torch::from_blob(const_cast<std::int32_t*>(p.trajectory.data()), {n}, torch::kInt32).clone();
   s.terms = torch::empty({n, 6}, torch::kFloat32);
   auto t = s.terms.accessor<float, 2>();
   for (int64_t i = 0; i < n; ++i) {
@@ -638,7 +646,8 @@ TensorSet to_tensors(const PackData& p) {
   return s;
 }
 
-std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all, const std::vector<int>& val_ids) {
+std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all,
+                                                    const std::vector<int>& val_ids) {
   auto is_val = torch::zeros({all.size()}, torch::kBool);
   for (int id : val_ids) is_val |= all.trajectory.eq(id);
   const auto val_idx = torch::nonzero(is_val).squeeze(1);
@@ -648,7 +657,8 @@ std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all, const 
   if (val_idx.numel() == 0)
     throw ConfigError("val_trajectories: no window of trajectories " + ids + " in the pack");
   if (train_idx.numel() == 0)
-    throw ConfigError("val_trajectories: " + ids + " hold every window; nothing is left to train on");
+    throw ConfigError("val_trajectories: " + ids +
+                      " hold every window; nothing is left to train on");
   return {all.select(train_idx), all.select(val_idx)};
 }
 

@@ -6,8 +6,8 @@
 /// nothing else behind: an unnamed file vanishes with the process. On a
 /// filesystem without O_TMPFILE the file is named "<target>.tmp.<pid>" instead
 /// (removed on failure, but left behind by SIGKILL).
-#include <filesystem>
 #include <cstddef>
+#include <filesystem>
 #include <functional>
 #include <ostream>
 #include <string>

@@ -4,12 +4,13 @@
 /// "--window-s"; a key "ranges.euler_deg" of table [ranges] <-> "--ranges-euler-deg").
 /// Precedence: flag > config file > the variable's in-class default. Unknown or
 /// mistyped config keys are ConfigErrors naming the file and the key.
+#include <toml++/toml.h>
+
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "dvlinit/core/errors.hpp"

@@ -31,8 +31,10 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
 /// as numbers; an empty cell is NaN (a sensor that did not report in that row). A missing column
 /// is a DataError listing the header; a cell that is neither empty nor a number names its line
 /// and column. Fields are split at commas (no quoting).
-CsvTable read_csv_columns(const std::filesystem::path& file, const std::vector<std::string>& columns);
-CsvTable parse_csv_columns(const std::string& text, const std::string& file, const std::vector<std::string>& columns);
+CsvTable read_csv_columns(const std::filesystem::path& file,
+                          const std::vector<std::string>& columns);
+CsvTable parse_csv_columns(const std::string& text, const std::string& file,
+                           const std::vector<std::string>& columns);
 
 /// Formats a double so that it reads back to the same bits (%.17g).
 std::string format_double(double v);

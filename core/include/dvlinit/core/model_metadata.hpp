@@ -27,10 +27,10 @@ inline constexpr int kMaxModelMetadataDepth = 64;
 
 /// The checked fields of a metadata.json, and the whole object.
 struct ModelMetadata {
-  nlohmann::json json;  ///< the whole object
-  std::string kind;     ///< "resalignnet" | "dcnet"
-  int window = 0;       ///< input window [samples], 1..kMaxModelWindow
-  double rate_hz = 0.0; ///< sample rate the model was trained at [Hz], finite and > 0
+  nlohmann::json json;   ///< the whole object
+  std::string kind;      ///< "resalignnet" | "dcnet"
+  int window = 0;        ///< input window [samples], 1..kMaxModelWindow
+  double rate_hz = 0.0;  ///< sample rate the model was trained at [Hz], finite and > 0
 };
 
 /// Parses and checks the text of a metadata.json: a JSON object (nested at most

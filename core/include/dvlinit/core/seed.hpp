@@ -36,15 +36,16 @@ inline std::uint64_t repeat_seed(std::uint64_t run_seed, int repeat) {
 /// Seed of one training epoch's shuffle and weights' generator.
 inline std::uint64_t epoch_seed(int seed, int epoch) {
   // seed * gamma + epoch + 1 before the finalizer (splitmix64 adds gamma itself).
-  return splitmix64(static_cast<std::uint64_t>(seed) * kSplitMixGamma + static_cast<std::uint64_t>(epoch) + 1 -
-                    kSplitMixGamma);
+  return splitmix64(static_cast<std::uint64_t>(seed) * kSplitMixGamma +
+                    static_cast<std::uint64_t>(epoch) + 1 - kSplitMixGamma);
 }
 
 /// Seed of a rank's generator (dropout) at one step of a data-parallel run: a stream of its own
 /// per rank and step, so that a run resumed at a step needs no generator state.
 inline std::uint64_t step_seed(int seed, int epoch, std::int64_t step, int rank) {
   return splitmix64(epoch_seed(seed, epoch) ^
-                    splitmix64(static_cast<std::uint64_t>(step) * kSplitMixGamma + static_cast<std::uint64_t>(rank)));
+                    splitmix64(static_cast<std::uint64_t>(step) * kSplitMixGamma +
+                               static_cast<std::uint64_t>(rank)));
 }
 
 /// Seed of the generator that draws simulated vehicle `id` (its scenario, speeds, lever arm).

@@ -16,15 +16,15 @@ namespace dvlinit {
 using Series3 = Eigen::Matrix<double, Eigen::Dynamic, 3>;
 
 struct Trajectory {
-  int id = 0;                 ///< trajectory number N of TrajectoryN
-  std::string source;         ///< folder it was read from (for messages)
-  double rate_hz = 0.0;       ///< sample rate [Hz], from the mean time step
-  std::vector<double> time_s; ///< time stamps [s], strictly increasing
-  Series3 pos_llh;            ///< longitude [rad], latitude [rad], altitude [m]
-  Series3 v_n_gt;             ///< GT velocity in NED [m/s]
-  Series3 rpy_rad;            ///< GT attitude [roll, pitch, yaw] of C_b^n [rad]
-  Series3 v_b_gt;             ///< GT body velocity (C_b^n)^T v_n_gt [m/s]
-  Series3 v_b_dvl;            ///< recorded DVL velocity, body frame [m/s]
+  int id = 0;                  ///< trajectory number N of TrajectoryN
+  std::string source;          ///< folder it was read from (for messages)
+  double rate_hz = 0.0;        ///< sample rate [Hz], from the mean time step
+  std::vector<double> time_s;  ///< time stamps [s], strictly increasing
+  Series3 pos_llh;             ///< longitude [rad], latitude [rad], altitude [m]
+  Series3 v_n_gt;              ///< GT velocity in NED [m/s]
+  Series3 rpy_rad;             ///< GT attitude [roll, pitch, yaw] of C_b^n [rad]
+  Series3 v_b_gt;              ///< GT body velocity (C_b^n)^T v_n_gt [m/s]
+  Series3 v_b_dvl;             ///< recorded DVL velocity, body frame [m/s]
 
   std::size_t size() const { return time_s.size(); }
   /// Copy of samples [start, start + count).
@@ -56,7 +56,8 @@ class OutputSet;
 
 /// Writes TrajectoryN (both files) into data_dir, each file atomically; with
 /// `set`, adds both files to it instead (published by the set's commit()).
-void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj, OutputSet* set = nullptr);
+void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj,
+                OutputSet* set = nullptr);
 /// Trajectory ids present in a data folder (TrajectoryN subfolders), sorted.
 std::vector<int> list_trajectories(const std::filesystem::path& data_dir);
 

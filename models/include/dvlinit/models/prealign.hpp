@@ -28,9 +28,11 @@ extern const char* const kPrealignSource;
 torch::jit::Module prealign_module();
 
 /// `[B, 6, W]` -> `[B, 6, W]`: `[v_b_ref, Q0 v_d_meas]` and Q0 `[B, 3, 3]`.
-std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m, const torch::Tensor& x);
+std::pair<torch::Tensor, torch::Tensor> prealign_inputs(torch::jit::Module& m,
+                                                        const torch::Tensor& x);
 
 /// Euler angles [deg] of R(e_deg) q.
-torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg, const torch::Tensor& q);
+torch::Tensor compose_prealigned(torch::jit::Module& m, const torch::Tensor& e_deg,
+                                 const torch::Tensor& q);
 
 }  // namespace dvlinit::models

@@ -3,10 +3,10 @@
 ///
 /// Input `[B, 6, W]`, channels `[ref_x, ref_y, ref_z, dvl_x, dvl_y, dvl_z]`
 /// (`v_b_ref`, `v_d_meas`, PROTOCOL section 4). With `prealign` the DVL channels
-/// are first rotated by the window's mean-direction rotation (prealign.hpp). The input is normalised with
-/// the stored `input_mean` / `input_std` buffers (so they travel with the
-/// model), then stem conv -> BN -> ReLU -> max pool, four stages of basic
-/// residual blocks, global average pool and a linear layer to
+/// are first rotated by the window's mean-direction rotation (prealign.hpp). The input is
+/// normalised with the stored `input_mean` / `input_std` buffers (so they travel with the model),
+/// then stem conv -> BN -> ReLU -> max pool, four stages of basic residual blocks, global average
+/// pool and a linear layer to
 /// `[phi, theta, psi]` of `T_d^b` in degrees.
 #include <torch/torch.h>
 
@@ -68,8 +68,8 @@ torch::Tensor batch_norm_rows(torch::nn::BatchNorm1d& bn, const torch::Tensor& x
 /// with a ShortConvPlan at that length runs as a matrix product over the same weight.
 class BasicBlock1dImpl : public torch::nn::Cloneable<BasicBlock1dImpl> {
  public:
-  BasicBlock1dImpl(int64_t in_channels, int64_t out_channels, int64_t stride,
-                   int64_t length_in = 0, bool short_conv = false);
+  BasicBlock1dImpl(int64_t in_channels, int64_t out_channels, int64_t stride, int64_t length_in = 0,
+                   bool short_conv = false);
   void reset() override;
   torch::Tensor forward(const torch::Tensor& x);
   void pretty_print(std::ostream& stream) const override;

@@ -18,12 +18,12 @@ namespace dvlinit::noise {
 
 /// One error-term combination.
 struct Etc {
-  std::string name;                              ///< e.g. "ETC1"
-  Vec3 euler_deg = Vec3::Zero();                 ///< [phi, theta, psi] of T_d^b [deg], each in (-180, 180]
-  Vec3 scale_pct = Vec3::Zero();                 ///< per DVL axis scale factor [%]
+  std::string name;               ///< e.g. "ETC1"
+  Vec3 euler_deg = Vec3::Zero();  ///< [phi, theta, psi] of T_d^b [deg], each in (-180, 180]
+  Vec3 scale_pct = Vec3::Zero();  ///< per DVL axis scale factor [%]
   Eigen::Vector4d bias_beam = Eigen::Vector4d::Zero();  ///< per beam bias [m/s]
-  double dvl_std = 0.0;                          ///< per beam noise STD [m/s], >= 0
-  double gnss_std = 0.0;                         ///< per axis reference noise STD [m/s], >= 0
+  double dvl_std = 0.0;                                 ///< per beam noise STD [m/s], >= 0
+  double gnss_std = 0.0;  ///< per axis reference noise STD [m/s], >= 0
 
   /// T_d^b = R(phi, theta, psi).
   Mat3 T_d_to_b() const;
@@ -46,12 +46,12 @@ std::string format_etc_table(const std::vector<Etc>& etcs);
 
 /// Ranges of the training-ETC draws ([lo, hi], uniform), PROTOCOL section 3 defaults.
 struct EtcRanges {
-  std::vector<double> euler_deg{-7.0, 7.0};     ///< each Euler angle [deg]
-  std::vector<double> scale_pct{-1.0, 1.0};     ///< each scale factor [%]
-  std::vector<double> bias_beam{-0.001, 0.001}; ///< each beam bias [m/s]
-  std::vector<double> dvl_std{0.0001, 0.01};    ///< beam noise STD [m/s]
-  std::vector<double> gnss_std{0.001, 0.01};    ///< reference noise STD [m/s]
-  double exclusion_deg = 0.25;                  ///< reject draws this close (all 3 angles) to an excluded ETC
+  std::vector<double> euler_deg{-7.0, 7.0};      ///< each Euler angle [deg]
+  std::vector<double> scale_pct{-1.0, 1.0};      ///< each scale factor [%]
+  std::vector<double> bias_beam{-0.001, 0.001};  ///< each beam bias [m/s]
+  std::vector<double> dvl_std{0.0001, 0.01};     ///< beam noise STD [m/s]
+  std::vector<double> gnss_std{0.001, 0.01};     ///< reference noise STD [m/s]
+  double exclusion_deg = 0.25;  ///< reject draws this close (all 3 angles) to an excluded ETC
   bool is_valid(std::string* why) const;
 };
 

@@ -23,10 +23,10 @@ namespace dvlinit::pipeline {
 
 /// What to read from a bag.
 struct BagTopics {
-  std::string dvl = "/dvl/twist";        ///< the DVL's velocity
-  std::string reference = "/nav/odom";   ///< the vehicle's velocity (odometry or twist)
-  std::string imu;                       ///< optional body rate ("": odometry's angular twist)
-  BodyFrame body_frame = BodyFrame::flu; ///< the bag's body-frame convention
+  std::string dvl = "/dvl/twist";         ///< the DVL's velocity
+  std::string reference = "/nav/odom";    ///< the vehicle's velocity (odometry or twist)
+  std::string imu;                        ///< optional body rate ("": odometry's angular twist)
+  BodyFrame body_frame = BodyFrame::flu;  ///< the bag's body-frame convention
 };
 
 /// True for a spec naming a ROS 1 bag (".bag").
@@ -42,11 +42,13 @@ std::vector<std::pair<std::string, std::string>> bag_topics(const std::filesyste
 VehicleLog read_bag(const std::filesystem::path& file, const BagTopics& topics);
 
 /// Any log: a bag through read_bag, the rest through read_log.
-VehicleLog read_any_log(const std::string& spec, const LogOptions& options, const BagTopics& topics);
+VehicleLog read_any_log(const std::string& spec, const LogOptions& options,
+                        const BagTopics& topics);
 
 /// Adds `target` (a bag) to outputs: the corrected log on `topic` in frame `frame_id`, velocities
 /// and covariances turned into `frame` (the input's convention).
-void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target, const std::string& topic,
-                         const std::string& frame_id, const CorrectedLog& corrected, BodyFrame frame);
+void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target,
+                         const std::string& topic, const std::string& frame_id,
+                         const CorrectedLog& corrected, BodyFrame frame);
 
 }  // namespace dvlinit::pipeline

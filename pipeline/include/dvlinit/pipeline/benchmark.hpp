@@ -24,14 +24,14 @@ namespace dvlinit::pipeline {
 
 /// Options of one benchmark run; the defaults are the public split.
 struct BenchmarkOptions {
-  int calib_id = 7;                         ///< calibration trajectory
-  std::vector<int> eval_ids{2, 8, 9, 10};   ///< evaluation trajectories
-  double window_s = 25.0;                   ///< calibration window length [s]
-  double calib_start_s = 0.0;               ///< start of the calibration window [s]
-  int repeats = 5;                          ///< noise realisations per ETC
-  std::uint64_t seed = 1;                   ///< run seed
+  int calib_id = 7;                        ///< calibration trajectory
+  std::vector<int> eval_ids{2, 8, 9, 10};  ///< evaluation trajectories
+  double window_s = 25.0;                  ///< calibration window length [s]
+  double calib_start_s = 0.0;              ///< start of the calibration window [s]
+  int repeats = 5;                         ///< noise realisations per ETC
+  std::uint64_t seed = 1;                  ///< run seed
   std::vector<std::string> methods{"baseline", "oracle", "hindsight"};  ///< rows, in order
-  noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;          ///< noising base
+  noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;         ///< noising base
   /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
   /// method of that name was added); needed only when such a row is asked for.
   std::optional<InstallTerms> install;
@@ -40,11 +40,12 @@ struct BenchmarkOptions {
 
 /// Results of one method on one ETC.
 struct MethodResult {
-  std::vector<double> vrmse;                    ///< per repeat: mean over evaluation trajectories [m/s]
+  std::vector<double> vrmse;  ///< per repeat: mean over evaluation trajectories [m/s]
   std::map<int, std::vector<double>> per_traj;  ///< per evaluation trajectory, per repeat [m/s]
-  std::vector<double> align_err_deg;            ///< per repeat: geodesic error of T_d^b [deg] (hindsight: mean over eval trajectories)
-  std::vector<Vec3> euler_err_deg;              ///< per repeat: wrapped per-angle error [deg]
-  std::vector<Correction> corrections;          ///< per repeat (hindsight: of the first eval trajectory)
+  std::vector<double> align_err_deg;    ///< per repeat: geodesic error of T_d^b [deg] (hindsight:
+                                        ///< mean over eval trajectories)
+  std::vector<Vec3> euler_err_deg;      ///< per repeat: wrapped per-angle error [deg]
+  std::vector<Correction> corrections;  ///< per repeat (hindsight: of the first eval trajectory)
 };
 
 struct EtcResult {
@@ -60,11 +61,10 @@ struct EtcResult {
 struct BenchmarkResult {
   BenchmarkOptions options;
   std::string data_dir, etc_file;
-  int window = 0;       ///< calibration window [samples]
-  double rate_hz = 0.0; ///< rate of the calibration trajectory
+  int window = 0;        ///< calibration window [samples]
+  double rate_hz = 0.0;  ///< rate of the calibration trajectory
   std::vector<EtcResult> etcs;
 };
-
 
 /// Calibration window [start, start + count) in samples for a trajectory; throws
 /// DataError naming the trajectory when it does not fit.

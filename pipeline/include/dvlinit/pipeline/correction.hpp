@@ -22,12 +22,12 @@ using Vec9 = Eigen::Matrix<double, 9, 1>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 
 struct Correction {
-  std::string method;               ///< row name of the report
-  Mat3 A = Mat3::Identity();        ///< linear part (DVL frame -> body frame)
-  Vec3 c = Vec3::Zero();            ///< offset [m/s], body frame
-  std::optional<Mat3> T_d_to_b;     ///< the rotation estimate, when the method makes one
-  Vec3 k = Vec3::Zero();            ///< per-axis scale terms (fraction), for reports
-  Vec3 b = Vec3::Zero();            ///< per-axis bias terms [m/s], for reports
+  std::string method;            ///< row name of the report
+  Mat3 A = Mat3::Identity();     ///< linear part (DVL frame -> body frame)
+  Vec3 c = Vec3::Zero();         ///< offset [m/s], body frame
+  std::optional<Mat3> T_d_to_b;  ///< the rotation estimate, when the method makes one
+  Vec3 k = Vec3::Zero();         ///< per-axis scale terms (fraction), for reports
+  Vec3 b = Vec3::Zero();         ///< per-axis bias terms [m/s], for reports
   /// Covariance of [theta (rad), k, b] (see the file comment); meaningful when has_covariance.
   Mat9 covariance = Mat9::Zero();
   bool has_covariance = false;  ///< false: the method states no uncertainty

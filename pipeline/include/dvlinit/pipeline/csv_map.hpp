@@ -13,10 +13,11 @@
 ///     file = "{dir}/{stem}_odom.csv"   # optional: {dir} and {stem} of the log given
 ///     time = "%time"
 ///     time_unit = "ns"
-///     velocity = ["field.twist.twist.linear.x", "field.twist.twist.linear.y", "field.twist.twist.linear.z"]
-///     frame = "flu"                    # the body frame's convention; outputs are given in it
-///     [angular_rate]                   # optional: body rates, for --install's lever arm
-///     time = ...; time_unit = ...; rate = [...]; unit = "rad/s" | "deg/s"
+///     velocity = ["field.twist.twist.linear.x", "field.twist.twist.linear.y",
+///     "field.twist.twist.linear.z"] frame = "flu"                    # the body frame's
+///     convention; outputs are given in it [angular_rate]                   # optional: body rates,
+///     for --install's lever arm time = ...; time_unit = ...; rate = [...]; unit = "rad/s" |
+///     "deg/s"
 ///
 /// Rows where a stream's cells are empty carry no sample of it (merged logs); every stream is read
 /// at its own stamps and goes through the resampling of streams.hpp. configs/csv_map_rostopic.toml

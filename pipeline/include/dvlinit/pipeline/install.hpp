@@ -5,12 +5,11 @@
 ///
 /// Model (body frame, the recorded DVL of a log with GT attitude):
 ///   v_dvl(t) = R (v_b(t + dt) + omega_b(t + dt) x l_b),  R = exp([dtheta]x) ~ I + [dtheta]x,
-/// with omega_b from attitude differencing, omega_b(t_i) = log(C(t_{i-1})^T C(t_{i+1})) / (t_{i+1} - t_{i-1}).
-/// For a fixed dt the model is linear in (l_b, dtheta); dt is found by a grid
-/// search on the residual sum of squares refined by a parabola (sub-sample), and
-/// its uncertainty comes from the curvature of that profile. Uncertainties are
-/// inflated by sqrt((1 + rho) / (1 - rho)) for the lag-1 autocorrelation rho of
-/// the residuals, since 1 Hz model errors are far from white.
+/// with omega_b from attitude differencing, omega_b(t_i) = log(C(t_{i-1})^T C(t_{i+1})) / (t_{i+1}
+/// - t_{i-1}). For a fixed dt the model is linear in (l_b, dtheta); dt is found by a grid search on
+/// the residual sum of squares refined by a parabola (sub-sample), and its uncertainty comes from
+/// the curvature of that profile. Uncertainties are inflated by sqrt((1 + rho) / (1 - rho)) for the
+/// lag-1 autocorrelation rho of the residuals, since 1 Hz model errors are far from white.
 ///
 /// Applying it to a measured DVL series (any frame the later stages estimate):
 ///   1. shift: v(t) <- v_meas(t - dt) (Catmull-Rom interpolation on the regular grid);
@@ -26,16 +25,16 @@
 namespace dvlinit::pipeline {
 
 struct InstallTerms {
-  double dt_s = 0.0;                    ///< DVL time offset: the DVL reports v(t + dt) [s]
-  Vec3 lever_arm_m = Vec3::Zero();      ///< DVL position in the body frame l_b [m]
-  Vec3 rotation_deg = Vec3::Zero();     ///< residual rotation vector dtheta [deg]
-  double dt_sigma_s = 0.0;              ///< 1-sigma of dt [s]
+  double dt_s = 0.0;                       ///< DVL time offset: the DVL reports v(t + dt) [s]
+  Vec3 lever_arm_m = Vec3::Zero();         ///< DVL position in the body frame l_b [m]
+  Vec3 rotation_deg = Vec3::Zero();        ///< residual rotation vector dtheta [deg]
+  double dt_sigma_s = 0.0;                 ///< 1-sigma of dt [s]
   Vec3 lever_arm_sigma_m = Vec3::Zero();   ///< 1-sigma of l_b [m]
   Vec3 rotation_sigma_deg = Vec3::Zero();  ///< 1-sigma of dtheta [deg]
-  double residual_rms_mps = 0.0;        ///< RMS of the fit's residual [m/s]
-  double raw_rms_mps = 0.0;             ///< RMS of v_dvl - v_b_gt before the fit [m/s]
-  double yaw_rate_rms_dps = 0.0;        ///< excitation of the logs used [deg/s]
-  std::vector<int> trajectories;        ///< logs it was estimated from
+  double residual_rms_mps = 0.0;           ///< RMS of the fit's residual [m/s]
+  double raw_rms_mps = 0.0;                ///< RMS of v_dvl - v_b_gt before the fit [m/s]
+  double yaw_rate_rms_dps = 0.0;           ///< excitation of the logs used [deg/s]
+  std::vector<int> trajectories;           ///< logs it was estimated from
 
   nlohmann::ordered_json to_json() const;
   /// Reads install.json, every field to_json writes (the sigmas and fit statistics optional for
@@ -44,10 +43,11 @@ struct InstallTerms {
 };
 
 struct InstallOptions {
-  double max_dt_s = 3.0;            ///< search dt in [-max_dt_s, max_dt_s] [s]
-  double grid_step_s = 0.05;        ///< grid of the search [s]
-  double min_yaw_rate_dps = 1.0;    ///< observability: RMS yaw rate needed [deg/s]
-  double rotation_prior_deg = 5.0;  ///< weak prior STD on dtheta (its x axis is unobservable on straight runs) [deg]
+  double max_dt_s = 3.0;          ///< search dt in [-max_dt_s, max_dt_s] [s]
+  double grid_step_s = 0.05;      ///< grid of the search [s]
+  double min_yaw_rate_dps = 1.0;  ///< observability: RMS yaw rate needed [deg/s]
+  double rotation_prior_deg =
+      5.0;  ///< weak prior STD on dtheta (its x axis is unobservable on straight runs) [deg]
 };
 
 /// Body angular rate from the attitude series (central differences, one-sided at the ends) [rad/s].
@@ -56,7 +56,8 @@ Series3 body_rates(const Trajectory& traj);
 /// Estimates the installation terms from trajectories with GT attitude; throws
 /// std::runtime_error naming the trajectory and what it lacks when the yaw-rate
 /// excitation is below options.min_yaw_rate_dps.
-InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const InstallOptions& options = {});
+InstallTerms estimate_install(const std::vector<Trajectory>& trajs,
+                              const InstallOptions& options = {});
 
 /// Step 1: the series at t - dt (Catmull-Rom on the regular grid, clamped at the ends).
 Series3 shift_series(const Series3& v, double rate_hz, double dt_s);

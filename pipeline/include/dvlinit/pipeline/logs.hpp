@@ -24,17 +24,19 @@
 namespace dvlinit::pipeline {
 
 struct VehicleLog {
-  std::string name;                  ///< for output file names: "Trajectory7", "log1", ...
-  std::string source;                ///< file or folder it came from
-  std::string format;                ///< "akit", "csv", "csv-map", "bag"
-  Stream dvl;                        ///< DVL velocity, DVL frame (FRD convention) [m/s]
-  std::optional<Stream> ref;         ///< reference velocity, body frame (FRD) [m/s]
-  std::optional<Stream> omega;       ///< body angular rate (FRD) [rad/s]
-  std::vector<Mat3> dvl_covariance;  ///< per DVL sample, the input's own covariance (FRD); empty if none
+  std::string name;             ///< for output file names: "Trajectory7", "log1", ...
+  std::string source;           ///< file or folder it came from
+  std::string format;           ///< "akit", "csv", "csv-map", "bag"
+  Stream dvl;                   ///< DVL velocity, DVL frame (FRD convention) [m/s]
+  std::optional<Stream> ref;    ///< reference velocity, body frame (FRD) [m/s]
+  std::optional<Stream> omega;  ///< body angular rate (FRD) [rad/s]
+  std::vector<Mat3>
+      dvl_covariance;  ///< per DVL sample, the input's own covariance (FRD); empty if none
   BodyFrame body_frame = BodyFrame::frd;    ///< the input's convention: outputs are given in it
   std::string body_frame_id, dvl_frame_id;  ///< frame ids of the input (ROS), "" when it has none
   std::string dvl_topic;                    ///< the DVL's topic (bags)
-  bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout, the plain CSV)
+  bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,
+                         ///< the plain CSV)
   double rate_hz = 0.0;  ///< that rate, or the DVL's median rate
   std::size_t size() const { return dvl.size(); }
 };
@@ -57,8 +59,8 @@ VehicleLog with_time_offset(const VehicleLog& log, double dt_s);
 /// gives its own samples from start_s (window_samples, as the benchmark cuts them); any other
 /// (irregular stamps, another rate, dropouts) goes through calibration_window of streams.hpp.
 /// Throws DataError naming the log when it has no reference or no such window.
-StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, double start_s, double window_s,
-                                    const ResampleOptions& options = {});
+StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, double start_s,
+                                    double window_s, const ResampleOptions& options = {});
 
 /// The corrected body velocity (FRD) at every valid DVL sample of a log, at its stamp, with its
 /// covariance (corrected_velocity_covariance of uncertainty.hpp, with the input's own covariance).
@@ -66,14 +68,15 @@ StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, doubl
 /// interpolation inside its span), then the lever arm removed with the body rate at t; a sample
 /// whose t - dt or rate falls in a gap is skipped and counted.
 struct CorrectedLog {
-  std::vector<double> time_s;      ///< stamps of the corrected samples
-  Series3 v_b;                     ///< corrected velocity, body frame FRD [m/s]
-  std::vector<Mat3> covariance;    ///< of each [m^2/s^2]
-  std::vector<std::size_t> sample; ///< index of the DVL sample each comes from
-  std::size_t skipped = 0;         ///< valid samples that could not be corrected
-  std::size_t invalid = 0;         ///< samples flagged invalid in the input
+  std::vector<double> time_s;       ///< stamps of the corrected samples
+  Series3 v_b;                      ///< corrected velocity, body frame FRD [m/s]
+  std::vector<Mat3> covariance;     ///< of each [m^2/s^2]
+  std::vector<std::size_t> sample;  ///< index of the DVL sample each comes from
+  std::size_t skipped = 0;          ///< valid samples that could not be corrected
+  std::size_t invalid = 0;          ///< samples flagged invalid in the input
 };
-CorrectedLog correct_log(const VehicleLog& log, const Correction& correction, const InstallTerms* install);
+CorrectedLog correct_log(const VehicleLog& log, const Correction& correction,
+                         const InstallTerms* install);
 
 /// Header of the plain CSV log form.
 const std::vector<std::string>& csv_log_header(bool with_reference);

@@ -22,12 +22,16 @@ namespace dvlinit::pipeline {
 
 /// The calibration data of one estimate: whole regular series and the window's samples.
 struct CalibrationData {
-  const Series3& v_b_ref;   ///< reference, body frame [m/s]
-  const Series3& v_d_meas;  ///< DVL, DVL frame [m/s]
+  const Series3& v_b_ref;            ///< reference, body frame [m/s]
+  const Series3& v_d_meas;           ///< DVL, DVL frame [m/s]
   std::size_t start = 0, count = 0;  ///< the window [start, start + count)
-  double rate_hz = 0.0;     ///< the series' rate [Hz]
-  Series3 ref_window() const { return v_b_ref.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count)); }
-  Series3 dvl_window() const { return v_d_meas.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count)); }
+  double rate_hz = 0.0;              ///< the series' rate [Hz]
+  Series3 ref_window() const {
+    return v_b_ref.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count));
+  }
+  Series3 dvl_window() const {
+    return v_d_meas.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count));
+  }
 };
 
 class Method {

@@ -28,7 +28,8 @@ std::string report_csv(const BenchmarkResult& result);
 /// Adds report.json, report.md, report.csv (and timeseries.csv) in dir to
 /// outputs; they are named when the caller commits the set, together with any
 /// other output of the run (all or nothing, even when killed).
-void write_report(OutputSet& outputs, const std::filesystem::path& dir, const BenchmarkResult& result,
+void write_report(OutputSet& outputs, const std::filesystem::path& dir,
+                  const BenchmarkResult& result,
                   const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
 
 /// One run per calibration-window length (the --sweep-window-s study).
@@ -39,9 +40,10 @@ struct SweepPoint {
 /// sweep.json: per window length, per method, the averaged VRMSE and alignment error.
 nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep);
 /// The Markdown table of the sweep.
-std::string sweep_markdown(const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
+std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
+                           const std::vector<std::string>& methods);
 /// Adds sweep.json and sweep.md in dir to outputs.
-void write_sweep(OutputSet& outputs, const std::filesystem::path& dir, const std::vector<SweepPoint>& sweep,
-                 const std::vector<std::string>& methods);
+void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
+                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
 
 }  // namespace dvlinit::pipeline

@@ -75,8 +75,8 @@ struct StreamWindow {
   Series3 dvl, ref;              ///< at those times
   std::optional<Series3> omega;  ///< when an angular-rate stream is given
   double rate_hz = 0.0;
-  Span span;                     ///< the DVL span it lies in
-  std::string description;       ///< "25 s from 12.3 s (span 2 of 3, 10.0-95.2 s)"
+  Span span;                ///< the DVL span it lies in
+  std::string description;  ///< "25 s from 12.3 s (span 2 of 3, 10.0-95.2 s)"
 };
 
 struct ResampleOptions {
@@ -88,8 +88,8 @@ struct ResampleOptions {
 /// The first window_s of valid DVL data at or after start_s (relative to the DVL's first stamp)
 /// that lies inside one span and that the reference (and omega, when given) covers; throws
 /// DataError naming the sources, the spans found and what was expected when there is none.
-StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stream* omega, double start_s,
-                                double window_s, const ResampleOptions& options);
+StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stream* omega,
+                                double start_s, double window_s, const ResampleOptions& options);
 
 /// A stream of regular samples (an A-KIT series), every sample valid.
 Stream stream_of(const std::string& source, const std::vector<double>& time_s, const Series3& v);

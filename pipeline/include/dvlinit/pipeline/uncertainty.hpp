@@ -140,7 +140,8 @@ void add_floor(Correction& correction, const BaseFloor& floor, bool scale_terms)
 /// Covariance of one corrected velocity v_hat = (1 + k) .* (T v) + b [m^2/s^2]: the estimate's
 /// J cov J^T with J = d v_hat / d x = [-D [u]x, diag(u), I] (u = T v, D = diag(1 + k)), plus the
 /// input's own covariance of v carried through A (when given).
-Mat3 corrected_velocity_covariance(const Correction& correction, const Vec3& v_d_meas, const Mat3* input = nullptr);
+Mat3 corrected_velocity_covariance(const Correction& correction, const Vec3& v_d_meas,
+                                   const Mat3* input = nullptr);
 
 /// Names of the 9 terms in the order of x: the rotation-vector axes, then k and b per axis.
 const std::vector<std::string>& term_names();

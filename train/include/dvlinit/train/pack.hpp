@@ -48,7 +48,7 @@ struct PackConfig {
   /// long stride still cover every start position (the last partial stride of
   /// a trajectory is dropped for every draw, to keep a fixed count per draw).
   bool stagger = false;
-  noise::EtcRanges ranges;        ///< ranges of the ETC draws
+  noise::EtcRanges ranges;  ///< ranges of the ETC draws
   /// ETC table excluded from the draws ("" = none); relative to the working directory (dvl_pack
   /// defaults to the shipped one, dvlinit/core/data_dir.hpp).
   std::string exclude_etcs = "configs/etc_paper.toml";

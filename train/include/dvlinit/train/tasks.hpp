@@ -13,11 +13,11 @@ namespace dvlinit::train {
 
 /// Architecture settings exposed to the tools (the rest keep the options' defaults).
 struct ArchConfig {
-  int base_channels = 64;    ///< ResAlignNet: stem/first-stage channels
-  bool prealign = false;     ///< ResAlignNet: pre-align by the mean velocity direction (prealign.hpp)
-  double dropout = 0.3;      ///< DCNet: dropout after each hidden FC layer
-  double k_scale = 0.01;     ///< DCNet: factor on the raw scale outputs
-  double b_scale = 0.01;     ///< DCNet: factor on the raw bias outputs [m/s]
+  int base_channels = 64;  ///< ResAlignNet: stem/first-stage channels
+  bool prealign = false;   ///< ResAlignNet: pre-align by the mean velocity direction (prealign.hpp)
+  double dropout = 0.3;    ///< DCNet: dropout after each hidden FC layer
+  double k_scale = 0.01;   ///< DCNet: factor on the raw scale outputs
+  double b_scale = 0.01;   ///< DCNet: factor on the raw bias outputs [m/s]
   bool uncertainty = false;  ///< both: a heteroscedastic 1-sigma per output (mean_sigma_loss)
   /// DCNet: what it is trained on. "terms": the true terms of each window's ETC (with
   /// uncertainty, their Gaussian likelihood); "velocity": the seed paper's loss on the

@@ -39,24 +39,25 @@ namespace dvlinit::train {
 
 /// Options of one training run (every field a config key and a flag).
 struct TrainConfig {
-  std::string data;                  ///< pack file (HDF5) from dvl_pack
-  std::string out;                   ///< run folder: checkpoint, metrics.csv, best.pt, model
-  int epochs = 30;                   ///< maximum number of epochs
-  int batch_size = 64;               ///< windows per step
-  double lr = 1e-3;                  ///< Adam learning rate at epoch 0
-  double weight_decay = 1e-4;        ///< Adam (L2) weight decay
-  double clip_norm = 5.0;            ///< gradient clipping: max global L2 norm (0: off)
-  std::string schedule = "cosine";   ///< learning-rate schedule: cosine | step | constant
-  int step_epochs = 10;              ///< step schedule: epochs between decays
-  double step_gamma = 0.3;           ///< step schedule: factor per decay
-  double lr_min = 1e-5;              ///< cosine schedule: final learning rate
-  int patience = 8;                  ///< early stopping: epochs without validation improvement
+  std::string data;                      ///< pack file (HDF5) from dvl_pack
+  std::string out;                       ///< run folder: checkpoint, metrics.csv, best.pt, model
+  int epochs = 30;                       ///< maximum number of epochs
+  int batch_size = 64;                   ///< windows per step
+  double lr = 1e-3;                      ///< Adam learning rate at epoch 0
+  double weight_decay = 1e-4;            ///< Adam (L2) weight decay
+  double clip_norm = 5.0;                ///< gradient clipping: max global L2 norm (0: off)
+  std::string schedule = "cosine";       ///< learning-rate schedule: cosine | step | constant
+  int step_epochs = 10;                  ///< step schedule: epochs between decays
+  double step_gamma = 0.3;               ///< step schedule: factor per decay
+  double lr_min = 1e-5;                  ///< cosine schedule: final learning rate
+  int patience = 8;                      ///< early stopping: epochs without validation improvement
   std::vector<int> val_trajectories{6};  ///< trajectories held out for validation
-  int seed = 1;                      ///< run seed (>= 0)
-  int threads = 0;                   ///< intra-op threads (0: all cores, shared by the ranks on a machine)
-  bool normalize = true;             ///< store per-channel input mean/std (from the training split) in the model
-  std::string resume;                ///< run folder to resume (its checkpoint.pt)
-  double max_epoch_fraction = 1.0;   ///< fraction of the training windows used per epoch (0, 1]
+  int seed = 1;                          ///< run seed (>= 0)
+  int threads = 0;  ///< intra-op threads (0: all cores, shared by the ranks on a machine)
+  bool normalize =
+      true;            ///< store per-channel input mean/std (from the training split) in the model
+  std::string resume;  ///< run folder to resume (its checkpoint.pt)
+  double max_epoch_fraction = 1.0;  ///< fraction of the training windows used per epoch (0, 1]
   /// Fine-tuning: start from this exported model (TorchScript, its architecture and
   /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
   std::string init_from;
@@ -82,22 +83,25 @@ struct TensorSet {
 /// Tensors of a pack (one copy).
 TensorSet to_tensors(const PackData& pack);
 /// Splits by trajectory: windows of val_ids go to .second. Throws ConfigError when a side is empty.
-std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all, const std::vector<int>& val_ids);
+std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all,
+                                                    const std::vector<int>& val_ids);
 /// Per-channel mean and std over windows and time ([6] each).
 std::pair<std::vector<double>, std::vector<double>> channel_stats(const torch::Tensor& inputs);
 
 /// What differs between the two networks.
 struct Task {
-  std::string kind;                                        ///< "resalignnet" | "dcnet"
-  std::shared_ptr<torch::nn::Module> module;               ///< the network
+  std::string kind;                           ///< "resalignnet" | "dcnet"
+  std::shared_ptr<torch::nn::Module> module;  ///< the network
   std::function<torch::Tensor(const torch::Tensor&)> forward;
   /// Loss of a batch from the network output and the batch.
   std::function<torch::Tensor(const torch::Tensor& out, const TensorSet& batch)> loss;
   /// Extra validation figures (name -> value) from outputs and the batch.
-  std::function<std::vector<std::pair<std::string, double>>(const torch::Tensor& out, const TensorSet& batch)>
+  std::function<std::vector<std::pair<std::string, double>>(const torch::Tensor& out,
+                                                            const TensorSet& batch)>
       val_metrics;
   /// Writes the TorchScript export of the current weights.
-  std::function<void(const nlohmann::json& metadata, const std::filesystem::path& file)> export_model;
+  std::function<void(const nlohmann::json& metadata, const std::filesystem::path& file)>
+      export_model;
   /// Optional, run on the best weights before the export: fits what is fitted after training
   /// (the sigma calibration) on the validation set; its JSON goes into the metadata.
   std::function<nlohmann::json(const TensorSet& val_set)> finalize;
@@ -107,11 +111,11 @@ struct Task {
 
 /// Result of a run.
 struct TrainResult {
-  int epochs_run = 0;           ///< epochs completed in total
-  int best_epoch = -1;          ///< epoch of the best validation loss
+  int epochs_run = 0;   ///< epochs completed in total
+  int best_epoch = -1;  ///< epoch of the best validation loss
   double best_val_loss = 0.0;
   bool stopped_early = false;
-  bool interrupted = false;     ///< SIGINT/SIGTERM: stopped after saving a mid-epoch checkpoint
+  bool interrupted = false;  ///< SIGINT/SIGTERM: stopped after saving a mid-epoch checkpoint
   std::filesystem::path model_file;  ///< exported TorchScript (empty when interrupted)
 };
 

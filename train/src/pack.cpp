@@ -245,15 +245,15 @@ struct DrawWindows {
 /// The noised windows of one draw and their targets (PROTOCOL section 6). For DCNet the DVL
 /// channels are aligned by `align_model` per window, or else by the truth perturbed by a seeded
 /// rotation, as ResAlignNet would leave them.
-DrawWindows draw_windows(const PackConfig& cfg, const AlignModel& align_model,
-                         const Trajectory& traj, const noise::Etc& etc, std::size_t d, int j,
-                         std::size_t n_win, const Layout& l) {
+DrawWindows draw_windows(const PackConfig& cfg, noise::BaseVelocity base,
+                         const AlignModel& align_model, const Trajectory& traj,
+                         const noise::Etc& etc, std::size_t d, int j, std::size_t n_win,
+                         const Layout& l) {
   const auto W = static_cast<std::size_t>(l.window);
   const bool dcnet = cfg.kind == "dcnet";
   const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
                                                 traj.id, noise::Role::train);
-  const noise::NoisedInputs noised =
-      noise::apply_etc(traj, etc, seed, noise::parse_base_velocity(cfg.base, "base"));
+  const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
   const std::size_t first = cfg.stagger ? static_cast<std::size_t>(j % l.stride) : 0;
   auto start = [&](std::size_t w) { return first + w * static_cast<std::size_t>(l.stride); };
   Series3 dvl = noised.v_d_meas;
@@ -427,13 +427,14 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   create_group(file, "/etc_table");
   WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window),
                       cfg.kind == "dcnet");
+  const noise::BaseVelocity base = noise::parse_base_velocity(cfg.base, "base");
   Progress progress("pack", draws.size(), "draw");
   std::size_t d = 0;
   for (std::size_t ti = 0; ti < trajs.size(); ++ti)
     for (int j = 0; j < l.draws_per_traj[ti]; ++j, ++d) {
       if (l.windows_per_traj[ti] > 0)
-        windows.append(
-            draw_windows(cfg, align_model, trajs[ti], draws[d], d, j, l.windows_per_traj[ti], l));
+        windows.append(draw_windows(cfg, base, align_model, trajs[ti], draws[d], d, j,
+                                    l.windows_per_traj[ti], l));
       progress.tick(1, draws[d].name);
     }
   windows.finish();

@@ -10,6 +10,8 @@ build_dir="${BUILD_DIR:-$here/build}"
 "$here/scripts/setup.sh"
 # The sources match .clang-format (fails fast, before the tests).
 "$here/scripts/format.sh" --check
+# No function of the libraries and tools is over 100 lines.
+python3 "$here/scripts/function_lengths.py"
 if [ -z "${DVLINIT_AKIT_DIR:-}" ] && [ -d "$here/../shared/data/akit" ]; then
   export DVLINIT_AKIT_DIR="$(cd "$here/../shared/data/akit" && pwd)"
 fi

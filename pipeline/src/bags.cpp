@@ -93,6 +93,52 @@ void open_bag(rosbag::Bag& bag, const std::filesystem::path& file) {
   }
 }
 
+/// Appends one DVL message (TwistWithCovarianceStamped, TwistStamped or Vector3Stamped); a
+/// negative first covariance element or a non-finite velocity marks the sample invalid.
+void add_dvl(const rosbag::MessageInstance& m, Samples& dvl, const std::string& file,
+             const std::string& type) {
+  Vec3 v;
+  bool valid = true;
+  double t = 0;
+  std::string frame;
+  if (auto a = m.instantiate<geometry_msgs::TwistWithCovarianceStamped>()) {
+    v = vec(a->twist.twist.linear), t = a->header.stamp.toSec(), frame = a->header.frame_id;
+    dvl.covariance.push_back(linear_block(a->twist.covariance));
+    valid = !(a->twist.covariance[0] < 0);
+  } else if (auto b = m.instantiate<geometry_msgs::TwistStamped>()) {
+    v = vec(b->twist.linear), t = b->header.stamp.toSec(), frame = b->header.frame_id;
+  } else if (auto c = m.instantiate<geometry_msgs::Vector3Stamped>()) {
+    v = vec(c->vector), t = c->header.stamp.toSec(), frame = c->header.frame_id;
+  } else {
+    throw DataError(file, 0, 0, "DVL topic " + m.getTopic() + ": a message is not a " + type);
+  }
+  if (dvl.t.empty()) dvl.frame_id = frame;
+  dvl.t.push_back(t);
+  dvl.valid.push_back(valid && v.allFinite() ? 1 : 0);
+  dvl.v.push_back(v.allFinite() ? v : Vec3::Zero());
+}
+
+/// Appends one reference message (Odometry, TwistWithCovarianceStamped or TwistStamped): the
+/// linear and the angular twist, the body frame from the first message.
+void add_reference(const rosbag::MessageInstance& m, Samples& ref, const std::string& file,
+                   const std::string& type) {
+  auto add = [&ref](const std::string& frame, double t, const geometry_msgs::Twist& twist) {
+    if (ref.t.empty()) ref.frame_id = frame;
+    ref.t.push_back(t);
+    ref.v.push_back(vec(twist.linear));
+    ref.angular.push_back(vec(twist.angular));
+    ref.valid.push_back(ref.v.back().allFinite() ? 1 : 0);
+  };
+  if (auto o = m.instantiate<nav_msgs::Odometry>())
+    add(o->child_frame_id, o->header.stamp.toSec(), o->twist.twist);
+  else if (auto a = m.instantiate<geometry_msgs::TwistWithCovarianceStamped>())
+    add(a->header.frame_id, a->header.stamp.toSec(), a->twist.twist);
+  else if (auto b = m.instantiate<geometry_msgs::TwistStamped>())
+    add(b->header.frame_id, b->header.stamp.toSec(), b->twist);
+  else
+    throw DataError(file, 0, 0, "reference topic " + m.getTopic() + ": a message is not a " + type);
+}
+
 Stream to_stream(const std::string& source, const Samples& s, const Mat3& P) {
   Stream out;
   out.source = source;
@@ -139,46 +185,9 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
       if (topic == topics.dvl) {
-        Vec3 v;
-        bool valid = true;
-        double t = 0;
-        std::string frame;
-        if (auto a = m.instantiate<geometry_msgs::TwistWithCovarianceStamped>()) {
-          v = vec(a->twist.twist.linear), t = a->header.stamp.toSec(), frame = a->header.frame_id;
-          dvl.covariance.push_back(linear_block(a->twist.covariance));
-          valid = !(a->twist.covariance[0] < 0);
-        } else if (auto b = m.instantiate<geometry_msgs::TwistStamped>()) {
-          v = vec(b->twist.linear), t = b->header.stamp.toSec(), frame = b->header.frame_id;
-        } else if (auto c = m.instantiate<geometry_msgs::Vector3Stamped>()) {
-          v = vec(c->vector), t = c->header.stamp.toSec(), frame = c->header.frame_id;
-        } else {
-          throw DataError(file, 0, 0, "DVL topic " + topic + ": a message is not a " + dvl_type);
-        }
-        if (dvl.t.empty()) dvl.frame_id = frame;
-        dvl.t.push_back(t);
-        dvl.valid.push_back(valid && v.allFinite() ? 1 : 0);
-        dvl.v.push_back(v.allFinite() ? v : Vec3::Zero());
+        add_dvl(m, dvl, file, dvl_type);
       } else if (topic == topics.reference) {
-        if (auto o = m.instantiate<nav_msgs::Odometry>()) {
-          if (ref.t.empty()) ref.frame_id = o->child_frame_id;
-          ref.t.push_back(o->header.stamp.toSec());
-          ref.v.push_back(vec(o->twist.twist.linear));
-          ref.angular.push_back(vec(o->twist.twist.angular));
-        } else if (auto a = m.instantiate<geometry_msgs::TwistWithCovarianceStamped>()) {
-          if (ref.t.empty()) ref.frame_id = a->header.frame_id;
-          ref.t.push_back(a->header.stamp.toSec());
-          ref.v.push_back(vec(a->twist.twist.linear));
-          ref.angular.push_back(vec(a->twist.twist.angular));
-        } else if (auto b = m.instantiate<geometry_msgs::TwistStamped>()) {
-          if (ref.t.empty()) ref.frame_id = b->header.frame_id;
-          ref.t.push_back(b->header.stamp.toSec());
-          ref.v.push_back(vec(b->twist.linear));
-          ref.angular.push_back(vec(b->twist.angular));
-        } else {
-          throw DataError(file, 0, 0,
-                          "reference topic " + topic + ": a message is not a " + ref_type);
-        }
-        ref.valid.push_back(ref.v.back().allFinite() ? 1 : 0);
+        add_reference(m, ref, file, ref_type);
       } else if (auto i = m.instantiate<sensor_msgs::Imu>()) {
         imu.t.push_back(i->header.stamp.toSec());
         imu.v.push_back(vec(i->angular_velocity));

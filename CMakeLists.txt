@@ -1,6 +1,7 @@
 # dvlinit: neural-aided DVL alignment and calibration (ResAlignNet + DCNet) on LibTorch.
 # Layers (dependencies point down): core (geometry, data) <- noise <- pipeline
-# (baseline, metrics, benchmark) and models (networks) <- train / infer tools.
+# (baseline, metrics, benchmark) and models (networks) <- train; app (CLI11, config files) over
+# them, linked by the tools of train/ and infer/ only.
 cmake_minimum_required(VERSION 3.18)
 project(dvlinit VERSION 0.1.0 LANGUAGES CXX)
 
@@ -63,9 +64,8 @@ endif()
 add_subdirectory(core)
 add_subdirectory(noise)
 add_subdirectory(pipeline)
-if(DVLINIT_WITH_TORCH)
-  add_subdirectory(models)
-endif()
+add_subdirectory(models)  # without LibTorch, only the metadata.json checks
+add_subdirectory(app)
 add_subdirectory(train)
 add_subdirectory(infer)
 if(DVLINIT_WITH_TORCH)

@@ -43,11 +43,12 @@ function(dvlinit_library name)
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endfunction()
 
-# A thin command-line tool linked against project libraries; lands in build/bin.
+# A thin command-line tool linked against project libraries and the tools' frame (dvlinit::app:
+# run_tool, ConfigBinder); lands in build/bin.
 function(dvlinit_tool name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_link_libraries(${name} PRIVATE dvlinit::app ${ARG_LIBS})
   dvlinit_set_warnings(${name})
   dvlinit_relative_file_macros(${name})
   # Eigen switches allocators under ASan: a tool must be built like its libraries.

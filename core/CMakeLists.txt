@@ -1,10 +1,16 @@
+# Geometry, trajectories and their files, atomic outputs, progress, simulation: no command line,
+# no config files (those are app/).
 dvlinit_library(core
   SOURCES src/geometry.cpp src/csv.cpp src/trajectory_io.cpp src/atomic_file.cpp
-          src/cli_config.cpp src/progress.cpp src/tool.cpp src/simulate.cpp src/model_metadata.cpp
-          src/output_set.cpp src/toml_reader.cpp src/data_dir.cpp
-  PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog CLI11::CLI11 tomlplusplus::tomlplusplus
-              nlohmann_json::nlohmann_json)
+          src/progress.cpp src/simulate.cpp src/output_set.cpp src/data_dir.cpp
+  PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json)
 dvlinit_sanitize(dvlinit_core)
+
+# Strict reading of TOML tables (toml_reader.hpp): the ETC table, the stated priors, CSV maps.
+dvlinit_library(toml
+  SOURCES src/toml_reader.cpp
+  PUBLIC_LIBS dvlinit::core tomlplusplus::tomlplusplus)
+dvlinit_sanitize(dvlinit_toml)
 # Where the data folder is relative to an installed tool, and the build tree's file naming it
 # (set by the top CMakeLists.txt beside the install rules).
 set_property(SOURCE src/data_dir.cpp APPEND PROPERTY COMPILE_DEFINITIONS

@@ -13,14 +13,15 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/seed.hpp"
-#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/threads.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/install.hpp"

@@ -6,12 +6,13 @@
 #include <algorithm>
 #include <iostream>
 
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
-#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/threads.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/report.hpp"
 #ifdef DVLINIT_WITH_NEURAL
@@ -184,6 +185,7 @@ int main(int argc, char** argv) {
 #endif
     o.run.methods = rows_of(o, have_models);
     if (!o.install.empty()) o.run.install = pipeline::InstallTerms::load(o.install);
+    if (const Validity bad = o.run.check()) throw cfg.error(*bad);
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());

@@ -3,10 +3,10 @@
 // install.json for dvl_infer --install and dvl_benchmark --install.
 #include <spdlog/spdlog.h>
 
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/pipeline/install.hpp"
 
 using namespace dvlinit;

@@ -10,14 +10,15 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/protocol.hpp"
-#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/threads.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/install.hpp"

@@ -15,13 +15,13 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"

@@ -4,10 +4,10 @@
 // training logs only: it is part of what the evaluation is judged against.
 #include <spdlog/spdlog.h>
 
+#include "dvlinit/app/bindings.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
@@ -28,22 +28,21 @@ int main(int argc, char** argv) {
   cfg.bind("stride_s", stride_s, "step between windows [s]");
   cfg.bind("max_std_mps", max_std_mps,
            "a window counts when its GT body velocity varies by less than this per axis [m/s]");
-  noise::bind_etc_ranges(cfg, ranges);
+  bind_etc_ranges(cfg, ranges);
   cfg.bind("out", out, "output file (priors.toml)");
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
     if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!(window_s > 0 && stride_s > 0 && max_std_mps > 0))
       throw ConfigError("--window-s, --stride-s, --max-std-mps: expected positive values");
-    std::string why;
-    if (!ranges.is_valid(&why)) throw ConfigError(why);
+    if (const Validity bad = ranges.check()) throw cfg.error(*bad);
     std::vector<Trajectory> trajs;
     for (int id : parse_id_list(trajectories, "--trajectories"))
       trajs.push_back(read_akit(data, id));
     pipeline::StatedPriors priors = pipeline::StatedPriors::from_ranges(ranges);
     priors.floor = pipeline::measure_base_floor(trajs, window_s, stride_s, max_std_mps);
     priors.floor.source = "dvl_priors --data " + data + " --trajectories " + trajectories;
-    if (!priors.is_valid(&why)) throw ConfigError(why);
+    if (std::string why; !priors.is_valid(&why)) throw ConfigError(why);
     write_text_atomic(out, priors.to_toml());
     const auto& f = priors.floor;
     spdlog::info(

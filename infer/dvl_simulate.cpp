@@ -7,13 +7,13 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/simulate.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/core/trajectory.hpp"
 
 namespace {

@@ -1,3 +1,12 @@
+# The metadata.json of a model file, checked without LibTorch (tested and fuzzed in every build).
+dvlinit_library(model_metadata
+  SOURCES src/metadata.cpp
+  PUBLIC_LIBS dvlinit::core nlohmann_json::nlohmann_json)
+dvlinit_sanitize(dvlinit_model_metadata)
+if(NOT DVLINIT_WITH_TORCH)
+  return()
+endif()
+
 # ResAlignNet and DCNet (torch::nn) and their TorchScript export.
 # torchscript_io is the inference side: it needs only torch::jit, no model classes.
 dvlinit_library(models
@@ -11,5 +20,5 @@ dvlinit_library(models
     src/torchscript_io.cpp
     src/sha256.cpp
   PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog
-              dvlinit::core  # torchscript_io.hpp includes core's model_metadata.hpp
+              dvlinit::model_metadata
   PRIVATE_LIBS OpenSSL::Crypto)  # SHA-256 of model files

@@ -1,7 +1,15 @@
+# Installation terms (dt, lever arm, residual rotation): estimated here, and undone from the
+# recorded DVL by the packer too, which needs nothing else of the pipeline.
+dvlinit_library(install
+  SOURCES src/install.cpp
+  PUBLIC_LIBS dvlinit::core)
+dvlinit_sanitize(dvlinit_install)
+
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/metrics.cpp src/benchmark.cpp src/report.cpp
-          src/logs.cpp src/install.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp src/methods.cpp
-  PUBLIC_LIBS dvlinit::noise)
+          src/logs.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp src/methods.cpp
+  PUBLIC_LIBS dvlinit::noise dvlinit::install
+  PRIVATE_LIBS dvlinit::toml)
 dvlinit_sanitize(dvlinit_pipeline)
 
 # ROS 1 bags (bags.hpp), when Debian's rosbag_storage is installed (cmake/dvlinitRosbag.cmake).

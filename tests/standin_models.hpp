@@ -15,7 +15,7 @@
 #include <string>
 
 #include "dvlinit/core/geometry.hpp"
-#include "dvlinit/core/model_metadata.hpp"
+#include "dvlinit/models/metadata.hpp"
 
 namespace dvlinit::test {
 
@@ -45,7 +45,7 @@ inline nlohmann::json metadata(const std::string& kind, int window, double rate_
                                const std::string& what) {
   return {
       {"kind", kind},
-      {"protocol", kModelProtocol},
+      {"protocol", kProtocol},
       {"window", window},
       {"rate_hz", rate_hz},
       {"window_s", window / rate_hz},
@@ -68,7 +68,7 @@ inline void finish(torch::jit::Module& m, const std::string& source, const nlohm
     m.forward({x});
     m.get_method("predict")({x});
   }
-  torch::jit::ExtraFilesMap extra{{kModelMetadataFile, meta.dump(2)}};
+  torch::jit::ExtraFilesMap extra{{models::kMetadataFile, meta.dump(2)}};
   m.save(file.string(), extra);
 }
 
@@ -87,7 +87,7 @@ inline void write_standin_resalignnet(const std::filesystem::path& file, const V
                           "        return self.outputs[:, 0:3].expand(x.size(0), 3)\n"
                           "def predict(self, x):\n" +
                           check + "        return self.outputs.expand(x.size(0), 6)\n";
-  auto meta = standin_detail::metadata(kModelKindResAlignNet, window, rate_hz,
+  auto meta = standin_detail::metadata(models::kKindResAlignNet, window, rate_hz,
                                        "constant angles for tests (tests/standin_models.hpp)");
   meta["output"] = "[B, 3]: phi, theta, psi of T_d^b (deg)";
   meta["predict"] = "[B, 6]: phi, theta, psi of T_d^b (deg), then the 1-sigma of each (deg)";
@@ -107,7 +107,7 @@ inline void write_standin_dcnet(const std::filesystem::path& file, const Vec3& k
                           "        return self.outputs[:, 0:6].expand(x.size(0), 6)\n"
                           "def predict(self, x):\n" +
                           check + "        return self.outputs.expand(x.size(0), 12)\n";
-  auto meta = standin_detail::metadata(kModelKindDCNet, window, rate_hz,
+  auto meta = standin_detail::metadata(models::kKindDCNet, window, rate_hz,
                                        "constant terms for tests (tests/standin_models.hpp)");
   meta["output"] = "[B, 6]: k_x, k_y, k_z (fraction), b_x, b_y, b_z (m/s)";
   meta["predict"] = "[B, 12]: the 6 terms, then the 1-sigma of each (fraction, m/s)";
@@ -132,7 +132,7 @@ inline void write_probe_dcnet(const std::filesystem::path& file, double sigma, i
                           check + terms +
                           "        return torch.cat([t, self.outputs.expand(x.size(0), 6)], 1)\n";
   auto meta =
-      standin_detail::metadata(kModelKindDCNet, window, rate_hz,
+      standin_detail::metadata(models::kKindDCNet, window, rate_hz,
                                "probe for tests: b = mean(ref - u) (tests/standin_models.hpp)");
   meta["output"] = "[B, 6]: k = 0, b = mean over the window of reference - aligned DVL (m/s)";
   meta["sigma_scale"] = std::vector<double>(6, 1.0);

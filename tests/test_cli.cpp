@@ -8,10 +8,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
@@ -284,29 +284,32 @@ TEST_CASE("ConfigBinder::where and error name the config line or the flag of a b
     Cli cli;
     cli.parse({"--config", cfg.string()});
     CHECK(cli.binder.where("lr") == cfg.string() + ": key 'lr' (line 2)");
-    CHECK(std::string(cli.binder.error("lr: expected a positive learning rate").what()) ==
-          cfg.string() + ": key 'lr' (line 2): lr: expected a positive learning rate");
-    // The first key the message names as a word: "lr_min" (not bound here) is not "lr".
-    CHECK_THAT(cli.binder.error("tool: window_s: expected more").what(),
-               Contains("(line 1): tool: window_s"));
-    CHECK(std::string(cli.binder.error("lr_min: expected <= lr").what()) ==
-          cfg.string() + ": key 'lr' (line 2): lr_min: expected <= lr");
+    CHECK(std::string(cli.binder.error({"lr", "expected a positive learning rate"}).what()) ==
+          cfg.string() + ": key 'lr' (line 2): expected a positive learning rate");
+    CHECK(std::string(cli.binder.error({"window_s", "expected more"}).what()) ==
+          cfg.string() + ": key 'window_s' (line 1): expected more");
   }
   SECTION("a flag wins and is named") {
     Cli cli;
     cli.parse({"--config", cfg.string(), "--lr=-2"});
-    CHECK(std::string(cli.binder.error("lr: expected > 0").what()) ==
-          "flag --lr: lr: expected > 0");
+    CHECK(std::string(cli.binder.error({"lr", "expected > 0"}).what()) ==
+          "flag --lr: expected > 0");
   }
   SECTION("a key set nowhere") {
     Cli cli;
     cli.parse({"--config", cfg.string()});
     CHECK(cli.binder.where("name") == cfg.string() + ": key 'name' not set (nor --name)");
+    CHECK(std::string(cli.binder.error({"name", "expected a name"}).what()) ==
+          cfg.string() + ": key 'name' not set (nor --name): expected a name");
     Cli bare;
     bare.parse({});
     CHECK(bare.binder.where("name") == "key 'name' not set (nor --name)");
-    CHECK(std::string(bare.binder.error("something else is wrong").what()) ==
-          "something else is wrong");
+  }
+  SECTION("a key no option is bound to is named as it is") {
+    Cli cli;
+    cli.parse({"--config", cfg.string()});
+    CHECK(std::string(cli.binder.error({"lr_min", "expected <= lr"}).what()) ==
+          "key 'lr_min': expected <= lr");
   }
 }
 

@@ -14,9 +14,9 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/model_metadata.hpp"
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/models/metadata.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
@@ -429,7 +429,8 @@ TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_
           "[io]") {
   const std::string good =
       R"({"protocol": "dvlinit-akit-v1", "kind": "dcnet", "window": 25, "rate_hz": 0.9975, "x": [1]})";
-  const ModelMetadata m = parse_model_metadata(good, "m.pt", kModelKindDCNet, 25);
+  const models::ModelMetadata m =
+      models::parse_model_metadata(good, "m.pt", models::kKindDCNet, 25);
   CHECK(m.kind == "dcnet");
   CHECK(m.window == 25);
   CHECK(m.rate_hz == 0.9975);
@@ -441,7 +442,7 @@ TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_
   };
   auto error = [](const std::string& text, std::optional<int> window = std::nullopt) {
     try {
-      parse_model_metadata(text, "m.pt", kModelKindDCNet, window);
+      models::parse_model_metadata(text, "m.pt", models::kKindDCNet, window);
     } catch (const std::runtime_error& e) {
       return std::string(e.what());
     }

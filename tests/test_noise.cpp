@@ -10,7 +10,7 @@
 #include <set>
 #include <sstream>
 
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/trajectory.hpp"
@@ -401,27 +401,27 @@ TEST_CASE("seeds: same inputs give the same bits, any change gives new noise", "
 // Training sampler
 
 TEST_CASE("EtcRanges validation and config binding", "[noise]") {
-  EtcRanges r;
-  std::string why;
-  CHECK(r.is_valid(&why));
+  const EtcRanges r;
+  CHECK_FALSE(r.check());
+  // Each impossible range is named by its config key, so that a tool can say where it was set.
+  auto key_of = [](const EtcRanges& e) { return e.check() ? e.check()->key : std::string(); };
   EtcRanges bad = r;
   bad.scale_pct = {1.0, -1.0};
-  CHECK_FALSE(bad.is_valid(&why));
-  CHECK(why.find("scale_pct") != std::string::npos);
+  CHECK(key_of(bad) == "etc_ranges.scale_pct");
   bad = r;
   bad.bias_beam = {0.0, 0.1, 0.2};
-  CHECK_FALSE(bad.is_valid(&why));
+  CHECK(key_of(bad) == "etc_ranges.bias_beam");
+  CHECK_THAT(bad.check()->expected, Catch::Contains("got 3 values"));
   bad = r;
   bad.dvl_std = {-0.1, 0.1};
-  CHECK_FALSE(bad.is_valid(&why));
-  CHECK(why.find("dvl_std") != std::string::npos);
+  CHECK(key_of(bad) == "etc_ranges.dvl_std");
   bad = r;
   bad.euler_deg = {-180.0, 10.0};
-  CHECK_FALSE(bad.is_valid(&why));
+  CHECK(key_of(bad) == "etc_ranges.euler_deg");
   bad = r;
   bad.exclusion_deg = -0.1;
-  CHECK_FALSE(bad.is_valid(&why));
-  CHECK(why.find("exclusion_deg") != std::string::npos);
+  CHECK(key_of(bad) == "etc_ranges.exclusion_deg");
+  CHECK(bad.check()->message().rfind("etc_ranges.exclusion_deg: expected", 0) == 0);
 
   test::TempDir dir;
   const fs::path cfg = dir.path / "ranges.toml";

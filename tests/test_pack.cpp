@@ -315,14 +315,15 @@ TEST_CASE("pack refuses the calibration/evaluation trajectories unless allowed",
   write_synthetic(dir.path);
   train::PackConfig cfg = small_config(dir.path);
   cfg.trajectories = {1, 2, 7};
-  std::string why;
-  REQUIRE_FALSE(cfg.is_valid(&why));
-  CHECK_THAT(why, Contains("2,7") && Contains("calibration/evaluation") &&
-                      Contains("--allow-eval-trajectories"));
+  const Validity bad = cfg.check();
+  REQUIRE(bad);
+  CHECK(bad->key == "trajectories");
+  CHECK_THAT(bad->expected, Contains("2,7") && Contains("calibration/evaluation") &&
+                                Contains("--allow-eval-trajectories"));
   REQUIRE_THROWS_AS(train::pack_windows(cfg, dir.path / "x.h5"), ConfigError);
   CHECK_FALSE(fs::exists(dir.path / "x.h5"));
   cfg.allow_eval_trajectories = true;
-  CHECK(cfg.is_valid(&why));
+  CHECK_FALSE(cfg.check());
 
   std::string out;
   const int rc = test::run(test::tool("dvl_pack") + " --data '" + dir.path.string() +

@@ -97,9 +97,10 @@ TEST_CASE("learning-rate schedules", "[train]") {
   CHECK(train::learning_rate(c, 2) == Approx(1e-3));
   CHECK(train::learning_rate(c, 3) == Approx(5e-4));
   c.schedule = "bogus";
-  std::string why;
-  CHECK_FALSE(c.is_valid(&why));
-  CHECK_THAT(why, Contains("schedule"));
+  const Validity bad = c.check();
+  REQUIRE(bad);
+  CHECK(bad->key == "schedule");
+  CHECK_THAT(bad->expected, Contains("'bogus'"));
 }
 
 TEST_CASE("FusedAdam follows torch::optim::Adam and shares its checkpoints", "[train][adam]") {

@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <string>
 
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/bindings.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/train/pack.hpp"
 #ifdef DVLINIT_WITH_TORCH
@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
               "vehicles of the fleet to pack, e.g. 1-40 (default: all)");
   binder.bind("fleet_draws_per_trajectory", cfg.fleet_draws_per_trajectory,
               "random training ETCs per fleet vehicle (0: draws_per_trajectory)");
-  noise::bind_etc_ranges(binder, cfg.ranges);
+  bind_etc_ranges(binder, cfg.ranges);
   app.add_option("--out", out, "output HDF5 file")->required();
   app.add_flag("--allow-eval-trajectories", cfg.allow_eval_trajectories,
                "allow packing the calibration/evaluation trajectories (forbid_ids)");
@@ -83,11 +83,11 @@ int main(int argc, char** argv) {
     if (!binder.given("exclude_etcs"))
       cfg.exclude_etcs = shipped_path(kPaperEtcs, "--exclude-etcs").string();
     spdlog::info("dvl_pack config: {}", binder.resolved().dump());
-    std::string why;
-    if (!cfg.is_valid(&why)) throw binder.error("dvl_pack: " + why);
+    if (const Validity bad = cfg.check()) throw binder.error(*bad);
     train::AlignModel align;
     if (!align_model_file.empty()) {
-      if (cfg.kind != "dcnet") throw ConfigError("--align-model: only for --kind dcnet");
+      if (cfg.kind != train::kPackDCNet)
+        throw ConfigError(std::string("--align-model: only for --kind ") + train::kPackDCNet);
 #ifdef DVLINIT_WITH_TORCH
       auto model = std::make_shared<models::LoadedModel>(
           models::load_torchscript(align_model_file, models::kKindResAlignNet));

@@ -208,7 +208,7 @@ json resalign_metadata(const ResAlignNetImpl& net, json short_layers) {
   const auto& o = net.options;
   return {
       {"kind", kKindResAlignNet},
-      {"protocol", kModelProtocol},
+      {"protocol", kProtocol},
       {"window", o.window()},
       {"architecture",
        {{"in_channels", o.in_channels()},
@@ -311,7 +311,7 @@ json dcnet_metadata(const DCNetImpl& net) {
   const auto& o = net.options;
   return {
       {"kind", kKindDCNet},
-      {"protocol", kModelProtocol},
+      {"protocol", kProtocol},
       {"window", o.window()},
       {"architecture",
        {{"head1_channels", o.head1_channels()},

@@ -15,7 +15,6 @@
 #include <set>
 #include <sstream>
 
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/toml_reader.hpp"
@@ -164,18 +163,19 @@ std::string format_etc_table(const std::vector<Etc>& etcs) {
 
 // ---------------------------------------------------------------------------
 
-bool EtcRanges::is_valid(std::string* why) const {
-  std::string e;
-  auto range = [&](const char* key, const std::vector<double>& r, std::string (*check)(double)) {
-    if (!e.empty()) return;
+Validity EtcRanges::check() const {
+  Validity bad;
+  auto range = [&](const char* key, const std::vector<double>& r,
+                   std::string (*value_check)(double)) {
+    if (bad) return;
     if (r.size() != 2) {
-      e = std::string(key) + ": expected [lo, hi], got " + std::to_string(r.size()) + " values";
+      bad = InvalidValue{key, "expected [lo, hi], got " + std::to_string(r.size()) + " values"};
     } else if (!std::isfinite(r[0]) || !std::isfinite(r[1]) || r[0] > r[1]) {
-      e = std::string(key) + ": expected finite lo <= hi, got [" + format_double(r[0]) + ", " +
-          format_double(r[1]) + "]";
-    } else if (const std::string bad = check(r[0]).empty() ? check(r[1]) : check(r[0]);
-               !bad.empty()) {
-      e = std::string(key) + ": " + bad;
+      bad = InvalidValue{key, "expected finite lo <= hi, got [" + format_double(r[0]) + ", " +
+                                  format_double(r[1]) + "]"};
+    } else if (std::string e = value_check(r[0]).empty() ? value_check(r[1]) : value_check(r[0]);
+               !e.empty()) {
+      bad = InvalidValue{key, std::move(e)};
     }
   };
   range("etc_ranges.euler_deg", euler_deg, check_angle);
@@ -183,27 +183,16 @@ bool EtcRanges::is_valid(std::string* why) const {
   range("etc_ranges.bias_beam", bias_beam, check_finite);
   range("etc_ranges.dvl_std", dvl_std, check_std);
   range("etc_ranges.gnss_std", gnss_std, check_std);
-  if (e.empty() && !(std::isfinite(exclusion_deg) && exclusion_deg >= 0.0))
-    e = "etc_ranges.exclusion_deg: expected a finite number >= 0, got " +
-        format_double(exclusion_deg);
-  if (!e.empty() && why) *why = e;
-  return e.empty();
-}
-
-void bind_etc_ranges(ConfigBinder& binder, EtcRanges& r) {
-  binder.bind("etc_ranges.euler_deg", r.euler_deg, "training Euler angle range lo,hi [deg]");
-  binder.bind("etc_ranges.scale_pct", r.scale_pct, "training scale factor range lo,hi [%]");
-  binder.bind("etc_ranges.bias_beam", r.bias_beam, "training beam bias range lo,hi [m/s]");
-  binder.bind("etc_ranges.dvl_std", r.dvl_std, "training beam noise STD range lo,hi [m/s]");
-  binder.bind("etc_ranges.gnss_std", r.gnss_std, "training reference noise STD range lo,hi [m/s]");
-  binder.bind("etc_ranges.exclusion_deg", r.exclusion_deg,
-              "reject training draws this close on all 3 angles to an evaluation ETC [deg]");
+  if (!bad && !(std::isfinite(exclusion_deg) && exclusion_deg >= 0.0))
+    bad = InvalidValue{"etc_ranges.exclusion_deg",
+                       "expected a finite number >= 0, got " + format_double(exclusion_deg)};
+  return bad;
 }
 
 EtcSampler::EtcSampler(EtcRanges ranges, std::vector<Etc> excluded, std::uint64_t seed)
     : ranges_(std::move(ranges)), excluded_(std::move(excluded)), rng_(seed) {
-  std::string why;
-  if (!ranges_.is_valid(&why)) throw ConfigError("ETC sampler ranges: " + why);
+  if (const Validity bad = ranges_.check())
+    throw ConfigError("ETC sampler ranges: " + bad->message());
 }
 
 bool EtcSampler::is_excluded(const Etc& etc) const {

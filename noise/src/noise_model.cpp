@@ -55,10 +55,20 @@ const char* base_velocity_name(BaseVelocity base) {
   return base == BaseVelocity::gt ? "gt" : "dvl";
 }
 
+std::optional<BaseVelocity> base_velocity_of(const std::string& name) {
+  for (const BaseVelocity b : {BaseVelocity::recorded_dvl, BaseVelocity::gt})
+    if (name == base_velocity_name(b)) return b;
+  return std::nullopt;
+}
+
+std::string base_velocity_expected(const std::string& name) {
+  return std::string("expected ") + base_velocity_name(BaseVelocity::recorded_dvl) + " or " +
+         base_velocity_name(BaseVelocity::gt) + ", got '" + name + "'";
+}
+
 BaseVelocity parse_base_velocity(const std::string& name, const std::string& what) {
-  if (name == "dvl") return BaseVelocity::recorded_dvl;
-  if (name == "gt") return BaseVelocity::gt;
-  throw ConfigError(what + ": expected dvl or gt, got '" + name + "'");
+  if (const auto b = base_velocity_of(name)) return *b;
+  throw ConfigError(what + ": " + base_velocity_expected(name));
 }
 
 std::uint64_t derive_seed(std::uint64_t run_seed, const std::string& etc_name, int trajectory_id,

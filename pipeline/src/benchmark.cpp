@@ -25,21 +25,18 @@ std::string base_method(const std::string& m, bool* with_install) {
 }
 }  // namespace
 
-bool BenchmarkOptions::is_valid(std::string* why) const {
-  auto fail = [&](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
-  if (!(window_s > 0)) return fail("window_s: expected a positive length in seconds");
-  if (!(calib_start_s >= 0)) return fail("calib_start_s: expected a non-negative start in seconds");
-  if (repeats < 1) return fail("repeats: expected at least 1");
-  if (eval_ids.empty()) return fail("eval: expected at least one evaluation trajectory");
-  if (methods.empty()) return fail("methods: expected at least one method");
+Validity BenchmarkOptions::check() const {
+  if (!(window_s > 0)) return InvalidValue{"window_s", "expected a positive length in seconds"};
+  if (!(calib_start_s >= 0))
+    return InvalidValue{"calib_start_s", "expected a non-negative start in seconds"};
+  if (repeats < 1) return InvalidValue{"repeats", "expected at least 1"};
+  if (eval_ids.empty()) return InvalidValue{"eval", "expected at least one evaluation trajectory"};
+  if (methods.empty()) return InvalidValue{"methods", "expected at least one method"};
   std::set<int> seen;
   for (int id : eval_ids)
     if (!seen.insert(id).second)
-      return fail("eval: trajectory " + std::to_string(id) + " is listed twice");
-  return true;
+      return InvalidValue{"eval", "trajectory " + std::to_string(id) + " is listed twice"};
+  return std::nullopt;
 }
 
 std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
@@ -236,8 +233,7 @@ void record_repeat(const RunContext& ctx, const noise::Etc& etc,
 
 BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<noise::Etc>& etcs,
                                const std::map<int, Trajectory>& trajectories) const {
-  std::string why;
-  if (!opt.is_valid(&why)) throw ConfigError("benchmark options: " + why);
+  if (const Validity bad = opt.check()) throw ConfigError("benchmark options: " + bad->message());
   const std::vector<Row> rows = resolve_rows(opt, methods_, available());
   RunContext ctx{opt, rows, trajectories};
   const Trajectory& calib = ctx.get(opt.calib_id);

@@ -7,9 +7,9 @@
 # fuzz_<t>, which scripts/fuzz.sh builds and runs.
 set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
 set(_fuzz_libs_csv dvlinit::core)
-set(_fuzz_libs_etc dvlinit::noise)
+set(_fuzz_libs_etc dvlinit::app)
 set(_fuzz_libs_pack dvlinit::pack)
-set(_fuzz_libs_metadata dvlinit::core)
+set(_fuzz_libs_metadata dvlinit::model_metadata)
 
 foreach(t csv etc pack metadata)
   add_executable(fuzz_${t}_replay fuzz_${t}.cpp replay_main.cpp)

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/bindings.hpp"
+#include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "fuzz_common.hpp"
 
@@ -83,7 +83,7 @@ struct ToolConfig {
     b.bind("seed", seed, "");
     b.bind("debias_recorded_dvl", debias_recorded_dvl, "");
     b.bind("forbid_ids", forbid_ids, "");
-    noise::bind_etc_ranges(b, ranges);
+    bind_etc_ranges(b, ranges);
     b.bind("out", out, "");
     b.bind("schedule", schedule, "");
     b.bind("resume", resume, "");
@@ -137,8 +137,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const ConfigError& e) {
     fuzz::expect_clear(e, "trajectories");
   }
-  std::string why;
-  (void)cfg.ranges.is_valid(&why);
+  if (const Validity bad = cfg.ranges.check())
+    if (bad->key.rfind("etc_ranges.", 0) != 0)
+      fuzz::finding("EtcRanges::check named a key outside etc_ranges: " + bad->key);
   (void)binder.resolved().dump();
   return 0;
 }

@@ -14,7 +14,7 @@
 #include <optional>
 #include <string>
 
-#include "dvlinit/core/model_metadata.hpp"
+#include "dvlinit/models/metadata.hpp"
 #include "fuzz_common.hpp"
 
 using namespace dvlinit;
@@ -22,11 +22,11 @@ using namespace dvlinit;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   const std::string name = "fuzz/model.pt";
-  for (const char* kind : {kModelKindResAlignNet, kModelKindDCNet})
+  for (const char* kind : {models::kKindResAlignNet, models::kKindDCNet})
     for (const std::optional<int> window : {std::optional<int>(), std::optional<int>(25)}) {
       try {
-        const ModelMetadata m = parse_model_metadata(text, name, kind, window);
-        if (m.kind != kind || m.window < 1 || m.window > kMaxModelWindow ||
+        const models::ModelMetadata m = models::parse_model_metadata(text, name, kind, window);
+        if (m.kind != kind || m.window < 1 || m.window > models::kMaxModelWindow ||
             (window && m.window != *window) || !std::isfinite(m.rate_hz) || m.rate_hz <= 0.0 ||
             !m.json.is_object())
           fuzz::finding("parse_model_metadata accepted fields out of range");

@@ -20,7 +20,7 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/seed.hpp"
-#include "dvlinit/core/tool.hpp"
+#include "dvlinit/core/threads.hpp"
 #include "shm_reduce.hpp"
 
 namespace dvlinit::train {
@@ -121,16 +121,13 @@ struct HeartbeatState {
 
 }  // namespace
 
-bool DistConfig::is_valid(std::string* why) const {
-  auto fail = [&](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
+Validity DistConfig::check() const {
   if (!(timeout_s >= 1 && timeout_s <= 86400))
-    return fail("dist.timeout_s: expected 1 to 86400 seconds");
-  if (!(bucket_mb > 0 && bucket_mb <= 1024)) return fail("dist.bucket_mb: expected (0, 1024] MiB");
-  if (check_every < 0) return fail("dist.check_every: expected >= 0 (0: off)");
-  return true;
+    return InvalidValue{"dist.timeout_s", "expected 1 to 86400 seconds"};
+  if (!(bucket_mb > 0 && bucket_mb <= 1024))
+    return InvalidValue{"dist.bucket_mb", "expected (0, 1024] MiB"};
+  if (check_every < 0) return InvalidValue{"dist.check_every", "expected >= 0 (0: off)"};
+  return std::nullopt;
 }
 
 DistEnv DistEnv::from_environment() {
@@ -340,8 +337,7 @@ void Distributed::Impl::wait(const c10::intrusive_ptr<c10d::Work>& work, const s
 Distributed::Distributed() = default;
 
 Distributed::Distributed(const DistEnv& env, const DistConfig& cfg) : impl_(new Impl) {
-  std::string why;
-  if (!cfg.is_valid(&why)) throw ConfigError(why);
+  if (const Validity bad = cfg.check()) throw ConfigError(bad->message());
   impl_->env = env;
   impl_->cfg = cfg;
   const auto t0 = Clock::now();

@@ -250,7 +250,7 @@ DrawWindows draw_windows(const PackConfig& cfg, noise::BaseVelocity base,
                          const noise::Etc& etc, std::size_t d, int j, std::size_t n_win,
                          const Layout& l) {
   const auto W = static_cast<std::size_t>(l.window);
-  const bool dcnet = cfg.kind == "dcnet";
+  const bool dcnet = cfg.kind == kPackDCNet;
   const std::uint64_t seed = noise::derive_seed(static_cast<std::uint64_t>(cfg.seed), etc.name,
                                                 traj.id, noise::Role::train);
   const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
@@ -426,7 +426,7 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   create_group(file, "/meta");
   create_group(file, "/etc_table");
   WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window),
-                      cfg.kind == "dcnet");
+                      cfg.kind == kPackDCNet);
   const noise::BaseVelocity base = noise::parse_base_velocity(cfg.base, "base");
   Progress progress("pack", draws.size(), "draw");
   std::size_t d = 0;
@@ -452,61 +452,63 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
 
 // ---- config ------------------------------------------------------------
 
-bool PackConfig::is_valid(std::string* why) const {
-  auto fail = [why](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
-  if (data_dirs.empty()) return fail("data: no data folder given (expected at least one)");
+Validity PackConfig::check() const {
+  if (data_dirs.empty())
+    return InvalidValue{"data", "no data folder given (expected at least one)"};
   for (const auto& d : data_dirs)
-    if (d.empty()) return fail("data: an empty folder name");
-  if (trajectories.empty()) return fail("trajectories: empty list");
+    if (d.empty()) return InvalidValue{"data", "an empty folder name"};
+  if (trajectories.empty()) return InvalidValue{"trajectories", "empty list"};
   std::set<int> seen;
   for (const int id : trajectories) {
-    if (id < 1) return fail("trajectories: ids start at 1, got " + std::to_string(id));
+    if (id < 1) return InvalidValue{"trajectories", "ids start at 1, got " + std::to_string(id)};
     if (!seen.insert(id).second)
-      return fail("trajectories: " + std::to_string(id) + " is listed twice");
+      return InvalidValue{"trajectories", std::to_string(id) + " is listed twice"};
   }
-  if (kind != "resalign" && kind != "dcnet")
-    return fail("kind: expected resalign or dcnet, got '" + kind + "'");
-  try {
-    noise::parse_base_velocity(base, "base");
-  } catch (const ConfigError& e) {
-    return fail(e.what());
-  }
+  if (kind != kPackResAlign && kind != kPackDCNet)
+    return InvalidValue{"kind", std::string("expected ") + kPackResAlign + " or " + kPackDCNet +
+                                    ", got '" + kind + "'"};
+  if (!noise::base_velocity_of(base))
+    return InvalidValue{"base", noise::base_velocity_expected(base)};
   if (!std::isfinite(window_s) || window_s <= 0.0)
-    return fail("window_s: expected a positive number of seconds, got " + format_double(window_s));
+    return InvalidValue{"window_s",
+                        "expected a positive number of seconds, got " + format_double(window_s)};
   if (!std::isfinite(stride_s) || stride_s <= 0.0)
-    return fail("stride_s: expected a positive number of seconds, got " + format_double(stride_s));
+    return InvalidValue{"stride_s",
+                        "expected a positive number of seconds, got " + format_double(stride_s)};
   if (draws_per_trajectory < 1)
-    return fail("draws_per_trajectory: expected >= 1, got " + std::to_string(draws_per_trajectory));
+    return InvalidValue{"draws_per_trajectory",
+                        "expected >= 1, got " + std::to_string(draws_per_trajectory)};
   if (fleet_draws_per_trajectory < 0)
-    return fail("fleet_draws_per_trajectory: expected >= 0 (0: draws_per_trajectory), got " +
-                std::to_string(fleet_draws_per_trajectory));
+    return InvalidValue{"fleet_draws_per_trajectory",
+                        "expected >= 0 (0: draws_per_trajectory), got " +
+                            std::to_string(fleet_draws_per_trajectory)};
   for (const int id : fleet_trajectories)
     if (id < 1 || id >= kFleetIdOffset)
-      return fail("fleet_trajectories: expected vehicle ids in [1, " +
-                  std::to_string(kFleetIdOffset - 1) + "], got " + std::to_string(id));
+      return InvalidValue{"fleet_trajectories", "expected vehicle ids in [1, " +
+                                                    std::to_string(kFleetIdOffset - 1) + "], got " +
+                                                    std::to_string(id)};
   if (!fleet_trajectories.empty() && fleet.empty())
-    return fail("fleet_trajectories: given without a fleet folder (fleet)");
-  if (seed < 0) return fail("seed: expected an integer >= 0, got " + std::to_string(seed));
+    return InvalidValue{"fleet_trajectories", "given without a fleet folder (fleet)"};
+  if (seed < 0)
+    return InvalidValue{"seed", "expected an integer >= 0, got " + std::to_string(seed)};
   if (!std::isfinite(align_perturb_deg) || align_perturb_deg < 0.0)
-    return fail("align_perturb_deg: expected a finite STD >= 0 deg, got " +
-                format_double(align_perturb_deg));
-  std::string r;
-  if (!ranges.is_valid(&r)) return fail("etc_ranges: " + r);
+    return InvalidValue{"align_perturb_deg",
+                        "expected a finite STD >= 0 deg, got " + format_double(align_perturb_deg)};
+  if (Validity r = ranges.check()) return r;
   if (!allow_eval_trajectories) {
     std::vector<int> bad;
     for (const int id : trajectories)
       if (std::find(forbid_ids.begin(), forbid_ids.end(), id) != forbid_ids.end())
         bad.push_back(id);
     if (!bad.empty())
-      return fail("trajectories: " + join_ids(bad) + (bad.size() == 1 ? " is" : " are") +
-                  " in the calibration/evaluation split (forbidden: " + join_ids(forbid_ids) +
-                  "); training on them leaks the evaluation. Pass --allow-eval-trajectories "
-                  "to pack them anyway");
+      return InvalidValue{
+          "trajectories",
+          join_ids(bad) + (bad.size() == 1 ? " is" : " are") +
+              " in the calibration/evaluation split (forbidden: " + join_ids(forbid_ids) +
+              "); training on them leaks the evaluation. Pass --allow-eval-trajectories "
+              "to pack them anyway"};
   }
-  return true;
+  return std::nullopt;
 }
 
 std::string config_json(const PackConfig& cfg) {
@@ -561,8 +563,7 @@ Vec3 align_perturbation_deg(std::uint64_t seed, const std::string& etc_name, int
 
 PackSummary pack_windows(const PackConfig& cfg, const fs::path& out,
                          const AlignModel& align_model) {
-  std::string why;
-  if (!cfg.is_valid(&why)) throw ConfigError("pack config: " + why);
+  if (const Validity bad = cfg.check()) throw ConfigError("pack config: " + bad->message());
   if (out.empty()) throw ConfigError("out: no output file given");
   const auto t0 = std::chrono::steady_clock::now();
   H5::Exception::dontPrint();

@@ -4,7 +4,6 @@
 
 #include <functional>
 
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/models/export.hpp"
 #include "dvlinit/models/import.hpp"
@@ -24,8 +23,8 @@ struct Prepared {
 /// network's first layer sees (the identity when `seen` is empty).
 Prepared prepare(const TrainConfig& cfg, const std::string& pack_kind,
                  const std::function<torch::Tensor(const torch::Tensor&)>& seen = {}) {
-  std::string why;
-  if (!cfg.is_valid(&why)) throw ConfigError(why);  // before the pack: an empty data names no file
+  // Before the pack: an empty data names no file.
+  if (const Validity bad = cfg.check()) throw ConfigError(bad->message());
   Prepared p;
   p.pack = read_pack(cfg.data, PackExpect{pack_kind, 0});
   auto [tr, va] = split_by_trajectory(to_tensors(p.pack), cfg.val_trajectories);
@@ -72,25 +71,6 @@ models::LoadedModel model_to_fine_tune(const TrainConfig& cfg, const char* kind,
 }
 
 }  // namespace
-
-void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
-  b.bind("arch.uncertainty", a.uncertainty,
-         "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
-  if (kind == "resalignnet") {
-    b.bind("arch.base_channels", a.base_channels,
-           "ResAlignNet: channels of the stem and first stage");
-    b.bind("arch.prealign", a.prealign,
-           "ResAlignNet: rotate the DVL by the window's mean-direction rotation first; the network "
-           "gives the rest");
-  } else {
-    b.bind("arch.dropout", a.dropout, "DCNet: dropout after each hidden FC layer");
-    b.bind("arch.k_scale", a.k_scale, "DCNet: factor on the raw scale outputs");
-    b.bind("arch.b_scale", a.b_scale, "DCNet: factor on the raw bias outputs [m/s]");
-    b.bind("arch.objective", a.objective,
-           "DCNet: terms (the true terms of each window) | velocity (the seed's "
-           "calibrated-velocity loss)");
-  }
-}
 
 namespace {
 
@@ -151,7 +131,7 @@ TrainResult resalign_training(const TrainConfig& cfg, const ArchConfig& arch, Di
       auto m = models::prealign_module();
       return models::prealign_inputs(m, x).first;
     };
-  Prepared p = prepare(cfg, "resalign", seen);
+  Prepared p = prepare(cfg, kPackResAlign, seen);
   models::ResAlignNet net =
       cfg.init_from.empty()
           ? models::ResAlignNet(models::ResAlignNetOptions(p.pack.window)
@@ -169,7 +149,7 @@ TrainResult resalign_training(const TrainConfig& cfg, const ArchConfig& arch, Di
     return n;
   }());
   Task task;
-  task.kind = "resalignnet";
+  task.kind = models::kKindResAlignNet;
   task.module = net.ptr();
   task.freeze_batchnorm = !cfg.init_from.empty();
   task.forward = [net](const torch::Tensor& x) mutable { return net->forward(x); };
@@ -201,7 +181,7 @@ TrainResult resalign_training(const TrainConfig& cfg, const ArchConfig& arch, Di
 }
 
 TrainResult dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
-  Prepared p = prepare(cfg, "dcnet");
+  Prepared p = prepare(cfg, kPackDCNet);
   // Head 1 sees u - v_b_ref: normalise it by its own per-axis spread.
   const auto diff = p.train_set.inputs.slice(1, 3, 6) - p.train_set.inputs.slice(1, 0, 3);
   const auto dsd = diff.to(torch::kFloat64)
@@ -228,7 +208,7 @@ TrainResult dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distr
     throw ConfigError("arch.objective: a DCNet with uncertainty is trained on the terms, got '" +
                       arch.objective + "'");
   Task task;
-  task.kind = "dcnet";
+  task.kind = models::kKindDCNet;
   task.module = net.ptr();
   task.forward = [net](const torch::Tensor& x) mutable { return net->forward(x); };
   const double ks = net->options.k_scale(), bs = net->options.b_scale();

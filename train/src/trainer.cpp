@@ -16,11 +16,9 @@
 #include <sstream>
 
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/seed.hpp"
-#include "dvlinit/core/tool.hpp"
 #include "dvlinit/models/import.hpp"
 #include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/train/distributed.hpp"
@@ -536,13 +534,9 @@ std::filesystem::path export_best(Run& r, const RunState& st, const nlohmann::js
 }
 }  // namespace
 
-bool TrainConfig::is_valid(std::string* why) const {
-  auto fail = [&](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
-  if (data.empty()) return fail("data: expected a pack file (from dvl_pack)");
-  if (out.empty() && resume.empty()) return fail("out: expected a run folder");
+Validity TrainConfig::check() const {
+  if (data.empty()) return InvalidValue{"data", "expected a pack file (from dvl_pack)"};
+  if (out.empty() && resume.empty()) return InvalidValue{"out", "expected a run folder"};
   if (!out.empty() && !resume.empty()) {
     // Both name the run folder; two different ones leave it unclear where the run goes.
     auto norm = [](const std::string& p) {
@@ -551,64 +545,28 @@ bool TrainConfig::is_valid(std::string* why) const {
       return s;
     };
     if (norm(out) != norm(resume))
-      return fail("resume: expected the run folder of out (" + out + ") or no out, got " + resume);
+      return InvalidValue{"resume",
+                          "expected the run folder of out (" + out + ") or no out, got " + resume};
   }
-  if (epochs < 1) return fail("epochs: expected at least 1");
-  if (batch_size < 1) return fail("batch_size: expected at least 1");
-  if (!(lr > 0)) return fail("lr: expected a positive learning rate");
-  if (!(weight_decay >= 0)) return fail("weight_decay: expected >= 0");
-  if (!(clip_norm >= 0)) return fail("clip_norm: expected >= 0 (0 turns clipping off)");
+  if (epochs < 1) return InvalidValue{"epochs", "expected at least 1"};
+  if (batch_size < 1) return InvalidValue{"batch_size", "expected at least 1"};
+  if (!(lr > 0)) return InvalidValue{"lr", "expected a positive learning rate"};
+  if (!(weight_decay >= 0)) return InvalidValue{"weight_decay", "expected >= 0"};
+  if (!(clip_norm >= 0)) return InvalidValue{"clip_norm", "expected >= 0 (0 turns clipping off)"};
   if (schedule != "cosine" && schedule != "step" && schedule != "constant")
-    return fail("schedule: expected cosine, step or constant, got '" + schedule + "'");
-  if (step_epochs < 1) return fail("step_epochs: expected at least 1");
-  if (!(step_gamma > 0 && step_gamma <= 1)) return fail("step_gamma: expected a factor in (0, 1]");
-  if (!(lr_min >= 0 && lr_min <= lr)) return fail("lr_min: expected 0 <= lr_min <= lr");
-  if (patience < 1) return fail("patience: expected at least 1");
-  if (val_trajectories.empty()) return fail("val_trajectories: expected at least one trajectory");
-  if (seed < 0) return fail("seed: expected a non-negative integer");
-  if (threads < 0) return fail("threads: expected >= 0 (0: all cores)");
+    return InvalidValue{"schedule", "expected cosine, step or constant, got '" + schedule + "'"};
+  if (step_epochs < 1) return InvalidValue{"step_epochs", "expected at least 1"};
+  if (!(step_gamma > 0 && step_gamma <= 1))
+    return InvalidValue{"step_gamma", "expected a factor in (0, 1]"};
+  if (!(lr_min >= 0 && lr_min <= lr)) return InvalidValue{"lr_min", "expected 0 <= lr_min <= lr"};
+  if (patience < 1) return InvalidValue{"patience", "expected at least 1"};
+  if (val_trajectories.empty())
+    return InvalidValue{"val_trajectories", "expected at least one trajectory"};
+  if (seed < 0) return InvalidValue{"seed", "expected a non-negative integer"};
+  if (threads < 0) return InvalidValue{"threads", "expected >= 0 (0: all cores)"};
   if (!(max_epoch_fraction > 0 && max_epoch_fraction <= 1))
-    return fail("max_epoch_fraction: expected (0, 1]");
-  return dist.is_valid(why);
-}
-
-void bind_train_config(ConfigBinder& b, TrainConfig& c) {
-  b.bind("data", c.data, "pack file (HDF5) from dvl_pack");
-  b.bind("out", c.out, "run folder (checkpoint.pt, metrics.csv, best.pt, the exported model)");
-  b.bind("epochs", c.epochs, "maximum number of epochs");
-  b.bind("batch_size", c.batch_size, "windows per optimizer step");
-  b.bind("lr", c.lr, "Adam learning rate at epoch 0");
-  b.bind("weight_decay", c.weight_decay, "Adam weight decay (L2)");
-  b.bind("clip_norm", c.clip_norm, "gradient clipping: maximum global L2 norm (0: off)");
-  b.bind("schedule", c.schedule, "learning-rate schedule: cosine | step | constant");
-  b.bind("step_epochs", c.step_epochs, "step schedule: epochs between decays");
-  b.bind("step_gamma", c.step_gamma, "step schedule: factor per decay");
-  b.bind("lr_min", c.lr_min, "cosine schedule: final learning rate");
-  b.bind("patience", c.patience, "early stopping: epochs without validation improvement");
-  b.bind("val_trajectories", c.val_trajectories,
-         "trajectories held out for validation (split by trajectory)");
-  b.bind("seed", c.seed, "run seed (shuffles, initial weights, dropout)");
-  b.bind("threads", c.threads,
-         "intra-op threads (0: all cores; data-parallel, the cores / the ranks on this machine)");
-  b.bind("normalize", c.normalize,
-         "store per-channel input mean/std from the training split in the model");
-  b.bind("resume", c.resume, "resume the run in this folder from its checkpoint (same settings)");
-  b.bind("max_epoch_fraction", c.max_epoch_fraction,
-         "fraction of the training windows used per epoch");
-  b.bind("init_from", c.init_from,
-         "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm "
-         "frozen)");
-  b.bind("dist.timeout_s", c.dist.timeout_s,
-         "data-parallel: seconds after which a rank that hangs or never connects ends the run");
-  b.bind("dist.bucket_mb", c.dist.bucket_mb,
-         "data-parallel: gradient all-reduce bucket size [MiB]");
-  b.bind("dist.overlap", c.dist.overlap,
-         "data-parallel: all-reduce gradient buckets during the backward pass (false: after it)");
-  b.bind("dist.shared_memory", c.dist.shared_memory,
-         "data-parallel: all-reduce gradients through shared memory when every rank is on this "
-         "machine (false: Gloo)");
-  b.bind("dist.check_every", c.dist.check_every,
-         "data-parallel: check every N steps that all ranks hold identical weights (0: off)");
+    return InvalidValue{"max_epoch_fraction", "expected (0, 1]"};
+  return dist.check();
 }
 
 TensorSet TensorSet::select(const torch::Tensor& index) const {
@@ -692,8 +650,7 @@ double learning_rate(const TrainConfig& c, int epoch) {
 
 TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
                   const TrainConfig& cfg, const nlohmann::json& metadata, Distributed* dist) {
-  std::string why;
-  if (!cfg.is_valid(&why)) throw ConfigError(why);
+  if (const Validity bad = cfg.check()) throw ConfigError(bad->message());
   Distributed single;
   Distributed& group = dist ? *dist : single;
   torch::set_num_threads(cfg.threads > 0 ? cfg.threads : group.default_threads());

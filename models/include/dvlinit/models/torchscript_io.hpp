@@ -10,19 +10,9 @@
 #include <optional>
 #include <string>
 
-#include "dvlinit/core/model_metadata.hpp"
+#include "dvlinit/models/metadata.hpp"
 
 namespace dvlinit::models {
-
-// The metadata.json checks are torch-free (dvlinit/core/model_metadata.hpp);
-// these are their names on the TorchScript side.
-/// Protocol version written into and required from every model file.
-using dvlinit::kModelProtocol;
-/// Name of the JSON extra file inside the TorchScript archive.
-inline constexpr const char* kMetadataFile = dvlinit::kModelMetadataFile;
-/// Model kinds.
-inline constexpr const char* kKindResAlignNet = dvlinit::kModelKindResAlignNet;
-inline constexpr const char* kKindDCNet = dvlinit::kModelKindDCNet;
 
 /// A loaded model: the scripted module (in eval mode), its metadata and the file's SHA-256.
 struct LoadedModel {

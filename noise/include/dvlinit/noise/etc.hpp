@@ -9,10 +9,7 @@
 #include <vector>
 
 #include "dvlinit/core/geometry.hpp"
-
-namespace dvlinit {
-class ConfigBinder;
-}
+#include "dvlinit/core/validation.hpp"
 
 namespace dvlinit::noise {
 
@@ -52,11 +49,9 @@ struct EtcRanges {
   std::vector<double> dvl_std{0.0001, 0.01};     ///< beam noise STD [m/s]
   std::vector<double> gnss_std{0.001, 0.01};     ///< reference noise STD [m/s]
   double exclusion_deg = 0.25;  ///< reject draws this close (all 3 angles) to an excluded ETC
-  bool is_valid(std::string* why) const;
+  /// The first range that is impossible, by its config key ("etc_ranges.<field>").
+  Validity check() const;
 };
-
-/// Binds the ranges to config keys "etc_ranges.<field>" and flags "--etc-ranges-<field>".
-void bind_etc_ranges(ConfigBinder& binder, EtcRanges& ranges);
 
 /// Draws training ETCs from ranges, rejecting those within exclusion_deg on all
 /// three angles of any excluded (evaluation) ETC, as the seed does.

@@ -7,6 +7,7 @@
 /// run is reproducible bit for bit.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "dvlinit/core/trajectory.hpp"
@@ -39,6 +40,10 @@ enum class BaseVelocity {
 
 /// The names of the bases in configs, flags and reports: "dvl" and "gt".
 const char* base_velocity_name(BaseVelocity base);
+/// The base of a name ("dvl", "gt"); nothing for any other.
+std::optional<BaseVelocity> base_velocity_of(const std::string& name);
+/// What a base name must be: "expected dvl or gt, got 'NAME'".
+std::string base_velocity_expected(const std::string& name);
 /// Parses "dvl" or "gt"; throws ConfigError "<what>: expected dvl or gt, got '...'".
 BaseVelocity parse_base_velocity(const std::string& name, const std::string& what);
 

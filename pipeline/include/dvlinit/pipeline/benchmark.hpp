@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/core/validation.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/correction.hpp"
@@ -35,7 +36,8 @@ struct BenchmarkOptions {
   /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
   /// method of that name was added); needed only when such a row is asked for.
   std::optional<InstallTerms> install;
-  bool is_valid(std::string* why) const;
+  /// The first value that is out of range, by its config key (the keys of dvl_benchmark).
+  Validity check() const;
 };
 
 /// Results of one method on one ETC.

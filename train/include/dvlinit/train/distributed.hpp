@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/core/validation.hpp"
+
 namespace dvlinit::train {
 
 /// Settings of the process group (config table [dist], flags --dist-*).
@@ -43,7 +45,8 @@ struct DistConfig {
   bool shared_memory = true;
   /// Every N steps, check that every rank holds bit-identical weights (0: never; for tests).
   int check_every = 0;
-  bool is_valid(std::string* why) const;
+  /// The first value that is out of range, by its config key.
+  Validity check() const;
 };
 
 /// The launcher's environment: RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT,

@@ -28,10 +28,16 @@
 #include <vector>
 
 #include "dvlinit/core/protocol.hpp"
+#include "dvlinit/core/validation.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 
 namespace dvlinit::train {
+
+/// The kinds of pack (its "kind" attribute): the windows ResAlignNet is trained on (the measured
+/// DVL) and those DCNet is trained on (the DVL aligned by T_hat).
+inline constexpr const char* kPackResAlign = "resalign";
+inline constexpr const char* kPackDCNet = "dcnet";
 
 /// Protocol tag written to and required in every pack file.
 inline constexpr const char* kPackProtocol = kProtocol;
@@ -74,7 +80,8 @@ struct PackConfig {
   static constexpr int kFleetIdOffset = 1000;
 
   /// False (with the reason) for impossible or forbidden settings.
-  bool is_valid(std::string* why) const;
+  /// The first value that is out of range, by its config key.
+  Validity check() const;
 };
 
 /// Summary of a finished packing run.

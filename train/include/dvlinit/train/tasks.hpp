@@ -26,9 +26,6 @@ struct ArchConfig {
   std::string objective = "terms";
 };
 
-/// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
-void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
-
 /// ResAlignNet on a "resalign" pack: MSE on [phi, theta, psi] [deg^2] (plus the Gaussian NLL of
 /// the sigmas with uncertainty). With dist (join_from_environment), data-parallel: every rank
 /// reads the pack; an error on one rank is published for the others (reporting_failures).

@@ -31,10 +31,6 @@
 #include "dvlinit/train/distributed.hpp"
 #include "dvlinit/train/pack.hpp"
 
-namespace dvlinit {
-class ConfigBinder;
-}
-
 namespace dvlinit::train {
 
 /// Options of one training run (every field a config key and a flag).
@@ -62,11 +58,9 @@ struct TrainConfig {
   /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
   std::string init_from;
   DistConfig dist;  ///< data-parallel settings ([dist]; used when WORLD_SIZE > 1)
-  bool is_valid(std::string* why) const;
+  /// The first value that is out of range, by its config key.
+  Validity check() const;
 };
-
-/// Binds every TrainConfig field to a config key and flag.
-void bind_train_config(ConfigBinder& binder, TrainConfig& cfg);
 
 /// Whole-split tensors.
 struct TensorSet {

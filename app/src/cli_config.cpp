@@ -1,11 +1,11 @@
-#include "dvlinit/core/cli_config.hpp"
+#include "dvlinit/app/cli_config.hpp"
 
-#include <cctype>
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/toml_reader.hpp"
 
 namespace dvlinit {
 
@@ -30,11 +30,6 @@ const char* type_name() {
     return "an array";
 }
 
-std::string line_of(const toml::node& n) {
-  const auto& src = n.source();
-  return src.begin.line ? " (line " + std::to_string(src.begin.line) + ")" : "";
-}
-
 template <class T>
 T scalar(const toml::node& n, const std::string& where) {
   if constexpr (std::is_same_v<T, bool>) {
@@ -43,7 +38,7 @@ T scalar(const toml::node& n, const std::string& where) {
     if (auto v = n.value_exact<int64_t>()) {
       // TOML integers are 64-bit: refuse what an int cannot hold rather than wrap it.
       if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max())
-        throw ConfigError(where + line_of(n) + ": expected an integer in [" +
+        throw ConfigError(where + toml_line_of(n) + ": expected an integer in [" +
                           std::to_string(std::numeric_limits<int>::min()) + ", " +
                           std::to_string(std::numeric_limits<int>::max()) + "], got " +
                           std::to_string(*v));
@@ -55,7 +50,7 @@ T scalar(const toml::node& n, const std::string& where) {
   } else if constexpr (std::is_same_v<T, std::string>) {
     if (auto v = n.value_exact<std::string>()) return *v;
   }
-  throw ConfigError(where + line_of(n) + ": expected " + type_name<T>());
+  throw ConfigError(where + toml_line_of(n) + ": expected " + type_name<T>());
 }
 
 // Leaves are (key, value); an empty table is kept as (key, the table) so that
@@ -74,10 +69,6 @@ void flatten(const toml::table& t, const std::string& prefix,
   }
 }
 
-bool is_key_char(char c) {
-  return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
-}
-
 }  // namespace
 
 template <class T>
@@ -86,7 +77,7 @@ T toml_value(const toml::node& node, const std::string& where) {
     using E = typename T::value_type;
     const auto* arr = node.as_array();
     if (!arr)
-      throw ConfigError(where + line_of(node) + ": expected an array of " +
+      throw ConfigError(where + toml_line_of(node) + ": expected an array of " +
                         std::string(type_name<E>()).substr(type_name<E>()[1] == 'n' ? 3 : 2) + "s");
     T out;
     for (std::size_t i = 0; i < arr->size(); ++i)
@@ -172,13 +163,13 @@ void ConfigBinder::apply() {
       for (const auto& [k, _] : bindings_)
         if (k.rfind(key + ".", 0) == 0) keys += (keys.empty() ? "" : ", ") + k;
       if (!keys.empty())
-        throw ConfigError(config_file_ + ": table [" + key + "]" + line_of(*node) +
+        throw ConfigError(config_file_ + ": table [" + key + "]" + toml_line_of(*node) +
                           ": empty; expected one or more of its keys: " + keys);
     }
     if (it == bindings_.end()) {
       std::string known;
       for (const auto& [k, _] : bindings_) known += (known.empty() ? "" : ", ") + k;
-      throw ConfigError(where + line_of(*node) + ": unknown key; expected one of: " + known);
+      throw ConfigError(where + toml_line_of(*node) + ": unknown key; expected one of: " + known);
     }
     if (it->second.option->count() > 0) continue;  // the flag wins
     it->second.from_toml(*node, where);
@@ -205,27 +196,8 @@ std::string ConfigBinder::where(const std::string& key) const {
          flag_of(key) + ")";
 }
 
-ConfigError ConfigBinder::error(const std::string& why) const {
-  // The first bound key the message names as a word followed by ':', '[', ' ' or
-  // the end; at one position the longest ("lr_min" over "lr").
-  std::size_t best_pos = std::string::npos;
-  std::string best;
-  for (const auto& [key, _] : bindings_) {
-    for (std::size_t pos = why.find(key); pos != std::string::npos && pos <= best_pos;
-         pos = why.find(key, pos + 1)) {
-      const std::size_t end = pos + key.size();
-      const bool starts = pos == 0 || !is_key_char(why[pos - 1]);
-      const bool ends = end == why.size() || why[end] == ':' || why[end] == '[' || why[end] == ' ';
-      if (!starts || !ends) continue;
-      if (pos < best_pos || key.size() > best.size()) {
-        best_pos = pos;
-        best = key;
-      }
-      break;
-    }
-  }
-  if (!best.empty()) return ConfigError(where(best) + ": " + why);
-  return ConfigError(config_file_.empty() ? why : config_file_ + ": " + why);
+ConfigError ConfigBinder::error(const InvalidValue& invalid) const {
+  return ConfigError(where(invalid.key) + ": " + invalid.expected);
 }
 
 nlohmann::json ConfigBinder::resolved() const {

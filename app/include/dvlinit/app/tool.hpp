@@ -24,9 +24,6 @@ class Interrupted : public std::runtime_error {
 /// 0 on success, 2 on a usage error, 128 + signal for Interrupted, 1 on any other error.
 int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& body);
 
-/// Default thread count: all cores.
-int default_threads();
-
 /// Parses "1,3,4" or "1-5" style lists of trajectory ids; throws ConfigError naming flag.
 std::vector<int> parse_id_list(const std::string& text, const std::string& what);
 

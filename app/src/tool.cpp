@@ -1,4 +1,4 @@
-#include "dvlinit/core/tool.hpp"
+#include "dvlinit/app/tool.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -6,7 +6,6 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "dvlinit/core/errors.hpp"
 
@@ -107,11 +106,6 @@ int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& 
     spdlog::error("{}", e.what());
     return 1;
   }
-}
-
-int default_threads() {
-  const unsigned n = std::thread::hardware_concurrency();
-  return n ? static_cast<int>(n) : 1;
 }
 
 std::vector<int> parse_id_list(const std::string& text, const std::string& what) {

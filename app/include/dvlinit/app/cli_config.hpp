@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/validation.hpp"
 
 namespace dvlinit {
 
@@ -43,10 +44,9 @@ class ConfigBinder {
   /// from the config file, "flag --k" from the command line, "FILE: key 'k' not
   /// set (nor --k)" when neither set it. Call after apply().
   std::string where(const std::string& key) const;
-  /// The ConfigError for a failed value check whose message names a bound key
-  /// ("lr: expected ...", as the is_valid() of the option structs give them):
-  /// the message is prefixed with where() of the first key it names.
-  ConfigError error(const std::string& why) const;
+  /// The ConfigError for a value that failed its check: the message is prefixed with where() of
+  /// its key ("FILE: key 'lr' (line 4): expected a positive learning rate").
+  ConfigError error(const InvalidValue& invalid) const;
 
  private:
   struct Binding {

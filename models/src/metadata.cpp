@@ -1,4 +1,4 @@
-#include "dvlinit/core/model_metadata.hpp"
+#include "dvlinit/models/metadata.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -6,7 +6,7 @@
 
 #include "dvlinit/core/csv.hpp"
 
-namespace dvlinit {
+namespace dvlinit::models {
 
 namespace {
 
@@ -34,7 +34,7 @@ std::string string_field(const json& m, const char* key) {
 ModelMetadata parse_model_metadata(const std::string& text, const std::string& file,
                                    const std::string& expected_kind,
                                    std::optional<int> expected_window) {
-  const std::string meta = std::string(kModelMetadataFile);
+  const std::string meta = std::string(kMetadataFile);
   ModelMetadata out;
   try {
     // Deeper nesting than any metadata.json of ours is refused while parsing:
@@ -54,8 +54,8 @@ ModelMetadata parse_model_metadata(const std::string& text, const std::string& f
 
   const auto protocol = m.find("protocol");
   if (protocol == m.end() || !protocol->is_string() ||
-      protocol->get_ref<const std::string&>() != kModelProtocol)
-    throw std::runtime_error(file + ": expected protocol " + kModelProtocol + ", got " +
+      protocol->get_ref<const std::string&>() != kProtocol)
+    throw std::runtime_error(file + ": expected protocol " + kProtocol + ", got " +
                              string_field(m, "protocol"));
   const auto kind = m.find("kind");
   if (kind == m.end() || !kind->is_string() || kind->get_ref<const std::string&>() != expected_kind)
@@ -92,4 +92,4 @@ ModelMetadata parse_model_metadata(const std::string& text, const std::string& f
   return out;
 }
 
-}  // namespace dvlinit
+}  // namespace dvlinit::models

@@ -1,24 +1,22 @@
 #pragma once
 /// The metadata.json of a model file (PROTOCOL section 6), checked without
-/// LibTorch: models/torchscript_io reads the text out of the TorchScript archive
-/// and hands it here, so the checks can be tested and fuzzed in a torch-free
-/// build. Every failure is a std::runtime_error naming the file and what was
-/// expected.
+/// LibTorch (target dvlinit::model_metadata, built with or without LibTorch):
+/// torchscript_io.hpp reads the text out of the TorchScript archive and hands it
+/// here, so the checks can be tested and fuzzed in a torch-free build. Every failure is a
+/// std::runtime_error naming the file and what was expected.
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
 #include "dvlinit/core/protocol.hpp"
 
-namespace dvlinit {
+namespace dvlinit::models {
 
-/// Protocol version written into and required from every model file.
-inline constexpr const char* kModelProtocol = kProtocol;
 /// Name of the JSON extra file inside the TorchScript archive.
-inline constexpr const char* kModelMetadataFile = "metadata.json";
+inline constexpr const char* kMetadataFile = "metadata.json";
 /// Model kinds.
-inline constexpr const char* kModelKindResAlignNet = "resalignnet";
-inline constexpr const char* kModelKindDCNet = "dcnet";
+inline constexpr const char* kKindResAlignNet = "resalignnet";
+inline constexpr const char* kKindDCNet = "dcnet";
 /// Largest window [samples] a metadata.json may declare.
 inline constexpr int kMaxModelWindow = 1000000;
 /// Deepest nesting of arrays and objects accepted in metadata.json (the
@@ -34,7 +32,7 @@ struct ModelMetadata {
 };
 
 /// Parses and checks the text of a metadata.json: a JSON object (nested at most
-/// kMaxModelMetadataDepth deep) with protocol == kModelProtocol, kind ==
+/// kMaxModelMetadataDepth deep) with protocol == kProtocol, kind ==
 /// expected_kind, an integer window in 1..kMaxModelWindow (== expected_window
 /// when given) and a positive finite rate_hz. `file` names the model file in
 /// messages. Throws std::runtime_error.
@@ -42,4 +40,4 @@ ModelMetadata parse_model_metadata(const std::string& text, const std::string& f
                                    const std::string& expected_kind,
                                    std::optional<int> expected_window = std::nullopt);
 
-}  // namespace dvlinit
+}  // namespace dvlinit::models

@@ -79,6 +79,19 @@ struct Counter {
   }
 };
 
+/// The counts of a network: the FLOPs of a forward pass and of a training step (3 x), the same as
+/// dvlinit executes them (short convolutions multiply no padding), parameters, and the layers.
+json summary(const Counter& c, const torch::nn::Module& net) {
+  int64_t params = 0;
+  for (const auto& p : net.parameters()) params += p.numel();
+  return {{"forward_flops", c.total},
+          {"train_flops", 3 * c.total},
+          {"forward_flops_executed", c.executed},
+          {"train_flops_executed", 3 * c.executed},
+          {"parameters", params},
+          {"layers", c.layers}};
+}
+
 json count_resalignnet(int64_t w) {
   auto net = dvlinit::models::ResAlignNet(dvlinit::models::ResAlignNetOptions(w));
   net->eval();
@@ -98,14 +111,7 @@ json count_resalignnet(int64_t w) {
     x = blocks[i]->forward(x);  // the block's own output for the next block
   }
   c.linear("fc", net->fc, x.mean(2));
-  int64_t params = 0;
-  for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total},
-          {"train_flops", 3 * c.total},
-          {"forward_flops_executed", c.executed},
-          {"train_flops_executed", 3 * c.executed},
-          {"parameters", params},
-          {"layers", c.layers}};
+  return summary(c, *net);
 }
 
 json count_dcnet(int64_t w) {
@@ -127,14 +133,7 @@ json count_dcnet(int64_t w) {
     auto lin = nn::Linear(net->fc->ptr<nn::LinearImpl>(i));
     y = c.linear("fc." + std::to_string(i), lin, y);
   }
-  int64_t params = 0;
-  for (const auto& p : net->parameters()) params += p.numel();
-  return {{"forward_flops", c.total},
-          {"train_flops", 3 * c.total},
-          {"forward_flops_executed", c.executed},
-          {"train_flops_executed", 3 * c.executed},
-          {"parameters", params},
-          {"layers", c.layers}};
+  return summary(c, *net);
 }
 
 }  // namespace

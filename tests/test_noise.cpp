@@ -400,6 +400,19 @@ TEST_CASE("seeds: same inputs give the same bits, any change gives new noise", "
 // ---------------------------------------------------------------------------
 // Training sampler
 
+TEST_CASE("base velocity names: one spelling each, both ways, and a clear refusal", "[noise]") {
+  for (const BaseVelocity b : {BaseVelocity::recorded_dvl, BaseVelocity::gt}) {
+    REQUIRE(base_velocity_of(base_velocity_name(b)));
+    CHECK(*base_velocity_of(base_velocity_name(b)) == b);
+    CHECK(parse_base_velocity(base_velocity_name(b), "--base") == b);
+  }
+  CHECK(std::string(base_velocity_name(BaseVelocity::recorded_dvl)) == "dvl");
+  CHECK(std::string(base_velocity_name(BaseVelocity::gt)) == "gt");
+  CHECK_FALSE(base_velocity_of("DVL"));
+  CHECK_FALSE(base_velocity_of(""));
+  CHECK_THROWS_WITH(parse_base_velocity("ins", "--base"), "--base: expected dvl or gt, got 'ins'");
+}
+
 TEST_CASE("EtcRanges validation and config binding", "[noise]") {
   const EtcRanges r;
   CHECK_FALSE(r.check());

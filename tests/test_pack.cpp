@@ -310,6 +310,30 @@ TEST_CASE("pack excludes the evaluation ETCs (0.25 deg on all three angles)", "[
   for (std::size_t i = 0; i < p.n; ++i) REQUIRE_FALSE(near_any(&p.euler_deg[i * 3]));
 }
 
+TEST_CASE("PackConfig::check names the key of the first bad value", "[io][pack]") {
+  const train::PackConfig good = small_config(fs::path("data"));
+  REQUIRE_FALSE(good.check());
+  auto key_of = [](const train::PackConfig& c) { return c.check() ? c.check()->key : ""; };
+  train::PackConfig c = good;
+  c.base = "ins";
+  CHECK(key_of(c) == "base");
+  CHECK(c.check()->expected == "expected dvl or gt, got 'ins'");
+  c = good;
+  c.kind = "resalignnet";
+  CHECK(key_of(c) == "kind");
+  CHECK(c.check()->expected == "expected resalign or dcnet, got 'resalignnet'");
+  c = good;
+  c.window_s = 0;
+  CHECK(key_of(c) == "window_s");
+  c = good;
+  c.ranges.gnss_std = {0.01, 0.001};
+  CHECK(key_of(c) == "etc_ranges.gnss_std");  // the nested ranges keep their own key
+  c = good;
+  c.trajectories = {3, 3};
+  CHECK(key_of(c) == "trajectories");
+  CHECK(c.check()->message() == "trajectories: 3 is listed twice");
+}
+
 TEST_CASE("pack refuses the calibration/evaluation trajectories unless allowed", "[io][pack]") {
   TempDir dir;
   write_synthetic(dir.path);

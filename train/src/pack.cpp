@@ -738,8 +738,19 @@ H5::Attribute open_attr(const H5::H5File& file, const std::string& fname, const 
 std::string read_str_attr(const H5::H5File& file, const std::string& fname,
                           const std::string& name) {
   H5::Attribute a = open_attr(file, fname, name, H5T_STRING, "a string");
+  const H5::StrType type = a.getStrType();
   std::string s;
-  a.read(a.getStrType(), s);
+  if (type.isVariableStr()) {
+    // Read through the C API: on a damaged file H5Aread can succeed with a NULL string, which
+    // H5::Attribute::read passes to strlen (found by fuzz_pack).
+    char* text = nullptr;
+    if (H5Aread(a.getId(), type.getId(), &text) < 0 || text == nullptr)
+      fail(fname, "attribute " + name + ": a variable-length string that cannot be read");
+    s = text;
+    H5free_memory(text);
+  } else {
+    a.read(type, s);
+  }
   while (!s.empty() && s.back() == '\0') s.pop_back();  // fixed-length, null padded
   return s;
 }

@@ -69,8 +69,7 @@ void flatten(const toml::table& t, const std::string& prefix,
   }
 }
 
-}  // namespace
-
+/// Reads one TOML value of type T; throws ConfigError "where: expected ...".
 template <class T>
 T toml_value(const toml::node& node, const std::string& where) {
   if constexpr (is_vector<T>::value) {
@@ -88,14 +87,7 @@ T toml_value(const toml::node& node, const std::string& where) {
   }
 }
 
-template bool toml_value<bool>(const toml::node&, const std::string&);
-template int toml_value<int>(const toml::node&, const std::string&);
-template double toml_value<double>(const toml::node&, const std::string&);
-template std::string toml_value<std::string>(const toml::node&, const std::string&);
-template std::vector<int> toml_value<std::vector<int>>(const toml::node&, const std::string&);
-template std::vector<double> toml_value<std::vector<double>>(const toml::node&, const std::string&);
-template std::vector<std::string> toml_value<std::vector<std::string>>(const toml::node&,
-                                                                       const std::string&);
+}  // namespace
 
 ConfigBinder::ConfigBinder(CLI::App& app) : app_(app) {
   app_.add_option("--config", config_file_,

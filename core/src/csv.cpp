@@ -4,10 +4,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/read_file.hpp"
 
 namespace dvlinit {
 
@@ -80,14 +79,10 @@ Cell read_cell(const std::string& f, double& v) {
 }
 
 std::string read_text(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in)
-    throw DataError(file.string(), 0, 0,
-                    std::filesystem::exists(file) ? "cannot open the file for reading"
-                                                  : "expected a file, none exists");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  if (auto text = read_whole_file(file)) return std::move(*text);
+  throw DataError(file.string(), 0, 0,
+                  std::filesystem::exists(file) ? "cannot open the file for reading"
+                                                : "expected a file, none exists");
 }
 
 }  // namespace

@@ -3,12 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/read_file.hpp"
 
 namespace dvlinit {
 
@@ -58,16 +57,14 @@ toml::table parse_toml(const std::string& text, const std::string& file) {
 }
 
 toml::table load_toml(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  const auto text = read_whole_file(path);
+  if (!text) {
     std::error_code ec;
     throw ConfigError(path + (std::filesystem::exists(path, ec)
                                   ? ": cannot open " + what + " for reading"
                                   : ": expected " + what + ", none exists"));
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_toml(ss.str(), path);
+  return parse_toml(*text, path);
 }
 
 TomlTableReader::TomlTableReader(const toml::table& t, std::string where, Expectations expectations)

@@ -9,14 +9,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <optional>
 #include <set>
-#include <sstream>
 
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/read_file.hpp"
 #include "dvlinit/core/toml_reader.hpp"
 
 namespace dvlinit::noise {
@@ -134,17 +133,15 @@ std::vector<Etc> parse_etc_table(const std::string& toml_text, const std::string
 }
 
 std::vector<Etc> load_etc_table(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) {
+  const auto text = read_whole_file(file);
+  if (!text) {
     std::error_code ec;
     throw ConfigError(file.string() +
                       (std::filesystem::exists(file, ec)
                            ? ": cannot open the ETC table for reading"
                            : ": expected an ETC table (TOML, [[etc]] entries), none exists"));
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_etc_table(ss.str(), file.string());
+  return parse_etc_table(*text, file.string());
 }
 
 std::string format_etc_table(const std::vector<Etc>& etcs) {

@@ -61,8 +61,4 @@ class ConfigBinder {
   std::map<std::string, Binding> bindings_;
 };
 
-/// Reads one TOML value of type T; throws ConfigError "where: expected ...".
-template <class T>
-T toml_value(const toml::node& node, const std::string& where);
-
 }  // namespace dvlinit

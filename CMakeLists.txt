@@ -1,7 +1,8 @@
 # dvlinit: neural-aided DVL alignment and calibration (ResAlignNet + DCNet) on LibTorch.
-# Layers (dependencies point down): core (geometry, data) <- noise <- pipeline
-# (baseline, metrics, benchmark) and models (networks) <- train; app (CLI11, config files) over
-# them, linked by the tools of train/ and infer/ only.
+# Rooms and floors (dependencies point down; docs/ARCHITECTURE.md): core (geometry, SO(3), data)
+# <- logs (streams; readers of every log format) and noise (the ETC model) <- pipeline (the
+# estimator) and models (networks) <- eval (benchmark, reports) and train (packs, training);
+# app (CLI11, config files) is the tools' frame, linked by the tools of train/ and infer/ only.
 cmake_minimum_required(VERSION 3.18)
 project(dvlinit VERSION 0.1.0 LANGUAGES CXX)
 
@@ -62,8 +63,10 @@ if(DVLINIT_WITH_TORCH)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(logs)
 add_subdirectory(noise)
 add_subdirectory(pipeline)
+add_subdirectory(eval)
 add_subdirectory(models)  # without LibTorch, only the metadata.json checks
 add_subdirectory(app)
 add_subdirectory(train)

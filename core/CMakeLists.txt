@@ -1,7 +1,7 @@
 # Geometry, trajectories and their files, atomic outputs, progress, simulation: no command line,
 # no config files (those are app/).
 dvlinit_library(core
-  SOURCES src/geometry.cpp src/csv.cpp src/trajectory_io.cpp src/atomic_file.cpp
+  SOURCES src/geometry.cpp src/so3.cpp src/csv.cpp src/trajectory.cpp src/atomic_file.cpp
           src/progress.cpp src/simulate.cpp src/output_set.cpp src/data_dir.cpp
   PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json)
 dvlinit_sanitize(dvlinit_core)

@@ -1,18 +1,19 @@
 # Thin command-line tools over the libraries. Their defaults of shipped files (configs/,
 # models/pretrained/) come from dvlinit/core/data_dir.hpp, never from a path compiled in.
-dvlinit_tool(dvl_simulate SOURCES dvl_simulate.cpp LIBS dvlinit::core)
-dvlinit_tool(dvl_noise SOURCES dvl_noise.cpp LIBS dvlinit::noise dvlinit::pipeline)
-dvlinit_tool(dvl_calibrate_install SOURCES dvl_calibrate_install.cpp LIBS dvlinit::pipeline)
-dvlinit_tool(dvl_priors SOURCES dvl_priors.cpp LIBS dvlinit::pipeline)
+dvlinit_tool(dvl_simulate SOURCES dvl_simulate.cpp LIBS dvlinit::logs)
+dvlinit_tool(dvl_noise SOURCES dvl_noise.cpp LIBS dvlinit::logs dvlinit::parameter_files)
+dvlinit_tool(dvl_calibrate_install SOURCES dvl_calibrate_install.cpp
+             LIBS dvlinit::logs dvlinit::parameter_files)
+dvlinit_tool(dvl_priors SOURCES dvl_priors.cpp LIBS dvlinit::logs dvlinit::parameter_files)
 if(DVLINIT_WITH_TORCH)
-  dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp LIBS dvlinit::neural)
+  dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp
+               LIBS dvlinit::eval dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   target_compile_definitions(dvl_benchmark PRIVATE DVLINIT_WITH_NEURAL=1)
-  dvlinit_tool(dvl_infer SOURCES dvl_infer.cpp LIBS dvlinit::neural)
-  if(DVLINIT_HAVE_ROSBAG)
-    target_link_libraries(dvl_infer PRIVATE dvlinit::bags)
-    target_compile_definitions(dvl_infer PRIVATE DVLINIT_WITH_BAGS=1)
-  endif()
-  dvlinit_tool(dvl_align_eval SOURCES dvl_align_eval.cpp LIBS dvlinit::neural)
+  dvlinit_tool(dvl_infer SOURCES dvl_infer.cpp
+               LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
+  dvlinit_tool(dvl_align_eval SOURCES dvl_align_eval.cpp
+               LIBS dvlinit::eval dvlinit::neural dvlinit::logs dvlinit::parameter_files)
 else()
-  dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp LIBS dvlinit::pipeline)
+  dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp
+               LIBS dvlinit::eval dvlinit::logs dvlinit::parameter_files)
 endif()

@@ -22,11 +22,14 @@
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/threads.hpp"
+#include "dvlinit/eval/benchmark.hpp"
+#include "dvlinit/eval/metrics.hpp"
+#include "dvlinit/logs/akit.hpp"
+#include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
-#include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/install.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/pipeline/neural.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 
 using namespace dvlinit;
 
@@ -106,7 +109,7 @@ void run_windows(const Options& o, const pipeline::NeuralInitializer& net,
                  Accumulators& acc) {
   const Mat3 T_true = etc.T_d_to_b();
   const auto in = noise::apply_etc(t, etc, noise::derive_seed(rs, etc.name, t.id, role));
-  const auto [start0, w] = pipeline::window_samples(t, 0.0, o.window_s);
+  const auto [start0, w] = logs::window_samples(t, 0.0, o.window_s);
   const auto stride =
       std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(o.stride_s * t.rate_hz)));
   for (std::size_t s = start0; s + w <= t.size(); s += stride) {
@@ -122,7 +125,7 @@ void run_windows(const Options& o, const pipeline::NeuralInitializer& net,
         {"resalign", net.align(ref, dvl)}};
     for (const auto& [name, c] : est) {
       const Mat3& T = *c.T_d_to_b;
-      const Vec3 err = pipeline::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
+      const Vec3 err = eval::euler_error_deg(matrix_to_euler_deg(T), etc.euler_deg);
       const bool raw_sigma = name == "resalignnet" && raw.sigma.size() == 3;
       const Vec3 sigma =
           raw_sigma ? Vec3(raw.sigma[0], raw.sigma[1], raw.sigma[2]) : c.euler_sigma_deg();
@@ -203,15 +206,15 @@ int main(int argc, char** argv) {
     torch::set_num_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
     const auto eval_ids = parse_id_list(o.eval, "--eval");
-    const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
+    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
     const pipeline::NeuralInitializer net(std::filesystem::path(o.models_dir) / "resalignnet.pt",
                                           std::filesystem::path(o.models_dir) / "dcnet.pt",
                                           pipeline::NeuralOptions{priors});
     std::optional<pipeline::InstallTerms> terms;
-    if (!o.install.empty()) terms = pipeline::InstallTerms::load(o.install);
+    if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::map<int, Trajectory> trajs;
-    trajs[o.calib] = read_akit(o.data, o.calib);
-    for (int id : eval_ids) trajs.try_emplace(id, read_akit(o.data, id));
+    trajs[o.calib] = logs::read_akit(o.data, o.calib);
+    for (int id : eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
     if (terms)
       for (auto& [id, t] : trajs) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *terms);
     net.check_rate(trajs.at(o.calib).rate_hz, trajs.at(o.calib).source);

@@ -13,12 +13,14 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/threads.hpp"
-#include "dvlinit/pipeline/benchmark.hpp"
-#include "dvlinit/pipeline/report.hpp"
+#include "dvlinit/eval/benchmark.hpp"
+#include "dvlinit/eval/report.hpp"
 #ifdef DVLINIT_WITH_NEURAL
 #include <torch/torch.h>
 
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/neural.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #endif
 
 using namespace dvlinit;
@@ -30,7 +32,7 @@ struct Options {
                     base = "dvl", models_dir = shipped_default(kPretrainedModels),
                     install_models = shipped_default(kPretrainedInstallModels),
                     priors_file = shipped_default(kStatedPriors), install;
-  pipeline::BenchmarkOptions run;
+  eval::BenchmarkOptions run;
   int seed = 1, threads = default_threads();
   std::vector<double> sweep_windows;
   bool quiet = false, dcnet_prior = false;
@@ -105,7 +107,7 @@ bool is_neural(const std::string& row) {
 #ifdef DVLINIT_WITH_NEURAL
 /// The neural rows as methods ("resalign", "full"; with an installation folder of models, their
 /// "+install" twins run those); the models' files and checksums go into the report.
-void add_neural_methods(pipeline::Benchmark& bench, const Options& o,
+void add_neural_methods(eval::Benchmark& bench, const Options& o,
                         const pipeline::StatedPriors& priors, double data_rate_hz,
                         const std::string& data_source, nlohmann::ordered_json& extra) {
   auto add = [&](const std::string& dir, const std::string& suffix, const char* key) {
@@ -131,12 +133,12 @@ void add_neural_methods(pipeline::Benchmark& bench, const Options& o,
 #endif
 
 /// The sweep of calibration-window lengths: every row that can run at each length.
-std::vector<pipeline::SweepPoint> run_sweep(const pipeline::Benchmark& bench, const Options& o,
-                                            const std::vector<noise::Etc>& table,
-                                            const std::map<int, Trajectory>& trajs) {
-  std::vector<pipeline::SweepPoint> sweep;
+std::vector<eval::SweepPoint> run_sweep(const eval::Benchmark& bench, const Options& o,
+                                        const std::vector<noise::Etc>& table,
+                                        const std::map<int, Trajectory>& trajs) {
+  std::vector<eval::SweepPoint> sweep;
   for (double w : o.sweep_windows) {
-    pipeline::BenchmarkOptions run = o.run;
+    eval::BenchmarkOptions run = o.run;
     run.window_s = w;
     run.methods.clear();
     const long samples = std::lround(w * trajs.at(o.run.calib_id).rate_hz);
@@ -184,19 +186,19 @@ int main(int argc, char** argv) {
     const bool have_models = false;
 #endif
     o.run.methods = rows_of(o, have_models);
-    if (!o.install.empty()) o.run.install = pipeline::InstallTerms::load(o.install);
+    if (!o.install.empty()) o.run.install = pipeline::load_install(o.install);
     if (const Validity bad = o.run.check()) throw cfg.error(*bad);
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());
     const auto table = noise::load_etc_table(o.etcs);
     std::map<int, Trajectory> trajs;
-    trajs[o.run.calib_id] = read_akit(o.data, o.run.calib_id);
-    for (int id : o.run.eval_ids) trajs.try_emplace(id, read_akit(o.data, id));
+    trajs[o.run.calib_id] = logs::read_akit(o.data, o.run.calib_id);
+    for (int id : o.run.eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
     check_output_dir(o.out);  // fail before the run; write_report creates it
 
-    const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
-    pipeline::Benchmark bench(priors);
+    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
+    eval::Benchmark bench(priors);
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
 #ifdef DVLINIT_WITH_NEURAL
@@ -218,19 +220,19 @@ int main(int argc, char** argv) {
     // Report and sweep are published together at the end: a kill during the sweep leaves the
     // previous report and sweep, never a new report beside an old sweep.
     OutputSet outputs;
-    pipeline::write_report(outputs, o.out, result, extra);
+    eval::write_report(outputs, o.out, result, extra);
     std::string sweep_md;
     if (!o.sweep_windows.empty()) {
       const auto sweep = run_sweep(bench, o, table, trajs);
-      pipeline::write_sweep(outputs, o.out, sweep, o.run.methods);
-      sweep_md = pipeline::sweep_markdown(sweep, o.run.methods);
+      eval::write_sweep(outputs, o.out, sweep, o.run.methods);
+      sweep_md = eval::sweep_markdown(sweep, o.run.methods);
     }
     outputs.commit();
     for (const auto& e : result.etcs)
       if (!e.calib_observability.rotation_observable)
         spdlog::warn("{}: calibration window: {}", e.etc.name, e.calib_observability.message);
     if (!o.quiet)
-      std::cout << pipeline::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
+      std::cout << eval::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
     spdlog::info("wrote {}/report.md, report.json, report.csv", o.out);
   });
 }

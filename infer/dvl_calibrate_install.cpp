@@ -7,6 +7,7 @@
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/install.hpp"
 
 using namespace dvlinit;
@@ -38,7 +39,7 @@ int main(int argc, char** argv) {
                       opt.grid_step_s, opt.max_dt_s));
     std::vector<Trajectory> trajs;
     for (int id : parse_id_list(trajectories, "--trajectories"))
-      trajs.push_back(read_akit(data, id));
+      trajs.push_back(logs::read_akit(data, id));
     const auto terms = pipeline::estimate_install(trajs, opt);
     write_text_atomic(out, terms.to_json().dump(2) + "\n");
     spdlog::info(

@@ -19,15 +19,13 @@
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/threads.hpp"
+#include "dvlinit/logs/read.hpp"
+#include "dvlinit/logs/streams.hpp"
+#include "dvlinit/pipeline/apply_log.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
-#include "dvlinit/pipeline/benchmark.hpp"
 #include "dvlinit/pipeline/install.hpp"
-#include "dvlinit/pipeline/logs.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/pipeline/neural.hpp"
-#ifdef DVLINIT_WITH_BAGS
-#include "dvlinit/pipeline/bags.hpp"
-#endif
+#include "dvlinit/pipeline/parameter_files.hpp"
 
 using namespace dvlinit;
 
@@ -94,21 +92,6 @@ void bind(ConfigBinder& cfg, Options& o) {
       "a step between DVL messages longer than this splits a span (default: 2.5 median steps) [s]");
 }
 
-#ifdef DVLINIT_WITH_BAGS
-pipeline::VehicleLog read(const std::string& spec, const pipeline::LogOptions& lo,
-                          const pipeline::BagTopics& topics) {
-  return pipeline::read_any_log(spec, lo, topics);
-}
-#else
-pipeline::VehicleLog read(const std::string& spec, const pipeline::LogOptions& lo, const int&) {
-  if (spec.size() > 4 && spec.compare(spec.size() - 4, 4, ".bag") == 0)
-    throw ConfigError(
-        spec +
-        ": this build has no ROS bag support (install librosbag-storage-dev, scripts/setup.sh)");
-  return pipeline::read_log(spec, lo);
-}
-#endif
-
 /// The ROS forms of a mounting: the arguments of tf2_ros' static_transform_publisher and a URDF
 /// joint, parent the body frame, child the DVL frame; translation the lever arm (both FLU).
 nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, std::string parent,
@@ -135,8 +118,8 @@ nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, s
 /// The estimate as estimate.json gives it: in the calibration log's body frame (FRD internally,
 /// PROTOCOL section 1), with its uncertainty, the ROS transform for an FLU body, the priors, the
 /// models and what the networks said.
-nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLog& cal,
-                                     const pipeline::StreamWindow& win,
+nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& cal,
+                                     const logs::StreamWindow& win,
                                      const pipeline::Correction& corr,
                                      const pipeline::StatedPriors& priors,
                                      const std::optional<pipeline::NeuralInitializer>& net,
@@ -147,7 +130,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
   nlohmann::ordered_json est;
   est["protocol"] = kProtocol;
   est["method"] = o.method;
-  est["body_frame"] = pipeline::body_frame_name(cal.body_frame);
+  est["body_frame"] = logs::body_frame_name(cal.body_frame);
   est["calibration"] = {{"log", cal.source},          {"format", cal.format},
                         {"start_s", o.calib_start_s}, {"window_s", o.calib_window_s},
                         {"samples", win.dvl.rows()},  {"rate_hz", win.rate_hz},
@@ -163,7 +146,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
   est["uncertainty"] = pipeline::uncertainty_json(shown, priors);
   est["correction"] = {
       {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
-  if (cal.body_frame != pipeline::BodyFrame::frd)
+  if (cal.body_frame != logs::BodyFrame::frd)
     est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())},
                            {"k", vec_json(corr.k)},
                            {"b", vec_json(corr.b)}};
@@ -171,8 +154,8 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
     est["install"] = terms->to_json();
     est["install"]["frame"] = "frd (as dvl_calibrate_install writes it)";
   }
-  if (cal.body_frame == pipeline::BodyFrame::flu) {
-    const Vec3 lever = terms ? Vec3(pipeline::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
+  if (cal.body_frame == logs::BodyFrame::flu) {
+    const Vec3 lever = terms ? Vec3(logs::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
     est["ros"] = ros_transform(T, lever, cal.body_frame_id, cal.dvl_frame_id, terms.has_value());
   }
   est["observability"] = {{"singular_values", vec_json(obs.singular_values)},
@@ -206,30 +189,16 @@ nlohmann::ordered_json estimate_json(const Options& o, const pipeline::VehicleLo
   return est;
 }
 
-/// One applied log corrected into outputs (<log>_corrected.bag for a bag, .csv otherwise, in the
-/// log's body frame); its entry of estimate.json.
-nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o,
-                                 const pipeline::VehicleLog& log, const pipeline::Correction& corr,
+/// One applied log corrected into outputs (logs::write_corrected_log: in the log's own form and
+/// body frame); its entry of estimate.json.
+nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const logs::VehicleLog& log,
+                                 const pipeline::Correction& corr,
                                  const std::optional<pipeline::InstallTerms>& terms) {
-  const pipeline::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
-  const bool bag = log.format == "bag";
-  const std::filesystem::path file =
-      std::filesystem::path(o.out) / (log.name + (bag ? "_corrected.bag" : "_corrected.csv"));
+  const logs::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
+  const std::filesystem::path file = logs::corrected_log_path(o.out, log);
   if (outputs.contains(file))
     throw ConfigError("--apply: two logs would both be written to " + file.string());
-#ifdef DVLINIT_WITH_BAGS
-  if (bag) {
-    pipeline::write_corrected_bag(
-        outputs, file, o.corrected_topic.empty() ? log.dvl_topic + "_corrected" : o.corrected_topic,
-        log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c, log.body_frame);
-  } else
-#endif
-  {
-    const Mat3 P =
-        log.body_frame == pipeline::BodyFrame::flu ? pipeline::flu_frd() : Mat3::Identity();
-    const Series3 v_out = c.v_b * P.transpose();
-    outputs.add(file, [&](std::ostream& f) { pipeline::write_corrected_csv(f, c.time_s, v_out); });
-  }
+  logs::write_corrected_log(outputs, file, log, c, o.corrected_topic);
   nlohmann::ordered_json a{{"log", log.source},           {"output", file.string()},
                            {"messages", c.time_s.size()}, {"dvl_messages", log.size()},
                            {"invalid", c.invalid},        {"skipped", c.skipped}};
@@ -237,12 +206,12 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o,
     // Against the log's reference at the corrected stamps (where it has one).
     double sum = 0;
     std::size_t n = 0;
-    const double gap = pipeline::default_max_gap_s(*log.ref);
+    const double gap = logs::default_max_gap_s(*log.ref);
     for (std::size_t i = 0; i < c.time_s.size(); ++i) {
       const auto r = log.regular
                          ? std::optional<Vec3>(
                                log.ref->v.row(static_cast<Eigen::Index>(c.sample[i])).transpose())
-                         : pipeline::sample_at(*log.ref, c.time_s[i], 1e9, gap);
+                         : logs::sample_at(*log.ref, c.time_s[i], 1e9, gap);
       if (!r) continue;
       sum += (c.v_b.row(static_cast<Eigen::Index>(i)).transpose() - *r).squaredNorm();
       ++n;
@@ -252,7 +221,7 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o,
   return a;
 }
 
-void log_estimate(const Options& o, const pipeline::Correction& shown, pipeline::BodyFrame frame,
+void log_estimate(const Options& o, const pipeline::Correction& shown, logs::BodyFrame frame,
                   const nlohmann::ordered_json& est) {
   const Vec3 e = shown.euler_deg(), es = shown.euler_sigma_deg(), ks = shown.k_sigma(),
              bs = shown.b_sigma();
@@ -262,7 +231,7 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, pipeline:
       "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, "
       "{:.2f}] mm/s "
       "(1-sigma); wrote {}/estimate.json and {} corrected logs",
-      o.method, pipeline::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2],
+      o.method, logs::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2],
       100 * shown.k[0], 100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2],
       1000 * shown.b[0], 1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1],
       1000 * bs[2], o.out, o.apply.size());
@@ -294,21 +263,17 @@ int main(int argc, char** argv) {
       throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
     if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
-    const pipeline::StatedPriors priors = pipeline::StatedPriors::load(o.priors_file);
-    pipeline::LogOptions lo;
+    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
+    logs::LogOptions lo;
     lo.data_dir = o.data;
     lo.csv_map = o.csv_map;
-#ifdef DVLINIT_WITH_BAGS
-    const pipeline::BagTopics topics{o.dvl_topic, o.ref_topic, o.imu_topic,
-                                     pipeline::parse_body_frame(o.body_frame, "--body-frame")};
-#else
-    const int topics = 0;
-#endif
+    lo.topics = {o.dvl_topic, o.ref_topic, o.imu_topic,
+                 logs::parse_body_frame(o.body_frame, "--body-frame")};
 
     // Everything about the calibration is read and checked before anything is written.
-    const pipeline::VehicleLog cal = read(o.calib, lo, topics);
+    const logs::VehicleLog cal = logs::read_log(o.calib, lo);
     std::optional<pipeline::InstallTerms> terms;
-    if (!o.install.empty()) terms = pipeline::InstallTerms::load(o.install);
+    if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;
     if (o.method == "neural" || o.method == "resalign") {
       const std::string models = kPretrainedModels;
@@ -317,12 +282,12 @@ int main(int argc, char** argv) {
       if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
       net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{priors, o.dcnet_prior});
     }
-    pipeline::ResampleOptions ro;
+    logs::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
     const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
-    const pipeline::StreamWindow win =
-        pipeline::log_calibration_window(terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal,
-                                         rate, o.calib_start_s, o.calib_window_s, ro);
+    const logs::StreamWindow win =
+        logs::log_calibration_window(terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal,
+                                     rate, o.calib_start_s, o.calib_window_s, ro);
     if (net) {
       net->check_rate(win.rate_hz, cal.source);
       if (win.dvl.rows() != net->window())
@@ -344,7 +309,7 @@ int main(int argc, char** argv) {
     OutputSet outputs;
     Progress bar("applying", o.apply.size(), "logs");
     for (const auto& spec : o.apply) {
-      est["applied"].push_back(apply_log(outputs, o, read(spec, lo, topics), corr, terms));
+      est["applied"].push_back(apply_log(outputs, o, logs::read_log(spec, lo), corr, terms));
       bar.tick();
     }
     bar.finish();

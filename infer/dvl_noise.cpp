@@ -23,9 +23,11 @@
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 
 namespace fs = std::filesystem;
 using namespace dvlinit;
@@ -87,7 +89,7 @@ nlohmann::json truth_json(const noise::Etc& etc, int id, std::uint64_t seed,
   j["base"] = o.base;
   j["dvl_columns"] = "v_d_meas, DVL frame";
   if (!o.inject_install.empty())
-    j["injected_install"] = pipeline::InstallTerms::load(o.inject_install).to_json();
+    j["injected_install"] = pipeline::load_install(o.inject_install).to_json();
   return j;
 }
 
@@ -116,19 +118,19 @@ void run(const NoiseToolOptions& o) {
   const auto etcs = noise::load_etc_table(o.etcs_file);
   const noise::Etc& etc = find_etc(etcs, o.etc_name, o.etcs_file);
   const std::vector<int> ids = o.trajectories.empty()
-                                   ? list_trajectories(data)
+                                   ? logs::list_trajectories(data)
                                    : parse_id_list(o.trajectories, "--trajectories");
   if (ids.empty()) throw ConfigError("--data: no TrajectoryN folders in " + o.data_dir);
 
   std::vector<Trajectory> trajs;
-  for (const int id : ids) trajs.push_back(read_akit(data, id));
+  for (const int id : ids) trajs.push_back(logs::read_akit(data, id));
   if (!o.inject_install.empty()) {
     // The base becomes the GT as an installation with these terms records it.
     if (base != noise::BaseVelocity::recorded_dvl)
       throw ConfigError(
           "--inject-install: replaces the recorded DVL by the GT with the installation terms; "
           "it cannot be combined with --base gt");
-    const pipeline::InstallTerms terms = pipeline::InstallTerms::load(o.inject_install);
+    const pipeline::InstallTerms terms = pipeline::load_install(o.inject_install);
     for (Trajectory& t : trajs) t.v_b_dvl = pipeline::install_dvl_from_gt(t, terms);
     spdlog::info("injected dt {:.3f} s, lever arm [{:.3f}, {:.3f}, {:.3f}] m from {}", terms.dt_s,
                  terms.lever_arm_m[0], terms.lever_arm_m[1], terms.lever_arm_m[2],
@@ -145,8 +147,8 @@ void run(const NoiseToolOptions& o) {
     const noise::NoisedInputs noised = noise::apply_etc(traj, etc, seed, base);
     Trajectory written = traj;
     written.v_b_dvl = noised.v_d_meas;  // DVL frame, not body frame: the point of the ETC
-    write_akit(out, written, &outputs);
-    const fs::path dir = trajectory_dir(out, traj.id);
+    logs::write_akit(out, written, &outputs);
+    const fs::path dir = logs::trajectory_dir(out, traj.id);
     const std::string n = std::to_string(traj.id);
     write_ref_csv(outputs, dir / ("REF_trajectory" + n + ".csv"), traj.time_s, noised.v_b_ref);
     const std::string truth = truth_json(etc, traj.id, seed, o).dump(2) + "\n";

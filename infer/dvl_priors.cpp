@@ -8,7 +8,9 @@
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/etc.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 using namespace dvlinit;
@@ -38,12 +40,12 @@ int main(int argc, char** argv) {
     if (const Validity bad = ranges.check()) throw cfg.error(*bad);
     std::vector<Trajectory> trajs;
     for (int id : parse_id_list(trajectories, "--trajectories"))
-      trajs.push_back(read_akit(data, id));
+      trajs.push_back(logs::read_akit(data, id));
     pipeline::StatedPriors priors = pipeline::StatedPriors::from_ranges(ranges);
     priors.floor = pipeline::measure_base_floor(trajs, window_s, stride_s, max_std_mps);
     priors.floor.source = "dvl_priors --data " + data + " --trajectories " + trajectories;
     if (std::string why; !priors.is_valid(&why)) throw ConfigError(why);
-    write_text_atomic(out, priors.to_toml());
+    write_text_atomic(out, pipeline::priors_toml(priors));
     const auto& f = priors.floor;
     spdlog::info(
         "floor on {} windows: rotation [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.3f}, {:.3f}, {:.3f}] %; "

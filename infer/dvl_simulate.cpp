@@ -15,6 +15,7 @@
 #include "dvlinit/core/protocol.hpp"
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 
 namespace {
 
@@ -49,8 +50,8 @@ nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
 void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir,
                const dvlinit::sim::SimOptions& o) {
   const dvlinit::Trajectory traj = dvlinit::sim::simulate(o);
-  dvlinit::write_akit(out_dir, traj, &outputs);
-  const auto dir = dvlinit::trajectory_dir(out_dir, o.id);
+  dvlinit::logs::write_akit(out_dir, traj, &outputs);
+  const auto dir = dvlinit::logs::trajectory_dir(out_dir, o.id);
   const auto meta = dir / ("SIM_trajectory" + std::to_string(o.id) + ".json");
   const std::string text = options_json(o).dump(2) + "\n";
   outputs.add(meta, [&](std::ostream& f) { f << text; });

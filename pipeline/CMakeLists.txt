@@ -1,3 +1,8 @@
+# The estimator: methods, the baseline, the window posterior, corrections, the installation terms
+# and (with LibTorch) the networks at inference time. It opens no log: its inputs are streams and
+# windows in memory (logs/: dvlinit::streams), its outputs estimates with their covariance. Its own
+# parameter files (priors.toml, install.json) are read by dvlinit::parameter_files.
+
 # Installation terms (dt, lever arm, residual rotation): estimated here, and undone from the
 # recorded DVL by the packer too, which needs nothing else of the pipeline.
 dvlinit_library(install
@@ -6,21 +11,16 @@ dvlinit_library(install
 dvlinit_sanitize(dvlinit_install)
 
 dvlinit_library(pipeline
-  SOURCES src/correction.cpp src/baseline.cpp src/metrics.cpp src/benchmark.cpp src/report.cpp
-          src/logs.cpp src/uncertainty.cpp src/streams.cpp src/csv_map.cpp src/methods.cpp
-  PUBLIC_LIBS dvlinit::noise dvlinit::install
-  PRIVATE_LIBS dvlinit::toml)
+  SOURCES src/correction.cpp src/baseline.cpp src/uncertainty.cpp src/methods.cpp
+          src/apply_log.cpp
+  PUBLIC_LIBS dvlinit::noise dvlinit::install dvlinit::streams)
 dvlinit_sanitize(dvlinit_pipeline)
 
-# ROS 1 bags (bags.hpp), when Debian's rosbag_storage is installed (cmake/dvlinitRosbag.cmake).
-if(DVLINIT_HAVE_ROSBAG)
-  dvlinit_library(bags
-    SOURCES src/bags.cpp
-    PUBLIC_LIBS dvlinit::pipeline
-    PRIVATE_LIBS ${DVLINIT_ROSBAG_LIBRARIES})
-  target_include_directories(dvlinit_bags SYSTEM PRIVATE ${DVLINIT_ROSBAG_INCLUDE_DIRS})
-  dvlinit_sanitize(dvlinit_bags)
-endif()
+dvlinit_library(parameter_files
+  SOURCES src/parameter_files.cpp
+  PUBLIC_LIBS dvlinit::pipeline
+  PRIVATE_LIBS dvlinit::toml)
+dvlinit_sanitize(dvlinit_parameter_files)
 
 # The neural rows at inference time: TorchScript files only (torch::jit).
 if(DVLINIT_WITH_TORCH)

@@ -23,26 +23,29 @@ function(dvlinit_test name)
 endfunction()
 
 # Torch-free tests (also built with sanitizers).
-foreach(t test_geometry test_simulate test_output_set)
+foreach(t test_geometry test_output_set)
   dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::core)
   dvlinit_sanitize(${t})
 endforeach()
+dvlinit_test(test_simulate SOURCES test_simulate.cpp LIBS dvlinit::logs)
+dvlinit_sanitize(test_simulate)
 dvlinit_test(test_cli SOURCES test_cli.cpp LIBS dvlinit::app)
 dvlinit_sanitize(test_cli)
-dvlinit_test(test_io SOURCES test_io.cpp LIBS dvlinit::model_metadata AKIT)
+dvlinit_test(test_io SOURCES test_io.cpp LIBS dvlinit::model_metadata dvlinit::logs AKIT)
 dvlinit_sanitize(test_io)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_noise.cpp)
-  dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::app AKIT)
+  dvlinit_test(test_noise SOURCES test_noise.cpp LIBS dvlinit::app dvlinit::logs AKIT)
   dvlinit_sanitize(test_noise)
 endif()
 foreach(t test_baseline test_install)
-  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::pipeline AKIT)
+  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::eval dvlinit::logs dvlinit::parameter_files AKIT)
   dvlinit_sanitize(${t})
 endforeach()
-foreach(t test_uncertainty test_streams)
-  dvlinit_test(${t} SOURCES ${t}.cpp LIBS dvlinit::pipeline)
-  dvlinit_sanitize(${t})
-endforeach()
+dvlinit_test(test_uncertainty SOURCES test_uncertainty.cpp
+             LIBS dvlinit::eval dvlinit::logs dvlinit::parameter_files)
+dvlinit_sanitize(test_uncertainty)
+dvlinit_test(test_streams SOURCES test_streams.cpp LIBS dvlinit::pipeline dvlinit::logs)
+dvlinit_sanitize(test_streams)
 
 # Networks and their TorchScript files (needs LibTorch). The Python cross-check
 # is a hidden Catch2 case ([.python]) run as its own CTest; it skips with a
@@ -87,12 +90,14 @@ endif()
 # Stand-in models (tests/standin_models.hpp: given outputs, real file format) through the
 # pipeline, dvl_infer and dvl_benchmark: their terms must come out as the oracle's.
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_standin SOURCES test_standin.cpp LIBS dvlinit::neural nlohmann_json::nlohmann_json)
+  dvlinit_test(test_standin SOURCES test_standin.cpp
+               LIBS dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json)
 endif()
 
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp LIBS dvlinit::neural nlohmann_json::nlohmann_json AKIT)
+  dvlinit_test(test_pretrained SOURCES test_pretrained.cpp
+               LIBS dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json AKIT)
 endif()
 
 # Fuzz targets: replayed over their corpus and regressions in every build

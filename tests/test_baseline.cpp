@@ -3,11 +3,12 @@
 #include <catch2/catch.hpp>
 #include <random>
 
+#include "dvlinit/eval/benchmark.hpp"
+#include "dvlinit/eval/metrics.hpp"
+#include "dvlinit/eval/report.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
-#include "dvlinit/pipeline/benchmark.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
-#include "dvlinit/pipeline/report.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
@@ -71,7 +72,7 @@ TEST_CASE("SVD alignment recovers the rotation exactly without noise", "[svd]") 
   const auto corr = pipeline::baseline_correction(in.v_b_ref, in.v_d_meas);
   // With equal scale on all axes and no bias the scalar model is exact.
   CHECK(corr.k[0] == Approx(-0.005 / 1.005).margin(1e-12));
-  CHECK(pipeline::vrmse(t.v_b_gt, corr.apply(in.v_d_meas)) < 1e-12);
+  CHECK(eval::vrmse(t.v_b_gt, corr.apply(in.v_d_meas)) < 1e-12);
   CHECK(pipeline::observability(in.v_b_ref, in.v_d_meas).rotation_observable);
 }
 
@@ -108,8 +109,8 @@ TEST_CASE("VRMSE of a known error", "[metrics]") {
   Series3 a = Series3::Zero(4, 3), b = Series3::Zero(4, 3);
   b.col(0).setConstant(0.3);
   b.col(1).setConstant(0.4);
-  CHECK(pipeline::vrmse(a, b) == Approx(0.5).epsilon(1e-14));
-  CHECK_THROWS(pipeline::vrmse(a, Series3::Zero(3, 3)));
+  CHECK(eval::vrmse(a, b) == Approx(0.5).epsilon(1e-14));
+  CHECK_THROWS(eval::vrmse(a, Series3::Zero(3, 3)));
 }
 
 TEST_CASE("oracle is the exact inverse without noise; hindsight recovers the terms", "[metrics]") {
@@ -118,26 +119,26 @@ TEST_CASE("oracle is the exact inverse without noise; hindsight recovers the ter
   etc.scale_pct = Vec3(0.5, -0.3, 0.9);
   etc.bias_beam << 0.0005, -0.0002, 0.0001, 0.0007;
   const auto in = noise::apply_etc(t, etc, 1, noise::BaseVelocity::gt);
-  CHECK(pipeline::vrmse(t.v_b_gt, pipeline::oracle_correction(etc).apply(in.v_d_meas)) < 1e-12);
+  CHECK(eval::vrmse(t.v_b_gt, eval::oracle_correction(etc).apply(in.v_d_meas)) < 1e-12);
   // Per-axis scale in the DVL frame is not exactly a per-axis scale in the body
   // frame (the rotation mixes axes): the fit is close but not exact.
-  const auto h = pipeline::hindsight_correction(t.v_b_gt, in.v_d_meas);
-  CHECK(pipeline::vrmse(t.v_b_gt, h.apply(in.v_d_meas)) < 4e-3);
+  const auto h = eval::hindsight_correction(t.v_b_gt, in.v_d_meas);
+  CHECK(eval::vrmse(t.v_b_gt, h.apply(in.v_d_meas)) < 4e-3);
   CHECK(geodesic_angle_deg(*h.T_d_to_b, etc.T_d_to_b()) < 0.2);
   // With equal scales and a body-frame bias the truth is inside the model: exact.
   noise::Etc inside = test_etc(0, 0);
   const auto in2 = noise::apply_etc(t, inside, 1, noise::BaseVelocity::gt);
   Series3 biased = in2.v_d_meas;
   biased.rowwise() += (inside.T_d_to_b().transpose() * Vec3(0.01, -0.02, 0.005)).transpose();
-  const auto h2 = pipeline::hindsight_correction(t.v_b_gt, biased);
-  const auto o2 = pipeline::oracle_correction(inside);
+  const auto h2 = eval::hindsight_correction(t.v_b_gt, biased);
+  const auto o2 = eval::oracle_correction(inside);
   CHECK(geodesic_angle_deg(*h2.T_d_to_b, inside.T_d_to_b()) < 1e-6);
   CHECK((h2.k - Vec3::Constant(1.0 / 1.005 - 1.0)).cwiseAbs().maxCoeff() < 1e-9);
   CHECK((h2.apply(biased) - o2.apply(in2.v_d_meas)).cwiseAbs().maxCoeff() < 1e-9);
 }
 
 TEST_CASE("euler errors are wrapped", "[metrics]") {
-  const Vec3 e = pipeline::euler_error_deg(Vec3(179, 0, -179), Vec3(-179, 0, 179));
+  const Vec3 e = eval::euler_error_deg(Vec3(179, 0, -179), Vec3(-179, 0, 179));
   CHECK(e[0] == Approx(-2));
   CHECK(e[2] == Approx(2));
 }
@@ -149,12 +150,12 @@ TEST_CASE("benchmark procedure on synthetic data gives the expected ordering", "
   noise::Etc etc = test_etc(0.002, 0.005);
   etc.scale_pct = Vec3(0.5, 0.1, 0.2);
   etc.bias_beam << 0.0005, 0.0002, 0.0001, 0.0005;
-  pipeline::BenchmarkOptions opt;
+  eval::BenchmarkOptions opt;
   opt.calib_id = 1;
   opt.eval_ids = {2, 3};
   opt.repeats = 3;
   opt.base = noise::BaseVelocity::gt;
-  pipeline::Benchmark bench;
+  eval::Benchmark bench;
   const auto r1 = bench.run(opt, {etc}, trajs);
   const auto r2 = bench.run(opt, {etc}, trajs);
   const auto& m = r1.etcs.at(0).methods;
@@ -163,25 +164,25 @@ TEST_CASE("benchmark procedure on synthetic data gives the expected ordering", "
   CHECK(m.at("baseline").vrmse[0] != m.at("baseline").vrmse[1]);                // repeats differ
   // The oracle removes everything but the beam noise: 0.002 m/s per beam gives
   // about 2.97 x 0.002 = 0.006 m/s in the DVL frame (pinv(H) of the Janus geometry).
-  CHECK(pipeline::mean_std(m.at("oracle").vrmse).first < 0.008);
-  CHECK(pipeline::mean_std(m.at("oracle").vrmse).first > 0.004);
-  CHECK(pipeline::mean_std(m.at("hindsight").vrmse).first <=
-        pipeline::mean_std(m.at("oracle").vrmse).first + 1e-4);
-  const auto j = pipeline::report_json(r1);
+  CHECK(eval::mean_std(m.at("oracle").vrmse).first < 0.008);
+  CHECK(eval::mean_std(m.at("oracle").vrmse).first > 0.004);
+  CHECK(eval::mean_std(m.at("hindsight").vrmse).first <=
+        eval::mean_std(m.at("oracle").vrmse).first + 1e-4);
+  const auto j = eval::report_json(r1);
   CHECK(j["protocol"] == "dvlinit-akit-v1");
   CHECK(j["etcs"][0]["methods"]["baseline"].contains("align_err_deg"));
   CHECK(j["etcs"][0]["methods"]["baseline"]["per_trajectory"].contains("3"));
   CHECK(j["average"]["oracle"]["vrmse_mean"].get<double>() ==
-        Approx(pipeline::mean_std(m.at("oracle").vrmse).first));
-  CHECK_THAT(pipeline::report_markdown(r1), Contains("| average |"));
+        Approx(eval::mean_std(m.at("oracle").vrmse).first));
+  CHECK_THAT(eval::report_markdown(r1), Contains("| average |"));
 }
 
 TEST_CASE("benchmark rejects bad options with a clear message", "[benchmark]") {
   std::map<int, Trajectory> trajs{{1, exciting_trajectory(20, 1)}, {2, exciting_trajectory(30, 2)}};
-  pipeline::BenchmarkOptions opt;
+  eval::BenchmarkOptions opt;
   opt.calib_id = 1;
   opt.eval_ids = {2};
-  pipeline::Benchmark bench;
+  eval::Benchmark bench;
   const auto etc = test_etc(0.001, 0.001);
   opt.methods = {"baseline", "nope"};
   CHECK_THROWS_WITH(bench.run(opt, {etc}, trajs), Contains("unknown method 'nope'"));
@@ -197,19 +198,19 @@ TEST_CASE("public split on A-KIT: the baseline is far from the oracle on a strai
           "[benchmark][akit]") {
   DVLINIT_REQUIRE_AKIT();
   std::map<int, Trajectory> trajs;
-  for (int id : {7, 2, 8, 9, 10}) trajs[id] = read_akit(test::akit_dir(), id);
+  for (int id : {7, 2, 8, 9, 10}) trajs[id] = logs::read_akit(test::akit_dir(), id);
   const auto etcs =
       noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
-  pipeline::BenchmarkOptions opt;
+  eval::BenchmarkOptions opt;
   opt.repeats = 2;
-  const auto r = pipeline::Benchmark().run(opt, etcs, trajs);
+  const auto r = eval::Benchmark().run(opt, etcs, trajs);
   for (const auto& e : r.etcs) {
-    const double oracle = pipeline::mean_std(e.methods.at("oracle").vrmse).first;
+    const double oracle = eval::mean_std(e.methods.at("oracle").vrmse).first;
     // Known floor of the data (PROTOCOL section 5): 0.11-0.24 m/s on turning trajectories.
     CHECK(oracle > 0.05);
     CHECK(oracle < 0.3);
     // Trajectory 7's first 25 s are nearly straight: the SVD roll is unreliable.
     CHECK_FALSE(e.calib_observability.rotation_observable);
-    CHECK(pipeline::mean_std(e.methods.at("baseline").vrmse).first > oracle);
+    CHECK(eval::mean_std(e.methods.at("baseline").vrmse).first > oracle);
   }
 }

@@ -3,8 +3,10 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "dvlinit/core/geometry.hpp"
+#include "dvlinit/core/so3.hpp"
 
 using namespace dvlinit;
 
@@ -219,4 +221,102 @@ TEST_CASE("project_to_so3 and is_rotation", "[geometry]") {
   CHECK(is_rotation(R));
   CHECK_FALSE(is_rotation(2.0 * R));
   CHECK_FALSE(is_rotation(-R));
+}
+
+// ---- SO(3) calculus (so3.hpp): each Jacobian against finite differences -------------------------
+
+namespace {
+
+/// Central differences of f: R^3 -> R^3 at x (column j: (f(x + h e_j) - f(x - h e_j)) / 2h).
+template <class F>
+Mat3 numeric_jacobian(const F& f, const Vec3& x, double h = 1e-6) {
+  Mat3 J;
+  for (int j = 0; j < 3; ++j) {
+    Vec3 d = Vec3::Zero();
+    d[j] = h;
+    J.col(j) = (f(x + d) - f(x - d)) / (2 * h);
+  }
+  return J;
+}
+
+/// Rotation vectors from tiny to near a half turn, where the closed forms switch branches.
+std::vector<Vec3> test_rotvecs(std::mt19937_64& rng) {
+  std::vector<Vec3> out;
+  for (const double a : {0.0, 1e-9, 1e-7, 5e-7, 2e-6, 5e-5, 2e-4, 0.01, 0.3, 1.0, 2.0, 3.0})
+    for (int k = 0; k < 4; ++k) out.push_back(random_unit(rng) * a);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("left Jacobian: exp(t + e) = exp(J_l(t) e) exp(t) to first order", "[geometry][so3]") {
+  std::mt19937_64 rng(31);
+  for (const Vec3& t : test_rotvecs(rng)) {
+    const Mat3 R = exp_so3(t);
+    // d/de of log(exp(t + e) R^T) at e = 0 is J_l(t).
+    const Mat3 numeric = numeric_jacobian(
+        [&](const Vec3& e) { return log_so3(exp_so3(t + e) * R.transpose()); }, Vec3::Zero());
+    INFO("t = " << t.transpose());
+    CHECK(max_abs(left_jacobian(t) - numeric) < 1e-8);
+  }
+}
+
+TEST_CASE("inverse left Jacobian: log(exp(e) exp(t)) = t + J_l(t)^-1 e to first order",
+          "[geometry][so3]") {
+  std::mt19937_64 rng(32);
+  for (const Vec3& t : test_rotvecs(rng)) {
+    const Mat3 R = exp_so3(t);
+    const Mat3 numeric =
+        numeric_jacobian([&](const Vec3& e) { return log_so3(exp_so3(e) * R); }, Vec3::Zero());
+    INFO("t = " << t.transpose());
+    CHECK(max_abs(left_jacobian_inverse(t) - numeric) < 1e-8);
+    CHECK(max_abs(left_jacobian_inverse(t) * left_jacobian(t) - Mat3::Identity()) < 1e-9);
+  }
+}
+
+TEST_CASE("Euler Jacobian: matches the analytic inverse of the ZYX rate matrix",
+          "[geometry][so3]") {
+  // R = Rz(psi) Ry(theta) Rx(phi) perturbed on the left by exp([w]x): the rotation vector w of a
+  // small change of the angles is E d[phi, theta, psi] with E = [Rz Ry e_x, Rz e_y, e_z], so
+  // d euler / d w = E^-1 (an independent derivation of what euler_jacobian_deg differences).
+  std::mt19937_64 rng(33);
+  std::uniform_real_distribution<double> angle(-179.0, 179.0), pitch(-80.0, 80.0);
+  for (int i = 0; i < 300; ++i) {
+    const Vec3 e_deg(angle(rng), pitch(rng), angle(rng));
+    const Vec3 e = e_deg * kDegToRad;
+    Mat3 E;
+    E.col(0) = rot_z(e[2]) * rot_y(e[1]) * Vec3::UnitX();
+    E.col(1) = rot_z(e[2]) * Vec3::UnitY();
+    E.col(2) = Vec3::UnitZ();
+    const Mat3 analytic_deg = E.inverse() * kRadToDeg;
+    const Mat3 J = euler_jacobian_deg(euler_deg_to_matrix(e_deg));
+    INFO("euler = " << e_deg.transpose());
+    CHECK(max_abs(J - analytic_deg) < 1e-5 * std::max(1.0, max_abs(analytic_deg)));
+  }
+  // Roll and yaw at the wrap (+-180 deg): the local slope, not a jump of 360.
+  for (const Vec3 e_deg : {Vec3(180.0, 10.0, -30.0), Vec3(-20.0, 5.0, 180.0)}) {
+    const Mat3 J = euler_jacobian_deg(euler_deg_to_matrix(e_deg));
+    CHECK(J.allFinite());
+    CHECK(max_abs(J) < 100.0);
+  }
+}
+
+TEST_CASE("minimal rotation carries one direction onto the other without twist",
+          "[geometry][so3]") {
+  std::mt19937_64 rng(34);
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 a = random_unit(rng), b = random_unit(rng);
+    const Mat3 R = minimal_rotation(2.0 * a, 0.5 * b);
+    REQUIRE(is_rotation(R, 1e-12));
+    CHECK((R * a - b).norm() < 1e-12);
+    // No twist: the rotation axis is normal to both directions.
+    const Vec3 w = log_so3(R);
+    if (w.norm() > 1e-9) {
+      CHECK(std::abs(w.normalized().dot(a)) < 1e-9);
+      CHECK(std::abs(w.normalized().dot(b)) < 1e-9);
+    }
+  }
+  CHECK(max_abs(minimal_rotation(Vec3::Zero(), Vec3::UnitX()) - Mat3::Identity()) == 0.0);
+  const Mat3 half = minimal_rotation(Vec3::UnitX(), -Vec3::UnitX());
+  CHECK((half * Vec3::UnitX() + Vec3::UnitX()).norm() < 1e-12);
 }

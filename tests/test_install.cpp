@@ -5,10 +5,12 @@
 #include <fstream>
 
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/eval/metrics.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/install.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
@@ -69,10 +71,10 @@ TEST_CASE("the installation stage undoes the terms", "[install]") {
   truth.lever_arm_m = o.lever_arm_m;
   const Series3 corrected =
       pipeline::remove_lever_arm(pipeline::shift_series(t.v_b_dvl, t.rate_hz, truth.dt_s),
-                                 pipeline::body_rates(t), truth, pipeline::ResidualRotation::undo);
+                                 body_rates(t), truth, pipeline::ResidualRotation::undo);
   const Series3 inner = corrected.middleRows(5, t.size() - 10);  // away from the clamped ends
-  const double before = pipeline::vrmse(t.v_b_gt, t.v_b_dvl);
-  const double after = pipeline::vrmse(t.v_b_gt.middleRows(5, t.size() - 10), inner);
+  const double before = eval::vrmse(t.v_b_gt, t.v_b_dvl);
+  const double after = eval::vrmse(t.v_b_gt.middleRows(5, t.size() - 10), inner);
   INFO("VRMSE before " << before << ", after " << after);
   CHECK(after < 0.1 * before);
 }
@@ -80,7 +82,7 @@ TEST_CASE("the installation stage undoes the terms", "[install]") {
 TEST_CASE("body rates from attitude differencing match the simulator's rates", "[install]") {
   sim::SimOptions o = turning_log(7);
   const Trajectory t = sim::simulate(o);
-  const Series3 w = pipeline::body_rates(t);
+  const Series3 w = body_rates(t);
   const sim::VehicleModel model(o);
   double worst = 0;
   for (std::size_t i = 1; i + 1 < t.size(); ++i)
@@ -103,7 +105,7 @@ TEST_CASE("install.json round trip and bad files", "[install][io]") {
   t.trajectories = {1, 3};
   const auto file = dir.path / "install.json";
   std::ofstream(file) << t.to_json().dump(2);
-  const auto back = pipeline::InstallTerms::load(file);
+  const auto back = pipeline::load_install(file);
   CHECK(back.dt_s == t.dt_s);
   CHECK(back.lever_arm_m == t.lever_arm_m);
   CHECK(back.rotation_deg == t.rotation_deg);
@@ -118,17 +120,17 @@ TEST_CASE("install.json round trip and bad files", "[install][io]") {
   std::ofstream(dir.path / "neg.json")
       << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2, 3], \"rotation_deg\": [0, 0, 0], "
          "\"dt_sigma_s\": -1}";
-  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "neg.json"),
+  CHECK_THROWS_WITH(pipeline::load_install(dir.path / "neg.json"),
                     Contains("neg.json") && Contains(">= 0"));
   std::ofstream(dir.path / "bad.json") << "{\"dt_s\": 1.0, \"lever_arm_m\": [1, 2]}";
-  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "bad.json"),
+  CHECK_THROWS_WITH(pipeline::load_install(dir.path / "bad.json"),
                     Contains("bad.json") && Contains("lever_arm_m"));
-  CHECK_THROWS_WITH(pipeline::InstallTerms::load(dir.path / "none.json"), Contains("none.json"));
+  CHECK_THROWS_WITH(pipeline::load_install(dir.path / "none.json"), Contains("none.json"));
 }
 
 TEST_CASE("A-KIT trajectory 1: the installation terms of PROTOCOL section 5", "[install][akit]") {
   DVLINIT_REQUIRE_AKIT();
-  const auto terms = pipeline::estimate_install({read_akit(test::akit_dir(), 1)});
+  const auto terms = pipeline::estimate_install({logs::read_akit(test::akit_dir(), 1)});
   // About 1.4 s and 1.9 m along x (the DVL behind the INS), per PROTOCOL section 5.
   CHECK(terms.dt_s == Approx(1.4).margin(0.15));
   CHECK(terms.lever_arm_m[0] == Approx(-1.9).margin(0.15));
@@ -156,7 +158,7 @@ TEST_CASE("the noise model injects known installation terms that the calibration
   const Trajectory simulated = sim::simulate(with);
   const std::size_t margin = 5;  // the ends are clamped differently
   const auto n = static_cast<Eigen::Index>(t.size() - 2 * margin);
-  CHECK(pipeline::vrmse(simulated.v_b_dvl.middleRows(margin, n), t.v_b_dvl.middleRows(margin, n)) <
+  CHECK(eval::vrmse(simulated.v_b_dvl.middleRows(margin, n), t.v_b_dvl.middleRows(margin, n)) <
         0.02);
 
   const auto etcs =

@@ -15,7 +15,9 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/models/metadata.hpp"
 #include "test_helpers.hpp"
 
@@ -37,8 +39,8 @@ std::string join(const std::vector<std::string>& v) {
 struct Files {
   Lines dvl, gt;
   Files() {
-    dvl.push_back(join(akit_dvl_header()));
-    gt.push_back(join(akit_gt_header()));
+    dvl.push_back(join(logs::akit_dvl_header()));
+    gt.push_back(join(logs::akit_gt_header()));
     for (int i = 0; i < 10; ++i) {
       const std::string t = format_double(i * 1.0025);
       dvl.push_back(t + ",2.0,0.1,-0.01");
@@ -53,14 +55,14 @@ void write_lines(const fs::path& file, const Lines& lines) {
 }
 
 fs::path dvl_file(const fs::path& data, int id) {
-  return trajectory_dir(data, id) / ("DVL_trajectory" + std::to_string(id) + ".csv");
+  return logs::trajectory_dir(data, id) / ("DVL_trajectory" + std::to_string(id) + ".csv");
 }
 fs::path gt_file(const fs::path& data, int id) {
-  return trajectory_dir(data, id) / ("GT_trajectory" + std::to_string(id) + ".csv");
+  return logs::trajectory_dir(data, id) / ("GT_trajectory" + std::to_string(id) + ".csv");
 }
 
 void write_files(const fs::path& data, const Files& f, int id = 1) {
-  fs::create_directories(trajectory_dir(data, id));
+  fs::create_directories(logs::trajectory_dir(data, id));
   write_lines(dvl_file(data, id), f.dvl);
   write_lines(gt_file(data, id), f.gt);
 }
@@ -68,7 +70,7 @@ void write_files(const fs::path& data, const Files& f, int id = 1) {
 // Reads trajectory 1 and returns the DataError it must throw.
 DataError read_error(const fs::path& data, int id = 1) {
   try {
-    read_akit(data, id);
+    logs::read_akit(data, id);
   } catch (const DataError& e) {
     return e;
   }
@@ -104,11 +106,11 @@ std::vector<Eigen::Index> straight_samples(const Trajectory& t) {
 TEST_CASE("A-KIT trajectories 1-10 read with the published shape", "[io][akit]") {
   DVLINIT_REQUIRE_AKIT();
   const fs::path data = test::akit_dir();
-  CHECK(list_trajectories(data) == std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
+  CHECK(logs::list_trajectories(data) == std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
   int with_straight_run = 0;
   for (int id = 1; id <= 10; ++id) {
     CAPTURE(id);
-    const Trajectory t = read_akit(data, id);
+    const Trajectory t = logs::read_akit(data, id);
     CHECK(t.id == id);
     REQUIRE(t.size() == 400);
     CHECK(t.rate_hz == Approx(0.9975).epsilon(1e-6));  // a step of 1/0.9975 = 1.0025063 s
@@ -138,11 +140,11 @@ TEST_CASE("A-KIT trajectories 1-10 read with the published shape", "[io][akit]")
 TEST_CASE("a valid small trajectory reads", "[io]") {
   test::TempDir dir;
   write_files(dir.path, Files());
-  const Trajectory t = read_akit(dir.path, 1);
+  const Trajectory t = logs::read_akit(dir.path, 1);
   CHECK(t.size() == 10);
   CHECK(t.rate_hz == Approx(1.0 / 1.0025));
   CHECK(t.v_b_dvl(3, 1) == 0.1);
-  CHECK(t.source == trajectory_dir(dir.path, 1).string());
+  CHECK(t.source == logs::trajectory_dir(dir.path, 1).string());
 }
 
 TEST_CASE("each validation failure names the file, line, column and what was expected", "[io]") {
@@ -189,7 +191,7 @@ TEST_CASE("each validation failure names the file, line, column and what was exp
     const DataError e = read_error(data);
     CHECK(e.line() == 1);
     CHECK_THAT(e.what(), Contains(at(gt, 1)) &&
-                             Contains("header: expected '" + join(akit_gt_header())) &&
+                             Contains("header: expected '" + join(logs::akit_gt_header())) &&
                              Contains("got 'Time [s],Lon"));
   }
   SECTION("wrong column count") {
@@ -307,8 +309,8 @@ TEST_CASE("write_akit then read_akit is bit exact", "[io]") {
   t.v_b_dvl(2, 2) = 1.2345678901234567e+200;
   t.v_n_gt(3, 0) = 0.1 + 0.2;
   t.pos_llh(4, 2) = -std::nextafter(20.0, 0.0);
-  write_akit(dir.path, t);
-  const Trajectory r = read_akit(dir.path, 3);
+  logs::write_akit(dir.path, t);
+  const Trajectory r = logs::read_akit(dir.path, 3);
   REQUIRE(r.size() == t.size());
   auto same = [](const Series3& a, const Series3& b) {
     return a.rows() == b.rows() &&
@@ -322,7 +324,7 @@ TEST_CASE("write_akit then read_akit is bit exact", "[io]") {
   CHECK(same(r.pos_llh, t.pos_llh));
   CHECK(std::signbit(r.v_b_dvl(1, 1)));
   // No temporary files are left behind.
-  for (const auto& e : fs::directory_iterator(trajectory_dir(dir.path, 3)))
+  for (const auto& e : fs::directory_iterator(logs::trajectory_dir(dir.path, 3)))
     CHECK_THAT(e.path().filename().string(), !Contains(".tmp."));
   // format_double round-trips arbitrary doubles.
   std::mt19937_64 rng(2);
@@ -416,13 +418,13 @@ TEST_CASE(
 TEST_CASE("check_regular_time refuses stamps whose step or rate is not finite (fuzz_csv)", "[io]") {
   // Each stamp finite, but -1e308 -> 1e308 is an infinite step; a span of 1e-323 s
   // an infinite rate; a span of 2e308 s (finite steps) a rate of 0.
-  CHECK_THROWS_WITH(check_regular_time({-1e308, 1e308}, "t.csv", 0.01),
+  CHECK_THROWS_WITH(logs::check_regular_time({-1e308, 1e308}, "t.csv", 0.01),
                     Contains("t.csv:3:1") && Contains("finite time step"));
-  CHECK_THROWS_WITH(check_regular_time({0.0, 5e-324, 1e-323}, "t.csv", 0.01),
+  CHECK_THROWS_WITH(logs::check_regular_time({0.0, 5e-324, 1e-323}, "t.csv", 0.01),
                     Contains("t.csv:2:1") && Contains("finite sample rate"));
-  CHECK_THROWS_WITH(check_regular_time({-1e308, 0.0, 1e308}, "t.csv", 0.01),
+  CHECK_THROWS_WITH(logs::check_regular_time({-1e308, 0.0, 1e308}, "t.csv", 0.01),
                     Contains("finite sample rate"));
-  CHECK(check_regular_time({0.0, 0.5, 1.0}, "t.csv", 0.01) == 2.0);
+  CHECK(logs::check_regular_time({0.0, 0.5, 1.0}, "t.csv", 0.01) == 2.0);
 }
 
 TEST_CASE("model metadata.json checks name the file and what was expected (fuzz_metadata)",

@@ -14,6 +14,7 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "test_helpers.hpp"
@@ -539,8 +540,8 @@ TEST_CASE("dvl_noise writes a readable noised folder with the truth, reproducibl
           "[noise][cli]") {
   test::TempDir dir;
   const fs::path data = dir.path / "data";
-  write_akit(data, make_traj(40, 3));
-  write_akit(data, make_traj(40, 5));
+  logs::write_akit(data, make_traj(40, 3));
+  logs::write_akit(data, make_traj(40, 5));
   const std::string base_cmd = test::tool("dvl_noise") + " --data '" + data.string() +
                                "' --etcs '" + kPaperTable + "' --etc ETC2 --seed 4 --role calib";
   std::string log;
@@ -549,22 +550,22 @@ TEST_CASE("dvl_noise writes a readable noised folder with the truth, reproducibl
   INFO(log);
   CHECK(log.find("ETC2") != std::string::npos);
 
-  const Trajectory in = read_akit(data, 3);
-  const Trajectory noised = read_akit(out1, 3);
+  const Trajectory in = logs::read_akit(data, 3);
+  const Trajectory noised = logs::read_akit(out1, 3);
   const Etc etc2 = load_etc_table(kPaperTable)[1];
   const std::uint64_t seed = derive_seed(4, "ETC2", 3, Role::calib);
   const NoisedInputs expected = apply_etc(in, etc2, seed);
   CHECK(same_bits(noised.v_b_dvl, expected.v_d_meas));  // %.17g round-trips exactly
   CHECK(same_bits(noised.v_b_gt, in.v_b_gt));
 
-  const CsvTable ref = read_csv(trajectory_dir(out1, 3) / "REF_trajectory3.csv",
+  const CsvTable ref = read_csv(logs::trajectory_dir(out1, 3) / "REF_trajectory3.csv",
                                 {"Time [s]", "Ref X [m/s]", "Ref Y [m/s]", "Ref Z [m/s]"});
   REQUIRE(ref.rows() == 40);
   for (int c = 0; c < 3; ++c)
     for (Eigen::Index i = 0; i < 40; ++i) CHECK(ref.columns[1 + c][i] == expected.v_b_ref(i, c));
 
   const auto truth =
-      nlohmann::json::parse(read_text(trajectory_dir(out1, 3) / "TRUTH_trajectory3.json"));
+      nlohmann::json::parse(read_text(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json"));
   CHECK(truth.at("etc") == "ETC2");
   CHECK(truth.at("euler_deg") == nlohmann::json({4.2, 5.0, 3.0}));
   CHECK(truth.at("scale_pct") == nlohmann::json({0.2, 0.1, 0.3}));
@@ -590,21 +591,21 @@ TEST_CASE("dvl_noise writes a readable noised folder with the truth, reproducibl
   for (const int id : {3, 5})
     for (const char* f : {"DVL", "GT", "REF"}) {
       const std::string name = std::string(f) + "_trajectory" + std::to_string(id) + ".csv";
-      CHECK(read_text(trajectory_dir(out1, id) / name) ==
-            read_text(trajectory_dir(out2, id) / name));
-      CHECK(!read_text(trajectory_dir(out1, id) / name).empty());
+      CHECK(read_text(logs::trajectory_dir(out1, id) / name) ==
+            read_text(logs::trajectory_dir(out2, id) / name));
+      CHECK(!read_text(logs::trajectory_dir(out1, id) / name).empty());
     }
-  CHECK(read_text(trajectory_dir(out1, 5) / "TRUTH_trajectory5.json") ==
-        read_text(trajectory_dir(out2, 5) / "TRUTH_trajectory5.json"));
+  CHECK(read_text(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json") ==
+        read_text(logs::trajectory_dir(out2, 5) / "TRUTH_trajectory5.json"));
   // The two trajectories got different seeds.
-  CHECK(read_text(trajectory_dir(out1, 3) / "TRUTH_trajectory3.json") !=
-        read_text(trajectory_dir(out1, 5) / "TRUTH_trajectory5.json"));
+  CHECK(read_text(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json") !=
+        read_text(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json"));
 }
 
 TEST_CASE("dvl_noise: --config with flag overrides, and the GT base", "[noise][cli]") {
   test::TempDir dir;
   const fs::path data = dir.path / "data", out = dir.path / "out";
-  write_akit(data, make_traj(30, 2));
+  logs::write_akit(data, make_traj(30, 2));
   const fs::path cfg = dir.path / "noise.toml";
   std::ofstream(cfg) << "data = '" << data.string() << "'\netcs = '" << kPaperTable
                      << "'\netc = 'ETC4'\nseed = 9\nrole = 'train'\nbase = 'gt'\nout = '"
@@ -614,11 +615,11 @@ TEST_CASE("dvl_noise: --config with flag overrides, and the GT base", "[noise][c
           0);
   INFO(log);
   const auto truth =
-      nlohmann::json::parse(read_text(trajectory_dir(out, 2) / "TRUTH_trajectory2.json"));
+      nlohmann::json::parse(read_text(logs::trajectory_dir(out, 2) / "TRUTH_trajectory2.json"));
   CHECK(truth.at("seed").get<std::uint64_t>() == derive_seed(10, "ETC4", 2, Role::train));
   CHECK(truth.at("base") == "gt");
-  const Trajectory in = read_akit(data, 2);
-  const Trajectory noised = read_akit(out, 2);
+  const Trajectory in = logs::read_akit(data, 2);
+  const Trajectory noised = logs::read_akit(out, 2);
   CHECK(
       same_bits(noised.v_b_dvl, apply_etc(in, load_etc_table(kPaperTable)[3],
                                           derive_seed(10, "ETC4", 2, Role::train), BaseVelocity::gt)
@@ -629,7 +630,7 @@ TEST_CASE("dvl_noise refuses a bad ETC name, --out equal to --data, and a bad ro
           "[noise][cli]") {
   test::TempDir dir;
   const fs::path data = dir.path / "data";
-  write_akit(data, make_traj(20, 1));
+  logs::write_akit(data, make_traj(20, 1));
   const std::string cmd =
       test::tool("dvl_noise") + " --data '" + data.string() + "' --etcs '" + kPaperTable + "'";
   std::string log;
@@ -641,8 +642,8 @@ TEST_CASE("dvl_noise refuses a bad ETC name, --out equal to --data, and a bad ro
 
   CHECK(test::run(cmd + " --etc ETC1 --out '" + data.string() + "/.'", &log) != 0);
   CHECK(log.find("--out") != std::string::npos);
-  CHECK(fs::exists(trajectory_dir(data, 1) / "DVL_trajectory1.csv"));
-  CHECK_FALSE(fs::exists(trajectory_dir(data, 1) / "TRUTH_trajectory1.json"));
+  CHECK(fs::exists(logs::trajectory_dir(data, 1) / "DVL_trajectory1.csv"));
+  CHECK_FALSE(fs::exists(logs::trajectory_dir(data, 1) / "TRUTH_trajectory1.json"));
 
   CHECK(test::run(cmd + " --etc ETC1 --role test --out '" + out.string() + "'", &log) != 0);
   CHECK(log.find("--role") != std::string::npos);
@@ -653,7 +654,7 @@ TEST_CASE("dvl_noise refuses a bad ETC name, --out equal to --data, and a bad ro
 TEST_CASE("A-KIT trajectory 7: the oracle inverse removes the ETC down to the noise",
           "[noise][akit]") {
   DVLINIT_REQUIRE_AKIT();
-  const Trajectory t = read_akit(test::akit_dir(), 7);
+  const Trajectory t = logs::read_akit(test::akit_dir(), 7);
   const Etc etc = load_etc_table(kPaperTable)[0];
   const NoisedInputs out = apply_etc(t, etc, derive_seed(1, etc.name, 7, Role::calib));
   const Series3 err = invert_etc(out.v_d_meas, etc) - t.v_b_dvl;

@@ -15,7 +15,9 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/geometry.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/train/pack.hpp"
@@ -57,8 +59,8 @@ Trajectory turning_trajectory(int id, std::size_t n) {
 
 /// Writes trajectories 1 and 3 (n samples each) into dir.
 void write_synthetic(const fs::path& dir, std::size_t n = 60) {
-  write_akit(dir, turning_trajectory(1, n));
-  write_akit(dir, turning_trajectory(3, n));
+  logs::write_akit(dir, turning_trajectory(1, n));
+  logs::write_akit(dir, turning_trajectory(3, n));
 }
 
 train::PackConfig small_config(const fs::path& dir) {
@@ -115,7 +117,7 @@ TEST_CASE("pack round trip: shapes, attributes, targets = sampler draws, inputs 
 
       // An independent sampler with the same seed and exclusion gives the targets.
       noise::EtcSampler sampler(cfg.ranges, noise::load_etc_table(kPaperEtcs), 7);
-      const Trajectory trajs[2] = {read_akit(dir.path, 1), read_akit(dir.path, 3)};
+      const Trajectory trajs[2] = {logs::read_akit(dir.path, 1), logs::read_akit(dir.path, 3)};
       std::size_t row = 0;
       for (int ti = 0; ti < 2; ++ti) {
         const Trajectory& traj = trajs[ti];
@@ -219,7 +221,7 @@ TEST_CASE("dcnet pack with an alignment model aligns every window with it", "[io
   const train::PackSummary s = train::pack_windows(cfg, out, model);
   CHECK(calls == static_cast<int>(s.n_windows));
   const train::PackData p = train::read_pack(out, {"dcnet", 10});
-  const Trajectory traj = read_akit(dir.path, 1);
+  const Trajectory traj = logs::read_akit(dir.path, 1);
   const auto noised =
       noise::apply_etc(traj, first, noise::derive_seed(7, first.name, 1, noise::Role::train));
   const Mat3 T_hat = T_true * off;

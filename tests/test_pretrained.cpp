@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "test_helpers.hpp"
@@ -194,7 +195,7 @@ TEST_CASE("shipped ResAlignNet's roll tracks the truth on A-KIT where it claims 
   test::write_standin_resalignnet(dir.path / "zero.pt", Vec3::Zero(), Vec3::Constant(1.0));
   test::write_standin_resalignnet(dir.path / "zero_prior.pt", Vec3::Zero(), Vec3::Constant(4.0));
   std::vector<Trajectory> akit;
-  for (int id : {2, 7, 8, 9, 10}) akit.push_back(read_akit(test::akit_dir(), id));
+  for (int id : {2, 7, 8, 9, 10}) akit.push_back(logs::read_akit(test::akit_dir(), id));
   const Tracking a = track(kPretrained / "resalignnet.pt", akit, 5);
   INFO("A-KIT, " << summary(a));
   CHECK(tracks_roll(a));

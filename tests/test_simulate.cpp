@@ -7,7 +7,9 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
@@ -73,8 +75,8 @@ TEST_CASE("every scenario has the expected length and rate and round-trips throu
     for (Eigen::Index i = 0; i < t.v_b_gt.rows(); ++i)
       CHECK(t.v_b_gt.row(i).norm() == Approx(2.0).epsilon(0.05));
 
-    write_akit(dir.path, t);
-    const Trajectory r = read_akit(dir.path, o.id);
+    logs::write_akit(dir.path, t);
+    const Trajectory r = logs::read_akit(dir.path, o.id);
     REQUIRE(r.size() == t.size());
     CHECK(r.rate_hz == Approx(2.0).epsilon(1e-12));
     for (std::size_t i = 0; i < t.size(); ++i) REQUIRE(r.time_s[i] == t.time_s[i]);
@@ -285,11 +287,11 @@ TEST_CASE("dvl_simulate writes the five scenarios and the truth", "[sim][cli]") 
                 &out);
   INFO(out);
   REQUIRE(rc == 0);
-  CHECK(list_trajectories(dir.path) == std::vector<int>{1, 2, 3, 4, 5});
+  CHECK(logs::list_trajectories(dir.path) == std::vector<int>{1, 2, 3, 4, 5});
   for (int id = 1; id <= 5; ++id) {
-    const Trajectory t = read_akit(dir.path, id);
+    const Trajectory t = logs::read_akit(dir.path, id);
     CHECK(t.size() == 100);
-    CHECK(std::filesystem::exists(trajectory_dir(dir.path, id) /
+    CHECK(std::filesystem::exists(logs::trajectory_dir(dir.path, id) /
                                   ("SIM_trajectory" + std::to_string(id) + ".json")));
   }
   // A bad scenario is a clean error, no crash.

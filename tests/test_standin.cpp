@@ -32,14 +32,19 @@
 
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/eval/metrics.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/methods.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/pipeline/neural.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
 using namespace dvlinit::pipeline;
+using namespace dvlinit::eval;
+using dvlinit::noise::true_terms;
+using dvlinit::noise::TrueTerms;
 
 namespace {
 
@@ -267,7 +272,7 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
                     &out) == 0);
   const auto etcs = test_etcs();
   std::ofstream(d / "etcs.toml") << noise::format_etc_table(etcs);
-  std::ofstream(d / "priors.toml") << pinned_priors().to_toml();
+  std::ofstream(d / "priors.toml") << pipeline::priors_toml(pinned_priors());
   for (const noise::Etc& etc : etcs) {
     INFO(etc.name);
     const auto noised_dir = d / ("noised_" + etc.name), models = d / ("models_" + etc.name),
@@ -303,7 +308,7 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
     for (int id : {1, 2}) {
       INFO("Trajectory" << id);
       const Series3 v_d_meas =
-          read_akit(noised_dir, id).v_b_dvl;  // dvl_noise writes v_d_meas there
+          logs::read_akit(noised_dir, id).v_b_dvl;  // dvl_noise writes v_d_meas there
       const CsvTable c = read_csv(res / ("Trajectory" + std::to_string(id) + "_corrected.csv"),
                                   {"time", "v_x", "v_y", "v_z"});
       REQUIRE(c.rows() == static_cast<std::size_t>(v_d_meas.rows()));
@@ -331,7 +336,7 @@ TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
                     &out) == 0);
   const noise::Etc etc = isotropic(paper_etc("ETC1"));
   std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
-  std::ofstream(d / "priors.toml") << pinned_priors().to_toml();
+  std::ofstream(d / "priors.toml") << pipeline::priors_toml(pinned_priors());
   write_standins(d / "models", standin_of(true_terms(etc)));
   INFO(out);
   REQUIRE(test::run(test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +

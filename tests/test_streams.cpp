@@ -4,13 +4,16 @@
 #include <fstream>
 
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/pipeline/csv_map.hpp"
-#include "dvlinit/pipeline/logs.hpp"
-#include "dvlinit/pipeline/streams.hpp"
+#include "dvlinit/logs/csv_map.hpp"
+#include "dvlinit/logs/read.hpp"
+#include "dvlinit/logs/streams.hpp"
+#include "dvlinit/pipeline/apply_log.hpp"
+#include "dvlinit/pipeline/correction.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
 using namespace dvlinit::pipeline;
+using namespace dvlinit::logs;
 using Catch::Matchers::Contains;
 
 namespace {

@@ -6,15 +6,20 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/simulate.hpp"
+#include "dvlinit/core/so3.hpp"
+#include "dvlinit/eval/metrics.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
 using namespace dvlinit::pipeline;
+using namespace dvlinit::eval;
 using Catch::Matchers::Contains;
+using dvlinit::noise::true_terms;
+using dvlinit::noise::TrueTerms;
 
 namespace {
 
@@ -217,8 +222,8 @@ TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, c
   q.floor.windows = 12;
   q.floor.source = "a \"quoted\" source";
   const auto file = dir.path / "priors.toml";
-  std::ofstream(file) << q.to_toml();
-  const StatedPriors back = StatedPriors::load(file);
+  std::ofstream(file) << priors_toml(q);
+  const StatedPriors back = load_priors(file);
   CHECK(back.euler_sigma_deg.isApprox(q.euler_sigma_deg, 1e-12));
   CHECK(back.k_sigma.isApprox(q.k_sigma, 1e-12));
   CHECK(back.bias_beam_sigma_mps == Approx(q.bias_beam_sigma_mps));
@@ -232,19 +237,18 @@ TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, c
     return file;
   };
   CHECK_THROWS_WITH(
-      StatedPriors::load(write("euler_sigma_deg = [4, 4]\n")),
+      load_priors(write("euler_sigma_deg = [4, 4]\n")),
       Contains(
           "priors.toml: key 'euler_sigma_deg' (line 1): expected an array of 3 numbers, got 2"));
   CHECK_THROWS_WITH(
-      StatedPriors::load(write(
+      load_priors(write(
           "euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, -0.5, 0.5]\nbias_beam_sigma_mps = "
           "0.001\n[floor]\nrotation_deg = [0, 0, 0]\nk_pct = [0, 0, 0]\n")),
       Contains("key 'k_sigma_pct' (line 2): element [1]: expected a number > 0, got -0.5"));
-  CHECK_THROWS_WITH(
-      StatedPriors::load(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, 0.5, 0.5]\n"
-                               "bias_beam_sigma_mps = 0.001\n")),
-      Contains("key 'floor': missing; expected a table [floor]"));
-  CHECK_THROWS_WITH(StatedPriors::load(dir.path / "none.toml"),
+  CHECK_THROWS_WITH(load_priors(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, 0.5, 0.5]\n"
+                                      "bias_beam_sigma_mps = 0.001\n")),
+                    Contains("key 'floor': missing; expected a table [floor]"));
+  CHECK_THROWS_WITH(load_priors(dir.path / "none.toml"),
                     Contains("none.toml: expected a priors file"));
 }
 

@@ -3,7 +3,7 @@
 # into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
 dvlinit_library(pack
   SOURCES src/pack.cpp src/h5_precheck.cpp
-  PUBLIC_LIBS dvlinit::noise dvlinit::install
+  PUBLIC_LIBS dvlinit::noise dvlinit::install dvlinit::logs dvlinit::parameter_files
   PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})
@@ -18,7 +18,7 @@ endif()
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer
     SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp src/shm_reduce.cpp
-    PUBLIC_LIBS dvlinit::pack dvlinit::models dvlinit::pipeline)  # pipeline: the true terms of an ETC
+    PUBLIC_LIBS dvlinit::pack dvlinit::models)
   # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
   target_compile_definitions(dvlinit_trainer PRIVATE USE_C10D_GLOO)

@@ -64,53 +64,6 @@ double wrap_rad(double a) {
   return w;
 }
 
-Mat3 skew(const Vec3& v) {
-  Mat3 S;
-  S << 0, -v[2], v[1], v[2], 0, -v[0], -v[1], v[0], 0;
-  return S;
-}
-
-Vec3 log_so3(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.axis() * aa.angle();
-}
-
-Mat3 exp_so3(const Vec3& w) {
-  const double angle = w.norm();
-  if (angle < 1e-300) return Mat3::Identity();
-  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-}
-
-Mat3 euler_jacobian_deg(const Mat3& R) {
-  // Central differences with the angle differences wrapped, so that a roll or yaw near 180 deg
-  // gives the local slope and not a jump of 360.
-  constexpr double h = 1e-6;
-  Mat3 J;
-  for (int j = 0; j < 3; ++j) {
-    Vec3 d = Vec3::Zero();
-    d[j] = h;
-    const Vec3 plus = matrix_to_euler_deg(exp_so3(d) * R),
-               minus = matrix_to_euler_deg(exp_so3(-d) * R);
-    for (int i = 0; i < 3; ++i) J(i, j) = wrap_deg(plus[i] - minus[i]) / (2 * h);
-  }
-  return J;
-}
-
-Mat3 minimal_rotation(const Vec3& from, const Vec3& to) {
-  const double na = from.norm(), nb = to.norm();
-  if (!(na > 0) || !(nb > 0)) return Mat3::Identity();
-  const Vec3 a = from / na, b = to / nb;
-  const double c = a.dot(b);
-  if (c < -1.0 + 1e-12) {
-    // Opposite directions: a half turn about any axis normal to a.
-    const Vec3 axis =
-        (std::abs(a.x()) < 0.9 ? a.cross(Vec3::UnitX()) : a.cross(Vec3::UnitY())).normalized();
-    return exp_so3(kPi * axis);
-  }
-  const Mat3 K = skew(a.cross(b));
-  return project_to_so3(Mat3::Identity() + K + K * K / (1.0 + c));
-}
-
 double geodesic_angle_deg(const Mat3& R_a, const Mat3& R_b) {
   // Angle from the trace, refined with the skew part for accuracy near 0 and 180.
   const Mat3 D = R_a.transpose() * R_b;

@@ -133,4 +133,13 @@ Series3 invert_etc(const Series3& v_d_meas, const Etc& etc) {
   return v_b;
 }
 
+TrueTerms true_terms(const Etc& etc) {
+  TrueTerms t;
+  const Vec3 one_plus_scale = Vec3::Ones() + etc.k();
+  t.euler_deg = etc.euler_deg;
+  t.k = one_plus_scale.cwiseInverse() - Vec3::Ones();
+  t.b = -(etc.T_d_to_b() * (janus_pinv() * etc.bias_beam)).cwiseQuotient(one_plus_scale);
+  return t;
+}
+
 }  // namespace dvlinit::noise

@@ -4,6 +4,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dvlinit/core/so3.hpp"
+
 namespace dvlinit::pipeline {
 
 namespace {

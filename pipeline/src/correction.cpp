@@ -1,5 +1,7 @@
 #include "dvlinit/pipeline/correction.hpp"
 
+#include "dvlinit/core/so3.hpp"
+
 namespace dvlinit::pipeline {
 
 Series3 rotate(const Mat3& R, const Series3& v) { return v * R.transpose(); }
@@ -47,6 +49,21 @@ Vec3 Correction::k_sigma() const {
 }
 Vec3 Correction::b_sigma() const {
   return has_covariance ? sqrt_diagonal(covariance.block<3, 3>(6, 6)) : Vec3::Zero();
+}
+
+Correction in_body_frame(const Correction& c, logs::BodyFrame frame) {
+  if (frame == logs::BodyFrame::frd) return c;
+  const Mat3 P = logs::flu_frd();
+  Correction out = c;
+  out.A = P * c.A * P;
+  out.c = P * c.c;
+  if (c.T_d_to_b) out.T_d_to_b = P * *c.T_d_to_b * P;
+  out.b = P * c.b;
+  Mat9 M = Mat9::Identity();
+  M.topLeftCorner<3, 3>() = P;
+  M.bottomRightCorner<3, 3>() = P;
+  out.covariance = M * c.covariance * M.transpose();
+  return out;
 }
 
 }  // namespace dvlinit::pipeline

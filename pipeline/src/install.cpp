@@ -3,12 +3,12 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/protocol.hpp"
+#include "dvlinit/core/so3.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -90,21 +90,6 @@ double pooled_lag1_autocorrelation(const std::vector<double>& e) {
 }
 
 }  // namespace
-
-Series3 body_rates(const Trajectory& t) {
-  const Eigen::Index n = static_cast<Eigen::Index>(t.size());
-  Series3 w = Series3::Zero(n, 3);
-  if (n < 2) return w;
-  std::vector<Mat3> C(n);
-  for (Eigen::Index i = 0; i < n; ++i) C[i] = euler_to_matrix(t.rpy_rad.row(i).transpose());
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Index a = std::max<Eigen::Index>(0, i - 1),
-                       b = std::min<Eigen::Index>(n - 1, i + 1);
-    // C(t_b) = C(t_a) exp([w]x (t_b - t_a)): the rate in the body frame.
-    w.row(i) = (log_so3(C[a].transpose() * C[b]) / (t.time_s[b] - t.time_s[a])).transpose();
-  }
-  return w;
-}
 
 InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const InstallOptions& opt) {
   if (trajs.empty())
@@ -218,72 +203,6 @@ nlohmann::ordered_json InstallTerms::to_json() const {
           {"raw_rms_mps", raw_rms_mps},
           {"yaw_rate_rms_dps", yaw_rate_rms_dps},
           {"trajectories", trajectories}};
-}
-
-InstallTerms InstallTerms::load(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in)
-    throw std::runtime_error(file.string() +
-                             ": expected an install.json from dvl_calibrate_install, none exists");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
-  }
-  if (!j.is_object())
-    throw std::runtime_error(file.string() + ": expected a JSON object (install.json)");
-  // Every field to_json writes; the terms are required, their sigmas and the fit's statistics
-  // optional (older files and hand-written ones have only the terms), but checked when present.
-  auto vec = [&](const char* key, bool required, Vec3 fallback = Vec3::Zero()) {
-    if (!j.contains(key)) {
-      if (required)
-        throw std::runtime_error(file.string() + ": key '" + key +
-                                 "': missing; expected an array of 3 numbers");
-      return fallback;
-    }
-    const auto& a = j[key];
-    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() ||
-        !a[2].is_number())
-      throw std::runtime_error(file.string() + ": key '" + key +
-                               "': expected an array of 3 numbers");
-    return Vec3(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
-  };
-  auto num = [&](const char* key, bool required, const char* unit) {
-    if (!j.contains(key)) {
-      if (required)
-        throw std::runtime_error(file.string() + ": key '" + key +
-                                 "': missing; expected a number (" + unit + ")");
-      return 0.0;
-    }
-    if (!j[key].is_number())
-      throw std::runtime_error(file.string() + ": key '" + key + "': expected a number (" + unit +
-                               ")");
-    return j[key].get<double>();
-  };
-  InstallTerms t;
-  t.dt_s = num("dt_s", true, "seconds");
-  t.lever_arm_m = vec("lever_arm_m", true);
-  t.rotation_deg = vec("rotation_deg", true);
-  t.dt_sigma_s = num("dt_sigma_s", false, "seconds");
-  t.lever_arm_sigma_m = vec("lever_arm_sigma_m", false);
-  t.rotation_sigma_deg = vec("rotation_sigma_deg", false);
-  t.residual_rms_mps = num("residual_rms_mps", false, "m/s");
-  t.raw_rms_mps = num("raw_rms_mps", false, "m/s");
-  t.yaw_rate_rms_dps = num("yaw_rate_rms_dps", false, "deg/s");
-  if (j.contains("trajectories")) {
-    const auto& a = j["trajectories"];
-    if (!a.is_array() || !std::all_of(a.begin(), a.end(), [](const nlohmann::json& x) {
-          return x.is_number_integer();
-        }))
-      throw std::runtime_error(file.string() +
-                               ": key 'trajectories': expected an array of trajectory ids");
-    t.trajectories = a.get<std::vector<int>>();
-  }
-  for (const double s :
-       {t.dt_sigma_s, t.lever_arm_sigma_m.minCoeff(), t.rotation_sigma_deg.minCoeff()})
-    if (!(s >= 0)) throw std::runtime_error(file.string() + ": the sigmas must be >= 0");
-  return t;
 }
 
 }  // namespace dvlinit::pipeline

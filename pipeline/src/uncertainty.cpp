@@ -14,6 +14,7 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/toml_reader.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 
@@ -109,58 +110,6 @@ bool StatedPriors::is_valid(std::string* why) const {
   return true;
 }
 
-StatedPriors StatedPriors::load(const std::filesystem::path& file) {
-  const std::string f = file.string();
-  const toml::table root = load_toml(f, "a priors file (TOML, configs/priors.toml)");
-  const TomlTableReader top(root, f,
-                            {{"euler_sigma_deg", "an array of 3 sigmas [deg]"},
-                             {"k_sigma_pct", "an array of 3 sigmas [%]"},
-                             {"bias_beam_sigma_mps", "a sigma per beam [m/s]"},
-                             {"floor", "a table [floor]"}});
-  top.reject_unknown_keys();
-  StatedPriors p;
-  p.euler_sigma_deg = top.array<3>("euler_sigma_deg", toml_check_positive);
-  p.k_sigma = top.array<3>("k_sigma_pct", toml_check_positive) / 100.0;
-  p.bias_beam_sigma_mps = top.number("bias_beam_sigma_mps", toml_check_positive);
-  const toml::table* fl = top.table("floor");
-  const TomlTableReader fr(*fl, f + ": [floor]",
-                           {{"rotation_deg", "an array of 3 sigmas about body x, y, z [deg]"},
-                            {"k_pct", "an array of 3 sigmas [%]"},
-                            {"windows", "the number of windows it was measured on"},
-                            {"source", "a string: where it was measured"}});
-  fr.reject_unknown_keys();
-  p.floor.rotation_deg = fr.array<3>("rotation_deg", toml_check_non_negative);
-  p.floor.k = fr.array<3>("k_pct", toml_check_non_negative) / 100.0;
-  if (fr.has("windows"))
-    p.floor.windows = static_cast<std::size_t>(fr.number("windows", toml_check_non_negative));
-  if (fr.has("source")) p.floor.source = fr.string("source", false);
-  std::string why;
-  if (!p.is_valid(&why)) throw ConfigError(f + ": " + why);
-  return p;
-}
-
-std::string StatedPriors::to_toml() const {
-  std::ostringstream s;
-  s << "# Stated priors of the window posterior "
-       "(pipeline/include/dvlinit/pipeline/uncertainty.hpp).\n"
-    << "# 1-sigma of each mounting Euler angle [phi, theta, psi] of T_d^b [deg], of each scale "
-       "term [%],\n"
-    << "# of each beam bias [m/s] (b = -T pinv(H) bias in the body frame).\n"
-    << "euler_sigma_deg = " << toml_array(euler_sigma_deg) << "\n"
-    << "k_sigma_pct = " << toml_array(100.0 * k_sigma) << "\n"
-    << "bias_beam_sigma_mps = " << format_double(bias_beam_sigma_mps) << "\n\n"
-    << "# The base sensor's own misalignment (about body x, y, z) and scale, which a window cannot "
-       "tell\n"
-    << "# from the ETC's; added to every estimate's covariance. 0 where no window determines the "
-       "term.\n"
-    << "[floor]\n"
-    << "rotation_deg = " << toml_array(floor.rotation_deg) << "\n"
-    << "k_pct = " << toml_array(100.0 * floor.k) << "\n"
-    << "windows = " << floor.windows << "\n"
-    << "source = " << toml_string(floor.source) << "\n";
-  return s.str();
-}
-
 nlohmann::ordered_json StatedPriors::to_json() const {
   return {{"euler_sigma_deg", vec_json(euler_sigma_deg)},
           {"k_sigma", vec_json(k_sigma)},
@@ -194,22 +143,6 @@ TermPrior stated_prior(const StatedPriors& s, const Mat3& T0) {
 // ---- the window posterior --------------------------------------------------------------------
 
 namespace {
-
-/// Left Jacobian of SO(3) and its inverse: log(exp(e) exp(t)) ~ t + J_l(t)^-1 e.
-Mat3 left_jacobian(const Vec3& t) {
-  const double a = t.norm();
-  const Mat3 K = skew(t);
-  if (a < 1e-6) return Mat3::Identity() + 0.5 * K;
-  return Mat3::Identity() + (1 - std::cos(a)) / (a * a) * K +
-         (a - std::sin(a)) / (a * a * a) * K * K;
-}
-Mat3 left_jacobian_inverse(const Vec3& t) {
-  const double a = t.norm();
-  const Mat3 K = skew(t);
-  const double c = a < 1e-4 ? 1.0 / 12.0 + a * a / 720.0
-                            : 1.0 / (a * a) - (1 + std::cos(a)) / (2 * a * std::sin(a));
-  return Mat3::Identity() - 0.5 * K + c * K * K;
-}
 
 struct Normal {
   Mat9 JtWJ = Mat9::Zero();

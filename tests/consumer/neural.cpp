@@ -4,6 +4,7 @@
 #include <cmath>
 #include <dvlinit/core/data_dir.hpp>
 #include <dvlinit/pipeline/neural.hpp>
+#include <dvlinit/pipeline/parameter_files.hpp>
 #include <dvlinit/train/trainer.hpp>
 #include <iostream>
 
@@ -12,7 +13,7 @@ int main() {
   // This program is not an installed tool: run.sh names the installed data folder in
   // DVLINIT_DATA_DIR.
   const auto models = shipped_path(kPretrainedModels, "consumer_neural");
-  const auto priors = pipeline::StatedPriors::load(shipped_path(kStatedPriors, "consumer_neural"));
+  const auto priors = pipeline::load_priors(shipped_path(kStatedPriors, "consumer_neural"));
   const pipeline::NeuralInitializer net(models / "resalignnet.pt", models / "dcnet.pt",
                                         pipeline::NeuralOptions{priors});
   const Mat3 T = euler_deg_to_matrix(Vec3(0.5, -1.0, 2.0));

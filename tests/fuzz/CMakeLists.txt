@@ -6,7 +6,7 @@
 # -DDVLINIT_WITH_TORCH=OFF) the same sources also link with libFuzzer as
 # fuzz_<t>, which scripts/fuzz.sh builds and runs.
 set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
-set(_fuzz_libs_csv dvlinit::core)
+set(_fuzz_libs_csv dvlinit::logs)
 set(_fuzz_libs_etc dvlinit::app)
 set(_fuzz_libs_pack dvlinit::pack)
 set(_fuzz_libs_metadata dvlinit::model_metadata)

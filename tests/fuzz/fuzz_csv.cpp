@@ -16,6 +16,7 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "fuzz_common.hpp"
 
 using namespace dvlinit;
@@ -56,7 +57,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const CsvTable t = parse_csv(text, name);
     check_table(t);
     if (t.rows() >= 2)
-      check_rate(check_regular_time(t.columns[0], name, 0.01), "check_regular_time");
+      check_rate(logs::check_regular_time(t.columns[0], name, 0.01), "check_regular_time");
   } catch (const DataError& e) {
     fuzz::expect_clear(e, name);
   }
@@ -64,12 +65,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto ff = text.find('\f');
   if (ff == std::string::npos) return 0;
   const fs::path root = fuzz::scratch_dir("csv");
-  const fs::path dir = trajectory_dir(root, 1);
+  const fs::path dir = logs::trajectory_dir(root, 1);
   fs::create_directories(dir);
   fuzz::write_bytes(dir / "DVL_trajectory1.csv", text.data(), ff);
   fuzz::write_bytes(dir / "GT_trajectory1.csv", text.data() + ff + 1, text.size() - ff - 1);
   try {
-    check_trajectory(read_akit(root, 1));
+    check_trajectory(logs::read_akit(root, 1));
   } catch (const DataError& e) {
     fuzz::expect_clear(e, dir.string());
   }

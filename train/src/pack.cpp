@@ -22,8 +22,11 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #include "h5_precheck.hpp"
 
 namespace fs = std::filesystem;
@@ -177,8 +180,8 @@ std::vector<SourceTrajectory> source_trajectories(const PackConfig& cfg) {
   for (const auto& dir : cfg.data_dirs)
     for (const int id : cfg.trajectories) out.push_back({dir, id, id});
   if (!cfg.fleet.empty()) {
-    const std::vector<int> ids =
-        cfg.fleet_trajectories.empty() ? list_trajectories(cfg.fleet) : cfg.fleet_trajectories;
+    const std::vector<int> ids = cfg.fleet_trajectories.empty() ? logs::list_trajectories(cfg.fleet)
+                                                                : cfg.fleet_trajectories;
     if (ids.empty())
       throw ConfigError("fleet: " + cfg.fleet +
                         " holds no TrajectoryN folder (expected dvl_simulate --fleet)");
@@ -570,10 +573,10 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out,
 
   // Everything that can fail on the inputs fails here, before a byte is written.
   std::optional<pipeline::InstallTerms> install;
-  if (!cfg.install.empty()) install = pipeline::InstallTerms::load(cfg.install);
+  if (!cfg.install.empty()) install = pipeline::load_install(cfg.install);
   std::vector<Trajectory> trajs;
   for (const SourceTrajectory& src : source_trajectories(cfg)) {
-    Trajectory t = read_akit(src.dir, src.id);
+    Trajectory t = logs::read_akit(src.dir, src.id);
     t.id = src.pack_id;
     // The installation terms and the debiasing describe the recorded data, not the simulated fleet.
     const bool recorded = src.pack_id < PackConfig::kFleetIdOffset;

@@ -20,7 +20,7 @@
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/seed.hpp"
 #include "dvlinit/models/import.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/train/distributed.hpp"
 #include "dvlinit/train/fused_adam.hpp"
 
@@ -595,7 +595,7 @@ TensorSet to_tensors(const PackData& p) {
       etc.scale_pct[a] = 100.0 * p.scale[3 * i + a];
     }
     for (int a = 0; a < 4; ++a) etc.bias_beam[a] = p.bias_beam[4 * i + a];
-    const pipeline::TrueTerms tt = pipeline::true_terms(etc);
+    const noise::TrueTerms tt = noise::true_terms(etc);
     for (int a = 0; a < 3; ++a) {
       t[i][a] = static_cast<float>(tt.k[a]);
       t[i][3 + a] = static_cast<float>(tt.b[a]);

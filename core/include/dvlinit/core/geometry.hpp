@@ -6,6 +6,7 @@
 /// C_b^n = R(roll, pitch, yaw); the DVL mounting is T_d^b = R(phi, theta, psi)
 /// (maps DVL-frame vectors into the body frame). Angle errors are wrapped to
 /// (-180, 180] deg; rotation distances are the geodesic angle |log(Ra^T Rb)|.
+/// The calculus of SO(3) (exp, log, their Jacobians, the Euler angles' Jacobian) is so3.hpp.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -38,20 +39,6 @@ double wrap_deg(double angle_deg);
 /// Wraps an angle to (-pi, pi] rad.
 double wrap_rad(double angle_rad);
 
-/// Skew-symmetric matrix [v]x with [v]x w = v x w.
-Mat3 skew(const Vec3& v);
-/// Rotation vector (axis * angle, rad) of a rotation matrix, angle in [0, pi].
-Vec3 log_so3(const Mat3& R);
-/// Rotation matrix of a rotation vector (Rodrigues).
-Mat3 exp_so3(const Vec3& rotvec_rad);
-/// d euler(exp([theta]x) R) / d theta at theta = 0 [deg/rad]: how a small rotation error
-/// theta (rad, in the frame R maps into) moves [roll, pitch, yaw]; turns the covariance of a
-/// rotation vector into that of the Euler angles, J cov J^T (central differences).
-Mat3 euler_jacobian_deg(const Mat3& R);
-/// The rotation about from x to that carries the direction of `from` onto that of `to` with no
-/// twist (Rodrigues: I + K + K^2 / (1 + c), K = [a x b]x, c = a . b for the unit vectors); the
-/// identity when either is zero, a half turn about an axis normal to both when they are opposite.
-Mat3 minimal_rotation(const Vec3& from, const Vec3& to);
 /// Geodesic angle |log(Ra^T Rb)| in deg, in [0, 180].
 double geodesic_angle_deg(const Mat3& R_a, const Mat3& R_b);
 

@@ -15,6 +15,7 @@
 
 #include "dvlinit/core/geometry.hpp"
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/frames.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -55,6 +56,11 @@ struct Correction {
   Vec3 k_sigma() const;
   Vec3 b_sigma() const;
 };
+
+/// An estimate made in FRD expressed in `frame`: for FLU, T and A turn as P T P, c and b as P c,
+/// k stays, and the covariance of [theta, k, b] as M C M^T with M = diag(P, I, P) (theta is a
+/// body-frame rotation vector). The Euler angles of an FLU mounting are [phi, -theta, -psi].
+Correction in_body_frame(const Correction& frd, logs::BodyFrame frame);
 
 /// Rotates a series: out.row(i) = R * v.row(i).
 Series3 rotate(const Mat3& R, const Series3& v);

@@ -37,9 +37,6 @@ struct InstallTerms {
   std::vector<int> trajectories;           ///< logs it was estimated from
 
   nlohmann::ordered_json to_json() const;
-  /// Reads install.json, every field to_json writes (the sigmas and fit statistics optional for
-  /// older files, 0 then); throws std::runtime_error naming the file and key.
-  static InstallTerms load(const std::filesystem::path& file);
 };
 
 struct InstallOptions {
@@ -49,9 +46,6 @@ struct InstallOptions {
   double rotation_prior_deg =
       5.0;  ///< weak prior STD on dtheta (its x axis is unobservable on straight runs) [deg]
 };
-
-/// Body angular rate from the attitude series (central differences, one-sided at the ends) [rad/s].
-Series3 body_rates(const Trajectory& traj);
 
 /// Estimates the installation terms from trajectories with GT attitude; throws
 /// std::runtime_error naming the trajectory and what it lacks when the yaw-rate

@@ -87,10 +87,6 @@ struct StatedPriors {
   /// Uniform ranges [lo, hi] read as N((lo + hi) / 2 = 0 assumed, (hi - lo)^2 / 12).
   static StatedPriors from_ranges(const noise::EtcRanges& ranges);
   bool is_valid(std::string* why) const;
-  /// Reads priors.toml (keys of to_toml); throws ConfigError naming the file, key and line.
-  static StatedPriors load(const std::filesystem::path& file);
-  /// The TOML form load() reads, with comments.
-  std::string to_toml() const;
   nlohmann::ordered_json to_json() const;
 };
 

@@ -68,7 +68,7 @@ struct TensorSet {
   torch::Tensor euler_deg;   ///< [N, 3]
   torch::Tensor trajectory;  ///< [N] int32
   /// [N, 6] float32: the true terms [k, b] of each window's ETC in the correction model
-  /// (pipeline::true_terms: k = 1 / (1 + scale) - 1, b = -(T pinv(H) bias_beam) ./ (1 + scale)).
+  /// (noise::true_terms: k = 1 / (1 + scale) - 1, b = -(T pinv(H) bias_beam) ./ (1 + scale)).
   torch::Tensor terms;
   std::int64_t size() const { return inputs.defined() ? inputs.size(0) : 0; }
   TensorSet select(const torch::Tensor& index) const;

@@ -1,27 +1,23 @@
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/eval/metrics.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::eval {
+
+using pipeline::align_svd;
+using pipeline::Correction;
+using pipeline::rotate;
 
 double vrmse(const Series3& v_b_gt, const Series3& v_hat) {
   if (v_b_gt.rows() != v_hat.rows() || v_b_gt.rows() == 0)
     throw std::invalid_argument("vrmse: expected two series of equal, non-zero length");
   return std::sqrt((v_b_gt - v_hat).rowwise().squaredNorm().mean());
-}
-
-TrueTerms true_terms(const noise::Etc& etc) {
-  TrueTerms t;
-  const Vec3 one_plus_scale = Vec3::Ones() + etc.k();
-  t.euler_deg = etc.euler_deg;
-  t.k = one_plus_scale.cwiseInverse() - Vec3::Ones();
-  t.b = -(etc.T_d_to_b() * (noise::janus_pinv() * etc.bias_beam)).cwiseQuotient(one_plus_scale);
-  return t;
 }
 
 Correction oracle_correction(const noise::Etc& etc) {
@@ -31,7 +27,7 @@ Correction oracle_correction(const noise::Etc& etc) {
   corr.A = T * (Vec3::Ones() + etc.k()).cwiseInverse().asDiagonal();
   corr.c = -corr.A * (noise::janus_pinv() * etc.bias_beam);
   corr.T_d_to_b = T;
-  const TrueTerms t = true_terms(etc);
+  const noise::TrueTerms t = noise::true_terms(etc);
   corr.k = t.k;
   corr.b = t.b;
   corr.has_covariance = true;  // exact: sigma 0
@@ -109,4 +105,4 @@ Vec3 euler_error_deg(const Vec3& est, const Vec3& truth) {
               wrap_deg(est[2] - truth[2]));
 }
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::eval

@@ -1,43 +1,13 @@
-#include "dvlinit/pipeline/streams.hpp"
+#include "dvlinit/logs/streams.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 
-namespace dvlinit::pipeline {
-
-const char* body_frame_name(BodyFrame f) { return f == BodyFrame::flu ? "flu" : "frd"; }
-
-BodyFrame parse_body_frame(const std::string& name, const std::string& what) {
-  std::string n = name;
-  for (auto& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (n == "frd") return BodyFrame::frd;
-  if (n == "flu") return BodyFrame::flu;
-  throw ConfigError(what +
-                    ": expected frd (forward-right-down) or flu (forward-left-up, REP-103), got '" +
-                    name + "'");
-}
-
-Mat3 flu_frd() { return Vec3(1.0, -1.0, -1.0).asDiagonal(); }
-
-Correction in_body_frame(const Correction& c, BodyFrame frame) {
-  if (frame == BodyFrame::frd) return c;
-  const Mat3 P = flu_frd();
-  Correction out = c;
-  out.A = P * c.A * P;
-  out.c = P * c.c;
-  if (c.T_d_to_b) out.T_d_to_b = P * *c.T_d_to_b * P;
-  out.b = P * c.b;
-  Mat9 M = Mat9::Identity();
-  M.topLeftCorner<3, 3>() = P;
-  M.bottomRightCorner<3, 3>() = P;
-  out.covariance = M * c.covariance * M.transpose();
-  return out;
-}
+namespace dvlinit::logs {
 
 namespace {
 
@@ -223,4 +193,25 @@ Stream stream_of(const std::string& source, const std::vector<double>& time_s, c
   return s;
 }
 
-}  // namespace dvlinit::pipeline
+std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
+                                                   double rate_hz, double start_s,
+                                                   double window_s) {
+  const auto start = static_cast<std::size_t>(std::llround(start_s * rate_hz));
+  const auto count = static_cast<std::size_t>(std::llround(window_s * rate_hz));
+  if (count < 3 || start + count > samples) {
+    char span[128];  // "25 s from 0 s at 0.9975 Hz", not std::to_string's "25.000000"
+    std::snprintf(span, sizeof span, "%g s from %g s at %g Hz", window_s, start_s, rate_hz);
+    throw DataError(source, 0, 0,
+                    "calibration window: expected " + std::to_string(count) +
+                        " samples from sample " + std::to_string(start) + " (" + span +
+                        ", at least 3), the trajectory has " + std::to_string(samples));
+  }
+  return {start, count};
+}
+
+std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
+                                                   double window_s) {
+  return window_samples(traj.source, traj.size(), traj.rate_hz, start_s, window_s);
+}
+
+}  // namespace dvlinit::logs

@@ -1,9 +1,9 @@
-/// Bag I/O (bags.hpp). Reading: every connection of the bag listed, the wanted topics checked
+/// Bag I/O (ros1.hpp). Reading: every connection of the bag listed, the wanted topics checked
 /// (present, of a known type), then one pass over their messages into streams (header stamps,
 /// FLU turned to FRD), then the streams checked (stamps non-decreasing, values finite).
 /// Writing: a bag in a temporary folder, then its bytes through the caller's OutputSet, so that it
 /// is published with the run's other outputs or not at all.
-#include "dvlinit/pipeline/bags.hpp"
+#include "dvlinit/logs/ros1.hpp"
 
 #include <geometry_msgs/TwistStamped.h>
 #include <geometry_msgs/TwistWithCovarianceStamped.h>
@@ -21,7 +21,7 @@
 
 #include "dvlinit/core/errors.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::logs {
 
 namespace {
 
@@ -153,10 +153,6 @@ Stream to_stream(const std::string& source, const Samples& s, const Mat3& P) {
 
 }  // namespace
 
-bool is_bag(const std::string& spec) {
-  return spec.size() > 4 && spec.compare(spec.size() - 4, 4, ".bag") == 0;
-}
-
 std::vector<std::pair<std::string, std::string>> bag_topics(const std::filesystem::path& file) {
   rosbag::Bag bag;
   open_bag(bag, file);
@@ -164,7 +160,7 @@ std::vector<std::pair<std::string, std::string>> bag_topics(const std::filesyste
   return {types.begin(), types.end()};
 }
 
-VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) {
+VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) {
   const std::string file = path.string();
   rosbag::Bag bag;
   open_bag(bag, path);
@@ -232,11 +228,6 @@ VehicleLog read_bag(const std::filesystem::path& path, const BagTopics& topics) 
   return log;
 }
 
-VehicleLog read_any_log(const std::string& spec, const LogOptions& options,
-                        const BagTopics& topics) {
-  return is_bag(spec) ? read_bag(spec, topics) : read_log(spec, options);
-}
-
 void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target,
                          const std::string& topic, const std::string& frame_id,
                          const CorrectedLog& c, BodyFrame frame) {
@@ -285,4 +276,4 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
   });
 }
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::logs

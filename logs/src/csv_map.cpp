@@ -1,4 +1,4 @@
-#include "dvlinit/pipeline/csv_map.hpp"
+#include "dvlinit/logs/csv_map.hpp"
 
 #include <cmath>
 
@@ -6,7 +6,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/toml_reader.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::logs {
 
 namespace {
 
@@ -147,4 +147,4 @@ VehicleLog read_mapped_log(const std::filesystem::path& log_file, const CsvMap& 
   return log;
 }
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::logs

@@ -1,4 +1,4 @@
-#include "dvlinit/pipeline/report.hpp"
+#include "dvlinit/eval/report.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,9 +9,11 @@
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/protocol.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/eval/metrics.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::eval {
+
+using namespace pipeline;  // the estimator's types, which this room judges
 
 namespace {
 
@@ -55,7 +57,7 @@ struct TermDraw {
   std::array<bool, 3> estimated{true, true, true};  ///< rotation, k, b blocks
 };
 
-TermDraw term_draw(const Correction& c, const TrueTerms& t) {
+TermDraw term_draw(const Correction& c, const noise::TrueTerms& t) {
   TermDraw d;
   d.estimate << c.euler_deg(), c.k, c.b;
   d.error << euler_error_deg(c.euler_deg(), t.euler_deg), c.k - t.k, c.b - t.b;
@@ -194,7 +196,7 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
     json je;
     je["name"] = e.etc.name;
     je["euler_deg"] = {e.etc.euler_deg[0], e.etc.euler_deg[1], e.etc.euler_deg[2]};
-    const TrueTerms truth = true_terms(e.etc);
+    const noise::TrueTerms truth = noise::true_terms(e.etc);
     je["true_terms"] = {{"euler_deg", vec_json(truth.euler_deg)},
                         {"k", vec_json(truth.k)},
                         {"b", vec_json(truth.b)}};
@@ -519,4 +521,4 @@ void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
   outputs.add(dir / "sweep.md", [&](std::ostream& out) { out << md; });
 }
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::eval

@@ -1,4 +1,4 @@
-#include "dvlinit/pipeline/benchmark.hpp"
+#include "dvlinit/eval/benchmark.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,9 +8,12 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/seed.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
+#include "dvlinit/eval/metrics.hpp"
+#include "dvlinit/logs/streams.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::eval {
+
+using namespace pipeline;  // the estimator's types, which this room judges
 
 namespace {
 constexpr const char* kOracle = "oracle";
@@ -37,27 +40,6 @@ Validity BenchmarkOptions::check() const {
     if (!seen.insert(id).second)
       return InvalidValue{"eval", "trajectory " + std::to_string(id) + " is listed twice"};
   return std::nullopt;
-}
-
-std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
-                                                   double rate_hz, double start_s,
-                                                   double window_s) {
-  const auto start = static_cast<std::size_t>(std::llround(start_s * rate_hz));
-  const auto count = static_cast<std::size_t>(std::llround(window_s * rate_hz));
-  if (count < 3 || start + count > samples) {
-    char span[128];  // "25 s from 0 s at 0.9975 Hz", not std::to_string's "25.000000"
-    std::snprintf(span, sizeof span, "%g s from %g s at %g Hz", window_s, start_s, rate_hz);
-    throw DataError(source, 0, 0,
-                    "calibration window: expected " + std::to_string(count) +
-                        " samples from sample " + std::to_string(start) + " (" + span +
-                        ", at least 3), the trajectory has " + std::to_string(samples));
-  }
-  return {start, count};
-}
-
-std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
-                                                   double window_s) {
-  return window_samples(traj.source, traj.size(), traj.rate_hz, start_s, window_s);
 }
 
 Benchmark::Benchmark(const StatedPriors& priors) {
@@ -237,7 +219,7 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
   const std::vector<Row> rows = resolve_rows(opt, methods_, available());
   RunContext ctx{opt, rows, trajectories};
   const Trajectory& calib = ctx.get(opt.calib_id);
-  std::tie(ctx.start, ctx.count) = window_samples(calib, opt.calib_start_s, opt.window_s);
+  std::tie(ctx.start, ctx.count) = logs::window_samples(calib, opt.calib_start_s, opt.window_s);
   for (int id : opt.eval_ids) ctx.get(id);
 
   BenchmarkResult result;
@@ -259,4 +241,4 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
   return result;
 }
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::eval

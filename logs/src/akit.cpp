@@ -1,3 +1,5 @@
+#include "dvlinit/logs/akit.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -6,9 +8,8 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
-#include "dvlinit/core/trajectory.hpp"
 
-namespace dvlinit {
+namespace dvlinit::logs {
 
 const std::vector<std::string>& akit_dvl_header() {
   static const std::vector<std::string> h{"Time [s]", "DVL X [m/s]", "DVL Y [m/s]", "DVL Z [m/s]"};
@@ -24,30 +25,6 @@ const std::vector<std::string>& akit_gt_header() {
 
 std::filesystem::path trajectory_dir(const std::filesystem::path& data_dir, int id) {
   return data_dir / ("Trajectory" + std::to_string(id));
-}
-
-Trajectory Trajectory::slice(std::size_t start, std::size_t count) const {
-  Trajectory t;
-  t.id = id;
-  t.source = source;
-  t.rate_hz = rate_hz;
-  const auto n = static_cast<Eigen::Index>(count);
-  const auto s = static_cast<Eigen::Index>(start);
-  t.time_s.assign(time_s.begin() + s, time_s.begin() + s + n);
-  t.pos_llh = pos_llh.middleRows(s, n);
-  t.v_n_gt = v_n_gt.middleRows(s, n);
-  t.rpy_rad = rpy_rad.middleRows(s, n);
-  t.v_b_gt = v_b_gt.middleRows(s, n);
-  t.v_b_dvl = v_b_dvl.middleRows(s, n);
-  return t;
-}
-
-void Trajectory::update_body_velocity() {
-  v_b_gt.resize(v_n_gt.rows(), 3);
-  for (Eigen::Index i = 0; i < v_n_gt.rows(); ++i) {
-    const Mat3 C_b_to_n = euler_to_matrix(rpy_rad.row(i).transpose());
-    v_b_gt.row(i) = (C_b_to_n.transpose() * v_n_gt.row(i).transpose()).transpose();
-  }
 }
 
 double check_regular_time(const std::vector<double>& t, const std::string& file,
@@ -196,4 +173,4 @@ std::vector<int> list_trajectories(const std::filesystem::path& data_dir) {
   return ids;
 }
 
-}  // namespace dvlinit
+}  // namespace dvlinit::logs

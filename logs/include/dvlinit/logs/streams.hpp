@@ -16,22 +16,9 @@
 #include <vector>
 
 #include "dvlinit/core/trajectory.hpp"
-#include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/logs/frames.hpp"
 
-namespace dvlinit::pipeline {
-
-/// Body-frame convention of an input: forward-right-down (A-KIT, NED world) or forward-left-up
-/// (REP-103 base_link, ENU world).
-enum class BodyFrame { frd, flu };
-const char* body_frame_name(BodyFrame f);
-/// "frd" or "flu" (case-insensitive); throws ConfigError naming `what`.
-BodyFrame parse_body_frame(const std::string& name, const std::string& what);
-/// P = diag(1, -1, -1): FLU <-> FRD for vectors; rotations turn as P R P.
-Mat3 flu_frd();
-/// An estimate made in FRD expressed in `frame`: for FLU, T and A turn as P T P, c and b as P c,
-/// k stays, and the covariance of [theta, k, b] as M C M^T with M = diag(P, I, P) (theta is a
-/// body-frame rotation vector). The Euler angles of an FLU mounting are [phi, -theta, -psi].
-Correction in_body_frame(const Correction& frd, BodyFrame frame);
+namespace dvlinit::logs {
 
 /// One sensor's samples at its own stamps.
 struct Stream {
@@ -91,7 +78,15 @@ struct ResampleOptions {
 StreamWindow calibration_window(const Stream& dvl, const Stream& ref, const Stream* omega,
                                 double start_s, double window_s, const ResampleOptions& options);
 
+/// Calibration window [start, start + count) in samples for a trajectory; throws
+/// DataError naming the trajectory when it does not fit.
+std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
+                                                   double window_s);
+/// Same for any log: its name (for messages), length [samples] and rate [Hz].
+std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
+                                                   double rate_hz, double start_s, double window_s);
+
 /// A stream of regular samples (an A-KIT series), every sample valid.
 Stream stream_of(const std::string& source, const std::vector<double>& time_s, const Series3& v);
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::logs

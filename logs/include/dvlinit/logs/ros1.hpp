@@ -17,20 +17,9 @@
 #include <vector>
 
 #include "dvlinit/core/output_set.hpp"
-#include "dvlinit/pipeline/logs.hpp"
+#include "dvlinit/logs/read.hpp"
 
-namespace dvlinit::pipeline {
-
-/// What to read from a bag.
-struct BagTopics {
-  std::string dvl = "/dvl/twist";         ///< the DVL's velocity
-  std::string reference = "/nav/odom";    ///< the vehicle's velocity (odometry or twist)
-  std::string imu;                        ///< optional body rate ("": odometry's angular twist)
-  BodyFrame body_frame = BodyFrame::flu;  ///< the bag's body-frame convention
-};
-
-/// True for a spec naming a ROS 1 bag (".bag").
-bool is_bag(const std::string& spec);
+namespace dvlinit::logs {
 
 /// The topics and types of a bag, sorted by topic; throws DataError naming the file when it
 /// cannot be read (not a bag, truncated).
@@ -39,11 +28,7 @@ std::vector<std::pair<std::string, std::string>> bag_topics(const std::filesyste
 /// Reads a bag into a log (streams in FRD); every failure is a DataError naming the file and
 /// topic: a missing topic (listing the bag's topics and types), a wrong message type, an empty or
 /// truncated bag, time going backwards.
-VehicleLog read_bag(const std::filesystem::path& file, const BagTopics& topics);
-
-/// Any log: a bag through read_bag, the rest through read_log.
-VehicleLog read_any_log(const std::string& spec, const LogOptions& options,
-                        const BagTopics& topics);
+VehicleLog read_bag(const std::filesystem::path& file, const LogTopics& topics);
 
 /// Adds `target` (a bag) to outputs: the corrected log on `topic` in frame `frame_id`, velocities
 /// and covariances turned into `frame` (the input's convention).
@@ -51,4 +36,4 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
                          const std::string& topic, const std::string& frame_id,
                          const CorrectedLog& corrected, BodyFrame frame);
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::logs

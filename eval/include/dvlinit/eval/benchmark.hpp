@@ -21,7 +21,7 @@
 #include "dvlinit/pipeline/methods.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::eval {
 
 /// Options of one benchmark run; the defaults are the public split.
 struct BenchmarkOptions {
@@ -35,7 +35,7 @@ struct BenchmarkOptions {
   noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;         ///< noising base
   /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
   /// method of that name was added); needed only when such a row is asked for.
-  std::optional<InstallTerms> install;
+  std::optional<pipeline::InstallTerms> install;
   /// The first value that is out of range, by its config key (the keys of dvl_benchmark).
   Validity check() const;
 };
@@ -44,16 +44,17 @@ struct BenchmarkOptions {
 struct MethodResult {
   std::vector<double> vrmse;  ///< per repeat: mean over evaluation trajectories [m/s]
   std::map<int, std::vector<double>> per_traj;  ///< per evaluation trajectory, per repeat [m/s]
-  std::vector<double> align_err_deg;    ///< per repeat: geodesic error of T_d^b [deg] (hindsight:
-                                        ///< mean over eval trajectories)
-  std::vector<Vec3> euler_err_deg;      ///< per repeat: wrapped per-angle error [deg]
-  std::vector<Correction> corrections;  ///< per repeat (hindsight: of the first eval trajectory)
+  std::vector<double> align_err_deg;  ///< per repeat: geodesic error of T_d^b [deg] (hindsight:
+                                      ///< mean over eval trajectories)
+  std::vector<Vec3> euler_err_deg;    ///< per repeat: wrapped per-angle error [deg]
+  std::vector<pipeline::Correction>
+      corrections;  ///< per repeat (hindsight: of the first eval trajectory)
 };
 
 struct EtcResult {
   noise::Etc etc;
   std::map<std::string, MethodResult> methods;
-  Observability calib_observability;  ///< of the first repeat's calibration window
+  pipeline::Observability calib_observability;  ///< of the first repeat's calibration window
   /// Velocity error norm |v_b_gt - v_hat| [m/s] over time on the first evaluation
   /// trajectory in the first repeat, per method (for plots).
   std::map<std::string, std::vector<double>> error_series;
@@ -68,21 +69,13 @@ struct BenchmarkResult {
   std::vector<EtcResult> etcs;
 };
 
-/// Calibration window [start, start + count) in samples for a trajectory; throws
-/// DataError naming the trajectory when it does not fit.
-std::pair<std::size_t, std::size_t> window_samples(const Trajectory& traj, double start_s,
-                                                   double window_s);
-/// Same for any log: its name (for messages), length [samples] and rate [Hz].
-std::pair<std::size_t, std::size_t> window_samples(const std::string& source, std::size_t samples,
-                                                   double rate_hz, double start_s, double window_s);
-
 class Benchmark {
  public:
   /// Registers the model-free methods (baseline with the priors' floor, physics); oracle and
   /// hindsight are built in.
-  explicit Benchmark(const StatedPriors& priors = {});
+  explicit Benchmark(const pipeline::StatedPriors& priors = {});
   /// Adds (or replaces) a method under its name.
-  void add(MethodPtr method);
+  void add(pipeline::MethodPtr method);
   /// Names that can be asked for.
   std::vector<std::string> available() const;
   /// The shortest calibration window a row takes [samples] (3 for oracle, hindsight and rows of
@@ -93,10 +86,10 @@ class Benchmark {
                       const std::map<int, Trajectory>& trajectories) const;
 
  private:
-  std::map<std::string, MethodPtr> methods_;
+  std::map<std::string, pipeline::MethodPtr> methods_;
 };
 
 /// Mean and sample standard deviation (n - 1; 0 for one value).
 std::pair<double, double> mean_std(const std::vector<double>& v);
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::eval

@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
-#include "dvlinit/pipeline/logs.hpp"
+#include "dvlinit/logs/vehicle_log.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::logs {
 
 /// One stream of a map.
 struct CsvStreamMap {
@@ -55,4 +55,4 @@ struct CsvMap {
 /// line and column.
 VehicleLog read_mapped_log(const std::filesystem::path& log_file, const CsvMap& map);
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::logs

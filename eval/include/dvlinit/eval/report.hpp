@@ -9,9 +9,9 @@
 #include <string>
 
 #include "dvlinit/core/output_set.hpp"
-#include "dvlinit/pipeline/benchmark.hpp"
+#include "dvlinit/eval/benchmark.hpp"
 
-namespace dvlinit::pipeline {
+namespace dvlinit::eval {
 
 /// The seed paper's figures (PROTOCOL section 5), per ETC name and "average".
 struct SeedFigures {
@@ -46,4 +46,4 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
 void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
                  const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
 
-}  // namespace dvlinit::pipeline
+}  // namespace dvlinit::eval

@@ -1,0 +1,24 @@
+# Vehicle logs: every format dvlinit reads and writes, and the streams they are read into.
+# Two libraries, so that the estimator can take streams without linking any reader:
+#   streams: the in-memory streams, valid spans, resampling, calibration windows and axes
+#            conventions (no file, no format);
+#   logs:    the readers and writers of every format (A-KIT folders, CSV and column maps, ROS 1
+#            bags), through one read_log. Only this library links rosbag (and the ROS 2 storage
+#            and compression libraries).
+dvlinit_library(streams
+  SOURCES src/frames.cpp src/streams.cpp src/vehicle_log.cpp
+  PUBLIC_LIBS dvlinit::core)
+dvlinit_sanitize(dvlinit_streams)
+
+dvlinit_library(logs
+  SOURCES src/akit.cpp src/read.cpp src/csv_map.cpp
+  PUBLIC_LIBS dvlinit::streams
+  PRIVATE_LIBS dvlinit::toml)
+dvlinit_sanitize(dvlinit_logs)
+# ROS 1 bags (ros1.hpp), when Debian's rosbag_storage is installed (cmake/dvlinitRosbag.cmake).
+if(DVLINIT_HAVE_ROSBAG)
+  target_sources(dvlinit_logs PRIVATE src/ros1.cpp)
+  target_link_libraries(dvlinit_logs PRIVATE ${DVLINIT_ROSBAG_LIBRARIES})
+  target_include_directories(dvlinit_logs SYSTEM PRIVATE ${DVLINIT_ROSBAG_INCLUDE_DIRS})
+  target_compile_definitions(dvlinit_logs PUBLIC DVLINIT_WITH_ROS1=1)
+endif()

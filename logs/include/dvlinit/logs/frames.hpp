@@ -1,0 +1,21 @@
+#pragma once
+/// Axes conventions of the inputs (PROTOCOL section 1): internally everything is FRD (body x
+/// forward, y starboard, z down; NED world); a forward-left-up input (REP-103 base_link, ENU
+/// world) is turned by P = diag(1, -1, -1) on reading. A stream carries the convention it was
+/// read in, so that outputs can be given back in it.
+#include <string>
+
+#include "dvlinit/core/geometry.hpp"
+
+namespace dvlinit::logs {
+
+/// Body-frame convention of an input: forward-right-down (A-KIT, NED world) or forward-left-up
+/// (REP-103 base_link, ENU world).
+enum class BodyFrame { frd, flu };
+const char* body_frame_name(BodyFrame f);
+/// "frd" or "flu" (case-insensitive); throws ConfigError naming `what`.
+BodyFrame parse_body_frame(const std::string& name, const std::string& what);
+/// P = diag(1, -1, -1): FLU <-> FRD for vectors; rotations turn as P R P.
+Mat3 flu_frd();
+
+}  // namespace dvlinit::logs

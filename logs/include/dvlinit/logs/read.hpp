@@ -1,0 +1,60 @@
+#pragma once
+/// Every log format dvlinit reads, through one reader, into a VehicleLog (vehicle_log.hpp):
+///   - a trajectory folder in the A-KIT layout (TrajectoryN/ with DVL_ and GT_ files; the DVL
+///     columns are the DVL-frame measurement, the reference is REF_trajectoryN.csv when dvl_noise
+///     wrote one, else the GT body velocity; the body rates from the GT attitude), or its id
+///     inside a data folder (akit.hpp);
+///   - a CSV log with the header `time,dvl_x,dvl_y,dvl_z` and optionally `ref_x,ref_y,ref_z`
+///     (FRD, at a regular rate);
+///   - any CSV through a column map (csv_map.hpp: time column and unit, velocity columns,
+///     frames, validity, a separate reference file), its streams at their own stamps;
+///   - a ROS 1 bag (ros1.hpp), when the build has ROS 1 support.
+/// And the corrected log back out, in the input's own form and axes convention.
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/output_set.hpp"
+#include "dvlinit/logs/vehicle_log.hpp"
+
+namespace dvlinit::logs {
+
+/// Which topics of a ROS log hold what.
+struct LogTopics {
+  std::string dvl = "/dvl/twist";         ///< the DVL's velocity
+  std::string reference = "/nav/odom";    ///< the vehicle's velocity (odometry or twist)
+  std::string imu;                        ///< optional body rate ("": odometry's angular twist)
+  BodyFrame body_frame = BodyFrame::flu;  ///< the log's body-frame convention
+};
+
+/// Where and how logs are read.
+struct LogOptions {
+  std::filesystem::path data_dir;  ///< the folder of trajectory ids
+  std::filesystem::path csv_map;   ///< column map (TOML) for CSV logs; empty: the plain CSV layout
+  LogTopics topics;                ///< ROS logs
+};
+
+/// True for a spec naming a ROS 1 bag (".bag").
+bool is_bag(const std::string& spec);
+
+/// Reads a log spec: a TrajectoryN folder, an id (with data_dir), a CSV file or a ROS 1 bag.
+/// Throws DataError naming the file, line and column (or topic).
+VehicleLog read_log(const std::string& spec, const LogOptions& options = {});
+
+/// Header of the plain CSV log form.
+const std::vector<std::string>& csv_log_header(bool with_reference);
+
+/// Where the corrected form of a log goes in `dir`: <name>_corrected.bag for a bag, .csv otherwise.
+std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log);
+/// Adds the corrected log to outputs in the input's own form and body-frame convention: a bag
+/// (ros1.hpp's write_corrected_bag, on `topic` or "<dvl topic>_corrected", frame id the body's)
+/// for a bag, `time,v_x,v_y,v_z` otherwise.
+void write_corrected_log(OutputSet& outputs, const std::filesystem::path& file,
+                         const VehicleLog& log, const CorrectedLog& corrected,
+                         const std::string& topic = "");
+
+/// Writes `time,v_x,v_y,v_z` (body frame).
+void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, const Series3& v_b);
+
+}  // namespace dvlinit::logs

@@ -1,0 +1,55 @@
+#pragma once
+/// A vehicle log in memory, whatever file it came from (read.hpp reads every format into it):
+/// the DVL's velocity stream, the reference and the body rates, each at its own stamps
+/// (streams.hpp), with the input's axes convention, its frame ids and, per DVL sample, the input's
+/// own covariance. A-KIT folders and the plain CSV log are `regular`: the DVL and the reference
+/// share their stamps at one rate, and the calibration window is cut from them sample for sample.
+/// The corrected log is the other way out: a corrected velocity per DVL sample, with its
+/// covariance, that the writers of read.hpp turn into a CSV, a bag or an MCAP.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/frames.hpp"
+#include "dvlinit/logs/streams.hpp"
+
+namespace dvlinit::logs {
+
+struct VehicleLog {
+  std::string name;             ///< for output file names: "Trajectory7", "log1", ...
+  std::string source;           ///< file or folder it came from
+  std::string format;           ///< "akit", "csv", "csv-map", "bag"
+  Stream dvl;                   ///< DVL velocity, DVL frame (FRD convention) [m/s]
+  std::optional<Stream> ref;    ///< reference velocity, body frame (FRD) [m/s]
+  std::optional<Stream> omega;  ///< body angular rate (FRD) [rad/s]
+  std::vector<Mat3>
+      dvl_covariance;  ///< per DVL sample, the input's own covariance (FRD); empty if none
+  BodyFrame body_frame = BodyFrame::frd;    ///< the input's convention: outputs are given in it
+  std::string body_frame_id, dvl_frame_id;  ///< frame ids of the input (ROS), "" when it has none
+  std::string dvl_topic;                    ///< the DVL's topic (bags)
+  bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,
+                         ///< the plain CSV)
+  double rate_hz = 0.0;  ///< that rate, or the DVL's median rate
+  std::size_t size() const { return dvl.size(); }
+};
+
+/// The calibration window of a log at rate_hz. A regular log whose rate is within 1 % of it
+/// gives its own samples from start_s (window_samples, as the benchmark cuts them); any other
+/// (irregular stamps, another rate, dropouts) goes through calibration_window of streams.hpp.
+/// Throws DataError naming the log when it has no reference or no such window.
+StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, double start_s,
+                                    double window_s, const ResampleOptions& options = {});
+
+/// The corrected body velocity (FRD) at the valid DVL samples of a log, at their stamps, with
+/// covariances (pipeline/apply_log.hpp makes it; the writers of read.hpp write it).
+struct CorrectedLog {
+  std::vector<double> time_s;       ///< stamps of the corrected samples
+  Series3 v_b;                      ///< corrected velocity, body frame FRD [m/s]
+  std::vector<Mat3> covariance;     ///< of each [m^2/s^2]
+  std::vector<std::size_t> sample;  ///< index of the DVL sample each comes from
+  std::size_t skipped = 0;          ///< valid samples that could not be corrected
+  std::size_t invalid = 0;          ///< samples flagged invalid in the input
+};
+
+}  // namespace dvlinit::logs

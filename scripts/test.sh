@@ -12,6 +12,8 @@ build_dir="${BUILD_DIR:-$here/build}"
 "$here/scripts/format.sh" --check
 # No function of the libraries and tools is over 100 lines.
 python3 "$here/scripts/function_lengths.py"
+# Every marked figure of README.md and docs/ is what its result file gives (docs/results/README.md).
+python3 "$here/scripts/docs_figures.py" --check
 if [ -z "${DVLINIT_AKIT_DIR:-}" ] && [ -d "$here/../shared/data/akit" ]; then
   export DVLINIT_AKIT_DIR="$(cd "$here/../shared/data/akit" && pwd)"
 fi

@@ -9,7 +9,7 @@ that the text of every figure is what its file gives.
 Standard library only (any python3). Markers are HTML comments, invisible on GitHub:
 
   <!--fig FILE EXPR [FORMAT] [xSCALE]-->0.1931<!--/fig-->     an inline figure (one line)
-  <!--figs FILE-->                                            FILE for the figures that follow
+  <!--figs FILE [BASE]-->                                     FILE (and BASE) for those below
   <!--figblock NAME FILE [FILE...]-->                         a block rendered by the function
   ...                                                         NAME of BLOCKS below, from the
   <!--/figblock-->                                            files (lines of their own)
@@ -17,20 +17,24 @@ Standard library only (any python3). Markers are HTML comments, invisible on Git
 FILE is a .json path relative to docs/results/ or, when there is no such file, to the repository
 root (`public_split/report.json`, `bench/results.json`). It may be left out of a `fig` marker
 (its first word then does not end in .json); the figure then comes from the FILE of the nearest
-`figs` marker above it in the same document.
+`figs` marker above it in the same document, and its EXPR is read inside that marker's BASE key
+path when it has one (`<!--figs families/families.json [family=public_split,etcs=paper]-->`
+at the start of a table row, then `<!--fig full_over_oracle .3f-->`). A `fig` marker that names
+its FILE reads from the top of the file.
 
 EXPR is a key path, or arithmetic over key paths, without spaces:
   average.full.vrmse_mean           keys separated by dots
   etcs[0].name, figures.train[-1]   a list element by index
   raw[case=mm1024_t1,impl=dvlinit]  the first element of a list whose keys have these values
   etcs[*].methods.full.vrmse_mean   every element of a list (or value of an object): a list
+  [*etcs=check].coverage_2sigma.b_y every element whose keys have these values: a list
   ["calibration window"].svd        a key with spaces or other characters, in brackets
   average.full.vrmse_mean/average.oracle.vrmse_mean, (a-b)/b*100, 1-x
   min(...), max(...), abs(...), mean(...), sum(...), len(...)   (on lists, elementwise with + - * /)
-FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `yesno` (a boolean as yes / no)
-or `s` (the value as text, the default); a list is formatted element by element and joined by
-", ". xSCALE multiplies a number first (`x100` for a fraction shown in %, `x1000` for m/s shown in
-mm/s).
+FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `WORD/WORD` for a true/false
+value (`yes/no`, `met/missed`), or `s` (the value as text, the default); a list is formatted
+element by element and joined by ", ". xSCALE multiplies a number first (`x100` for a fraction
+shown in %, `x1000` for m/s shown in mm/s).
 
 Fenced code blocks and `code spans` are not read, so markers can be shown in the docs.
 
@@ -55,7 +59,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
 
 INLINE = re.compile(r"<!--fig\s+(?P<spec>[^>]*?)\s*-->(?P<text>.*?)<!--/fig-->")
-DEFAULT = re.compile(r"<!--figs\s+(?P<file>\S+)\s*-->")
+DEFAULT = re.compile(r"<!--figs\s+(?P<file>\S+)(?:\s+(?P<base>(?:[^\s\[>]|\[[^\]]*\])+))?\s*-->")
 OPENING = re.compile(r"<!--(?:fig|figs|figblock)\b")
 BLOCK_BEGIN = re.compile(r"^\s*<!--figblock\s+(?P<name>\w+)(?P<files>(?:\s+\S+)*?)\s*-->\s*$")
 BLOCK_END = re.compile(r"^\s*<!--/figblock-->\s*$")
@@ -115,13 +119,21 @@ def split_path(path):
     return parts
 
 
+def matching(items, conditions, path):
+    """The objects of a list whose keys have the values of `k=v,k2=v2`."""
+    wanted = [c.split("=", 1) for c in conditions.split(",")]
+    if any(len(w) != 2 for w in wanted):
+        raise FigureError(f"{path}: '{conditions}': expected k=v[,k=v...]")
+    found = [item for item in items if isinstance(item, dict)
+             and all(str(item.get(k.strip())) == v.strip() for k, v in wanted)]
+    if not found:
+        raise FigureError(f"{path}: no element with {conditions}")
+    return found
+
+
 def select(items, conditions, path):
     """The first object of a list whose keys have the values of `k=v,k2=v2`."""
-    wanted = [c.split("=", 1) for c in conditions.split(",")]
-    for item in items:
-        if isinstance(item, dict) and all(str(item.get(k.strip())) == v.strip() for k, v in wanted):
-            return item
-    raise FigureError(f"{path}: no element with {conditions}")
+    return matching(items, conditions, path)[0]
 
 
 def step(value, part, path):
@@ -148,11 +160,13 @@ def step(value, part, path):
 def resolve(value, parts, path):
     """The value at a key path; `[*]` maps the rest of the path over a list or object."""
     for i, part in enumerate(parts):
-        if part == ("[", "*"):
+        if isinstance(part, tuple) and part[1].startswith("*"):
             items = value if isinstance(value, list) else list(value.values()) \
                 if isinstance(value, dict) else None
             if items is None:
-                raise FigureError(f"{path}: [*] on a {type(value).__name__}")
+                raise FigureError(f"{path}: [{part[1]}] on a {type(value).__name__}")
+            if part[1] != "*":
+                items = matching(items, part[1][1:], path)
             return [resolve(v, parts[i + 1:], path) for v in items]
         value = step(value, part, path)
     return value
@@ -174,12 +188,20 @@ def arith(op, a, b):
     return {"+": a + b, "-": a - b, "*": a * b, "/": a / b if op == "/" else 0}[op]
 
 
-def mean(values):
-    return sum(values) / len(values)
+def flat(values):
+    """A list of lists as one list (min, max, sum, mean and len see every number)."""
+    if not isinstance(values, list):
+        return [values]
+    return [x for v in values for x in flat(v)]
 
 
-FUNCTIONS = {"min": min, "max": max, "sum": sum, "len": len, "mean": mean,
-             "abs": lambda v: [abs(x) for x in v] if isinstance(v, list) else abs(v)}
+def absolute(value):
+    return [absolute(v) for v in value] if isinstance(value, list) else abs(value)
+
+
+FUNCTIONS = {"min": lambda v: min(flat(v)), "max": lambda v: max(flat(v)),
+             "sum": lambda v: sum(flat(v)), "len": lambda v: len(flat(v)),
+             "mean": lambda v: sum(flat(v)) / len(flat(v)), "abs": absolute}
 
 
 class Expression:
@@ -262,10 +284,11 @@ def render(value, fmt, scale):
         raise FigureError("the value is null")
     if scale is not None:
         value = arith("*", value, scale)
-    if fmt == "yesno":
-        if not isinstance(value, bool):
-            raise FigureError(f"format yesno of a {type(value).__name__}")
-        return "yes" if value else "no"
+    if "/" in (fmt or "") or isinstance(value, bool):
+        words = (fmt or "").split("/")
+        if not isinstance(value, bool) or len(words) != 2:
+            raise FigureError(f"format '{fmt}' of {value!r} (WORD/WORD is for a true/false value)")
+        return words[0] if value else words[1]
     if fmt in (None, "s"):
         return str(value)
     if isinstance(value, float) and not math.isfinite(value):
@@ -281,11 +304,14 @@ def render(value, fmt, scale):
 class Figure:
     """One inline marker: where it is, what it asks for and the text it wraps."""
 
-    def __init__(self, doc, line, spec, text, default_file):
+    def __init__(self, doc, line, spec, text, default):
         self.doc, self.line, self.spec, self.text = doc, line, spec, text
-        self.error = None
+        self.error, self.base = None, ""
         words = SPEC_WORD.findall(spec)
-        self.file = words.pop(0) if words and words[0].endswith(".json") else default_file
+        if words and words[0].endswith(".json"):
+            self.file = words.pop(0)
+        else:
+            self.file, self.base = default
         self.expr = words.pop(0) if words else ""
         self.fmt, self.scale = None, None
         for w in words:
@@ -307,8 +333,15 @@ class Figure:
     def expected(self, sources):
         if self.error:
             raise FigureError(self.error)
-        value = Expression(self.expr, sources.load(self.file)).value()
+        data = sources.load(self.file)
+        if self.base:
+            data = resolve(data, split_path(self.base), self.base)
+        value = Expression(self.expr, data).value()
         return render(value, self.fmt, self.scale)
+
+    def source(self):
+        """FILE and the key path as one would write them in full."""
+        return f"{self.file} {self.base + ': ' if self.base else ''}{self.expr}"
 
 
 def mask_code(line):
@@ -319,7 +352,7 @@ def mask_code(line):
 def scan(doc, lines):
     """The inline figures, blocks and marker errors of one document (lines without newlines)."""
     figures, blocks, errors = [], [], []
-    default_file, fence, block = None, None, None
+    default, fence, block = (None, ""), None, None
     for n, line in enumerate(lines, 1):
         fm = re.match(r"^\s*(`{3,}|~{3,})", line)
         if fence:
@@ -343,11 +376,11 @@ def scan(doc, lines):
         masked = mask_code(line)
         found = 0
         for dm in DEFAULT.finditer(masked):
-            default_file = dm.group("file")
+            default = (dm.group("file"), dm.group("base") or "")
             found += 1
         for im in INLINE.finditer(masked):
             text = line[im.start("text"):im.end("text")]
-            figures.append((Figure(doc, n, im.group("spec"), text, default_file), im))
+            figures.append((Figure(doc, n, im.group("spec"), text, default), im))
             found += 1
         if len(OPENING.findall(masked)) != found or BLOCK_END.match(line):
             errors.append(f"{rel(doc)}:{n}: a marker that is not closed on its line or not "
@@ -402,15 +435,15 @@ def process(doc, sources, write, listing):
             problems.append(f"{fig.where()}: {e}")
             continue
         if listing is not None:
-            listing.append(f"{fig.where()}: {fig.file} {fig.expr} {fig.fmt or 's'}"
+            listing.append(f"{fig.where()}: {fig.source()} {fig.fmt or 's'}"
                            f"{'' if fig.scale is None else f' x{fig.scale:g}'} = {want}")
         if want != fig.text:
             if write:
                 line = lines[fig.line - 1]
                 lines[fig.line - 1] = line[:m.start("text")] + want + line[m.end("text"):]
-                changes.append(f"{fig.where()}: '{fig.text}' -> '{want}' ({fig.file} {fig.expr})")
+                changes.append(f"{fig.where()}: '{fig.text}' -> '{want}' ({fig.source()})")
             else:
-                problems.append(f"{fig.where()}: {fig.file} {fig.expr}: expected '{want}', "
+                problems.append(f"{fig.where()}: {fig.source()}: expected '{want}', "
                                 f"found '{fig.text}'")
     for block in reversed(blocks):
         where = f"{rel(doc)}:{block['line']}"

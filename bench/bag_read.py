@@ -8,9 +8,11 @@ then times, side by side and REPEATS times each (median):
   - `dvl_infer --help` alone (LibTorch's process start, to subtract);
   - Python: rosbag.Bag(...).read_messages on the same two topics, every message's stamp and
     velocity into lists (what a Python user's own reader does).
-Prints a JSON line with the seconds and the ratio. Target: under 5 s for dvlinit.
+Prints a JSON line with the seconds and the ratio (`--json FILE` also writes it, with the command,
+e.g. to docs/results/performance/bag_read.json, where README.md's figures come from). Target:
+under 5 s for dvlinit.
 
-    /usr/bin/python3 bench/bag_read.py [--bin-dir build/bin] [--repeats 3] [--work DIR]
+    /usr/bin/python3 bench/bag_read.py [--bin-dir build/bin] [--repeats 3] [--work DIR] [--json FILE]
 """
 import argparse
 import json
@@ -47,6 +49,7 @@ def main():
     p.add_argument("--bin-dir", default=str(HERE.parent / "build" / "bin"))
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--work", default="")
+    p.add_argument("--json", default="", help="also write the result to this file (with the command)")
     a = p.parse_args()
     work = Path(a.work or tempfile.mkdtemp(prefix="dvlinit_bagbench_"))
     work.mkdir(parents=True, exist_ok=True)
@@ -71,6 +74,11 @@ def main():
            "ratio_python_over_dvlinit": round(statistics.median(py) / statistics.median(dv), 2),
            "target_s": 5.0}
     print(json.dumps(res))
+    if a.json:
+        out = dict(command="/usr/bin/python3 bench/bag_read.py " + " ".join(sys.argv[1:]), **res)
+        tmp = Path(a.json + ".tmp")
+        tmp.write_text(json.dumps(out, indent=1) + "\n")
+        tmp.replace(a.json)
     return 0 if res["dvl_infer_s"] < 5.0 else 1
 
 

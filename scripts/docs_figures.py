@@ -32,7 +32,8 @@ EXPR is a key path, or arithmetic over key paths, without spaces:
   average.full.vrmse_mean/average.oracle.vrmse_mean, (a-b)/b*100, 1-x
   min(...), max(...), abs(...), mean(...), sum(...), len(...)   (on lists, elementwise with + - * /)
 FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `WORD/WORD` for a true/false
-value (`yes/no`, `met/missed`), or `s` (the value as text, the default); a list is formatted
+value (`yes/no`, `met/missed`), or `s` (the value as text, the default); `.0e` writes 1e-4 (no
+leading zeros in the exponent); a list is formatted
 element by element and joined by ", ". xSCALE multiplies a number first (`x100` for a fraction
 shown in %, `x1000` for m/s shown in mm/s).
 
@@ -294,7 +295,10 @@ def render(value, fmt, scale):
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     try:
-        return format(value, fmt)
+        text = format(value, fmt)
+        if fmt[-1:] in ("e", "E"):  # 1e-04 -> 1e-4, as the docs write it
+            text = re.sub(r"([eE][-+]?)0+(\d)", r"\1\2", text)
+        return text
     except (ValueError, TypeError) as e:
         raise FigureError(f"format '{fmt}' of {value!r}: {e}") from None
 

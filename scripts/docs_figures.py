@@ -31,6 +31,8 @@ EXPR is a key path, or arithmetic over key paths, without spaces:
   ["calibration window"].svd        a key with spaces or other characters, in brackets
   average.full.vrmse_mean/average.oracle.vrmse_mean, (a-b)/b*100, 1-x
   min(...), max(...), abs(...), mean(...), sum(...), len(...)   (on lists, elementwise with + - * /)
+  runs[*].executions/reliability/fuzz_2026-12-15.json:runs[*].executions   OTHER.json:path reads
+                                    another file (a path right before it: in parentheses)
 FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `WORD/WORD` for a true/false
 value (`yes/no`, `met/missed`), or `s` (the value as text, the default); `.0e` writes 1e-4 (no
 leading zeros in the exponent); a list is formatted
@@ -66,9 +68,11 @@ BLOCK_BEGIN = re.compile(r"^\s*<!--figblock\s+(?P<name>\w+)(?P<files>(?:\s+\S+)*
 BLOCK_END = re.compile(r"^\s*<!--/figblock-->\s*$")
 SPEC_WORD = re.compile(r"(?:[^\s\[]|\[[^\]]*\])+")
 SCALE = re.compile(r"^x(?P<k>[0-9.eE+-]+)$")
+PATH = r"(?:[A-Za-z_]\w*|\[[^\]]*\])(?:\.\w+|\[[^\]]*\])*"
 TOKEN = re.compile(
     r"\s*(?:(?P<num>\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)"
-    r"|(?P<path>(?:[A-Za-z_]\w*|\[[^\]]*\])(?:\.\w+|\[[^\]]*\])*)"
+    r"|(?P<xref>[\w.-]+(?:/[\w.-]+)*\.json:" + PATH + ")"
+    r"|(?P<path>" + PATH + ")"
     r"|(?P<op>[-+*/(),]))")
 
 
@@ -206,10 +210,10 @@ FUNCTIONS = {"min": lambda v: min(flat(v)), "max": lambda v: max(flat(v)),
 
 
 class Expression:
-    """A recursive-descent evaluator of EXPR against one result file."""
+    """A recursive-descent evaluator of EXPR against one result file (and, for FILE:path, others)."""
 
-    def __init__(self, text, data):
-        self.text, self.data, self.tokens, self.i = text, data, [], 0
+    def __init__(self, text, data, sources):
+        self.text, self.data, self.sources, self.tokens, self.i = text, data, sources, [], 0
         pos = 0
         while pos < len(text):
             m = TOKEN.match(text, pos)
@@ -274,6 +278,9 @@ class Expression:
                 raise FigureError(f"'{self.text}': {text}(): {e}") from None
         if kind == "path":
             return resolve(self.data, split_path(text), text)
+        if kind == "xref":
+            name, path = text.split(".json:", 1)
+            return resolve(self.sources.load(name + ".json"), split_path(path), text)
         raise FigureError(f"'{self.text}': unexpected '{text}'")
 
 
@@ -340,7 +347,7 @@ class Figure:
         data = sources.load(self.file)
         if self.base:
             data = resolve(data, split_path(self.base), self.base)
-        value = Expression(self.expr, data).value()
+        value = Expression(self.expr, data, sources).value()
         return render(value, self.fmt, self.scale)
 
     def source(self):

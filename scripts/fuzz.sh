@@ -11,6 +11,7 @@
 #   FUZZ_WORK   scratch folder (default ${TMPDIR:-/tmp}/dvlinit-fuzz-TARGET; emptied first)
 #   FUZZ_ARGS   extra libFuzzer flags, e.g. "-max_len=20000 -seed=1"
 #   JOBS        build jobs (default nproc)
+#   FUZZ_RESULT a file to copy the run's figures to (JSON; always in FUZZ_WORK/result.json)
 # clang and libFuzzer come from Debian (clang, libclang-rt-14-dev); they are
 # installed here when missing, not by setup.sh: CI replays the corpus with gcc
 # (ctest -R fuzz_) and never fuzzes.
@@ -85,9 +86,19 @@ mapfile -t found < <(find "$work/artifacts" -type f \( -name 'crash-*' -o -name 
 echo
 echo "fuzz: fuzz_$target: ${execs:-?} executions in ${seconds} s, cov ${cov:-?}, ft ${ft:-?}, corpus $seeds -> $corpus_n inputs (new ones in $work/corpus)"
 bad=0
+findings=0
 for f in "${found[@]}"; do
-  case "$(basename "$f")" in slow-unit-*) echo "fuzz: slow input (not a failure): $f" ;; *) echo "fuzz: FINDING: $f"; bad=1 ;; esac
+  case "$(basename "$f")" in slow-unit-*) echo "fuzz: slow input (not a failure): $f" ;; *) echo "fuzz: FINDING: $f"; bad=1; findings=$((findings + 1)) ;; esac
 done
+# The same figures as JSON (docs/results/reliability/fuzz_*.json hold campaigns of such runs):
+# $work/result.json, and FUZZ_RESULT=FILE copies it there.
+fuzz_args="${FUZZ_ARGS:-}"
+fuzz_args="${fuzz_args//\\/\\\\}"
+fuzz_args="${fuzz_args//\"/\\\"}"
+printf '{\n "command": "scripts/fuzz.sh %s %s",\n "fuzz_args": "%s",\n "target": "%s",\n "executions": %s,\n "seconds": %s,\n "cov": %s,\n "ft": %s,\n "seeds": %s,\n "corpus_end": %s,\n "findings": %s,\n "exit_status": %s\n}\n' \
+  "$target" "$seconds" "$fuzz_args" "$target" "${execs:-null}" "$seconds" "${cov:-null}" "${ft:-null}" "$seeds" "$corpus_n" \
+  "$findings" "$rc" > "$work/result.json"
+[ -z "${FUZZ_RESULT:-}" ] || cp "$work/result.json" "$FUZZ_RESULT"
 if [ "$bad" = 1 ] || { [ "$rc" -ne 0 ] && [ "${#found[@]}" -eq 0 ]; }; then
   [ "$bad" = 1 ] || echo "fuzz: fuzz_$target exited with status $rc (see $work/fuzz.log)"
   echo "fuzz: replay one with $bin FILE; a fixed one goes to tests/fuzz/regressions/$target/"

@@ -32,7 +32,7 @@ EXPR is a key path, or arithmetic over key paths, without spaces:
   average.full.vrmse_mean/average.oracle.vrmse_mean, (a-b)/b*100, 1-x
   min(...), max(...), abs(...), mean(...), sum(...), len(...)   (on lists, elementwise with + - * /)
   runs[*].executions/reliability/fuzz_2026-12-15.json:runs[*].executions   OTHER.json:path reads
-                                    another file (a path right before it: in parentheses)
+                                    another file
 FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `WORD/WORD` for a true/false
 value (`yes/no`, `met/missed`), or `s` (the value as text, the default); `.0e` writes 1e-4 (no
 leading zeros in the exponent); a list is formatted
@@ -100,6 +100,9 @@ class Sources:
             if (base / name).is_file():
                 return base / name
         raise FigureError(f"{name}: no such result file (under docs/results/ or the repository)")
+
+    def exists(self, name):
+        return any((base / name).is_file() for base in (RESULTS, ROOT))
 
     def load(self, name):
         if name not in self.cache:
@@ -219,8 +222,19 @@ class Expression:
             m = TOKEN.match(text, pos)
             if not m or m.end() == pos:
                 raise FigureError(f"'{text}': cannot read from '{text[pos:]}'")
-            self.tokens.append((m.lastgroup, m.group(m.lastgroup)))
+            self.tokens += self.split_xref(m.group(m.lastgroup)) if m.lastgroup == "xref" \
+                else [(m.lastgroup, m.group(m.lastgroup))]
             pos = m.end()
+
+    def split_xref(self, text):
+        """`a.b/dir/f.json:c` (or `a.b-dir/f.json:c`) is a path divided by (minus) another file's
+        value when dir/f.json exists and a.b/dir/f.json does not."""
+        name = text.split(".json:", 1)[0] + ".json"
+        if not self.sources.exists(name):
+            for i in [i for i, c in enumerate(name) if c in "/-"]:
+                if re.fullmatch(PATH, text[:i]) and self.sources.exists(name[i + 1:]):
+                    return [("path", text[:i]), ("op", text[i]), ("xref", text[i + 1:])]
+        return [("xref", text)]
 
     def peek(self):
         return self.tokens[self.i] if self.i < len(self.tokens) else (None, None)
@@ -386,13 +400,15 @@ def scan(doc, lines):
             continue
         masked = mask_code(line)
         found = 0
-        for dm in DEFAULT.finditer(masked):
-            default = (dm.group("file"), dm.group("base") or "")
+        marks = sorted([(m.start(), "figs", m) for m in DEFAULT.finditer(masked)]
+                       + [(m.start(), "fig", m) for m in INLINE.finditer(masked)], key=lambda x: x[0])
+        for _, kind, m in marks:  # in the order of the line: a figs marker holds from where it is
             found += 1
-        for im in INLINE.finditer(masked):
-            text = line[im.start("text"):im.end("text")]
-            figures.append((Figure(doc, n, im.group("spec"), text, default), im))
-            found += 1
+            if kind == "figs":
+                default = (m.group("file"), m.group("base") or "")
+            else:
+                text = line[m.start("text"):m.end("text")]
+                figures.append((Figure(doc, n, m.group("spec"), text, default), m))
         if len(OPENING.findall(masked)) != found or BLOCK_END.match(line):
             errors.append(f"{rel(doc)}:{n}: a marker that is not closed on its line or not "
                           f"understood: {line.strip()[:120]}")

@@ -17,10 +17,11 @@ Standard library only (any python3). Markers are HTML comments, invisible on Git
 FILE is a .json path relative to docs/results/ or, when there is no such file, to the repository
 root (`public_split/report.json`, `bench/results.json`). It may be left out of a `fig` marker
 (its first word then does not end in .json); the figure then comes from the FILE of the nearest
-`figs` marker above it in the same document, and its EXPR is read inside that marker's BASE key
-path when it has one (`<!--figs families/families.json [family=public_split,etcs=paper]-->`
-at the start of a table row, then `<!--fig full_over_oracle .3f-->`). A `fig` marker that names
-its FILE reads from the top of the file.
+`figs` marker before it in the same document (above it, or earlier on its line: a `figs`
+marker holds from where it stands), and its EXPR is read inside that marker's BASE key path
+when it has one (`<!--figs families/families.json [family=public_split,etcs=paper]-->` at the
+start of a table row or cell, then `<!--fig full_over_oracle .3f-->`). A `fig` marker that
+names its FILE reads from the top of that file.
 
 EXPR is a key path, or arithmetic over key paths, without spaces:
   average.full.vrmse_mean           keys separated by dots
@@ -35,9 +36,8 @@ EXPR is a key path, or arithmetic over key paths, without spaces:
                                     another file
 FORMAT is a Python format spec (`.4f`, `,.0f`, `+.1f`, `d`), `WORD/WORD` for a true/false
 value (`yes/no`, `met/missed`), or `s` (the value as text, the default); `.0e` writes 1e-4 (no
-leading zeros in the exponent); a list is formatted
-element by element and joined by ", ". xSCALE multiplies a number first (`x100` for a fraction
-shown in %, `x1000` for m/s shown in mm/s).
+leading zeros in the exponent); a list is formatted element by element and joined by ", ".
+xSCALE multiplies a number first (`x100` for a fraction shown in %, `x1000` for m/s in mm/s).
 
 Fenced code blocks and `code spans` are not read, so markers can be shown in the docs.
 
@@ -191,9 +191,11 @@ def arith(op, a, b):
         return [arith(op, x, y) for x, y in zip(a, b)]
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b)):
         raise FigureError(f"'{op}' on {type(a).__name__} and {type(b).__name__}")
-    if op == "/" and b == 0:
-        raise FigureError("division by zero")
-    return {"+": a + b, "-": a - b, "*": a * b, "/": a / b if op == "/" else 0}[op]
+    if op == "/":
+        if b == 0:
+            raise FigureError("division by zero")
+        return a / b
+    return a + b if op == "+" else a - b if op == "-" else a * b
 
 
 def flat(values):
@@ -213,7 +215,7 @@ FUNCTIONS = {"min": lambda v: min(flat(v)), "max": lambda v: max(flat(v)),
 
 
 class Expression:
-    """A recursive-descent evaluator of EXPR against one result file (and, for FILE:path, others)."""
+    """A recursive-descent evaluator of EXPR against a result file (FILE:path reads others)."""
 
     def __init__(self, text, data, sources):
         self.text, self.data, self.sources, self.tokens, self.i = text, data, sources, [], 0
@@ -321,7 +323,7 @@ def render(value, fmt, scale):
             text = re.sub(r"([eE][-+]?)0+(\d)", r"\1\2", text)
         return text
     except (ValueError, TypeError) as e:
-        raise FigureError(f"format '{fmt}' of {value!r}: {e}") from None
+        raise FigureError(f"format '{fmt}' of {repr(value)[:60]}: {e}") from None
 
 
 # --- markers ----------------------------------------------------------------------------------
@@ -359,10 +361,13 @@ class Figure:
         if self.error:
             raise FigureError(self.error)
         data = sources.load(self.file)
-        if self.base:
-            data = resolve(data, split_path(self.base), self.base)
-        value = Expression(self.expr, data, sources).value()
-        return render(value, self.fmt, self.scale)
+        try:
+            if self.base:
+                data = resolve(data, split_path(self.base), self.base)
+            value = Expression(self.expr, data, sources).value()
+            return render(value, self.fmt, self.scale)
+        except FigureError as e:
+            raise FigureError(f"{self.file}{' ' + self.base if self.base else ''}: {e}") from None
 
     def source(self):
         """FILE and the key path as one would write them in full."""
@@ -401,7 +406,8 @@ def scan(doc, lines):
         masked = mask_code(line)
         found = 0
         marks = sorted([(m.start(), "figs", m) for m in DEFAULT.finditer(masked)]
-                       + [(m.start(), "fig", m) for m in INLINE.finditer(masked)], key=lambda x: x[0])
+                       + [(m.start(), "fig", m) for m in INLINE.finditer(masked)],
+                       key=lambda x: x[0])
         for _, kind, m in marks:  # in the order of the line: a figs marker holds from where it is
             found += 1
             if kind == "figs":
@@ -449,64 +455,80 @@ def block_lines(block, sources):
 
 # --- the three modes --------------------------------------------------------------------------
 
-def process(doc, sources, write, listing):
-    """Checks (or rewrites) one document; returns its problems and, when writing, its changes."""
-    text = doc.read_text(encoding="utf-8")
-    lines = text.split("\n")
-    figures, blocks, problems = scan(doc, lines)
-    changes = []
+def figure_messages(doc, lines, figures, sources, write):
+    """(line, column, kind, text) of every inline figure: 'list', 'change' or 'problem'; with
+    write, the changed figures are put into lines (right to left, so columns stay right)."""
+    out = []
     for fig, m in reversed(figures):
+        col = m.start()
         try:
             want = fig.expected(sources)
         except FigureError as e:
-            problems.append(f"{fig.where()}: {e}")
+            out.append((fig.line, col, "problem", f"{fig.where()}: {e}"))
             continue
-        if listing is not None:
-            listing.append(f"{fig.where()}: {fig.source()} {fig.fmt or 's'}"
-                           f"{'' if fig.scale is None else f' x{fig.scale:g}'} = {want}")
-        if want != fig.text:
-            if write:
-                line = lines[fig.line - 1]
-                lines[fig.line - 1] = line[:m.start("text")] + want + line[m.end("text"):]
-                changes.append(f"{fig.where()}: '{fig.text}' -> '{want}' ({fig.source()})")
-            else:
-                problems.append(f"{fig.where()}: {fig.source()}: expected '{want}', "
-                                f"found '{fig.text}'")
+        scale = "" if fig.scale is None else f" x{fig.scale:g}"
+        out.append((fig.line, col, "list", f"{fig.where()}: {fig.source()} {fig.fmt or 's'}{scale}"
+                                           f" = {want}"))
+        if want == fig.text:
+            continue
+        if write:
+            line = lines[fig.line - 1]
+            lines[fig.line - 1] = line[:m.start("text")] + want + line[m.end("text"):]
+            out.append((fig.line, col, "change",
+                        f"{fig.where()}: '{fig.text}' -> '{want}' ({fig.source()})"))
+        else:
+            out.append((fig.line, col, "problem", f"{fig.where()}: {fig.source()}: expected "
+                                                  f"'{want}', found '{fig.text}'"))
+    return out
+
+
+def block_messages(doc, lines, blocks, sources, write):
+    """The same for the blocks (bottom up, so that line numbers above stay right)."""
+    out = []
     for block in reversed(blocks):
-        where = f"{rel(doc)}:{block['line']}"
+        n, where = block["line"], f"{rel(doc)}:{block['line']}"
         try:
             want = block_lines(block, sources)
         except FigureError as e:
-            problems.append(f"{where}: {e}")
+            out.append((n, 0, "problem", f"{where}: {e}"))
             continue
-        if listing is not None:
-            listing.append(f"{where}: block {block['name']} {' '.join(block['files'])} "
-                           f"({len(want)} lines)")
-        have = lines[block["line"]:block["end"] - 1]
-        if want != have:
-            if write:
-                lines[block["line"]:block["end"] - 1] = want
-                changes.append(f"{where}: block {block['name']} rewritten")
-            else:
-                diff = next((i for i, (a, b) in enumerate(zip(want, have)) if a != b),
-                            min(len(want), len(have)))
-                problems.append(f"{where}: block {block['name']} differs from its files, first at "
-                                f"line {block['line'] + 1 + diff}: expected "
-                                f"'{want[diff] if diff < len(want) else '(end)'}', found "
-                                f"'{have[diff] if diff < len(have) else '(end)'}'")
-    if write and changes:
+        out.append((n, 0, "list", f"{where}: block {block['name']} {' '.join(block['files'])} "
+                                  f"({len(want)} lines)"))
+        have = lines[n:block["end"] - 1]
+        if want == have:
+            continue
+        if write:
+            lines[n:block["end"] - 1] = want
+            out.append((n, 0, "change", f"{where}: block {block['name']} rewritten"))
+        else:
+            i = next((i for i, (a, b) in enumerate(zip(want, have)) if a != b),
+                     min(len(want), len(have)))
+            out.append((n, 0, "problem", f"{where}: block {block['name']} differs from its files, "
+                        f"first at line {n + 1 + i}: expected "
+                        f"'{want[i] if i < len(want) else '(end)'}', found "
+                        f"'{have[i] if i < len(have) else '(end)'}'"))
+    return out
+
+
+def process(doc, sources, write):
+    """Checks (or rewrites) one document: its messages by kind, in the order of the document,
+    and how many figures and blocks it has."""
+    lines = doc.read_text(encoding="utf-8").split("\n")
+    figures, blocks, errors = scan(doc, lines)
+    # Figures first (a figure changes its line only), then the blocks from the bottom up (a block
+    # may change the line count below it).
+    out = figure_messages(doc, lines, figures, sources, write)
+    out += block_messages(doc, lines, blocks, sources, write)
+    if write and any(kind == "change" for _, _, kind, _ in out):
         doc.write_text("\n".join(lines), encoding="utf-8")
-    return sorted(problems, key=line_order), sorted(changes, key=line_order)
-
-
-def line_order(message):
-    """Sort key of a 'doc:line: ...' message."""
-    m = re.match(r"([^:]*):(\d+):", message)
-    return (m.group(1), int(m.group(2))) if m else (message, 0)
+    out.sort(key=lambda x: (x[0], x[1]))
+    by_kind = {k: [text for _, _, kind, text in out if kind == k] for k in ("list", "change")}
+    by_kind["problem"] = errors + [text for _, _, kind, text in out if kind == "problem"]
+    return by_kind, len(figures) + len(blocks)
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+    parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="exit 1 listing every figure that "
@@ -517,27 +539,23 @@ def main():
                         help="documents (default: README.md and docs/**/*.md)")
     args = parser.parse_args()
     sources = Sources()
-    problems, changes, listing, count = [], [], [], 0
+    problems, count = [], 0
     for doc in [d.resolve() for d in args.docs] or docs():
-        lst = [] if args.list else None
-        p, c = process(doc, sources, args.write, lst)
-        problems += p
-        changes += c
-        if args.list:
-            listing += sorted(lst, key=line_order)
-        text = doc.read_text(encoding="utf-8").split("\n")
-        figs, blocks, _ = scan(doc, text)
-        count += len(figs) + len(blocks)
-    for line in listing + changes:
-        print(line)
+        msgs, n = process(doc, sources, args.write)
+        count += n
+        problems += msgs["problem"]
+        for line in msgs["list"] if args.list else msgs["change"] if args.write else []:
+            print(line)
     for line in problems:
         print(line, file=sys.stderr)
-    verb = "rewrote" if args.write else "checked"
+    verb = "wrote" if args.write else "checked"
     print(f"docs_figures: {verb} {count} figures and blocks"
-          f"{f', {len(changes)} changed' if args.write else ''}"
           f"{f', {len(problems)} problems' if problems else ''}", file=sys.stderr)
     return 1 if problems else 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except BrokenPipeError:  # --list | head
+        sys.exit(0)

@@ -11,7 +11,7 @@ a fresh folder, applies the case's mutations, snapshots the folder (hashes),
 runs the tool there and compares.
 
     /usr/bin/python3 tests/bad_input/run_cases.py --bin-dir build/bin \
-        [--source-dir .] [--akit-dir ../shared/data/akit] [--markdown FILE] [--only REGEX] [-j 2]
+        [--source-dir .] [--akit-dir ../shared/data/akit] [--markdown FILE] [--json FILE] [--only REGEX] [-j 2]
 
 Python 3.11 standard library only; h5py for the HDF5 mutations (those cases
 are skipped when it is missing). Cases that need the A-KIT data skip without
@@ -714,6 +714,17 @@ def write_markdown(path: Path, results: list[Result], command: str) -> None:
     tmp.replace(path)
 
 
+def write_json(path: Path, results: list[Result], command: str, **timing) -> None:
+    """Writes the counts and the timing of a run to path (JSON, atomically), e.g.
+    docs/results/reliability/bad_input_timing.json, where RELIABILITY.md's figures come from."""
+    n = {s: sum(r.status == s for r in results) for s in ("pass", "FAIL", "SKIP")}
+    out = {"command": command, "cases": len(results), "pass": n["pass"], "fail": n["FAIL"],
+           "skipped": n["SKIP"], **{k: round(v, 1) if isinstance(v, float) else v for k, v in timing.items()}}
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(out, indent=1) + "\n")
+    tmp.replace(path)
+
+
 def load_cases(path: Path) -> list[dict]:
     with open(path, "rb") as fh:
         cases = tomllib.load(fh)["case"]
@@ -741,6 +752,8 @@ def main() -> int:
     ap.add_argument("--markdown", type=Path,
                     help="write the results table (Markdown) to this file; in a file with the markers "
                          f"{BEGIN_MARK} ... {END_MARK} only the text between them is replaced")
+    ap.add_argument("--json", type=Path, help="write the counts and the wall and CPU time of the run to this "
+                                              "file (JSON)")
     ap.add_argument("--only", help="run only the cases whose name matches this regex")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="cases run at once (default 2)")
     ap.add_argument("--keep", action="store_true", help="keep the temp folder (printed) for inspection")
@@ -800,6 +813,11 @@ def main() -> int:
                    "--bin-dir build/bin --markdown docs/RELIABILITY.md")
         write_markdown(a.markdown, results, command)
         print(f"run_cases: wrote {a.markdown}")
+    if a.json:
+        write_json(a.json, results, "/usr/bin/python3 tests/bad_input/run_cases.py " + " ".join(sys.argv[1:]),
+                   jobs=a.jobs, wall_s=secs, cpu_s=tools.ru_utime + tools.ru_stime + me.ru_utime + me.ru_stime,
+                   cpu_tools_s=tools.ru_utime + tools.ru_stime)
+        print(f"run_cases: wrote {a.json}")
     if n["FAIL"]:
         return 1
     required = [r for r in results if r.status == "SKIP" and r.required]

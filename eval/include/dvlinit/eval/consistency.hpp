@@ -1,0 +1,132 @@
+#pragma once
+/// Consistency of the stated uncertainty (the dvl_consistency tool, the benchmark's summary):
+/// the true terms are drawn from a sensor profile's prior, every method estimates them with a
+/// covariance, and per term the normalised error z = (estimate - truth) / sigma is collected.
+/// A method whose sigmas are right has mean z = 0 and mean z^2 = 1 per term, its NEES over a
+/// group of terms follows a chi-square of their count, and the rank of the truth among draws
+/// from its posterior is uniform (simulation-based calibration, Talts et al. 2018).
+///
+/// Data flows: ConsistencyRecord (one method on one draw; made by the driver) ->
+/// consistency_stats (per method: per term, per group) -> consistency_json /
+/// consistency_markdown (the report) and the z histograms' data for scripts/plot_consistency.py.
+///
+/// The 9 terms are, in order, roll, pitch, yaw [deg] (Euler angles of T_d^b, PROTOCOL section 1),
+/// k_x, k_y, k_z [fraction], b_x, b_y, b_z [m/s]; errors of the angles are wrapped to
+/// (-180, 180] deg. Terms a method does not estimate (fixed at 0: the baseline's b, the
+/// alignment stage's k and b) are left out of every statistic of that method.
+#include <array>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/geometry.hpp"
+
+namespace dvlinit::eval {
+
+using Vec9 = Eigen::Matrix<double, 9, 1>;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
+/// Names of the 9 terms in the order above.
+const std::array<const char*, 9>& consistency_term_names();
+
+/// One method's estimate on one draw, with the truth.
+struct ConsistencyRecord {
+  std::string method;   ///< row name ("full", "baseline", ...)
+  std::size_t draw = 0;  ///< index of the draw (the ETC) it belongs to
+  int repeat = 0;        ///< noise realisation of that draw
+  std::string window;    ///< which calibration window ("Trajectory7 from 0 s")
+  /// estimate - truth per term (angles wrapped, deg; k fraction; b m/s).
+  Vec9 error = Vec9::Zero();
+  /// Covariance of the estimate over the same 9 terms in the same units (the Euler block
+  /// J cov_theta J^T); only the rows and columns of estimated terms are read.
+  Mat9 covariance = Mat9::Zero();
+  /// The prior's sigma of each term in the same units (for the posterior/prior ratio: what the
+  /// data moved); 0 where unknown.
+  Vec9 prior_sigma = Vec9::Zero();
+  /// Which terms the method estimates (false: fixed at 0 by the method, not judged).
+  std::array<bool, 9> estimated{};
+  /// Cramer-Rao bound of pitch and yaw [deg] for this window (from the draw's noise, the
+  /// window's velocity excitation and its effective sample size), when the driver computed it.
+  std::optional<std::array<double, 2>> crb_pitch_yaw_deg;
+};
+
+/// Statistics of one term of one method over its records.
+struct TermStats {
+  std::size_t count = 0;      ///< records in which the method estimated the term
+  double mean_z = 0.0;        ///< mean of error / sigma
+  double mean_z2 = 0.0;       ///< mean of (error / sigma)^2: 1 for right sigmas
+  double within_1 = 0.0;      ///< fraction with |z| <= 1 (0.683 for a Gaussian)
+  double within_2 = 0.0;      ///< |z| <= 2 (0.954)
+  double within_3 = 0.0;      ///< |z| <= 3 (0.997)
+  double rms_error = 0.0;     ///< RMS of the error (the term's units)
+  double median_sigma = 0.0;  ///< median stated sigma (the term's units)
+  /// Median of sigma / prior sigma: near 1 the data did not move the term (z^2 = 1 by
+  /// construction there), below 0.5 the window determined it. NaN without prior sigmas.
+  double median_sigma_over_prior = 0.0;
+  /// SBC: histogram of the rank of the truth among `sbc_samples` draws from N(estimate, sigma^2),
+  /// in `sbc_bins` bins of equal width; uniform for right sigmas.
+  std::vector<std::size_t> sbc_histogram;
+  double sbc_chi2 = 0.0;   ///< Pearson chi-square of the histogram against uniform
+  double sbc_p = 0.0;      ///< its p-value (bins - 1 degrees of freedom)
+  std::vector<double> z;   ///< every z, for the histograms of the plot
+};
+
+/// NEES of a group of terms (the 3 angles; all 9) over the records that estimate all of them:
+/// NEES = e^T C^-1 e per record, its mean (ANEES) and the chi-square 95 % interval of the mean of
+/// `count` independent chi-square(dof) values, [chi2_0.025(count dof), chi2_0.975(count dof)] /
+/// count.
+struct NeesStats {
+  std::string group;          ///< "angles" or "all"
+  int dof = 0;                ///< terms in the group the method estimates
+  std::size_t count = 0;      ///< records used
+  double anees = 0.0;         ///< mean NEES
+  double interval_lo = 0.0;   ///< chi-square 95 % interval of the ANEES
+  double interval_hi = 0.0;
+  bool inside = false;        ///< interval_lo <= anees <= interval_hi
+};
+
+/// Sharpness of pitch and yaw: RMS error against the RMS Cramer-Rao bound over the records that
+/// carry one (the target: ratio <= 1.5).
+struct SharpnessStats {
+  std::size_t count = 0;
+  std::array<double, 2> rms_error_deg{};   ///< pitch, yaw
+  std::array<double, 2> rms_crb_deg{};     ///< pitch, yaw
+  std::array<double, 2> ratio{};           ///< rms error / rms CRB
+  std::array<double, 2> median_sigma_deg{};
+};
+
+/// Everything about one method.
+struct MethodConsistency {
+  std::string method;
+  std::size_t records = 0;
+  std::array<TermStats, 9> terms;
+  NeesStats angles, all;
+  std::optional<SharpnessStats> sharpness;
+};
+
+struct ConsistencyOptions {
+  int sbc_samples = 99;       ///< posterior draws per record for the rank statistic
+  int sbc_bins = 10;          ///< bins of the rank histogram
+  std::uint64_t seed = 1;     ///< seeds the posterior draws of the SBC
+};
+
+/// Statistics of every method in records (methods in order of first appearance).
+std::vector<MethodConsistency> consistency_stats(const std::vector<ConsistencyRecord>& records,
+                                                 const ConsistencyOptions& options = {});
+
+/// Chi-square quantile of `dof` degrees of freedom at probability p (0 < p < 1).
+double chi2_quantile(double p, double dof);
+/// Upper tail probability P(X > x) of a chi-square of `dof` degrees of freedom.
+double chi2_sf(double x, double dof);
+
+/// consistency.json: per method, per term and per group, plus `meta` (what was drawn, from which
+/// profile and data, the command) as given.
+nlohmann::ordered_json consistency_json(const std::vector<MethodConsistency>& stats,
+                                        const nlohmann::ordered_json& meta);
+/// consistency.md: the tables of consistency_json with the targets beside them.
+std::string consistency_markdown(const std::vector<MethodConsistency>& stats,
+                                 const nlohmann::ordered_json& meta);
+
+}  // namespace dvlinit::eval

@@ -62,6 +62,7 @@ if(DVLINIT_WITH_TORCH)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(logs/ros2)
 add_subdirectory(noise)
 add_subdirectory(pipeline)
 add_subdirectory(models)  # without LibTorch, only the metadata.json checks

@@ -18,10 +18,15 @@ packages=(
   librosbag-storage-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
   pluginlib-dev librcpputils-dev libament-index-cpp-dev
   python3-rosbag python3-geometry-msgs python3-nav-msgs python3-sensor-msgs
+  # ROS 2 logs without ROS 2 (logs/ros2, ../shared/ROS2_LOGS.md); Node for the interop tests
+  libzstd-dev liblz4-dev libsqlite3-dev libyaml-cpp-dev libfastcdr-dev nodejs npm
 )
 
 missing=()
 for p in "${packages[@]}"; do
+  # npm: Debian's package, unless the installed nodejs brings its own (NodeSource's does, and
+  # Debian's npm would then conflict with it).
+  if [ "$p" = npm ] && command -v npm >/dev/null; then continue; fi
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if ((${#missing[@]})); then
@@ -29,6 +34,16 @@ if ((${#missing[@]})); then
   if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+
+# Foxglove's MCAP and CDR libraries for the ROS 2 interop tests (tests/node, pinned by its
+# package-lock.json): npm ci when node_modules is missing or older than the lock file.
+node_dir="$here/tests/node"
+if [ ! -f "$node_dir/node_modules/.package-lock.json" ] ||
+  [ "$node_dir/package-lock.json" -nt "$node_dir/node_modules/.package-lock.json" ]; then
+  echo "setup: npm ci in tests/node"
+  (cd "$node_dir" && npm ci --no-audit --no-fund --loglevel=error) ||
+    echo "setup: npm ci in tests/node failed: the ROS 2 interop test (ros2_node_readback) will be skipped" >&2
 fi
 
 jobs="$(nproc)"

@@ -123,6 +123,15 @@ if(DVLINIT_WITH_TORCH)
   set_tests_properties(kill_train kill_outputs PROPERTIES TIMEOUT 900)
 endif()
 
+# The ROS 2 log layer (dvlinit::ros2) against fixtures of Foxglove's writer (tests/data/ros2/),
+# and the hidden [node] case as its own CTest: our MCAP read back by Foxglove's reader (needs
+# tests/node/node_modules, which scripts/setup.sh installs with npm ci; Skipped without it).
+dvlinit_test(test_ros2 SOURCES test_ros2.cpp LIBS dvlinit::ros2 ${DVLINIT_SQLITE_LIB})
+target_include_directories(test_ros2 SYSTEM PRIVATE ${DVLINIT_SQLITE_INCLUDE})
+dvlinit_sanitize(test_ros2)
+add_test(NAME ros2_node_readback COMMAND test_ros2 "[node]")
+set_tests_properties(ros2_node_readback PROPERTIES TIMEOUT 300)
+
 # A test that could not run exits 77 (tests/test_skip.hpp, run_cases.py, the scripts): Skipped.
 get_property(_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_tests} PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds one libFuzzer target (clang, ASan + UBSan, no LibTorch) and runs it for
 # SECONDS on a scratch copy of its seed corpus and saved regressions.
-#   scripts/fuzz.sh TARGET SECONDS      TARGET: csv | etc | pack | metadata
+#   scripts/fuzz.sh TARGET SECONDS      TARGET: csv | etc | pack | metadata | mcap | db3 | cdr
 # The repository's corpus is only read: new inputs and crash files go to the
 # scratch folder, which is printed at the end. Exit status: 0 when the run found
 # nothing, 1 when it left a crash, leak, timeout or out-of-memory file, 2 on a
@@ -18,13 +18,13 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  echo "usage: scripts/fuzz.sh TARGET SECONDS   (TARGET: csv, etc, pack, metadata)" >&2
+  echo "usage: scripts/fuzz.sh TARGET SECONDS   (TARGET: csv, etc, pack, metadata, mcap, db3, cdr)" >&2
   exit 2
 }
 [ $# -eq 2 ] || usage
 target="${1#fuzz_}"
 seconds="$2"
-case "$target" in csv | etc | pack | metadata) ;; *) usage ;; esac
+case "$target" in csv | etc | pack | metadata | mcap | db3 | cdr) ;; *) usage ;; esac
 [[ "$seconds" =~ ^[1-9][0-9]*$ ]] || usage
 
 build_dir="${BUILD_DIR:-$here/build-fuzz}"

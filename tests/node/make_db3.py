@@ -6,7 +6,8 @@ ns, hex]):
   jazzy.db3     one file, schema version 4: schema, metadata, topics (type_description_hash),
                 message_definitions (ros2msg text), messages
   split_db3/    metadata.yaml + two files, the messages split at the middle of the log time
-usage: /usr/bin/python3 make_db3.py PAYLOAD.json OUT_DIR"""
+With --seeds: the fuzz_db3 seeds instead, seed_humble.db3 and seed_jazzy.db3 (single files).
+usage: /usr/bin/python3 make_db3.py PAYLOAD.json OUT_DIR [--seeds]"""
 import json
 import os
 import shutil
@@ -73,6 +74,10 @@ def metadata(folder, files, topics, count):
 
 
 topics = list(payload.items())
+if "--seeds" in sys.argv:
+    db(os.path.join(out, "seed_humble.db3"), topics, rows_of(topics), jazzy=False)
+    db(os.path.join(out, "seed_jazzy.db3"), topics, rows_of(topics), jazzy=True)
+    sys.exit(0)
 count = sum(len(t["messages"]) for _, t in topics)
 humble = os.path.join(out, "humble_db3")
 shutil.rmtree(humble, ignore_errors=True)

@@ -189,3 +189,38 @@ writeFileSync(json, JSON.stringify(payload));
 execFileSync("/usr/bin/python3", [join(here, "make_db3.py"), json, out], { stdio: "inherit" });
 execFileSync("rm", ["-f", json]);
 console.log(`fixtures written to ${out} (${full.length} bytes for dvl_zstd.mcap)`);
+
+// Seed corpora of the fuzz targets (tests/fuzz/corpus/{mcap,cdr,db3}): tiny files of each kind.
+const seeds = join(here, "..", "fuzz", "corpus");
+for (const d of ["mcap", "cdr", "db3"]) mkdirSync(join(seeds, d), { recursive: true });
+const tiny = (names) => {
+  const t = topics(names);
+  for (const v of Object.values(t)) v.messages = v.messages.slice(0, 3);
+  return t;
+};
+const tinySet = ["/dvl/twist", "/odom", "/tf_static", "/dvl/data", "/dvl/twist_stamped"];
+for (const [name, opts] of Object.entries({
+  zstd: {}, lz4: { compression: "lz4" }, none: { compression: "none" },
+  nosummary: { summary: false }, smallchunks: { chunkSize: 512 },
+})) await writeMcap(`../../fuzz/corpus/mcap/seed_${name}.mcap`, tiny(tinySet), opts);
+const cut = await writeMcap(null, tiny(tinySet), { chunkSize: 512 });
+writeFileSync(join(seeds, "mcap", "seed_cut.mcap"), cut.subarray(0, Math.floor(cut.length / 2)));
+// CDR seeds: one type byte (tests/fuzz/fuzz_cdr.cpp: 0 Dvl, 1 TwistWithCovarianceStamped,
+// 2 TwistStamped, 3 Odometry, 4 TFMessage), then the message.
+const cdrTypes = [["/dvl/data", 0], ["/dvl/twist", 1], ["/dvl/twist_stamped", 2], ["/odom", 3], ["/tf_static", 4]];
+for (const [name, code] of cdrTypes) {
+  const t = topics([name])[name];
+  const w = writerFor(t.type, definition(t.type));
+  const bytes = Buffer.from(w.writeMessage(t.messages[0][1]));
+  writeFileSync(join(seeds, "cdr", `seed_${name.replaceAll("/", "_").slice(1)}.cdr`), Buffer.concat([Buffer.from([code]), bytes]));
+}
+const seedPayload = {};
+for (const [name, t] of Object.entries(tiny(main))) {
+  const w = writerFor(t.type, definition(t.type));
+  seedPayload[name] = { type: t.type, definition: definition(t.type),
+    messages: t.messages.map(([i, obj]) => [logTime(obj, i).toString(), Buffer.from(w.writeMessage(obj)).toString("hex")]) };
+}
+writeFileSync(json, JSON.stringify(seedPayload));
+execFileSync("/usr/bin/python3", [join(here, "make_db3.py"), json, join(seeds, "db3"), "--seeds"], { stdio: "inherit" });
+execFileSync("rm", ["-f", json]);
+console.log(`fuzz seeds written to ${seeds}/{mcap,cdr,db3}`);

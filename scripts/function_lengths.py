@@ -14,7 +14,7 @@ import re
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-FOLDERS = ["core", "noise", "pipeline", "models", "train", "infer", "app"]
+FOLDERS = ["core", "logs", "noise", "pipeline", "models", "train", "infer", "app"]
 SCOPE = re.compile(r"\b(namespace|class|struct|union|enum)\b[^()]*$|extern\s+\"C\"\s*$")
 
 

@@ -128,6 +128,7 @@ endif()
 # tests/node/node_modules, which scripts/setup.sh installs with npm ci; Skipped without it).
 dvlinit_test(test_ros2 SOURCES test_ros2.cpp LIBS dvlinit::ros2 ${DVLINIT_SQLITE_LIB})
 target_include_directories(test_ros2 SYSTEM PRIVATE ${DVLINIT_SQLITE_INCLUDE})
+target_include_directories(test_ros2 PRIVATE ${PROJECT_SOURCE_DIR}/logs/ros2/src)  # crc32.hpp
 dvlinit_sanitize(test_ros2)
 add_test(NAME ros2_node_readback COMMAND test_ros2 "[node]")
 set_tests_properties(ros2_node_readback PROPERTIES TIMEOUT 300)

@@ -12,8 +12,10 @@
 #include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
+#include "crc32.hpp"  // logs/ros2/src: the CRC's two paths are compared here
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/logs/ros2/cdr.hpp"
 #include "dvlinit/logs/ros2/log.hpp"
@@ -264,6 +266,22 @@ TEST_CASE("rosbag2 SQLite: a Humble folder, a Jazzy file, a split folder", "[ros
   check_dvl_twist(split.read_velocities("/dvl/twist"), 80);
   CHECK_THAT(error_of([] { Log::open(kData / "split_db3").read_velocities("/x"); }),
              Contains("/dvl/twist (geometry_msgs/msg/TwistWithCovarianceStamped)"));
+}
+
+TEST_CASE("CRC-32: the check value, and the fast path equal to the tables everywhere", "[ros2]") {
+  using namespace dvlinit::logs::ros2::detail;
+  const std::string nine = "123456789";
+  CHECK(crc32(reinterpret_cast<const std::uint8_t*>(nine.data()), 9) == 0xCBF43926u);
+  std::vector<std::uint8_t> b(4096 + 64);
+  std::mt19937 rng(7);
+  for (auto& x : b) x = static_cast<std::uint8_t>(rng());
+  for (std::size_t off = 0; off < 16; ++off)
+    for (std::size_t n = 0; n <= 1200; n += (n < 300 ? 1 : 37)) {
+      INFO("offset " << off << ", length " << n);
+      REQUIRE(crc32_update(0x12345678u, b.data() + off, n) ==
+              crc32_by_tables(0x12345678u, b.data() + off, n));
+    }
+  CHECK(crc32(b.data(), 4096) == crc32_update(crc32(b.data(), 1000), b.data() + 1000, 3096));
 }
 
 TEST_CASE("CDR: big-endian, alignment after the header, bounds", "[ros2]") {

@@ -34,11 +34,13 @@ inline std::uint16_t load_u16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
 }
 
-/// Reads the fields of one record; `what` names it in errors ("Chunk record at offset 1234").
+/// Reads the fields of one record; errors name it ("Chunk record at offset 1234[, part]"), the
+/// name built only when it is needed.
 class Fields {
  public:
-  Fields(const std::string& file, std::string what, Span s)
-      : file_(file), what_(std::move(what)), s_(s) {}
+  Fields(const std::string& file, const char* record, std::uint64_t offset, Span s,
+         const char* part = nullptr)
+      : file_(file), record_(record), part_(part), offset_(offset), s_(s) {}
 
   std::uint8_t u8(const char* field) { return need(1, field)[0]; }
   std::uint16_t u16(const char* field) { return load_u16(need(2, field)); }
@@ -59,7 +61,9 @@ class Fields {
   bool done() const { return pos_ == s_.size; }
 
   [[noreturn]] void fail(const std::string& why) const {
-    throw DataError(file_, 0, 0, what_ + ": " + why);
+    throw DataError(file_, 0, 0,
+                    std::string(record_) + " record at offset " + std::to_string(offset_) +
+                        (part_ ? std::string(", ") + part_ : std::string()) + ": " + why);
   }
 
  private:
@@ -79,7 +83,9 @@ class Fields {
   }
 
   const std::string& file_;
-  std::string what_;
+  const char* record_;
+  const char* part_;
+  std::uint64_t offset_;
   Span s_;
   std::size_t pos_ = 0;
 };

@@ -99,6 +99,14 @@ void read_pass(const Log::Impl& log, std::vector<Pending>& wanted) {
       for (const auto& [source, index] : log.topics.at(p.topic).parts)
         if (source == s) indexes.push_back(index), by_index[index] = &p;
     const Source& src = *log.sources[s];
+    // Room for the messages the file says it has, as far as its size makes that plausible.
+    std::error_code ec;
+    const std::uint64_t file_bytes = std::filesystem::file_size(src.file(), ec);
+    for (Pending& p : wanted) {
+      const std::uint64_t n =
+          std::min<std::uint64_t>(log.topics.at(p.topic).messages, ec ? 0 : file_bytes / 8);
+      if (p.type != MessageType::tf_message) p.samples.reserve(p.samples.size() + n);
+    }
     src.read(indexes, [&](std::size_t index, std::uint64_t log_time, const std::uint8_t* data,
                           std::size_t size) {
       Pending& p = *by_index.at(index);
@@ -177,10 +185,11 @@ std::map<std::string, std::vector<VelocitySample>> Log::read_velocities(
       throw DataError(impl_->path.string(), 0, 0,
                       "topic " + p.topic + " (" + impl_->topics.at(p.topic).type +
                           "): expected messages, found none");
-    std::stable_sort(p.samples.begin(), p.samples.end(),
-                     [](const VelocitySample& a, const VelocitySample& b) {
-                       return a.log_time_ns < b.log_time_ns;
-                     });
+    const auto by_log_time = [](const VelocitySample& a, const VelocitySample& b) {
+      return a.log_time_ns < b.log_time_ns;
+    };
+    if (!std::is_sorted(p.samples.begin(), p.samples.end(), by_log_time))
+      std::stable_sort(p.samples.begin(), p.samples.end(), by_log_time);
     stamp_warnings(impl_->path.string(), p, impl_->warnings);
     out[p.topic] = std::move(p.samples);
   }

@@ -58,7 +58,13 @@ struct Visitor {
 /// Parses the record body of a Schema / Channel / Message / Metadata and hands it to v.
 void visit_record(const std::string& file, std::uint8_t op, Span body, std::uint64_t offset,
                   const Visitor& v);
-/// Decompresses a Chunk record body (checking sizes and the CRC) and walks its records.
+/// Decompresses a Chunk record body (checking sizes and the CRC) into scratch (or returns the
+/// body's own bytes when uncompressed): the chunk's records.
+Span unpack_chunk(const std::string& file, Span body, std::uint64_t offset,
+                  std::vector<std::uint8_t>& scratch);
+/// Walks the records of an unpacked chunk (errors name the chunk's offset).
+void walk_chunk(const std::string& file, Span records, std::uint64_t offset, const Visitor& v);
+/// unpack_chunk then walk_chunk.
 /// `scratch` is the decompression buffer, reused across chunks.
 void visit_chunk(const std::string& file, Span body, std::uint64_t offset, const Visitor& v,
                  std::vector<std::uint8_t>& scratch);

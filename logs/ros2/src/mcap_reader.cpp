@@ -20,14 +20,10 @@ std::string hex32(std::uint32_t v) {
   return b;
 }
 
-std::string at(const char* record, std::uint64_t offset) {
-  return std::string(record) + " record at offset " + std::to_string(offset);
-}
-
-std::map<std::string, std::string> string_map(const std::string& file, const std::string& what,
-                                              Fields& f, const char* field) {
+std::map<std::string, std::string> string_map(const std::string& file, const char* record,
+                                              std::uint64_t offset, Fields& f, const char* field) {
   const Span body = f.bytes32(field);
-  Fields m(file, what + ", map " + field, body);
+  Fields m(file, record, offset, body, field);
   std::map<std::string, std::string> out;
   while (!m.done()) {
     std::string k = m.string(field);
@@ -53,7 +49,7 @@ namespace detail {
 void visit_record(const std::string& file, std::uint8_t op, Span body, std::uint64_t offset,
                   const Visitor& v) {
   if (op == kMessage && v.message) {
-    Fields f(file, at("Message", offset), body);
+    Fields f(file, "Message", offset, body);
     McapMessage m{};
     m.channel_id = f.u16("channel_id");
     if (v.wanted && (m.channel_id >= v.wanted->size() || !(*v.wanted)[m.channel_id])) return;
@@ -65,7 +61,7 @@ void visit_record(const std::string& file, std::uint8_t op, Span body, std::uint
     m.size = data.size;
     v.message(m);
   } else if (op == kSchema && v.schema) {
-    Fields f(file, at("Schema", offset), body);
+    Fields f(file, "Schema", offset, body);
     const std::uint16_t id = f.u16("id");
     Schema s;
     s.name = f.string("name");
@@ -74,26 +70,26 @@ void visit_record(const std::string& file, std::uint8_t op, Span body, std::uint
     s.data.assign(reinterpret_cast<const char*>(d.data), d.size);
     if (id != 0) v.schema(id, std::move(s));  // id 0 is invalid and ignored (spec)
   } else if (op == kChannel && v.channel) {
-    Fields f(file, at("Channel", offset), body);
+    Fields f(file, "Channel", offset, body);
     McapChannel c;
     c.id = f.u16("id");
     c.schema_id = f.u16("schema_id");
     c.topic = f.string("topic");
     c.message_encoding = f.string("message_encoding");
-    string_map(file, at("Channel", offset), f, "metadata");
+    string_map(file, "Channel", offset, f, "metadata");
     v.channel(std::move(c));
   } else if (op == kMetadata && v.metadata) {
-    Fields f(file, at("Metadata", offset), body);
+    Fields f(file, "Metadata", offset, body);
     McapMetadata m;
     m.name = f.string("name");
-    m.values = string_map(file, at("Metadata", offset), f, "metadata");
+    m.values = string_map(file, "Metadata", offset, f, "metadata");
     v.metadata(std::move(m));
   }
 }
 
-void visit_chunk(const std::string& file, Span body, std::uint64_t offset, const Visitor& v,
-                 std::vector<std::uint8_t>& scratch) {
-  Fields f(file, at("Chunk", offset), body);
+Span unpack_chunk(const std::string& file, Span body, std::uint64_t offset,
+                  std::vector<std::uint8_t>& scratch) {
+  Fields f(file, "Chunk", offset, body);
   f.u64("message_start_time");
   f.u64("message_end_time");
   const std::uint64_t size = f.u64("uncompressed_size");
@@ -115,17 +111,28 @@ void visit_chunk(const std::string& file, Span body, std::uint64_t offset, const
       f.fail("wrong CRC of the uncompressed records: the chunk says " + hex32(crc) +
              ", its records give " + hex32(got));
   }
+  return records;
+}
+
+void walk_chunk(const std::string& file, Span records, std::uint64_t offset, const Visitor& v) {
   std::size_t pos = 0;
   while (pos < records.size) {
     std::uint8_t op;
     Span inner;
     if (!record_at(records, pos, op, inner))
-      f.fail("the record at byte " + std::to_string(pos) + " of the uncompressed records runs " +
-             "past their end (" + std::to_string(records.size) + " bytes)");
-    // Offsets inside a chunk are named as chunk offset + position in its records.
+      throw DataError(file, 0, 0,
+                      "Chunk record at offset " + std::to_string(offset) + ": the record at byte " +
+                          std::to_string(pos) + " of the uncompressed records runs past their " +
+                          "end (" + std::to_string(records.size) + " bytes)");
+    // Records inside a chunk are named by the chunk's offset.
     visit_record(file, op, inner, offset, v);
     pos += kRecordHead + inner.size;
   }
+}
+
+void visit_chunk(const std::string& file, Span body, std::uint64_t offset, const Visitor& v,
+                 std::vector<std::uint8_t>& scratch) {
+  walk_chunk(file, unpack_chunk(file, body, offset, scratch), offset, v);
 }
 
 }  // namespace detail
@@ -149,7 +156,7 @@ void scan_data(McapReader::State& st) {
     Span body;
     if (!record_at(s, pos, op, body)) break;
     if (op == kDataEnd) {
-      Fields f(st.file, at("Data End", pos), body);
+      Fields f(st.file, "Data End", pos, body);
       st.data_crc = f.u32("data_section_crc");
       st.data_end_at = pos;
       ended = true;
@@ -215,7 +222,7 @@ McapReader::State& make(std::shared_ptr<McapReader::State>& st) {
   Span body;
   if (!record_at(s, sizeof kMagic, op, body) || op != kHeader)
     throw DataError(st->file, 0, 0, "expected the Header record at offset 8, found none");
-  Fields h(st->file, at("Header", 8), body);
+  Fields h(st->file, "Header", 8, body);
   st->profile = h.string("profile");
   if (!read_summary(*st)) {
     st->indexed = false;
@@ -225,6 +232,36 @@ McapReader::State& make(std::shared_ptr<McapReader::State>& st) {
   }
   attach_schemas(*st);
   return *st;
+}
+
+}  // namespace
+
+namespace {
+
+/// The chunks at `offsets` (named by Chunk Index records), each decompressed and CRC-checked
+/// while the previous one's messages are visited (on a second thread when `parallel`).
+void read_chunks(const McapReader::State& st, const std::vector<std::size_t>& offsets,
+                 const Visitor& v, bool parallel) {
+  const Span s = st.bytes->span();
+  std::vector<std::uint8_t> buffers[2];
+  auto unpack = [&st, &s, &buffers, &offsets](std::size_t i) {
+    const std::size_t pos = offsets[i];
+    std::uint8_t op;
+    Span body;
+    if (!record_at(s, pos, op, body) || op != kChunk || pos + kRecordHead + body.size > st.data_end)
+      throw DataError(st.file, 0, 0,
+                      "expected a Chunk record at offset " + std::to_string(pos) +
+                          " (named by a Chunk Index record), found none");
+    return unpack_chunk(st.file, body, pos, buffers[i % 2]);
+  };
+  const auto policy = parallel ? std::launch::async : std::launch::deferred;
+  std::future<Span> next;
+  if (!offsets.empty()) next = std::async(policy, unpack, 0);
+  for (std::size_t i = 0; i < offsets.size(); ++i) {
+    const Span records = next.get();
+    if (i + 1 < offsets.size()) next = std::async(policy, unpack, i + 1);
+    walk_chunk(st.file, records, offsets[i], v);
+  }
 }
 
 }  // namespace
@@ -272,21 +309,14 @@ void McapReader::read_messages(const std::vector<std::uint16_t>& ids,
           }).share();
     });
   std::vector<std::uint8_t> scratch;
-  auto one_chunk = [&](std::size_t pos) {
-    std::uint8_t op;
-    Span body;
-    if (!record_at(s, pos, op, body) || op != kChunk || pos + kRecordHead + body.size > st.data_end)
-      throw DataError(st.file, 0, 0,
-                      "expected a Chunk record at offset " + std::to_string(pos) +
-                          " (named by a Chunk Index record), found none");
-    visit_chunk(st.file, body, pos, v, scratch);
-  };
   if (st.indexed) {
+    std::vector<std::size_t> todo;
     for (const ChunkRef& c : st.chunks) {
       bool any = c.channels.empty();
       for (const std::uint16_t id : c.channels) any = any || wanted[id];
-      if (any) one_chunk(static_cast<std::size_t>(c.offset));
+      if (any) todo.push_back(static_cast<std::size_t>(c.offset));
     }
+    read_chunks(st, todo, v, s.size > (8u << 20));
   } else {
     std::size_t pos = sizeof kMagic;
     std::uint8_t op;

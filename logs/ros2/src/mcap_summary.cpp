@@ -54,14 +54,14 @@ void check_summary_crc(const McapReader::State& st, const Footer& f) {
 }
 
 ChunkRef chunk_index(const std::string& file, Span body, std::uint64_t offset) {
-  Fields f(file, "Chunk Index record at offset " + std::to_string(offset), body);
+  Fields f(file, "Chunk Index", offset, body);
   f.u64("message_start_time");
   f.u64("message_end_time");
   ChunkRef c;
   c.offset = f.u64("chunk_start_offset");
   c.length = f.u64("chunk_length");
-  Fields m(file, "Chunk Index record at offset " + std::to_string(offset) + ", map",
-           f.bytes32("message_index_offsets"));
+  Fields m(file, "Chunk Index", offset, f.bytes32("message_index_offsets"),
+           "message_index_offsets");
   while (!m.done()) {
     c.channels.push_back(m.u16("channel id"));
     m.u64("message index offset");
@@ -71,7 +71,7 @@ ChunkRef chunk_index(const std::string& file, Span body, std::uint64_t offset) {
 
 void statistics(McapReader::State& st, Span body, std::uint64_t offset,
                 std::map<std::uint16_t, std::uint64_t>& counts) {
-  Fields f(st.file, "Statistics record at offset " + std::to_string(offset), body);
+  Fields f(st.file, "Statistics", offset, body);
   f.u64("message_count");
   f.u16("schema_count");
   f.u32("channel_count");
@@ -80,8 +80,8 @@ void statistics(McapReader::State& st, Span body, std::uint64_t offset,
   f.u32("chunk_count");
   f.u64("message_start_time");
   f.u64("message_end_time");
-  Fields m(st.file, "Statistics record at offset " + std::to_string(offset) + ", map",
-           f.bytes32("channel_message_counts"));
+  Fields m(st.file, "Statistics", offset, f.bytes32("channel_message_counts"),
+           "channel_message_counts");
   while (!m.done()) {
     const std::uint16_t id = m.u16("channel id");
     counts[id] = m.u64("message count");
@@ -110,7 +110,7 @@ void walk_summary(McapReader::State& st, std::uint64_t from, std::uint64_t to,
       statistics(st, body, pos, counts);
       have_counts = !counts.empty();
     } else if (op == kMetadataIndex) {
-      Fields f(st.file, "Metadata Index record at offset " + std::to_string(pos), body);
+      Fields f(st.file, "Metadata Index", pos, body);
       const std::uint64_t off = f.u64("offset");
       st.metadata_refs.emplace_back(off, f.u64("length"));
     } else {

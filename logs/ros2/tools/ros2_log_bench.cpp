@@ -1,0 +1,110 @@
+// Speed of the ROS 2 log reader (bench/log_read.sh runs it beside `cat`):
+//   ros2_log_bench write FILE [HOURS]   a mission MCAP: DVL at 4 Hz (TwistWithCovarianceStamped,
+//                                       /dvl/twist) and odometry at 50 Hz (nav_msgs/msg/Odometry,
+//                                       /odom), zstd chunks of 1 MiB, seeded noise
+//   ros2_log_bench read FILE            opens it and reads both topics in one pass (decompression,
+//                                       CRCs and CDR decoding included); prints the time, the
+//                                       messages and the file's MB/s
+// Not a library tool (no CLI11, not installed): a benchmark beside the library.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "dvlinit/logs/ros2/cdr.hpp"
+#include "dvlinit/logs/ros2/log.hpp"
+#include "dvlinit/logs/ros2/mcap_writer.hpp"
+#include "dvlinit/logs/ros2/messages.hpp"
+
+using namespace dvlinit;
+using namespace dvlinit::logs::ros2;
+
+namespace {
+
+void header(CdrWriter& w, std::int64_t t_ns, const std::string& frame) {
+  w.i32(static_cast<std::int32_t>(t_ns / 1000000000));
+  w.u32(static_cast<std::uint32_t>(t_ns % 1000000000));
+  w.string(frame);
+}
+
+std::vector<std::uint8_t> odometry(std::int64_t t_ns, const Vec3& p, const Vec3& v,
+                                   double yaw_rate) {
+  CdrWriter w;
+  header(w, t_ns, "odom");
+  w.string("base_link");
+  for (int i = 0; i < 3; ++i) w.f64(p[i]);
+  for (const double q : {0.0, 0.0, 0.0, 1.0}) w.f64(q);
+  for (int i = 0; i < 36; ++i) w.f64(i % 7 == 0 ? 0.01 : 0.0);
+  for (int i = 0; i < 3; ++i) w.f64(v[i]);
+  for (const double a : {0.0, 0.0, yaw_rate}) w.f64(a);
+  for (int i = 0; i < 36; ++i) w.f64(i % 7 == 0 ? 1e-4 : 0.0);
+  return w.bytes();
+}
+
+int write(const std::string& file, double hours) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  McapWriter w(out);
+  const MessageType tc = MessageType::twist_with_covariance_stamped, od = MessageType::odometry;
+  const auto dvl = w.add_channel(w.add_schema(type_name(tc), "ros2msg", definition_text(tc)),
+                                 "/dvl/twist", "cdr");
+  const auto odom =
+      w.add_channel(w.add_schema(type_name(od), "ros2msg", definition_text(od)), "/odom", "cdr");
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const std::int64_t t0 = 1700000000LL * 1000000000LL, step = 20000000;  // 50 Hz
+  const auto n = static_cast<std::int64_t>(hours * 3600 * 50);
+  for (std::int64_t i = 0; i < n; ++i) {
+    const std::int64_t t = t0 + i * step;
+    const double tau = static_cast<double>(i) / 50.0;
+    const Vec3 v(1.5 + 0.2 * std::sin(tau / 60), 0.1 * std::cos(tau / 45), 0.02);
+    const auto o = odometry(t, v * tau, v + Vec3(noise(rng), noise(rng), noise(rng)), 0.001);
+    w.add_message(odom, static_cast<std::uint64_t>(t), static_cast<std::uint64_t>(t), o.data(),
+                  o.size());
+    if (i % 12 == 0) {  // 4 Hz (every 12.5th sample, rounded down to every 12th: 4.17 Hz)
+      TwistOut m;
+      m.stamp_ns = t;
+      m.frame_id = "dvl_link";
+      m.linear = Vec3(v.x(), -v.y(), -v.z()) + Vec3(noise(rng), noise(rng), noise(rng));
+      m.linear_covariance = Mat3::Identity() * 1e-4;
+      const auto d = encode_twist_with_covariance(m);
+      w.add_message(dvl, static_cast<std::uint64_t>(t), static_cast<std::uint64_t>(t), d.data(),
+                    d.size());
+    }
+  }
+  w.finish();
+  out.close();
+  if (!out) {
+    std::fprintf(stderr, "ros2_log_bench: writing %s failed\n", file.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+int read(const std::string& file) {
+  const auto start = std::chrono::steady_clock::now();
+  const Log log = Log::open(file);
+  const auto both = log.read_velocities(std::vector<std::string>{"/dvl/twist", "/odom"});
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double mb = static_cast<double>(std::filesystem::file_size(file)) / 1e6;
+  std::printf("read %zu DVL + %zu odometry messages of %.1f MB in %.3f s: %.0f MB/s\n",
+              both.at("/dvl/twist").size(), both.at("/odom").size(), mb, s, mb / s);
+  for (const auto& w : log.warnings()) std::printf("warning: %s\n", w.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string mode = argc > 1 ? argv[1] : "";
+  try {
+    if (mode == "write" && (argc == 3 || argc == 4))
+      return write(argv[2], argc == 4 ? std::stod(argv[3]) : 1.0);
+    if (mode == "read" && argc == 3) return read(argv[2]);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ros2_log_bench: %s\n", e.what());
+    return 1;
+  }
+  std::fprintf(stderr, "usage: ros2_log_bench write FILE [HOURS] | read FILE\n");
+  return 2;
+}

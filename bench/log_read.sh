@@ -22,7 +22,7 @@ bytes="$(stat -c %s "$file")"
 cat "$file" > /dev/null && "$bin" read "$file" > /dev/null  # warm-up: the page cache
 
 now() { date +%s%N; }
-mbps() { echo "scale=1; $bytes * 1000 / $1 / 1000" | bc; }  # bytes over ns -> MB/s
+mbps() { echo "scale=1; $bytes * 1000 / $1" | bc; }  # bytes per ns * 1000 = MB/s
 cats=() ours=()
 for ((r = 1; r <= repeats; ++r)); do
   t0="$(now)"; cat "$file" > /dev/null; t1="$(now)"

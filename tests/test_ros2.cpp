@@ -547,3 +547,26 @@ TEST_CASE("Foxglove's reader reads our MCAP back", "[ros2][.node]") {
   CHECK(rc == 0);
   CHECK_THAT(log, Contains("6000 messages match"));
 }
+
+TEST_CASE("rosbag2 folders of MCAP files, with and without metadata.yaml", "[ros2]") {
+  test::TempDir dir;
+  const fs::path bag = dir.path / "mission";
+  fs::create_directories(bag);
+  fs::copy_file(kData / "dvl_zstd.mcap", bag / "mission_0.mcap");
+  std::ofstream(bag / "metadata.yaml") << "rosbag2_bagfile_information:\n  version: 8\n"
+                                          "  storage_identifier: mcap\n  relative_file_paths:\n"
+                                          "    - mission_0.mcap\n";
+  const Log log = Log::open(bag);
+  CHECK(log.storage() == Storage::mcap);
+  CHECK(log.warnings().empty());
+  check_dvl_twist(log.read_velocities("/dvl/twist"), 80);
+  fs::remove(bag / "metadata.yaml");
+  const Log bare = Log::open(bag);
+  CHECK(has_warning(bare, "no metadata.yaml"));
+  check_odom(bare.read_velocities("/odom"));
+  std::ofstream(bag / "metadata.yaml") << "rosbag2_bagfile_information: [unclosed\n";
+  CHECK_THAT(error_of([&] { Log::open(bag); }), Contains("metadata.yaml"));
+  std::ofstream(bag / "metadata.yaml") << "rosbag2_bagfile_information:\n  relative_file_paths:\n"
+                                          "    - missing_0.mcap\n";
+  CHECK_THAT(error_of([&] { Log::open(bag); }), Contains("missing_0.mcap"));
+}

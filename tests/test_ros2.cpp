@@ -413,6 +413,13 @@ TEST_CASE("Damaged MCAP bytes are errors naming the file, never a crash", "[ros2
   }
   bad_data[index_at + 9 + 6 + 3] ^= 0x01;  // inside the first entry's log time
   CHECK_THAT(open_bytes(bad_data), Contains("damaged.mcap") && Contains("wrong data section CRC"));
+  // Cut inside the summary: every message is there, the warning says the summary is missing.
+  const McapReader no_footer = McapReader::from_bytes(
+      "nofooter.mcap",
+      std::vector<std::uint8_t>(indexed.begin(),
+                                indexed.begin() + static_cast<long>(summary_start) + 10));
+  REQUIRE(no_footer.warnings().size() == 1);
+  CHECK_THAT(no_footer.warnings()[0], Contains("after its data section"));
   // A record length past the end of the file: a cut-off file, read up to there.
   std::string cut = good;
   const std::uint64_t past = 1u << 30;

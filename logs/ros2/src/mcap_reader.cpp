@@ -186,6 +186,9 @@ void scan_data(McapReader::State& st) {
                           std::to_string(s.size) + " bytes); read up to the last complete " +
                           "record, ending at offset " + std::to_string(last_good) + " (" +
                           std::to_string(chunks) + " chunks)");
+  else if (ended && !st.has_footer)
+    st.warnings.push_back(st.file + ": cut off after its data section (no footer): every " +
+                          "message was read, the summary is missing");
   else if (!ended)
     st.warnings.push_back(st.file + ": cut off (no Data End record and no footer): read up to " +
                           "the end of the file (" + std::to_string(chunks) + " chunks)");

@@ -137,6 +137,7 @@ void find_data_end(McapReader::State& st, std::uint64_t summary_start) {
 bool read_summary(McapReader::State& st) {
   Footer f;
   if (!read_footer(st, f)) return false;
+  st.has_footer = true;
   const std::uint64_t end = f.summary_offset_start ? f.summary_offset_start : f.at;
   if (f.summary_start == 0) return false;  // no summary: the caller scans the data section
   if (f.summary_start < sizeof kMagic || f.summary_start > end || end > f.at)

@@ -30,6 +30,8 @@ struct TopicInfo {
   std::uint64_t messages = 0;  ///< message count over every storage file
 };
 
+/// A log opened for reading. Copies share the opened files; one Log is not for use from several
+/// threads at once (read_* calls add to its warnings).
 class Log {
  public:
   /// Opens an MCAP file, a .db3 file or a rosbag2 folder; DataError naming the path otherwise.

@@ -577,3 +577,30 @@ TEST_CASE("rosbag2 folders of MCAP files, with and without metadata.yaml", "[ros
                                           "    - missing_0.mcap\n";
   CHECK_THAT(error_of([&] { Log::open(bag); }), Contains("missing_0.mcap"));
 }
+
+TEST_CASE("McapWriter: messages without chunks' compression, and one type per topic", "[ros2]") {
+  test::TempDir dir;
+  const fs::path file = dir.path / "two.mcap";
+  {
+    std::ofstream out(file, std::ios::binary);
+    McapWriterOptions opt;
+    opt.compression = "";
+    opt.chunk_bytes = 600;
+    McapWriter w(out, opt);
+    const MessageType a = MessageType::twist_stamped,
+                      b = MessageType::twist_with_covariance_stamped;
+    const auto ca =
+        w.add_channel(w.add_schema(type_name(a), "ros2msg", definition_text(a)), "/v", "cdr");
+    const auto cb =
+        w.add_channel(w.add_schema(type_name(b), "ros2msg", definition_text(b)), "/v", "cdr");
+    TwistOut m;
+    m.frame_id = "x";
+    const auto bytes = encode_twist_with_covariance(m);
+    w.add_message(cb, 1, 1, bytes.data(), bytes.size());
+    w.add_message(ca, 2, 2, bytes.data(), bytes.size());
+    w.finish();
+  }
+  CHECK(McapReader::open(file).indexed());
+  CHECK_THAT(error_of([&] { Log::open(file); }),
+             Contains("/v") && Contains("channels of different types"));
+}

@@ -41,6 +41,12 @@ class McapSource : public Source {
         topics_.push_back(std::move(t));
         channels_.emplace_back();
       }
+      const SourceTopic& first = topics_[it->second];
+      if (first.type != c.schema_name || first.encoding != c.message_encoding ||
+          first.definition.value_or("") != (c.schema_encoding.empty() ? "" : c.schema_data))
+        throw DataError(r_.file(), 0, 0,
+                        "topic " + c.topic + " has channels of different types or definitions (" +
+                            first.type + ", " + c.schema_name + "); expected one per topic");
       topics_[it->second].messages += c.messages;
       all_counted = all_counted && c.counted;
       channels_[it->second].push_back(id);

@@ -6,7 +6,8 @@
 # open, both topics decompressed, CRC-checked and decoded), the file in the page cache for both
 # (a warm-up read first). Prints each run's MB/s (file bytes per second), the medians and
 # their ratio (target: the reader at >= 25 % of cat's bytes per second).
-# Environment: BUILD_DIR (default build-notorch, else build), FILE (default a temp file).
+# Environment: BUILD_DIR (default build-notorch, else build), FILE (default a temp file),
+# COMPRESSION (zstd, the default, or none: the same log in uncompressed chunks).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 repeats="${1:-5}"
@@ -16,8 +17,9 @@ if [ -z "$build" ]; then
 fi
 bin="${build:-$here/build}/bin/ros2_log_bench"
 [ -x "$bin" ] || { echo "log_read: $bin missing; build the target ros2_log_bench" >&2; exit 2; }
-file="${FILE:-${TMPDIR:-/tmp}/dvlinit_bench_1h.mcap}"
-[ -f "$file" ] || "$bin" write "$file" 1
+compression="${COMPRESSION:-zstd}"
+file="${FILE:-${TMPDIR:-/tmp}/dvlinit_bench_1h_$compression.mcap}"
+[ -f "$file" ] || "$bin" write "$file" 1 "$compression"
 bytes="$(stat -c %s "$file")"
 cat "$file" > /dev/null && "$bin" read "$file" > /dev/null  # warm-up: the page cache
 

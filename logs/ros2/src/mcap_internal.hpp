@@ -81,7 +81,7 @@ struct McapReader::State {
   std::map<std::uint16_t, McapChannel> channels;
   std::map<std::uint16_t, detail::Schema> schemas;
   bool indexed = false;
-  bool has_footer = false;  ///< the file ends with a Footer record and the magic
+  bool has_footer = false;               ///< the file ends with a Footer record and the magic
   std::vector<detail::ChunkRef> chunks;  ///< indexed: from the Chunk Index records
   std::vector<std::pair<std::uint64_t, std::uint64_t>> metadata_refs;  ///< (offset, length)
   std::uint64_t data_end = 0;     ///< end of the complete part of the data section

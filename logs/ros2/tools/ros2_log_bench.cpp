@@ -1,7 +1,8 @@
 // Speed of the ROS 2 log reader (bench/log_read.sh runs it beside `cat`):
-//   ros2_log_bench write FILE [HOURS]   a mission MCAP: DVL at 4 Hz (TwistWithCovarianceStamped,
+//   ros2_log_bench write FILE [HOURS [zstd|none]]
+//                                       a mission MCAP: DVL at 4 Hz (TwistWithCovarianceStamped,
 //                                       /dvl/twist) and odometry at 50 Hz (nav_msgs/msg/Odometry,
-//                                       /odom), zstd chunks of 1 MiB, seeded noise
+//                                       /odom), chunks of 1 MiB (zstd by default), seeded noise
 //   ros2_log_bench read FILE            opens it and reads both topics in one pass (decompression,
 //                                       CRCs and CDR decoding included); prints the time, the
 //                                       messages and the file's MB/s
@@ -42,9 +43,11 @@ std::vector<std::uint8_t> odometry(std::int64_t t_ns, const Vec3& p, const Vec3&
   return w.bytes();
 }
 
-int write(const std::string& file, double hours) {
+int write(const std::string& file, double hours, const std::string& compression) {
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  McapWriter w(out);
+  McapWriterOptions options;
+  options.compression = compression == "none" ? "" : compression;
+  McapWriter w(out, options);
   const MessageType tc = MessageType::twist_with_covariance_stamped, od = MessageType::odometry;
   const auto dvl = w.add_channel(w.add_schema(type_name(tc), "ros2msg", definition_text(tc)),
                                  "/dvl/twist", "cdr");
@@ -98,13 +101,13 @@ int read(const std::string& file) {
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   try {
-    if (mode == "write" && (argc == 3 || argc == 4))
-      return write(argv[2], argc == 4 ? std::stod(argv[3]) : 1.0);
+    if (mode == "write" && argc >= 3 && argc <= 5)
+      return write(argv[2], argc >= 4 ? std::stod(argv[3]) : 1.0, argc == 5 ? argv[4] : "zstd");
     if (mode == "read" && argc == 3) return read(argv[2]);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ros2_log_bench: %s\n", e.what());
     return 1;
   }
-  std::fprintf(stderr, "usage: ros2_log_bench write FILE [HOURS] | read FILE\n");
+  std::fprintf(stderr, "usage: ros2_log_bench write FILE [HOURS [zstd|none]] | read FILE\n");
   return 2;
 }

@@ -5,6 +5,9 @@
 #   logs:    the readers and writers of every format (A-KIT folders, CSV and column maps, ROS 1
 #            bags), through one read_log. Only this library links rosbag (and the ROS 2 storage
 #            and compression libraries).
+# ROS 2 storage (MCAP, rosbag2 SQLite) and CDR: dvlinit::ros2, linked privately by dvlinit::logs.
+add_subdirectory(ros2)
+
 dvlinit_library(streams
   SOURCES src/frames.cpp src/streams.cpp src/vehicle_log.cpp
   PUBLIC_LIBS dvlinit::core)

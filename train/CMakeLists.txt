@@ -2,7 +2,8 @@
 # The pack library is torch-free on purpose: it only turns A-KIT trajectories
 # into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
 dvlinit_library(pack
-  SOURCES src/pack.cpp src/h5_precheck.cpp
+  SOURCES src/pack_schema.cpp src/pack_h5.cpp src/pack_config.cpp src/pack_cut.cpp
+          src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp
   PUBLIC_LIBS dvlinit::noise dvlinit::install
   PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})

@@ -13,7 +13,7 @@
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/noise/etc.hpp"
-#include "dvlinit/train/pack.hpp"
+#include "dvlinit/train/pack_writer.hpp"
 #ifdef DVLINIT_WITH_TORCH
 #include <torch/script.h>
 

@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <string>
 
-#include "dvlinit/train/pack.hpp"
+#include "dvlinit/train/pack_reader.hpp"
 #include "fuzz_common.hpp"
 
 using namespace dvlinit;

@@ -18,7 +18,9 @@ endif()
 
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer
-    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp src/shm_reduce.cpp
+    SOURCES src/train_config.cpp src/tensor_set.cpp src/trainer.cpp src/checkpoint.cpp
+            src/early_stopping.cpp src/metrics_csv.cpp src/tasks.cpp src/fused_adam.cpp
+            src/distributed.cpp src/shm_reduce.cpp
     PUBLIC_LIBS dvlinit::pack dvlinit::models dvlinit::pipeline)  # pipeline: the true terms of an ETC
   # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.

@@ -1,3 +1,6 @@
+/// The training loop: per epoch, a seeded shuffle, the steps (one process, or data-parallel
+/// with the gradients all-reduced), validation, the metrics row, early stopping and a
+/// checkpoint; a stop request ends the run between two steps with a checkpoint of that step.
 #include "dvlinit/train/trainer.hpp"
 
 #include <malloc.h>
@@ -7,26 +10,47 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <cstring>
-#include <fstream>
+#include <cstdio>
 #include <numeric>
 #include <optional>
 #include <random>
-#include <set>
 #include <sstream>
 
+#include "checkpoint.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/seed.hpp"
 #include "dvlinit/models/import.hpp"
-#include "dvlinit/pipeline/metrics.hpp"
 #include "dvlinit/train/distributed.hpp"
 #include "dvlinit/train/fused_adam.hpp"
+#include "early_stopping.hpp"
+#include "metrics_csv.hpp"
+#include "run.hpp"
 
 namespace dvlinit::train {
 
+namespace detail {
+
+Run::Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c, Distributed& d)
+    : task(t),
+      train_set(tr),
+      val_set(va),
+      cfg(c),
+      dist(d),
+      dir(c.resume.empty() ? c.out : c.resume),
+      optimizer(t.module->parameters(),
+                torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay)),
+      key(run_key(c, *t.module, d.size())) {}
+
+}  // namespace detail
+
 namespace {
+
+using detail::Run;
+using detail::RunState;
+
+constexpr const char* kMetrics = "metrics.csv";
 
 /// Keeps freed memory in the process between training steps. With glibc's defaults every
 /// step's large temporaries (activations, gradients, the optimizer's buffers: 0.1-3 MB each)
@@ -38,131 +62,12 @@ void keep_freed_memory() {
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 }
 
-constexpr const char* kCheckpoint = "checkpoint.pt";
-constexpr const char* kBest = "best.pt";
-constexpr const char* kMetrics = "metrics.csv";
-
-torch::Tensor string_tensor(const std::string& s) {
-  auto t = torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
-  std::memcpy(t.data_ptr(), s.data(), s.size());
-  return t;
-}
-
-std::string tensor_string(const torch::Tensor& t) {
-  const auto c = t.contiguous();
-  return std::string(static_cast<const char*>(c.data_ptr()), static_cast<std::size_t>(c.numel()));
-}
-
-void save_module_atomic(torch::nn::Module& module, const std::filesystem::path& file) {
-  torch::serialize::OutputArchive archive;
-  module.save(archive);
-  PendingFile out(file);
-  archive.save_to(out.write_path().string());
-  out.commit();
-}
-
-void load_module(torch::nn::Module& module, const std::filesystem::path& file) {
-  torch::serialize::InputArchive archive;
-  archive.load_from(file.string());
-  module.load(archive);
-}
-
-/// The config fields that must match for a resume (threads and resume may change).
-nlohmann::json resume_key(const TrainConfig& c) {
-  return {{"data", c.data},
-          {"epochs", c.epochs},
-          {"batch_size", c.batch_size},
-          {"lr", c.lr},
-          {"weight_decay", c.weight_decay},
-          {"clip_norm", c.clip_norm},
-          {"schedule", c.schedule},
-          {"step_epochs", c.step_epochs},
-          {"step_gamma", c.step_gamma},
-          {"lr_min", c.lr_min},
-          {"patience", c.patience},
-          {"val_trajectories", c.val_trajectories},
-          {"seed", c.seed},
-          {"normalize", c.normalize},
-          {"max_epoch_fraction", c.max_epoch_fraction},
-          {"init_from", c.init_from}};
-}
-
 std::atomic<int> g_stop_signal{0};
 
 void on_signal(int sig) {
   g_stop_signal.store(sig);
   stop_requested().store(true);
 }
-
-/// The columns after the validation figures; world_size and allreduce_share were appended.
-constexpr const char* kTailColumns = ",seconds,train_samples_per_s";
-constexpr const char* kNewColumns = ",world_size,allreduce_share";
-
-/// metrics.csv of a run resumed from a checkpoint older than the new columns: the columns
-/// appended, its rows (one process) filled with world_size 1 and allreduce_share 0.
-std::string upgrade_metrics(const std::string& csv) {
-  const auto eol = csv.find('\n');
-  if (csv.empty() || csv.substr(0, eol).find(kNewColumns) != std::string::npos) return csv;
-  std::istringstream in(csv);
-  std::string line, out;
-  for (bool header = true; std::getline(in, line); header = false)
-    out += line + (header ? kNewColumns : ",1,0") + "\n";
-  return out;
-}
-
-/// The resume key: the settings, the architecture (the weights of one model would load into
-/// another where the shapes agree, prealign or short_conv, and silently mean another model),
-/// the world size (it sets the global batch) and the intra-op thread count in use (it sets the
-/// order of the floating-point sums, so another count would not resume bit for bit).
-nlohmann::json run_key(const TrainConfig& cfg, torch::nn::Module& module, int world_size) {
-  nlohmann::json key = resume_key(cfg);
-  std::ostringstream m;
-  module.pretty_print(m);
-  key["model"] = m.str();
-  key["world_size"] = world_size;
-  key["threads"] = torch::get_num_threads();
-  return key;
-}
-
-/// What a checkpoint holds besides the weights and the optimizer.
-struct RunState {
-  int epochs_done = 0;
-  double best_val = std::numeric_limits<double>::infinity();
-  int best_epoch = -1;
-  int bad_epochs = 0;
-  std::string metrics_csv;
-  /// Inside an epoch (SIGINT/SIGTERM): the steps done of the next epoch (0: at its start),
-  /// their loss sum and windows (all ranks), torch's CPU generator (dropout) at that step.
-  int64_t step = 0;
-  double loss_sum = 0.0;
-  int64_t seen = 0;
-  torch::Tensor generator;
-};
-
-/// One run: the task, its data and settings, and what every step uses.
-struct Run {
-  Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c, Distributed& d)
-      : task(t),
-        train_set(tr),
-        val_set(va),
-        cfg(c),
-        dist(d),
-        dir(c.resume.empty() ? c.out : c.resume),
-        optimizer(t.module->parameters(),
-                  torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay)),
-        key(run_key(c, *t.module, d.size())) {}
-  Task& task;
-  const TensorSet& train_set;
-  const TensorSet& val_set;
-  const TrainConfig& cfg;
-  Distributed& dist;
-  std::filesystem::path dir;
-  FusedAdam optimizer;
-  nlohmann::json key;                                  ///< what a resume must match
-  int64_t per_epoch = 0, global_batch = 0, steps = 0;  ///< windows, windows per step, steps
-  std::vector<std::string> val_names;
-  int64_t weight_checks = 0;  ///< dist.check_every: checks passed
-};
 
 /// One epoch's training pass (windows and loss summed over ranks).
 struct EpochStats {
@@ -179,105 +84,6 @@ struct Validation {
   double loss = 0.0;
   std::vector<double> extra;
 };
-
-/// Writes checkpoint.pt (rank 0 alone): everything needed to continue after st.epochs_done
-/// epochs plus st.step steps of the next.
-void save_checkpoint(Run& r, const RunState& st) {
-  if (!r.dist.is_root()) return;
-  torch::serialize::OutputArchive archive, model_archive, opt_archive;
-  r.task.module->save(model_archive);
-  r.optimizer.save(opt_archive);
-  archive.write("model", model_archive);
-  archive.write("optimizer", opt_archive);
-  archive.write("epoch", torch::tensor(static_cast<int64_t>(st.epochs_done)));
-  archive.write("step", torch::tensor(st.step));
-  archive.write("loss_sum", torch::tensor(st.loss_sum, torch::kFloat64));
-  archive.write("seen", torch::tensor(st.seen));
-  {
-    auto gen = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(gen.mutex());
-    archive.write("generator", gen.get_state());
-  }
-  archive.write("best_val", torch::tensor(st.best_val, torch::kFloat64));
-  archive.write("best_epoch", torch::tensor(static_cast<int64_t>(st.best_epoch)));
-  archive.write("bad_epochs", torch::tensor(static_cast<int64_t>(st.bad_epochs)));
-  archive.write("metrics_csv", string_tensor(st.metrics_csv));
-  archive.write("config", string_tensor(r.key.dump()));
-  PendingFile checkpoint(r.dir / kCheckpoint);
-  archive.save_to(checkpoint.write_path().string());
-  checkpoint.commit();
-}
-
-/// The bytes of checkpoint.pt as rank 0 reads them, on every rank.
-std::string checkpoint_bytes(Run& r) {
-  const auto ck = r.dir / kCheckpoint;
-  std::string bytes;
-  r.dist.agree([&] {
-    if (!r.dist.is_root()) return;
-    if (!std::filesystem::exists(ck))
-      throw std::runtime_error(ck.string() + ": expected a checkpoint to resume from, none exists");
-    std::ifstream in(ck, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    if (!in.good() && !in.eof()) throw std::runtime_error(ck.string() + ": could not be read");
-  });
-  return r.dist.broadcast_bytes(std::move(bytes));
-}
-
-/// Restores the weights, the optimizer and the run state from checkpoint.pt: every rank from
-/// the same bytes (rank 0's file). Throws ConfigError when the settings differ from the run's.
-RunState load_checkpoint(Run& r) {
-  const auto ck = r.dir / kCheckpoint;
-  const std::string bytes = checkpoint_bytes(r);
-  torch::serialize::InputArchive archive;
-  archive.load_from(bytes.data(), bytes.size());
-  // A fresh tensor per key: read() into a defined tensor keeps its dtype.
-  auto read = [&](const char* name) {
-    torch::Tensor t;
-    archive.read(name, t);
-    return t;
-  };
-  const auto saved = nlohmann::json::parse(tensor_string(read("config")));
-  std::string diff;
-  for (const auto& [k, v] : r.key.items())
-    // Keys newer than the checkpoint (the model, threads, init_from, world_size) pass when they
-    // hold what older runs had: checkpoints written before them resume as before.
-    if (!saved.contains(k) && (k == "model" || k == "threads" || (k == "init_from" && v == "") ||
-                               (k == "world_size" && v == 1)))
-      continue;
-    else if (saved.value(k, nlohmann::json()) != v)
-      diff += " " + k + " (checkpoint " + saved[k].dump() + ", now " + v.dump() + ")" +
-              (k == "threads"
-                   ? ": another thread count sums in another order and would not resume bit for "
-                     "bit; pass --threads " +
-                         saved[k].dump()
-                   : "");
-  if (!diff.empty())
-    throw ConfigError(ck.string() +
-                      ": resume needs the settings of the interrupted run; differs:" + diff);
-  torch::serialize::InputArchive model_archive, opt_archive;
-  archive.read("model", model_archive);
-  archive.read("optimizer", opt_archive);
-  r.task.module->load(model_archive);
-  r.optimizer.load(opt_archive);
-  RunState st;
-  st.epochs_done = static_cast<int>(read("epoch").item<int64_t>());
-  st.best_val = read("best_val").item<double>();
-  st.best_epoch = static_cast<int>(read("best_epoch").item<int64_t>());
-  st.bad_epochs = static_cast<int>(read("bad_epochs").item<int64_t>());
-  st.metrics_csv = upgrade_metrics(tensor_string(read("metrics_csv")));
-  torch::Tensor step;
-  if (archive.try_read("step", step) && step.item<int64_t>() > 0) {
-    // Saved by SIGINT/SIGTERM inside an epoch: continue at that step.
-    st.step = step.item<int64_t>();
-    st.loss_sum = read("loss_sum").item<double>();
-    st.seen = read("seen").item<int64_t>();
-    st.generator = read("generator");
-  }
-  spdlog::info("resumed {} at epoch {}{} (best validation loss {:.6g} at epoch {})", r.dir.string(),
-               st.epochs_done + 1, st.step ? fmt::format(", step {}", st.step + 1) : "",
-               st.best_val, st.best_epoch);
-  return st;
-}
 
 [[noreturn]] void diverged(const Run& r, const std::string& value, int epoch, int64_t s) {
   throw std::runtime_error("training diverged: the loss is " + value + " at epoch " +
@@ -468,11 +274,7 @@ void record_epoch(Run& r, RunState& st, int epoch, const EpochStats& e, const Va
       std::chrono::duration<double>(std::chrono::steady_clock::now() - e.started).count();
   const double lr = learning_rate(r.cfg, epoch), rate = (e.seen - e.seen_before) / e.train_secs;
   const double train_loss = e.loss_sum / std::max<int64_t>(e.seen, 1);
-  if (st.metrics_csv.empty()) {
-    st.metrics_csv = "epoch,lr,train_loss,val_loss";
-    for (const auto& n : r.val_names) st.metrics_csv += "," + n;
-    st.metrics_csv += std::string(kTailColumns) + kNewColumns + "\n";
-  }
+  if (st.metrics_csv.empty()) st.metrics_csv = detail::metrics_header(r.val_names);
   std::ostringstream row;
   row.precision(8);
   row << epoch + 1 << ',' << lr << ',' << train_loss << ',' << v.loss;
@@ -491,143 +293,7 @@ void record_epoch(Run& r, RunState& st, int epoch, const EpochStats& e, const Va
                                       r.dist.size(), 100 * e.wait_secs / e.train_secs)
                         : "");
 }
-
-/// Early stopping: keeps the best epoch (best.pt, written by rank 0) and counts the epochs
-/// without improvement. True when the patience has run out. Every rank decides on the same
-/// (all-reduced, broadcast) validation loss.
-bool early_stop(Run& r, RunState& st, int epoch, double val_loss) {
-  if (!std::isfinite(val_loss))
-    throw std::runtime_error("validation loss is not finite at epoch " + std::to_string(epoch + 1));
-  if (val_loss < st.best_val) {
-    st.best_val = val_loss;
-    st.best_epoch = epoch + 1;
-    st.bad_epochs = 0;
-    if (r.dist.is_root()) save_module_atomic(*r.task.module, r.dir / kBest);
-    return false;
-  }
-  if (++st.bad_epochs < r.cfg.patience) return false;
-  spdlog::info("early stop: no validation improvement for {} epochs (best {:.5g} at epoch {})",
-               r.cfg.patience, st.best_val, st.best_epoch);
-  return true;
-}
-
-/// The best weights (best.pt), finalized (the sigma calibration) and exported as TorchScript
-/// with metadata.json (rank 0 alone).
-std::filesystem::path export_best(Run& r, const RunState& st, const nlohmann::json& metadata) {
-  auto& module = *r.task.module;
-  load_module(module, r.dir / kBest);
-  module.eval();
-  nlohmann::json meta = metadata;
-  if (r.task.finalize) {
-    torch::NoGradGuard no_grad;
-    meta["calibration"] = r.task.finalize(r.val_set);
-  }
-  meta["training"]["best_epoch"] = st.best_epoch;
-  meta["training"]["best_val_loss"] = st.best_val;
-  meta["training"]["config"] = resume_key(r.cfg);
-  meta["training"]["world_size"] = r.dist.size();
-  const auto file = r.dir / (r.task.kind + ".pt");
-  r.task.export_model(meta, file);
-  spdlog::info("exported the best model (epoch {}, validation loss {:.5g}) to {}", st.best_epoch,
-               st.best_val, file.string());
-  return file;
-}
 }  // namespace
-
-Validity TrainConfig::check() const {
-  if (data.empty()) return InvalidValue{"data", "expected a pack file (from dvl_pack)"};
-  if (out.empty() && resume.empty()) return InvalidValue{"out", "expected a run folder"};
-  if (!out.empty() && !resume.empty()) {
-    // Both name the run folder; two different ones leave it unclear where the run goes.
-    auto norm = [](const std::string& p) {
-      std::string s = std::filesystem::path(p).lexically_normal().string();
-      while (s.size() > 1 && s.back() == '/') s.pop_back();
-      return s;
-    };
-    if (norm(out) != norm(resume))
-      return InvalidValue{"resume",
-                          "expected the run folder of out (" + out + ") or no out, got " + resume};
-  }
-  if (epochs < 1) return InvalidValue{"epochs", "expected at least 1"};
-  if (batch_size < 1) return InvalidValue{"batch_size", "expected at least 1"};
-  if (!(lr > 0)) return InvalidValue{"lr", "expected a positive learning rate"};
-  if (!(weight_decay >= 0)) return InvalidValue{"weight_decay", "expected >= 0"};
-  if (!(clip_norm >= 0)) return InvalidValue{"clip_norm", "expected >= 0 (0 turns clipping off)"};
-  if (schedule != "cosine" && schedule != "step" && schedule != "constant")
-    return InvalidValue{"schedule", "expected cosine, step or constant, got '" + schedule + "'"};
-  if (step_epochs < 1) return InvalidValue{"step_epochs", "expected at least 1"};
-  if (!(step_gamma > 0 && step_gamma <= 1))
-    return InvalidValue{"step_gamma", "expected a factor in (0, 1]"};
-  if (!(lr_min >= 0 && lr_min <= lr)) return InvalidValue{"lr_min", "expected 0 <= lr_min <= lr"};
-  if (patience < 1) return InvalidValue{"patience", "expected at least 1"};
-  if (val_trajectories.empty())
-    return InvalidValue{"val_trajectories", "expected at least one trajectory"};
-  if (seed < 0) return InvalidValue{"seed", "expected a non-negative integer"};
-  if (threads < 0) return InvalidValue{"threads", "expected >= 0 (0: all cores)"};
-  if (!(max_epoch_fraction > 0 && max_epoch_fraction <= 1))
-    return InvalidValue{"max_epoch_fraction", "expected (0, 1]"};
-  return dist.check();
-}
-
-TensorSet TensorSet::select(const torch::Tensor& index) const {
-  return {inputs.index_select(0, index), euler_deg.index_select(0, index),
-          trajectory.index_select(0, index),
-          terms.defined() ? terms.index_select(0, index) : torch::Tensor()};
-}
-
-TensorSet to_tensors(const PackData& p) {
-  const auto n = static_cast<int64_t>(p.n);
-  TensorSet s;
-  s.inputs =
-      torch::from_blob(const_cast<float*>(p.inputs.data()), {n, 6, p.window}, torch::kFloat32)
-          .clone();
-  s.euler_deg =
-      torch::from_blob(const_cast<float*>(p.euler_deg.data()), {n, 3}, torch::kFloat32).clone();
-  s.trajectory =
-      torch::from_blob(const_cast<std::int32_t*>(p.trajectory.data()), {n}, torch::kInt32).clone();
-  s.terms = torch::empty({n, 6}, torch::kFloat32);
-  auto t = s.terms.accessor<float, 2>();
-  for (int64_t i = 0; i < n; ++i) {
-    noise::Etc etc;
-    etc.name = "window";
-    for (int a = 0; a < 3; ++a) {
-      etc.euler_deg[a] = p.euler_deg[3 * i + a];
-      etc.scale_pct[a] = 100.0 * p.scale[3 * i + a];
-    }
-    for (int a = 0; a < 4; ++a) etc.bias_beam[a] = p.bias_beam[4 * i + a];
-    const pipeline::TrueTerms tt = pipeline::true_terms(etc);
-    for (int a = 0; a < 3; ++a) {
-      t[i][a] = static_cast<float>(tt.k[a]);
-      t[i][3 + a] = static_cast<float>(tt.b[a]);
-    }
-  }
-  return s;
-}
-
-std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all,
-                                                    const std::vector<int>& val_ids) {
-  auto is_val = torch::zeros({all.size()}, torch::kBool);
-  for (int id : val_ids) is_val |= all.trajectory.eq(id);
-  const auto val_idx = torch::nonzero(is_val).squeeze(1);
-  const auto train_idx = torch::nonzero(is_val.logical_not()).squeeze(1);
-  std::string ids;
-  for (int id : val_ids) ids += (ids.empty() ? "" : ",") + std::to_string(id);
-  if (val_idx.numel() == 0)
-    throw ConfigError("val_trajectories: no window of trajectories " + ids + " in the pack");
-  if (train_idx.numel() == 0)
-    throw ConfigError("val_trajectories: " + ids +
-                      " hold every window; nothing is left to train on");
-  return {all.select(train_idx), all.select(val_idx)};
-}
-
-std::pair<std::vector<double>, std::vector<double>> channel_stats(const torch::Tensor& inputs) {
-  const auto x = inputs.to(torch::kFloat64);
-  const auto mean = x.mean(std::vector<int64_t>{0, 2});
-  const auto sd = x.std(std::vector<int64_t>{0, 2}, /*unbiased=*/true).clamp_min(1e-6).contiguous();
-  std::vector<double> m(mean.data_ptr<double>(), mean.data_ptr<double>() + mean.numel());
-  std::vector<double> s(sd.data_ptr<double>(), sd.data_ptr<double>() + sd.numel());
-  return {m, s};
-}
 
 std::atomic<bool>& stop_requested() {
   static std::atomic<bool> flag{false};
@@ -639,13 +305,6 @@ int stop_signal() { return g_stop_signal.load(); }
 void install_stop_handlers() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-}
-
-double learning_rate(const TrainConfig& c, int epoch) {
-  if (c.schedule == "constant") return c.lr;
-  if (c.schedule == "step") return c.lr * std::pow(c.step_gamma, epoch / c.step_epochs);
-  const double t = static_cast<double>(epoch) / c.epochs;  // epoch 0 at lr, never quite lr_min
-  return c.lr_min + 0.5 * (c.lr - c.lr_min) * (1.0 + std::cos(3.14159265358979323846 * t));
 }
 
 TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
@@ -667,7 +326,7 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
   RunState st;
   TrainResult result;
   if (!cfg.resume.empty()) {
-    st = load_checkpoint(r);
+    st = detail::load_checkpoint(r);
     result.stopped_early = st.bad_epochs >= cfg.patience;
   }
   GradientReducer reducer(group, module.parameters());
@@ -685,7 +344,7 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
       st.step = e.step;
       st.loss_sum = e.loss_sum;
       st.seen = e.seen;
-      save_checkpoint(r, st);
+      detail::save_checkpoint(r, st);
       result.interrupted = true;
       result.epochs_run = epoch;
       if (group.is_root())
@@ -697,12 +356,12 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
     }
     const Validation v = validate(r);
     record_epoch(r, st, epoch, e, v);
-    result.stopped_early = early_stop(r, st, epoch, v.loss);
+    result.stopped_early = detail::early_stop(r, st, epoch, v.loss);
     st.epochs_done = epoch + 1;
     st.step = 0;
     st.loss_sum = 0.0;
     st.seen = 0;
-    save_checkpoint(r, st);
+    detail::save_checkpoint(r, st);
     if (group.is_root()) write_text_atomic(r.dir / kMetrics, st.metrics_csv);
     result.epochs_run = epoch + 1;
   }
@@ -713,7 +372,8 @@ TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_s
   result.best_val_loss = st.best_val;
   if (result.interrupted) return result;
   if (result.best_epoch < 0) throw std::runtime_error("no epoch finished; nothing to export");
-  result.model_file = group.is_root() ? export_best(r, st, metadata) : r.dir / (task.kind + ".pt");
+  result.model_file =
+      group.is_root() ? detail::export_best(r, st, metadata) : r.dir / (task.kind + ".pt");
   return result;
 }
 

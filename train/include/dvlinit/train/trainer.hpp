@@ -5,7 +5,8 @@
 /// (Adam, weight decay, gradient clipping, a learning-rate schedule) -> after
 /// every epoch: validation, metrics.csv, an atomic checkpoint (model, optimizer,
 /// epoch, early-stopping state) and, when the validation loss improved, best.pt
-/// -> at the end the best model is exported as TorchScript.
+/// -> at the end the best model is exported as TorchScript. The options are in
+/// train_config.hpp, the tensors and their split in tensor_set.hpp.
 ///
 /// Reproducibility: the shuffle of epoch e and torch's generator (dropout) are
 /// seeded from (seed, e), so a run resumed from the checkpoint of epoch e goes
@@ -29,58 +30,10 @@
 #include <vector>
 
 #include "dvlinit/train/distributed.hpp"
-#include "dvlinit/train/pack.hpp"
+#include "dvlinit/train/tensor_set.hpp"
+#include "dvlinit/train/train_config.hpp"
 
 namespace dvlinit::train {
-
-/// Options of one training run (every field a config key and a flag).
-struct TrainConfig {
-  std::string data;                      ///< pack file (HDF5) from dvl_pack
-  std::string out;                       ///< run folder: checkpoint, metrics.csv, best.pt, model
-  int epochs = 30;                       ///< maximum number of epochs
-  int batch_size = 64;                   ///< windows per step
-  double lr = 1e-3;                      ///< Adam learning rate at epoch 0
-  double weight_decay = 1e-4;            ///< Adam (L2) weight decay
-  double clip_norm = 5.0;                ///< gradient clipping: max global L2 norm (0: off)
-  std::string schedule = "cosine";       ///< learning-rate schedule: cosine | step | constant
-  int step_epochs = 10;                  ///< step schedule: epochs between decays
-  double step_gamma = 0.3;               ///< step schedule: factor per decay
-  double lr_min = 1e-5;                  ///< cosine schedule: final learning rate
-  int patience = 8;                      ///< early stopping: epochs without validation improvement
-  std::vector<int> val_trajectories{6};  ///< trajectories held out for validation
-  int seed = 1;                          ///< run seed (>= 0)
-  int threads = 0;  ///< intra-op threads (0: all cores, shared by the ranks on a machine)
-  bool normalize =
-      true;            ///< store per-channel input mean/std (from the training split) in the model
-  std::string resume;  ///< run folder to resume (its checkpoint.pt)
-  double max_epoch_fraction = 1.0;  ///< fraction of the training windows used per epoch (0, 1]
-  /// Fine-tuning: start from this exported model (TorchScript, its architecture and
-  /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
-  std::string init_from;
-  DistConfig dist;  ///< data-parallel settings ([dist]; used when WORLD_SIZE > 1)
-  /// The first value that is out of range, by its config key.
-  Validity check() const;
-};
-
-/// Whole-split tensors.
-struct TensorSet {
-  torch::Tensor inputs;      ///< [N, 6, W] float32
-  torch::Tensor euler_deg;   ///< [N, 3]
-  torch::Tensor trajectory;  ///< [N] int32
-  /// [N, 6] float32: the true terms [k, b] of each window's ETC in the correction model
-  /// (pipeline::true_terms: k = 1 / (1 + scale) - 1, b = -(T pinv(H) bias_beam) ./ (1 + scale)).
-  torch::Tensor terms;
-  std::int64_t size() const { return inputs.defined() ? inputs.size(0) : 0; }
-  TensorSet select(const torch::Tensor& index) const;
-};
-
-/// Tensors of a pack (one copy).
-TensorSet to_tensors(const PackData& pack);
-/// Splits by trajectory: windows of val_ids go to .second. Throws ConfigError when a side is empty.
-std::pair<TensorSet, TensorSet> split_by_trajectory(const TensorSet& all,
-                                                    const std::vector<int>& val_ids);
-/// Per-channel mean and std over windows and time ([6] each).
-std::pair<std::vector<double>, std::vector<double>> channel_stats(const torch::Tensor& inputs);
 
 /// What differs between the two networks.
 struct Task {
@@ -126,8 +79,5 @@ void install_stop_handlers();
 TrainResult train(Task& task, const TensorSet& train_set, const TensorSet& val_set,
                   const TrainConfig& cfg, const nlohmann::json& metadata,
                   Distributed* dist = nullptr);
-
-/// Learning rate of an epoch under cfg's schedule.
-double learning_rate(const TrainConfig& cfg, int epoch);
 
 }  // namespace dvlinit::train

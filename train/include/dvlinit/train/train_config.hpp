@@ -1,0 +1,44 @@
+#pragma once
+/// The options of a training run (every field a config key and a flag), their check, and the
+/// learning-rate schedule they set.
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/validation.hpp"
+#include "dvlinit/train/distributed.hpp"
+
+namespace dvlinit::train {
+
+/// Options of one training run (every field a config key and a flag).
+struct TrainConfig {
+  std::string data;                      ///< pack file (HDF5) from dvl_pack
+  std::string out;                       ///< run folder: checkpoint, metrics.csv, best.pt, model
+  int epochs = 30;                       ///< maximum number of epochs
+  int batch_size = 64;                   ///< windows per step
+  double lr = 1e-3;                      ///< Adam learning rate at epoch 0
+  double weight_decay = 1e-4;            ///< Adam (L2) weight decay
+  double clip_norm = 5.0;                ///< gradient clipping: max global L2 norm (0: off)
+  std::string schedule = "cosine";       ///< learning-rate schedule: cosine | step | constant
+  int step_epochs = 10;                  ///< step schedule: epochs between decays
+  double step_gamma = 0.3;               ///< step schedule: factor per decay
+  double lr_min = 1e-5;                  ///< cosine schedule: final learning rate
+  int patience = 8;                      ///< early stopping: epochs without validation improvement
+  std::vector<int> val_trajectories{6};  ///< trajectories held out for validation
+  int seed = 1;                          ///< run seed (>= 0)
+  int threads = 0;  ///< intra-op threads (0: all cores, shared by the ranks on a machine)
+  bool normalize =
+      true;            ///< store per-channel input mean/std (from the training split) in the model
+  std::string resume;  ///< run folder to resume (its checkpoint.pt)
+  double max_epoch_fraction = 1.0;  ///< fraction of the training windows used per epoch (0, 1]
+  /// Fine-tuning: start from this exported model (TorchScript, its architecture and
+  /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
+  std::string init_from;
+  DistConfig dist;  ///< data-parallel settings ([dist]; used when WORLD_SIZE > 1)
+  /// The first value that is out of range, by its config key.
+  Validity check() const;
+};
+
+/// Learning rate of an epoch under cfg's schedule.
+double learning_rate(const TrainConfig& cfg, int epoch);
+
+}  // namespace dvlinit::train

@@ -28,6 +28,10 @@ if(DVLINIT_WITH_TORCH)
   target_include_directories(dvlinit_trainer SYSTEM PRIVATE ${GlooHeaders_INCLUDE_DIR})
   # sqrt without errno lets the compiler vectorize FusedAdam's loop (3x faster, measured).
   set_source_files_properties(src/fused_adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-  dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::app_train)
-  dvlinit_tool(train_dcnet SOURCES train_dcnet.cpp LIBS dvlinit::app_train)
+  # The training tools (train_resalign, train_dcnet): their options' keys and their run.
+  dvlinit_library(train_tool
+    SOURCES src/training_tool.cpp
+    PUBLIC_LIBS dvlinit::app dvlinit::trainer)
+  dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::train_tool)
+  dvlinit_tool(train_dcnet SOURCES train_dcnet.cpp LIBS dvlinit::train_tool)
 endif()

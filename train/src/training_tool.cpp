@@ -1,13 +1,13 @@
-#include "dvlinit/app/training.hpp"
+#include "dvlinit/train/training_tool.hpp"
 
 #include <spdlog/spdlog.h>
 
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/models/metadata.hpp"
 
-namespace dvlinit {
+namespace dvlinit::train {
 
-void bind_train_config(ConfigBinder& b, train::TrainConfig& c) {
+void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("data", c.data, "pack file (HDF5) from dvl_pack");
   b.bind("out", c.out, "run folder (checkpoint.pt, metrics.csv, best.pt, the exported model)");
   b.bind("epochs", c.epochs, "maximum number of epochs");
@@ -46,7 +46,7 @@ void bind_train_config(ConfigBinder& b, train::TrainConfig& c) {
          "data-parallel: check every N steps that all ranks hold identical weights (0: off)");
 }
 
-void bind_arch_config(ConfigBinder& b, train::ArchConfig& a, const std::string& kind) {
+void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
   b.bind("arch.uncertainty", a.uncertainty,
          "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
   if (kind == models::kKindResAlignNet) {
@@ -69,22 +69,22 @@ int run_training_tool(int argc, char** argv, const std::string& description,
                       const std::string& kind) {
   CLI::App app{description};
   ConfigBinder binder(app);
-  train::TrainConfig cfg;
-  train::ArchConfig arch;
+  TrainConfig cfg;
+  ArchConfig arch;
   bind_train_config(binder, cfg);
   bind_arch_config(binder, arch, kind);
   return run_tool(app, argc, argv, [&] {
     binder.apply();
     if (const Validity bad = cfg.check()) throw binder.error(*bad);
     // Started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): data-parallel.
-    const auto dist = train::join_from_environment(cfg.dist);
+    const auto dist = join_from_environment(cfg.dist);
     spdlog::info("resolved options: {}", binder.resolved().dump());
-    train::install_stop_handlers();
+    install_stop_handlers();
     const auto result = kind == models::kKindResAlignNet
-                            ? train::run_resalign_training(cfg, arch, dist.get())
-                            : train::run_dcnet_training(cfg, arch, dist.get());
+                            ? run_resalign_training(cfg, arch, dist.get())
+                            : run_dcnet_training(cfg, arch, dist.get());
     if (result.interrupted)
-      throw Interrupted(train::stop_signal(),
+      throw Interrupted(stop_signal(),
                         "interrupted; the checkpoint is saved: continue with --resume " +
                             (cfg.resume.empty() ? cfg.out : cfg.resume));
     spdlog::info("done: {} epochs, best epoch {}, model {}", result.epochs_run, result.best_epoch,
@@ -92,4 +92,4 @@ int run_training_tool(int argc, char** argv, const std::string& description,
   });
 }
 
-}  // namespace dvlinit
+}  // namespace dvlinit::train

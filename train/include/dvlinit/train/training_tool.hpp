@@ -7,13 +7,13 @@
 #include "dvlinit/train/tasks.hpp"
 #include "dvlinit/train/trainer.hpp"
 
-namespace dvlinit {
+namespace dvlinit::train {
 
 /// Binds every TrainConfig field to a config key and flag ("dist.<field>" for its DistConfig).
-void bind_train_config(ConfigBinder& binder, train::TrainConfig& cfg);
+void bind_train_config(ConfigBinder& binder, TrainConfig& cfg);
 
 /// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
-void bind_arch_config(ConfigBinder& binder, train::ArchConfig& arch, const std::string& kind);
+void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
 
 /// The whole of a training tool for a model kind: binds the options, checks them before the pack
 /// is read (a message names the config line or the flag), joins the data-parallel group when
@@ -22,4 +22,4 @@ void bind_arch_config(ConfigBinder& binder, train::ArchConfig& arch, const std::
 int run_training_tool(int argc, char** argv, const std::string& description,
                       const std::string& kind);
 
-}  // namespace dvlinit
+}  // namespace dvlinit::train

@@ -72,7 +72,8 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer)
   # Data-parallel training, 2 processes on loopback (free ports; every wait has a deadline):
   # one CTest per part, so that they run side by side.
-  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::trainer NO_CTEST)
+  # It runs the training tools as processes; it only reads their models itself.
+  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::models NO_CTEST)
   foreach(part equivalence resume failure)
     add_test(NAME distributed_${part} COMMAND test_distributed "[${part}]")
     set_tests_properties(distributed_${part} PROPERTIES TIMEOUT 300)

@@ -4,8 +4,9 @@
 dvlinit_library(pack
   SOURCES src/pack_schema.cpp src/pack_h5.cpp src/pack_config.cpp src/pack_cut.cpp
           src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp
-  PUBLIC_LIBS dvlinit::noise dvlinit::install
-  PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+  PUBLIC_LIBS dvlinit::noise
+  # install: the installation terms taken off the recorded DVL (PackConfig::install)
+  PRIVATE_LIBS dvlinit::install ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})
 dvlinit_sanitize(dvlinit_pack)
@@ -21,7 +22,8 @@ if(DVLINIT_WITH_TORCH)
     SOURCES src/train_config.cpp src/tensor_set.cpp src/trainer.cpp src/checkpoint.cpp
             src/early_stopping.cpp src/metrics_csv.cpp src/tasks.cpp src/fused_adam.cpp
             src/distributed.cpp src/shm_reduce.cpp
-    PUBLIC_LIBS dvlinit::pack dvlinit::models dvlinit::pipeline)  # pipeline: the true terms of an ETC
+    PUBLIC_LIBS dvlinit::pack dvlinit::models
+    PRIVATE_LIBS dvlinit::pipeline)  # pipeline: the true terms of an ETC (tensor_set.cpp)
   # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
   target_compile_definitions(dvlinit_trainer PRIVATE USE_C10D_GLOO)

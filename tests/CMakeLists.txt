@@ -65,7 +65,7 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 # HDF5 window packing (torch-free library; the folder is only built with torch).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_pack.cpp)
   # The test also writes malformed files with the HDF5 C++ API directly.
-  dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} AKIT)
+  dvlinit_test(test_pack SOURCES test_pack.cpp LIBS dvlinit::pack dvlinit::logs ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} AKIT)
   target_include_directories(test_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
   dvlinit_sanitize(test_pack)
 endif()
@@ -75,7 +75,8 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer)
   # Data-parallel training, 2 processes on loopback (free ports; every wait has a deadline):
   # one CTest per part, so that they run side by side.
-  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::trainer NO_CTEST)
+  # It runs the training tools as processes; it only reads their models itself.
+  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::models NO_CTEST)
   foreach(part equivalence resume failure)
     add_test(NAME distributed_${part} COMMAND test_distributed "[${part}]")
     set_tests_properties(distributed_${part} PROPERTIES TIMEOUT 300)

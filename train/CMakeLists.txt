@@ -2,9 +2,13 @@
 # The pack library is torch-free on purpose: it only turns A-KIT trajectories
 # into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
 dvlinit_library(pack
-  SOURCES src/pack.cpp src/h5_precheck.cpp
-  PUBLIC_LIBS dvlinit::noise dvlinit::install dvlinit::logs dvlinit::parameter_files
-  PRIVATE_LIBS ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+  SOURCES src/pack_schema.cpp src/pack_h5.cpp src/pack_config.cpp src/pack_cut.cpp
+          src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp
+  PUBLIC_LIBS dvlinit::noise
+  # logs: the A-KIT folders read; install, parameter_files: the installation terms taken off the
+  # recorded DVL (PackConfig::install, install.json)
+  PRIVATE_LIBS dvlinit::install dvlinit::logs dvlinit::parameter_files ${HDF5_CXX_LIBRARIES}
+               ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})
 dvlinit_sanitize(dvlinit_pack)
@@ -17,7 +21,9 @@ endif()
 
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(trainer
-    SOURCES src/trainer.cpp src/tasks.cpp src/fused_adam.cpp src/distributed.cpp src/shm_reduce.cpp
+    SOURCES src/train_config.cpp src/tensor_set.cpp src/trainer.cpp src/checkpoint.cpp
+            src/early_stopping.cpp src/metrics_csv.cpp src/tasks.cpp src/fused_adam.cpp
+            src/distributed.cpp src/shm_reduce.cpp
     PUBLIC_LIBS dvlinit::pack dvlinit::models)
   # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
@@ -25,6 +31,10 @@ if(DVLINIT_WITH_TORCH)
   target_include_directories(dvlinit_trainer SYSTEM PRIVATE ${GlooHeaders_INCLUDE_DIR})
   # sqrt without errno lets the compiler vectorize FusedAdam's loop (3x faster, measured).
   set_source_files_properties(src/fused_adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-  dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::app_train)
-  dvlinit_tool(train_dcnet SOURCES train_dcnet.cpp LIBS dvlinit::app_train)
+  # The training tools (train_resalign, train_dcnet): their options' keys and their run.
+  dvlinit_library(train_tool
+    SOURCES src/training_tool.cpp
+    PUBLIC_LIBS dvlinit::app dvlinit::trainer)
+  dvlinit_tool(train_resalign SOURCES train_resalign.cpp LIBS dvlinit::train_tool)
+  dvlinit_tool(train_dcnet SOURCES train_dcnet.cpp LIBS dvlinit::train_tool)
 endif()

@@ -33,7 +33,7 @@ const std::array<const char*, 9>& consistency_term_names();
 
 /// One method's estimate on one draw, with the truth.
 struct ConsistencyRecord {
-  std::string method;   ///< row name ("full", "baseline", ...)
+  std::string method;    ///< row name ("full", "baseline", ...)
   std::size_t draw = 0;  ///< index of the draw (the ETC) it belongs to
   int repeat = 0;        ///< noise realisation of that draw
   std::string window;    ///< which calibration window ("Trajectory7 from 0 s")
@@ -68,9 +68,9 @@ struct TermStats {
   /// SBC: histogram of the rank of the truth among `sbc_samples` draws from N(estimate, sigma^2),
   /// in `sbc_bins` bins of equal width; uniform for right sigmas.
   std::vector<std::size_t> sbc_histogram;
-  double sbc_chi2 = 0.0;   ///< Pearson chi-square of the histogram against uniform
-  double sbc_p = 0.0;      ///< its p-value (bins - 1 degrees of freedom)
-  std::vector<double> z;   ///< every z, for the histograms of the plot
+  double sbc_chi2 = 0.0;  ///< Pearson chi-square of the histogram against uniform
+  double sbc_p = 0.0;     ///< its p-value (bins - 1 degrees of freedom)
+  std::vector<double> z;  ///< every z, for the histograms of the plot
 };
 
 /// NEES of a group of terms (the 3 angles; all 9) over the records that estimate all of them:
@@ -78,22 +78,22 @@ struct TermStats {
 /// `count` independent chi-square(dof) values, [chi2_0.025(count dof), chi2_0.975(count dof)] /
 /// count.
 struct NeesStats {
-  std::string group;          ///< "angles" or "all"
-  int dof = 0;                ///< terms in the group the method estimates
-  std::size_t count = 0;      ///< records used
-  double anees = 0.0;         ///< mean NEES
-  double interval_lo = 0.0;   ///< chi-square 95 % interval of the ANEES
+  std::string group;         ///< "angles" or "all"
+  int dof = 0;               ///< terms in the group the method estimates
+  std::size_t count = 0;     ///< records used
+  double anees = 0.0;        ///< mean NEES
+  double interval_lo = 0.0;  ///< chi-square 95 % interval of the ANEES
   double interval_hi = 0.0;
-  bool inside = false;        ///< interval_lo <= anees <= interval_hi
+  bool inside = false;  ///< interval_lo <= anees <= interval_hi
 };
 
 /// Sharpness of pitch and yaw: RMS error against the RMS Cramer-Rao bound over the records that
 /// carry one (the target: ratio <= 1.5).
 struct SharpnessStats {
   std::size_t count = 0;
-  std::array<double, 2> rms_error_deg{};   ///< pitch, yaw
-  std::array<double, 2> rms_crb_deg{};     ///< pitch, yaw
-  std::array<double, 2> ratio{};           ///< rms error / rms CRB
+  std::array<double, 2> rms_error_deg{};  ///< pitch, yaw
+  std::array<double, 2> rms_crb_deg{};    ///< pitch, yaw
+  std::array<double, 2> ratio{};          ///< rms error / rms CRB
   std::array<double, 2> median_sigma_deg{};
 };
 
@@ -107,9 +107,9 @@ struct MethodConsistency {
 };
 
 struct ConsistencyOptions {
-  int sbc_samples = 99;       ///< posterior draws per record for the rank statistic
-  int sbc_bins = 10;          ///< bins of the rank histogram
-  std::uint64_t seed = 1;     ///< seeds the posterior draws of the SBC
+  int sbc_samples = 99;    ///< posterior draws per record for the rank statistic
+  int sbc_bins = 10;       ///< bins of the rank histogram
+  std::uint64_t seed = 1;  ///< seeds the posterior draws of the SBC
 };
 
 /// Statistics of every method in records (methods in order of first appearance).

@@ -54,7 +54,10 @@ struct ConsistencyRecord {
 
 /// Statistics of one term of one method over its records.
 struct TermStats {
-  std::size_t count = 0;      ///< records in which the method estimated the term
+  std::size_t count = 0;  ///< records in which the method estimated the term
+  /// Records that estimate the term but cannot be judged (sigma not > 0, or a non-finite error
+  /// or sigma); left out of every statistic of the term, counted here.
+  std::size_t skipped = 0;
   double mean_z = 0.0;        ///< mean of error / sigma
   double mean_z2 = 0.0;       ///< mean of (error / sigma)^2: 1 for right sigmas
   double within_1 = 0.0;      ///< fraction with |z| <= 1 (0.683 for a Gaussian)
@@ -77,6 +80,13 @@ struct TermStats {
 /// NEES = e^T C^-1 e per record, its mean (ANEES) and the chi-square 95 % interval of the mean of
 /// `count` independent chi-square(dof) values, [chi2_0.025(count dof), chi2_0.975(count dof)] /
 /// count.
+/// "angles" uses the records that estimate all 3 angles; "all" uses, per record, every term the
+/// method estimates in it (the baseline's 6). Should records of one method estimate different
+/// counts of terms, the interval is that of the sum of their chi-squares,
+/// [chi2_0.025(dof_total), chi2_0.975(dof_total)] / count, and `dof` the largest count.
+/// C^-1 is taken on the correlation form of C (C scaled by its sigmas) by a symmetric eigen
+/// decomposition; a record whose C is not positive definite there (smallest eigenvalue <= 1e-12
+/// of the largest, a sigma not > 0 or anything non-finite) is left out and counted in `singular`.
 struct NeesStats {
   std::string group;         ///< "angles" or "all"
   int dof = 0;               ///< terms in the group the method estimates
@@ -84,11 +94,14 @@ struct NeesStats {
   double anees = 0.0;        ///< mean NEES
   double interval_lo = 0.0;  ///< chi-square 95 % interval of the ANEES
   double interval_hi = 0.0;
-  bool inside = false;  ///< interval_lo <= anees <= interval_hi
+  bool inside = false;        ///< interval_lo <= anees <= interval_hi
+  std::size_t dof_total = 0;  ///< sum of the records' dof: the chi-square of the interval
+  std::size_t singular = 0;   ///< records of the group left out: C not positive definite
 };
 
 /// Sharpness of pitch and yaw: RMS error against the RMS Cramer-Rao bound over the records that
-/// carry one (the target: ratio <= 1.5).
+/// carry one and estimate both angles (the target: ratio <= 1.5); median_sigma_deg over
+/// those of them with sigma > 0.
 struct SharpnessStats {
   std::size_t count = 0;
   std::array<double, 2> rms_error_deg{};  ///< pitch, yaw
@@ -101,24 +114,34 @@ struct SharpnessStats {
 struct MethodConsistency {
   std::string method;
   std::size_t records = 0;
+  int sbc_samples = 0;  ///< posterior draws per record of the SBC (ConsistencyOptions)
   std::array<TermStats, 9> terms;
   NeesStats angles, all;
   std::optional<SharpnessStats> sharpness;
 };
 
 struct ConsistencyOptions {
-  int sbc_samples = 99;    ///< posterior draws per record for the rank statistic
-  int sbc_bins = 10;       ///< bins of the rank histogram
-  std::uint64_t seed = 1;  ///< seeds the posterior draws of the SBC
+  int sbc_samples = 99;  ///< posterior draws per record for the rank statistic
+  int sbc_bins = 10;     ///< bins of the rank histogram
+  /// Seeds the posterior draws of the SBC: each record and term draws from a std::mt19937_64
+  /// seeded from this and a stable hash of (method, draw, repeat, window, term), so the
+  /// statistics do not depend on the order of the records.
+  std::uint64_t seed = 1;
 };
 
-/// Statistics of every method in records (methods in order of first appearance).
+/// Statistics of every method in records (methods in order of first appearance). Throws
+/// std::invalid_argument when sbc_samples < 1 or sbc_bins is not in [2, sbc_samples + 1].
 std::vector<MethodConsistency> consistency_stats(const std::vector<ConsistencyRecord>& records,
                                                  const ConsistencyOptions& options = {});
 
-/// Chi-square quantile of `dof` degrees of freedom at probability p (0 < p < 1).
+/// Chi-square quantile of `dof` degrees of freedom at probability p (0 < p < 1; 0 and +inf at
+/// p = 0 and 1), by a bracketed Newton iteration on the regularized incomplete gamma function,
+/// to about 1e-13 relative for dof up to 1e6 and beyond. Throws std::invalid_argument for p
+/// outside [0, 1] or dof not > 0.
 double chi2_quantile(double p, double dof);
-/// Upper tail probability P(X > x) of a chi-square of `dof` degrees of freedom.
+/// Upper tail probability P(X > x) of a chi-square of `dof` degrees of freedom: Q(dof/2, x/2),
+/// by the power series of P below x/2 = dof/2 + 1 and the continued fraction of Q above.
+/// Throws std::invalid_argument for a NaN x or dof not > 0.
 double chi2_sf(double x, double dof);
 
 /// consistency.json: per method, per term and per group, plus `meta` (what was drawn, from which

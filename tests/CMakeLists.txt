@@ -46,6 +46,8 @@ dvlinit_test(test_uncertainty SOURCES test_uncertainty.cpp
 dvlinit_sanitize(test_uncertainty)
 dvlinit_test(test_streams SOURCES test_streams.cpp LIBS dvlinit::pipeline dvlinit::logs)
 dvlinit_sanitize(test_streams)
+dvlinit_test(test_consistency SOURCES test_consistency.cpp LIBS dvlinit::eval)
+dvlinit_sanitize(test_consistency)
 
 # Networks and their TorchScript files (needs LibTorch). The Python cross-check
 # is a hidden Catch2 case ([.python]) run as its own CTest; it skips with a

@@ -119,6 +119,14 @@ TEST_CASE("chi2_quantile inverts chi2_sf and meets the normal limit at large dof
     CHECK(std::abs(chi2_quantile(0.025, dof) - lo) < 0.6 / std::sqrt(dof));
     CHECK(std::abs(chi2_quantile(0.975, dof) - hi) > 0.1 / std::sqrt(dof));  // the O(1/sqrt(d))
   }
+  // The far tails converge (Newton on the log of the tail) and stay in order.
+  for (double dof : {1.0, 1e3, 1e7}) {
+    INFO("dof = " << dof);
+    const double q300 = chi2_quantile(1e-300, dof), q20 = chi2_quantile(1e-20, dof);
+    CHECK(q300 < q20);
+    CHECK(q20 < chi2_quantile(0.025, dof));
+    CHECK(chi2_sf(chi2_quantile(1 - 1e-16, dof), dof) == Approx(1.1102230246251565e-16));
+  }
   CHECK(chi2_quantile(0.0, 3) == 0.0);
   CHECK(std::isinf(chi2_quantile(1.0, 3)));
   CHECK(chi2_sf(0.0, 3) == 1.0);
@@ -266,6 +274,21 @@ TEST_CASE("Baseline-like: terms not estimated are left out, NEES all has dof 6",
   CHECK(m.all.singular == 0);
   CHECK(m.all.inside);
   CHECK(m.all.anees == Approx(6.0).margin(0.2));
+
+  // Records of one method that estimate different counts: the interval is that of their sum.
+  const auto full = draw_records(Draws{});
+  for (std::size_t k = 0; k < records.size(); k += 2) {
+    records[k] = full[k];
+    records[k].method = "baseline";
+  }
+  const MethodConsistency mixed = only(consistency_stats(records));
+  CHECK(mixed.all.dof == 9);
+  CHECK(mixed.all.dof_total == 9 * d.count / 2 + 6 * d.count / 2);
+  CHECK(mixed.all.interval_lo ==
+        Approx(chi2_quantile(0.025, 7.5 * d.count) / d.count).epsilon(1e-12));
+  CHECK(mixed.all.inside);
+  CHECK(mixed.terms[6].count == d.count / 2);
+  CHECK_THAT(consistency_markdown({mixed}, {}), Contains("fewer in some; 30000 in all"));
 }
 
 TEST_CASE("Singular covariances and zero sigmas are left out and counted", "[consistency]") {

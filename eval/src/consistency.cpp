@@ -142,19 +142,19 @@ double chi2_quantile(double p, double dof) {
     throw std::invalid_argument("chi2_quantile: expected 0 <= p <= 1, got " + std::to_string(p));
   if (p == 0.0) return 0.0;
   if (p == 1.0) return kInf;
-  // g(x) increases through 0 at the quantile; it compares the smaller tail (1 - p is exact for
-  // p >= 0.5), so a p near 1 keeps its digits.
+  // Newton on g(x) = +-(log tail(x) - log tail), which increases through 0 at the quantile. The
+  // tail is the smaller one (1 - p is exact for p >= 0.5), so a p near 1 keeps its digits; its
+  // log makes the far tails, which fall like exp(-x / 2), nearly straight lines for Newton.
   const bool lower = p <= 0.5;
-  const auto g = [&](double x) {
-    const auto [cdf, sf] = chi2_tails(x, dof);
-    return lower ? cdf - p : (1.0 - p) - sf;
-  };
+  const double log_target = std::log(lower ? p : 1.0 - p);
   double lo = 0.0, hi = kInf, x = chi2_quantile_guess(p, dof);
   for (int i = 0; i < 400; ++i) {
-    const double gx = g(x);
+    const auto [cdf, sf] = chi2_tails(x, dof);
+    const double tail = lower ? cdf : sf;
+    const double gx = lower ? std::log(tail) - log_target : log_target - std::log(tail);
     if (gx == 0.0) return x;
     (gx < 0.0 ? lo : hi) = x;
-    double next = x - gx / chi2_pdf(x, dof);
+    double next = x - gx * tail / chi2_pdf(x, dof);  // g' = pdf / tail
     if (!(next > lo && next < hi)) next = hi == kInf ? 2.0 * x : 0.5 * (lo + hi);
     if (std::abs(next - x) <= 1e-14 * next || (hi < kInf && hi - lo <= 4e-16 * hi)) return next;
     x = next;

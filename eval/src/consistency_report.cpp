@@ -171,8 +171,12 @@ std::string nees_line(const NeesStats& s) {
     out += "no record estimates the group";
   } else {
     out += "ANEES " + fixed(s.anees, 3) + " over " + std::to_string(s.count) + " records (dof " +
-           std::to_string(s.dof) + "), 95 % interval [" + fixed(s.interval_lo, 3) + ", " +
-           fixed(s.interval_hi, 3) + "]: " + (s.inside ? "inside" : "**outside**");
+           std::to_string(s.dof) +
+           (s.dof_total != s.count * static_cast<std::size_t>(s.dof)
+                ? ", fewer in some; " + std::to_string(s.dof_total) + " in all"
+                : "") +
+           "), 95 % interval [" + fixed(s.interval_lo, 3) + ", " + fixed(s.interval_hi, 3) +
+           "]: " + (s.inside ? "inside" : "**outside**");
   }
   if (s.singular > 0)
     out +=

@@ -145,7 +145,18 @@ double chi2_quantile(double p, double dof);
 double chi2_sf(double x, double dof);
 
 /// consistency.json: per method, per term and per group, plus `meta` (what was drawn, from which
-/// profile and data, the command) as given.
+/// profile and data, the command) as given:
+///   {"meta": meta, "methods": {name: {"records", "sbc_samples",
+///     "terms": {term: {"unit", "count", "skipped", "mean_z", "mean_z2", "within_1", "within_2",
+///                      "within_3", "rms_error", "median_sigma", "median_sigma_over_prior",
+///                      "sbc": {"histogram", "chi2", "p"},
+///                      "z_histogram": {"lo": -5, "hi": 5, "bin_width": 0.25, "counts" (40),
+///                                      "underflow", "overflow"}}},
+///     "nees": {"angles"|"all": {"dof", "dof_total", "count", "singular", "anees",
+///                               "interval_lo", "interval_hi", "inside"}},
+///     "sharpness": {"count", "rms_error_deg", "rms_crb_deg", "ratio", "median_sigma_deg"}
+///                  ([pitch, yaw] each) or null}}}
+/// Numbers that are NaN (no value: no records, no prior sigma) are null.
 nlohmann::ordered_json consistency_json(const std::vector<MethodConsistency>& stats,
                                         const nlohmann::ordered_json& meta);
 /// consistency.md: the tables of consistency_json with the targets beside them.

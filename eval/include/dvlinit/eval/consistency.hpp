@@ -52,7 +52,8 @@ struct ConsistencyRecord {
   std::optional<std::array<double, 2>> crb_pitch_yaw_deg;
 };
 
-/// Statistics of one term of one method over its records.
+/// Statistics of one term of one method over its records (the means, fractions, medians and
+/// SBC chi-square and p are NaN when count is 0).
 struct TermStats {
   std::size_t count = 0;  ///< records in which the method estimated the term
   /// Records that estimate the term but cannot be judged (sigma not > 0, or a non-finite error

@@ -12,6 +12,8 @@ build_dir="${BUILD_DIR:-$here/build}"
 "$here/scripts/format.sh" --check
 # No function of the libraries and tools is over 100 lines.
 python3 "$here/scripts/function_lengths.py"
+# Includes point down only (docs/ARCHITECTURE.md).
+python3 "$here/scripts/check_layers.py"
 # Every marked figure of README.md and docs/ is what its result file gives (docs/results/README.md).
 python3 "$here/scripts/docs_figures.py" --check
 if [ -z "${DVLINIT_AKIT_DIR:-}" ] && [ -d "$here/../shared/data/akit" ]; then

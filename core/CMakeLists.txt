@@ -6,7 +6,7 @@ dvlinit_library(core
   PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json)
 dvlinit_sanitize(dvlinit_core)
 
-# Strict reading of TOML tables (toml_reader.hpp): the ETC table, the stated priors, CSV maps.
+# Strict reading of TOML tables (toml_reader.hpp): the ETC table, the sensor profiles, CSV maps.
 dvlinit_library(toml
   SOURCES src/toml_reader.cpp
   PUBLIC_LIBS dvlinit::core tomlplusplus::tomlplusplus)

@@ -28,4 +28,10 @@ int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& 
 /// Parses "1,3,4" or "1-5" style lists of trajectory ids; throws ConfigError naming flag.
 std::vector<int> parse_id_list(const std::string& text, const std::string& what);
 
+/// "a,b,,c" -> {"a", "b", "c"}: the non-empty items of a comma-separated list.
+std::vector<std::string> split_list(const std::string& text);
+
+/// argv joined by spaces, as the reports record the command that made them.
+std::string command_line(int argc, char** argv);
+
 }  // namespace dvlinit

@@ -15,7 +15,7 @@ inline constexpr const char* kDataDirEnv = "DVLINIT_DATA_DIR";
 
 /// The shipped files, relative to the data folder.
 inline constexpr const char* kPaperEtcs = "configs/etc_paper.toml";    ///< ETC1-ETC5 (PROTOCOL 5)
-inline constexpr const char* kStatedPriors = "configs/priors.toml";    ///< A-KIT's stated priors
+inline constexpr const char* kSensorProfiles = "configs/sensors";      ///< the sensor profiles
 inline constexpr const char* kPretrainedModels = "models/pretrained";  ///< resalignnet.pt, dcnet.pt
 /// The models trained with the installation terms removed (the "+install" rows).
 inline constexpr const char* kPretrainedInstallModels = "models/pretrained/install";
@@ -40,7 +40,7 @@ DataDirSearch find_data_dir();
 /// there is none.
 std::filesystem::path data_dir(const std::string& flag);
 
-/// data_dir(flag) / relative: a shipped file or folder (kStatedPriors, ...) as the value of
+/// data_dir(flag) / relative: a shipped file or folder (kSensorProfiles, ...) as the value of
 /// `flag` when the flag is not given. Whether the file exists is left to its reader.
 std::filesystem::path shipped_path(const std::string& relative, const std::string& flag);
 

@@ -1,7 +1,7 @@
 # The estimator: methods, the baseline, the window posterior, corrections, the installation terms
 # and (with LibTorch) the networks at inference time. It opens no log: its inputs are streams and
 # windows in memory (logs/: dvlinit::streams), its outputs estimates with their covariance. Its own
-# parameter files (priors.toml, install.json) are read by dvlinit::parameter_files.
+# parameter files (sensor profiles, install.json) are read by dvlinit::parameter_files.
 
 # Installation terms (dt, lever arm, residual rotation): estimated here, and undone from the
 # recorded DVL by the packer too, which needs nothing else of the pipeline.
@@ -12,7 +12,7 @@ dvlinit_sanitize(dvlinit_install)
 
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/uncertainty.cpp src/methods.cpp
-          src/apply_log.cpp
+          src/apply_log.cpp src/sensor_profile.cpp src/fusion.cpp
   PUBLIC_LIBS dvlinit::noise dvlinit::install dvlinit::streams)
 dvlinit_sanitize(dvlinit_pipeline)
 

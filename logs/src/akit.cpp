@@ -1,13 +1,16 @@
 #include "dvlinit/logs/akit.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/read_file.hpp"
 
 namespace dvlinit::logs {
 
@@ -171,6 +174,37 @@ std::vector<int> list_trajectories(const std::filesystem::path& data_dir) {
   }
   std::sort(ids.begin(), ids.end());
   return ids;
+}
+
+std::string named_sensor(const std::filesystem::path& data_dir, int id) {
+  const auto sim = trajectory_dir(data_dir, id) / ("SIM_trajectory" + std::to_string(id) + ".json");
+  if (std::filesystem::exists(sim)) {
+    const auto text = read_whole_file(sim);
+    if (!text)
+      throw DataError(sim.string(), 0, 0, "expected a readable file (dvl_simulate's JSON)");
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(*text);
+    } catch (const nlohmann::json::exception& e) {
+      throw DataError(sim.string(), 0, 0,
+                      std::string("expected JSON (dvl_simulate's): ") + e.what());
+    }
+    if (j.contains("sensor") && j["sensor"].is_string()) return j["sensor"].get<std::string>();
+  }
+  const auto file = data_dir / "SENSOR";
+  if (std::filesystem::exists(file)) {
+    const auto text = read_whole_file(file);
+    if (!text) throw DataError(file.string(), 0, 0, "expected a readable file");
+    std::istringstream in(*text);
+    std::string line;
+    std::getline(in, line);
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty())
+      throw DataError(file.string(), 1, 0, "expected a sensor profile name or file");
+    const bool is_name = line.find_first_of("/.") == std::string::npos;
+    return is_name ? line : (data_dir / line).string();
+  }
+  return "";
 }
 
 }  // namespace dvlinit::logs

@@ -42,6 +42,7 @@ VehicleLog from_trajectory(const std::filesystem::path& data_dir, int id) {
   VehicleLog log = regular_log("Trajectory" + std::to_string(id), t.source, "akit", t.time_s,
                                t.rate_hz, t.v_b_dvl);
   log.omega = stream_of(t.source + " (body rates from the GT attitude)", t.time_s, body_rates(t));
+  log.sensor = named_sensor(data_dir, id);
   const auto ref_file =
       trajectory_dir(data_dir, id) / ("REF_trajectory" + std::to_string(id) + ".csv");
   if (std::filesystem::exists(ref_file)) {

@@ -138,7 +138,8 @@ TrueTerms true_terms(const Etc& etc) {
   const Vec3 one_plus_scale = Vec3::Ones() + etc.k();
   t.euler_deg = etc.euler_deg;
   t.k = one_plus_scale.cwiseInverse() - Vec3::Ones();
-  t.b = -(etc.T_d_to_b() * (janus_pinv() * etc.bias_beam)).cwiseQuotient(one_plus_scale);
+  // v_b = T diag(1 / (1 + s)) (v_d_meas - pinv(H) bias): the scale per DVL axis, then the bias.
+  t.b = -(etc.T_d_to_b() * (janus_pinv() * etc.bias_beam).cwiseQuotient(one_plus_scale));
   return t;
 }
 

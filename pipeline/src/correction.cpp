@@ -1,5 +1,8 @@
 #include "dvlinit/pipeline/correction.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
 #include "dvlinit/core/so3.hpp"
 
 namespace dvlinit::pipeline {
@@ -12,10 +15,13 @@ Series3 Correction::apply(const Series3& v_d_meas) const {
   return out;
 }
 
-Correction Correction::from_terms(std::string method, const Mat3& T, const Vec3& k, const Vec3& b) {
+Correction Correction::from_terms(std::string method, const Mat3& T, const Vec3& k, const Vec3& b,
+                                  ScaleAxes axes) {
   Correction corr;
   corr.method = std::move(method);
-  corr.A = (Vec3::Ones() + k).asDiagonal() * T;
+  corr.scale_axes = axes;
+  corr.A = axes == ScaleAxes::dvl ? Mat3(T * (Vec3::Ones() + k).asDiagonal())
+                                  : Mat3((Vec3::Ones() + k).asDiagonal() * T);
   corr.c = b;
   corr.T_d_to_b = T;
   corr.k = k;
@@ -35,8 +41,39 @@ Vec3 Correction::euler_deg() const {
 
 Mat3 Correction::euler_covariance_deg2() const {
   if (!T_d_to_b || !has_covariance) return Mat3::Zero();
+  const Mat3 C = covariance.topLeftCorner<3, 3>();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (C + C.transpose()));
+  const Vec3 sd = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  if (sd.maxCoeff() <= kLinearEulerLimitRad) {
+    const Mat3 J = euler_jacobian_deg(*T_d_to_b);
+    return J * C * J.transpose();
+  }
+  // A rotation known only to tens of degrees (the baseline's roll on a straight run): the
+  // Jacobian's straight line no longer follows the Euler angles, which mix as the error turns the
+  // axes. Each such direction contributes the second moment of the Euler angles' change over the
+  // turns about it, at twelve angles evenly spread over its spread (the whole circle for an
+  // undetermined one, variance pi^2 / 3); the others, their linearised part.
+  const Vec3 e0 = matrix_to_euler_deg(*T_d_to_b);
   const Mat3 J = euler_jacobian_deg(*T_d_to_b);
-  return J * covariance.topLeftCorner<3, 3>() * J.transpose();
+  Mat3 out = Mat3::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const Vec3 axis = es.eigenvectors().col(j);
+    if (sd[j] <= kLinearEulerLimitRad) {
+      out += J * (sd[j] * sd[j] * axis * axis.transpose()) * J.transpose();
+      continue;
+    }
+    // Uniform over [-h, h] with the same variance: h = sqrt(3) sd, at most a half turn.
+    const double h = std::min(std::sqrt(3.0) * sd[j], kPi);
+    constexpr int kTurns = 12;
+    for (int i = 0; i < kTurns; ++i) {
+      const double angle = -h + (2 * i + 1) * h / kTurns;
+      const Vec3 e = matrix_to_euler_deg(exp_so3(angle * axis) * *T_d_to_b);
+      Vec3 d;
+      for (int a = 0; a < 3; ++a) d[a] = wrap_deg(e[a] - e0[a]);
+      out += d * d.transpose() / kTurns;
+    }
+  }
+  return out;
 }
 
 namespace {

@@ -52,13 +52,13 @@ MethodPtr with_install(std::string name, MethodPtr inner, InstallTerms terms) {
   return std::make_shared<InstallMethod>(std::move(name), std::move(inner), std::move(terms));
 }
 
-std::vector<MethodPtr> model_free_methods(const StatedPriors& priors) {
+std::vector<MethodPtr> model_free_methods(const SensorProfile& profile) {
   return {make_method("baseline",
-                      [floor = priors.floor](const Series3& r, const Series3& d) {
-                        return baseline_correction(r, d, floor);
+                      [profile](const Series3& r, const Series3& d) {
+                        return baseline_correction(r, d, profile);
                       }),
-          make_method("physics", [priors](const Series3& r, const Series3& d) {
-            return physics_correction(r, d, priors);
+          make_method("physics", [profile](const Series3& r, const Series3& d) {
+            return physics_correction(r, d, profile);
           })};
 }
 

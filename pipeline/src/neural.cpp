@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <stdexcept>
 
 #include "dvlinit/models/torchscript_io.hpp"
+#include "dvlinit/pipeline/baseline.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -44,7 +46,7 @@ NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
                                      const std::filesystem::path& dcnet_file, NeuralOptions options)
     : impl_(std::make_unique<Impl>()) {
   std::string why;
-  if (!options.priors.is_valid(&why))
+  if (!options.profile.is_valid(&why))
     throw std::invalid_argument("neural pipeline: priors: " + why);
   impl_->options = std::move(options);
   impl_->resalign = models::load_torchscript(resalign_file, models::kKindResAlignNet);
@@ -148,52 +150,101 @@ NetworkOutput NeuralInitializer::dcnet_output(const Mat3& T_d_to_b, const Series
 
 namespace {
 
-/// The prior of the rotation from ResAlignNet: its angles as the mean, its roll sigma (the stated
-/// one without `predict`) about the DVL x axis, the stated sigmas for pitch and yaw.
-TermPrior network_prior(const StatedPriors& priors, const NetworkOutput& net) {
-  const Vec3 e(net.mean[0], net.mean[1], net.mean[2]);
-  TermPrior p = stated_prior(priors, euler_deg_to_matrix(e));
-  Vec3 sigma = priors.euler_sigma_deg;
-  if (net.sigma.size() == 3) sigma[0] = net.sigma[0];
-  p.covariance.topLeftCorner<3, 3>() = rotation_covariance_from_euler(p.T0, sigma);
-  return p;
+/// ResAlignNet as a source of the rotation: its three angles with their sigmas (Euler sigmas about
+/// its rotation), stating only the rotation about body x (its roll): pitch and yaw it states
+/// independently of roll, which a window that crabs does not (there pitch is known only together
+/// with roll), so offered pitch and yaw would turn its pitch into a roll it does not know. None
+/// without `predict` (a network that states no sigma cannot be weighed against the window).
+std::optional<TermSource> resalign_source(const NetworkOutput& net) {
+  if (net.sigma.size() != 3) return std::nullopt;
+  TermSource s;
+  s.name = "resalignnet";
+  s.T_d_to_b = euler_deg_to_matrix(Vec3(net.mean[0], net.mean[1], net.mean[2]));
+  s.covariance.topLeftCorner<3, 3>() =
+      rotation_covariance_from_euler(s.T_d_to_b, Vec3(net.sigma[0], net.sigma[1], net.sigma[2]));
+  s.informs = {true, false, false, false, false, false, false, false, false};
+  return s;
+}
+
+/// DCNet's six terms as a source of k and b.
+std::optional<TermSource> dcnet_source(const NetworkOutput& net) {
+  if (net.sigma.size() != 6) return std::nullopt;
+  TermSource s;
+  s.name = "dcnet";
+  s.k = net.mean.head<3>();
+  s.b = net.mean.tail<3>();
+  for (int i = 0; i < 6; ++i) s.covariance(3 + i, 3 + i) = net.sigma[i] * net.sigma[i];
+  s.informs = {false, false, false, true, true, true, true, true, true};
+  return s;
 }
 
 }  // namespace
 
-Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
+Correction NeuralInitializer::posterior(const Series3& v_b_ref, const Series3& v_d_meas,
+                                        bool fit_terms, const std::string& method) const {
+  // (fit_terms false: the rotation alone, k = b = 0 held fixed.)
   const auto& o = impl_->options;
   PosteriorOptions po;
-  po.fit_terms = false;
-  return window_posterior("resalign", v_b_ref, v_d_meas,
-                          network_prior(o.priors, resalign_output(v_b_ref, v_d_meas)), po,
-                          o.priors.floor)
-      .correction;
+  po.fit_terms = fit_terms;
+  po.white_noise = o.profile.white_noise;
+  const Mat3 start = direction_rotation(v_b_ref, v_d_meas, o.profile.nominal_T_d_to_b());
+  const Correction window = window_posterior(method, v_b_ref, v_d_meas, profile_prior(o.profile),
+                                             po, systematic_prior(o.profile), &start)
+                                .correction;
+  // The network saw this very window: it may only stand in where the window is weaker than its
+  // own error (fusion.hpp), never add to what the window says.
+  const auto net = resalign_source(resalign_output(v_b_ref, v_d_meas));
+  return net ? fuse(window, *net, Dependence::same_data) : window;
+}
+
+Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  // The alignment stage: the rotation of the joint posterior, whose covariance accounts for the
+  // scale and bias it leaves uncorrected (a rotation fitted alone would absorb them and state a
+  // sigma that does not).
+  const Correction joint = posterior(v_b_ref, v_d_meas, true, "resalign");
+  Correction c = Correction::rotation_only("resalign", *joint.T_d_to_b);
+  c.covariance.topLeftCorner<3, 3>() = joint.covariance.topLeftCorner<3, 3>();
+  c.has_covariance = true;
+  if (joint.prior_ratio) {
+    Vec9 r = Vec9::Zero();
+    r.head<3>() = joint.prior_ratio->head<3>();
+    c.prior_ratio = r;
+  }
+  return c;
 }
 
 Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  const auto& o = impl_->options;
-  TermPrior prior = network_prior(o.priors, resalign_output(v_b_ref, v_d_meas));
-  WindowPosterior post = window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor);
-  if (!o.dcnet_prior) return post.correction;
-  // DCNet's terms (on the DVL aligned by that posterior) become the prior of each term the window
-  // leaves at its stated prior; the terms it determines keep the stated prior, so that the
-  // window's information is not counted twice.
-  const NetworkOutput dc = dcnet_output(*post.correction.T_d_to_b, v_b_ref, v_d_meas);
-  if (dc.sigma.size() != 6) return post.correction;  // a DCNet without sigmas cannot be weighed
-  const Vec9 ratio = *post.correction.prior_ratio;
-  bool changed = false;
-  for (int i = 0; i < 6; ++i) {
-    const int j = 3 + i;
-    if (ratio[j] < kDeterminedRatio || !(dc.sigma[i] > 0)) continue;
-    prior.mean[j] = dc.mean[i];
-    prior.covariance.row(j).setZero();
-    prior.covariance.col(j).setZero();
-    prior.covariance(j, j) = dc.sigma[i] * dc.sigma[i];
-    changed = true;
+  Correction c = posterior(v_b_ref, v_d_meas, true, "full");
+  if (!impl_->options.dcnet_prior) return c;
+  // DCNet on the DVL aligned by that estimate, fused by the same rule: its k and b stand in only
+  // where the window is weaker than DCNet's stated error.
+  const auto dc = dcnet_source(dcnet_output(*c.T_d_to_b, v_b_ref, v_d_meas));
+  return dc ? fuse(c, *dc, Dependence::same_data) : c;
+}
+
+Correction NeuralInitializer::network_alone(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  const NetworkOutput o = resalign_output(v_b_ref, v_d_meas);
+  Correction c = Correction::rotation_only(
+      "resalignnet", euler_deg_to_matrix(Vec3(o.mean[0], o.mean[1], o.mean[2])));
+  if (const auto src = resalign_source(o)) {
+    c.covariance.topLeftCorner<3, 3>() = src->covariance.topLeftCorner<3, 3>();
+    c.has_covariance = true;
   }
-  return changed ? window_posterior("full", v_b_ref, v_d_meas, prior, {}, o.priors.floor).correction
-                 : post.correction;
+  return c;
+}
+
+std::vector<MethodPtr> neural_methods(std::shared_ptr<const NeuralInitializer> net,
+                                      const std::string& suffix) {
+  const int w = net->window();
+  return {make_method(
+              "resalignnet" + suffix,
+              [net](const Series3& r, const Series3& d) { return net->network_alone(r, d); }, w),
+          make_method(
+              "resalign" + suffix,
+              [net](const Series3& r, const Series3& d) { return net->align(r, d); }, w),
+          make_method(
+              "full" + suffix,
+              [net](const Series3& r, const Series3& d) { return net->full(r, d); }, w)};
 }
 
 }  // namespace dvlinit::pipeline

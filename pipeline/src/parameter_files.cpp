@@ -7,61 +7,165 @@
 #include <stdexcept>
 
 #include "dvlinit/core/csv.hpp"
+#include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/toml_reader.hpp"
 
 namespace dvlinit::pipeline {
 
-StatedPriors load_priors(const std::filesystem::path& file) {
+namespace {
+
+std::array<double, 2> noise_range(const TomlTableReader& r, const std::string& key) {
+  const toml::node& n = r.require(key);
+  if (toml_number_of(n)) {
+    const double v = r.number(key, toml_check_non_negative);
+    return {v, v};
+  }
+  const Eigen::VectorXd v = r.array(key, 2, toml_check_non_negative);
+  if (v[1] < v[0]) r.fail(key, &n, "expected [lo, hi] with lo <= hi [m/s]");
+  return {v[0], v[1]};
+}
+
+void read_mounting_and_terms(const TomlTableReader& top, const std::string& f, SensorProfile& p) {
+  const TomlTableReader m(*top.table("mounting"), f + ": [mounting]",
+                          {{"nominal_euler_deg", "an array of 3 angles [phi, theta, psi] [deg]"},
+                           {"misalignment_range_deg", "an array of 3 half-ranges [deg]"}});
+  m.reject_unknown_keys();
+  p.nominal_euler_deg = m.array<3>("nominal_euler_deg", toml_check_finite);
+  p.misalignment_range_deg = m.array<3>("misalignment_range_deg", toml_check_positive);
+  const TomlTableReader t(*top.table("terms"), f + ": [terms]",
+                          {{"scale_range_pct", "an array of 3 half-ranges [%]"},
+                           {"bias_beam_range_mps", "a half-range per beam [m/s]"}});
+  t.reject_unknown_keys();
+  p.scale_range_pct = t.array<3>("scale_range_pct", toml_check_positive);
+  p.bias_beam_range_mps = t.number("bias_beam_range_mps", toml_check_positive);
+  const TomlTableReader n(*top.table("noise"), f + ": [noise]",
+                          {{"beam_std_mps", "[lo, hi] or one value [m/s]"},
+                           {"reference_std_mps", "[lo, hi] or one value [m/s]"},
+                           {"white", "true (white residuals) or false (correlated: estimated)"}});
+  n.reject_unknown_keys();
+  p.beam_noise_mps = noise_range(n, "beam_std_mps");
+  p.reference_noise_mps = noise_range(n, "reference_std_mps");
+  p.white_noise = n.boolean("white");
+}
+
+void read_systematic_and_floor(const TomlTableReader& top, const std::string& f, SensorProfile& p) {
+  const TomlTableReader s(*top.table("systematic"), f + ": [systematic]",
+                          {{"rotation_mean_deg", "an array of 3 angles about body x, y, z [deg]"},
+                           {"rotation_sd_deg", "an array of 3 spreads [deg]"},
+                           {"scale_mean_pct", "an array of 3 scales per body axis [%]"},
+                           {"scale_sd_pct", "an array of 3 spreads [%]"},
+                           {"recordings", "the number of recordings it was measured on"},
+                           {"windows", "the number of windows it was measured on"},
+                           {"source", "a string: where it was measured"}});
+  s.reject_unknown_keys();
+  SystematicTerms& t = p.systematic;
+  t.rotation_mean_deg = s.array<3>("rotation_mean_deg", toml_check_finite);
+  t.rotation_sd_deg = s.array<3>("rotation_sd_deg", toml_check_non_negative);
+  t.k_mean = s.array<3>("scale_mean_pct", toml_check_finite) / 100.0;
+  t.k_sd = s.array<3>("scale_sd_pct", toml_check_non_negative) / 100.0;
+  if (s.has("recordings"))
+    t.recordings = static_cast<int>(s.number("recordings", toml_check_non_negative));
+  if (s.has("windows")) t.windows = static_cast<int>(s.number("windows", toml_check_non_negative));
+  if (s.has("source")) t.source = s.string("source", false);
+  const TomlTableReader fl(*top.table("floor"), f + ": [floor]",
+                           {{"velocity_sd_mps", "an array of 3 spreads per body axis [m/s]"}});
+  fl.reject_unknown_keys();
+  p.floor_velocity_sd_mps = fl.array<3>("velocity_sd_mps", toml_check_non_negative);
+}
+
+}  // namespace
+
+SensorProfile load_profile(const std::filesystem::path& file) {
   const std::string f = file.string();
-  const toml::table root = load_toml(f, "a priors file (TOML, configs/priors.toml)");
+  const toml::table root = load_toml(f, "a sensor profile (TOML, configs/sensors/*.toml)");
   const TomlTableReader top(root, f,
-                            {{"euler_sigma_deg", "an array of 3 sigmas [deg]"},
-                             {"k_sigma_pct", "an array of 3 sigmas [%]"},
-                             {"bias_beam_sigma_mps", "a sigma per beam [m/s]"},
+                            {{"name", "a string: the profile's name"},
+                             {"description", "a string: the sensor and installation"},
+                             {"mounting", "a table [mounting]"},
+                             {"terms", "a table [terms]"},
+                             {"noise", "a table [noise]"},
+                             {"systematic", "a table [systematic]"},
                              {"floor", "a table [floor]"}});
   top.reject_unknown_keys();
-  StatedPriors p;
-  p.euler_sigma_deg = top.array<3>("euler_sigma_deg", toml_check_positive);
-  p.k_sigma = top.array<3>("k_sigma_pct", toml_check_positive) / 100.0;
-  p.bias_beam_sigma_mps = top.number("bias_beam_sigma_mps", toml_check_positive);
-  const toml::table* fl = top.table("floor");
-  const TomlTableReader fr(*fl, f + ": [floor]",
-                           {{"rotation_deg", "an array of 3 sigmas about body x, y, z [deg]"},
-                            {"k_pct", "an array of 3 sigmas [%]"},
-                            {"windows", "the number of windows it was measured on"},
-                            {"source", "a string: where it was measured"}});
-  fr.reject_unknown_keys();
-  p.floor.rotation_deg = fr.array<3>("rotation_deg", toml_check_non_negative);
-  p.floor.k = fr.array<3>("k_pct", toml_check_non_negative) / 100.0;
-  if (fr.has("windows"))
-    p.floor.windows = static_cast<std::size_t>(fr.number("windows", toml_check_non_negative));
-  if (fr.has("source")) p.floor.source = fr.string("source", false);
+  SensorProfile p;
+  p.file = f;
+  p.name = top.string("name");
+  if (top.has("description")) p.description = top.string("description", false);
+  read_mounting_and_terms(top, f, p);
+  read_systematic_and_floor(top, f, p);
   std::string why;
   if (!p.is_valid(&why)) throw ConfigError(f + ": " + why);
   return p;
 }
 
-std::string priors_toml(const StatedPriors& p) {
-  std::ostringstream s;
-  s << "# Stated priors of the window posterior "
-       "(pipeline/include/dvlinit/pipeline/uncertainty.hpp).\n"
-    << "# 1-sigma of each mounting Euler angle [phi, theta, psi] of T_d^b [deg], of each scale "
-       "term [%],\n"
-    << "# of each beam bias [m/s] (b = -T pinv(H) bias in the body frame).\n"
-    << "euler_sigma_deg = " << toml_array(p.euler_sigma_deg) << "\n"
-    << "k_sigma_pct = " << toml_array(100.0 * p.k_sigma) << "\n"
-    << "bias_beam_sigma_mps = " << format_double(p.bias_beam_sigma_mps) << "\n\n"
-    << "# The base sensor's own misalignment (about body x, y, z) and scale, which a window cannot "
-       "tell\n"
-    << "# from the ETC's; added to every estimate's covariance. 0 where no window determines the "
-       "term.\n"
+std::string profile_toml(const SensorProfile& p) {
+  const SystematicTerms& s = p.systematic;
+  auto pair = [](const std::array<double, 2>& r) {
+    return "[" + format_double(r[0]) + ", " + format_double(r[1]) + "]";
+  };
+  std::ostringstream o;
+  o << "# Sensor profile (pipeline/include/dvlinit/pipeline/sensor_profile.hpp, PROTOCOL section "
+       "4a).\n"
+    << "name = " << toml_string(p.name) << "\n"
+    << "description = " << toml_string(p.description) << "\n\n"
+    << "# The installation's prior: each Euler angle of T_d^b uniform in nominal +- range.\n"
+    << "[mounting]\n"
+    << "nominal_euler_deg = " << toml_array(p.nominal_euler_deg) << "\n"
+    << "misalignment_range_deg = " << toml_array(p.misalignment_range_deg) << "\n\n"
+    << "# Each scale term uniform in +- range [%], each beam bias in +- range [m/s].\n"
+    << "[terms]\n"
+    << "scale_range_pct = " << toml_array(p.scale_range_pct) << "\n"
+    << "bias_beam_range_mps = " << format_double(p.bias_beam_range_mps) << "\n\n"
+    << "# White noise of the DVL per beam and of the reference per axis: [lo, hi] [m/s]; white:\n"
+    << "# whether a window's residuals are white (else each window's autocorrelation is "
+       "measured).\n"
+    << "[noise]\n"
+    << "beam_std_mps = " << pair(p.beam_noise_mps) << "\n"
+    << "reference_std_mps = " << pair(p.reference_noise_mps) << "\n"
+    << "white = " << (p.white_noise ? "true" : "false") << "\n\n"
+    << "# The base sensor's own misalignment (about body x, y, z) and scale per body axis, which\n"
+    << "# no window tells from the installation's: a mean and the spread of a new window.\n"
+    << "[systematic]\n"
+    << "rotation_mean_deg = " << toml_array(s.rotation_mean_deg) << "\n"
+    << "rotation_sd_deg = " << toml_array(s.rotation_sd_deg) << "\n"
+    << "scale_mean_pct = " << toml_array(100.0 * s.k_mean) << "\n"
+    << "scale_sd_pct = " << toml_array(100.0 * s.k_sd) << "\n"
+    << "recordings = " << s.recordings << "\n"
+    << "windows = " << s.windows << "\n"
+    << "source = " << toml_string(s.source) << "\n\n"
+    << "# Unmodelled velocity error, nearly constant over a window, per body axis [m/s].\n"
     << "[floor]\n"
-    << "rotation_deg = " << toml_array(p.floor.rotation_deg) << "\n"
-    << "k_pct = " << toml_array(100.0 * p.floor.k) << "\n"
-    << "windows = " << p.floor.windows << "\n"
-    << "source = " << toml_string(p.floor.source) << "\n";
-  return s.str();
+    << "velocity_sd_mps = " << toml_array(p.floor_velocity_sd_mps) << "\n";
+  return o.str();
+}
+
+SensorProfile find_profile(const std::string& name_or_file, const std::string& flag) {
+  if (name_or_file.empty()) throw ConfigError(flag + ": expected a profile name or file");
+  const std::filesystem::path as_file(name_or_file);
+  const bool is_name = name_or_file.find_first_of("/.") == std::string::npos;
+  if (!is_name || std::filesystem::exists(as_file)) return load_profile(as_file);
+  const std::filesystem::path dir = shipped_path(kSensorProfiles, flag);
+  const std::filesystem::path file = dir / (name_or_file + ".toml");
+  if (std::filesystem::exists(file)) return load_profile(file);
+  std::string names;
+  if (std::filesystem::is_directory(dir))
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      if (e.path().extension() == ".toml")
+        names += (names.empty() ? "" : ", ") + e.path().stem().string();
+  throw ConfigError(flag + ": no sensor profile '" + name_or_file +
+                    "': expected a file or one of " +
+                    (names.empty() ? "the profiles of " + dir.string() : names));
+}
+
+ChosenProfile choose_profile(const std::string& given, const std::string& named_by_data,
+                             const std::string& data_source, const std::string& flag) {
+  if (!given.empty()) return {find_profile(given, flag), flag + " " + given};
+  if (!named_by_data.empty())
+    return {find_profile(named_by_data, data_source), "named by " + data_source};
+  return {find_profile(kSensorGeneric, flag), "none given (" + flag + ") and none named by " +
+                                                  data_source +
+                                                  ": the conservative generic profile"};
 }
 
 InstallTerms load_install(const std::filesystem::path& file) {

@@ -15,7 +15,6 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/so3.hpp"
-#include "dvlinit/core/toml_reader.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 
 namespace dvlinit::pipeline {
@@ -41,19 +40,28 @@ Vec3 ResidualNoise::weights(double min_sigma_mps) const {
   Vec3 w;
   for (int a = 0; a < 3; ++a) {
     const double s = std::max(sigma_mps[a], min_sigma_mps);
-    w[a] = 1.0 / (s * s * mean_factor[a]);
+    w[a] = 1.0 / (s * s * mean_factor[a] * t_factor[a]);
   }
   return w;
 }
 
-ResidualNoise residual_noise(const Series3& r, int params_per_axis) {
+double student_t_variance_factor(double n_eff, int params) {
+  const double nu = n_eff - params;
+  // Below 3 degrees of freedom the t's variance is unbounded: the window has too few independent
+  // samples to estimate its own noise; 3 (nu = 3) caps the factor.
+  return nu > 3.0 ? nu / (nu - 2.0) : 3.0;
+}
+
+ResidualNoise residual_noise(const Series3& r, int params_per_axis, bool white) {
   ResidualNoise n;
   const auto N = static_cast<std::size_t>(r.rows());
   const double dof = std::max<double>(1.0, static_cast<double>(N) - params_per_axis);
   for (int a = 0; a < 3; ++a) {
     n.sigma_mps[a] = std::sqrt(r.col(a).squaredNorm() / dof);
-    n.rho[a] = lag1_autocorrelation(r.col(a));
+    n.rho[a] = white ? 0.0 : lag1_autocorrelation(r.col(a));
     n.mean_factor[a] = ar1_mean_variance_factor(n.rho[a], N);
+    n.t_factor[a] =
+        student_t_variance_factor(static_cast<double>(N) / n.mean_factor[a], params_per_axis);
   }
   return n;
 }
@@ -68,58 +76,9 @@ Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double 
          es.eigenvectors().transpose();
 }
 
-double dvl_noise_variance(const ResidualNoise& noise) {
-  return 0.5 * noise.sigma_mps.cwiseAbs2().mean();
-}
+double dvl_noise_variance(const ResidualNoise& noise) { return noise.sigma_mps.cwiseAbs2().mean(); }
 
-// ---- stated priors -------------------------------------------------------------------------
-
-StatedPriors StatedPriors::from_ranges(const noise::EtcRanges& r) {
-  // A uniform [lo, hi] has the variance (hi - lo)^2 / 12; its mean is assumed to be 0 (the ranges
-  // are symmetric; an asymmetric range is refused by is_valid of the priors it makes).
-  auto sd = [](const std::vector<double>& lohi) { return (lohi[1] - lohi[0]) / std::sqrt(12.0); };
-  StatedPriors p;
-  p.euler_sigma_deg = Vec3::Constant(sd(r.euler_deg));
-  p.k_sigma = Vec3::Constant(sd(r.scale_pct) / 100.0);
-  p.bias_beam_sigma_mps = sd(r.bias_beam);
-  return p;
-}
-
-bool StatedPriors::is_valid(std::string* why) const {
-  auto fail = [why](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
-  for (int a = 0; a < 3; ++a) {
-    if (!(euler_sigma_deg[a] > 0 && euler_sigma_deg[a] < 180))
-      return fail("euler_sigma_deg: expected sigmas in (0, 180) deg, got " +
-                  format_double(euler_sigma_deg[a]));
-    if (!(k_sigma[a] > 0 && k_sigma[a] < 1))
-      return fail("k_sigma_pct: expected sigmas in (0, 100) %, got " +
-                  format_double(100 * k_sigma[a]));
-    if (!(floor.rotation_deg[a] >= 0 && floor.rotation_deg[a] < 180))
-      return fail("floor.rotation_deg: expected sigmas in [0, 180) deg, got " +
-                  format_double(floor.rotation_deg[a]));
-    if (!(floor.k[a] >= 0 && floor.k[a] < 1))
-      return fail("floor.k_pct: expected sigmas in [0, 100) %, got " +
-                  format_double(100 * floor.k[a]));
-  }
-  if (!(bias_beam_sigma_mps > 0 && std::isfinite(bias_beam_sigma_mps)))
-    return fail("bias_beam_sigma_mps: expected a sigma > 0 m/s, got " +
-                format_double(bias_beam_sigma_mps));
-  return true;
-}
-
-nlohmann::ordered_json StatedPriors::to_json() const {
-  return {{"euler_sigma_deg", vec_json(euler_sigma_deg)},
-          {"k_sigma", vec_json(k_sigma)},
-          {"bias_beam_sigma_mps", bias_beam_sigma_mps},
-          {"floor",
-           {{"rotation_deg", vec_json(floor.rotation_deg)},
-            {"k", vec_json(floor.k)},
-            {"windows", floor.windows},
-            {"source", floor.source}}}};
-}
+// ---- the profile's priors ------------------------------------------------------------------
 
 Mat3 rotation_covariance_from_euler(const Mat3& T0, const Vec3& euler_sigma_deg) {
   const Mat3 J = euler_jacobian_deg(T0);  // d euler_deg / d theta
@@ -127,17 +86,41 @@ Mat3 rotation_covariance_from_euler(const Mat3& T0, const Vec3& euler_sigma_deg)
   return Ji * euler_sigma_deg.cwiseAbs2().asDiagonal() * Ji.transpose();
 }
 
-TermPrior stated_prior(const StatedPriors& s, const Mat3& T0) {
+TermPrior profile_prior(const SensorProfile& profile) {
   TermPrior p;
-  p.T0 = T0;
-  p.covariance.topLeftCorner<3, 3>() = rotation_covariance_from_euler(T0, s.euler_sigma_deg);
-  p.covariance.block<3, 3>(3, 3) = s.k_sigma.cwiseAbs2().asDiagonal();
-  // b = -T pinv(H) bias with independent beam biases: cov = s^2 T (H^T H)^-1 T^T.
+  p.T0 = profile.nominal_T_d_to_b();
+  p.covariance.topLeftCorner<3, 3>() =
+      rotation_covariance_from_euler(p.T0, profile.euler_sigma_deg());
+  p.covariance.block<3, 3>(3, 3) = profile.k_sigma().cwiseAbs2().asDiagonal();
+  // b = -T pinv(H) bias with independent beam biases: cov = s^2 T (H^T H)^-1 T^T, anisotropic
+  // (the beams see the DVL's z far better than x and y), so the unknown mounting T mixes it: its
+  // expectation over T's prior, by the six sigma points T = exp(+-sqrt(3) sigma_j e_j) T_nom of
+  // the unscented transform (exact to second order in the angles).
   const auto& H = noise::janus_H();
-  const Mat3 HtH_inv = (H.transpose() * H).inverse();
-  p.covariance.block<3, 3>(6, 6) =
-      s.bias_beam_sigma_mps * s.bias_beam_sigma_mps * T0 * HtH_inv * T0.transpose();
+  const double s = profile.bias_beam_sigma_mps();
+  const Mat3 C_d = s * s * (H.transpose() * H).inverse();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(p.covariance.topLeftCorner<3, 3>());
+  Mat3 C_b = Mat3::Zero();
+  for (int j = 0; j < 3; ++j)
+    for (const double sign : {-1.0, 1.0}) {
+      const Vec3 theta =
+          sign * std::sqrt(3.0 * std::max(0.0, es.eigenvalues()[j])) * es.eigenvectors().col(j);
+      const Mat3 T = exp_so3(theta) * p.T0;
+      C_b += T * C_d * T.transpose() / 6.0;
+    }
+  p.covariance.block<3, 3>(6, 6) = 0.5 * (C_b + C_b.transpose());
   return p;
+}
+
+SystematicPrior systematic_prior(const SensorProfile& profile) {
+  const SystematicTerms& f = profile.systematic;
+  SystematicPrior s;
+  s.mean.head<3>() = f.rotation_mean_deg * kDegToRad;
+  s.mean.segment<3>(3) = f.k_mean;
+  s.covariance.topLeftCorner<3, 3>() = (f.rotation_sd_deg * kDegToRad).cwiseAbs2().asDiagonal();
+  s.covariance.block<3, 3>(3, 3) = f.k_sd.cwiseAbs2().asDiagonal();
+  s.covariance.block<3, 3>(6, 6) = profile.floor_velocity_sd_mps.cwiseAbs2().asDiagonal();
+  return s;
 }
 
 // ---- the window posterior --------------------------------------------------------------------
@@ -149,17 +132,18 @@ struct Normal {
   Vec9 JtWr = Vec9::Zero();
 };
 
-/// Normal equations of the data at (T, k, b) in left-perturbation coordinates of T.
+/// Normal equations of the data at (T, k, b) in left-perturbation coordinates of T, for the model
+/// v_b_ref = exp([e]x) T diag(1 + k) v_d_meas + b (the scale per DVL axis, as a DVL has it).
 Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
                    const Vec3& b, const Vec3& w) {
   Normal n;
-  const Eigen::DiagonalMatrix<double, 3> D(Vec3::Ones() + k);
   for (Eigen::Index i = 0; i < ref.rows(); ++i) {
-    const Vec3 u = T * d.row(i).transpose();
-    const Vec3 r = ref.row(i).transpose() - (D * u + b);
+    const Vec3 v = d.row(i).transpose();
+    const Vec3 u = T * (Vec3::Ones() + k).cwiseProduct(v);
+    const Vec3 r = ref.row(i).transpose() - (u + b);
     Eigen::Matrix<double, 3, 9> J;
-    J.block<3, 3>(0, 0) = -(D * skew(u));  // d/d e of D exp([e]x) u = -D [u]x
-    J.block<3, 3>(0, 3) = u.asDiagonal();
+    J.block<3, 3>(0, 0) = -skew(u);  // d/d e of exp([e]x) u = -[u]x
+    J.block<3, 3>(0, 3) = T * v.asDiagonal();
     J.block<3, 3>(0, 6) = Mat3::Identity();
     const Eigen::Matrix<double, 9, 3> JtW = J.transpose() * w.asDiagonal();
     n.JtWJ += JtW * J;
@@ -170,7 +154,7 @@ Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Ve
 
 Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
                   const Vec3& b) {
-  Series3 m = rotate(T, d) * (Vec3::Ones() + k).asDiagonal();
+  Series3 m = rotate(T, d * (Vec3::Ones() + k).asDiagonal());
   m.rowwise() += b.transpose();
   return ref - m;
 }
@@ -179,11 +163,11 @@ Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec
 
 WindowPosterior window_posterior(std::string method, const Series3& ref, const Series3& d,
                                  const TermPrior& etc_prior, const PosteriorOptions& opt,
-                                 const BaseFloor& floor) {
-  // The apparent terms' prior: the ETC's plus the floor (file comment).
-  const Mat9 F = floor_covariance(floor);
+                                 const SystematicPrior& systematic, const Mat3* start) {
+  // The apparent terms' prior: the installation's plus the systematic terms (file comment).
   TermPrior prior = etc_prior;
-  prior.covariance += F;
+  prior.mean += systematic.mean;
+  prior.covariance += systematic.covariance;
   if (ref.rows() != d.rows() || ref.rows() < 3)
     throw std::invalid_argument(
         "window_posterior: expected two windows of equal length >= 3, got " +
@@ -197,7 +181,7 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
     throw std::invalid_argument("window_posterior: the prior covariance is not positive definite");
   const Eigen::MatrixXd P_inv = P_llt.solve(Eigen::MatrixXd::Identity(n, n));
 
-  Mat3 T = prior.T0;
+  Mat3 T = start ? *start : exp_so3(prior.mean.head<3>()) * prior.T0;
   Vec3 k = prior.mean.segment<3>(3), b = prior.mean.segment<3>(6);
   if (!opt.fit_terms) k = b = Vec3::Zero();
   ResidualNoise noise;
@@ -232,7 +216,7 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
         b += dx.segment<3>(6);
       }
     }
-    noise = residual_noise(residuals(ref, d, T, k, b), opt.fit_terms ? 3 : 1);
+    noise = residual_noise(residuals(ref, d, T, k, b), opt.fit_terms ? 3 : 1, opt.white_noise);
   }
 
   // The apparent terms x_app (theta about T0) and their covariance in T0's coordinates.
@@ -248,7 +232,7 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
   const Eigen::MatrixXd G =
       (prior.covariance.topLeftCorner(n, n).transpose().ldlt().solve(Pn.transpose())).transpose();
   Vec9 x = Vec9::Zero();
-  x.head(n) = etc_prior.mean.head(n) + G * (x_app - etc_prior.mean).head(n);
+  x.head(n) = etc_prior.mean.head(n) + G * (x_app - systematic.mean - etc_prior.mean).head(n);
   Eigen::MatrixXd C = Pn - G * Pn + G * C_app * G.transpose();
   C = 0.5 * (C + C.transpose());
   const Mat3 T_hat = project_to_so3(exp_so3(x.head<3>()) * prior.T0);
@@ -273,27 +257,19 @@ WindowPosterior window_posterior(std::string method, const Series3& ref, const S
   return out;
 }
 
-Mat9 floor_covariance(const BaseFloor& floor) {
-  Mat9 F = Mat9::Zero();
-  F.topLeftCorner<3, 3>() = (floor.rotation_deg * kDegToRad).cwiseAbs2().asDiagonal();
-  F.block<3, 3>(3, 3) = floor.k.cwiseAbs2().asDiagonal();
-  return F;
-}
-
-void add_floor(Correction& c, const BaseFloor& floor, bool scale_terms) {
-  if (!c.has_covariance) return;
-  const Mat9 F = floor_covariance(floor);
-  c.covariance.topLeftCorner<3, 3>() += F.topLeftCorner<3, 3>();
-  if (scale_terms) c.covariance.block<3, 3>(3, 3) += F.block<3, 3>(3, 3);
-}
-
 Mat3 corrected_velocity_covariance(const Correction& c, const Vec3& v, const Mat3* input) {
   Mat3 out = input ? Mat3(c.A * *input * c.A.transpose()) : Mat3::Zero();
   if (!c.has_covariance) return out;
-  const Vec3 u = c.T_d_to_b.value_or(Mat3::Identity()) * v;
+  const Mat3 T = c.T_d_to_b.value_or(Mat3::Identity());
   Eigen::Matrix<double, 3, 9> J;
-  J.leftCols<3>() = -((Vec3::Ones() + c.k).asDiagonal() * skew(u));
-  J.block<3, 3>(0, 3) = u.asDiagonal();
+  if (c.scale_axes == ScaleAxes::dvl) {
+    J.leftCols<3>() = -skew(T * (Vec3::Ones() + c.k).cwiseProduct(v));
+    J.block<3, 3>(0, 3) = T * v.asDiagonal();
+  } else {
+    const Vec3 u = T * v;
+    J.leftCols<3>() = -((Vec3::Ones() + c.k).asDiagonal() * skew(u));
+    J.block<3, 3>(0, 3) = u.asDiagonal();
+  }
   J.rightCols<3>() = Mat3::Identity();
   return out + J * c.covariance * J.transpose();
 }
@@ -304,7 +280,7 @@ const std::vector<std::string>& term_names() {
   return names;
 }
 
-nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors& priors) {
+nlohmann::ordered_json uncertainty_json(const Correction& c, const SensorProfile& profile) {
   using json = nlohmann::ordered_json;
   json j;
   j["stated"] = c.has_covariance;
@@ -326,8 +302,7 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors&
       {"matrix", rows(c.covariance)}};
   j["euler_covariance_deg2"] = rows(c.euler_covariance_deg2());
   // Each term's sigma over the sigma the stated prior gives it at this rotation.
-  const Mat3 T = c.T_d_to_b.value_or(Mat3::Identity());
-  const TermPrior p = stated_prior(priors, T);
+  const TermPrior p = profile_prior(profile);
   const Vec3 es = c.euler_sigma_deg(), ks = c.k_sigma(), bs = c.b_sigma();
   const char* names[9] = {"roll", "pitch", "yaw", "k_x", "k_y", "k_z", "b_x", "b_y", "b_z"};
   // Which terms the window determines: the posterior's own ratio (of the apparent terms), or
@@ -338,7 +313,7 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors&
         (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b) || (i < 3 && !c.T_d_to_b);
     if (fixed) continue;
     const double s = i < 3 ? es[i] : i < 6 ? ks[i - 3] : bs[i - 6];
-    const double prior = i < 3 ? priors.euler_sigma_deg[i] : std::sqrt(p.covariance(i, i));
+    const double prior = i < 3 ? profile.euler_sigma_deg()[i] : std::sqrt(p.covariance(i, i));
     const double r = c.prior_ratio ? (*c.prior_ratio)[i] : s / prior;
     ratio[names[i]] = r;
     if (r >= kDeterminedRatio) at_prior.push_back(names[i]);
@@ -348,50 +323,107 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const StatedPriors&
   return j;
 }
 
-BaseFloor measure_base_floor(const std::vector<Trajectory>& trajs, double window_s, double stride_s,
-                             double max_std_mps) {
-  // The priors only decide the undetermined terms here; the defaults are the training ranges.
-  const StatedPriors priors;
-  Vec9 sum_sq = Vec9::Zero(), sum_var = Vec9::Zero();
-  Eigen::Matrix<int, 9, 1> count = Eigen::Matrix<int, 9, 1>::Zero();
-  BaseFloor floor;
-  for (const Trajectory& t : trajs) {
-    const auto W = static_cast<Eigen::Index>(std::lround(window_s * t.rate_hz));
-    const auto step =
-        std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::lround(stride_s * t.rate_hz)));
-    for (Eigen::Index s = 0; s + W <= static_cast<Eigen::Index>(t.size()); s += step) {
-      const Series3 gt = t.v_b_gt.middleRows(s, W), dvl = t.v_b_dvl.middleRows(s, W);
-      const Series3 centred = gt.rowwise() - gt.colwise().mean();
-      const Vec3 sd =
-          (centred.colwise().squaredNorm() / static_cast<double>(W - 1)).cwiseSqrt().transpose();
-      if (sd.maxCoeff() >= max_std_mps) continue;
-      const WindowPosterior post = window_posterior(
-          "floor", gt, dvl, stated_prior(priors, Mat3::Identity()), PosteriorOptions{});
-      Vec9 est;
-      est << log_so3(*post.correction.T_d_to_b), post.correction.k, post.correction.b;
-      const Vec9 ratio = *post.correction.prior_ratio;
-      for (int i = 0; i < 9; ++i) {
-        if (ratio[i] >= kDeterminedRatio) continue;  // a term this window does not determine
-        sum_sq[i] += est[i] * est[i];
-        sum_var[i] += post.correction.covariance(i, i);
-        ++count[i];
-      }
-      ++floor.windows;
-    }
+namespace {
+
+/// Per term, the estimates of the windows that determine it, of one recording.
+using TermSamples = std::array<std::vector<double>, 9>;
+
+/// The straight windows of one trajectory, each fitted with the installation the identity.
+TermSamples straight_window_terms(const Trajectory& t, const SensorProfile& profile,
+                                  double window_s, double stride_s, double max_std_mps,
+                                  int* windows) {
+  SensorProfile bare = profile;
+  bare.nominal_euler_deg.setZero();  // the recorded DVL is in the body frame
+  bare.systematic = {};
+  bare.floor_velocity_sd_mps.setZero();
+  // The sensor's own roll is not measurable on straight runs, and left free it leaks into pitch:
+  // a window determines the rotation perpendicular to its velocity, so a vehicle that crabs by a
+  // few degrees turns a prior-driven roll into pitch. The own roll is held at 0 (1e-3 deg) so
+  // that pitch and yaw are the rotation the window determines.
+  bare.misalignment_range_deg[0] = 1e-3;
+  const TermPrior prior = profile_prior(bare);
+  TermSamples out;
+  const auto W = static_cast<Eigen::Index>(std::lround(window_s * t.rate_hz));
+  const auto step =
+      std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::lround(stride_s * t.rate_hz)));
+  for (Eigen::Index s = 0; s + W <= static_cast<Eigen::Index>(t.size()); s += step) {
+    const Series3 gt = t.v_b_gt.middleRows(s, W), dvl = t.v_b_dvl.middleRows(s, W);
+    const Series3 centred = gt.rowwise() - gt.colwise().mean();
+    const Vec3 sd =
+        (centred.colwise().squaredNorm() / static_cast<double>(W - 1)).cwiseSqrt().transpose();
+    if (sd.maxCoeff() >= max_std_mps) continue;
+    const WindowPosterior post = window_posterior("systematic", gt, dvl, prior);
+    Vec9 est;
+    est << log_so3(*post.correction.T_d_to_b), post.correction.k, post.correction.b;
+    const Vec9 ratio = *post.correction.prior_ratio;
+    for (int i = 0; i < 9; ++i)
+      if (ratio[i] < kDeterminedRatio) out[static_cast<std::size_t>(i)].push_back(est[i]);
+    ++*windows;
   }
-  if (floor.windows == 0)
+  return out;
+}
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+/// Mean and predictive spread of a new window of a term measured on several recordings:
+/// recordings weigh equally; the spread is the between-recording variance of their means times
+/// (1 + 1/n) and the t factor of n - 1 degrees of freedom, plus the mean within-recording variance.
+std::pair<double, double> predictive(const std::vector<std::vector<double>>& per_recording) {
+  std::vector<double> means, within;
+  for (const auto& v : per_recording) {
+    if (v.empty()) continue;
+    const double m = mean_of(v);
+    means.push_back(m);
+    double ss = 0;
+    for (double x : v) ss += (x - m) * (x - m);
+    within.push_back(v.size() > 1 ? ss / static_cast<double>(v.size() - 1) : 0.0);
+  }
+  const auto n = static_cast<double>(means.size());
+  if (means.empty()) return {0.0, 0.0};
+  const double grand = mean_of(means);
+  double between = 0;
+  for (double m : means) between += (m - grand) * (m - grand);
+  between = n > 1 ? between / (n - 1) : 0.0;
+  const double t = n > 3 ? (n - 1) / (n - 3) : 3.0;
+  const double var = between * (1 + 1 / n) * t + mean_of(within);
+  return {grand, std::sqrt(var)};
+}
+
+}  // namespace
+
+SystematicTerms measure_systematic(const std::vector<Trajectory>& trajs,
+                                   const SensorProfile& profile, double window_s, double stride_s,
+                                   double max_std_mps) {
+  SystematicTerms f;
+  std::array<std::vector<std::vector<double>>, 9> per_term;
+  for (const Trajectory& t : trajs) {
+    int windows = 0;
+    const TermSamples s =
+        straight_window_terms(t, profile, window_s, stride_s, max_std_mps, &windows);
+    f.windows += windows;
+    if (windows > 0) ++f.recordings;
+    for (std::size_t i = 0; i < 9; ++i) per_term[i].push_back(s[i]);
+  }
+  if (f.windows == 0)
     throw DataError(trajs.empty() ? std::string("(no trajectories)") : trajs.front().source, 0, 0,
-                    "base floor: expected at least one window of " + format_double(window_s) +
+                    "systematic terms: expected at least one window of " + format_double(window_s) +
                         " s whose GT body velocity varies by less than " +
                         format_double(max_std_mps) +
                         " m/s per axis (a nearly constant-velocity run)");
-  Vec9 f = Vec9::Zero();
-  for (int i = 0; i < 9; ++i)
-    if (count[i] > 0) f[i] = std::sqrt(std::max(0.0, (sum_sq[i] - sum_var[i]) / count[i]));
-  floor.rotation_deg = f.head<3>() * kRadToDeg;
-  floor.k = f.segment<3>(3);
-  for (std::size_t i = 0; i < trajs.size(); ++i) floor.source += (i ? ", " : "") + trajs[i].source;
-  return floor;
+  for (int a = 0; a < 3; ++a) {
+    const auto [rm, rs] = predictive(per_term[static_cast<std::size_t>(a)]);
+    f.rotation_mean_deg[a] = rm * kRadToDeg;
+    f.rotation_sd_deg[a] = rs * kRadToDeg;
+    const auto [km, ks] = predictive(per_term[static_cast<std::size_t>(3 + a)]);
+    f.k_mean[a] = km;
+    f.k_sd[a] = ks;
+  }
+  for (std::size_t i = 0; i < trajs.size(); ++i) f.source += (i ? ", " : "") + trajs[i].source;
+  return f;
 }
 
 }  // namespace dvlinit::pipeline

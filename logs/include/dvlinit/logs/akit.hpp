@@ -40,6 +40,11 @@ void write_akit(const std::filesystem::path& data_dir, const Trajectory& traj,
 /// Trajectory ids present in a data folder (TrajectoryN subfolders), sorted.
 std::vector<int> list_trajectories(const std::filesystem::path& data_dir);
 
+/// The sensor profile a data folder names for its trajectory `id`: the "sensor" key of
+/// TrajectoryN/SIM_trajectoryN.json (dvl_simulate), else the first line of DATA/SENSOR (a profile
+/// name, or a file relative to DATA); "" when it names none.
+std::string named_sensor(const std::filesystem::path& data_dir, int id);
+
 /// Checks that a time column is strictly increasing at a regular rate; returns
 /// the rate [Hz]. Throws DataError naming file and line.
 double check_regular_time(const std::vector<double>& time_s, const std::string& file,

@@ -28,6 +28,7 @@ struct VehicleLog {
   BodyFrame body_frame = BodyFrame::frd;    ///< the input's convention: outputs are given in it
   std::string body_frame_id, dvl_frame_id;  ///< frame ids of the input (ROS), "" when it has none
   std::string dvl_topic;                    ///< the DVL's topic (bags)
+  std::string sensor;    ///< the sensor profile the log names (a name or a file), "" when none
   bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,
                          ///< the plain CSV)
   double rate_hz = 0.0;  ///< that rate, or the DVL's median rate

@@ -61,9 +61,9 @@ NoisedInputs apply_etc(const Trajectory& traj, const Etc& etc, std::uint64_t see
 /// v = T_d^b ((v_d_meas - pinv(H) bias_beam) ./ (1 + k)).
 Series3 invert_etc(const Series3& v_d_meas, const Etc& etc);
 
-/// The true terms of an ETC in the correction model v_hat = (1 + k) .* (T_d^b v_d_meas) + b that
-/// undo it to first order (PROTOCOL section 5): the ETC's Euler angles, k_i = 1 / (1 + scale_i) -
-/// 1, b = -(T_d^b pinv(H) bias_beam) ./ (1 + scale).
+/// The true terms of an ETC in the correction model v_hat = T_d^b ((1 + k) .* v_d_meas) + b (the
+/// scale per DVL axis), which undo it exactly (PROTOCOL section 5): the ETC's Euler angles,
+/// k_i = 1 / (1 + scale_i) - 1, b = -T_d^b (pinv(H) bias_beam ./ (1 + scale)).
 struct TrueTerms {
   Vec3 euler_deg = Vec3::Zero();
   Vec3 k = Vec3::Zero();

@@ -9,9 +9,9 @@
 /// Its uncertainty: the information of the Wahba problem about the rotation (Shuster 1989: the
 /// sum of -[u_i]x W [u_i]x over the window, u_i = s T v_d_meas[i]) and the least-squares
 /// information of s (sum u_i^T W u_i), jointly, with the weights of the residual noise
-/// (uncertainty.hpp), then the floor. The baseline has no prior: an axis the window does not
-/// excite gets a sigma of the order of 180 deg (a 180 deg prior keeps it finite), which is what
-/// the SVD's roll on a straight run is worth.
+/// (uncertainty.hpp), then the errors of its scalar model. The baseline has no prior: an axis the
+/// window does not excite gets a sigma of the order of 180 deg (a 180 deg prior keeps it finite),
+/// which is what the SVD's roll on a straight run is worth.
 #include <string>
 
 #include "dvlinit/pipeline/correction.hpp"
@@ -43,18 +43,21 @@ Mat3 align_svd(const Series3& v_b_ref, const Series3& v_d_meas);
 double scalar_scale(const Series3& v_b_ref, const Series3& u);
 
 /// The whole baseline: SVD alignment then the scalar scale factor, with its covariance (k = s - 1
-/// on every axis, fully correlated; b = 0 with sigma 0) and the floor added.
+/// on every axis, fully correlated; b = 0, not estimated): the noise's, plus the errors of its
+/// own model under the profile's prior (a scalar cannot be the per-axis terms; the bias and the
+/// sensor's systematic terms move it), so that it never states a sigma its model cannot have.
 Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas,
-                               const BaseFloor& floor = {});
+                               const SensorProfile& profile);
 
-/// The window posterior with the stated priors and no network (the "physics" row): the prior
-/// rotation carries the mean DVL direction onto the mean reference direction (minimal_rotation)
-/// with the stated roll (0); rotation, k and b are then fitted; the floor is added.
+/// The window posterior with the profile's prior and no network (the "physics" row): the prior is
+/// the profile's about the nominal mounting; Gauss-Newton starts from direction_rotation; the
+/// systematic terms are deconvolved (uncertainty.hpp).
 Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas,
-                              const StatedPriors& priors);
+                              const SensorProfile& profile);
 
-/// The prior mean rotation of physics_correction: Euler [0, pitch, yaw] of the minimal rotation
-/// between the window's mean DVL and mean reference directions.
-Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas);
+/// A start of the window posterior: the nominal mounting turned by the minimal rotation that
+/// carries the window's mean DVL direction onto its mean reference direction.
+Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas,
+                        const Mat3& T_nom = Mat3::Identity());
 
 }  // namespace dvlinit::pipeline

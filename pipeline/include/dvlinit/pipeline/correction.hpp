@@ -20,7 +20,15 @@
 namespace dvlinit::pipeline {
 
 using Vec9 = Eigen::Matrix<double, 9, 1>;
+/// The rotation sigma [rad] (10 deg) up to which the Euler angles' covariance is linearised.
+inline constexpr double kLinearEulerLimitRad = 10.0 * kDegToRad;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
+
+/// Which axes the scale terms k act on.
+enum class ScaleAxes {
+  dvl,  ///< v_hat = T_d^b ((1 + k) .* v_d_meas) + b: the DVL's own axes (every method but the seed)
+  body  ///< v_hat = (1 + k) .* (T_d^b v_d_meas) + b: the body axes (the seed paper's DCNet)
+};
 
 struct Correction {
   std::string method;            ///< row name of the report
@@ -34,6 +42,7 @@ struct Correction {
   bool has_covariance = false;  ///< false: the method states no uncertainty
   bool estimates_k = true;      ///< false: k is fixed at 0 by the method (not an estimate)
   bool estimates_b = true;      ///< false: b is fixed at 0 by the method (not an estimate)
+  ScaleAxes scale_axes = ScaleAxes::dvl;  ///< the axes k acts on (the form of A)
   /// Per term of x, the sigma the window leaves over the prior's (of the apparent terms, before the
   /// floor; uncertainty.hpp): below 0.5 the window determines the term, near 1 the prior does.
   /// Empty when the method has no prior.
@@ -41,15 +50,18 @@ struct Correction {
 
   /// v_hat = A v + c, row by row.
   Series3 apply(const Series3& v_d_meas) const;
-  /// The neural form v_hat = (1 + k) .* (T_d^b v) + b.
+  /// The terms' form: v_hat = T_d^b ((1 + k) .* v) + b (ScaleAxes::dvl), or the seed's
+  /// (1 + k) .* (T_d^b v) + b (ScaleAxes::body).
   static Correction from_terms(std::string method, const Mat3& T_d_to_b, const Vec3& k,
-                               const Vec3& b);
+                               const Vec3& b, ScaleAxes axes = ScaleAxes::dvl);
   /// Rotation only (ResAlignNet without calibration).
   static Correction rotation_only(std::string method, const Mat3& T_d_to_b);
 
   /// [phi, theta, psi] of T_d^b [deg] (zeros without a rotation).
   Vec3 euler_deg() const;
-  /// Covariance of the Euler angles [deg^2]: J cov_theta J^T (euler_jacobian_deg).
+  /// Covariance of the Euler angles [deg^2]: J cov_theta J^T (euler_jacobian_deg) while every
+  /// rotation sigma is below kLinearEulerLimitRad; beyond, that direction's part is the second
+  /// moment of the angles over turns spread along it (the Jacobian does not follow them that far).
   Mat3 euler_covariance_deg2() const;
   /// 1-sigma of the Euler angles [deg], of k and of b [m/s] (zeros without a covariance).
   Vec3 euler_sigma_deg() const;

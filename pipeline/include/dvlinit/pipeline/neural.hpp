@@ -1,12 +1,13 @@
 #pragma once
 /// The neural pipeline at inference time (PROTOCOL section 4), fused with what the window itself
-/// determines (uncertainty.hpp). ResAlignNet gives [phi, theta, psi] and, when its file has a
-/// `predict` method, a 1-sigma of each. Its roll, with that sigma, is the prior of the rotation
-/// about the DVL's x axis; pitch and yaw keep the stated prior, so that the window's mean
-/// directions decide them. Alignment ("resalign") is the window posterior of the rotation alone;
-/// "full" fits rotation, k and b together, the terms with the stated prior, or DCNet's output
-/// (with its sigma) for the terms the window leaves at their prior when dcnet_prior is set. The
-/// base sensor's floor is deconvolved in both. Only the TorchScript files are needed (no model
+/// determines (uncertainty.hpp). The window posterior comes first, with the sensor profile's prior
+/// and systematic terms, over rotation, k and b: "full" is all of it, "resalign" (the alignment
+/// stage) its rotation alone, with k and b left uncorrected. ResAlignNet
+/// gives [phi, theta, psi] and, when its file has a `predict` method, a 1-sigma of each; it ran on
+/// the same window, so it is fused by the rule of fusion.hpp that counts the window's information
+/// once: it stands in only where the window is weaker than the network's own error (the rotation
+/// about the velocity on a straight run). With dcnet_prior, DCNet's k and b (on the DVL aligned by
+/// that estimate) are fused by the same rule. Only the TorchScript files are needed (no model
 /// classes, no training code); their metadata is checked against the data (kind, window, rate,
 /// protocol).
 #include <filesystem>
@@ -16,6 +17,9 @@
 #include <vector>
 
 #include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/pipeline/fusion.hpp"
+#include "dvlinit/pipeline/methods.hpp"
+#include "dvlinit/pipeline/sensor_profile.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace torch::jit {
@@ -41,10 +45,10 @@ struct NetworkOutput {
 
 /// How the networks and the window are combined.
 struct NeuralOptions {
-  StatedPriors priors;  ///< stated priors and the base sensor's floor
-  /// full: DCNet's terms as the prior of the terms the window leaves free. Off by default: on
-  /// windows that carry no information about b, DCNet's sigma of b sits 20 % below the stated
-  /// prior, which is not information it can have (docs/results/README.md, "DCNet as a prior").
+  SensorProfile profile;  ///< the prior, the systematic terms and the floor of the sensor
+  /// full: DCNet's terms fused in (fusion.hpp, same data). Off by default: on windows that carry
+  /// no information about b, DCNet's sigma of b sits 20 % below the stated prior, which is not
+  /// information it can have (docs/results/README.md, "DCNet as a prior").
   bool dcnet_prior = false;
 };
 
@@ -77,6 +81,8 @@ class NeuralInitializer {
   Correction align(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// The whole initialization: rotation, k and b with their covariance.
   Correction full(const Series3& v_b_ref, const Series3& v_d_meas) const;
+  /// ResAlignNet alone: its angles, with the covariance of its own sigmas (none without `predict`).
+  Correction network_alone(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// The raw network outputs on a window (DCNet on the DVL aligned by T_d_to_b).
   NetworkOutput resalign_output(const Series3& v_b_ref, const Series3& v_d_meas) const;
   NetworkOutput dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
@@ -84,8 +90,17 @@ class NeuralInitializer {
   const NeuralOptions& options() const;
 
  private:
+  /// The window posterior (rotation only, or with k and b) with ResAlignNet fused in.
+  Correction posterior(const Series3& v_b_ref, const Series3& v_d_meas, bool fit_terms,
+                       const std::string& method) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The neural rows as methods of a loaded initializer: "resalignnet<suffix>" (the network alone),
+/// "resalign<suffix>" (the alignment stage) and "full<suffix>", each taking the initializer's
+/// window.
+std::vector<MethodPtr> neural_methods(std::shared_ptr<const NeuralInitializer> net,
+                                      const std::string& suffix = "");
 
 }  // namespace dvlinit::pipeline

@@ -1,20 +1,34 @@
 #pragma once
 /// The estimator's own parameter files, read and written here so that the estimator itself
-/// (uncertainty.hpp, install.hpp, methods.hpp) opens no file: the stated priors (priors.toml,
-/// PROTOCOL section 6) and the installation terms (install.json of dvl_calibrate_install).
+/// (uncertainty.hpp, install.hpp, methods.hpp) opens no file: the sensor profiles
+/// (configs/sensors/*.toml, PROTOCOL section 6) and the installation terms (install.json of
+/// dvl_calibrate_install).
 #include <filesystem>
 #include <string>
 
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/sensor_profile.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
 
-/// Reads priors.toml (the keys priors_toml writes); throws ConfigError naming the file, key and
-/// line.
-StatedPriors load_priors(const std::filesystem::path& file);
-/// The TOML form load_priors reads, with comments.
-std::string priors_toml(const StatedPriors& priors);
+/// Reads a sensor profile (the keys profile_toml writes); throws ConfigError naming the file,
+/// table, key and line.
+SensorProfile load_profile(const std::filesystem::path& file);
+/// The TOML form load_profile reads, with comments.
+std::string profile_toml(const SensorProfile& profile);
+/// A profile by name (configs/sensors/NAME.toml of the data folder, core/data_dir.hpp) or by file;
+/// a ConfigError naming `flag` lists the shipped names when there is no such profile.
+SensorProfile find_profile(const std::string& name_or_file, const std::string& flag = "--sensor");
+
+/// The profile of a run and why it was chosen: the one given (--sensor, a config key) when
+/// `given` is not empty, else the one the data names (logs' named_sensor), else generic.
+struct ChosenProfile {
+  SensorProfile profile;
+  std::string reason;  ///< "--sensor akit", "named by DATA/SENSOR", "none named: generic"
+};
+ChosenProfile choose_profile(const std::string& given, const std::string& named_by_data,
+                             const std::string& data_source, const std::string& flag = "--sensor");
 
 /// Reads install.json, every field InstallTerms::to_json writes (the sigmas and fit statistics
 /// optional for older files, 0 then); throws std::runtime_error naming the file and key.

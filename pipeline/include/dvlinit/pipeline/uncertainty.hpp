@@ -1,37 +1,43 @@
 #pragma once
-/// Uncertainty of an initialization (PROTOCOL section 4): what a calibration window determines of
-/// the terms, what it leaves to a stated prior, and the 1-sigma of every term.
+/// Uncertainty of an initialization (PROTOCOL section 4a): what a calibration window determines of
+/// the terms, what it leaves to the sensor profile's prior, and the covariance of every term.
 ///
 /// The window posterior. Body frame, sample i of a window of N, unknowns x = [theta, k, b]:
-///   v_b_ref[i] = (1 + k) .* (exp([theta]x) T0 v_d_meas[i]) + b + e[i],
-/// with e[i] Gaussian per axis a of variance sigma_a^2 f_a: sigma_a from the residuals of the fit,
-/// f_a the variance factor of a window mean under their lag-1 autocorrelation rho_a
+///   v_b_ref[i] = exp([theta]x) T0 ((1 + k) .* v_d_meas[i]) + b + e[i]
+/// (the scale per DVL axis, as a DVL has it and as the ETC applies it: PROTOCOL section 4),
+/// with e[i] Gaussian per axis a of variance sigma_a^2 f_a t_a: sigma_a from the residuals of the
+/// fit over their N - 3 degrees of freedom, f_a the variance factor of a window mean under their
+/// lag-1 autocorrelation rho_a
 ///   f = (1 + rho) / (1 - rho) - 2 rho (1 - rho^N) / (N (1 - rho)^2)   (1 for white residuals),
-/// because the slow errors of a real DVL (a time offset, a lever arm, the GT's own errors)
-/// average out over a window far less than white noise does. The information about the rotation
-/// is taken from u = T v_d_meas, which holds the DVL's noise: over N samples that noise alone
-/// adds N s^2 (tr(M) I - M) to it (M = D W D, s^2 the DVL noise per axis), information about a
-/// rotation the vehicle never excited. It is subtracted (errors in variables), with s^2 taken as
-/// half the residual variance (the residual holds the reference's noise too), and the block kept
-/// positive semi-definite; without it a straight window would state a roll of some 10 deg from
-/// noise alone. With a Gaussian prior N(x0, P) the
-/// MAP estimate comes from Gauss-Newton on SO(3) (left perturbations) and its covariance is
-/// (J^T W J + P^-1)^-1. On a nearly constant-velocity window J^T W J is close to singular along
-/// the rotation about the velocity (roll) and along (k_a, b_a) beyond the one combination
-/// (1 + k_a) u_a + b_a each axis sees: there the prior decides and the posterior sigma stays the
-/// prior's. A term counts as determined by the window when its posterior sigma is below half its
-/// prior sigma.
+/// because slow errors (a time offset, a lever arm, the reference's own errors) average out over a
+/// window far less than white noise does, so that the window holds N_eff = N / f independent
+/// samples; and t_a = nu / (nu - 2), nu = N_eff - 3, the variance of the Student-t that a sigma
+/// estimated from those N_eff samples gives (1.1 for 25 white samples). The information about the
+/// rotation is taken from u = T v_d_meas, which holds the DVL's noise: over N samples that noise
+/// alone adds N s^2 (tr(M) I - M) to it (M = D W D, s^2 the DVL noise per axis), information about
+/// a rotation the vehicle never excited. It is subtracted (errors in variables), with s^2 taken
+/// as the whole residual variance (its DVL share is not known), and the block kept positive
+/// semi-definite. With a Gaussian
+/// prior N(x0, P) the MAP estimate comes from Gauss-Newton on SO(3) (left perturbations) and its
+/// covariance is (J^T W J + P^-1)^-1. On a nearly constant-velocity window J^T W J is close to
+/// singular along the rotation about the velocity (roll) and along (k_a, b_a) beyond the one
+/// combination (1 + k_a) u_a + b_a each axis sees: there the prior decides and the posterior sigma
+/// stays the prior's. A term counts as determined by the window when its posterior sigma is below
+/// half its prior sigma.
 ///
-/// The floor. What the window determines are the apparent terms of the DVL in the data: the
-/// ETC's on top of the base sensor's own residual misalignment and scale f, which no window can
-/// tell apart (A-KIT's recorded DVL sits 0.3-1.4 deg in yaw and -0.9..+0.7 % in scale from its
-/// GT on straight runs). With f ~ N(0, F) independent of the ETC's terms x ~ N(x0, P), the
-/// apparent terms have the prior N(x0, P + F); the window posterior of the apparent terms
-/// N(x_app, C_app) then gives the ETC's terms by the linear-Gaussian step
-///   G = P (P + F)^-1,  x = x0 + G (x_app - x0),  C = P - G P + G C_app G^T.
-/// Where the window determines a term that the floor blurs (k_x, pitch, yaw) x is the data's
-/// value drawn towards the prior by G and C is about the floor's F; where it does not, C stays P.
-/// F is measured on logs with GT (measure_base_floor, dvl_priors) and stated with the priors.
+/// The prior. The sensor profile's (sensor_profile.hpp): the installation's Euler angles about
+/// the nominal mounting, k and b about 0, each uniform range read as a Gaussian of its variance.
+///
+/// The systematic terms. What the window determines are the apparent terms of the DVL in the
+/// data: the installation's on top of the base sensor's own misalignment and scale f and of the
+/// floor of unmodelled velocity error (which a window takes for a bias), none of which a window
+/// can tell apart. With f ~ N(m, F) independent of the installation's terms x ~ N(x0, P), the
+/// apparent terms have the prior N(x0 + m, P + F); the window posterior of the apparent terms
+/// N(x_app, C_app) then gives the installation's terms by the linear-Gaussian step
+///   G = P (P + F)^-1,  x = x0 + G (x_app - m - x0),  C = P - G P + G C_app G^T.
+/// Where the window determines a term that f blurs (k_x, pitch, yaw) x is the data's value less
+/// f's mean, drawn towards the prior by G, and C is about F; where it does not, C stays P.
+/// m and F come from the profile (measured on logs with GT by measure_systematic, dvl_priors).
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -40,6 +46,7 @@
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/pipeline/sensor_profile.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -53,42 +60,27 @@ struct ResidualNoise {
   Vec3 sigma_mps = Vec3::Zero();    ///< RMS of the residuals over N - params_per_axis [m/s]
   Vec3 rho = Vec3::Zero();          ///< lag-1 autocorrelation
   Vec3 mean_factor = Vec3::Ones();  ///< ar1_mean_variance_factor of rho
-  /// Weight of one sample per axis, 1 / (sigma^2 f), with sigma at least min_sigma_mps.
+  Vec3 t_factor = Vec3::Ones();     ///< student_t_variance_factor of N / mean_factor
+  /// Weight of one sample per axis, 1 / (sigma^2 f t), with sigma at least min_sigma_mps.
   Vec3 weights(double min_sigma_mps) const;
 };
-ResidualNoise residual_noise(const Series3& residual, int params_per_axis);
+/// white: the sensor's errors are known to be white (sensor profile), so no autocorrelation is
+/// estimated (a lag-1 estimate of white residuals, clamped at 0, is positive half the time and
+/// would widen every sigma by some 15 % on 25 samples).
+ResidualNoise residual_noise(const Series3& residual, int params_per_axis, bool white = false);
+/// nu / (nu - 2) with nu = n_eff - params: the variance of a Student-t over that of the Gaussian
+/// with the same scale, when the scale (the noise sigma) is estimated from n_eff independent
+/// samples with params fitted (3 below nu = 3).
+double student_t_variance_factor(double n_eff, int params);
 
 /// The errors-in-variables correction of the file comment: `info` (3 x 3, rotation) less
 /// n s^2 (tr(M) I - M), M = diag(one_plus_k) diag(w) diag(one_plus_k), s^2 = dvl_var, projected
 /// onto the positive semi-definite matrices.
 Mat3 rotation_information_without_noise(const Mat3& info, std::size_t n, double dvl_var,
                                         const Vec3& w, const Vec3& one_plus_k);
-/// s^2 of the correction from a residual noise: half the mean residual variance.
+/// s^2 of the correction from a residual noise: the mean residual variance (the DVL's share of
+/// the residual is not known: all of it, the conservative end).
 double dvl_noise_variance(const ResidualNoise& noise);
-
-/// The base sensor's own terms, which the window cannot tell from the ETC's (file comment).
-struct BaseFloor {
-  Vec3 rotation_deg = Vec3::Zero();  ///< 1-sigma of its misalignment about body x, y, z [deg]
-  Vec3 k = Vec3::Zero();             ///< 1-sigma of its scale per body axis [fraction]
-  std::size_t windows = 0;           ///< windows it was measured on (0: stated, not measured)
-  std::string source;                ///< where it was measured
-};
-
-/// What is assumed of an installation before a window is seen (PROTOCOL section 4). Defaults:
-/// the training ETC ranges of PROTOCOL section 3 (each Euler angle U(-7, 7) deg, scale
-/// U(-1, 1) %, beam bias U(-0.001, 0.001) m/s) read as Gaussians of the same variance, and the
-/// floor of configs/priors.toml.
-struct StatedPriors {
-  Vec3 euler_sigma_deg = Vec3::Constant(4.0414518843);  ///< per angle of T_d^b [deg]
-  Vec3 k_sigma = Vec3::Constant(0.0057735027);          ///< per axis [fraction]
-  double bias_beam_sigma_mps = 0.00057735027;           ///< per beam [m/s]; b = -T pinv(H) bias
-  BaseFloor floor;                                      ///< added to every estimate's covariance
-
-  /// Uniform ranges [lo, hi] read as N((lo + hi) / 2 = 0 assumed, (hi - lo)^2 / 12).
-  static StatedPriors from_ranges(const noise::EtcRanges& ranges);
-  bool is_valid(std::string* why) const;
-  nlohmann::ordered_json to_json() const;
-};
 
 /// Gaussian prior of one window posterior on x = [theta, k, b] about the rotation T0.
 struct TermPrior {
@@ -100,14 +92,24 @@ struct TermPrior {
 /// Rotation-vector covariance about T0 of independent Euler-angle sigmas [deg]:
 /// J^-1 diag(sigma^2) J^-T with J = euler_jacobian_deg(T0).
 Mat3 rotation_covariance_from_euler(const Mat3& T0, const Vec3& euler_sigma_deg);
-/// The stated prior about T0: k at 0, b at 0 with covariance T0 s^2 (H^T H)^-1 T0^T.
-TermPrior stated_prior(const StatedPriors& priors, const Mat3& T0);
+/// The profile's prior of the installation's terms: T_d^b about the nominal mounting (its Euler
+/// sigmas), k at 0, b at 0 with covariance T_nom s^2 (H^T H)^-1 T_nom^T (s the beam-bias sigma).
+TermPrior profile_prior(const SensorProfile& profile);
+
+/// The base sensor's own terms over x = [theta, k, b] (file comment): their mean (rotation and
+/// scale) and covariance F (rotation, scale, and the floor of unmodelled velocity error on b).
+struct SystematicPrior {
+  Vec9 mean = Vec9::Zero();
+  Mat9 covariance = Mat9::Zero();
+};
+SystematicPrior systematic_prior(const SensorProfile& profile);
 
 struct PosteriorOptions {
   bool fit_terms = true;        ///< false: rotation only, k = b = 0 with sigma 0
   int noise_iterations = 4;     ///< re-estimations of the residual noise
   int gauss_newton_steps = 3;   ///< per noise estimate
   double min_sigma_mps = 1e-4;  ///< lower bound of the residual sigma per axis [m/s]
+  bool white_noise = false;     ///< the residuals are white (the profile's noise.correlation)
 };
 
 /// The window posterior (file comment) with its diagnostics.
@@ -121,20 +123,18 @@ struct WindowPosterior {
 /// A term counts as determined by the window when its prior_ratio is below this.
 inline constexpr double kDeterminedRatio = 0.5;
 
-/// The posterior of the ETC's terms: the apparent terms fitted under the prior P + F, then the
-/// step of the file comment (floor empty: F = 0, the fit itself).
+/// The posterior of the installation's terms: the apparent terms fitted under the prior
+/// N(x0 + m, P + F), then the step of the file comment (systematic empty: the fit itself). The
+/// Gauss-Newton iterations start at `start` (default: the prior's T0).
 WindowPosterior window_posterior(std::string method, const Series3& v_b_ref,
                                  const Series3& v_d_meas, const TermPrior& prior,
-                                 const PosteriorOptions& options = {}, const BaseFloor& floor = {});
+                                 const PosteriorOptions& options = {},
+                                 const SystematicPrior& systematic = {},
+                                 const Mat3* start = nullptr);
 
-/// F of a floor over [theta, k, b] (b has none).
-Mat9 floor_covariance(const BaseFloor& floor);
-/// Adds F to a covariance (for the baseline, which has no prior to deconvolve against):
-/// rotation always, k when the method estimates it.
-void add_floor(Correction& correction, const BaseFloor& floor, bool scale_terms);
-
-/// Covariance of one corrected velocity v_hat = (1 + k) .* (T v) + b [m^2/s^2]: the estimate's
-/// J cov J^T with J = d v_hat / d x = [-D [u]x, diag(u), I] (u = T v, D = diag(1 + k)), plus the
+/// Covariance of one corrected velocity v_hat = T ((1 + k) .* v) + b [m^2/s^2]: the estimate's
+/// J cov J^T with J = d v_hat / d x = [-[u]x, T diag(v), I] (u = T ((1 + k) .* v); for the seed's
+/// body-axis form (1 + k) .* (T v) + b: [-D [T v]x, diag(T v), I], D = diag(1 + k)), plus the
 /// input's own covariance of v carried through A (when given).
 Mat3 corrected_velocity_covariance(const Correction& correction, const Vec3& v_d_meas,
                                    const Mat3* input = nullptr);
@@ -145,15 +145,18 @@ const std::vector<std::string>& term_names();
 /// The uncertainty of an estimate for estimate.json: the covariance over x with its order and
 /// units, the Euler angles' covariance, each reported term's sigma over its stated prior sigma, and
 /// the terms at their prior (prior_ratio >= kDeterminedRatio: the window does not determine them).
-nlohmann::ordered_json uncertainty_json(const Correction& correction, const StatedPriors& priors);
+nlohmann::ordered_json uncertainty_json(const Correction& correction, const SensorProfile& profile);
 
-/// The floor of a base sensor from logs with GT: every window of window_s (every stride_s) whose
-/// GT body velocity varies by less than max_std_mps per axis is fitted as a window posterior of
-/// the recorded DVL on the GT (the ETC is the identity there, so every estimated term is the
-/// sensor's own); per term the floor is sqrt(max(0, mean(estimate^2) - mean(posterior sigma^2)))
-/// over the windows that determine it, 0 for terms no window determines. Throws DataError when no
-/// window qualifies.
-BaseFloor measure_base_floor(const std::vector<Trajectory>& trajectories, double window_s = 25.0,
-                             double stride_s = 5.0, double max_std_mps = 0.03);
+/// The systematic terms of a base sensor from logs with GT (dvl_priors): every window of window_s
+/// (every stride_s) whose GT body velocity varies by less than max_std_mps per axis is fitted as a
+/// window posterior of the recorded DVL on the GT under `profile`'s prior with no systematic terms
+/// (the installation is the identity there, so every estimated term is the sensor's own); per
+/// term, over the windows that determine it, each recording's mean, then the mean over recordings
+/// and the predictive spread of a new window (the spread of the recordings' means, inflated for
+/// their number, plus the spread within a recording; file comment of dvl_priors). Throws
+/// DataError when no window qualifies.
+SystematicTerms measure_systematic(const std::vector<Trajectory>& trajectories,
+                                   const SensorProfile& profile, double window_s = 25.0,
+                                   double stride_s = 5.0, double max_std_mps = 0.03);
 
 }  // namespace dvlinit::pipeline

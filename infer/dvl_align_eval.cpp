@@ -71,8 +71,8 @@ const std::vector<std::string> kMethods{"svd", "resalignnet", "physics", "resali
 
 struct Options {
   std::string data, etcs = shipped_default(kPaperEtcs),
-                    models_dir = shipped_default(kPretrainedModels), eval = "2,8,9,10", out,
-                    priors_file = shipped_default(kStatedPriors), install;
+                    models_dir = shipped_default(kPretrainedModels), eval = "2,8,9,10", out, sensor,
+                    install;
   int calib = 7, repeats = 5, seed = 1, threads = default_threads();
   double window_s = 25.0, stride_s = 5.0;
 };
@@ -91,8 +91,9 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("seed", o.seed, "run seed");
   cfg.bind("threads", o.threads, "threads");
   cfg.bind("out", o.out, "write align_eval.md and align_eval.json into this folder");
-  cfg.bind("priors", o.priors_file,
-           "stated priors and base-sensor floor (TOML; default: the shipped configs/priors.toml)");
+  cfg.bind("sensor", o.sensor,
+           "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
+           "default: the one the data names, else generic");
   cfg.bind("install", o.install,
            "install.json (dvl_calibrate_install): remove the installation terms from every "
            "recorded DVL before noising, as dvl_pack --install does for the +install models (use "
@@ -104,7 +105,7 @@ using Accumulators = std::map<std::string, std::map<std::string, std::map<std::s
 
 /// Every method on the windows of one noised trajectory (only its first with first_only).
 void run_windows(const Options& o, const pipeline::NeuralInitializer& net,
-                 const pipeline::StatedPriors& priors, const noise::Etc& etc, std::uint64_t rs,
+                 const pipeline::SensorProfile& profile, const noise::Etc& etc, std::uint64_t rs,
                  const Trajectory& t, noise::Role role, const std::string& set, bool first_only,
                  Accumulators& acc) {
   const Mat3 T_true = etc.T_d_to_b();
@@ -121,7 +122,7 @@ void run_windows(const Options& o, const pipeline::NeuralInitializer& net,
         {"resalignnet",
          pipeline::Correction::rotation_only(
              "resalignnet", euler_deg_to_matrix(Vec3(raw.mean[0], raw.mean[1], raw.mean[2])))},
-        {"physics", pipeline::physics_correction(ref, dvl, priors)},
+        {"physics", pipeline::physics_correction(ref, dvl, profile)},
         {"resalign", net.align(ref, dvl)}};
     for (const auto& [name, c] : est) {
       const Mat3& T = *c.T_d_to_b;
@@ -202,14 +203,15 @@ int main(int argc, char** argv) {
       throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
-    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     torch::set_num_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
     const auto eval_ids = parse_id_list(o.eval, "--eval");
-    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
+    const auto [profile, why] =
+        pipeline::choose_profile(o.sensor, logs::named_sensor(o.data, o.calib), o.data);
+    spdlog::info("sensor profile {}: {}", profile.name, why);
     const pipeline::NeuralInitializer net(std::filesystem::path(o.models_dir) / "resalignnet.pt",
                                           std::filesystem::path(o.models_dir) / "dcnet.pt",
-                                          pipeline::NeuralOptions{priors});
+                                          pipeline::NeuralOptions{profile});
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::map<int, Trajectory> trajs;
@@ -223,10 +225,10 @@ int main(int argc, char** argv) {
     for (const auto& etc : table)
       for (int r = 0; r < o.repeats; ++r) {
         const std::uint64_t rs = dvlinit::repeat_seed(static_cast<std::uint64_t>(o.seed), r);
-        run_windows(o, net, priors, etc, rs, trajs.at(o.calib), noise::Role::calib,
+        run_windows(o, net, profile, etc, rs, trajs.at(o.calib), noise::Role::calib,
                     "calibration window", true, acc);
         for (int id : eval_ids)
-          run_windows(o, net, priors, etc, rs, trajs.at(id), noise::Role::eval,
+          run_windows(o, net, profile, etc, rs, trajs.at(id), noise::Role::eval,
                       "evaluation windows", false, acc);
       }
     nlohmann::ordered_json j;

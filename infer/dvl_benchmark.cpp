@@ -9,18 +9,21 @@
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
+#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/threads.hpp"
 #include "dvlinit/eval/benchmark.hpp"
+#include "dvlinit/eval/consistency_run.hpp"
 #include "dvlinit/eval/report.hpp"
+#include "dvlinit/logs/akit.hpp"
+#include "dvlinit/logs/streams.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
 #ifdef DVLINIT_WITH_NEURAL
 #include <torch/torch.h>
 
-#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/neural.hpp"
-#include "dvlinit/pipeline/parameter_files.hpp"
 #endif
 
 using namespace dvlinit;
@@ -30,10 +33,9 @@ namespace {
 struct Options {
   std::string data, etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods, out = "report",
                     base = "dvl", models_dir = shipped_default(kPretrainedModels),
-                    install_models = shipped_default(kPretrainedInstallModels),
-                    priors_file = shipped_default(kStatedPriors), install;
+                    install_models = shipped_default(kPretrainedInstallModels), sensor, install;
   eval::BenchmarkOptions run;
-  int seed = 1, threads = default_threads();
+  int seed = 1, threads = default_threads(), consistency_draws = 0, consistency_repeats = 2;
   std::vector<double> sweep_windows;
   bool quiet = false, dcnet_prior = false;
 };
@@ -62,15 +64,20 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   cfg.bind("base", o.base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", o.out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", o.threads, "threads (default: all cores)");
-  cfg.bind("priors", o.priors_file,
-           "stated priors and base-sensor floor of the window posterior (TOML; default: the "
-           "shipped configs/priors.toml)");
+  cfg.bind("sensor", o.sensor,
+           "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
+           "default: the one the data names (SIM_trajectoryN.json, DATA/SENSOR), else generic");
   cfg.bind("install", o.install,
            "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, "
            "oracle+install");
   cfg.bind("dcnet_prior", o.dcnet_prior,
            "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves "
            "undetermined");
+  cfg.bind("consistency_draws", o.consistency_draws,
+           "also draw this many true terms from the sensor profile's ranges and judge every row's "
+           "sigmas on the calibration window (consistency.json, .md, records.csv; the report "
+           "carries the summary; 0: off)");
+  cfg.bind("consistency_repeats", o.consistency_repeats, "noise realisations per drawn term");
   app.add_option(
          "--sweep-window-s", o.sweep_windows,
          "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
@@ -78,26 +85,15 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   app.add_flag("--quiet", o.quiet, "do not print the table");
 }
 
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  for (std::size_t p = 0; p <= s.size();) {
-    const auto c = s.find(',', p);
-    out.push_back(s.substr(p, c == std::string::npos ? std::string::npos : c - p));
-    if (c == std::string::npos) break;
-    p = c + 1;
-  }
-  return out;
-}
-
 /// The rows: the ones asked for, or all that can run.
 std::vector<std::string> rows_of(const Options& o, bool with_networks) {
-  if (!o.methods.empty()) return split_commas(o.methods);
+  if (!o.methods.empty()) return split_list(o.methods);
   std::string rows = with_networks ? "baseline,physics,resalign,full,oracle,hindsight"
                                    : "baseline,physics,oracle,hindsight";
   if (!o.install.empty())
     rows += with_networks ? ",baseline+install,full+install,oracle+install"
                           : ",baseline+install,oracle+install";
-  return split_commas(rows);
+  return split_list(rows);
 }
 
 bool is_neural(const std::string& row) {
@@ -108,19 +104,14 @@ bool is_neural(const std::string& row) {
 /// The neural rows as methods ("resalign", "full"; with an installation folder of models, their
 /// "+install" twins run those); the models' files and checksums go into the report.
 void add_neural_methods(eval::Benchmark& bench, const Options& o,
-                        const pipeline::StatedPriors& priors, double data_rate_hz,
+                        const pipeline::SensorProfile& profile, double data_rate_hz,
                         const std::string& data_source, nlohmann::ordered_json& extra) {
   auto add = [&](const std::string& dir, const std::string& suffix, const char* key) {
     auto net = std::make_shared<pipeline::NeuralInitializer>(
         std::filesystem::path(dir) / "resalignnet.pt", std::filesystem::path(dir) / "dcnet.pt",
-        pipeline::NeuralOptions{priors, o.dcnet_prior});
+        pipeline::NeuralOptions{profile, o.dcnet_prior});
     net->check_rate(data_rate_hz, data_source);
-    bench.add(pipeline::make_method(
-        "resalign" + suffix, [net](const Series3& r, const Series3& d) { return net->align(r, d); },
-        net->window()));
-    bench.add(pipeline::make_method(
-        "full" + suffix, [net](const Series3& r, const Series3& d) { return net->full(r, d); },
-        net->window()));
+    for (auto& m : pipeline::neural_methods(net, suffix)) bench.add(std::move(m));
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
       extra[key][m->kind] = {
           {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
@@ -150,10 +141,50 @@ std::vector<eval::SweepPoint> run_sweep(const eval::Benchmark& bench, const Opti
   return sweep;
 }
 
-std::string command_line(int argc, char** argv) {
-  std::string c;
-  for (int i = 0; i < argc; ++i) c += (i ? " " : "") + std::string(argv[i]);
-  return c;
+/// The consistency check of the rows that state sigmas (PROTOCOL section 5a) on the calibration
+/// window, the truth drawn from the profile's ranges: its files added to outputs, its summary
+/// into the report's extra (JSON) and the returned Markdown.
+std::string run_consistency_check(const eval::Benchmark& bench, const Options& o,
+                                  const pipeline::SensorProfile& profile, const Trajectory& calib,
+                                  OutputSet& outputs, nlohmann::ordered_json& extra) {
+  std::vector<pipeline::MethodPtr> methods;
+  for (const auto& row : o.run.methods)
+    if (row != "oracle" && row != "hindsight" && row.find("+install") == std::string::npos)
+      if (auto m = bench.method(row)) methods.push_back(m);
+  const auto [start, count] = logs::window_samples(calib, o.run.calib_start_s, o.run.window_s);
+  const std::vector<eval::ConsistencyWindow> windows{
+      {&calib, start, count,
+       "Trajectory" + std::to_string(o.run.calib_id) + " from " +
+           format_double(o.run.calib_start_s) + " s"}};
+  const auto draws =
+      eval::draw_etcs(profile, o.consistency_draws, static_cast<std::uint64_t>(o.seed));
+  eval::ConsistencyRunOptions ro;
+  ro.repeats = o.consistency_repeats;
+  ro.seed = static_cast<std::uint64_t>(o.seed);
+  ro.base = o.run.base;
+  spdlog::info("consistency: {} drawn terms x {} repeats, {} rows", draws.size(), ro.repeats,
+               methods.size());
+  const auto records = eval::run_consistency(methods, windows, draws, profile, ro);
+  eval::ConsistencyOptions co;
+  co.seed = ro.seed;
+  const auto stats = eval::consistency_stats(records, co);
+  const nlohmann::ordered_json meta{{"title", "Consistency on " + windows.front().name},
+                                    {"profile", profile.name},
+                                    {"drawn_from", profile.name},
+                                    {"draws", o.consistency_draws},
+                                    {"repeats", o.consistency_repeats},
+                                    {"window", windows.front().name},
+                                    {"window_s", o.run.window_s},
+                                    {"seed", o.seed}};
+  const auto dir = std::filesystem::path(o.out);
+  const auto json = eval::consistency_json(stats, meta);
+  const auto md = eval::consistency_markdown(stats, meta);
+  const auto csv = eval::consistency_records_csv(records);
+  outputs.add(dir / "consistency.json", [json](std::ostream& f) { f << json.dump(2) << "\n"; });
+  outputs.add(dir / "consistency.md", [md](std::ostream& f) { f << md; });
+  outputs.add(dir / "consistency_records.csv", [csv](std::ostream& f) { f << csv; });
+  extra["consistency"] = eval::consistency_summary_json(stats, meta);
+  return eval::consistency_summary_markdown(stats, meta);
 }
 
 }  // namespace
@@ -170,6 +201,9 @@ int main(int argc, char** argv) {
     if (o.seed < 0)
       throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
+    if (o.consistency_draws < 0 || o.consistency_repeats < 1)
+      throw ConfigError(
+          "--consistency-draws, --consistency-repeats: expected >= 0 draws and >= 1 repeat");
     o.run.seed = static_cast<std::uint64_t>(o.seed);
     o.run.base = noise::parse_base_velocity(o.base, "--base");
     o.run.eval_ids = parse_id_list(o.eval, "--eval");
@@ -189,7 +223,6 @@ int main(int argc, char** argv) {
     if (!o.install.empty()) o.run.install = pipeline::load_install(o.install);
     if (const Validity bad = o.run.check()) throw cfg.error(*bad);
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
-    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());
     const auto table = noise::load_etc_table(o.etcs);
     std::map<int, Trajectory> trajs;
@@ -197,21 +230,28 @@ int main(int argc, char** argv) {
     for (int id : o.run.eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
     check_output_dir(o.out);  // fail before the run; write_report creates it
 
-    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
-    eval::Benchmark bench(priors);
+    const auto [profile, why] = pipeline::choose_profile(
+        o.sensor, logs::named_sensor(o.data, o.run.calib_id), o.data + " (its calibration log)");
+    spdlog::info("sensor profile {}: {}", profile.name, why);
+    if (o.sensor.empty() && profile.name == pipeline::kSensorGeneric)
+      spdlog::warn(
+          "{}: no sensor profile given or named: the conservative generic one is used "
+          "(--sensor akit for the A-KIT recordings)",
+          o.data);
+    eval::Benchmark bench(profile);
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
 #ifdef DVLINIT_WITH_NEURAL
       torch::set_num_threads(o.threads);
       if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
       const Trajectory& calib = trajs.at(o.run.calib_id);
-      add_neural_methods(bench, o, priors, calib.rate_hz, calib.source, extra);
+      add_neural_methods(bench, o, profile, calib.rate_hz, calib.source, extra);
 #else
       throw ConfigError("--methods: resalign and full need a build with LibTorch");
 #endif
     }
-    extra["priors"] = priors.to_json();
-    extra["priors"]["file"] = o.priors_file;
+    extra["sensor"] = profile.to_json();
+    extra["sensor"]["chosen"] = why;
     extra["dcnet_prior"] = o.dcnet_prior;
     auto result = bench.run(o.run, table, trajs);
     result.data_dir = o.data;
@@ -220,7 +260,11 @@ int main(int argc, char** argv) {
     // Report and sweep are published together at the end: a kill during the sweep leaves the
     // previous report and sweep, never a new report beside an old sweep.
     OutputSet outputs;
-    eval::write_report(outputs, o.out, result, extra);
+    const std::string consistency_md =
+        o.consistency_draws > 0
+            ? run_consistency_check(bench, o, profile, trajs.at(o.run.calib_id), outputs, extra)
+            : std::string();
+    eval::write_report(outputs, o.out, result, extra, consistency_md);
     std::string sweep_md;
     if (!o.sweep_windows.empty()) {
       const auto sweep = run_sweep(bench, o, table, trajs);
@@ -232,7 +276,9 @@ int main(int argc, char** argv) {
       if (!e.calib_observability.rotation_observable)
         spdlog::warn("{}: calibration window: {}", e.etc.name, e.calib_observability.message);
     if (!o.quiet)
-      std::cout << eval::report_markdown(result) << (sweep_md.empty() ? "" : "\n" + sweep_md);
+      std::cout << eval::report_markdown(result)
+                << (consistency_md.empty() ? "" : "\n" + consistency_md)
+                << (sweep_md.empty() ? "" : "\n" + sweep_md);
     spdlog::info("wrote {}/report.md, report.json, report.csv", o.out);
   });
 }

@@ -35,8 +35,7 @@ struct Options {
   std::string method = "neural",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
-              out, install, priors_file = shipped_default(kStatedPriors), csv_map,
-              body_frame = "flu", corrected_topic;
+              out, install, sensor, csv_map, body_frame = "flu", corrected_topic;
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -51,9 +50,10 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("method", o.method,
            "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics "
            "(the window posterior "
-           "with the stated priors, no network) | baseline (SVD + scalar scale)");
-  cfg.bind("priors", o.priors_file,
-           "stated priors and base-sensor floor (TOML; default: the shipped configs/priors.toml)");
+           "with the sensor profile's prior, no network) | baseline (SVD + scalar scale)");
+  cfg.bind("sensor", o.sensor,
+           "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
+           "default: the one the calibration log names, else generic");
   cfg.bind("dcnet_prior", o.dcnet_prior,
            "neural: DCNet's terms as the prior of the terms the window leaves undetermined");
   cfg.bind("resalign", o.resalign,
@@ -116,12 +116,12 @@ nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, s
 }
 
 /// The estimate as estimate.json gives it: in the calibration log's body frame (FRD internally,
-/// PROTOCOL section 1), with its uncertainty, the ROS transform for an FLU body, the priors, the
+/// PROTOCOL section 1), with its uncertainty, the ROS transform for an FLU body, the profile, the
 /// models and what the networks said.
 nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& cal,
                                      const logs::StreamWindow& win,
                                      const pipeline::Correction& corr,
-                                     const pipeline::StatedPriors& priors,
+                                     const pipeline::ChosenProfile& sensor,
                                      const std::optional<pipeline::NeuralInitializer>& net,
                                      const std::optional<pipeline::InstallTerms>& terms) {
   const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
@@ -143,7 +143,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
   est["k_sigma"] = vec_json(shown.k_sigma());
   est["b"] = vec_json(shown.b);
   est["b_sigma"] = vec_json(shown.b_sigma());
-  est["uncertainty"] = pipeline::uncertainty_json(shown, priors);
+  est["uncertainty"] = pipeline::uncertainty_json(shown, sensor.profile);
   est["correction"] = {
       {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
   if (cal.body_frame != logs::BodyFrame::frd)
@@ -162,8 +162,8 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                           {"ratio_21", obs.ratio_21},
                           {"rotation_observable", obs.rotation_observable},
                           {"message", obs.message}};
-  est["priors"] = priors.to_json();
-  est["priors"]["file"] = o.priors_file;
+  est["sensor"] = sensor.profile.to_json();
+  est["sensor"]["chosen"] = sensor.reason;
   if (net) {
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
       est["models"][m->kind] = {{"file", m->file},
@@ -262,8 +262,6 @@ int main(int argc, char** argv) {
     if (o.rate_hz < 0 || o.max_gap_s < 0)
       throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
-    if (!cfg.given("priors")) o.priors_file = shipped_path(kStatedPriors, "--priors").string();
-    const pipeline::StatedPriors priors = pipeline::load_priors(o.priors_file);
     logs::LogOptions lo;
     lo.data_dir = o.data;
     lo.csv_map = o.csv_map;
@@ -272,6 +270,10 @@ int main(int argc, char** argv) {
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);
+    const pipeline::ChosenProfile sensor =
+        pipeline::choose_profile(o.sensor, cal.sensor, cal.source);
+    const pipeline::SensorProfile& profile = sensor.profile;
+    spdlog::info("sensor profile {}: {}", profile.name, sensor.reason);
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;
@@ -280,7 +282,7 @@ int main(int argc, char** argv) {
       if (!cfg.given("resalign"))
         o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
       if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-      net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{priors, o.dcnet_prior});
+      net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{profile, o.dcnet_prior});
     }
     logs::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
@@ -298,11 +300,11 @@ int main(int argc, char** argv) {
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
     const pipeline::Correction corr =
-        o.method == "baseline"   ? pipeline::baseline_correction(win.ref, win.dvl, priors.floor)
-        : o.method == "physics"  ? pipeline::physics_correction(win.ref, win.dvl, priors)
+        o.method == "baseline"   ? pipeline::baseline_correction(win.ref, win.dvl, profile)
+        : o.method == "physics"  ? pipeline::physics_correction(win.ref, win.dvl, profile)
         : o.method == "resalign" ? net->align(win.ref, win.dvl)
                                  : net->full(win.ref, win.dvl);
-    nlohmann::ordered_json est = estimate_json(o, cal, win, corr, priors, net, terms);
+    nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a
     // kill (even SIGKILL) leaves the previous results.

@@ -1,7 +1,8 @@
-// dvl_priors: the stated priors of the window posterior (from the training ETC ranges) and the
-// floor of the base sensor, measured on logs with GT (pipeline/uncertainty.hpp); writes
-// priors.toml for dvl_benchmark, dvl_infer and dvl_align_eval (--priors). Measure the floor on
-// training logs only: it is part of what the evaluation is judged against.
+// dvl_priors: a sensor profile (configs/sensors/*.toml, PROTOCOL section 4a) from a DVL's logs
+// with GT: the base sensor's own systematic terms (a mean and the predictive spread of a new
+// window, over recordings) measured on the logs' straight windows, with the prior ranges, noise
+// and floor of a base profile (--sensor). Measure on training logs only: the profile is part of
+// what an evaluation is judged against.
 #include <spdlog/spdlog.h>
 
 #include "dvlinit/app/bindings.hpp"
@@ -9,48 +10,76 @@
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/logs/akit.hpp"
-#include "dvlinit/noise/etc.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 using namespace dvlinit;
 
-int main(int argc, char** argv) {
-  CLI::App app{
-      "dvl_priors: stated priors and the base sensor's floor (priors.toml) from logs with GT"};
-  ConfigBinder cfg(app);
-  const char* env = std::getenv("DVLINIT_AKIT_DIR");
-  std::string data = env ? env : "", trajectories = "1,3,4,5,6", out = "priors.toml";
+namespace {
+
+struct Options {
+  std::string data, trajectories = "1,3,4,5,6", out = "sensor.toml", base = "generic", name,
+                    description;
   double window_s = 25.0, stride_s = 5.0, max_std_mps = 0.03;
-  noise::EtcRanges ranges;
-  cfg.bind("data", data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
-  cfg.bind("trajectories", trajectories,
-           "logs with GT to measure the floor on (the training split), e.g. 1,3,4,5,6");
-  cfg.bind("window_s", window_s, "window length [s], as the calibration window");
-  cfg.bind("stride_s", stride_s, "step between windows [s]");
-  cfg.bind("max_std_mps", max_std_mps,
+  std::vector<double> floor_mps;
+};
+
+void bind(ConfigBinder& cfg, Options& o) {
+  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
+  cfg.bind("data", o.data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
+  cfg.bind("trajectories", o.trajectories,
+           "logs with GT to measure the systematic terms on (the training split), e.g. 1,3,4,5,6");
+  cfg.bind("sensor", o.base,
+           "the profile whose prior ranges, noise and floor the new one keeps (a name of "
+           "configs/sensors or a file; default generic)");
+  cfg.bind("name", o.name, "name of the new profile (default: the output file's stem)");
+  cfg.bind("description", o.description, "the sensor and installation it describes");
+  cfg.bind("floor_velocity_sd_mps", o.floor_mps,
+           "unmodelled velocity error per body axis [m/s] (3 values; default: the base profile's)");
+  cfg.bind("window_s", o.window_s, "window length [s], as the calibration window");
+  cfg.bind("stride_s", o.stride_s, "step between windows [s]");
+  cfg.bind("max_std_mps", o.max_std_mps,
            "a window counts when its GT body velocity varies by less than this per axis [m/s]");
-  bind_etc_ranges(cfg, ranges);
-  cfg.bind("out", out, "output file (priors.toml)");
+  cfg.bind("out", o.out, "output file (a sensor profile, TOML)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"dvl_priors: a sensor profile (its systematic terms) from logs with GT"};
+  ConfigBinder cfg(app);
+  Options o;
+  bind(cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
-    if (!(window_s > 0 && stride_s > 0 && max_std_mps > 0))
+    if (o.data.empty())
+      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    if (!(o.window_s > 0 && o.stride_s > 0 && o.max_std_mps > 0))
       throw ConfigError("--window-s, --stride-s, --max-std-mps: expected positive values");
-    if (const Validity bad = ranges.check()) throw cfg.error(*bad);
+    if (!o.floor_mps.empty() && o.floor_mps.size() != 3)
+      throw ConfigError("--floor-velocity-sd-mps: expected 3 values, got " +
+                        std::to_string(o.floor_mps.size()));
+    pipeline::SensorProfile profile = pipeline::find_profile(o.base, "--sensor");
     std::vector<Trajectory> trajs;
-    for (int id : parse_id_list(trajectories, "--trajectories"))
-      trajs.push_back(logs::read_akit(data, id));
-    pipeline::StatedPriors priors = pipeline::StatedPriors::from_ranges(ranges);
-    priors.floor = pipeline::measure_base_floor(trajs, window_s, stride_s, max_std_mps);
-    priors.floor.source = "dvl_priors --data " + data + " --trajectories " + trajectories;
-    if (std::string why; !priors.is_valid(&why)) throw ConfigError(why);
-    write_text_atomic(out, pipeline::priors_toml(priors));
-    const auto& f = priors.floor;
+    for (int id : parse_id_list(o.trajectories, "--trajectories"))
+      trajs.push_back(logs::read_akit(o.data, id));
+    profile.systematic =
+        pipeline::measure_systematic(trajs, profile, o.window_s, o.stride_s, o.max_std_mps);
+    profile.systematic.source = "dvl_priors --data " + o.data + " --trajectories " + o.trajectories;
+    profile.name = o.name.empty() ? std::filesystem::path(o.out).stem().string() : o.name;
+    if (!o.description.empty()) profile.description = o.description;
+    if (!o.floor_mps.empty())
+      profile.floor_velocity_sd_mps = Vec3(o.floor_mps[0], o.floor_mps[1], o.floor_mps[2]);
+    if (std::string why; !profile.is_valid(&why)) throw ConfigError(why);
+    write_text_atomic(o.out, pipeline::profile_toml(profile));
+    const auto& f = profile.systematic;
     spdlog::info(
-        "floor on {} windows: rotation [{:.3f}, {:.3f}, {:.3f}] deg, k [{:.3f}, {:.3f}, {:.3f}] %; "
-        "wrote {}",
-        f.windows, f.rotation_deg[0], f.rotation_deg[1], f.rotation_deg[2], 100 * f.k[0],
-        100 * f.k[1], 100 * f.k[2], out);
+        "systematic terms over {} windows of {} recordings: rotation mean [{:.3f}, {:.3f}, {:.3f}] "
+        "sd [{:.3f}, {:.3f}, {:.3f}] deg, scale mean [{:.3f}, {:.3f}, {:.3f}] sd [{:.3f}, {:.3f}, "
+        "{:.3f}] %; wrote {}",
+        f.windows, f.recordings, f.rotation_mean_deg[0], f.rotation_mean_deg[1],
+        f.rotation_mean_deg[2], f.rotation_sd_deg[0], f.rotation_sd_deg[1], f.rotation_sd_deg[2],
+        100 * f.k_mean[0], 100 * f.k_mean[1], 100 * f.k_mean[2], 100 * f.k_sd[0], 100 * f.k_sd[1],
+        100 * f.k_sd[2], o.out);
   });
 }

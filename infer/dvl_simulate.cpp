@@ -44,7 +44,13 @@ nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
       {"dvl_misalign_deg", {o.dvl_misalign_deg[0], o.dvl_misalign_deg[1], o.dvl_misalign_deg[2]}},
       {"dvl_slow_std", o.dvl_slow_std},
       {"dvl_slow_tau_s", o.dvl_slow_tau_s},
-      {"seed", o.seed}};
+      {"seed", o.seed},
+      // The recorded DVL of the defaults has no terms of its own: the shipped "simulated" sensor
+      // profile describes it (logs::named_sensor); any own term and it names none.
+      {"sensor", o.dvl_scale_pct.isZero() && o.dvl_misalign_deg.isZero() && o.dvl_slow_std == 0 &&
+                         o.dvl_noise_std == 0
+                     ? "simulated"
+                     : ""}};
 }
 
 void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir,

@@ -42,8 +42,8 @@ Validity BenchmarkOptions::check() const {
   return std::nullopt;
 }
 
-Benchmark::Benchmark(const StatedPriors& priors) {
-  for (auto& m : model_free_methods(priors)) add(std::move(m));
+Benchmark::Benchmark(const SensorProfile& profile) {
+  for (auto& m : model_free_methods(profile)) add(std::move(m));
 }
 
 void Benchmark::add(MethodPtr method) { methods_[method->name()] = std::move(method); }
@@ -52,6 +52,11 @@ std::vector<std::string> Benchmark::available() const {
   std::vector<std::string> names{kOracle, kHindsight};
   for (const auto& [name, _] : methods_) names.push_back(name);
   return names;
+}
+
+MethodPtr Benchmark::method(const std::string& name) const {
+  const auto it = methods_.find(name);
+  return it == methods_.end() ? nullptr : it->second;
 }
 
 int Benchmark::min_window(const std::string& row) const {

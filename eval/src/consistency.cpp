@@ -300,17 +300,19 @@ TermStats term_stats(const std::vector<const ConsistencyRecord*>& records, int t
 /// NEES of one record over the terms `subset`, or nullopt when its covariance there is not
 /// positive definite (see NeesStats).
 std::optional<double> record_nees(const ConsistencyRecord& r, const std::vector<int>& subset) {
+  const Vec9& error = r.nees_error ? *r.nees_error : r.error;
+  const Mat9& covariance = r.nees_covariance ? *r.nees_covariance : r.covariance;
   const auto d = static_cast<Eigen::Index>(subset.size());
   Eigen::VectorXd u(d), sigma(d);
   Eigen::MatrixXd R(d, d);
   for (Eigen::Index i = 0; i < d; ++i) {
-    sigma[i] = std::sqrt(r.covariance(subset[i], subset[i]));
+    sigma[i] = std::sqrt(covariance(subset[i], subset[i]));
     if (!(sigma[i] > 0.0) || !std::isfinite(sigma[i])) return std::nullopt;
-    u[i] = r.error[subset[i]] / sigma[i];
+    u[i] = error[subset[i]] / sigma[i];
   }
   for (Eigen::Index i = 0; i < d; ++i)
     for (Eigen::Index j = 0; j < d; ++j)  // symmetrised: only the mean of C(i, j), C(j, i)
-      R(i, j) = 0.5 * (r.covariance(subset[i], subset[j]) + r.covariance(subset[j], subset[i])) /
+      R(i, j) = 0.5 * (covariance(subset[i], subset[j]) + covariance(subset[j], subset[i])) /
                 (sigma[i] * sigma[j]);
   if (!u.allFinite() || !R.allFinite()) return std::nullopt;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(R);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "dvlinit/core/csv.hpp"
 #include "dvlinit/eval/consistency.hpp"
 
 namespace dvlinit::eval {
@@ -261,6 +262,112 @@ std::string consistency_markdown(const std::vector<MethodConsistency>& stats,
            "with the 95 % interval of a chi-square of its dof.\n\n";
   for (const MethodConsistency& m : stats) out << method_markdown(m);
   return out.str();
+}
+
+namespace {
+
+/// Bounds of the summary's bold marks: the widest target of the issue (A-KIT, pooled).
+constexpr double kSummaryZ2Lo = 0.5, kSummaryZ2Hi = 2.0;
+
+json anees_summary(const NeesStats& s) {
+  return {{"dof", s.dof},
+          {"anees", number(s.count ? s.anees : std::nan(""))},
+          {"interval_lo", number(s.interval_lo)},
+          {"interval_hi", number(s.interval_hi)},
+          {"inside", s.inside}};
+}
+
+std::string anees_cell(const NeesStats& s) {
+  if (s.count == 0) return "-";
+  return bold_if(!s.inside, fixed(s.anees / std::max(1, s.dof), 2)) + " [" +
+         fixed(s.interval_lo / std::max(1, s.dof), 2) + ", " +
+         fixed(s.interval_hi / std::max(1, s.dof), 2) + "]";
+}
+
+}  // namespace
+
+std::string consistency_summary_markdown(const std::vector<MethodConsistency>& stats,
+                                         const nlohmann::ordered_json& meta) {
+  std::ostringstream out;
+  out << "## Consistency of the sigmas\n\n";
+  if (meta.is_object() && meta.contains("draws"))
+    out << meta_text(meta["draws"]) << " true terms drawn from the ranges of the profile "
+        << (meta.contains("drawn_from") ? meta_text(meta["drawn_from"]) : "?") << ", "
+        << (meta.contains("repeats") ? meta_text(meta["repeats"]) : "?")
+        << " noise realisations each, on the calibration window (consistency.json, "
+           "consistency.md). Mean z^2 per term (1 for right sigmas; bold outside ["
+        << kSummaryZ2Lo << ", " << kSummaryZ2Hi
+        << "]) and ANEES / dof with its 95 % interval (bold outside).\n\n";
+  std::vector<std::string> header{"method"};
+  std::vector<bool> right{false};
+  for (const char* n : consistency_term_names()) {
+    header.emplace_back(n);
+    right.push_back(true);
+  }
+  header.insert(header.end(), {"ANEES angles", "ANEES all"});
+  right.insert(right.end(), {true, true});
+  std::vector<std::vector<std::string>> rows;
+  for (const MethodConsistency& m : stats) {
+    std::vector<std::string> row{m.method};
+    for (const TermStats& t : m.terms)
+      row.push_back(t.count == 0
+                        ? "-"
+                        : bold_if(!(t.mean_z2 >= kSummaryZ2Lo && t.mean_z2 <= kSummaryZ2Hi),
+                                  fixed(t.mean_z2, 2)));
+    row.push_back(anees_cell(m.angles));
+    row.push_back(anees_cell(m.all));
+    rows.push_back(std::move(row));
+  }
+  out << aligned_table(header, right, rows) << "\n";
+  return out.str();
+}
+
+nlohmann::ordered_json consistency_summary_json(const std::vector<MethodConsistency>& stats,
+                                                const nlohmann::ordered_json& meta) {
+  json methods = json::object();
+  for (const MethodConsistency& m : stats) {
+    json z = json::array(), z2 = json::array(), ratio = json::array();
+    for (const TermStats& t : m.terms) {
+      const bool any = t.count > 0;
+      z.push_back(number(any ? t.mean_z : std::nan("")));
+      z2.push_back(number(any ? t.mean_z2 : std::nan("")));
+      ratio.push_back(number(any ? t.median_sigma_over_prior : std::nan("")));
+    }
+    methods[m.method] = {{"records", m.records},
+                         {"mean_z", std::move(z)},
+                         {"mean_z2", std::move(z2)},
+                         {"sigma_over_prior", std::move(ratio)},
+                         {"anees_angles", anees_summary(m.angles)},
+                         {"anees_all", anees_summary(m.all)}};
+  }
+  return {{"meta", meta}, {"terms", consistency_term_names()}, {"methods", std::move(methods)}};
+}
+
+std::string consistency_records_csv(const std::vector<ConsistencyRecord>& records) {
+  const auto& names = consistency_term_names();
+  std::ostringstream f;
+  f << "method,draw,repeat,window,crb_pitch_deg,crb_yaw_deg";
+  for (const char* n : names) f << ",err_" << n;
+  for (std::size_t i = 0; i < 9; ++i)
+    for (std::size_t j = i; j < 9; ++j) f << ",cov_" << names[i] << "_" << names[j];
+  f << "\n";
+  const double nan = std::nan("");
+  for (const auto& r : records) {
+    f << r.method << ',' << r.draw << ',' << r.repeat << ',' << r.window << ','
+      << format_double(r.crb_pitch_yaw_deg ? (*r.crb_pitch_yaw_deg)[0] : nan) << ','
+      << format_double(r.crb_pitch_yaw_deg ? (*r.crb_pitch_yaw_deg)[1] : nan);
+    for (std::size_t i = 0; i < 9; ++i)
+      f << ',' << format_double(r.estimated[i] ? r.error[static_cast<Eigen::Index>(i)] : nan);
+    for (std::size_t i = 0; i < 9; ++i)
+      for (std::size_t j = i; j < 9; ++j)
+        f << ','
+          << format_double(
+                 r.estimated[i] && r.estimated[j]
+                     ? r.covariance(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))
+                     : nan);
+    f << '\n';
+  }
+  return f.str();
 }
 
 }  // namespace dvlinit::eval

@@ -36,9 +36,10 @@ Correction oracle_correction(const noise::Etc& etc) {
 
 Correction hindsight_correction(const Series3& v_b_gt, const Series3& v_d_meas) {
   const Eigen::Index n = v_d_meas.rows();
-  // x = [dtheta (3), k (3), b (3)], model m_i = (1 + k) .* (T exp([dtheta]x) v_i) + b.
+  // x = [dtheta (3), k (3), b (3)], model m_i = T exp([dtheta]x) ((1 + k) .* v_i) + b (the
+  // correction model of the terms: the scale per DVL axis).
   auto cost = [&](const Mat3& T, const Vec3& k, const Vec3& b) {
-    Series3 m = rotate(T, v_d_meas) * (Vec3::Ones() + k).asDiagonal();
+    Series3 m = rotate(T, v_d_meas * (Vec3::Ones() + k).asDiagonal());
     m.rowwise() += b.transpose();
     return (v_b_gt - m).squaredNorm();
   };
@@ -64,14 +65,13 @@ Correction hindsight_correction(const Series3& v_b_gt, const Series3& v_d_meas) 
   for (int iter = 0; iter < 50; ++iter) {
     Eigen::Matrix<double, 9, 9> JtJ = Eigen::Matrix<double, 9, 9>::Zero();
     Eigen::Matrix<double, 9, 1> Jtr = Eigen::Matrix<double, 9, 1>::Zero();
-    const Eigen::DiagonalMatrix<double, 3> D(Vec3::Ones() + k);
     for (Eigen::Index i = 0; i < n; ++i) {
       const Vec3 v = v_d_meas.row(i).transpose();
-      const Vec3 u = T * v;
-      const Vec3 r = v_b_gt.row(i).transpose() - (D * u + b);
+      const Vec3 s = (Vec3::Ones() + k).cwiseProduct(v);
+      const Vec3 r = v_b_gt.row(i).transpose() - (T * s + b);
       Eigen::Matrix<double, 3, 9> J;  // d(model)/dx at x = 0
-      J.block<3, 3>(0, 0) = -(D * T * skew(v));
-      J.block<3, 3>(0, 3) = u.asDiagonal();
+      J.block<3, 3>(0, 0) = -(T * skew(s));
+      J.block<3, 3>(0, 3) = T * v.asDiagonal();
       J.block<3, 3>(0, 6) = Mat3::Identity();
       JtJ += J.transpose() * J;
       Jtr += J.transpose() * r;

@@ -448,7 +448,8 @@ std::string report_csv(const BenchmarkResult& r) {
 }
 
 void write_report(OutputSet& outputs, const std::filesystem::path& dir,
-                  const BenchmarkResult& result, const nlohmann::ordered_json& extra) {
+                  const BenchmarkResult& result, const nlohmann::ordered_json& extra,
+                  const std::string& markdown_appendix) {
   check_output_dir(dir);  // the OutputSet below creates it
   auto j = report_json(result);
   for (const auto& [k, v] : extra.items()) j[k] = v;
@@ -456,7 +457,9 @@ void write_report(OutputSet& outputs, const std::filesystem::path& dir,
     outputs.add(file, [&text](std::ostream& out) { out << text; });
   };
   add(dir / "report.json", j.dump(2) + "\n");
-  add(dir / "report.md", report_markdown(result));
+  const std::string md =
+      report_markdown(result) + (markdown_appendix.empty() ? "" : "\n" + markdown_appendix);
+  add(dir / "report.md", md);
   add(dir / "report.csv", report_csv(result));
   if (!result.etcs.empty() && !result.etcs.front().error_time_s.empty()) {
     const EtcResult& e = result.etcs.front();

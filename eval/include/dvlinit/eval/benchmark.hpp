@@ -71,13 +71,16 @@ struct BenchmarkResult {
 
 class Benchmark {
  public:
-  /// Registers the model-free methods (baseline with the priors' floor, physics); oracle and
+  /// Registers the model-free methods (baseline, physics) under a sensor profile; oracle and
   /// hindsight are built in.
-  explicit Benchmark(const pipeline::StatedPriors& priors = {});
+  explicit Benchmark(const pipeline::SensorProfile& profile = {});
   /// Adds (or replaces) a method under its name.
   void add(pipeline::MethodPtr method);
   /// Names that can be asked for.
   std::vector<std::string> available() const;
+  /// The method registered under a name (oracle and hindsight are rows, not methods): nullptr
+  /// when there is none.
+  pipeline::MethodPtr method(const std::string& name) const;
   /// The shortest calibration window a row takes [samples] (3 for oracle, hindsight and rows of
   /// unknown methods; "X+install" that of X).
   int min_window(const std::string& row) const;

@@ -47,6 +47,14 @@ struct ConsistencyRecord {
   Vec9 prior_sigma = Vec9::Zero();
   /// Which terms the method estimates (false: fixed at 0 by the method, not judged).
   std::array<bool, 9> estimated{};
+  /// The NEES's error and covariance where they differ from the above: the rotation as the
+  /// rotation vector log(T_hat T_true^T) [rad] (left perturbation, body frame: the coordinates
+  /// the methods state their covariance in, exact at any size), then k and b. Euler-angle errors
+  /// are that vector through the Jacobian only to first order; a roll left at its 4 deg prior
+  /// leaks into them at second order by as much as a window's pitch precision, which would show
+  /// as a NEES the method does not have. Unset: error and covariance.
+  std::optional<Vec9> nees_error;
+  std::optional<Mat9> nees_covariance;
   /// Cramer-Rao bound of pitch and yaw [deg] for this window (from the draw's noise, the
   /// window's velocity excitation and its effective sample size), when the driver computed it.
   std::optional<std::array<double, 2>> crb_pitch_yaw_deg;
@@ -163,5 +171,16 @@ nlohmann::ordered_json consistency_json(const std::vector<MethodConsistency>& st
 /// consistency.md: the tables of consistency_json with the targets beside them.
 std::string consistency_markdown(const std::vector<MethodConsistency>& stats,
                                  const nlohmann::ordered_json& meta);
+/// The summary the benchmark report carries: per method, mean z^2 of each term (bold outside
+/// [0.5, 2]) and the ANEES of the angles and of all terms with their 95 % intervals.
+std::string consistency_summary_markdown(const std::vector<MethodConsistency>& stats,
+                                         const nlohmann::ordered_json& meta);
+/// Its JSON: {"meta", "methods": {name: {"mean_z": [9], "mean_z2": [9], "sigma_over_prior": [9],
+/// "anees_angles", "anees_all": {"anees", "interval_lo", "interval_hi", "inside"}}}}.
+nlohmann::ordered_json consistency_summary_json(const std::vector<MethodConsistency>& stats,
+                                                const nlohmann::ordered_json& meta);
+/// records.csv: one row per record, for numpy: the errors and the upper triangle of the covariance
+/// in the terms' units (deg, fraction, m/s), NaN where the method does not estimate the term.
+std::string consistency_records_csv(const std::vector<ConsistencyRecord>& records);
 
 }  // namespace dvlinit::eval

@@ -15,7 +15,7 @@ pipeline::Correction oracle_correction(const noise::Etc& etc);
 
 /// Hindsight (the limit of the correction model): rotation, per-axis scale and
 /// bias fitted by least squares (Gauss-Newton from the SVD start) on the
-/// evaluation trajectory itself: min sum |v_b_gt - ((1 + k) .* (T v_d_meas) + b)|^2.
+/// evaluation trajectory itself: min sum |v_b_gt - (T ((1 + k) .* v_d_meas) + b)|^2.
 pipeline::Correction hindsight_correction(const Series3& v_b_gt, const Series3& v_d_meas);
 
 /// Wrapped per-angle error [deg] between two Euler triples.

@@ -27,10 +27,12 @@ std::string report_markdown(const BenchmarkResult& result);
 std::string report_csv(const BenchmarkResult& result);
 /// Adds report.json, report.md, report.csv (and timeseries.csv) in dir to
 /// outputs; they are named when the caller commits the set, together with any
-/// other output of the run (all or nothing, even when killed).
+/// other output of the run (all or nothing, even when killed). extra's keys are added to
+/// report.json, markdown_appendix (a section of its own) to the end of report.md.
 void write_report(OutputSet& outputs, const std::filesystem::path& dir,
                   const BenchmarkResult& result,
-                  const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
+                  const nlohmann::ordered_json& extra = nlohmann::ordered_json::object(),
+                  const std::string& markdown_appendix = "");
 
 /// One run per calibration-window length (the --sweep-window-s study).
 struct SweepPoint {

@@ -1,0 +1,55 @@
+#pragma once
+/// The consistency procedure (PROTOCOL section 5a): the true terms drawn from a sensor profile's
+/// prior ranges with a seed, every method run on each draw's noised calibration windows, and one
+/// ConsistencyRecord (consistency.hpp) per method, draw, repeat and window, with the Cramer-Rao
+/// bound of pitch and yaw of that window.
+///
+/// Data flows: profile ranges -> draw_etcs (uniform, seeded) -> per draw and repeat: each window's
+/// trajectory noised as the benchmark's calibration trajectory is (noise::apply_etc, role calib)
+/// -> Method::estimate on the window -> the error against noise::true_terms and the covariance in
+/// the terms' units -> records.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/eval/consistency.hpp"
+#include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/methods.hpp"
+#include "dvlinit/pipeline/sensor_profile.hpp"
+
+namespace dvlinit::eval {
+
+/// A calibration window of a trajectory.
+struct ConsistencyWindow {
+  const Trajectory* trajectory = nullptr;
+  std::size_t start = 0, count = 0;
+  std::string name;  ///< "Trajectory7 from 0 s"
+};
+
+/// n ETCs with every term uniform in the profile's ranges (angles about its nominal mounting,
+/// each scale, each beam bias, the noise in [lo, hi]), named "D1", "D2", ..., seeded by seed.
+std::vector<noise::Etc> draw_etcs(const pipeline::SensorProfile& ranges, int n, std::uint64_t seed);
+
+struct ConsistencyRunOptions {
+  int repeats = 2;         ///< noise realisations per draw
+  std::uint64_t seed = 1;  ///< run seed (the noise of each realisation, as the benchmark's)
+  noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;
+};
+
+/// Every method on every draw, repeat and window; `assumed` is the profile the methods use (its
+/// prior sigmas go into the records' posterior/prior ratio).
+std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::MethodPtr>& methods,
+                                               const std::vector<ConsistencyWindow>& windows,
+                                               const std::vector<noise::Etc>& draws,
+                                               const pipeline::SensorProfile& assumed,
+                                               const ConsistencyRunOptions& options = {});
+
+/// The Bayesian Cramer-Rao bound of pitch and yaw [deg] of one noised window at the truth: the
+/// inverse of the window's Fisher information under the draw's white noise (the reference's per
+/// axis, the DVL's per beam through pinv(H) and T) plus the assumed prior's information, over all
+/// nine terms, mapped to the Euler angles.
+std::array<double, 2> crb_pitch_yaw_deg(const Series3& v_d_meas, const noise::Etc& etc,
+                                        const pipeline::SensorProfile& assumed);
+
+}  // namespace dvlinit::eval

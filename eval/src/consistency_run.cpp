@@ -1,0 +1,135 @@
+/// The consistency procedure (consistency_run.hpp).
+#include "dvlinit/eval/consistency_run.hpp"
+
+#include <Eigen/Cholesky>
+#include <random>
+
+#include "dvlinit/core/seed.hpp"
+#include "dvlinit/core/so3.hpp"
+#include "dvlinit/pipeline/uncertainty.hpp"
+
+namespace dvlinit::eval {
+
+using pipeline::Correction;
+
+std::vector<noise::Etc> draw_etcs(const pipeline::SensorProfile& p, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  auto u = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  std::vector<noise::Etc> out;
+  for (int i = 0; i < n; ++i) {
+    noise::Etc e;
+    e.name = "D" + std::to_string(i + 1);
+    for (int a = 0; a < 3; ++a) {
+      const double r = p.misalignment_range_deg[a];
+      e.euler_deg[a] = wrap_deg(p.nominal_euler_deg[a] + u(-r, r));
+      e.scale_pct[a] = u(-p.scale_range_pct[a], p.scale_range_pct[a]);
+    }
+    for (int b = 0; b < 4; ++b) e.bias_beam[b] = u(-p.bias_beam_range_mps, p.bias_beam_range_mps);
+    e.dvl_std = u(p.beam_noise_mps[0], p.beam_noise_mps[1]);
+    e.gnss_std = u(p.reference_noise_mps[0], p.reference_noise_mps[1]);
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::array<double, 2> crb_pitch_yaw_deg(const Series3& v_d_meas, const noise::Etc& etc,
+                                        const pipeline::SensorProfile& assumed) {
+  const noise::TrueTerms t = noise::true_terms(etc);
+  const Mat3 T = etc.T_d_to_b();
+  const auto& Hp = noise::janus_pinv();
+  // Per sample: v_ref - model = m + (1 + k) .* (T pinv(H) n) to first order.
+  const Mat3 D = (Vec3::Ones() + t.k).asDiagonal();
+  const Mat3 R = etc.gnss_std * etc.gnss_std * Mat3::Identity() +
+                 etc.dvl_std * etc.dvl_std * D * T * Hp * Hp.transpose() * T.transpose() * D;
+  const Mat3 W = R.inverse();
+  const pipeline::TermPrior prior = pipeline::profile_prior(assumed);
+  Eigen::Matrix<double, 9, 9> info = prior.covariance.inverse();
+  for (Eigen::Index i = 0; i < v_d_meas.rows(); ++i) {
+    const Vec3 u = T * v_d_meas.row(i).transpose();
+    Eigen::Matrix<double, 3, 9> J;
+    J.leftCols<3>() = -D * skew(u);
+    J.block<3, 3>(0, 3) = u.asDiagonal();
+    J.rightCols<3>() = Mat3::Identity();
+    info += J.transpose() * W * J;
+  }
+  const Mat3 C = info.ldlt().solve(Eigen::Matrix<double, 9, 9>::Identity()).topLeftCorner<3, 3>();
+  const Mat3 J = euler_jacobian_deg(T);
+  const Mat3 E = J * C * J.transpose();
+  return {std::sqrt(E(1, 1)), std::sqrt(E(2, 2))};
+}
+
+namespace {
+
+/// The record of one estimate against the truth of its draw.
+ConsistencyRecord record_of(const Correction& c, const noise::Etc& etc,
+                            const pipeline::SensorProfile& assumed) {
+  ConsistencyRecord r;
+  r.method = c.method;
+  const noise::TrueTerms t = noise::true_terms(etc);
+  if (c.T_d_to_b) {
+    const Vec3 e = c.euler_deg();
+    for (int a = 0; a < 3; ++a) r.error[a] = wrap_deg(e[a] - t.euler_deg[a]);
+  }
+  r.error.segment<3>(3) = c.k - t.k;
+  r.error.segment<3>(6) = c.b - t.b;
+  if (c.has_covariance) {
+    Mat9 M = Mat9::Identity();
+    if (c.T_d_to_b) M.topLeftCorner<3, 3>() = euler_jacobian_deg(*c.T_d_to_b);
+    r.covariance = M * c.covariance * M.transpose();
+    // The Euler block as the method reports it (linearised, or its unscented second moment for
+    // a rotation known only to tens of degrees).
+    if (c.T_d_to_b) r.covariance.topLeftCorner<3, 3>() = c.euler_covariance_deg2();
+    Vec9 e = r.error;
+    // estimate - truth, as the other terms: T_hat = exp([e]x) T_true.
+    if (c.T_d_to_b) e.head<3>() = log_so3(*c.T_d_to_b * etc.T_d_to_b().transpose());
+    r.nees_error = e;
+    r.nees_covariance = c.covariance;
+  }
+  const pipeline::TermPrior prior = pipeline::profile_prior(assumed);
+  const Vec3 es = assumed.euler_sigma_deg();
+  for (int i = 0; i < 9; ++i) {
+    r.prior_sigma[i] = i < 3 ? es[i] : std::sqrt(prior.covariance(i, i));
+    const bool fixed = (i < 3 && !c.T_d_to_b) || (i >= 3 && i < 6 && !c.estimates_k) ||
+                       (i >= 6 && !c.estimates_b);
+    r.estimated[static_cast<std::size_t>(i)] =
+        c.has_covariance && !fixed && r.covariance(i, i) > 0;
+  }
+  return r;
+}
+
+}  // namespace
+
+std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::MethodPtr>& methods,
+                                               const std::vector<ConsistencyWindow>& windows,
+                                               const std::vector<noise::Etc>& draws,
+                                               const pipeline::SensorProfile& assumed,
+                                               const ConsistencyRunOptions& o) {
+  std::vector<ConsistencyRecord> out;
+  for (std::size_t d = 0; d < draws.size(); ++d) {
+    const noise::Etc& etc = draws[d];
+    for (int rep = 0; rep < o.repeats; ++rep) {
+      const std::uint64_t rs = repeat_seed(o.seed, rep);
+      for (const ConsistencyWindow& w : windows) {
+        const Trajectory& traj = *w.trajectory;
+        const noise::NoisedInputs in = noise::apply_etc(
+            traj, etc, noise::derive_seed(rs, etc.name, traj.id, noise::Role::calib), o.base);
+        const pipeline::CalibrationData data{in.v_b_ref, in.v_d_meas, w.start, w.count,
+                                             traj.rate_hz};
+        const auto crb = crb_pitch_yaw_deg(data.dvl_window(), etc, assumed);
+        for (const auto& m : methods) {
+          Correction c = m->estimate(data);
+          c.method = m->name();
+          ConsistencyRecord r = record_of(c, etc, assumed);
+          r.draw = d;
+          r.repeat = rep;
+          r.window = w.name;
+          r.crb_pitch_yaw_deg = crb;
+          out.push_back(std::move(r));
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace dvlinit::eval

@@ -69,7 +69,8 @@ TEST_CASE("SVD alignment recovers the rotation exactly without noise", "[svd]") 
   const Mat3 T = pipeline::align_svd(in.v_b_ref, in.v_d_meas);
   CHECK(is_rotation(T, 1e-12));
   CHECK(geodesic_angle_deg(T, etc.T_d_to_b()) < 1e-6);
-  const auto corr = pipeline::baseline_correction(in.v_b_ref, in.v_d_meas);
+  const auto corr =
+      pipeline::baseline_correction(in.v_b_ref, in.v_d_meas, pipeline::SensorProfile{});
   // With equal scale on all axes and no bias the scalar model is exact.
   CHECK(corr.k[0] == Approx(-0.005 / 1.005).margin(1e-12));
   CHECK(eval::vrmse(t.v_b_gt, corr.apply(in.v_d_meas)) < 1e-12);

@@ -356,27 +356,27 @@ TEST_CASE("the data folder: DVLINIT_DATA_DIR, the install layout, then the build
     REQUIRE(s.tried.size() == 2);
     CHECK_THAT(s.tried[0], Contains("share/dvlinit (installed beside "));
     CHECK_THAT(s.tried[1], Contains("dvlinit-data-dir"));
-    CHECK(fs::exists(shipped_path(kStatedPriors, "--priors")));
+    CHECK(fs::exists(shipped_path(kSensorProfiles, "--sensor")));
     CHECK(fs::exists(shipped_path(kPaperEtcs, "--etcs")));
     CHECK(shipped_default(kPretrainedModels) == (*s.found / kPretrainedModels).string());
   }
   SECTION("DVLINIT_DATA_DIR overrides the search") {
     test::TempDir dir;
     DataDirEnv env(dir.path.c_str());
-    CHECK(data_dir("--priors") == dir.path);
-    CHECK(shipped_path(kStatedPriors, "--priors") == dir.path / "configs/priors.toml");
+    CHECK(data_dir("--sensor") == dir.path);
+    CHECK(shipped_path(kSensorProfiles, "--sensor") == dir.path / "configs/sensors");
   }
   SECTION("a DVLINIT_DATA_DIR that is no folder is an error naming it and the flag, no fallback") {
     DataDirEnv env("/nonexistent/dvlinit-data");
     CHECK_FALSE(find_data_dir().found);
-    CHECK(shipped_default(kStatedPriors).empty());
+    CHECK(shipped_default(kSensorProfiles).empty());
     try {
-      shipped_path(kStatedPriors, "--priors");
+      shipped_path(kSensorProfiles, "--sensor");
       FAIL("expected a ConfigError");
     } catch (const ConfigError& e) {
-      CHECK_THAT(e.what(), Contains("--priors: not given"));
+      CHECK_THAT(e.what(), Contains("--sensor: not given"));
       CHECK_THAT(e.what(), Contains("DVLINIT_DATA_DIR=/nonexistent/dvlinit-data (not a folder)"));
-      CHECK_THAT(e.what(), Contains("Pass --priors, or set DVLINIT_DATA_DIR"));
+      CHECK_THAT(e.what(), Contains("Pass --sensor, or set DVLINIT_DATA_DIR"));
     }
   }
 }

@@ -177,7 +177,7 @@ TEST_CASE("shipped ResAlignNet's own angles track the truth, roll included where
   double roll_sigma = 0;
   for (const auto& s : sim.sigma) roll_sigma += s[0] / static_cast<double>(sim.sigma.size());
   INFO("mean roll sigma " << roll_sigma << " deg");
-  CHECK(roll_sigma > 0.75 * pipeline::StatedPriors{}.euler_sigma_deg[0]);
+  CHECK(roll_sigma > 0.75 * pipeline::SensorProfile{}.euler_sigma_deg()[0]);
   // The mutation: a network that says roll 0, pitch 0, yaw 0 of every window, with a roll sigma
   // of 1 deg (under 2: every window "confident") or of the prior's.
   test::TempDir dir;
@@ -213,11 +213,12 @@ TEST_CASE("shipped models reproduce the committed report's full average", "[pret
   std::ifstream(kReport) >> committed;
   dvlinit::test::TempDir dir;
   std::string out;
-  REQUIRE(dvlinit::test::run(
-              dvlinit::test::tool("dvl_benchmark") + " --data '" +
-                  dvlinit::test::akit_dir().string() + "' --models '" + kPretrained.string() +
-                  "' --methods full,oracle --threads 1 --quiet --out " + (dir.path / "r").string(),
-              &out) == 0);
+  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                                 dvlinit::test::akit_dir().string() + "' --sensor akit --models '" +
+                                 kPretrained.string() +
+                                 "' --methods full,oracle --threads 1 --quiet --out " +
+                                 (dir.path / "r").string(),
+                             &out) == 0);
   nlohmann::json now;
   std::ifstream(dir.path / "r" / "report.json") >> now;
   CHECK(now["average"]["full"]["vrmse_mean"].get<double>() ==
@@ -233,13 +234,13 @@ TEST_CASE("shipped install models reproduce the committed +install report's aver
   const auto committed = read_json(kInstallDir / "report.json");
   dvlinit::test::TempDir dir;
   std::string out;
-  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
-                                 dvlinit::test::akit_dir().string() + "' --install '" +
-                                 (kInstallDir / "install.json").string() + "' --models '" +
-                                 kPretrained.string() + "' --install-models '" +
-                                 (kPretrained / "install").string() +
-                                 "' --threads 1 --quiet --out " + (dir.path / "r").string(),
-                             &out) == 0);
+  REQUIRE(dvlinit::test::run(
+              dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                  dvlinit::test::akit_dir().string() + "' --sensor akit --install '" +
+                  (kInstallDir / "install.json").string() + "' --models '" + kPretrained.string() +
+                  "' --install-models '" + (kPretrained / "install").string() +
+                  "' --threads 1 --quiet --out " + (dir.path / "r").string(),
+              &out) == 0);
   const auto now = read_json(dir.path / "r" / "report.json");
   for (const char* row : {"full+install", "baseline+install", "oracle+install", "full"}) {
     INFO(row);

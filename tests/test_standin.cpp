@@ -4,24 +4,31 @@
 // Correction::from_terms and on a DCNet fed the wrong frame or channel order; the second case
 // shows that the comparison does fail on mutated stand-ins.
 //
-// What the pipeline takes from the networks (neural.hpp): ResAlignNet's roll with its sigma is the
-// prior of the rotation about the DVL x axis, pitch and yaw carry the stated prior's sigma, and
-// DCNet's terms (with --dcnet-prior) replace the stated prior of every term the window leaves at
-// its prior. So the networks' values come out exactly only when every prior is pinned: the stated
-// priors and the stand-ins' sigmas are all kPin (1e-10 rad, fraction or m/s) with no floor, so
-// the window determines nothing (every term at its prior, hence DCNet's) and the posterior moves
-// off the prior by at most (information) x kPin^2 x (data - prior): with the residual sigma
-// floored at 1e-4 m/s (PosteriorOptions), 25 samples and |u| <= 3 m/s the information is at most
-// 25 x 1e8 x 9 = 2.3e10, times 1e-20 is 2.3e-10 of a disagreement of at most 0.1: 2e-11, the
-// margin under every 1e-9 below.
+// What the pipeline takes from the networks (neural.hpp, fusion.hpp): they ran on the window, so
+// they stand in only where the window posterior is weaker than their own stated error, by the
+// information they add beyond the posterior's (never the sum). So the networks' values come out
+// exactly when the window is pinned to its prior and the networks are far more certain than that
+// prior: the profile's sigmas are kPin (1e-10 rad, fraction or m/s) with no systematic terms, and
+// the stand-ins' are kNet = 1e-15. ResAlignNet informs the rotation about body x alone (its roll;
+// pitch and yaw are the window's, neural.cpp), and the Euler-uniform prior correlates that
+// direction with the others, so a roll pulled off the prior would drag yaw along by the prior's
+// correlation (about sin(pitch) of it): the pinned rotation prior is centred on the true T_d^b. The
+// network still decides the rotation about body x, by 1e5 in sigma: a stand-in roll taken for its
+// yaw, or from T_b^d, moves the result far off (the mutation case). The window posterior then moves
+// off the prior by at most (information) x kPin^2 x (data - prior): with the residual sigma floored
+// at 1e-4 m/s (PosteriorOptions), 25 samples and |u| <= 3 m/s the information is at most 25 x 1e8 x
+// 9 = 2.3e10, times 1e-20 is 2.3e-10 of a disagreement of at most 0.1: 2e-11. The fused estimate is
+// then the network's but for the share mu = (kNet / kPin)^2 = 1e-10 of that disagreement: 1e-11.
+// Both stay under every 1e-9 below.
 //
-// The oracle and the true terms: the protocol's true terms undo an ETC to first order (PROTOCOL
-// section 5). With D = diag(1 / (1 + scale)) and T = T_d^b the oracle is v = T D (v_d - pinv(H)
-// bias) and the true terms give D T v_d - D T pinv(H) bias, so the two differ by exactly
+// The oracle and the true terms: with the scale per DVL axis, as the ETC applies it (PROTOCOL
+// section 5), the true terms are the oracle's map exactly: T D (v_d - pinv(H) bias) with
+// D = diag(1 / (1 + scale)). The seed's form, the scale per body axis, would differ from it by
 //   delta_i = (D T - T D) (v_d_meas_i - pinv(H) bias_beam),
-// which vanishes when the scale is the same on every axis. The checks compare against the oracle
-// plus delta (ETC1 as configs/etc_paper.toml gives it: |delta| up to 5e-4 m/s on this trajectory)
-// and against the oracle alone (ETC1 with its scale replaced by the mean of its three: delta = 0).
+// which vanishes only when the scale is the same on every axis: the checks compare against the
+// oracle on ETC1 as configs/etc_paper.toml gives it (|delta| up to 5e-4 m/s on this trajectory,
+// so a body-axis scale would fail them) and on ETC1 with its scale replaced by the mean of its
+// three (delta = 0).
 #include "standin_models.hpp"
 #undef CHECK  // LibTorch's (c10 logging) would clash with Catch2's
 
@@ -52,6 +59,8 @@ const std::filesystem::path kSource(DVLINIT_SOURCE_DIR);
 
 /// Every prior's 1-sigma in the pinned configuration (file comment) [rad, fraction, m/s].
 constexpr double kPin = 1e-10;
+/// The stand-ins' own 1-sigma (file comment) [rad, fraction, m/s].
+constexpr double kNet = 1e-15;
 /// The models' window [samples] at 1 Hz.
 constexpr int kWindow = 25;
 
@@ -72,7 +81,8 @@ noise::Etc isotropic(noise::Etc e) {
 /// ETC1 as the paper table gives it, and its isotropic twin.
 std::vector<noise::Etc> test_etcs() { return {paper_etc("ETC1"), isotropic(paper_etc("ETC1"))}; }
 
-/// The oracle's corrected velocity minus the true terms' (file comment), from the ETC alone.
+/// The oracle's corrected velocity minus the seed's body-axis form of the true terms (file
+/// comment), from the ETC alone.
 Series3 first_order_remainder(const noise::Etc& etc, const Series3& v_d_meas) {
   const Mat3 D = (Vec3::Ones() + etc.k()).cwiseInverse().asDiagonal();
   const Mat3 T = etc.T_d_to_b();
@@ -81,12 +91,15 @@ Series3 first_order_remainder(const noise::Etc& etc, const Series3& v_d_meas) {
   return (v_d_meas.rowwise() - bias_d.transpose()) * C.transpose();
 }
 
-/// The pinned stated priors (file comment): every sigma kPin, no floor.
-StatedPriors pinned_priors() {
-  StatedPriors p;
-  p.euler_sigma_deg = Vec3::Constant(kPin * kRadToDeg);
-  p.k_sigma = Vec3::Constant(kPin);
-  p.bias_beam_sigma_mps = kPin;
+/// The pinned sensor profile of `etc` (file comment): nominal at the true T_d^b, every sigma kPin
+/// (a uniform half-range of sqrt(3) kPin), no systematic terms, no floor.
+SensorProfile pinned_profile(const noise::Etc& etc) {
+  SensorProfile p;
+  p.name = "pinned";
+  p.nominal_euler_deg = true_terms(etc).euler_deg;
+  p.misalignment_range_deg = Vec3::Constant(std::sqrt(3.0) * kPin * kRadToDeg);
+  p.scale_range_pct = Vec3::Constant(std::sqrt(3.0) * kPin * 100);
+  p.bias_beam_range_mps = std::sqrt(3.0) * kPin;
   return p;
 }
 
@@ -96,12 +109,12 @@ struct StandIn {
 };
 StandIn standin_of(const TrueTerms& t) { return {t.euler_deg, t.k, t.b}; }
 
-/// Writes dir/resalignnet.pt and dir/dcnet.pt saying `s`, every sigma kPin.
+/// Writes dir/resalignnet.pt and dir/dcnet.pt saying `s`, every sigma kNet.
 void write_standins(const std::filesystem::path& dir, const StandIn& s) {
   std::filesystem::create_directories(dir);
   test::write_standin_resalignnet(dir / "resalignnet.pt", s.euler_deg,
-                                  Vec3::Constant(kPin * kRadToDeg), kWindow);
-  test::write_standin_dcnet(dir / "dcnet.pt", s.k, s.b, Vec3::Constant(kPin), Vec3::Constant(kPin),
+                                  Vec3::Constant(kNet * kRadToDeg), kWindow);
+  test::write_standin_dcnet(dir / "dcnet.pt", s.k, s.b, Vec3::Constant(kNet), Vec3::Constant(kNet),
                             kWindow);
 }
 
@@ -132,7 +145,7 @@ std::ostream& operator<<(std::ostream& o, const Deviation& d) {
 Deviation pinned_deviation(const std::filesystem::path& models, const noise::Etc& etc,
                            const noise::NoisedInputs& in, double rate_hz) {
   const NeuralInitializer net(models / "resalignnet.pt", models / "dcnet.pt",
-                              NeuralOptions{pinned_priors(), true});
+                              NeuralOptions{pinned_profile(etc), true});
   // As the benchmark runs them: methods on the calibration data, applied by apply_estimate.
   const MethodPtr resalign = make_method(
       "resalign", [&net](const Series3& r, const Series3& d) { return net.align(r, d); }, kWindow);
@@ -151,7 +164,7 @@ Deviation pinned_deviation(const std::filesystem::path& models, const noise::Etc
   d.b = max_abs(f.b - oracle.b);
   const Series3 v_full = apply_estimate(f, in.v_d_meas, rate_hz);
   const Series3 v_oracle = apply_estimate(oracle, in.v_d_meas, rate_hz);
-  d.velocity = max_abs(v_full - v_oracle - first_order_remainder(etc, in.v_d_meas));
+  d.velocity = max_abs(v_full - v_oracle);
   return d;
 }
 
@@ -179,11 +192,11 @@ TEST_CASE("stand-ins: pinned resalign and full give the oracle's rotation, terms
     CHECK(d.b < 1e-9);
     CHECK(d.velocity < 1e-9);
     const double delta = max_abs(first_order_remainder(etc, in.v_d_meas));
-    INFO("first-order remainder " << delta << " m/s");
+    INFO("the seed's body-axis form would differ by " << delta << " m/s");
     if (etc.name == "ETC1iso")
       CHECK(delta < 1e-15);  // the commutator of an isotropic scale: rounding only
     else
-      CHECK(delta > 1e-4);  // ETC1's: the comparison above really includes it
+      CHECK(delta > 1e-4);  // ETC1's: the comparison above tells the two forms apart
   }
 }
 
@@ -244,10 +257,10 @@ TEST_CASE("stand-ins: DCNet is given the reference, then the DVL aligned by T_d^
   const TrueTerms truth = true_terms(etc);
   test::TempDir dir;
   test::write_standin_resalignnet(dir.path / "resalignnet.pt", truth.euler_deg,
-                                  Vec3::Constant(kPin * kRadToDeg), kWindow);
-  test::write_probe_dcnet(dir.path / "dcnet.pt", kPin, kWindow);
+                                  Vec3::Constant(kNet * kRadToDeg), kWindow);
+  test::write_probe_dcnet(dir.path / "dcnet.pt", kNet, kWindow);
   const NeuralInitializer net(dir.path / "resalignnet.pt", dir.path / "dcnet.pt",
-                              NeuralOptions{pinned_priors(), true});
+                              NeuralOptions{pinned_profile(etc), true});
   const Series3 ref = in.v_b_ref.topRows(kWindow), dvl = in.v_d_meas.topRows(kWindow);
   const Correction full = net.full(ref, dvl);
   const Vec3 expected = (ref - rotate(etc.T_d_to_b(), dvl)).colwise().mean().transpose();
@@ -272,9 +285,9 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
                     &out) == 0);
   const auto etcs = test_etcs();
   std::ofstream(d / "etcs.toml") << noise::format_etc_table(etcs);
-  std::ofstream(d / "priors.toml") << pipeline::priors_toml(pinned_priors());
   for (const noise::Etc& etc : etcs) {
     INFO(etc.name);
+    std::ofstream(d / "pinned.toml") << pipeline::profile_toml(pinned_profile(etc));
     const auto noised_dir = d / ("noised_" + etc.name), models = d / ("models_" + etc.name),
                res = d / ("res_" + etc.name);
     REQUIRE(test::run(test::tool("dvl_noise") + " --data " + (d / "sim").string() + " --etcs " +
@@ -285,8 +298,8 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
     write_standins(models, standin_of(truth));
     REQUIRE(test::run(test::tool("dvl_infer") + " --resalign " +
                           (models / "resalignnet.pt").string() + " --dcnet " +
-                          (models / "dcnet.pt").string() + " --priors " +
-                          (d / "priors.toml").string() + " --dcnet-prior --threads 1 --calib " +
+                          (models / "dcnet.pt").string() + " --sensor " +
+                          (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --calib " +
                           (noised_dir / "Trajectory1").string() + " --apply " +
                           (noised_dir / "Trajectory1").string() + "," +
                           (noised_dir / "Trajectory2").string() + " --out " + res.string(),
@@ -317,7 +330,7 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
         for (int a = 0; a < 3; ++a)
           v(i, a) = c.columns[static_cast<std::size_t>(1 + a)][static_cast<std::size_t>(i)];
       const Series3 oracle = noise::invert_etc(v_d_meas, etc);
-      CHECK(max_abs(v - oracle - first_order_remainder(etc, v_d_meas)) < 1e-9);
+      CHECK(max_abs(v - oracle) < 1e-9);
     }
   }
 }
@@ -336,14 +349,14 @@ TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
                     &out) == 0);
   const noise::Etc etc = isotropic(paper_etc("ETC1"));
   std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
-  std::ofstream(d / "priors.toml") << pipeline::priors_toml(pinned_priors());
+  std::ofstream(d / "pinned.toml") << pipeline::profile_toml(pinned_profile(etc));
   write_standins(d / "models", standin_of(true_terms(etc)));
   INFO(out);
   REQUIRE(test::run(test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +
                         (d / "etcs.toml").string() +
                         " --calib 1 --eval 2,3,4,5 --repeats 2 --methods " +
-                        "full,resalign,oracle --models " + (d / "models").string() + " --priors " +
-                        (d / "priors.toml").string() + " --dcnet-prior --threads 1 --quiet --out " +
+                        "full,resalign,oracle --models " + (d / "models").string() + " --sensor " +
+                        (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --quiet --out " +
                         (d / "report").string(),
                     &out) == 0);
   nlohmann::json report;

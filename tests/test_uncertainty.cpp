@@ -1,8 +1,10 @@
 // The window posterior, its covariance and the floor (pipeline/uncertainty.hpp), the baseline's
-// covariance, the stated priors file and the floor measurement, on windows with known truth.
+// covariance, the sensor profiles and the systematic terms' measurement, on windows with known
+// truth.
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <random>
+#include <regex>
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/simulate.hpp"
@@ -40,19 +42,20 @@ struct Truth {
   Vec3 b = Vec3(0.0008, -0.0005, 0.0003);
 };
 
-/// v_d_meas with white noise of `sd` per axis such that (1 + k) .* (T v_d) + b = v_b exactly
-/// before the noise; v_b_ref = v_b + white noise of `sd`.
+/// v_d_meas with white noise of `sd` per axis such that T ((1 + k) .* v_d) + b = v_b exactly
+/// before the noise (the scale per DVL axis); v_b_ref = v_b + white noise of `sd`.
 std::pair<Series3, Series3> noised_window(const Series3& v_b, const Truth& t, double sd,
                                           std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   Series3 ref = v_b, d(v_b.rows(), 3);
   for (Eigen::Index i = 0; i < v_b.rows(); ++i) {
-    const Vec3 u = (v_b.row(i).transpose() - t.b).cwiseQuotient(Vec3::Ones() + t.k);
+    const Vec3 u =
+        (t.T.transpose() * (v_b.row(i).transpose() - t.b)).cwiseQuotient(Vec3::Ones() + t.k);
     Vec3 noise_d, noise_r;
     for (int a = 0; a < 3; ++a) noise_d[a] = sd * n01(rng);
     for (int a = 0; a < 3; ++a) noise_r[a] = sd * n01(rng);
-    d.row(i) = (t.T.transpose() * u + noise_d).transpose();
+    d.row(i) = (u + noise_d).transpose();
     ref.row(i) += noise_r.transpose();
   }
   return {ref, d};
@@ -91,7 +94,7 @@ TEST_CASE("Window posterior: its sigmas cover the truth as often as they claim",
   // and [0.575, 0.791]. A sigma 30 % too small covers 86 % at 2 sigma (caught), 30 % too large
   // 83 % at 1 sigma (caught). The clamp of the autocorrelation at 0 inflates a white window's
   // sigma by about 4 % (its factor averages 1.08 here), which the bounds absorb.
-  const StatedPriors priors;
+  const SensorProfile profile;  // the training ranges, no systematic terms
   const Series3 v_b = body_window(40, 2.0, 0.4, 0.3);
   const auto& H = noise::janus_H();
   const Eigen::Matrix<double, 3, 4> pinv = noise::janus_pinv();
@@ -102,16 +105,16 @@ TEST_CASE("Window posterior: its sigmas cover the truth as often as they claim",
   for (int s = 0; s < N; ++s) {
     Truth t;
     Vec3 e;
-    for (int a = 0; a < 3; ++a) e[a] = priors.euler_sigma_deg[a] * n01(rng);
+    for (int a = 0; a < 3; ++a) e[a] = profile.euler_sigma_deg()[a] * n01(rng);
     t.T = euler_deg_to_matrix(e);
-    for (int a = 0; a < 3; ++a) t.k[a] = priors.k_sigma[a] * n01(rng);
+    for (int a = 0; a < 3; ++a) t.k[a] = profile.k_sigma()[a] * n01(rng);
     Eigen::Vector4d beams;
-    for (int a = 0; a < 4; ++a) beams[a] = priors.bias_beam_sigma_mps * n01(rng);
+    for (int a = 0; a < 4; ++a) beams[a] = profile.bias_beam_sigma_mps() * n01(rng);
     t.b = t.T * (pinv * beams);
     const auto [ref, d] = noised_window(v_b, t, 0.004, 1000 + s);
+    const Mat3 start = direction_rotation(ref, d);
     const Correction c =
-        window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d)))
-            .correction;
+        window_posterior("test", ref, d, profile_prior(profile), {}, {}, &start).correction;
     REQUIRE(c.has_covariance);
     const Vec9 err = error_of(c, t);
     for (int i = 0; i < 9; ++i) {
@@ -135,9 +138,10 @@ TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at 
   const Truth truth;
   const Series3 v_b = body_window(25, 2.0, 0.0, 0.0);
   const auto [ref, d] = noised_window(v_b, truth, 0.003, 7);
-  const StatedPriors priors;
+  const SensorProfile profile;
+  const Mat3 start = direction_rotation(ref, d);
   const WindowPosterior post =
-      window_posterior("test", ref, d, stated_prior(priors, direction_rotation(ref, d)));
+      window_posterior("test", ref, d, profile_prior(profile), {}, {}, &start);
   const Vec9 r = *post.correction.prior_ratio;
   // The rotation about the forward velocity and the per-axis terms no velocity excites: the
   // window adds next to nothing to the prior (ratio near 1).
@@ -151,41 +155,57 @@ TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at 
   CHECK(std::abs(e[1]) < 4 * std::sqrt(post.correction.covariance(1, 1)));
   CHECK(std::abs(e[2]) < 4 * std::sqrt(post.correction.covariance(2, 2)));
   // k_y and k_z stay at the prior mean 0 (not a spurious value) with the prior's sigma.
-  CHECK(std::abs(post.correction.k[1]) < 0.1 * priors.k_sigma[1]);
-  CHECK(std::abs(post.correction.k[2]) < 0.1 * priors.k_sigma[2]);
-  CHECK(post.correction.k_sigma()[1] == Approx(priors.k_sigma[1]).epsilon(0.05));
+  CHECK(std::abs(post.correction.k[1]) < 0.1 * profile.k_sigma()[1]);
+  CHECK(std::abs(post.correction.k[2]) < 0.1 * profile.k_sigma()[2]);
+  CHECK(post.correction.k_sigma()[1] == Approx(profile.k_sigma()[1]).epsilon(0.05));
 }
 
-TEST_CASE("The floor is deconvolved: x = x0 + G (x_app - x0), C = P - G P + G C_app G^T",
-          "[uncertainty]") {
+TEST_CASE(
+    "Systematic terms are deconvolved: x = x0 + G (x_app - m - x0), C = P - G P + G C_app G^T",
+    "[uncertainty]") {
   // A noiseless excited window whose DVL has an apparent scale k_app on x: the window determines
-  // k_app to ~1e-6, so with a floor F on k_x the ETC's k_x is P / (P + F) k_app with the sigma
-  // sqrt(P F / (P + F)); without a floor it is k_app with a tiny sigma.
+  // k_app to ~1e-6, so with systematic terms N(m, F) on k_x the installation's k_x is
+  // P / (P + F) (k_app - m) with the sigma sqrt(P F / (P + F)); without them it is k_app with a
+  // tiny sigma.
   Truth t;
   t.k = Vec3(0.008, 0, 0);
   t.b.setZero();
   const Series3 v_b = body_window(40, 2.0, 0.4, 0.3);
   const auto [ref, d] = noised_window(v_b, t, 1e-6, 3);
-  const StatedPriors priors;
-  const TermPrior prior = stated_prior(priors, direction_rotation(ref, d));
-  BaseFloor floor;
-  floor.k = Vec3(0.004, 0, 0);
-  const Correction plain = window_posterior("test", ref, d, prior).correction;
-  const Correction with_floor = window_posterior("test", ref, d, prior, {}, floor).correction;
-  const double P = priors.k_sigma[0] * priors.k_sigma[0], F = floor.k[0] * floor.k[0];
-  CHECK(plain.k[0] == Approx(0.008).margin(1e-5));
-  CHECK(with_floor.k[0] == Approx(P / (P + F) * 0.008).margin(1e-5));
-  CHECK(with_floor.k_sigma()[0] == Approx(std::sqrt(P * F / (P + F))).epsilon(1e-3));
-  // The other terms, which the floor does not touch, are the same.
-  CHECK(with_floor.k[1] == Approx(plain.k[1]).margin(1e-7));
-  CHECK(geodesic_angle_deg(*with_floor.T_d_to_b, *plain.T_d_to_b) < 1e-4);
+  const SensorProfile profile;
+  const TermPrior prior = profile_prior(profile);
+  const Mat3 start = direction_rotation(ref, d);
+  SystematicPrior sys;
+  sys.mean[3] = 0.003;
+  sys.covariance(3, 3) = 0.004 * 0.004;
+  const Correction plain = window_posterior("test", ref, d, prior, {}, {}, &start).correction;
+  const Correction with_sys = window_posterior("test", ref, d, prior, {}, sys, &start).correction;
+  const double P = profile.k_sigma()[0] * profile.k_sigma()[0], F = sys.covariance(3, 3);
+  // (The prior of b about the nominal mounting pulls the plain k_x by 2.5e-5 here; under the
+  // wider prior P + F of the apparent terms it pulls less.)
+  CHECK(plain.k[0] == Approx(0.008).margin(5e-5));
+  CHECK(with_sys.k[0] == Approx(P / (P + F) * (0.008 - 0.003)).margin(1e-5));
+  CHECK(with_sys.k_sigma()[0] == Approx(std::sqrt(P * F / (P + F))).epsilon(1e-3));
+  // The other terms, which the systematic terms do not touch, are the same but for the coupling of
+  // the DVL's x axis (the scale's) with the body axes through the 5 deg mounting.
+  CHECK(with_sys.k[1] == Approx(plain.k[1]).margin(1e-6));
+  CHECK(geodesic_angle_deg(*with_sys.T_d_to_b, *plain.T_d_to_b) < 5e-4);
+  // A systematic rotation mean is taken off the rotation the window sees.
+  SystematicPrior yaw;
+  yaw.mean[2] = 0.5 * kDegToRad;
+  yaw.covariance(2, 2) = std::pow(0.2 * kDegToRad, 2);
+  const Correction with_yaw = window_posterior("test", ref, d, prior, {}, yaw, &start).correction;
+  const double Py = prior.covariance(2, 2), Fy = yaw.covariance(2, 2);
+  const double expected = Py / (Py + Fy) * (log_so3(*plain.T_d_to_b)[2] - yaw.mean[2]);
+  CHECK(log_so3(*with_yaw.T_d_to_b)[2] == Approx(expected).margin(2e-4 * kDegToRad));
 }
 
 TEST_CASE("Baseline covariance: a roll it cannot see gets a large sigma, pitch and yaw a small one",
           "[uncertainty][svd]") {
   const Truth truth;
   const auto [ref, d] = noised_window(body_window(25, 2.0, 0.0, 0.0), truth, 0.003, 11);
-  const Correction c = baseline_correction(ref, d);
+  const SensorProfile profile;
+  const Correction c = baseline_correction(ref, d, profile);
   REQUIRE(c.has_covariance);
   // About the forward velocity (body x) nothing is seen: the 180 deg regulariser is all there
   // is. The rotation about body y and z (the direction of the velocity) is fixed to a fraction of a
@@ -198,90 +218,98 @@ TEST_CASE("Baseline covariance: a roll it cannot see gets a large sigma, pitch a
   CHECK(theta_sd[2] < 0.5);
   CHECK(c.euler_sigma_deg()[0] > 60.0);
   CHECK_FALSE(c.estimates_b);
-  // The scale's sigma is the least-squares one: about sigma_e / sqrt(sum |u|^2) with the white
-  // residual noise sigma_e (here sqrt(2) * 0.003 per axis over 25 samples of 2 m/s).
-  const double expected = std::sqrt(2.0) * 0.003 / std::sqrt(25 * 4.0);
-  CHECK(c.k_sigma()[0] == Approx(expected).epsilon(0.5));
-  CHECK(c.k_sigma()[0] == c.k_sigma()[1]);
+  // Its k is s - 1 on every axis. Along the track s is the least-squares scale (about
+  // sigma_e / sqrt(sum |u|^2), here sqrt(2) * 0.003 per axis over 25 samples of 2 m/s), blurred by
+  // the bias it does not model (b_x / |v|, 1.2 mm/s / 2 m/s = 0.06 %); across the track a scalar
+  // cannot be the per-axis terms, so k_y and k_z err by k_y - s, k_z - s: the prior's sigma and
+  // more, never the along-track one.
+  const double ls = std::sqrt(2.0) * 0.003 / std::sqrt(25 * 4.0);
+  CHECK(c.k_sigma()[0] > ls);
+  CHECK(c.k_sigma()[0] < 0.2 * profile.k_sigma()[0]);
+  CHECK(c.k_sigma()[1] > profile.k_sigma()[1]);
+  CHECK(c.k_sigma()[2] > profile.k_sigma()[2]);
+  // A profile with systematic terms widens the rotation by their spread and mean.
+  SensorProfile own = profile;
+  own.systematic.rotation_mean_deg = Vec3(0, 0, 0.6);
+  own.systematic.rotation_sd_deg = Vec3(0, 0, 0.8);
+  const Correction w = baseline_correction(ref, d, own);
+  const double extra = std::hypot(0.6, 0.8) * kDegToRad;
+  CHECK(std::sqrt(w.covariance(2, 2)) ==
+        Approx(std::hypot(std::sqrt(c.covariance(2, 2)), extra)).epsilon(1e-6));
   // With excitation the roll is seen too.
   const auto [ref2, d2] = noised_window(body_window(40, 2.0, 0.4, 0.5), truth, 0.003, 12);
-  CHECK(baseline_correction(ref2, d2).euler_sigma_deg()[0] < 2.0);
+  CHECK(baseline_correction(ref2, d2, profile).euler_sigma_deg()[0] < 2.0);
 }
 
-TEST_CASE("Stated priors: from the ETC ranges, round trip through priors.toml, clear errors",
+TEST_CASE("Sensor profiles: the shipped ones load, round trip through TOML, clear errors",
           "[uncertainty][io]") {
-  noise::EtcRanges r;
-  const StatedPriors p = StatedPriors::from_ranges(r);
-  CHECK(p.euler_sigma_deg[0] == Approx(14.0 / std::sqrt(12.0)));
-  CHECK(p.k_sigma[1] == Approx(0.02 / std::sqrt(12.0)));
-  CHECK(p.bias_beam_sigma_mps == Approx(0.002 / std::sqrt(12.0)));
+  for (const char* name : {kSensorAkit, kSensorSimulated, kSensorGeneric}) {
+    const SensorProfile p =
+        load_profile(std::string(DVLINIT_SOURCE_DIR) + "/configs/sensors/" + name + ".toml");
+    CHECK(p.name == name);
+    CHECK(p.is_valid(nullptr));
+  }
+  SensorProfile p;
+  CHECK(p.euler_sigma_deg()[0] == Approx(14.0 / std::sqrt(12.0)));
+  CHECK(p.k_sigma()[1] == Approx(0.02 / std::sqrt(12.0)));
+  CHECK(p.bias_beam_sigma_mps() == Approx(0.002 / std::sqrt(12.0)));
   test::TempDir dir;
-  StatedPriors q = p;
-  q.floor.rotation_deg = Vec3(0, 0.25, 0.7);
-  q.floor.k = Vec3(0.003, 0, 0);
-  q.floor.windows = 12;
-  q.floor.source = "a \"quoted\" source";
-  const auto file = dir.path / "priors.toml";
-  std::ofstream(file) << priors_toml(q);
-  const StatedPriors back = load_priors(file);
-  CHECK(back.euler_sigma_deg.isApprox(q.euler_sigma_deg, 1e-12));
-  CHECK(back.k_sigma.isApprox(q.k_sigma, 1e-12));
-  CHECK(back.bias_beam_sigma_mps == Approx(q.bias_beam_sigma_mps));
-  CHECK(back.floor.rotation_deg.isApprox(q.floor.rotation_deg, 1e-12));
-  CHECK(back.floor.k.isApprox(q.floor.k, 1e-12));
-  CHECK(back.floor.windows == 12);
-  CHECK(back.floor.source == q.floor.source);
+  p.name = "mine";
+  p.description = "a \"quoted\" DVL";
+  p.nominal_euler_deg = Vec3(0, 0, 45);
+  p.systematic.rotation_mean_deg = Vec3(0, -0.1, 0.6);
+  p.systematic.rotation_sd_deg = Vec3(0, 0.25, 0.7);
+  p.systematic.k_mean = Vec3(-0.001, 0, 0);
+  p.systematic.k_sd = Vec3(0.003, 0, 0);
+  p.systematic.windows = 12;
+  p.systematic.recordings = 3;
+  p.systematic.source = "a \"quoted\" source";
+  p.floor_velocity_sd_mps = Vec3(0.01, 0.02, 0.005);
+  p.beam_noise_mps = {0.001, 0.002};
+  p.white_noise = true;
+  const auto file = dir.path / "mine.toml";
+  std::ofstream(file) << profile_toml(p);
+  const SensorProfile back = load_profile(file);
+  CHECK(back.name == "mine");
+  CHECK(back.description == p.description);
+  CHECK(back.nominal_euler_deg.isApprox(p.nominal_euler_deg, 1e-12));
+  CHECK(back.misalignment_range_deg.isApprox(p.misalignment_range_deg, 1e-12));
+  CHECK(back.scale_range_pct.isApprox(p.scale_range_pct, 1e-12));
+  CHECK(back.bias_beam_range_mps == p.bias_beam_range_mps);
+  CHECK(back.beam_noise_mps == p.beam_noise_mps);
+  CHECK(back.reference_noise_mps == p.reference_noise_mps);
+  CHECK(back.white_noise);
+  CHECK(back.systematic.rotation_mean_deg.isApprox(p.systematic.rotation_mean_deg, 1e-12));
+  CHECK(back.systematic.rotation_sd_deg.isApprox(p.systematic.rotation_sd_deg, 1e-12));
+  CHECK(back.systematic.k_mean.isApprox(p.systematic.k_mean, 1e-12));
+  CHECK(back.systematic.k_sd.isApprox(p.systematic.k_sd, 1e-12));
+  CHECK(back.systematic.windows == 12);
+  CHECK(back.systematic.recordings == 3);
+  CHECK(back.systematic.source == p.systematic.source);
+  CHECK(back.floor_velocity_sd_mps.isApprox(p.floor_velocity_sd_mps, 1e-12));
+  CHECK(find_profile(file.string()).name == "mine");
 
   auto write = [&](const std::string& text) {
     std::ofstream(file) << text;
     return file;
   };
+  std::string text = profile_toml(p);
   CHECK_THROWS_WITH(
-      load_priors(write("euler_sigma_deg = [4, 4]\n")),
-      Contains(
-          "priors.toml: key 'euler_sigma_deg' (line 1): expected an array of 3 numbers, got 2"));
+      load_profile(write(std::regex_replace(text, std::regex("misalignment_range_deg = .*"),
+                                            "misalignment_range_deg = [7, 7]"))),
+      Contains("mine.toml: [mounting]: key 'misalignment_range_deg' (line 8): "
+               "expected an array of 3 numbers, got 2"));
+  CHECK_THROWS_WITH(load_profile(write(std::regex_replace(text, std::regex("scale_sd_pct = .*"),
+                                                          "scale_sd_pct = [0.3, -0.1, 0]"))),
+                    Contains("[systematic]: key 'scale_sd_pct'"));
   CHECK_THROWS_WITH(
-      load_priors(write(
-          "euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, -0.5, 0.5]\nbias_beam_sigma_mps = "
-          "0.001\n[floor]\nrotation_deg = [0, 0, 0]\nk_pct = [0, 0, 0]\n")),
-      Contains("key 'k_sigma_pct' (line 2): element [1]: expected a number > 0, got -0.5"));
-  CHECK_THROWS_WITH(load_priors(write("euler_sigma_deg = [4, 4, 4]\nk_sigma_pct = [0.5, 0.5, 0.5]\n"
-                                      "bias_beam_sigma_mps = 0.001\n")),
-                    Contains("key 'floor': missing; expected a table [floor]"));
-  CHECK_THROWS_WITH(load_priors(dir.path / "none.toml"),
-                    Contains("none.toml: expected a priors file"));
-}
-
-TEST_CASE("The floor measured on logs with GT is the spread of the DVL's own terms",
-          "[uncertainty]") {
-  // Straight simulated runs whose recorded DVL has its own scale on x (+/-0.5 %) and yaw
-  // (+/-0.8 deg), one value per run: the measured floor is their RMS, 0.5 % and 0.8 deg, less
-  // the part the windows' own noise explains; the floor of a perfect DVL is 0.
-  std::vector<Trajectory> runs, perfect;
-  for (int i = 0; i < 4; ++i) {
-    sim::SimOptions o;
-    o.duration_s = 120;
-    o.current_mps = 0.0;
-    o.seed = 40 + i;
-    o.dvl_noise_std = 0.002;
-    perfect.push_back(sim::simulate(o));
-    o.dvl_scale_pct = Vec3(i % 2 ? 0.5 : -0.5, 0, 0);
-    o.dvl_misalign_deg = Vec3(0, 0, i < 2 ? 0.8 : -0.8);
-    runs.push_back(sim::simulate(o));
-  }
-  const BaseFloor f = measure_base_floor(runs);
-  CHECK(f.windows > 0);
-  // d(v_b_gt)/d(v_dvl) is 1 / (1 + s): the apparent k of a +0.5 % DVL is -0.4975 %.
-  CHECK(100 * f.k[0] == Approx(0.4988).margin(0.03));
-  CHECK(f.rotation_deg[2] == Approx(0.8).margin(0.05));
-  CHECK(f.rotation_deg[0] == 0.0);  // roll: no straight window determines it
-  const BaseFloor f0 = measure_base_floor(perfect);
-  CHECK(100 * f0.k[0] < 0.03);
-  CHECK(f0.rotation_deg[2] < 0.05);
-  sim::SimOptions turn;
-  turn.scenario = sim::Scenario::long_turn;
-  turn.duration_s = 120;
-  CHECK_THROWS_AS(measure_base_floor({sim::simulate(turn)}, 25, 5, 0.001), DataError);
+      load_profile(write(std::regex_replace(text, std::regex("\\[floor\\][^]*"), ""))),
+      Contains("key 'floor': missing; expected a table [floor]"));
+  CHECK_THROWS_WITH(load_profile(dir.path / "none.toml"),
+                    Contains("none.toml: expected a sensor profile"));
+  CHECK_THROWS_WITH(find_profile("no_such_sensor"),
+                    Contains("--sensor: no sensor profile 'no_such_sensor': expected a file or one "
+                             "of akit, generic, simulated"));
 }
 
 TEST_CASE("True terms undo an ETC to first order, as the oracle does", "[uncertainty]") {

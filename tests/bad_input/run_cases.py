@@ -79,16 +79,26 @@ with rosbag.Bag("shortref.bag", "w") as b:
 """
 
 # Good inputs written by the driver itself: the cases name their line numbers.
-PRIORS_TOML = """\
-euler_sigma_deg = [4.04, 4.04, 4.04]
-k_sigma_pct = [0.577, 0.577, 0.577]
-bias_beam_sigma_mps = 0.000577
-
-[floor]
-rotation_deg = [0, 0.2, 0.73]
-k_pct = [0.33, 0, 0]
-windows = 98
+SENSOR_TOML = """\
+name = "test"
+[mounting]
+nominal_euler_deg = [0, 0, 0]
+misalignment_range_deg = [7, 7, 7]
+[terms]
+scale_range_pct = [1, 1, 1]
+bias_beam_range_mps = 0.001
+[noise]
+beam_std_mps = [0.0001, 0.005]
+reference_std_mps = [0.001, 0.01]
+white = false
+[systematic]
+rotation_mean_deg = [0, 0, 0.6]
+rotation_sd_deg = [0, 0.1, 0.8]
+scale_mean_pct = [0, 0, 0]
+scale_sd_pct = [0.4, 0, 0]
 source = "test"
+[floor]
+velocity_sd_mps = [0, 0, 0]
 """
 
 ETCS_TOML = """\
@@ -543,8 +553,8 @@ class Fixtures:
             if self.tool("dvl_infer").exists():  # control: the good bag initializes
                 self.run(self.tool("dvl_infer"), "--method", "baseline", "--calib", "log.bag", "--out",
                          str(self.root / "control_bag"), cwd=d)
-        elif name == "priors":  # priors.toml: the stated priors (line numbers are part of the cases)
-            (d / "priors.toml").write_text(PRIORS_TOML)
+        elif name == "sensor":  # sensor.toml: a sensor profile (line numbers are part of the cases)
+            (d / "sensor.toml").write_text(SENSOR_TOML)
         elif name == "configs":  # train.toml, pack.toml: tiny runs (line numbers are part of the cases)
             (d / "train.toml").write_text(TRAIN_TOML)
             (d / "pack.toml").write_text(PACK_TOML)

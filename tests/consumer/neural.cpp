@@ -13,7 +13,8 @@ int main() {
   // This program is not an installed tool: run.sh names the installed data folder in
   // DVLINIT_DATA_DIR.
   const auto models = shipped_path(kPretrainedModels, "consumer_neural");
-  const auto priors = pipeline::load_priors(shipped_path(kStatedPriors, "consumer_neural"));
+  const auto priors =
+      pipeline::load_profile(shipped_path(kSensorProfiles, "consumer_neural") / "akit.toml");
   const pipeline::NeuralInitializer net(models / "resalignnet.pt", models / "dcnet.pt",
                                         pipeline::NeuralOptions{priors});
   const Mat3 T = euler_deg_to_matrix(Vec3(0.5, -1.0, 2.0));

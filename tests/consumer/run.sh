@@ -38,7 +38,7 @@ done
 echo "consumer: no installed binary names $src_dir or $build_dir"
 
 # 2. The data folder.
-for f in configs/etc_paper.toml configs/priors.toml models/pretrained/resalignnet.pt \
+for f in configs/etc_paper.toml configs/sensors/akit.toml models/pretrained/resalignnet.pt \
   models/pretrained/dcnet.pt models/pretrained/SHA256SUMS models/pretrained/install/SHA256SUMS; do
   [ -f "$data/$f" ] || fail "$data/$f was not installed"
 done

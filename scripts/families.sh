@@ -36,11 +36,11 @@ run() {  # family, table, dvl_benchmark arguments...
 extra=("$@")
 for table in paper check; do
   if [ -d "$akit" ]; then
-    run public_split "$table" --data "$akit"
-    run akit_other_roles "$table" --data "$akit" --calib 10 --eval 2,7,8,9
+    run public_split "$table" --data "$akit" --sensor akit --consistency-draws 100
+    run akit_other_roles "$table" --data "$akit" --sensor akit --calib 10 --eval 2,7,8,9 --consistency-draws 100
   fi
   for f in sim_default sim_vehicle_a sim_vehicle_b; do
-    run "$f" "$table" --data "$out/data/$f" --calib 1 --eval 2,3,4,5
+    run "$f" "$table" --data "$out/data/$f" --calib 1 --eval 2,3,4,5 --consistency-draws 100
   done
 done
 /usr/bin/python3 "$here/scripts/families_summary.py" "$out"

@@ -9,12 +9,14 @@ akit="${DVLINIT_AKIT_DIR:-$here/../shared/data/akit}"
 res="$here/docs/results"
 py=/usr/bin/python3
 cd "$here"
-"$bin/dvl_benchmark" --data "$akit" --sweep-window-s 5,10,25,50,100 --out "$res/public_split" --quiet
+"$bin/dvl_benchmark" --data "$akit" --sensor akit --sweep-window-s 5,10,25,50,100 --consistency-draws 100 \
+  --out "$res/public_split" --quiet
+rm -f "$res/public_split/consistency_records.csv"  # for numpy, not for the docs (as below)
 $py scripts/plot_report.py "$res/public_split"
-"$bin/dvl_align_eval" --data "$akit" --out "$res/align_eval" > /dev/null
-"$bin/dvl_align_eval" --data "$akit" --install "$res/install/install.json" --models models/pretrained/install \
+"$bin/dvl_align_eval" --data "$akit" --sensor akit --out "$res/align_eval" > /dev/null
+"$bin/dvl_align_eval" --data "$akit" --sensor akit --install "$res/install/install.json" --models models/pretrained/install \
   --out "$res/align_eval_install" > /dev/null
-"$bin/dvl_benchmark" --data "$akit" --install "$res/install/install.json" --out "$res/install" --quiet
+"$bin/dvl_benchmark" --data "$akit" --sensor akit --install "$res/install/install.json" --out "$res/install" --quiet
 scripts/families.sh "$here/runs/families" > /dev/null
 mkdir -p "$res/families"
 cp "$here/runs/families/families.md" "$here/runs/families/families.json" "$res/families/"
@@ -23,4 +25,22 @@ for f in "$here"/runs/families/*/*/report.md; do
   mkdir -p "$res/families/$(dirname "$rel")"
   cp "$f" "$res/families/$rel"
 done
+# Are the sigmas right (dvl_consistency, PROTOCOL section 5a): the truth drawn from each profile's
+# ranges; the simulated vehicles a and b name no profile (generic, the noise from the window).
+fam="$here/runs/families/data"
+consistency() {  # name, draws, dvl_consistency arguments...
+  local name="$1" draws="$2"
+  shift 2
+  echo "results: consistency $name" >&2
+  "$bin/dvl_consistency" "$@" --draws "$draws" --repeats 2 --seed 7 --quiet --out "$res/consistency/$name"
+  $py scripts/plot_consistency.py "$res/consistency/$name/consistency.json" > /dev/null
+  rm -f "$res/consistency/$name/records.csv"  # 10 MB: the tool writes it for numpy, not for the docs
+}
+consistency sim_default 400 --data "$fam/sim_default" --windows 1 --title "simulated default, window 1"
+consistency akit 100 --data "$akit" --sensor akit --windows 2,7,10 \
+  --title "A-KIT windows 2, 7, 10 (first 25 s)"
+consistency sim_vehicle_a 200 --data "$fam/sim_vehicle_a" --sensor generic --draw-sensor simulated \
+  --windows 1 --title "simulated vehicle a, no profile (generic)"
+consistency sim_vehicle_b 200 --data "$fam/sim_vehicle_b" --sensor generic --draw-sensor simulated \
+  --windows 1 --title "simulated vehicle b, no profile (generic)"
 echo "results: regenerated $res" >&2

@@ -18,6 +18,8 @@ args=()
 if [ -n "${DVLINIT_AKIT_DIR:-}" ]; then
   echo "run: A-KIT data from $DVLINIT_AKIT_DIR (public split: calibration 7, evaluation 2,8,9,10)" >&2
   data="$DVLINIT_AKIT_DIR"
+  # The A-KIT folders name no sensor profile: the recorded DVL's is configs/sensors/akit.toml.
+  args+=(--sensor akit)
 else
   data="$here/runs/simulated"
   echo "run: no A-KIT folder given; simulating the embedded default into $data" >&2
@@ -25,6 +27,7 @@ else
   # Trajectory 1 is the straight run (calibration), 2-5 the manoeuvres.
   args+=(--calib 1 --eval 2,3,4,5)
 fi
-"$bin/dvl_benchmark" --data "$data" --out "$out" --sweep-window-s 5,10,25,50,100 "${args[@]}" "$@"
+"$bin/dvl_benchmark" --data "$data" --out "$out" --sweep-window-s 5,10,25,50,100 --consistency-draws 100 \
+  "${args[@]}" "$@"
 /usr/bin/python3 "$here/scripts/plot_report.py" "$out" >&2
 echo "run: report and plots in $out" >&2

@@ -65,7 +65,6 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   app.add_flag("--quiet", o.quiet, "do not print the report");
 }
 
-
 /// The methods asked for, from the benchmark's registry (the neural ones from --models).
 std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::SensorProfile& p,
                                             double rate_hz, const std::string& source) {
@@ -77,7 +76,8 @@ std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::Se
   if (neural) {
     auto net = std::make_shared<pipeline::NeuralInitializer>(
         std::filesystem::path(o.models_dir) / "resalignnet.pt",
-        std::filesystem::path(o.models_dir) / "dcnet.pt", pipeline::NeuralOptions{p, o.dcnet_prior});
+        std::filesystem::path(o.models_dir) / "dcnet.pt",
+        pipeline::NeuralOptions{p, o.dcnet_prior});
     net->check_rate(rate_hz, source);
     for (auto& m : pipeline::neural_methods(net)) registry.add(std::move(m));
   }
@@ -92,17 +92,18 @@ std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::Se
   return out;
 }
 
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_consistency: mean (error / sigma)^2 per term, with the truth drawn from the prior"};
+  CLI::App app{
+      "dvl_consistency: mean (error / sigma)^2 per term, with the truth drawn from the prior"};
   ConfigBinder cfg(app);
   Options o;
   bind(app, cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
+    if (o.data.empty())
+      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (o.out.empty()) throw ConfigError("--out: expected an output folder");
     if (o.draws < 1 || o.repeats < 1) throw ConfigError("--draws, --repeats: expected at least 1");
     if (o.seed < 0) throw ConfigError("--seed: expected a non-negative integer");
@@ -122,8 +123,9 @@ int main(int argc, char** argv) {
     std::vector<eval::ConsistencyWindow> windows;
     for (int id : ids) {
       const auto [start, count] = logs::window_samples(trajs.at(id), o.calib_start_s, o.window_s);
-      windows.push_back({&trajs.at(id), start, count,
-                         "Trajectory" + std::to_string(id) + " from " + format_double(o.calib_start_s) + " s"});
+      windows.push_back(
+          {&trajs.at(id), start, count,
+           "Trajectory" + std::to_string(id) + " from " + format_double(o.calib_start_s) + " s"});
     }
     const Trajectory& first = trajs.at(ids.front());
     const auto methods = methods_of(o, assumed, first.rate_hz, first.source);
@@ -159,6 +161,7 @@ int main(int argc, char** argv) {
                 [&](std::ostream& f) { f << eval::consistency_records_csv(records); });
     outputs.commit();
     if (!o.quiet) std::cout << md;
-    spdlog::info("wrote {}/consistency.json and consistency.md ({} records)", o.out, records.size());
+    spdlog::info("wrote {}/consistency.json and consistency.md ({} records)", o.out,
+                 records.size());
   });
 }

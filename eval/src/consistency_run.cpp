@@ -14,7 +14,9 @@ using pipeline::Correction;
 
 std::vector<noise::Etc> draw_etcs(const pipeline::SensorProfile& p, int n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
-  auto u = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  auto u = [&](double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(rng);
+  };
   std::vector<noise::Etc> out;
   for (int i = 0; i < n; ++i) {
     noise::Etc e;
@@ -89,10 +91,9 @@ ConsistencyRecord record_of(const Correction& c, const noise::Etc& etc,
   const Vec3 es = assumed.euler_sigma_deg();
   for (int i = 0; i < 9; ++i) {
     r.prior_sigma[i] = i < 3 ? es[i] : std::sqrt(prior.covariance(i, i));
-    const bool fixed = (i < 3 && !c.T_d_to_b) || (i >= 3 && i < 6 && !c.estimates_k) ||
-                       (i >= 6 && !c.estimates_b);
-    r.estimated[static_cast<std::size_t>(i)] =
-        c.has_covariance && !fixed && r.covariance(i, i) > 0;
+    const bool fixed =
+        (i < 3 && !c.T_d_to_b) || (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b);
+    r.estimated[static_cast<std::size_t>(i)] = c.has_covariance && !fixed && r.covariance(i, i) > 0;
   }
   return r;
 }

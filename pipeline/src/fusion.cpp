@@ -27,13 +27,14 @@ Eigen::MatrixXd added_information(const Eigen::MatrixXd& C_post, const Eigen::Ma
     // I_post v = mu I_src v with V^T I_src V = I: in those coordinates both informations are
     // diagonal (I_src = I, I_post = diag(mu)); the top-up is diag(max(0, 1 - mu)).
     const Eigen::MatrixXd I_post = C_post.ldlt().solve(Eigen::MatrixXd::Identity(m, m));
-    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (I_post + I_post.transpose()),
-                                                                  0.5 * (I_src + I_src.transpose()));
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(
+        0.5 * (I_post + I_post.transpose()), 0.5 * (I_src + I_src.transpose()));
     if (es.info() != Eigen::Success)
       throw std::runtime_error("fuse: the source's covariance is not positive definite");
     const Eigen::MatrixXd& V = es.eigenvectors();
     const Eigen::VectorXd top_up = (1.0 - es.eigenvalues().array()).cwiseMax(0.0).matrix();
-    // Delta I = V^-T diag(top_up) V^-1 = (I_src V) diag(top_up) (I_src V)^T, since V^-1 = V^T I_src.
+    // Delta I = V^-T diag(top_up) V^-1 = (I_src V) diag(top_up) (I_src V)^T, since V^-1 = V^T
+    // I_src.
     const Eigen::MatrixXd W = I_src * V;
     delta = W * top_up.asDiagonal() * W.transpose();
   }
@@ -69,8 +70,10 @@ Correction fuse(const Correction& post, const TermSource& src, Dependence depend
     z[r] = x_src[S[static_cast<std::size_t>(r)]];
     H(r, S[static_cast<std::size_t>(r)]) = 1.0;
     for (Eigen::Index c = 0; c < m; ++c) {
-      C_post_S(r, c) = post.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
-      C_src_S(r, c) = src.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
+      C_post_S(r, c) =
+          post.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
+      C_src_S(r, c) =
+          src.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
     }
   }
   const Eigen::MatrixXd L = added_information(C_post_S, C_src_S, dependence);
@@ -80,7 +83,8 @@ Correction fuse(const Correction& post, const TermSource& src, Dependence depend
   const Eigen::MatrixXd& C = post.covariance;
   const Eigen::MatrixXd Sy =
       Hy * C * Hy.transpose() + Eigen::MatrixXd::Identity(Hy.rows(), Hy.rows());
-  const Eigen::MatrixXd K = C * Hy.transpose() * Sy.ldlt().solve(Eigen::MatrixXd::Identity(Sy.rows(), Sy.rows()));
+  const Eigen::MatrixXd K =
+      C * Hy.transpose() * Sy.ldlt().solve(Eigen::MatrixXd::Identity(Sy.rows(), Sy.rows()));
   const Vec9 dx = K * (L.transpose() * z);
   Mat9 C_new = C - K * Hy * C;
   C_new = 0.5 * (C_new + C_new.transpose());

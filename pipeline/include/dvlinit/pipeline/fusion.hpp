@@ -29,11 +29,11 @@ enum class Dependence { independent, same_data };
 /// A Gaussian estimate of some terms. The rotation part is a rotation T_d^b; its covariance is
 /// over the rotation vector about it (body frame, left perturbation, as Correction's).
 struct TermSource {
-  std::string name;                      ///< for reports: "resalignnet", "dcnet"
-  Mat3 T_d_to_b = Mat3::Identity();      ///< when it states the rotation
+  std::string name;                  ///< for reports: "resalignnet", "dcnet"
+  Mat3 T_d_to_b = Mat3::Identity();  ///< when it states the rotation
   Vec3 k = Vec3::Zero(), b = Vec3::Zero();
-  Mat9 covariance = Mat9::Zero();        ///< over x; only the rows/columns of `informs` are read
-  std::array<bool, 9> informs{};         ///< the terms it states
+  Mat9 covariance = Mat9::Zero();  ///< over x; only the rows/columns of `informs` are read
+  std::array<bool, 9> informs{};   ///< the terms it states
 };
 
 /// The posterior with the source fused in (file comment). The posterior must have a covariance;

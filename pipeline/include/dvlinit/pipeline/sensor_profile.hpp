@@ -40,21 +40,21 @@ struct SystematicTerms {
 
 struct SensorProfile {
   std::string name = "unnamed";  ///< "akit", "simulated", "generic", or the user's
-  std::string description;  ///< the sensor and installation it describes
-  std::string file;         ///< where it was read from ("" for a profile made in code)
+  std::string description;       ///< the sensor and installation it describes
+  std::string file;              ///< where it was read from ("" for a profile made in code)
 
-  Vec3 nominal_euler_deg = Vec3::Zero();                 ///< T_nom [phi, theta, psi] [deg]
-  Vec3 misalignment_range_deg = Vec3::Constant(7.0);     ///< prior half-range per angle [deg]
-  Vec3 scale_range_pct = Vec3::Constant(1.0);            ///< prior half-range per axis [%]
-  double bias_beam_range_mps = 0.001;                    ///< prior half-range per beam [m/s]
-  std::array<double, 2> beam_noise_mps{0.0001, 0.005};   ///< DVL white noise per beam [lo, hi]
+  Vec3 nominal_euler_deg = Vec3::Zero();                   ///< T_nom [phi, theta, psi] [deg]
+  Vec3 misalignment_range_deg = Vec3::Constant(7.0);       ///< prior half-range per angle [deg]
+  Vec3 scale_range_pct = Vec3::Constant(1.0);              ///< prior half-range per axis [%]
+  double bias_beam_range_mps = 0.001;                      ///< prior half-range per beam [m/s]
+  std::array<double, 2> beam_noise_mps{0.0001, 0.005};     ///< DVL white noise per beam [lo, hi]
   std::array<double, 2> reference_noise_mps{0.001, 0.01};  ///< reference noise per axis [lo, hi]
   /// The residuals of a window fit are white (a simulated DVL with white noise only): no
   /// autocorrelation is estimated from them. False (a recorded DVL, whose errors are slow): the
   /// effective sample size comes from each window's lag-1 autocorrelation.
   bool white_noise = false;
-  SystematicTerms systematic;                            ///< the base sensor's own terms
-  Vec3 floor_velocity_sd_mps = Vec3::Zero();             ///< unmodelled error per body axis [m/s]
+  SystematicTerms systematic;                 ///< the base sensor's own terms
+  Vec3 floor_velocity_sd_mps = Vec3::Zero();  ///< unmodelled error per body axis [m/s]
 
   /// T_nom.
   Mat3 nominal_T_d_to_b() const;

@@ -14,9 +14,9 @@ dvlinit_library(streams
 dvlinit_sanitize(dvlinit_streams)
 
 dvlinit_library(logs
-  SOURCES src/akit.cpp src/read.cpp src/csv_map.cpp
+  SOURCES src/akit.cpp src/read.cpp src/csv_map.cpp src/ros2_log.cpp
   PUBLIC_LIBS dvlinit::streams
-  PRIVATE_LIBS dvlinit::toml)
+  PRIVATE_LIBS dvlinit::toml dvlinit::ros2)
 dvlinit_sanitize(dvlinit_logs)
 # ROS 1 bags (ros1.hpp), when Debian's rosbag_storage is installed (cmake/dvlinitRosbag.cmake).
 if(DVLINIT_HAVE_ROSBAG)

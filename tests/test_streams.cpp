@@ -179,3 +179,104 @@ TEST_CASE("A CSV log through a column map: own stamps per stream, blanks, units,
   CHECK_THROWS_WITH(read_mapped_log(dir.path / "half.csv", CsvMap::load(dir.path / "map.toml")),
                     Contains("half.csv:2: dvl: expected all of vx, vy, vz or none of them"));
 }
+
+namespace {
+
+/// The fixtures' trajectory (tests/data/ros2/README.md): the DVL's velocity in FRD axes.
+Vec3 fixture_v_frd(double t_s) {
+  const double tau = t_s - 1700000000.0;
+  return Vec3(1 + 0.1 * std::sin(2 * kPi * tau / 10), 0.2, 0.05);
+}
+
+/// The largest difference of a stream's valid samples from the fixture's trajectory, with the
+/// axes turned by A first.
+double fixture_error(const Stream& s, const Mat3& A = Mat3::Identity()) {
+  double e = 0;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (s.valid[i])
+      e = std::max(e,
+                   (A * fixture_v_frd(s.t_s[i]) - s.v.row(static_cast<Eigen::Index>(i)).transpose())
+                       .cwiseAbs()
+                       .maxCoeff());
+  return e;
+}
+
+/// The stamps are seconds since the epoch (1.7e9 s): a double resolves them to 2.4e-7 s, which
+/// moves the fixture's velocity (at most 0.063 m/s^2) by 1.5e-8 m/s.
+constexpr double kStampTol = 1e-7;
+
+const std::filesystem::path kRos2Fixtures =
+    std::filesystem::path(DVLINIT_SOURCE_DIR) / "tests" / "data" / "ros2";
+
+}  // namespace
+
+TEST_CASE("read_log: ROS 2 logs by their magic bytes, each stream in its documented axes",
+          "[logs][ros2]") {
+  LogOptions o;
+  o.topics.reference = "/odom";  // nav_msgs/Odometry, an FLU twist
+  o.topics.body_frame = BodyFrame::flu;
+  for (const char* file : {"dvl_zstd.mcap", "dvl_lz4.mcap", "jazzy.db3", "humble_db3"}) {
+    INFO(file);
+    const auto path = (kRos2Fixtures / file).string();
+    // marine_acoustic_msgs/Dvl documents its axes (FRD-like): taken as they are.
+    o.topics.dvl = std::string(file) == "dvl_zstd.mcap" ? "/dvl/data" : "/dvl/twist";
+    o.topics.dvl_frame = o.topics.dvl == "/dvl/twist" ? "frd" : "";  // that twist is FRD
+    const VehicleLog log = read_log(path, o);
+    CHECK(log.format == (std::string(file).find("mcap") != std::string::npos ? "mcap" : "db3"));
+    CHECK(log.dvl_axes == "frd");
+    CHECK(fixture_error(log.dvl) < kStampTol);
+    REQUIRE(log.ref);
+    CHECK(fixture_error(*log.ref) < kStampTol);  // the odometry's FLU twist, turned to FRD
+    CHECK(corrected_log_path("out", log).extension() == ".mcap");
+  }
+  // A twist without documented axes takes the body's convention (FLU here): the FRD twist read
+  // so is mirrored, which --dvl-frame frd undoes and the flu twist does not need.
+  o.topics.dvl = "/dvl/twist";
+  o.topics.dvl_frame = "";
+  const auto mcap = (kRos2Fixtures / "dvl_zstd.mcap").string();
+  const VehicleLog mirrored = read_log(mcap, o);
+  CHECK(mirrored.dvl_axes == "flu");
+  CHECK(fixture_error(mirrored.dvl, flu_frd()) < kStampTol);
+  o.topics.dvl = "/dvl/twist_flu";
+  CHECK(fixture_error(read_log(mcap, o).dvl) < kStampTol);
+  o.topics.dvl_frame = "0,0,90";  // any rotation: v_frd = R v_logged
+  const VehicleLog turned = read_log(mcap, o);
+  CHECK(turned.dvl_axes == "0,0,90");
+  CHECK(fixture_error(turned.dvl, euler_deg_to_matrix(Vec3(0, 0, 90)) * flu_frd()) < kStampTol);
+  o.topics.dvl = "/no/such/topic";
+  o.topics.dvl_frame = "";
+  CHECK_THROWS_WITH(read_log(mcap, o), Contains("/no/such/topic"));
+}
+
+TEST_CASE("write_corrected_log: MCAP in, MCAP out, read back in the body's axes", "[logs][ros2]") {
+  LogOptions o;
+  o.topics.dvl = "/dvl/data";
+  o.topics.reference = "/odom";
+  o.topics.body_frame = BodyFrame::flu;
+  const VehicleLog in = read_log((kRos2Fixtures / "dvl_zstd.mcap").string(), o);
+  // T_d^b a yaw of 10 deg, k and b non-zero: the output is that map of the DVL, in FLU on the wire.
+  const Correction c = Correction::from_terms("t", euler_deg_to_matrix(Vec3(0, 0, 10)),
+                                              Vec3(0.01, 0, 0), Vec3(0, 0.002, 0));
+  const CorrectedLog corrected = correct_log(in, c, nullptr);
+  test::TempDir dir;
+  const auto file = corrected_log_path(dir.path, in);
+  {
+    OutputSet outputs;
+    write_corrected_log(outputs, file, in, corrected);
+    outputs.commit();
+  }
+  LogOptions back = o;
+  back.topics.dvl = back.topics.reference = "/dvl/data_corrected";
+  const VehicleLog out = read_log(file.string(), back);
+  REQUIRE(out.dvl.size() == corrected.time_s.size());
+  double err = 0;
+  for (std::size_t i = 0; i < out.dvl.size(); ++i) {
+    CHECK(std::abs(out.dvl.t_s[i] - corrected.time_s[i]) < 1e-6);
+    err = std::max(err, (out.dvl.v.row(static_cast<Eigen::Index>(i)) -
+                         corrected.v_b.row(static_cast<Eigen::Index>(i)))
+                            .cwiseAbs()
+                            .maxCoeff());
+  }
+  CHECK(err < 1e-12);
+  CHECK(corrected.v_b.cwiseAbs().maxCoeff() > 0.1);
+}

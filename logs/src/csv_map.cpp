@@ -143,6 +143,8 @@ VehicleLog read_mapped_log(const std::filesystem::path& log_file, const CsvMap& 
     log.omega = read_mapped_stream(rates, log_file, "angular_rate");
   }
   log.body_frame = map.reference.frame;
+  log.dvl_axes = body_frame_name(map.dvl.frame);
+  log.dvl_axes_matrix = map.dvl.frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
   log.rate_hz = log.dvl.step_s > 0 ? 1.0 / log.dvl.step_s : 0.0;
   return log;
 }

@@ -12,6 +12,7 @@
 #include "dvlinit/logs/csv_map.hpp"
 #ifdef DVLINIT_WITH_ROS1
 #include "dvlinit/logs/ros1.hpp"
+#include "ros2_log.hpp"
 #endif
 
 namespace dvlinit::logs {
@@ -81,7 +82,32 @@ bool is_bag(const std::string& spec) {
   return spec.size() > 4 && spec.compare(spec.size() - 4, 4, ".bag") == 0;
 }
 
+namespace {
+
+VehicleLog read_any_log(const std::string& spec, const LogOptions& options);
+
+/// The DVL stream turned to the axes --dvl-frame names (read.hpp).
+VehicleLog with_dvl_axes(VehicleLog log, const std::string& dvl_frame) {
+  if (dvl_frame.empty()) return log;
+  const Mat3 A = parse_dvl_axes(dvl_frame, "--dvl-frame");
+  const Mat3 turn = A * log.dvl_axes_matrix.transpose();  // as read -> as logged -> A
+  log.dvl.v = log.dvl.v * turn.transpose();
+  for (Mat3& c : log.dvl_covariance) c = turn * c * turn.transpose();
+  log.dvl_axes = dvl_frame;
+  log.dvl_axes_matrix = A;
+  return log;
+}
+
+}  // namespace
+
 VehicleLog read_log(const std::string& spec, const LogOptions& options) {
+  return with_dvl_axes(read_any_log(spec, options), options.topics.dvl_frame);
+}
+
+namespace {
+
+VehicleLog read_any_log(const std::string& spec, const LogOptions& options) {
+  if (is_ros2_log(spec)) return read_ros2_log(spec, options.topics);
   if (is_bag(spec)) {
 #ifdef DVLINIT_WITH_ROS1
     return read_bag(spec, options.topics);
@@ -141,6 +167,8 @@ VehicleLog read_log(const std::string& spec, const LogOptions& options) {
   return log;
 }
 
+}  // namespace
+
 void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, const Series3& v) {
   out << "time,v_x,v_y,v_z\n";
   for (std::size_t i = 0; i < time_s.size(); ++i)
@@ -149,11 +177,16 @@ void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, c
 }
 
 std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log) {
-  return dir / (log.name + (log.format == "bag" ? "_corrected.bag" : "_corrected.csv"));
+  const bool ros2 = log.format == "mcap" || log.format == "db3";
+  return dir / (log.name + (log.format == "bag" ? "_corrected.bag"
+                            : ros2              ? "_corrected.mcap"
+                                                : "_corrected.csv"));
 }
 
 void write_corrected_log(OutputSet& outputs, const std::filesystem::path& file,
                          const VehicleLog& log, const CorrectedLog& c, const std::string& topic) {
+  if (log.format == "mcap" || log.format == "db3")
+    return write_corrected_mcap(outputs, file, log, c, topic);
   if (log.format == "bag") {
 #ifdef DVLINIT_WITH_ROS1
     write_corrected_bag(outputs, file, topic.empty() ? log.dvl_topic + "_corrected" : topic,

@@ -208,6 +208,8 @@ VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) 
   log.source = file;
   log.format = "bag";
   log.body_frame = topics.body_frame;
+  log.dvl_axes = body_frame_name(topics.body_frame);
+  log.dvl_axes_matrix = P;
   log.dvl = to_stream(file + ":" + topics.dvl, dvl, P);
   log.ref = to_stream(file + ":" + topics.reference, ref, P);
   for (const Mat3& c : dvl.covariance) log.dvl_covariance.push_back(P * c * P);

@@ -8,7 +8,11 @@
 ///     (FRD, at a regular rate);
 ///   - any CSV through a column map (csv_map.hpp: time column and unit, velocity columns,
 ///     frames, validity, a separate reference file), its streams at their own stamps;
-///   - a ROS 1 bag (ros1.hpp), when the build has ROS 1 support.
+///   - a ROS 1 bag (ros1.hpp), when the build has ROS 1 support;
+///   - a ROS 2 log: an MCAP file, a rosbag2 .db3 file or a rosbag2 folder (metadata.yaml),
+///     recognized by their magic bytes, not their names (logs/ros2).
+/// Where options.topics.dvl_frame is given, the DVL stream is turned from the axes the reader
+/// took to those (VehicleLog::dvl_axes says which were used).
 /// And the corrected log back out, in the input's own form and axes convention.
 #include <filesystem>
 #include <ostream>
@@ -26,6 +30,10 @@ struct LogTopics {
   std::string reference = "/nav/odom";    ///< the vehicle's velocity (odometry or twist)
   std::string imu;                        ///< optional body rate ("": odometry's angular twist)
   BodyFrame body_frame = BodyFrame::flu;  ///< the log's body-frame convention
+  /// The DVL's axes (--dvl-frame: frd, flu or "phi,theta,psi" [deg], frames.hpp): "" takes them
+  /// from the log (the message type where it documents them, else the body's convention for a
+  /// ROS twist, FRD for the A-KIT layout and a plain CSV, the column map's `frame`).
+  std::string dvl_frame;
 };
 
 /// Where and how logs are read.
@@ -45,7 +53,8 @@ VehicleLog read_log(const std::string& spec, const LogOptions& options = {});
 /// Header of the plain CSV log form.
 const std::vector<std::string>& csv_log_header(bool with_reference);
 
-/// Where the corrected form of a log goes in `dir`: <name>_corrected.bag for a bag, .csv otherwise.
+/// Where the corrected form of a log goes in `dir`: <name>_corrected.bag for a bag, .mcap for a
+/// ROS 2 log (MCAP or db3 in: MCAP out), .csv otherwise.
 std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log);
 /// Adds the corrected log to outputs in the input's own form and body-frame convention: a bag
 /// (ros1.hpp's write_corrected_bag, on `topic` or "<dvl topic>_corrected", frame id the body's)

@@ -19,7 +19,7 @@ namespace dvlinit::logs {
 struct VehicleLog {
   std::string name;             ///< for output file names: "Trajectory7", "log1", ...
   std::string source;           ///< file or folder it came from
-  std::string format;           ///< "akit", "csv", "csv-map", "bag"
+  std::string format;           ///< "akit", "csv", "csv-map", "bag", "mcap", "db3"
   Stream dvl;                   ///< DVL velocity, DVL frame (FRD convention) [m/s]
   std::optional<Stream> ref;    ///< reference velocity, body frame (FRD) [m/s]
   std::optional<Stream> omega;  ///< body angular rate (FRD) [rad/s]
@@ -28,6 +28,12 @@ struct VehicleLog {
   BodyFrame body_frame = BodyFrame::frd;    ///< the input's convention: outputs are given in it
   std::string body_frame_id, dvl_frame_id;  ///< frame ids of the input (ROS), "" when it has none
   std::string dvl_topic;                    ///< the DVL's topic (bags)
+  /// The DVL's axes as read: dvl.v = dvl_axes * (the vector as the log has it). "frd" (identity:
+  /// the A-KIT layout, a plain CSV, marine_acoustic_msgs/Dvl, which documents its own axes),
+  /// "flu" (P = diag(1, -1, -1): a ROS twist of an FLU body), or "euler a,b,c" (--dvl-frame).
+  std::string dvl_axes = "frd";
+  Mat3 dvl_axes_matrix = Mat3::Identity();
+  std::vector<std::string> warnings;  ///< what the reader noticed (a file cut off, ...)
   std::string sensor;    ///< the sensor profile the log names (a name or a file), "" when none
   bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,
                          ///< the plain CSV)

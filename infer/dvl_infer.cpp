@@ -26,6 +26,7 @@
 #include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "dvlinit/pipeline/prior_check.hpp"
 
 using namespace dvlinit;
 
@@ -35,7 +36,7 @@ struct Options {
   std::string method = "neural",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
-              out, install, sensor, csv_map, body_frame = "flu", corrected_topic;
+              out, install, sensor, csv_map, body_frame = "flu", corrected_topic, dvl_frame;
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -61,7 +62,7 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file (default: the shipped models/pretrained)");
   cfg.bind("calib", o.calib,
            "calibration log: TrajectoryN folder, trajectory id (with --data), CSV log with a "
-           "reference, or ROS bag");
+           "reference, ROS 1 bag, or ROS 2 log (MCAP, .db3, rosbag2 folder)");
   cfg.bind("calib_start_s", o.calib_start_s,
            "start of the calibration window, after the log's first DVL stamp [s]");
   cfg.bind("calib_window_s", o.calib_window_s, "length of the calibration window [s]");
@@ -81,6 +82,10 @@ void bind(ConfigBinder& cfg, Options& o) {
            "bags: an optional sensor_msgs/Imu topic for the body rate (--install)");
   cfg.bind("body_frame", o.body_frame,
            "bags: the body frame's convention, flu (REP-103 base_link) or frd");
+  cfg.bind("dvl_frame", o.dvl_frame,
+           "the axes the DVL's velocity is logged in: frd, flu or 'phi,theta,psi' [deg] of the "
+           "DVL axes in FRD (default: from the log: the message type where it documents them "
+           "(marine_acoustic_msgs/Dvl: frd), else the body's convention)");
   cfg.bind("corrected_topic", o.corrected_topic,
            "bags: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
   cfg.bind("rate_hz", o.rate_hz,
@@ -131,6 +136,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
   est["protocol"] = kProtocol;
   est["method"] = o.method;
   est["body_frame"] = logs::body_frame_name(cal.body_frame);
+  est["dvl_axes"] = cal.dvl_axes;  // the axes the DVL was read in (--dvl-frame)
   est["calibration"] = {{"log", cal.source},          {"format", cal.format},
                         {"start_s", o.calib_start_s}, {"window_s", o.calib_window_s},
                         {"samples", win.dvl.rows()},  {"rate_hz", win.rate_hz},
@@ -244,6 +250,27 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
 
 }  // namespace
 
+/// Refuses a calibration window that the sensor profile's prior cannot explain
+/// (pipeline/prior_check.hpp): the estimate would be the prior's, not the data's.
+void check_prior_agreement(const logs::VehicleLog& cal, const logs::StreamWindow& win,
+                           const pipeline::SensorProfile& profile) {
+  const pipeline::PriorAgreement a = pipeline::check_prior_agreement(win.ref, win.dvl, profile);
+  spdlog::info("{}: {}", cal.source, a.message);
+  if (a.agrees) return;
+  const std::string other = cal.dvl_axes == "flu" ? "frd" : cal.dvl_axes == "frd" ? "flu" : "";
+  throw DataError(
+      cal.source, 0, 0,
+      a.message + ". The DVL's axes were read as " + cal.dvl_axes +
+          (a.other_convention_agrees && !other.empty()
+               ? "; read as " + other +
+                     " the window agrees with the prior: the data point to "
+                     "--dvl-frame " +
+                     other
+               : "; no axes convention of frd and flu makes the two agree: check --dvl-frame "
+                 "(flu, frd or 'phi,theta,psi') and the profile's nominal mounting (--sensor)") +
+          ". No estimate is given: it would be the prior's, not the data's");
+}
+
 int main(int argc, char** argv) {
   CLI::App app{
       "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
@@ -266,7 +293,8 @@ int main(int argc, char** argv) {
     lo.data_dir = o.data;
     lo.csv_map = o.csv_map;
     lo.topics = {o.dvl_topic, o.ref_topic, o.imu_topic,
-                 logs::parse_body_frame(o.body_frame, "--body-frame")};
+                 logs::parse_body_frame(o.body_frame, "--body-frame"), o.dvl_frame};
+    if (!o.dvl_frame.empty()) logs::parse_dvl_axes(o.dvl_frame, "--dvl-frame");  // fail early
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);
@@ -297,6 +325,8 @@ int main(int argc, char** argv) {
             "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
+    for (const auto& w : cal.warnings) spdlog::warn("{}: {}", cal.source, w);
+    check_prior_agreement(cal, win, profile);
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
     const pipeline::Correction corr =

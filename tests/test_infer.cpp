@@ -245,3 +245,31 @@ TEST_CASE(
                     "'geometry_msgs/TwistWithCovarianceStamped'\"",
                 &out) == 0);
 }
+
+TEST_CASE("dvl_infer refuses a window the prior cannot explain, naming --dvl-frame",
+          "[infer][cli][prior_check]") {
+  // A square run with a strong sway (roll observable), its DVL in FRD: read as FRD it is
+  // initialized; read as FLU (--dvl-frame flu: a twist in the DVL's own axes taken for REP-103's)
+  // T_d^b would be 180 deg off in roll, far outside the profile's +-7 deg, so the tool exits
+  // non-zero, names the frame the data point to, and writes nothing.
+  test::TempDir dir;
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario square --id 1 --seed 5 --duration-s 200 --current-mps 0.6 "
+                        "--osc-period-s 10 --out " +
+                        (dir.path / "sim").string(),
+                    &out) == 0);
+  const std::string base = test::tool("dvl_infer") + " --data " + (dir.path / "sim").string() +
+                           " --calib 1 --method physics --threads 1 --out ";
+  REQUIRE(test::run(base + (dir.path / "ok").string(), &out) == 0);
+  nlohmann::json est;
+  std::ifstream(dir.path / "ok" / "estimate.json") >> est;
+  CHECK(est["dvl_axes"] == "frd");
+  CHECK(test::run(base + (dir.path / "flu").string() + " --dvl-frame flu", &out) != 0);
+  CHECK_THAT(out, Contains("the data and the prior disagree"));
+  CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+  CHECK_THAT(out, Contains("No estimate is given"));
+  CHECK_FALSE(std::filesystem::exists(dir.path / "flu" / "estimate.json"));
+  CHECK(test::run(base + (dir.path / "bad").string() + " --dvl-frame up", &out) != 0);
+  CHECK_THAT(out, Contains("--dvl-frame: expected frd, flu or three Euler angles"));
+}

@@ -13,6 +13,7 @@
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "dvlinit/pipeline/prior_check.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 #include "test_helpers.hpp"
 
@@ -346,4 +347,81 @@ TEST_CASE("Euler Jacobian and minimal rotation", "[geometry]") {
   CHECK(minimal_rotation(a, 3 * a).isApprox(Mat3::Identity(), 1e-12));
   CHECK((minimal_rotation(a, -a) * a + a).norm() < 1e-9);
   CHECK(minimal_rotation(Vec3::Zero(), b) == Mat3::Identity());
+}
+
+namespace {
+
+/// The first 25 s of a simulated square run noised with an ETC of those angles; current_mps is the
+/// sway/heave drift (0.6: strong enough to make the rotation about the velocity observable).
+noise::NoisedInputs prior_check_window(const Vec3& euler_deg, double current_mps) {
+  sim::SimOptions o;
+  o.scenario = sim::Scenario::square;
+  o.duration_s = 200;
+  o.seed = 5;
+  o.current_mps = current_mps;
+  o.osc_period_s = 10;
+  const Trajectory traj = sim::simulate(o);
+  noise::Etc etc;
+  etc.name = "P";
+  etc.euler_deg = euler_deg;
+  etc.scale_pct = Vec3(0.2, 0.1, 0.1);
+  etc.bias_beam << 0.0001, 0.0002, 0.0001, 0.0001;
+  etc.dvl_std = 0.002;
+  etc.gnss_std = 0.005;
+  noise::NoisedInputs in = noise::apply_etc(traj, etc, 3, noise::BaseVelocity::gt);
+  in.v_b_ref = in.v_b_ref.topRows(25).eval();
+  in.v_d_meas = in.v_d_meas.topRows(25).eval();
+  return in;
+}
+
+}  // namespace
+
+TEST_CASE("prior check: the window agrees with a prior that holds its mounting", "[prior_check]") {
+  const SensorProfile simulated = find_profile(kSensorSimulated);
+  for (const double current : {0.05, 0.6}) {
+    INFO("current " << current);
+    const auto in = prior_check_window(Vec3(1, -4.7, 6.4), current);
+    const PriorAgreement a = check_prior_agreement(in.v_b_ref, in.v_d_meas, simulated);
+    INFO(a.message);
+    CHECK(a.agrees);
+    CHECK(a.d2 < 10);
+    CHECK(a.range_excess_sigma == 0);
+  }
+}
+
+TEST_CASE("prior check: DVL axes read mirrored are refused where the window shows roll",
+          "[prior_check]") {
+  // A twist logged in FRD read as FLU (or the reverse) is v_d -> P v_d: T_d^b turned by 180 deg
+  // about x. A strong sway makes roll observable (s2/s1 about 2e-3): the SVD sees the 180 deg and
+  // the other convention agrees. With the default sway (s2/s1 < 1e-3) nothing in the window shows
+  // it, and the check must not pretend otherwise (it agrees: no false refusal either way).
+  const SensorProfile simulated = find_profile(kSensorSimulated);
+  const Mat3 P = Vec3(1, -1, -1).asDiagonal();
+  const auto excited = prior_check_window(Vec3(1, -4.7, 6.4), 0.6);
+  const PriorAgreement a = check_prior_agreement(excited.v_b_ref, excited.v_d_meas * P, simulated);
+  INFO(a.message);
+  CHECK_FALSE(a.agrees);
+  CHECK(a.d2 > kPriorConflictChi2);
+  CHECK(a.other_convention_agrees);
+  CHECK(a.angle_from_nominal_deg > 170);
+  const auto quiet = prior_check_window(Vec3(1, -4.7, 6.4), 0.05);
+  CHECK(check_prior_agreement(quiet.v_b_ref, quiet.v_d_meas * P, simulated).agrees);
+}
+
+TEST_CASE("prior check: a mounting outside the profile's ranges is refused", "[prior_check]") {
+  // Yaw 12 deg against simulated's +-7: the window determines yaw to about 0.3 deg, so the
+  // posterior lies some 15 sigma beyond the range; generic's +-10 deg with its 0.6 deg spread
+  // allows it (2 sigma), as a wider prior should.
+  const auto in = prior_check_window(Vec3(1, -4.7, 12), 0.05);
+  const PriorAgreement tight =
+      check_prior_agreement(in.v_b_ref, in.v_d_meas, find_profile(kSensorSimulated));
+  INFO(tight.message);
+  CHECK_FALSE(tight.agrees);
+  CHECK(tight.range_excess_sigma > kRangeSigmas);
+  CHECK_FALSE(tight.other_convention_agrees);
+  CHECK_THAT(tight.message, Catch::Matchers::Contains("yaw outside its range"));
+  const PriorAgreement wide =
+      check_prior_agreement(in.v_b_ref, in.v_d_meas, find_profile(kSensorGeneric));
+  INFO(wide.message);
+  CHECK(wide.agrees);
 }

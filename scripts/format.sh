@@ -6,7 +6,9 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 command -v clang-format > /dev/null || { echo "format: clang-format is missing; run scripts/setup.sh" >&2; exit 2; }
-mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h' '*.cc')
+# Tracked files and new ones not yet added (not the ignored build trees): a file is checked
+# before its first commit, not only after it.
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cpp' '*.hpp' '*.h' '*.cc')
 if [ "${1:-}" = --check ]; then
   bad=()
   for f in "${files[@]}"; do

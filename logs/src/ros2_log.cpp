@@ -57,8 +57,8 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
   const Mat3 A = dvl_own_axes ? Mat3::Identity() : P;
 
   VehicleLog out;
-  out.name = path.filename().empty() ? path.parent_path().filename().string()
-                                     : path.stem().string();
+  out.name =
+      path.filename().empty() ? path.parent_path().filename().string() : path.stem().string();
   out.source = file;
   out.format = ros2::is_sqlite(path) || std::filesystem::is_directory(path) ? "db3" : "mcap";
   if (std::filesystem::is_directory(path))
@@ -75,9 +75,10 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
     if (s.linear_covariance) out.dvl_covariance.push_back(A * *s.linear_covariance * A.transpose());
   if (out.dvl_covariance.size() != dvl.size()) out.dvl_covariance.clear();
   out.dvl_frame_id = dvl.empty() ? "" : dvl.front().frame_id;
-  out.body_frame_id = ref.empty() ? "" : (ref.front().child_frame_id.empty()
-                                              ? ref.front().frame_id
-                                              : ref.front().child_frame_id);
+  out.body_frame_id = ref.empty()
+                          ? ""
+                          : (ref.front().child_frame_id.empty() ? ref.front().frame_id
+                                                                : ref.front().child_frame_id);
   out.dvl_topic = topics.dvl;
   if (!topics.imu.empty()) {
     out.omega = to_stream(file + ":" + topics.imu, samples.at(topics.imu), P, true);

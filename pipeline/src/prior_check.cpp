@@ -87,8 +87,9 @@ PriorAgreement check_prior_agreement(const Series3& v_b_ref, const Series3& v_d_
     << " deg (prior half-range " << euler_text(profile.misalignment_range_deg)
     << " deg; distance d^2 = " << std::lround(a.d2) << ", agreement below " << kPriorConflictChi2;
   if (c.angle >= 0)
-    m << "; " << names[c.angle] << " outside its range by " << std::lround(10 * c.range_excess_sigma) / 10.0
-      << " sigma, agreement below " << kRangeSigmas;
+    m << "; " << names[c.angle] << " outside its range by "
+      << std::lround(10 * c.range_excess_sigma) / 10.0 << " sigma, agreement below "
+      << kRangeSigmas;
   m << ")";
   if (!a.agrees) {
     // The DVL read in the other convention: FLU <-> FRD turns its vectors by P.

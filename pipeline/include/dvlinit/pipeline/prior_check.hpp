@@ -35,10 +35,10 @@ inline constexpr double kPriorConflictChi2 = 30.66;
 inline constexpr double kRangeSigmas = 5.0;
 
 struct PriorAgreement {
-  double d2 = 0.0;               ///< theta^T (P + F + C_w)^-1 theta
-  double range_excess_sigma = 0.0;  ///< the largest angle's excess beyond its range [sigma]
-  bool agrees = true;            ///< d2 <= kPriorConflictChi2
-  Vec3 window_euler_deg;         ///< T_w's Euler angles [deg]
+  double d2 = 0.0;                      ///< theta^T (P + F + C_w)^-1 theta
+  double range_excess_sigma = 0.0;      ///< the largest angle's excess beyond its range [sigma]
+  bool agrees = true;                   ///< d2 <= kPriorConflictChi2
+  Vec3 window_euler_deg;                ///< T_w's Euler angles [deg]
   double angle_from_nominal_deg = 0.0;  ///< |log(T_w T_nom^T)| [deg]
   /// Where it disagrees: whether the DVL read in the other of FRD and FLU (turned by
   /// P = diag(1, -1, -1)) agrees.

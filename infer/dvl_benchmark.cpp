@@ -9,7 +9,6 @@
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
-#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
@@ -18,7 +17,6 @@
 #include "dvlinit/eval/consistency_run.hpp"
 #include "dvlinit/eval/report.hpp"
 #include "dvlinit/logs/akit.hpp"
-#include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #ifdef DVLINIT_WITH_NEURAL
 #include <torch/torch.h>
@@ -148,26 +146,22 @@ std::string run_consistency_check(const eval::Benchmark& bench, const Options& o
                                   const pipeline::SensorProfile& profile, const Trajectory& calib,
                                   OutputSet& outputs, nlohmann::ordered_json& extra) {
   std::vector<pipeline::MethodPtr> methods;
+  // The rows that are methods of a window (oracle and hindsight are not); the +install twins are
+  // judged by the same window without an installation to remove, so they are left to theirs.
   for (const auto& row : o.run.methods)
-    if (row != "oracle" && row != "hindsight" && row.find("+install") == std::string::npos)
+    if (row.find("+install") == std::string::npos)
       if (auto m = bench.method(row)) methods.push_back(m);
-  const auto [start, count] = logs::window_samples(calib, o.run.calib_start_s, o.run.window_s);
   const std::vector<eval::ConsistencyWindow> windows{
-      {&calib, start, count,
-       "Trajectory" + std::to_string(o.run.calib_id) + " from " +
-           format_double(o.run.calib_start_s) + " s"}};
-  const auto draws =
-      eval::draw_etcs(profile, o.consistency_draws, static_cast<std::uint64_t>(o.seed));
+      eval::calibration_window(calib, o.run.calib_start_s, o.run.window_s)};
   eval::ConsistencyRunOptions ro;
   ro.repeats = o.consistency_repeats;
   ro.seed = static_cast<std::uint64_t>(o.seed);
   ro.base = o.run.base;
-  spdlog::info("consistency: {} drawn terms x {} repeats, {} rows", draws.size(), ro.repeats,
+  spdlog::info("consistency: {} drawn terms x {} repeats, {} rows", o.consistency_draws, ro.repeats,
                methods.size());
-  const auto records = eval::run_consistency(methods, windows, draws, profile, ro);
-  eval::ConsistencyOptions co;
-  co.seed = ro.seed;
-  const auto stats = eval::consistency_stats(records, co);
+  const auto check =
+      eval::check_consistency(methods, windows, profile, profile, o.consistency_draws, ro);
+  const auto& stats = check.stats;
   const nlohmann::ordered_json meta{{"title", "Consistency on " + windows.front().name},
                                     {"profile", profile.name},
                                     {"drawn_from", profile.name},
@@ -176,13 +170,7 @@ std::string run_consistency_check(const eval::Benchmark& bench, const Options& o
                                     {"window", windows.front().name},
                                     {"window_s", o.run.window_s},
                                     {"seed", o.seed}};
-  const auto dir = std::filesystem::path(o.out);
-  const auto json = eval::consistency_json(stats, meta);
-  const auto md = eval::consistency_markdown(stats, meta);
-  const auto csv = eval::consistency_records_csv(records);
-  outputs.add(dir / "consistency.json", [json](std::ostream& f) { f << json.dump(2) << "\n"; });
-  outputs.add(dir / "consistency.md", [md](std::ostream& f) { f << md; });
-  outputs.add(dir / "consistency_records.csv", [csv](std::ostream& f) { f << csv; });
+  eval::write_consistency(outputs, o.out, check, meta, "consistency_records.csv");
   extra["consistency"] = eval::consistency_summary_json(stats, meta);
   return eval::consistency_summary_markdown(stats, meta);
 }

@@ -14,7 +14,6 @@
 #include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
-#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
@@ -22,7 +21,6 @@
 #include "dvlinit/eval/benchmark.hpp"
 #include "dvlinit/eval/consistency_run.hpp"
 #include "dvlinit/logs/akit.hpp"
-#include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 
@@ -121,23 +119,16 @@ int main(int argc, char** argv) {
                  drawn.name);
     check_output_dir(o.out);
     std::vector<eval::ConsistencyWindow> windows;
-    for (int id : ids) {
-      const auto [start, count] = logs::window_samples(trajs.at(id), o.calib_start_s, o.window_s);
-      windows.push_back(
-          {&trajs.at(id), start, count,
-           "Trajectory" + std::to_string(id) + " from " + format_double(o.calib_start_s) + " s"});
-    }
+    for (int id : ids)
+      windows.push_back(eval::calibration_window(trajs.at(id), o.calib_start_s, o.window_s));
     const Trajectory& first = trajs.at(ids.front());
     const auto methods = methods_of(o, assumed, first.rate_hz, first.source);
-    const auto draws = eval::draw_etcs(drawn, o.draws, static_cast<std::uint64_t>(o.seed));
     eval::ConsistencyRunOptions ro;
     ro.repeats = o.repeats;
     ro.seed = static_cast<std::uint64_t>(o.seed);
     ro.base = noise::parse_base_velocity(o.base, "--base");
-    const auto records = eval::run_consistency(methods, windows, draws, assumed, ro);
-    eval::ConsistencyOptions co;
-    co.seed = static_cast<std::uint64_t>(o.seed);
-    const auto stats = eval::consistency_stats(records, co);
+    const auto check = eval::check_consistency(methods, windows, drawn, assumed, o.draws, ro);
+    const auto& records = check.records;
     nlohmann::ordered_json meta{
         {"title", o.title.empty() ? o.data + ", windows " + o.windows : o.title},
         {"profile", assumed.name},
@@ -151,16 +142,10 @@ int main(int argc, char** argv) {
         {"data", o.data},
         {"sensor", assumed.to_json()},
         {"command", command_line(argc, argv)}};
-    const auto json = eval::consistency_json(stats, meta);
-    const std::string md = eval::consistency_markdown(stats, meta);
     OutputSet outputs;
-    outputs.add(std::filesystem::path(o.out) / "consistency.json",
-                [&](std::ostream& f) { f << json.dump(2) << "\n"; });
-    outputs.add(std::filesystem::path(o.out) / "consistency.md", [&](std::ostream& f) { f << md; });
-    outputs.add(std::filesystem::path(o.out) / "records.csv",
-                [&](std::ostream& f) { f << eval::consistency_records_csv(records); });
+    eval::write_consistency(outputs, o.out, check, meta, "records.csv");
     outputs.commit();
-    if (!o.quiet) std::cout << md;
+    if (!o.quiet) std::cout << eval::consistency_markdown(check.stats, meta);
     spdlog::info("wrote {}/consistency.json and consistency.md ({} records)", o.out,
                  records.size());
   });

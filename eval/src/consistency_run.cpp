@@ -4,8 +4,10 @@
 #include <Eigen/Cholesky>
 #include <random>
 
+#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/seed.hpp"
 #include "dvlinit/core/so3.hpp"
+#include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::eval {
@@ -62,9 +64,17 @@ std::array<double, 2> crb_pitch_yaw_deg(const Series3& v_d_meas, const noise::Et
 
 namespace {
 
+/// The assumed profile's prior sigma per term, in the records' units (deg, fraction, m/s).
+Vec9 prior_sigmas(const pipeline::SensorProfile& assumed) {
+  const pipeline::TermPrior prior = pipeline::profile_prior(assumed);
+  const Vec3 es = assumed.euler_sigma_deg();
+  Vec9 s;
+  for (int i = 0; i < 9; ++i) s[i] = i < 3 ? es[i] : std::sqrt(prior.covariance(i, i));
+  return s;
+}
+
 /// The record of one estimate against the truth of its draw.
-ConsistencyRecord record_of(const Correction& c, const noise::Etc& etc,
-                            const pipeline::SensorProfile& assumed) {
+ConsistencyRecord record_of(const Correction& c, const noise::Etc& etc, const Vec9& prior_sigma) {
   ConsistencyRecord r;
   r.method = c.method;
   const noise::TrueTerms t = noise::true_terms(etc);
@@ -87,10 +97,8 @@ ConsistencyRecord record_of(const Correction& c, const noise::Etc& etc,
     r.nees_error = e;
     r.nees_covariance = c.covariance;
   }
-  const pipeline::TermPrior prior = pipeline::profile_prior(assumed);
-  const Vec3 es = assumed.euler_sigma_deg();
+  r.prior_sigma = prior_sigma;
   for (int i = 0; i < 9; ++i) {
-    r.prior_sigma[i] = i < 3 ? es[i] : std::sqrt(prior.covariance(i, i));
     const bool fixed =
         (i < 3 && !c.T_d_to_b) || (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b);
     r.estimated[static_cast<std::size_t>(i)] = c.has_covariance && !fixed && r.covariance(i, i) > 0;
@@ -106,6 +114,7 @@ std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::Metho
                                                const pipeline::SensorProfile& assumed,
                                                const ConsistencyRunOptions& o) {
   std::vector<ConsistencyRecord> out;
+  const Vec9 prior_sigma = prior_sigmas(assumed);
   for (std::size_t d = 0; d < draws.size(); ++d) {
     const noise::Etc& etc = draws[d];
     for (int rep = 0; rep < o.repeats; ++rep) {
@@ -120,7 +129,7 @@ std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::Metho
         for (const auto& m : methods) {
           Correction c = m->estimate(data);
           c.method = m->name();
-          ConsistencyRecord r = record_of(c, etc, assumed);
+          ConsistencyRecord r = record_of(c, etc, prior_sigma);
           r.draw = d;
           r.repeat = rep;
           r.window = w.name;
@@ -131,6 +140,38 @@ std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::Metho
     }
   }
   return out;
+}
+
+ConsistencyWindow calibration_window(const Trajectory& trajectory, double start_s,
+                                     double window_s) {
+  const auto [start, count] = logs::window_samples(trajectory, start_s, window_s);
+  return {&trajectory, start, count,
+          "Trajectory" + std::to_string(trajectory.id) + " from " + format_double(start_s) + " s"};
+}
+
+ConsistencyCheck check_consistency(const std::vector<pipeline::MethodPtr>& methods,
+                                   const std::vector<ConsistencyWindow>& windows,
+                                   const pipeline::SensorProfile& drawn,
+                                   const pipeline::SensorProfile& assumed, int draws,
+                                   const ConsistencyRunOptions& options) {
+  ConsistencyCheck c;
+  c.records =
+      run_consistency(methods, windows, draw_etcs(drawn, draws, options.seed), assumed, options);
+  ConsistencyOptions co;
+  co.seed = options.seed;
+  c.stats = consistency_stats(c.records, co);
+  return c;
+}
+
+void write_consistency(OutputSet& outputs, const std::filesystem::path& dir,
+                       const ConsistencyCheck& check, const nlohmann::ordered_json& meta,
+                       const std::string& records_file) {
+  const auto json = consistency_json(check.stats, meta);
+  outputs.add(dir / "consistency.json", [&json](std::ostream& f) { f << json.dump(2) << "\n"; });
+  outputs.add(dir / "consistency.md",
+              [&](std::ostream& f) { f << consistency_markdown(check.stats, meta); });
+  outputs.add(dir / records_file,
+              [&](std::ostream& f) { f << consistency_records_csv(check.records); });
 }
 
 }  // namespace dvlinit::eval

@@ -79,7 +79,7 @@ Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& lo
   Stream s;
   s.source =
       t.file + " (" + what + ": " + m.columns[0] + ", " + m.columns[1] + ", " + m.columns[2] + ")";
-  const Mat3 P = m.frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(m.frame);
   std::vector<Vec3> rows;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     int present = 0;
@@ -144,7 +144,6 @@ VehicleLog read_mapped_log(const std::filesystem::path& log_file, const CsvMap& 
   }
   log.body_frame = map.reference.frame;
   log.dvl_axes = body_frame_name(map.dvl.frame);
-  log.dvl_axes_matrix = map.dvl.frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
   log.rate_hz = log.dvl.step_s > 0 ? 1.0 / log.dvl.step_s : 0.0;
   return log;
 }

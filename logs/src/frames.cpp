@@ -21,6 +21,8 @@ BodyFrame parse_body_frame(const std::string& name, const std::string& what) {
 
 Mat3 flu_frd() { return Vec3(1.0, -1.0, -1.0).asDiagonal(); }
 
+Mat3 to_frd(BodyFrame f) { return f == BodyFrame::flu ? flu_frd() : Mat3::Identity(); }
+
 Mat3 parse_dvl_axes(const std::string& text, const std::string& what) {
   std::string n = text;
   for (auto& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));

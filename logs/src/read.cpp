@@ -90,11 +90,11 @@ VehicleLog read_any_log(const std::string& spec, const LogOptions& options);
 VehicleLog with_dvl_axes(VehicleLog log, const std::string& dvl_frame) {
   if (dvl_frame.empty()) return log;
   const Mat3 A = parse_dvl_axes(dvl_frame, "--dvl-frame");
-  const Mat3 turn = A * log.dvl_axes_matrix.transpose();  // as read -> as logged -> A
+  // As read -> as logged -> A.
+  const Mat3 turn = A * parse_dvl_axes(log.dvl_axes, log.source + ": its DVL axes").transpose();
   log.dvl.v = log.dvl.v * turn.transpose();
   for (Mat3& c : log.dvl_covariance) c = turn * c * turn.transpose();
   log.dvl_axes = dvl_frame;
-  log.dvl_axes_matrix = A;
   return log;
 }
 
@@ -197,7 +197,7 @@ void write_corrected_log(OutputSet& outputs, const std::filesystem::path& file,
     throw ConfigError(file.string() + ": this build has no ROS 1 bag support");
 #endif
   }
-  const Mat3 P = log.body_frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(log.body_frame);
   const Series3 v_out = c.v_b * P.transpose();
   outputs.add(file, [&](std::ostream& f) { write_corrected_csv(f, c.time_s, v_out); });
 }

@@ -202,14 +202,13 @@ VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) 
     throw DataError(file, 0, 0,
                     "reference topic " + topics.reference + ": expected messages, found none");
 
-  const Mat3 P = topics.body_frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(topics.body_frame);
   VehicleLog log;
   log.name = path.stem().string();
   log.source = file;
   log.format = "bag";
   log.body_frame = topics.body_frame;
   log.dvl_axes = body_frame_name(topics.body_frame);
-  log.dvl_axes_matrix = P;
   log.dvl = to_stream(file + ":" + topics.dvl, dvl, P);
   log.ref = to_stream(file + ":" + topics.reference, ref, P);
   for (const Mat3& c : dvl.covariance) log.dvl_covariance.push_back(P * c * P);
@@ -245,7 +244,7 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
     }
   } cleanup{dir};
   const auto tmp = dir / "corrected.bag";
-  const Mat3 P = frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(frame);
   try {
     rosbag::Bag bag(tmp.string(), rosbag::bagmode::Write);
     for (std::size_t i = 0; i < c.time_s.size(); ++i) {

@@ -51,22 +51,20 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
   if (!topics.imu.empty()) wanted.push_back(topics.imu);
   const auto samples = log.read_velocities(wanted);
   const std::string file = path.string();
-  const Mat3 P = topics.body_frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(topics.body_frame);
   const std::string dvl_type = type_of(log, topics.dvl);
-  const bool dvl_own_axes = dvl_type == "marine_acoustic_msgs/msg/Dvl";
-  const Mat3 A = dvl_own_axes ? Mat3::Identity() : P;
+  // marine_acoustic_msgs/Dvl documents its own axes (file comment); a twist has the body's.
+  const BodyFrame dvl_frame =
+      dvl_type == "marine_acoustic_msgs/msg/Dvl" ? BodyFrame::frd : topics.body_frame;
+  const Mat3 A = to_frd(dvl_frame);
 
   VehicleLog out;
   out.name =
       path.filename().empty() ? path.parent_path().filename().string() : path.stem().string();
   out.source = file;
-  out.format = ros2::is_sqlite(path) || std::filesystem::is_directory(path) ? "db3" : "mcap";
-  if (std::filesystem::is_directory(path))
-    for (const auto& f : log.files())
-      if (ros2::is_mcap(f)) out.format = "mcap";
+  out.format = log.storage() == ros2::Storage::mcap ? "mcap" : "db3";
   out.body_frame = topics.body_frame;
-  out.dvl_axes = dvl_own_axes || topics.body_frame == BodyFrame::frd ? "frd" : "flu";
-  out.dvl_axes_matrix = A;
+  out.dvl_axes = body_frame_name(dvl_frame);
   const auto& dvl = samples.at(topics.dvl);
   const auto& ref = samples.at(topics.reference);
   out.dvl = to_stream(file + ":" + topics.dvl, dvl, A, false);
@@ -94,7 +92,7 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
 
 void write_corrected_mcap(OutputSet& outputs, const std::filesystem::path& file,
                           const VehicleLog& log, const CorrectedLog& c, const std::string& topic) {
-  const Mat3 P = log.body_frame == BodyFrame::flu ? flu_frd() : Mat3::Identity();
+  const Mat3 P = to_frd(log.body_frame);
   ros2::TwistLog out;
   out.topic = topic.empty() ? log.dvl_topic + "_corrected" : topic;
   for (std::size_t i = 0; i < c.time_s.size(); ++i) {

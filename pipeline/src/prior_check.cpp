@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "dvlinit/core/so3.hpp"
+#include "dvlinit/logs/frames.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
@@ -93,7 +94,7 @@ PriorAgreement check_prior_agreement(const Series3& v_b_ref, const Series3& v_d_
   m << ")";
   if (!a.agrees) {
     // The DVL read in the other convention: FLU <-> FRD turns its vectors by P.
-    const Mat3 P = Vec3(1, -1, -1).asDiagonal();
+    const Mat3 P = logs::flu_frd();
     a.other_convention_agrees = conflict(v_b_ref, v_d_meas, P, profile, nullptr).agrees();
     m << ": the data and the prior disagree";
   }

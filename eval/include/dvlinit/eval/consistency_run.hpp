@@ -9,9 +9,12 @@
 /// -> Method::estimate on the window -> the error against noise::true_terms and the covariance in
 /// the terms' units -> records.
 #include <cstdint>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/eval/consistency.hpp"
 #include "dvlinit/noise/noise_model.hpp"
@@ -26,6 +29,10 @@ struct ConsistencyWindow {
   std::size_t start = 0, count = 0;
   std::string name;  ///< "Trajectory7 from 0 s"
 };
+
+/// The calibration window of a trajectory from start_s, window_s long, as the benchmark cuts it
+/// (logs::window_samples), named "Trajectory<id> from <start_s> s".
+ConsistencyWindow calibration_window(const Trajectory& trajectory, double start_s, double window_s);
 
 /// n ETCs with every term uniform in the profile's ranges (angles about its nominal mounting,
 /// each scale, each beam bias, the noise in [lo, hi]), named "D1", "D2", ..., seeded by seed.
@@ -44,6 +51,23 @@ std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::Metho
                                                const std::vector<noise::Etc>& draws,
                                                const pipeline::SensorProfile& assumed,
                                                const ConsistencyRunOptions& options = {});
+
+/// The whole check, as dvl_consistency and dvl_benchmark --consistency-draws run it: `draws` ETCs
+/// drawn from `drawn`'s ranges (seeded by options.seed), run_consistency, and the statistics
+/// (their SBC draws seeded by the same seed).
+struct ConsistencyCheck {
+  std::vector<ConsistencyRecord> records;
+  std::vector<MethodConsistency> stats;
+};
+ConsistencyCheck check_consistency(const std::vector<pipeline::MethodPtr>& methods,
+                                   const std::vector<ConsistencyWindow>& windows,
+                                   const pipeline::SensorProfile& drawn,
+                                   const pipeline::SensorProfile& assumed, int draws,
+                                   const ConsistencyRunOptions& options);
+/// Adds consistency.json, consistency.md and the records (CSV, records_file) in dir to outputs.
+void write_consistency(OutputSet& outputs, const std::filesystem::path& dir,
+                       const ConsistencyCheck& check, const nlohmann::ordered_json& meta,
+                       const std::string& records_file);
 
 /// The Bayesian Cramer-Rao bound of pitch and yaw [deg] of one noised window at the truth: the
 /// inverse of the window's Fisher information under the draw's white noise (the reference's per

@@ -17,6 +17,8 @@ const char* body_frame_name(BodyFrame f);
 BodyFrame parse_body_frame(const std::string& name, const std::string& what);
 /// P = diag(1, -1, -1): FLU <-> FRD for vectors; rotations turn as P R P.
 Mat3 flu_frd();
+/// The turn of a vector given in convention f into FRD: P for FLU, the identity for FRD.
+Mat3 to_frd(BodyFrame f);
 /// A DVL axes convention (--dvl-frame): "frd", "flu", or three Euler angles [deg] "phi,theta,psi"
 /// (ZYX) of R with v_frd = R v_as_logged. Throws ConfigError naming `what` and the accepted forms.
 Mat3 parse_dvl_axes(const std::string& text, const std::string& what);

@@ -28,11 +28,11 @@ struct VehicleLog {
   BodyFrame body_frame = BodyFrame::frd;    ///< the input's convention: outputs are given in it
   std::string body_frame_id, dvl_frame_id;  ///< frame ids of the input (ROS), "" when it has none
   std::string dvl_topic;                    ///< the DVL's topic (bags)
-  /// The DVL's axes as read: dvl.v = dvl_axes * (the vector as the log has it). "frd" (identity:
-  /// the A-KIT layout, a plain CSV, marine_acoustic_msgs/Dvl, which documents its own axes),
-  /// "flu" (P = diag(1, -1, -1): a ROS twist of an FLU body), or "euler a,b,c" (--dvl-frame).
+  /// The DVL's axes as read, in parse_dvl_axes' form (frames.hpp): dvl.v = parse_dvl_axes(dvl_axes)
+  /// * (the vector as the log has it). "frd" (the A-KIT layout, a plain CSV,
+  /// marine_acoustic_msgs/Dvl, which documents its own axes), "flu" (a ROS twist of an FLU
+  /// body), or "phi,theta,psi" (--dvl-frame).
   std::string dvl_axes = "frd";
-  Mat3 dvl_axes_matrix = Mat3::Identity();
   std::vector<std::string> warnings;  ///< what the reader noticed (a file cut off, ...)
   std::string sensor;    ///< the sensor profile the log names (a name or a file), "" when none
   bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,

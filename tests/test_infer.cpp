@@ -273,3 +273,102 @@ TEST_CASE("dvl_infer refuses a window the prior cannot explain, naming --dvl-fra
   CHECK(test::run(base + (dir.path / "bad").string() + " --dvl-frame up", &out) != 0);
   CHECK_THAT(out, Contains("--dvl-frame: expected frd, flu or three Euler angles"));
 }
+
+TEST_CASE("dvl_infer on ROS 1 bags written by Python rosbag, the DVL twist in FLU and in FRD",
+          "[infer][bags][prior_check]") {
+  // Bags written by another implementation (Debian's Python rosbag, tests/python/make_bags.py) of
+  // one noised, sway-excited run (roll observable): the DVL twist in REP-103 axes (FLU), and in
+  // the DVL's own axes (FRD, as a marine_acoustic_msgs-style driver publishes it). The FLU bag and
+  // the FRD bag read with --dvl-frame frd are the same data: the same estimate. The FRD bag read
+  // as the default FLU is a T_d^b 180 deg off in roll: refused, naming --dvl-frame frd.
+  const std::string py = "/usr/bin/python3";
+  DVLINIT_NEEDS(
+      test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
+      py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
+  test::TempDir dir;
+  const auto d = dir.path.string();
+  std::string out;
+  std::ofstream(dir.path / "etc.toml")
+      << "[[etc]]\nname = \"B\"\neuler_deg = [1.0, -4.7, 6.4]\nscale_pct = [0.2, 0.1, 0.1]\n"
+         "bias_beam = [0.0001, 0.0002, 0.0001, 0.0001]\ndvl_std = 0.002\ngnss_std = 0.005\n";
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario square --id 1 --seed 5 --duration-s 200 --current-mps 0.6 "
+                        "--osc-period-s 10 --out " +
+                        d + "/sim",
+                    &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_noise") + " --data " + d + "/sim --etcs " + d +
+                        "/etc.toml --etc B --role calib --out " + d + "/noised",
+                    &out) == 0);
+  const std::string make =
+      py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised 1 ";
+  REQUIRE(test::run(make + d + "/flu.bag --jitter-s 0.04 --seed 1", &out) == 0);
+  REQUIRE(test::run(make + d + "/frd.bag --jitter-s 0.04 --seed 1 --dvl-axes frd", &out) == 0);
+  const std::string infer =
+      test::tool("dvl_infer") + " --method physics --threads 1 --calib " + d + "/";
+  auto estimate = [&](const std::string& args, const std::string& res) {
+    INFO(args);
+    REQUIRE(test::run(infer + args + " --out " + d + "/" + res, &out) == 0);
+    nlohmann::json est;
+    std::ifstream(d + "/" + res + "/estimate.json") >> est;
+    return est;
+  };
+  const auto flu = estimate("flu.bag", "flu");
+  const auto frd = estimate("frd.bag --dvl-frame frd", "frd");
+  CHECK(flu["dvl_axes"] == "flu");
+  CHECK(frd["dvl_axes"] == "frd");
+  for (int a = 0; a < 3; ++a)
+    CHECK(std::abs(flu["euler_deg"][a].get<double>() - frd["euler_deg"][a].get<double>()) < 1e-9);
+  CHECK(test::run(infer + "frd.bag --out " + d + "/wrong", &out) != 0);
+  CHECK_THAT(out, Contains("The DVL's axes were read as flu"));
+  CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+  CHECK_FALSE(std::filesystem::exists(dir.path / "wrong" / "estimate.json"));
+}
+
+TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL conventions",
+          "[infer][ros2][prior_check]") {
+  // tests/data/ros2 (written by @mcap/core and @foxglove/rosmsg2-serialization, README there):
+  // the same DVL velocity as /dvl/twist in FRD, /dvl/twist_flu in FLU and /dvl/data
+  // (marine_acoustic_msgs/Dvl, which documents FRD-like axes), the odometry in FLU. Read in the
+  // right axes all three give one estimate; /dvl/twist read as the default FLU mirrors the 0.2 m/s
+  // lateral velocity (about 22 deg of yaw, beyond generic's 10 deg range): refused, naming the
+  // frame. Both storages: MCAP and the rosbag2 SQLite of Jazzy. The window is 8-19 s, where every
+  // DVL message of all three topics is valid (the fixtures flag some before).
+  const std::string fixtures = std::string(DVLINIT_SOURCE_DIR) + "/tests/data/ros2/";
+  test::TempDir dir;
+  std::string out;
+  for (const std::string file : {"dvl_zstd.mcap", "jazzy.db3"}) {
+    INFO(file);
+    const std::string infer =
+        test::tool("dvl_infer") +
+        " --method physics --threads 1 --calib-start-s 8 --calib-window-s 11 --rate-hz 1 "
+        "--ref-topic /odom --calib " +
+        fixtures + file + " ";
+    auto estimate = [&](const std::string& args, const std::string& res) {
+      INFO(args);
+      const auto o = dir.path / (file + res);
+      REQUIRE(test::run(infer + args + " --out " + o.string(), &out) == 0);
+      nlohmann::json est;
+      std::ifstream(o / "estimate.json") >> est;
+      return est;
+    };
+    std::vector<nlohmann::json> same;
+    same.push_back(estimate("--dvl-topic /dvl/twist --dvl-frame frd", "frd"));
+    if (file == "dvl_zstd.mcap") {  // the other topics are in the MCAP fixture only
+      same.push_back(estimate("--dvl-topic /dvl/twist_flu", "flu"));
+      same.push_back(estimate("--dvl-topic /dvl/data", "dvl"));
+      CHECK(same[1]["dvl_axes"] == "flu");
+      CHECK(same[2]["dvl_axes"] == "frd");
+    }
+    // The twists give the same estimate to rounding; /dvl/data's to 1e-3 deg: its own invalid
+    // messages (2.5-5 s) start its spans elsewhere, so the 1 Hz grid the 4 Hz DVL is averaged
+    // onto sits elsewhere (4e-4 deg measured).
+    for (std::size_t i = 0; i < same.size(); ++i)
+      for (int a = 0; a < 3; ++a)
+        CHECK(std::abs(same[i]["euler_deg"][a].get<double>() -
+                       same[0]["euler_deg"][a].get<double>()) < (i == 2 ? 1e-3 : 1e-9));
+    CHECK(std::abs(same[0]["euler_deg"][2].get<double>()) < 1.0);  // the fixture's DVL is the body
+    CHECK(test::run(infer + "--dvl-topic /dvl/twist --out " + (dir.path / "wrong").string(),
+                    &out) != 0);
+    CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+  }
+}

@@ -5,7 +5,9 @@ as a vehicle would log them, for dvl_infer's bag tests and the bad-input table.
 The DVL column of TrajectoryN/DVL_trajectoryN.csv is the DVL-frame velocity (FRD), the reference
 REF_trajectoryN.csv (dvl_noise writes it) or else the GT body velocity (FRD); a bag holds both in
 REP-103 axes (forward-left-up: y and z negated):
-  - DVL: geometry_msgs/TwistWithCovarianceStamped on /dvl/twist, frame dvl_link, at the log's
+  - DVL: geometry_msgs/TwistWithCovarianceStamped on /dvl/twist, frame dvl_link, in FLU (or,
+    with --dvl-axes frd, in the DVL's own axes, x forward and z down, as a driver following
+    marine_acoustic_msgs/Dvl's convention publishes it), at the log's
     stamps plus a uniform jitter of +-JITTER s (seeded), or resampled to --dvl-rate-hz (linear);
     dropouts (--dropout START,LENGTH, repeatable) remove its messages there;
   - reference: nav_msgs/Odometry on /nav/odom, child_frame_id base_link, at --ref-rate-hz (linear
@@ -14,6 +16,7 @@ REP-103 axes (forward-left-up: y and z negated):
 
     make_bags.py DATA_DIR TRAJECTORY OUT.bag [--jitter-s 0.04] [--dropout 100,7] [--dvl-rate-hz 4]
         [--ref-rate-hz 10] [--seed 1] [--csv-prefix PREFIX] [--duration-s S] [--start-s 1000]
+        [--dvl-axes flu|frd]
 
 With --csv-prefix it also writes PREFIX.csv (the DVL) and PREFIX_odom.csv (the odometry) in the
 layout of `rostopic echo -b BAG -p TOPIC` (columns %time, field.header.stamp [ns], ...), which
@@ -94,6 +97,8 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--start-s", type=float, default=1000.0, help="ROS time of the first stamp [s]")
     p.add_argument("--csv-prefix", default="")
+    p.add_argument("--dvl-axes", choices=["flu", "frd"], default="flu",
+                   help="the axes of the DVL twist: flu (REP-103, as the body) or frd (the DVL's own)")
     p.add_argument("--duration-s", type=float, default=0.0, help="repeat the log until this long (0: as it is)")
     a = p.parse_args()
 
@@ -136,7 +141,7 @@ def main():
         m.header.seq = seq
         m.header.stamp = rospy.Time.from_sec(stamp)
         m.header.frame_id = "dvl_link"
-        vf = flu(v)
+        vf = flu(v) if a.dvl_axes == "flu" else list(v)
         m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = vf
         cov = [0.0] * 36
         for k in range(3):

@@ -39,8 +39,11 @@ consistency() {  # name, draws, dvl_consistency arguments...
 consistency sim_default 400 --data "$fam/sim_default" --windows 1 --title "simulated default, window 1"
 consistency akit 100 --data "$akit" --sensor akit --windows 2,7,10 \
   --title "A-KIT windows 2, 7, 10 (first 25 s)"
+consistency akit_window10 100 --data "$akit" --sensor akit --windows 10 \
+  --title "A-KIT window 10, the other roles' calibration (first 25 s)"
 consistency sim_vehicle_a 200 --data "$fam/sim_vehicle_a" --sensor generic --draw-sensor simulated \
   --windows 1 --title "simulated vehicle a, no profile (generic)"
 consistency sim_vehicle_b 200 --data "$fam/sim_vehicle_b" --sensor generic --draw-sensor simulated \
   --windows 1 --title "simulated vehicle b, no profile (generic)"
+$py scripts/consistency_table.py "$res" > /dev/null  # consistency/summary.md: every family
 echo "results: regenerated $res" >&2

@@ -24,7 +24,12 @@ and prints the table.
                     same per-rank batch, with the all-reduce's share of the step time,
                     the all-reduce overlapped with backward and after it
 
-  /usr/bin/python3 bench/run_bench.py [--quick] [--only train,epoch,latency,infer,gemm,ddp]
+  figure 7  logs    reading 1-hour vehicle logs: a ROS 1 bag (log_bench read, and dvl_infer
+                    --method baseline as a user runs it) against Python's rosbag reading the
+                    same two topics; an MCAP in zstd and in uncompressed chunks (log_bench
+                    read) against `cat FILE > /dev/null` and `zstd -d -c` of the same bytes
+
+  /usr/bin/python3 bench/run_bench.py [--quick] [--only train,epoch,latency,infer,gemm,ddp,logs]
       [--repeats N] [--build-dir build] [--data DIR] [--work runs/bench] [--out bench/results.json]
   /usr/bin/python3 bench/run_bench.py --table bench/results.json   # print the table of a results file
 """
@@ -44,7 +49,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PY = "/usr/bin/python3"  # Debian's python3 with python3-torch (the same LibTorch as dvlinit)
-FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp"]
+FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp", "logs"]
 NETS = {"resalign": ("train_resalign", "configs/train_resalign.toml", "configs/pack_resalign.toml", "resalignnet"),
         "dcnet": ("train_dcnet", "configs/train_dcnet.toml", "configs/pack_dcnet.toml", "dcnet")}
 
@@ -289,6 +294,67 @@ def fig_infer(R, data, rep):
     R.record("infer", "100_logs_400s", "dvlinit", rep, {**t, "logs": 100, "startup_wall_s": s["wall_s"],
                                                          "startup_peak_rss_kb": s.get("peak_rss_kb")})
     log(f"infer: {t['wall_s']:.2f} s wall, {t['peak_rss_kb'] / 1024:.0f} MB peak RSS (--help alone {s['wall_s']:.2f} s)")
+
+
+def prepare_logs(R):
+    """1-hour logs, DVL at 4 Hz and odometry at 50 Hz: a ROS 1 bag of a simulated lawnmower
+    (dvl_simulate + tests/python/make_bags.py) and an MCAP in zstd and in uncompressed chunks
+    (log_bench write-mcap); the MCAP's bytes also as one zstd frame, for `zstd -d`."""
+    d = os.path.join(R.work, "logs_1h")
+    os.makedirs(d, exist_ok=True)
+    bag = os.path.join(d, "long.bag")
+    if not os.path.exists(bag):
+        R.run([R.b("dvl_simulate"), "--scenario", "lawnmower", "--duration-s", "3600", "--seed", "5",
+               "--out", os.path.join(d, "sim")], what="simulate_1h")
+        R.run([PY, os.path.join(ROOT, "tests", "python", "make_bags.py"), os.path.join(d, "sim"), "1", bag + ".tmp",
+               "--dvl-rate-hz", "4", "--ref-rate-hz", "50", "--jitter-s", "0.02"], what="make_bag")
+        os.replace(bag + ".tmp", bag)
+    mcap = {}
+    for comp in ("zstd", "none"):
+        mcap[comp] = os.path.join(d, f"mission_1h_{comp}.mcap")
+        if not os.path.exists(mcap[comp]):
+            R.run([R.b("log_bench"), "write-mcap", mcap[comp] + ".tmp", "1", comp], what="write_mcap")
+            os.replace(mcap[comp] + ".tmp", mcap[comp])
+    zst = mcap["none"] + ".zst"
+    if shutil.which("zstd") and not os.path.exists(zst):
+        R.run(["zstd", "-q", "-f", "-3", mcap["none"], "-o", zst], what="zstd")
+    return {"bag": bag, "mcap": mcap, "zst": zst if os.path.exists(zst) else None}
+
+
+def fig_logs(R, logs, rep):
+    bag = logs["bag"]
+    mb = os.path.getsize(bag) / 1e6
+    for impl in interleave(rep):
+        if impl == "dvlinit":
+            so, t = R.run([R.b("log_bench"), "read", bag, "/dvl/twist", "/nav/odom"], what="bag_read")
+            got = json.loads(so)
+            R.record("logs", "bag_1h", "dvlinit", rep, {"wall_s": t["wall_s"], "read_s": got["read_s"], "mb": mb,
+                                                        "messages": got["dvl_messages"] + got["ref_messages"],
+                                                        "load1_before": t["load1_before"]})
+            out = os.path.join(R.work, "logs_1h", "infer_out")
+            _, ti = R.run([R.b("dvl_infer"), "--method", "baseline", "--calib", bag, "--out", out, "--threads", "1"],
+                          what="bag_infer")
+            _, th = R.run([R.b("dvl_infer"), "--help"], what="infer_help")
+            R.record("logs", "bag_1h_dvl_infer", "dvlinit", rep, {"wall_s": ti["wall_s"], "startup_wall_s": th["wall_s"]})
+        else:
+            so, t = R.run([PY, os.path.join(HERE, "bag_read.py"), bag], what="bag_read_py")
+            got = json.loads(so)
+            R.record("logs", "bag_1h", "python", rep, {"wall_s": t["wall_s"], "read_s": got["read_s"], "mb": mb,
+                                                       "messages": got["messages"], "load1_before": t["load1_before"]})
+    for comp, f in logs["mcap"].items():
+        mb = os.path.getsize(f) / 1e6
+        R.run(["sh", "-c", 'cat "$0" > /dev/null', f], what="warm")  # the page cache, for both sides
+        for impl in interleave(rep):
+            if impl == "dvlinit":
+                _, t = R.run([R.b("log_bench"), "read", f, "/dvl/twist", "/odom"], what=f"mcap_{comp}")
+            else:
+                _, t = R.run(["sh", "-c", 'cat "$0" > /dev/null', f], what="cat")
+            R.record("logs", f"mcap_1h_{comp}", "dvlinit" if impl == "dvlinit" else "cat", rep,
+                     {"wall_s": t["wall_s"], "mb": mb, "mb_per_s": mb / t["wall_s"]})
+        if comp == "zstd" and logs["zst"]:
+            _, t = R.run(["sh", "-c", 'zstd -q -d -c "$0" > /dev/null', logs["zst"]], what="zstd_d")
+            R.record("logs", "mcap_1h_zstd", "zstd_cli", rep, {"wall_s": t["wall_s"], "mb": mb, "mb_per_s": mb / t["wall_s"]})
+    log(f"logs: repeat {rep + 1} done")
 
 
 def fig_gemm(R, rep):
@@ -592,10 +658,51 @@ def summarise(raw, flops):
                 if "scaling_efficiency" + name in head[0]:
                     s["ddp_scaling_efficiency_2proc" + name] = head[0]["scaling_efficiency" + name]
                     s["ddp_allreduce_share_2proc" + name] = head[0].get("allreduce_share" + name)
+
+    # Figure 7.
+    p = [(c, q) for c, q in pairs(raw, "logs", "bag_1h", "wall_s") if c and q]
+    if p:
+        lg = {"bag_mb": side(raw, "logs", "bag_1h", "dvlinit", "mb")[0],
+              "bag_messages": side(raw, "logs", "bag_1h", "dvlinit", "messages")[0],
+              "bag_dvlinit_wall_s": median([c for c, _ in p]),
+              "bag_python_read_s": median(side(raw, "logs", "bag_1h", "python", "read_s")),
+              "bag_ratio_vs_python": median([py_read / c for (c, _), py_read in
+                                             zip(p, side(raw, "logs", "bag_1h", "python", "read_s"))]),
+              "bag_dvl_infer_wall_s": median(side(raw, "logs", "bag_1h_dvl_infer", "dvlinit", "wall_s")),
+              "dvl_infer_startup_wall_s": median(side(raw, "logs", "bag_1h_dvl_infer", "dvlinit", "startup_wall_s")),
+              "repeats": len(p), "max_load1": max_load(raw, "logs", "bag_1h")}
+        for comp in ("zstd", "none"):
+            case = f"mcap_1h_{comp}"
+            q = [(c, k) for c, k in pairs(raw, "logs", case, "wall_s", "dvlinit", "cat") if c and k]
+            if not q:
+                continue
+            lg[f"mcap_{comp}_mb"] = side(raw, "logs", case, "dvlinit", "mb")[0]
+            lg[f"mcap_{comp}_reader_mb_per_s"] = median(side(raw, "logs", case, "dvlinit", "mb_per_s"))
+            lg[f"mcap_{comp}_cat_mb_per_s"] = median(side(raw, "logs", case, "cat", "mb_per_s"))
+            lg[f"mcap_{comp}_fraction_of_cat"] = median([k / c for c, k in q])
+            z = [(k, zc) for k, zc in pairs(raw, "logs", case, "wall_s", "cat", "zstd_cli") if k and zc]
+            if z:
+                lg[f"mcap_{comp}_zstd_cli_mb_per_s"] = median(side(raw, "logs", case, "zstd_cli", "mb_per_s"))
+                lg[f"mcap_{comp}_zstd_cli_fraction_of_cat"] = median([k / zc for k, zc in z])
+        s["logs"] = lg
+        s["bag_read_ratio_vs_python"] = lg["bag_ratio_vs_python"]
+        for comp in ("zstd", "none"):
+            if f"mcap_{comp}_fraction_of_cat" in lg:
+                s[f"mcap_{comp}_read_fraction_of_cat"] = lg[f"mcap_{comp}_fraction_of_cat"]
     return s
 
 
 DEFINITIONS = {
+    "bag_read_ratio_vs_python": "a 1-hour ROS 1 bag (DVL 4 Hz, odometry 50 Hz): Python rosbag's read_messages loop "
+                                "over both topics (interpreter start and import not included) / the whole "
+                                "`log_bench read` process (read_log into the tools' streams), median of the "
+                                "paired ratios; target >= 5",
+    "mcap_zstd_read_fraction_of_cat": "a 1-hour MCAP in 1 MiB zstd chunks: the file's bytes per second through "
+                                      "the whole `log_bench read` process (decompression, CRCs, CDR, streams) / "
+                                      "through `cat FILE > /dev/null`, the file in the page cache, median of the "
+                                      "paired ratios; target >= 0.25. figures.logs.mcap_zstd_zstd_cli_fraction_of_cat: "
+                                      "the same for `zstd -d -c` of the same bytes as one frame (decompression alone)",
+    "mcap_none_read_fraction_of_cat": "the same MCAP in uncompressed chunks",
     "latency_ratio_vs_python": "Python eager median / dvlinit TorchScript median, single window through ResAlignNet "
                                "+ DCNet (batch 1, 1 thread), median over repeats of the paired ratio",
     "train_ratio_vs_python_b64": "dvlinit / Python training samples/s at batch 64: geometric mean over "
@@ -709,9 +816,25 @@ def table(res):
                      f"pass: 2 ranks' global samples/s; 1 rank's (waiting for the all-reduce "
                      f"{100 * e['allreduce_share']:.1f} % of the step{no}) | {fmt(e['ddp_samples_per_s'])}; "
                      f"{fmt(e['single_samples_per_s'])} | - | efficiency {e['scaling_efficiency']:.2f} |")
+    if "logs" in s:
+        g = s["logs"]
+        lines.append(f"| 7 | reading a 1-hour ROS 1 bag ({g['bag_mb']:.0f} MB, {g['bag_messages']:,} messages): "
+                     f"`log_bench read` process / rosbag's loop; `dvl_infer --method baseline` on it "
+                     f"{g['bag_dvl_infer_wall_s']:.2f} s (process start {g['dvl_infer_startup_wall_s']:.2f} s) | "
+                     f"{g['bag_dvlinit_wall_s']:.2f} s | {g['bag_python_read_s']:.2f} s | {g['bag_ratio_vs_python']:.2f} |")
+        for comp in ("zstd", "none"):
+            if f"mcap_{comp}_fraction_of_cat" in g:
+                zc = (f"; `zstd -d` alone {g[f'mcap_{comp}_zstd_cli_mb_per_s']:.0f} MB/s, "
+                      f"{100 * g[f'mcap_{comp}_zstd_cli_fraction_of_cat']:.1f} % of cat"
+                      if f"mcap_{comp}_zstd_cli_fraction_of_cat" in g else "")
+                lines.append(f"| 7 | reading a 1-hour MCAP, {comp} chunks ({g[f'mcap_{comp}_mb']:.1f} MB), MB/s of "
+                             f"the file: reader / `cat`{zc} | {g[f'mcap_{comp}_reader_mb_per_s']:.0f} | "
+                             f"cat {g[f'mcap_{comp}_cat_mb_per_s']:.0f} | "
+                             f"{100 * g[f'mcap_{comp}_fraction_of_cat']:.1f} % of cat |")
     keys = [k for k in ("latency_ratio_vs_python", "latency_ratio_vs_python_jit", "train_ratio_vs_python_b64",
                         "train_gemm_fraction_b256", "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb",
-                        "epoch_ratio_vs_python", "ddp_scaling_efficiency_2proc", "ddp_allreduce_share_2proc") if k in s]
+                        "epoch_ratio_vs_python", "ddp_scaling_efficiency_2proc", "ddp_allreduce_share_2proc",
+                        "bag_read_ratio_vs_python", "mcap_zstd_read_fraction_of_cat") if k in s]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)
@@ -852,7 +975,8 @@ def main():
     tools = {"train": ["train_resalign", "train_dcnet", "dvl_pack", "bench_flops", "bench_gemm"],
              "epoch": ["train_resalign", "train_dcnet", "dvl_pack"], "latency": ["bench_latency", "bench_flops"],
              "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"],
-             "ddp": ["train_resalign", "train_dcnet", "dvl_pack"]}
+             "ddp": ["train_resalign", "train_dcnet", "dvl_pack"],
+             "logs": ["log_bench", "dvl_infer", "dvl_simulate"]}
     missing = sorted({t for f in only for t in tools[f] if not os.path.exists(os.path.join(a.build_dir, "bin", t))})
     if missing:
         sys.exit(f"bench: {', '.join(missing)} not in {a.build_dir}/bin; build first: scripts/setup.sh, or "
@@ -895,6 +1019,7 @@ def main():
             f"DCNet {flops['dcnet']['forward_flops']:,}; Python cross-check "
             f"{'matches' if all(c['per_layer_match'] for c in flop_check.values()) else 'DIFFERS'}")
     cases = [(net, b, t) for net in ("resalign", "dcnet") for b in (64, 256) for t in (1, 2)]
+    logs = prepare_logs(R) if "logs" in only else None
     for rep in range(a.repeats):
         log(f"repeat {rep + 1}/{a.repeats}")
         if "gemm" in only:
@@ -909,6 +1034,8 @@ def main():
             fig_epoch(R, packs, rep)
         if "ddp" in only:
             fig_ddp(R, packs, rep, [("resalign", 64), ("resalign", 256), ("dcnet", 64)])
+        if "logs" in only:
+            fig_logs(R, logs, rep)
     # The peak once more at the end of the run: the machine may have changed under us.
     if "gemm" in only and a.repeats > 1:
         fig_gemm(R, a.repeats)

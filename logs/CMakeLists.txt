@@ -25,3 +25,10 @@ if(DVLINIT_HAVE_ROSBAG)
   target_include_directories(dvlinit_logs SYSTEM PRIVATE ${DVLINIT_ROSBAG_INCLUDE_DIRS})
   target_compile_definitions(dvlinit_logs PUBLIC DVLINIT_WITH_ROS1=1)
 endif()
+
+# The readers' speed (scripts/bench.sh --only logs): a mission MCAP written, and any log read
+# through read_log; bench/ itself is built with LibTorch only.
+add_executable(log_bench tools/log_bench.cpp)
+target_link_libraries(log_bench PRIVATE dvlinit::logs dvlinit::ros2)
+dvlinit_set_warnings(log_bench)
+dvlinit_sanitize(log_bench)

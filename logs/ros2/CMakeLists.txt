@@ -28,9 +28,3 @@ dvlinit_library(ros2
 target_include_directories(dvlinit_ros2 SYSTEM PRIVATE ${DVLINIT_ZSTD_INCLUDE} ${DVLINIT_LZ4_INCLUDE}
                            ${DVLINIT_SQLITE_INCLUDE} ${DVLINIT_YAML_INCLUDE})
 dvlinit_sanitize(dvlinit_ros2)
-
-# The reader's speed beside cat (bench/log_read.sh); bench/ itself is built with LibTorch only.
-add_executable(ros2_log_bench tools/ros2_log_bench.cpp)
-target_link_libraries(ros2_log_bench PRIVATE dvlinit::ros2)
-dvlinit_set_warnings(ros2_log_bench)
-dvlinit_sanitize(ros2_log_bench)

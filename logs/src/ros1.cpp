@@ -175,21 +175,20 @@ VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) 
 
   Samples dvl, ref, imu;
   try {
-    std::vector<std::string> wanted{topics.dvl, topics.reference};
-    if (!topics.imu.empty()) wanted.push_back(topics.imu);
-    rosbag::View view(bag, rosbag::TopicQuery(wanted));
-    for (const rosbag::MessageInstance& m : view) {
-      const std::string& topic = m.getTopic();
-      if (topic == topics.dvl) {
-        add_dvl(m, dvl, file, dvl_type);
-      } else if (topic == topics.reference) {
-        add_reference(m, ref, file, ref_type);
-      } else if (auto i = m.instantiate<sensor_msgs::Imu>()) {
-        imu.t.push_back(i->header.stamp.toSec());
-        imu.v.push_back(vec(i->angular_velocity));
-        imu.valid.push_back(imu.v.back().allFinite() ? 1 : 0);
-      }
-    }
+    // One view per topic: a view over several topics visits them in time order, which jumps
+    // between chunks whenever the topics were written apart (one chunk is cached), and reads
+    // each chunk again on each jump (a 1-hour bag written topic by topic: 2.7 s against 0.x s).
+    for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(topics.dvl)))
+      add_dvl(m, dvl, file, dvl_type);
+    for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(topics.reference)))
+      add_reference(m, ref, file, ref_type);
+    if (!topics.imu.empty())
+      for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(topics.imu)))
+        if (auto i = m.instantiate<sensor_msgs::Imu>()) {
+          imu.t.push_back(i->header.stamp.toSec());
+          imu.v.push_back(vec(i->angular_velocity));
+          imu.valid.push_back(imu.v.back().allFinite() ? 1 : 0);
+        }
   } catch (const DataError&) {
     throw;
   } catch (const std::exception& e) {

@@ -1,11 +1,12 @@
-// Speed of the ROS 2 log reader (bench/log_read.sh runs it beside `cat`):
-//   ros2_log_bench write FILE [HOURS [zstd|none]]
-//                                       a mission MCAP: DVL at 4 Hz (TwistWithCovarianceStamped,
-//                                       /dvl/twist) and odometry at 50 Hz (nav_msgs/msg/Odometry,
-//                                       /odom), chunks of 1 MiB (zstd by default), seeded noise
-//   ros2_log_bench read FILE            opens it and reads both topics in one pass (decompression,
-//                                       CRCs and CDR decoding included); prints the time, the
-//                                       messages and the file's MB/s
+// Speed of the log readers (scripts/bench.sh --only logs runs it beside `cat` and Python's rosbag):
+//   log_bench write-mcap FILE [HOURS [zstd|none]]
+//                             a mission MCAP: DVL at 4 Hz (TwistWithCovarianceStamped, /dvl/twist)
+//                             and odometry at 50 Hz (nav_msgs/msg/Odometry, /odom), chunks of
+//                             1 MiB (zstd by default), seeded noise
+//   log_bench read FILE DVL_TOPIC REF_TOPIC
+//                             reads both topics of any log through logs::read_log (format by
+//                             magic bytes; decompression, CRCs and decoding included) into the
+//                             streams every tool uses; prints the messages, the seconds and MB/s
 // Not a library tool (no CLI11, not installed): a benchmark beside the library.
 #include <chrono>
 #include <cstdio>
@@ -13,8 +14,8 @@
 #include <random>
 #include <string>
 
+#include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/ros2/cdr.hpp"
-#include "dvlinit/logs/ros2/log.hpp"
 #include "dvlinit/logs/ros2/mcap_writer.hpp"
 #include "dvlinit/logs/ros2/messages.hpp"
 
@@ -78,21 +79,25 @@ int write(const std::string& file, double hours, const std::string& compression)
   w.finish();
   out.close();
   if (!out) {
-    std::fprintf(stderr, "ros2_log_bench: writing %s failed\n", file.c_str());
+    std::fprintf(stderr, "log_bench: writing %s failed\n", file.c_str());
     return 1;
   }
   return 0;
 }
 
-int read(const std::string& file) {
+int read(const std::string& file, const std::string& dvl_topic, const std::string& ref_topic) {
   const auto start = std::chrono::steady_clock::now();
-  const Log log = Log::open(file);
-  const auto both = log.read_velocities(std::vector<std::string>{"/dvl/twist", "/odom"});
+  logs::LogOptions options;
+  options.topics.dvl = dvl_topic;
+  options.topics.reference = ref_topic;
+  const logs::VehicleLog log = logs::read_log(file, options);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double mb = static_cast<double>(std::filesystem::file_size(file)) / 1e6;
-  std::printf("read %zu DVL + %zu odometry messages of %.1f MB in %.3f s: %.0f MB/s\n",
-              both.at("/dvl/twist").size(), both.at("/odom").size(), mb, s, mb / s);
-  for (const auto& w : log.warnings()) std::printf("warning: %s\n", w.c_str());
+  std::printf(
+      "{\"format\": \"%s\", \"dvl_messages\": %zu, \"ref_messages\": %zu, "
+      "\"mb\": %.3f, \"read_s\": %.4f}\n",
+      log.format.c_str(), log.dvl.t_s.size(), log.ref ? log.ref->t_s.size() : std::size_t{0}, mb,
+      s);
   return 0;
 }
 
@@ -101,13 +106,15 @@ int read(const std::string& file) {
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   try {
-    if (mode == "write" && argc >= 3 && argc <= 5)
+    if (mode == "write-mcap" && argc >= 3 && argc <= 5)
       return write(argv[2], argc >= 4 ? std::stod(argv[3]) : 1.0, argc == 5 ? argv[4] : "zstd");
-    if (mode == "read" && argc == 3) return read(argv[2]);
+    if (mode == "read" && argc == 5) return read(argv[2], argv[3], argv[4]);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "ros2_log_bench: %s\n", e.what());
+    std::fprintf(stderr, "log_bench: %s\n", e.what());
     return 1;
   }
-  std::fprintf(stderr, "usage: ros2_log_bench write FILE [HOURS [zstd|none]] | read FILE\n");
+  std::fprintf(
+      stderr,
+      "usage: log_bench write-mcap FILE [HOURS [zstd|none]] | read FILE DVL_TOPIC REF_TOPIC\n");
   return 2;
 }

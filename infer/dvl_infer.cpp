@@ -36,7 +36,8 @@ struct Options {
   std::string method = "neural",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
-              out, install, sensor, csv_map, body_frame = "flu", corrected_topic, dvl_frame;
+              out, install, sensor, csv_map, body_frame = "flu", corrected_topic, dvl_frame,
+              output_format = "auto";
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -69,7 +70,12 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("apply", o.apply,
            "logs to correct (folders, ids, CSV logs or bags), comma-separated or repeated");
   cfg.bind("data", o.data, "data folder for trajectory ids");
-  cfg.bind("out", o.out, "output folder: estimate.json and <log>_corrected.csv or .bag");
+  cfg.bind("out", o.out,
+           "output folder: estimate.json and <log>_corrected.csv, .bag, .mcap or (db3) a rosbag2 "
+           "folder <log>_corrected/");
+  cfg.bind("output_format", o.output_format,
+           "form of the corrected logs: auto (the input's: a bag gives a bag, MCAP gives MCAP, db3 "
+           "a db3 folder, CSV and A-KIT folders CSV), csv, bag, mcap or db3");
   cfg.bind("threads", o.threads, "intra-op threads (default: all cores)");
   cfg.bind("csv_map", o.csv_map,
            "column map (TOML) for CSV logs of any layout (configs/csv_map_rostopic.toml)");
@@ -87,7 +93,7 @@ void bind(ConfigBinder& cfg, Options& o) {
            "DVL axes in FRD (default: from the log: the message type where it documents them "
            "(marine_acoustic_msgs/Dvl: frd), else the body's convention)");
   cfg.bind("corrected_topic", o.corrected_topic,
-           "bags: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
+           "ROS outputs: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
   cfg.bind("rate_hz", o.rate_hz,
            "rate the calibration window is resampled at when the log's own differs or is irregular "
            "(default: the "
@@ -199,12 +205,13 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
 /// body frame); its entry of estimate.json.
 nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const logs::VehicleLog& log,
                                  const pipeline::Correction& corr,
-                                 const std::optional<pipeline::InstallTerms>& terms) {
+                                 const std::optional<pipeline::InstallTerms>& terms,
+                                 const std::string& estimate) {
   const logs::CorrectedLog c = pipeline::correct_log(log, corr, terms ? &*terms : nullptr);
-  const std::filesystem::path file = logs::corrected_log_path(o.out, log);
-  if (outputs.contains(file))
+  const std::filesystem::path file = logs::corrected_log_path(o.out, log, o.output_format);
+  if (outputs.contains(file) || outputs.contains(file / "metadata.yaml"))
     throw ConfigError("--apply: two logs would both be written to " + file.string());
-  logs::write_corrected_log(outputs, file, log, c, o.corrected_topic);
+  logs::write_corrected_log(outputs, file, log, c, {o.output_format, o.corrected_topic, estimate});
   nlohmann::ordered_json a{{"log", log.source},           {"output", file.string()},
                            {"messages", c.time_s.size()}, {"dvl_messages", log.size()},
                            {"invalid", c.invalid},        {"skipped", c.skipped}};
@@ -286,6 +293,10 @@ int main(int argc, char** argv) {
       throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" +
                         o.method + "'");
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
+    const auto& formats = logs::corrected_formats();
+    if (std::find(formats.begin(), formats.end(), o.output_format) == formats.end())
+      throw ConfigError("--output-format: expected auto, csv, bag, mcap or db3, got '" +
+                        o.output_format + "'");
     if (o.rate_hz < 0 || o.max_gap_s < 0)
       throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
@@ -340,8 +351,10 @@ int main(int argc, char** argv) {
     // kill (even SIGKILL) leaves the previous results.
     OutputSet outputs;
     Progress bar("applying", o.apply.size(), "logs");
+    const std::string estimate = est.dump(2);  // into each ROS 2 output (before "applied")
     for (const auto& spec : o.apply) {
-      est["applied"].push_back(apply_log(outputs, o, logs::read_log(spec, lo), corr, terms));
+      est["applied"].push_back(
+          apply_log(outputs, o, logs::read_log(spec, lo), corr, terms, estimate));
       bar.tick();
     }
     bar.finish();

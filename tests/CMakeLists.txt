@@ -44,7 +44,7 @@ endforeach()
 dvlinit_test(test_uncertainty SOURCES test_uncertainty.cpp
              LIBS dvlinit::eval dvlinit::logs dvlinit::parameter_files)
 dvlinit_sanitize(test_uncertainty)
-dvlinit_test(test_streams SOURCES test_streams.cpp LIBS dvlinit::pipeline dvlinit::logs)
+dvlinit_test(test_streams SOURCES test_streams.cpp LIBS dvlinit::pipeline dvlinit::logs dvlinit::ros2)
 dvlinit_sanitize(test_streams)
 dvlinit_test(test_consistency SOURCES test_consistency.cpp LIBS dvlinit::eval)
 dvlinit_sanitize(test_consistency)

@@ -370,5 +370,29 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
     CHECK(test::run(infer + "--dvl-topic /dvl/twist --out " + (dir.path / "wrong").string(),
                     &out) != 0);
     CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+    CHECK_FALSE(std::filesystem::exists(dir.path / "wrong"));
+    // The corrected log follows the input (MCAP: MCAP; db3: a rosbag2 folder of db3), or
+    // --output-format; each carries the estimate.json it was corrected with.
+    const std::string stem = std::filesystem::path(file).stem().string();
+    const bool db3 = file == "jazzy.db3";
+    for (const std::string format : {"auto", db3 ? "mcap" : "db3"}) {
+      INFO(format);
+      const auto o = dir.path / ("applied_" + format);
+      REQUIRE(test::run(infer + "--dvl-topic /dvl/twist --dvl-frame frd --apply " + fixtures +
+                            file + " --output-format " + format + " --out " + o.string(),
+                        &out) == 0);
+      const bool folder = format == "db3" || (format == "auto" && db3);
+      const auto written = o / (stem + (folder ? "_corrected" : "_corrected.mcap"));
+      CHECK(std::filesystem::exists(folder ? written / (stem + "_corrected_0.db3") : written));
+      nlohmann::json est;
+      std::ifstream(o / "estimate.json") >> est;
+      CHECK(est["applied"][0]["output"] == written.string());
+      CHECK(est["applied"][0]["messages"].get<int>() > 0);
+      CHECK(est["applied"][0]["vrmse_vs_reference"].get<double>() < 0.05);
+    }
+    CHECK(test::run(infer + "--dvl-topic /dvl/twist --dvl-frame frd --output-format rosbag --out " +
+                        (dir.path / "badformat").string(),
+                    &out) != 0);
+    CHECK_THAT(out, Contains("--output-format") && Contains("rosbag"));
   }
 }

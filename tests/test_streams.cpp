@@ -6,6 +6,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/logs/csv_map.hpp"
 #include "dvlinit/logs/read.hpp"
+#include "dvlinit/logs/ros2/mcap.hpp"
 #include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/apply_log.hpp"
 #include "dvlinit/pipeline/correction.hpp"
@@ -227,7 +228,12 @@ TEST_CASE("read_log: ROS 2 logs by their magic bytes, each stream in its documen
     CHECK(fixture_error(log.dvl) < kStampTol);
     REQUIRE(log.ref);
     CHECK(fixture_error(*log.ref) < kStampTol);  // the odometry's FLU twist, turned to FRD
-    CHECK(corrected_log_path("out", log).extension() == ".mcap");
+    // The output follows the input: MCAP in, MCAP out; db3 in, a rosbag2 folder of db3 out.
+    CHECK(corrected_log_path("out", log).extension() == (log.format == "mcap" ? ".mcap" : ""));
+    CHECK(corrected_log_path("out", log, "mcap").extension() == ".mcap");
+    CHECK(corrected_log_path("out", log, "csv").extension() == ".csv");
+    CHECK_THROWS_WITH(corrected_log_path("out", log, "rosbag"),
+                      Contains("--output-format") && Contains("db3") && Contains("rosbag"));
   }
   // A twist without documented axes takes the body's convention (FLU here): the FRD twist read
   // so is mirrored, which --dvl-frame frd undoes and the flu twist does not need.
@@ -248,26 +254,47 @@ TEST_CASE("read_log: ROS 2 logs by their magic bytes, each stream in its documen
   CHECK_THROWS_WITH(read_log(mcap, o), Contains("/no/such/topic"));
 }
 
-TEST_CASE("write_corrected_log: MCAP in, MCAP out, read back in the body's axes", "[logs][ros2]") {
+TEST_CASE("write_corrected_log: the input's ROS 2 format out, or the one asked for, read back",
+          "[logs][ros2]") {
+  // MCAP in: MCAP out (auto) or a db3 folder (--output-format db3); db3 in: a db3 folder.
+  const auto [input, format, dvl_topic] =
+      GENERATE(std::make_tuple("dvl_zstd.mcap", "auto", "/dvl/data"),
+               std::make_tuple("dvl_zstd.mcap", "db3", "/dvl/data"),
+               std::make_tuple("jazzy.db3", "auto", "/dvl/twist"));
+  INFO(input << " --output-format " << format);
   LogOptions o;
-  o.topics.dvl = "/dvl/data";
+  o.topics.dvl = dvl_topic;
+  o.topics.dvl_frame = o.topics.dvl == "/dvl/twist" ? "frd" : "";
   o.topics.reference = "/odom";
   o.topics.body_frame = BodyFrame::flu;
-  const VehicleLog in = read_log((kRos2Fixtures / "dvl_zstd.mcap").string(), o);
+  const VehicleLog in = read_log((kRos2Fixtures / input).string(), o);
   // T_d^b a yaw of 10 deg, k and b non-zero: the output is that map of the DVL, in FLU on the wire.
   const Correction c = Correction::from_terms("t", euler_deg_to_matrix(Vec3(0, 0, 10)),
                                               Vec3(0.01, 0, 0), Vec3(0, 0.002, 0));
   const CorrectedLog corrected = correct_log(in, c, nullptr);
   test::TempDir dir;
-  const auto file = corrected_log_path(dir.path, in);
+  const auto file = corrected_log_path(dir.path, in, format);
+  const bool db3 = std::string(format) == "db3" || in.format == "db3";
+  CHECK(file.filename() == in.name + (db3 ? "_corrected" : "_corrected.mcap"));
+  const std::string estimate = R"({"euler_deg": [0, 0, 10]})";
   {
     OutputSet outputs;
-    write_corrected_log(outputs, file, in, corrected);
+    write_corrected_log(outputs, file, in, corrected, {format, "", estimate});
     outputs.commit();
   }
+  if (db3) {
+    CHECK(std::filesystem::is_regular_file(file / "metadata.yaml"));
+    CHECK(std::filesystem::is_regular_file(file / (in.name + "_corrected_0.db3")));
+  } else {
+    const auto meta = ros2::McapReader::open(file).metadata();
+    REQUIRE(meta.size() == 1);
+    CHECK(meta[0].values.at("estimate") == estimate);
+  }
   LogOptions back = o;
-  back.topics.dvl = back.topics.reference = "/dvl/data_corrected";
+  back.topics.dvl = back.topics.reference = o.topics.dvl + "_corrected";
+  back.topics.dvl_frame = "";
   const VehicleLog out = read_log(file.string(), back);
+  CHECK(out.format == (db3 ? "db3" : "mcap"));
   REQUIRE(out.dvl.size() == corrected.time_s.size());
   double err = 0;
   for (std::size_t i = 0; i < out.dvl.size(); ++i) {

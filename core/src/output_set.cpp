@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <random>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -178,6 +180,32 @@ void check_output_dir(const fs::path& dir) {
   if (::access(a.c_str(), W_OK) != 0)
     throw std::runtime_error(dir.string() + ": cannot create the output folder in " + a.string() +
                              " (" + std::strerror(errno) + ")");
+}
+
+void OutputSet::add_copy(const std::filesystem::path& target, const std::filesystem::path& source) {
+  std::ifstream in(source, std::ios::binary);
+  if (!in) throw std::runtime_error(target.string() + ": cannot read " + source.string());
+  add(target, [&in](std::ostream& out) { out << in.rdbuf(); });
+}
+
+ScratchDir::ScratchDir(const std::string& prefix) {
+  std::random_device rd;  // a name, not a draw of the results
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    path_ = std::filesystem::temp_directory_path() /
+            (prefix + "_" + std::to_string(rd()) + "_" + std::to_string(::getpid()));
+    std::error_code ec;
+    if (std::filesystem::create_directory(path_, ec)) return;
+    if (ec)
+      throw std::runtime_error("cannot create a scratch folder " + path_.string() + ": " +
+                               ec.message());
+  }
+  throw std::runtime_error("cannot create a scratch folder under " +
+                           std::filesystem::temp_directory_path().string());
+}
+
+ScratchDir::~ScratchDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
 }
 
 }  // namespace dvlinit

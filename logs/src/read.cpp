@@ -176,20 +176,38 @@ void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, c
         << format_double(v(i, 1)) << ',' << format_double(v(i, 2)) << '\n';
 }
 
-std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log) {
-  const bool ros2 = log.format == "mcap" || log.format == "db3";
-  return dir / (log.name + (log.format == "bag" ? "_corrected.bag"
-                            : ros2              ? "_corrected.mcap"
-                                                : "_corrected.csv"));
+const std::vector<std::string>& corrected_formats() {
+  static const std::vector<std::string> f{"auto", "csv", "bag", "mcap", "db3"};
+  return f;
+}
+
+std::string corrected_format(const VehicleLog& log, const std::string& format) {
+  const auto& known = corrected_formats();
+  if (std::find(known.begin(), known.end(), format) == known.end())
+    throw ConfigError("--output-format: expected one of auto, csv, bag, mcap, db3, got '" + format +
+                      "'");
+  if (format != "auto") return format;
+  return log.format == "bag" || log.format == "mcap" || log.format == "db3" ? log.format : "csv";
+}
+
+std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log,
+                                         const std::string& format) {
+  const std::string f = corrected_format(log, format);
+  return dir / (log.name + "_corrected" + (f == "db3" ? std::string() : "." + f));
 }
 
 void write_corrected_log(OutputSet& outputs, const std::filesystem::path& file,
-                         const VehicleLog& log, const CorrectedLog& c, const std::string& topic) {
-  if (log.format == "mcap" || log.format == "db3")
-    return write_corrected_mcap(outputs, file, log, c, topic);
-  if (log.format == "bag") {
+                         const VehicleLog& log, const CorrectedLog& c,
+                         const CorrectedOptions& options) {
+  const std::string format = corrected_format(log, options.format);
+  const std::string topic = !options.topic.empty()   ? options.topic
+                            : !log.dvl_topic.empty() ? log.dvl_topic + "_corrected"
+                                                     : "/dvl/twist_corrected";
+  if (format == "mcap" || format == "db3")
+    return write_corrected_ros2(outputs, file, log, c, topic, options.estimate_json, format);
+  if (format == "bag") {
 #ifdef DVLINIT_WITH_ROS1
-    write_corrected_bag(outputs, file, topic.empty() ? log.dvl_topic + "_corrected" : topic,
+    write_corrected_bag(outputs, file, topic,
                         log.body_frame_id.empty() ? "base_link" : log.body_frame_id, c,
                         log.body_frame);
     return;

@@ -15,9 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
-#include <random>
 
 #include "dvlinit/core/errors.hpp"
 
@@ -231,18 +229,8 @@ VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) 
 void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target,
                          const std::string& topic, const std::string& frame_id,
                          const CorrectedLog& c, BodyFrame frame) {
-  std::random_device rd;
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("dvlinit_bag_" + std::to_string(rd()) + "_" + std::to_string(rd()));
-  std::filesystem::create_directories(dir);
-  struct Cleanup {
-    std::filesystem::path d;
-    ~Cleanup() {
-      std::error_code ec;
-      std::filesystem::remove_all(d, ec);
-    }
-  } cleanup{dir};
-  const auto tmp = dir / "corrected.bag";
+  const ScratchDir dir("dvlinit_bag");
+  const auto tmp = dir.path() / "corrected.bag";
   const Mat3 P = to_frd(frame);
   try {
     rosbag::Bag bag(tmp.string(), rosbag::bagmode::Write);
@@ -269,11 +257,7 @@ void write_corrected_bag(OutputSet& outputs, const std::filesystem::path& target
   } catch (const std::exception& e) {
     throw std::runtime_error(target.string() + ": writing the corrected bag failed: " + e.what());
   }
-  std::ifstream in(tmp, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  outputs.add(target, [&bytes](std::ostream& o) {
-    o.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  });
+  outputs.add_copy(target, tmp);
 }
 
 }  // namespace dvlinit::logs

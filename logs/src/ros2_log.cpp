@@ -90,11 +90,13 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
   return out;
 }
 
-void write_corrected_mcap(OutputSet& outputs, const std::filesystem::path& file,
-                          const VehicleLog& log, const CorrectedLog& c, const std::string& topic) {
+void write_corrected_ros2(OutputSet& outputs, const std::filesystem::path& file,
+                          const VehicleLog& log, const CorrectedLog& c, const std::string& topic,
+                          const std::string& estimate_json, const std::string& format) {
   const Mat3 P = to_frd(log.body_frame);
   ros2::TwistLog out;
-  out.topic = topic.empty() ? log.dvl_topic + "_corrected" : topic;
+  out.topic = topic;
+  out.estimate_json = estimate_json;
   for (std::size_t i = 0; i < c.time_s.size(); ++i) {
     ros2::TwistOut m;
     m.stamp_ns = std::llround(c.time_s[i] * 1e9);
@@ -103,7 +105,17 @@ void write_corrected_mcap(OutputSet& outputs, const std::filesystem::path& file,
     m.linear_covariance = i < c.covariance.size() ? Mat3(P * c.covariance[i] * P) : Mat3::Zero();
     out.messages.push_back(m);
   }
-  outputs.add(file, [&out](std::ostream& f) { ros2::write_mcap(f, out); });
+  if (format != "db3") {
+    outputs.add(file, [&out](std::ostream& f) { ros2::write_mcap(f, out); });
+    return;
+  }
+  // SQLite writes a file by its path: the folder is made in a scratch folder, and its two files
+  // join the output set (published with the run's other outputs, or not at all).
+  const ScratchDir scratch("dvlinit_db3");
+  const std::filesystem::path folder = scratch.path() / file.filename();
+  ros2::write_db3(folder, out);
+  for (const auto& name : {std::string("metadata.yaml"), file.filename().string() + "_0.db3"})
+    outputs.add_copy(file / name, folder / name);
 }
 
 }  // namespace dvlinit::logs

@@ -18,8 +18,11 @@ namespace dvlinit::logs {
 bool is_ros2_log(const std::filesystem::path& path);
 /// The log's DVL, reference and (optional) body-rate topics; DataError naming the file and topic.
 VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& topics);
-/// The corrected log as MCAP (TwistWithCovarianceStamped on `topic`, in the body's convention).
-void write_corrected_mcap(OutputSet& outputs, const std::filesystem::path& file,
-                          const VehicleLog& log, const CorrectedLog& c, const std::string& topic);
+/// The corrected log as MCAP (`format` "mcap": a file) or rosbag2 SQLite ("db3": the folder
+/// `file`, its two files added to outputs): TwistWithCovarianceStamped on `topic`, in the body's
+/// convention, the estimate (if any) as a metadata record or table.
+void write_corrected_ros2(OutputSet& outputs, const std::filesystem::path& file,
+                          const VehicleLog& log, const CorrectedLog& c, const std::string& topic,
+                          const std::string& estimate_json, const std::string& format);
 
 }  // namespace dvlinit::logs

@@ -28,6 +28,9 @@ class OutputSet {
   /// Writes target's contents through write(out) (creating its folder if
   /// needed); throws std::runtime_error naming target when anything fails.
   void add(const std::filesystem::path& target, const std::function<void(std::ostream&)>& write);
+  /// Adds target with the bytes of the file `source` (what a writer that needs a path, such as
+  /// SQLite or rosbag, wrote into a ScratchDir).
+  void add_copy(const std::filesystem::path& target, const std::filesystem::path& source);
   /// Names every file; throws naming the first that cannot be named.
   void commit();
   std::size_t size() const { return files_.size(); }
@@ -40,6 +43,20 @@ class OutputSet {
   std::vector<PendingFile> files_;
   std::vector<std::filesystem::path> created_dirs_;
   bool committed_ = false;
+};
+
+/// A new folder under the system's temporary folder (<tmp>/<prefix>_<random>), removed with
+/// everything in it when destroyed.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& prefix);
+  ~ScratchDir();
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
 };
 
 /// Checks, creating nothing, that dir can take outputs: it is a writable

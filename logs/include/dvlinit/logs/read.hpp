@@ -53,15 +53,31 @@ VehicleLog read_log(const std::string& spec, const LogOptions& options = {});
 /// Header of the plain CSV log form.
 const std::vector<std::string>& csv_log_header(bool with_reference);
 
-/// Where the corrected form of a log goes in `dir`: <name>_corrected.bag for a bag, .mcap for a
-/// ROS 2 log (MCAP or db3 in: MCAP out), .csv otherwise.
-std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log);
-/// Adds the corrected log to outputs in the input's own form and body-frame convention: a bag
-/// (ros1.hpp's write_corrected_bag, on `topic` or "<dvl topic>_corrected", frame id the body's)
-/// for a bag, `time,v_x,v_y,v_z` otherwise.
+/// How a corrected log is written (--output-format, --corrected-topic).
+struct CorrectedOptions {
+  /// "auto" follows the input (a ROS 1 bag: bag, MCAP: mcap, rosbag2 SQLite: db3, else csv), or
+  /// one of csv, bag, mcap, db3.
+  std::string format = "auto";
+  std::string topic;          ///< ROS outputs: "" gives "<dvl topic>_corrected"
+  std::string estimate_json;  ///< ROS 2 outputs store it (MCAP metadata, a db3 table); "" none
+};
+
+/// The formats --output-format takes.
+const std::vector<std::string>& corrected_formats();
+/// The format a log's corrected form is written in; ConfigError naming --output-format and the
+/// formats for another name.
+std::string corrected_format(const VehicleLog& log, const std::string& format);
+/// Where the corrected form of a log goes in `dir`: <name>_corrected.csv, .bag, .mcap, or a
+/// rosbag2 folder <name>_corrected/ (metadata.yaml and <name>_corrected_0.db3) for db3.
+std::filesystem::path corrected_log_path(const std::filesystem::path& dir, const VehicleLog& log,
+                                         const std::string& format = "auto");
+/// Adds the corrected log to outputs, in the body frame's convention of the input, at `file`
+/// (corrected_log_path): CSV `time,v_x,v_y,v_z`; a bag (ros1.hpp's write_corrected_bag) or ROS 2
+/// log of TwistWithCovarianceStamped, one per corrected DVL sample with its stamp and covariance,
+/// frame id the body's ("base_link" when the input names none).
 void write_corrected_log(OutputSet& outputs, const std::filesystem::path& file,
                          const VehicleLog& log, const CorrectedLog& corrected,
-                         const std::string& topic = "");
+                         const CorrectedOptions& options = {});
 
 /// Writes `time,v_x,v_y,v_z` (body frame).
 void write_corrected_csv(std::ostream& out, const std::vector<double>& time_s, const Series3& v_b);

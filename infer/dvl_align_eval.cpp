@@ -206,7 +206,7 @@ int main(int argc, char** argv) {
     torch::set_num_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
     const auto eval_ids = parse_id_list(o.eval, "--eval");
-    const auto [profile, why] =
+    const auto [profile, why, mounting] =
         pipeline::choose_profile(o.sensor, logs::named_sensor(o.data, o.calib), o.data);
     spdlog::info("sensor profile {}: {}", profile.name, why);
     const pipeline::NeuralInitializer net(std::filesystem::path(o.models_dir) / "resalignnet.pt",

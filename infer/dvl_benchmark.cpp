@@ -218,7 +218,7 @@ int main(int argc, char** argv) {
     for (int id : o.run.eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
     check_output_dir(o.out);  // fail before the run; write_report creates it
 
-    const auto [profile, why] = pipeline::choose_profile(
+    const auto [profile, why, mounting] = pipeline::choose_profile(
         o.sensor, logs::named_sensor(o.data, o.run.calib_id), o.data + " (its calibration log)");
     spdlog::info("sensor profile {}: {}", profile.name, why);
     if (o.sensor.empty() && profile.name == pipeline::kSensorGeneric)

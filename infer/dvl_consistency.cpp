@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
     const auto ids = parse_id_list(o.windows, "--windows");
     std::map<int, Trajectory> trajs;
     for (int id : ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
-    const auto [assumed, why] =
+    const auto [assumed, why, mounting] =
         pipeline::choose_profile(o.sensor, logs::named_sensor(o.data, ids.front()), o.data);
     const pipeline::SensorProfile drawn =
         o.draw_sensor.empty() ? assumed : pipeline::find_profile(o.draw_sensor, "--draw-sensor");

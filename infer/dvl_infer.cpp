@@ -18,6 +18,7 @@
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/protocol.hpp"
+#include "dvlinit/core/so3.hpp"
 #include "dvlinit/core/threads.hpp"
 #include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/streams.hpp"
@@ -37,7 +38,7 @@ struct Options {
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
               out, install, sensor, csv_map, body_frame = "flu", corrected_topic, dvl_frame,
-              output_format = "auto";
+              output_format = "auto", mounting = "auto";
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -73,6 +74,9 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("out", o.out,
            "output folder: estimate.json and <log>_corrected.csv, .bag, .mcap or (db3) a rosbag2 "
            "folder <log>_corrected/");
+  cfg.bind("mounting", o.mounting,
+           "the nominal mounting the prior is centred on: auto (what the log states, ROS 2 "
+           "/tf_static from the DVL's frame to the body's, else the sensor profile's) or profile");
   cfg.bind("output_format", o.output_format,
            "form of the corrected logs: auto (the input's: a bag gives a bag, MCAP gives MCAP, db3 "
            "a db3 folder, CSV and A-KIT folders CSV), csv, bag, mcap or db3");
@@ -176,6 +180,10 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                           {"message", obs.message}};
   est["sensor"] = sensor.profile.to_json();
   est["sensor"]["chosen"] = sensor.reason;
+  est["nominal_mounting"] = {{"euler_deg", vec_json(sensor.profile.nominal_euler_deg)},
+                             {"source", sensor.mounting_source}};
+  if (cal.stated_mounting)
+    est["nominal_mounting"]["stated_lever_arm_m"] = vec_json(cal.stated_mounting->lever_arm_m);
   if (net) {
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
       est["models"][m->kind] = {{"file", m->file},
@@ -259,6 +267,29 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
 
 /// Refuses a calibration window that the sensor profile's prior cannot explain
 /// (pipeline/prior_check.hpp): the estimate would be the prior's, not the data's.
+/// The profile with its nominal mounting replaced by the one the log states (--mounting auto),
+/// with a warning where the two differ by more than the profile's prior range.
+pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
+                                             const logs::VehicleLog& cal,
+                                             const std::string& mounting) {
+  if (mounting != "auto" || !cal.stated_mounting) return sensor;
+  const Vec3 stated = matrix_to_euler_deg(cal.stated_mounting->T_d_to_b);
+  const double apart =
+      log_so3(cal.stated_mounting->T_d_to_b * sensor.profile.nominal_T_d_to_b().transpose())
+          .norm() *
+      kRadToDeg;
+  if (apart > sensor.profile.misalignment_range_deg.maxCoeff())
+    spdlog::warn(
+        "{}: {} states a mounting of {} deg, {:.1f} deg from the profile {}'s nominal {} deg "
+        "(beyond its prior range): the prior is centred on the log's (--mounting profile: on "
+        "the profile's)",
+        cal.source, cal.stated_mounting->source, euler_text(stated), apart, sensor.profile.name,
+        euler_text(sensor.profile.nominal_euler_deg));
+  sensor.profile.nominal_euler_deg = stated;
+  sensor.mounting_source = cal.stated_mounting->source;
+  return sensor;
+}
+
 void check_prior_agreement(const logs::VehicleLog& cal, const logs::StreamWindow& win,
                            const pipeline::SensorProfile& profile) {
   const pipeline::PriorAgreement a = pipeline::check_prior_agreement(win.ref, win.dvl, profile);
@@ -293,6 +324,8 @@ int main(int argc, char** argv) {
       throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" +
                         o.method + "'");
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
+    if (o.mounting != "auto" && o.mounting != "profile")
+      throw ConfigError("--mounting: expected auto or profile, got '" + o.mounting + "'");
     const auto& formats = logs::corrected_formats();
     if (std::find(formats.begin(), formats.end(), o.output_format) == formats.end())
       throw ConfigError("--output-format: expected auto, csv, bag, mcap or db3, got '" +
@@ -309,10 +342,11 @@ int main(int argc, char** argv) {
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);
-    const pipeline::ChosenProfile sensor =
-        pipeline::choose_profile(o.sensor, cal.sensor, cal.source);
+    const pipeline::ChosenProfile sensor = with_stated_mounting(
+        pipeline::choose_profile(o.sensor, cal.sensor, cal.source), cal, o.mounting);
     const pipeline::SensorProfile& profile = sensor.profile;
-    spdlog::info("sensor profile {}: {}", profile.name, sensor.reason);
+    spdlog::info("sensor profile {}: {}; nominal mounting {} deg ({})", profile.name, sensor.reason,
+                 euler_text(profile.nominal_euler_deg), sensor.mounting_source);
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;

@@ -294,7 +294,7 @@ TEST_CASE("Euler Jacobian: matches the analytic inverse of the ZYX rate matrix",
     CHECK(max_abs(J - analytic_deg) < 1e-5 * std::max(1.0, max_abs(analytic_deg)));
   }
   // Roll and yaw at the wrap (+-180 deg): the local slope, not a jump of 360.
-  for (const Vec3 e_deg : {Vec3(180.0, 10.0, -30.0), Vec3(-20.0, 5.0, 180.0)}) {
+  for (const Vec3& e_deg : {Vec3(180.0, 10.0, -30.0), Vec3(-20.0, 5.0, 180.0)}) {
     const Mat3 J = euler_jacobian_deg(euler_deg_to_matrix(e_deg));
     CHECK(J.allFinite());
     CHECK(max_abs(J) < 100.0);

@@ -367,7 +367,25 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
         CHECK(std::abs(same[i]["euler_deg"][a].get<double>() -
                        same[0]["euler_deg"][a].get<double>()) < (i == 2 ? 1e-3 : 1e-9));
     CHECK(std::abs(same[0]["euler_deg"][2].get<double>()) < 1.0);  // the fixture's DVL is the body
-    CHECK(test::run(infer + "--dvl-topic /dvl/twist --out " + (dir.path / "wrong").string(),
+    {
+      // Both fixtures' /tf_static state base_link -> dvl_link, a half turn about x: the twist read
+      // in the body's axes (FLU) is centred on that mounting, and gives the same installation (T
+      // for the axes as read: T_frd diag(1, -1, -1)) with no flag.
+      const auto by_tf = estimate("--dvl-topic /dvl/twist", "tf");
+      CHECK(by_tf["dvl_axes"] == "flu");
+      CHECK(by_tf["nominal_mounting"]["source"] == "/tf_static base_link -> dvl_link");
+      for (int a = 0; a < 3; ++a) {
+        CHECK(std::abs(by_tf["nominal_mounting"]["stated_lever_arm_m"][a].get<double>() -
+                       Vec3(0.5, 0, 0.3)[a]) < 1e-12);  // FLU (0.5, 0, -0.3) in FRD
+        for (int b = 0; b < 3; ++b)
+          CHECK(std::abs(by_tf["T_d_to_b"][a][b].get<double>() -
+                         same[0]["T_d_to_b"][a][b].get<double>() * (b == 0 ? 1 : -1)) < 1e-9);
+      }
+    }
+    // Without a stated mounting (a log without /tf_static, or --mounting profile), the prior is
+    // the profile's, and the window refuses it.
+    CHECK(test::run(infer + "--dvl-topic /dvl/twist --mounting profile --out " +
+                        (dir.path / "wrong").string(),
                     &out) != 0);
     CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
     CHECK_FALSE(std::filesystem::exists(dir.path / "wrong"));

@@ -254,6 +254,33 @@ TEST_CASE("read_log: ROS 2 logs by their magic bytes, each stream in its documen
   CHECK_THROWS_WITH(read_log(mcap, o), Contains("/no/such/topic"));
 }
 
+TEST_CASE("read_log: the mounting /tf_static states, in the axes the DVL is read in",
+          "[logs][ros2]") {
+  // The fixture's /tf_static: base_link -> dvl_link a half turn about x (FLU body, FRD DVL),
+  // at (0.5, 0, -0.3) m; /dvl/twist and /dvl/data are in dvl_link, /dvl/twist_flu in dvl_flu
+  // (no transform).
+  LogOptions o;
+  o.topics.reference = "/odom";
+  const auto mcap = (kRos2Fixtures / "dvl_zstd.mcap").string();
+  const Mat3 half_turn = flu_frd();
+  for (const auto& [topic, dvl_frame, T] :
+       {std::make_tuple("/dvl/data", "", Mat3(Mat3::Identity())),  // documented FRD: T = P R
+        std::make_tuple("/dvl/twist", "", half_turn),              // read as FLU: T = P R P
+        std::make_tuple("/dvl/twist", "frd", Mat3(Mat3::Identity()))}) {
+    INFO(topic << " --dvl-frame '" << dvl_frame << "'");
+    o.topics.dvl = topic;
+    o.topics.dvl_frame = dvl_frame;
+    const VehicleLog log = read_log(mcap, o);
+    REQUIRE(log.stated_mounting);
+    CHECK((log.stated_mounting->T_d_to_b - T).norm() < 1e-12);
+    CHECK((log.stated_mounting->lever_arm_m - Vec3(0.5, 0, 0.3)).norm() < 1e-12);
+    CHECK(log.stated_mounting->source == "/tf_static base_link -> dvl_link");
+  }
+  o.topics.dvl = "/dvl/twist_flu";
+  o.topics.dvl_frame = "";
+  CHECK_FALSE(read_log(mcap, o).stated_mounting);  // no transform of dvl_flu: none stated
+}
+
 TEST_CASE("write_corrected_log: the input's ROS 2 format out, or the one asked for, read back",
           "[logs][ros2]") {
   // MCAP in: MCAP out (auto) or a db3 folder (--output-format db3); db3 in: a db3 folder.

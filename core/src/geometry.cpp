@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace dvlinit {
 
@@ -83,6 +84,13 @@ Mat3 project_to_so3(const Mat3& M) {
 bool is_rotation(const Mat3& R, double tol) {
   return (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() <= tol &&
          std::abs(R.determinant() - 1.0) <= tol;
+}
+
+std::string euler_text(const Vec3& e) {
+  std::ostringstream o;
+  o.precision(3);
+  o << "[" << e[0] << ", " << e[1] << ", " << e[2] << "]";
+  return o.str();
 }
 
 }  // namespace dvlinit

@@ -94,6 +94,8 @@ VehicleLog with_dvl_axes(VehicleLog log, const std::string& dvl_frame) {
   const Mat3 turn = A * parse_dvl_axes(log.dvl_axes, log.source + ": its DVL axes").transpose();
   log.dvl.v = log.dvl.v * turn.transpose();
   for (Mat3& c : log.dvl_covariance) c = turn * c * turn.transpose();
+  if (log.stated_mounting)  // v_b = T v_read = T turn^T (turn v_read)
+    log.stated_mounting->T_d_to_b = log.stated_mounting->T_d_to_b * turn.transpose();
   log.dvl_axes = dvl_frame;
   return log;
 }

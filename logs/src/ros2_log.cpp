@@ -4,6 +4,7 @@
 /// samples -> TwistOut messages in the body's convention -> ros2::write_mcap.
 #include "ros2_log.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "dvlinit/core/errors.hpp"
@@ -33,6 +34,30 @@ std::string type_of(const ros2::Log& log, const std::string& topic) {
   for (const auto& t : log.topics())
     if (t.name == topic) return t.type;
   return "";
+}
+
+/// The chain of /tf_static transforms from the DVL's frame up to the body's, composed
+/// (p_parent = R p_child at each step), in the streams' frames: T = P R A^T and lever = P t, P the
+/// body's convention to FRD and A the DVL's as read. nullopt when the log has no transform of
+/// the DVL's frame, the DVL's frame is the body's, or no chain joins the two.
+std::optional<StatedMounting> stated_mounting(const ros2::Log& log, const std::string& body_id,
+                                              const std::string& dvl_id, const Mat3& P,
+                                              const Mat3& A) {
+  if (body_id.empty() || dvl_id.empty() || body_id == dvl_id) return std::nullopt;
+  const auto tf = log.read_static_transforms();
+  Mat3 R = Mat3::Identity();
+  Vec3 t = Vec3::Zero();
+  std::string at = dvl_id;
+  for (std::size_t step = 0; at != body_id; ++step) {
+    const auto up =
+        std::find_if(tf.begin(), tf.end(), [&](const auto& x) { return x.child == at; });
+    if (up == tf.end() || step > tf.size()) return std::nullopt;  // no parent, or a cycle
+    const Mat3 Ru = up->rotation.toRotationMatrix();
+    t = Ru * t + up->translation_m;
+    R = Ru * R;
+    at = up->parent;
+  }
+  return StatedMounting{P * R * A.transpose(), P * t, "/tf_static " + body_id + " -> " + dvl_id};
 }
 
 }  // namespace
@@ -78,6 +103,7 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
                           : (ref.front().child_frame_id.empty() ? ref.front().frame_id
                                                                 : ref.front().child_frame_id);
   out.dvl_topic = topics.dvl;
+  out.stated_mounting = stated_mounting(log, out.body_frame_id, out.dvl_frame_id, P, A);
   if (!topics.imu.empty()) {
     out.omega = to_stream(file + ":" + topics.imu, samples.at(topics.imu), P, true);
   } else if (std::any_of(ref.begin(), ref.end(), [](const ros2::VelocitySample& s) {

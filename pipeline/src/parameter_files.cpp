@@ -160,12 +160,20 @@ SensorProfile find_profile(const std::string& name_or_file, const std::string& f
 
 ChosenProfile choose_profile(const std::string& given, const std::string& named_by_data,
                              const std::string& data_source, const std::string& flag) {
-  if (!given.empty()) return {find_profile(given, flag), flag + " " + given};
-  if (!named_by_data.empty())
-    return {find_profile(named_by_data, data_source), "named by " + data_source};
-  return {find_profile(kSensorGeneric, flag), "none given (" + flag + ") and none named by " +
-                                                  data_source +
-                                                  ": the conservative generic profile"};
+  ChosenProfile c;
+  if (!given.empty()) {
+    c.profile = find_profile(given, flag);
+    c.reason = flag + " " + given;
+  } else if (!named_by_data.empty()) {
+    c.profile = find_profile(named_by_data, data_source);
+    c.reason = "named by " + data_source;
+  } else {
+    c.profile = find_profile(kSensorGeneric, flag);
+    c.reason = "none given (" + flag + ") and none named by " + data_source +
+               ": the conservative generic profile";
+  }
+  c.mounting_source = "sensor profile " + c.profile.name;
+  return c;
 }
 
 InstallTerms load_install(const std::filesystem::path& file) {

@@ -61,13 +61,6 @@ Conflict conflict(const Series3& ref, const Series3& dvl, const Mat3& A,
   return c;
 }
 
-std::string euler_text(const Vec3& e) {
-  std::ostringstream o;
-  o.precision(3);
-  o << "[" << e[0] << ", " << e[1] << ", " << e[2] << "]";
-  return o.str();
-}
-
 }  // namespace
 
 PriorAgreement check_prior_agreement(const Series3& v_b_ref, const Series3& v_d_meas,

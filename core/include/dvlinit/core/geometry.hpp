@@ -9,6 +9,7 @@
 /// The calculus of SO(3) (exp, log, their Jacobians, the Euler angles' Jacobian) is so3.hpp.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
 
 namespace dvlinit {
 
@@ -33,6 +34,8 @@ Vec3 matrix_to_euler(const Mat3& R);
 /// Degree versions of the two above ([phi, theta, psi] of T_d^b in deg).
 Mat3 euler_deg_to_matrix(const Vec3& euler_deg);
 Vec3 matrix_to_euler_deg(const Mat3& R);
+/// "[phi, theta, psi]" to 3 significant digits, for messages.
+std::string euler_text(const Vec3& euler_deg);
 
 /// Wraps an angle to (-180, 180] deg.
 double wrap_deg(double angle_deg);

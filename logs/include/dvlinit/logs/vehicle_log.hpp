@@ -16,6 +16,14 @@
 
 namespace dvlinit::logs {
 
+/// The installation a log states for its DVL (ROS 2: the chain of /tf_static transforms from the
+/// DVL message's frame up to the body's frame), in the streams' frames.
+struct StatedMounting {
+  Mat3 T_d_to_b = Mat3::Identity();  ///< the DVL's axes as read (dvl.v) to the body (FRD)
+  Vec3 lever_arm_m = Vec3::Zero();   ///< the DVL's position in the body frame (FRD) [m]
+  std::string source;                ///< "/tf_static base_link -> dvl_link"
+};
+
 struct VehicleLog {
   std::string name;             ///< for output file names: "Trajectory7", "log1", ...
   std::string source;           ///< file or folder it came from
@@ -33,6 +41,9 @@ struct VehicleLog {
   /// marine_acoustic_msgs/Dvl, which documents its own axes), "flu" (a ROS twist of an FLU
   /// body), or "phi,theta,psi" (--dvl-frame).
   std::string dvl_axes = "frd";
+  /// What the log states of the DVL's installation (nullopt: nothing; the profile's nominal
+  /// mounting then stands). T_d_to_b follows dvl_axes (--dvl-frame turns both).
+  std::optional<StatedMounting> stated_mounting;
   std::vector<std::string> warnings;  ///< what the reader noticed (a file cut off, ...)
   std::string sensor;    ///< the sensor profile the log names (a name or a file), "" when none
   bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,

@@ -26,6 +26,9 @@ SensorProfile find_profile(const std::string& name_or_file, const std::string& f
 struct ChosenProfile {
   SensorProfile profile;
   std::string reason;  ///< "--sensor akit", "named by DATA/SENSOR", "none named: generic"
+  /// Where profile.nominal_euler_deg comes from: "sensor profile NAME", or what a log states
+  /// ("/tf_static base_link -> dvl_link", dvl_infer --mounting auto).
+  std::string mounting_source;
 };
 ChosenProfile choose_profile(const std::string& given, const std::string& named_by_data,
                              const std::string& data_source, const std::string& flag = "--sensor");

@@ -281,6 +281,23 @@ TEST_CASE("read_log: the mounting /tf_static states, in the axes the DVL is read
   CHECK_FALSE(read_log(mcap, o).stated_mounting);  // no transform of dvl_flu: none stated
 }
 
+TEST_CASE("read_log: a ROS 2 DVL topic's invalid messages split its spans; the window skips them",
+          "[logs][ros2]") {
+  // /dvl/data has messages 10 and 11 (2.5 s) with 2 good beams and message 20 (5 s) NaN, both
+  // invalid: a window asked for from the start begins in the span after the second gap.
+  LogOptions o;
+  o.topics.dvl = "/dvl/data";
+  o.topics.reference = "/odom";
+  const VehicleLog log = read_log((kRos2Fixtures / "dvl_zstd.mcap").string(), o);
+  REQUIRE(log.dvl.valid.size() == 80);
+  for (std::size_t k = 0; k < 80; ++k) CHECK(log.dvl.valid[k] == (k != 10 && k != 11 && k != 20));
+  const StreamWindow w = log_calibration_window(log, 1.0, 0.0, 11.0);
+  CHECK(w.time_s.front() - log.dvl.t_s.front() == Approx(5.25));
+  CHECK_THAT(w.description, Contains("span 3 of 3: 5.250-19.750 s"));
+  CHECK_THROWS_WITH(log_calibration_window(log, 1.0, 0.0, 19.0),
+                    Contains("/dvl/data") && Contains("expected 19 s of valid DVL data"));
+}
+
 TEST_CASE("write_corrected_log: the input's ROS 2 format out, or the one asked for, read back",
           "[logs][ros2]") {
   // MCAP in: MCAP out (auto) or a db3 folder (--output-format db3); db3 in: a db3 folder.

@@ -156,10 +156,17 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
   est["euler_sigma_deg"] = vec_json(shown.euler_sigma_deg());
   est["T_d_to_b"] = mat_json(T);
   est["k"] = vec_json(shown.k);
-  est["k_sigma"] = vec_json(shown.k_sigma());
+  // A term the method fixes (the baseline's b = 0) has no sigma: null, never 0 (PROTOCOL 6).
+  const nlohmann::ordered_json none = {nullptr, nullptr, nullptr};
+  est["k_sigma"] = shown.estimates_k ? vec_json(shown.k_sigma()) : none;
   est["b"] = vec_json(shown.b);
-  est["b_sigma"] = vec_json(shown.b_sigma());
+  est["b_sigma"] = shown.estimates_b ? vec_json(shown.b_sigma()) : none;
   est["uncertainty"] = pipeline::uncertainty_json(shown, sensor.profile);
+  est["uncertainty"]["fixed"] = nlohmann::ordered_json::array();  // rows of 0: not estimated
+  for (const char* t : {"k_x", "k_y", "k_z"})
+    if (!shown.estimates_k) est["uncertainty"]["fixed"].push_back(t);
+  for (const char* t : {"b_x", "b_y", "b_z"})
+    if (!shown.estimates_b) est["uncertainty"]["fixed"].push_back(t);
   est["correction"] = {
       {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
   if (cal.body_frame != logs::BodyFrame::frd)
@@ -246,16 +253,18 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
                   const nlohmann::ordered_json& est) {
   const Vec3 e = shown.euler_deg(), es = shown.euler_sigma_deg(), ks = shown.k_sigma(),
              bs = shown.b_sigma();
+  const std::string b =
+      shown.estimates_b ? fmt::format("b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, {:.2f}] mm/s",
+                                      1000 * shown.b[0], 1000 * shown.b[1], 1000 * shown.b[2],
+                                      1000 * bs[0], 1000 * bs[1], 1000 * bs[2])
+                        : std::string("b fixed at 0 (not estimated)");
   spdlog::info(
       "{} ({} body frame): euler [{:.3f}, {:.3f}, {:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] deg, k "
-      "[{:.4f}, {:.4f}, "
-      "{:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, b [{:.2f}, {:.2f}, {:.2f}] +- [{:.2f}, {:.2f}, "
-      "{:.2f}] mm/s "
-      "(1-sigma); wrote {}/estimate.json and {} corrected logs",
+      "[{:.4f}, {:.4f}, {:.4f}] +- [{:.4f}, {:.4f}, {:.4f}] %, {} (1-sigma); wrote "
+      "{}/estimate.json and {} corrected logs",
       o.method, logs::body_frame_name(frame), e[0], e[1], e[2], es[0], es[1], es[2],
       100 * shown.k[0], 100 * shown.k[1], 100 * shown.k[2], 100 * ks[0], 100 * ks[1], 100 * ks[2],
-      1000 * shown.b[0], 1000 * shown.b[1], 1000 * shown.b[2], 1000 * bs[0], 1000 * bs[1],
-      1000 * bs[2], o.out, o.apply.size());
+      b, o.out, o.apply.size());
   const auto& at_prior = est["uncertainty"]["at_prior"];
   if (!at_prior.empty())
     spdlog::info(

@@ -64,6 +64,10 @@ TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting
   CHECK(est["k"][0].get<double>() == Approx(1.0 / 1.005 - 1.0).margin(5e-4));
   CHECK(std::filesystem::exists(res / "Trajectory2_corrected.csv"));
   CHECK(est["applied"][0]["vrmse_vs_reference"].get<double>() < 0.01);
+  // The baseline has no bias: b is fixed at 0, its sigma missing (null), never 0.
+  for (int a = 0; a < 3; ++a) CHECK(est["b_sigma"][a].is_null());
+  CHECK(est["uncertainty"]["fixed"] == nlohmann::json::array({"b_x", "b_y", "b_z"}));
+  CHECK(est["k_sigma"][0].get<double>() > 0);
 }
 
 TEST_CASE("dvl_infer with the pretrained models recovers pitch and yaw on a straight window",

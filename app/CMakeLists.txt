@@ -4,5 +4,5 @@
 # library links it.
 dvlinit_library(app
   SOURCES src/tool.cpp src/cli_config.cpp src/bindings.cpp
-  PUBLIC_LIBS dvlinit::noise dvlinit::toml CLI11::CLI11)
+  PUBLIC_LIBS dvlinit::noise dvlinit::logs dvlinit::toml CLI11::CLI11)
 dvlinit_sanitize(dvlinit_app)

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/data_dir.hpp"
@@ -37,13 +38,12 @@ struct Options {
   std::string method = "neural",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
-              out, install, sensor, csv_map, body_frame = "flu", corrected_topic, dvl_frame,
-              output_format = "auto", mounting = "auto";
+              out, install, sensor, corrected_topic, output_format = "auto", mounting = "auto";
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
   bool dcnet_prior = false;
-  std::string dvl_topic = "/dvl/twist", ref_topic = "/nav/odom", imu_topic;
+  LogFlags log;  // data, csv_map, topics, body_frame, dvl_frame
 };
 
 void bind(ConfigBinder& cfg, Options& o) {
@@ -70,7 +70,6 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("calib_window_s", o.calib_window_s, "length of the calibration window [s]");
   cfg.bind("apply", o.apply,
            "logs to correct (folders, ids, CSV logs or bags), comma-separated or repeated");
-  cfg.bind("data", o.data, "data folder for trajectory ids");
   cfg.bind("out", o.out,
            "output folder: estimate.json and <log>_corrected.csv, .bag, .mcap or (db3) a rosbag2 "
            "folder <log>_corrected/");
@@ -81,21 +80,7 @@ void bind(ConfigBinder& cfg, Options& o) {
            "form of the corrected logs: auto (the input's: a bag gives a bag, MCAP gives MCAP, db3 "
            "a db3 folder, CSV and A-KIT folders CSV), csv, bag, mcap or db3");
   cfg.bind("threads", o.threads, "intra-op threads (default: all cores)");
-  cfg.bind("csv_map", o.csv_map,
-           "column map (TOML) for CSV logs of any layout (configs/csv_map_rostopic.toml)");
-  cfg.bind("dvl_topic", o.dvl_topic,
-           "bags: the DVL topic (TwistWithCovarianceStamped, TwistStamped, Vector3Stamped)");
-  cfg.bind(
-      "ref_topic", o.ref_topic,
-      "bags: the reference topic (nav_msgs/Odometry, TwistWithCovarianceStamped, TwistStamped)");
-  cfg.bind("imu_topic", o.imu_topic,
-           "bags: an optional sensor_msgs/Imu topic for the body rate (--install)");
-  cfg.bind("body_frame", o.body_frame,
-           "bags: the body frame's convention, flu (REP-103 base_link) or frd");
-  cfg.bind("dvl_frame", o.dvl_frame,
-           "the axes the DVL's velocity is logged in: frd, flu or 'phi,theta,psi' [deg] of the "
-           "DVL axes in FRD (default: from the log: the message type where it documents them "
-           "(marine_acoustic_msgs/Dvl: frd), else the body's convention)");
+  bind_log_flags(cfg, o.log, "data folder for trajectory ids");
   cfg.bind("corrected_topic", o.corrected_topic,
            "ROS outputs: the topic of the corrected velocity (default: <dvl-topic>_corrected)");
   cfg.bind("rate_hz", o.rate_hz,
@@ -342,12 +327,7 @@ int main(int argc, char** argv) {
     if (o.rate_hz < 0 || o.max_gap_s < 0)
       throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
     torch::set_num_threads(o.threads);
-    logs::LogOptions lo;
-    lo.data_dir = o.data;
-    lo.csv_map = o.csv_map;
-    lo.topics = {o.dvl_topic, o.ref_topic, o.imu_topic,
-                 logs::parse_body_frame(o.body_frame, "--body-frame"), o.dvl_frame};
-    if (!o.dvl_frame.empty()) logs::parse_dvl_axes(o.dvl_frame, "--dvl-frame");  // fail early
+    const logs::LogOptions lo = o.log.options();
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);

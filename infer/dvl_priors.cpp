@@ -1,15 +1,16 @@
 // dvl_priors: a sensor profile (configs/sensors/*.toml, PROTOCOL section 4a) from a DVL's logs
-// with GT: the base sensor's own systematic terms (a mean and the predictive spread of a new
-// window, over recordings) measured on the logs' straight windows, with the prior ranges, noise
-// and floor of a base profile (--sensor). Measure on training logs only: the profile is part of
-// what an evaluation is judged against.
+// with GT (any log read_log reads: A-KIT ids with --data, CSV, ROS 1 bags, MCAP, db3): the base
+// sensor's own systematic terms (a mean and the predictive spread of a new window, over recordings)
+// measured on the logs' straight windows, with the prior ranges, noise and floor of a base profile
+// (--sensor). Measure on training logs only: the profile is part of what an evaluation is judged
+// against.
 #include <spdlog/spdlog.h>
 
 #include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/logs/akit.hpp"
+#include "dvlinit/logs/read.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
@@ -18,17 +19,18 @@ using namespace dvlinit;
 namespace {
 
 struct Options {
-  std::string data, trajectories = "1,3,4,5,6", out = "sensor.toml", base = "generic", name,
-                    description;
+  std::string trajectories = "1,3,4,5,6", out = "sensor.toml", base = "generic", name, description;
+  LogFlags log;
   double window_s = 25.0, stride_s = 5.0, max_std_mps = 0.03;
   std::vector<double> floor_mps;
 };
 
 void bind(ConfigBinder& cfg, Options& o) {
-  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
-  cfg.bind("data", o.data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
+  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.log.data = env;
+  bind_log_flags(cfg, o.log, "data folder of trajectory ids (default: $DVLINIT_AKIT_DIR)");
   cfg.bind("trajectories", o.trajectories,
-           "logs with GT to measure the systematic terms on (the training split), e.g. 1,3,4,5,6");
+           "logs with GT to measure the systematic terms on (the training split): trajectory ids "
+           "(with --data) or logs (folders, CSV, bags, MCAP, db3), e.g. 1,3,4,5,6");
   cfg.bind("sensor", o.base,
            "the profile whose prior ranges, noise and floor the new one keeps (a name of "
            "configs/sensors or a file; default generic)");
@@ -52,20 +54,25 @@ int main(int argc, char** argv) {
   bind(cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty())
-      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!(o.window_s > 0 && o.stride_s > 0 && o.max_std_mps > 0))
       throw ConfigError("--window-s, --stride-s, --max-std-mps: expected positive values");
     if (!o.floor_mps.empty() && o.floor_mps.size() != 3)
       throw ConfigError("--floor-velocity-sd-mps: expected 3 values, got " +
                         std::to_string(o.floor_mps.size()));
     pipeline::SensorProfile profile = pipeline::find_profile(o.base, "--sensor");
-    std::vector<Trajectory> trajs;
-    for (int id : parse_id_list(o.trajectories, "--trajectories"))
-      trajs.push_back(logs::read_akit(o.data, id));
+    const logs::LogOptions lo = o.log.options();
+    std::vector<logs::VehicleLog> logs;
+    for (const std::string& spec : split_list(o.trajectories)) {
+      logs.push_back(logs::read_log(spec, lo));
+      for (const auto& w : logs.back().warnings) spdlog::warn("{}: {}", logs.back().source, w);
+    }
+    if (logs.empty()) throw ConfigError("--trajectories: expected at least one log");
     profile.systematic =
-        pipeline::measure_systematic(trajs, profile, o.window_s, o.stride_s, o.max_std_mps);
-    profile.systematic.source = "dvl_priors --data " + o.data + " --trajectories " + o.trajectories;
+        pipeline::measure_systematic(logs, profile, o.window_s, o.stride_s, o.max_std_mps);
+    profile.systematic.source =
+        "dvl_priors --sensor " + o.base +
+        (o.log.data.empty() ? std::string() : " --data " + o.log.data) + " --trajectories " +
+        o.trajectories;  // the base profile too: its ranges shape every window's posterior
     profile.name = o.name.empty() ? std::filesystem::path(o.out).stem().string() : o.name;
     if (!o.description.empty()) profile.description = o.description;
     if (!o.floor_mps.empty())

@@ -23,7 +23,7 @@ ALLOWED = {
     "models": {"core"},
     "pipeline": {"core", "streams", "noise", "models"},
     "eval": {"core", "streams", "noise", "pipeline"},
-    "app": {"core", "noise"},
+    "app": {"core", "noise", "streams", "logs"},
     "train": {"core", "streams", "logs", "noise", "models", "pipeline", "app"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"dvlinit/([a-z_]+)/([^"]+)"', re.M)

@@ -380,3 +380,46 @@ TEST_CASE("the data folder: DVLINIT_DATA_DIR, the install layout, then the build
     }
   }
 }
+
+TEST_CASE("dvl_priors measures a sensor profile on any log: an MCAP mission with the ROS flags",
+          "[cli][priors]") {
+  // log_bench's mission (logs/tools/log_bench.cpp): odometry at 50 Hz and the DVL twist at 4 Hz,
+  // the DVL the body's velocity in FRD plus 0.01 m/s noise: no rotation, no scale. 0.05 h =
+  // 180 s of a nearly straight run.
+  test::TempDir dir;
+  const auto mcap = dir.path / "mission.mcap";
+  REQUIRE(test::run(test::tool("log_bench") + " write-mcap " + mcap.string() + " 0.05") == 0);
+  const auto out = dir.path / "mine.toml";
+  std::string log;
+  const std::string cmd = test::tool("dvl_priors") + " --trajectories " + mcap.string() +
+                          " --ref-topic /odom --dvl-frame frd --sensor simulated --out " +
+                          out.string();
+  REQUIRE(test::run(cmd, &log) == 0);
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string toml = text.str();
+  CHECK_THAT(toml, Contains("name = \"mine\"") && Contains("recordings = 1"));
+  // The profile's systematic terms: the source names the base and the log, and the measured
+  // means are those of a DVL with no own terms (the noise over a few windows: well under
+  // 0.2 deg and 0.2 %).
+  CHECK_THAT(toml, Contains("source = \"dvl_priors --sensor simulated --trajectories " +
+                            mcap.string() + "\""));
+  auto values = [&](const std::string& key) {
+    const auto at = toml.find(key + " = [");
+    REQUIRE(at != std::string::npos);
+    std::stringstream s(toml.substr(at + key.size() + 4));
+    std::vector<double> v(3);
+    char sep;
+    s >> v[0] >> sep >> v[1] >> sep >> v[2];
+    return v;
+  };
+  for (const double r : values("rotation_mean_deg")) CHECK(std::abs(r) < 0.2);
+  for (const double k : values("scale_mean_pct")) CHECK(std::abs(k) < 0.2);
+  // A missing topic is an error naming it and the log's topics.
+  CHECK(test::run(test::tool("dvl_priors") + " --trajectories " + mcap.string() +
+                      " --ref-topic /nav/odom --out " + (dir.path / "x.toml").string(),
+                  &log) != 0);
+  CHECK_THAT(log, Contains("/nav/odom") && Contains("/odom"));
+  CHECK_FALSE(std::filesystem::exists(dir.path / "x.toml"));
+}

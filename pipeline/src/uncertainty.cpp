@@ -9,6 +9,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "dvlinit/core/csv.hpp"
@@ -329,7 +330,7 @@ namespace {
 using TermSamples = std::array<std::vector<double>, 9>;
 
 /// The straight windows of one trajectory, each fitted with the installation the identity.
-TermSamples straight_window_terms(const Trajectory& t, const SensorProfile& profile,
+TermSamples straight_window_terms(const logs::VehicleLog& log, const SensorProfile& profile,
                                   double window_s, double stride_s, double max_std_mps,
                                   int* windows) {
   SensorProfile bare = profile;
@@ -343,16 +344,28 @@ TermSamples straight_window_terms(const Trajectory& t, const SensorProfile& prof
   bare.misalignment_range_deg[0] = 1e-3;
   const TermPrior prior = profile_prior(bare);
   TermSamples out;
-  const auto W = static_cast<Eigen::Index>(std::lround(window_s * t.rate_hz));
-  const auto step =
-      std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::lround(stride_s * t.rate_hz)));
-  for (Eigen::Index s = 0; s + W <= static_cast<Eigen::Index>(t.size()); s += step) {
-    const Series3 gt = t.v_b_gt.middleRows(s, W), dvl = t.v_b_dvl.middleRows(s, W);
-    const Series3 centred = gt.rowwise() - gt.colwise().mean();
-    const Vec3 sd =
-        (centred.colwise().squaredNorm() / static_cast<double>(W - 1)).cwiseSqrt().transpose();
+  if (!log.ref)
+    throw DataError(log.source, 0, 0,
+                    "systematic terms: expected a log with a reference (GT) velocity");
+  const double duration = log.dvl.t_s.back() - log.dvl.t_s.front();
+  double last_t0 = -std::numeric_limits<double>::infinity();
+  // Starts on whole samples of the log's rate (a regular log's windows are its own samples).
+  const double step_s = std::max(1.0, std::round(stride_s * log.rate_hz)) / log.rate_hz;
+  for (int k = 0; k * step_s <= duration; ++k) {
+    logs::StreamWindow w;
+    try {
+      w = logs::log_calibration_window(log, log.rate_hz, k * step_s, window_s);
+    } catch (const DataError&) {
+      break;  // no window of valid data from here on (past the end)
+    }
+    if (w.time_s.empty() || !(w.time_s.front() > last_t0)) continue;  // started in a gap: seen
+    last_t0 = w.time_s.front();
+    const Series3 centred = w.ref.rowwise() - w.ref.colwise().mean();
+    const Vec3 sd = (centred.colwise().squaredNorm() / static_cast<double>(w.ref.rows() - 1))
+                        .cwiseSqrt()
+                        .transpose();
     if (sd.maxCoeff() >= max_std_mps) continue;
-    const WindowPosterior post = window_posterior("systematic", gt, dvl, prior);
+    const WindowPosterior post = window_posterior("systematic", w.ref, w.dvl, prior);
     Vec9 est;
     est << log_so3(*post.correction.T_d_to_b), post.correction.k, post.correction.b;
     const Vec9 ratio = *post.correction.prior_ratio;
@@ -395,12 +408,12 @@ std::pair<double, double> predictive(const std::vector<std::vector<double>>& per
 
 }  // namespace
 
-SystematicTerms measure_systematic(const std::vector<Trajectory>& trajs,
+SystematicTerms measure_systematic(const std::vector<logs::VehicleLog>& trajs,
                                    const SensorProfile& profile, double window_s, double stride_s,
                                    double max_std_mps) {
   SystematicTerms f;
   std::array<std::vector<std::vector<double>>, 9> per_term;
-  for (const Trajectory& t : trajs) {
+  for (const logs::VehicleLog& t : trajs) {
     int windows = 0;
     const TermSamples s =
         straight_window_terms(t, profile, window_s, stride_s, max_std_mps, &windows);

@@ -44,6 +44,7 @@
 #include <vector>
 
 #include "dvlinit/core/trajectory.hpp"
+#include "dvlinit/logs/vehicle_log.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/pipeline/correction.hpp"
 #include "dvlinit/pipeline/sensor_profile.hpp"
@@ -147,15 +148,17 @@ const std::vector<std::string>& term_names();
 /// the terms at their prior (prior_ratio >= kDeterminedRatio: the window does not determine them).
 nlohmann::ordered_json uncertainty_json(const Correction& correction, const SensorProfile& profile);
 
-/// The systematic terms of a base sensor from logs with GT (dvl_priors): every window of window_s
-/// (every stride_s) whose GT body velocity varies by less than max_std_mps per axis is fitted as a
+/// The systematic terms of a base sensor from logs with GT (dvl_priors; any log read_log reads:
+/// logs::log_calibration_window cuts a regular log's own samples, resamples any other on its
+/// valid spans, each window once): every window of window_s (every stride_s) whose GT body
+/// velocity varies by less than max_std_mps per axis is fitted as a
 /// window posterior of the recorded DVL on the GT under `profile`'s prior with no systematic terms
 /// (the installation is the identity there, so every estimated term is the sensor's own); per
 /// term, over the windows that determine it, each recording's mean, then the mean over recordings
 /// and the predictive spread of a new window (the spread of the recordings' means, inflated for
 /// their number, plus the spread within a recording; file comment of dvl_priors). Throws
 /// DataError when no window qualifies.
-SystematicTerms measure_systematic(const std::vector<Trajectory>& trajectories,
+SystematicTerms measure_systematic(const std::vector<logs::VehicleLog>& logs,
                                    const SensorProfile& profile, double window_s = 25.0,
                                    double stride_s = 5.0, double max_std_mps = 0.03);
 

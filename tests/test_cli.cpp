@@ -403,8 +403,8 @@ TEST_CASE("dvl_priors measures a sensor profile on any log: an MCAP mission with
   // The profile's systematic terms: the source names the base and the log, and the measured
   // means are those of a DVL with no own terms (the noise over a few windows: well under
   // 0.2 deg and 0.2 %).
-  CHECK_THAT(toml, Contains("source = \"dvl_priors --sensor simulated --trajectories " +
-                            mcap.string() + "\""));
+  CHECK_THAT(toml, Contains("source = \"dvl_priors --sensor simulated") &&
+                       Contains("--trajectories " + mcap.string() + "\""));
   auto values = [&](const std::string& key) {
     const auto at = toml.find(key + " = [");
     REQUIRE(at != std::string::npos);

@@ -41,6 +41,15 @@ const char* kEtc =
     "[[etc]]\nname = \"K\"\neuler_deg = [-2.0, 3.0, 4.0]\nscale_pct = [0.5, 0.5, 0.5]\n"
     "bias_beam = [0.0, 0.0, 0.0, 0.0]\ndvl_std = 0.001\ngnss_std = 0.001\n";
 
+/// Debian's interpreter, which writes the ROS 1 bags of these tests with Python's rosbag.
+const std::string kPython = "/usr/bin/python3";
+constexpr const char* kNoRosbag =
+    "/usr/bin/python3 cannot import rosbag (python3-rosbag, python3-geometry-msgs, "
+    "python3-nav-msgs)";
+bool python_has_rosbag() {
+  return test::run(kPython + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0;
+}
+
 }  // namespace
 
 TEST_CASE("dvl_infer baseline recovers a known rotation and scale on an exciting window",
@@ -181,10 +190,8 @@ TEST_CASE(
     "too",
     "[infer][bags][akit]") {
   DVLINIT_REQUIRE_AKIT();
-  const std::string py = "/usr/bin/python3";
-  DVLINIT_NEEDS(
-      test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
-      py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
+  const std::string py = kPython;
+  DVLINIT_NEEDS(python_has_rosbag(), kNoRosbag);
   test::TempDir dir;
   const auto d = dir.path.string();
   const std::string make =
@@ -285,10 +292,8 @@ TEST_CASE("dvl_infer on ROS 1 bags written by Python rosbag, the DVL twist in FL
   // the DVL's own axes (FRD, as a marine_acoustic_msgs-style driver publishes it). The FLU bag and
   // the FRD bag read with --dvl-frame frd are the same data: the same estimate. The FRD bag read
   // as the default FLU is a T_d^b 180 deg off in roll: refused, naming --dvl-frame frd.
-  const std::string py = "/usr/bin/python3";
-  DVLINIT_NEEDS(
-      test::run(py + " -c 'import rosbag, geometry_msgs.msg, nav_msgs.msg'") == 0,
-      py << " cannot import rosbag (python3-rosbag, python3-geometry-msgs, python3-nav-msgs)");
+  const std::string py = kPython;
+  DVLINIT_NEEDS(python_has_rosbag(), kNoRosbag);
   test::TempDir dir;
   const auto d = dir.path.string();
   std::string out;

@@ -45,6 +45,12 @@ if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_DATADIR
                       "the tools find their data relative to their own folder")
 endif()
 file(RELATIVE_PATH DVLINIT_BIN_TO_DATA_DIR /prefix/${CMAKE_INSTALL_BINDIR} /prefix/${DVLINIT_INSTALL_DATADIR})
+# The Python module (python/, import dvlinit) installs into the prefix's Python dist-packages
+# (Debian's layout) and finds the same data folder relative to its own file.
+set(DVLINIT_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
+    "where cmake --install puts the Python package dvlinit, relative to the prefix")
+file(RELATIVE_PATH DVLINIT_PY_TO_DATA_DIR /prefix/${DVLINIT_PYTHON_INSTALL_DIR}/dvlinit
+     /prefix/${DVLINIT_INSTALL_DATADIR})
 set(DVLINIT_BUILD_DATA_FILE dvlinit-data-dir)
 file(CONFIGURE OUTPUT ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/${DVLINIT_BUILD_DATA_FILE}
      CONTENT "${PROJECT_SOURCE_DIR}\n")
@@ -73,6 +79,7 @@ add_subdirectory(train)
 add_subdirectory(infer)
 if(DVLINIT_WITH_TORCH)
   add_subdirectory(bench)
+  add_subdirectory(python)
 endif()
 
 if(DVLINIT_BUILD_TESTS)

@@ -13,3 +13,9 @@ dvlinit_set_warnings(bench_flops)
 add_executable(bench_gemm gemm.cpp)
 target_link_libraries(bench_gemm PRIVATE ${TORCH_LIBRARIES})
 dvlinit_set_warnings(bench_gemm)
+
+# One initialization of a window from C++: the reference of the Python module's call
+# (bench/initialize_python.py).
+add_executable(bench_initialize initialize.cpp)
+target_link_libraries(bench_initialize PRIVATE dvlinit::neural dvlinit::logs)
+dvlinit_set_warnings(bench_initialize)

@@ -49,7 +49,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PY = "/usr/bin/python3"  # Debian's python3 with python3-torch (the same LibTorch as dvlinit)
-FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp", "logs"]
+FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp", "logs", "python"]
 NETS = {"resalign": ("train_resalign", "configs/train_resalign.toml", "configs/pack_resalign.toml", "resalignnet"),
         "dcnet": ("train_dcnet", "configs/train_dcnet.toml", "configs/pack_dcnet.toml", "dcnet")}
 
@@ -355,6 +355,29 @@ def fig_logs(R, logs, rep):
             _, t = R.run(["sh", "-c", 'zstd -q -d -c "$0" > /dev/null', logs["zst"]], what="zstd_d")
             R.record("logs", "mcap_1h_zstd", "zstd_cli", rep, {"wall_s": t["wall_s"], "mb": mb, "mb_per_s": mb / t["wall_s"]})
     log(f"logs: repeat {rep + 1} done")
+
+
+PY_METHODS = "baseline,physics,full"
+
+
+def fig_python(R, rep):
+    """Figure 8: dvlinit.initialize from Python against the same library call from C++
+    (bench_initialize), on the same 25 s window of an A-KIT trajectory, 1 thread, per method."""
+    log_dir = os.path.join(R.a.data, "Trajectory7")
+    if not os.path.isdir(log_dir):
+        raise RuntimeError(f"figure python: needs the A-KIT data ({log_dir} is not a folder; --data)")
+    env = {"PYTHONPATH": os.path.join(R.a.build_dir, "python")}
+    calls = str(R.a.calls)
+    for impl in interleave(rep):
+        if impl == "dvlinit":
+            so, t = R.run([R.b("bench_initialize"), log_dir, calls, "1", PY_METHODS], threads=1, what="init_cpp")
+        else:
+            so, t = R.run([PY, os.path.join(HERE, "initialize_python.py"), log_dir, calls, "1", PY_METHODS],
+                          threads=1, what="init_py", extra_env=env)
+        v = json.loads(so.strip().splitlines()[-1])
+        for m, r in v["methods"].items():
+            R.record("python", f"initialize_{m}", impl, rep, {**r, "load1_before": t["load1_before"]})
+        log(f"initialize {impl}: " + ", ".join(f"{m} {r['median_us']:.0f} us" for m, r in v["methods"].items()))
 
 
 def fig_gemm(R, rep):
@@ -689,6 +712,17 @@ def summarise(raw, flops):
         for comp in ("zstd", "none"):
             if f"mcap_{comp}_fraction_of_cat" in lg:
                 s[f"mcap_{comp}_read_fraction_of_cat"] = lg[f"mcap_{comp}_fraction_of_cat"]
+    # Figure 8.
+    pyf = {}
+    for m in PY_METHODS.split(","):
+        p = [(c, q) for c, q in pairs(raw, "python", f"initialize_{m}", "median_us") if c and q]
+        if p:
+            pyf[m] = {"cpp_median_us": median([c for c, _ in p]), "python_median_us": median([q for _, q in p]),
+                      "python_over_cpp": median([q / c for c, q in p]), "repeats": len(p),
+                      "max_load1": max_load(raw, "python", f"initialize_{m}")}
+    if pyf:
+        s["python"] = pyf
+        s["python_initialize_ratio_full"] = pyf.get("full", {}).get("python_over_cpp")
     return s
 
 
@@ -703,6 +737,11 @@ DEFINITIONS = {
                                       "paired ratios; target >= 0.25. figures.logs.mcap_zstd_zstd_cli_fraction_of_cat: "
                                       "the same for `zstd -d -c` of the same bytes as one frame (decompression alone)",
     "mcap_none_read_fraction_of_cat": "the same MCAP in uncompressed chunks",
+    "python_initialize_ratio_full": "dvlinit.initialize(method='full') from Python (array checks, the call, the "
+                                    "dict with numpy arrays) / the same library call from C++ "
+                                    "(pipeline::initialize_window_json, bench_initialize), one "
+                                    "25 s window of A-KIT trajectory 7, 1 thread, median per call, median of the "
+                                    "paired ratios; target <= 1.1. figures.python has baseline and physics too",
     "latency_ratio_vs_python": "Python eager median / dvlinit TorchScript median, single window through ResAlignNet "
                                "+ DCNet (batch 1, 1 thread), median over repeats of the paired ratio",
     "train_ratio_vs_python_b64": "dvlinit / Python training samples/s at batch 64: geometric mean over "
@@ -831,10 +870,15 @@ def table(res):
                              f"the file: reader / `cat`{zc} | {g[f'mcap_{comp}_reader_mb_per_s']:.0f} | "
                              f"cat {g[f'mcap_{comp}_cat_mb_per_s']:.0f} | "
                              f"{100 * g[f'mcap_{comp}_fraction_of_cat']:.1f} % of cat |")
+    for m, g in s.get("python", {}).items():
+        lines.append(f"| 8 | `dvlinit.initialize(method=\"{m}\")` on a 25 s window, 1 thread: Python / the same "
+                     f"library call from C++ (median per call) | {g['cpp_median_us']:.0f} us | "
+                     f"{g['python_median_us']:.0f} us | {g['python_over_cpp']:.3f} |")
     keys = [k for k in ("latency_ratio_vs_python", "latency_ratio_vs_python_jit", "train_ratio_vs_python_b64",
                         "train_gemm_fraction_b256", "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb",
                         "epoch_ratio_vs_python", "ddp_scaling_efficiency_2proc", "ddp_allreduce_share_2proc",
-                        "bag_read_ratio_vs_python", "mcap_zstd_read_fraction_of_cat") if k in s]
+                        "bag_read_ratio_vs_python", "mcap_zstd_read_fraction_of_cat",
+                        "python_initialize_ratio_full") if k in s and s[k] is not None]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)
@@ -976,7 +1020,7 @@ def main():
              "epoch": ["train_resalign", "train_dcnet", "dvl_pack"], "latency": ["bench_latency", "bench_flops"],
              "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"],
              "ddp": ["train_resalign", "train_dcnet", "dvl_pack"],
-             "logs": ["log_bench", "dvl_infer", "dvl_simulate"]}
+             "logs": ["log_bench", "dvl_infer", "dvl_simulate"], "python": ["bench_initialize"]}
     missing = sorted({t for f in only for t in tools[f] if not os.path.exists(os.path.join(a.build_dir, "bin", t))})
     if missing:
         sys.exit(f"bench: {', '.join(missing)} not in {a.build_dir}/bin; build first: scripts/setup.sh, or "
@@ -1036,6 +1080,8 @@ def main():
             fig_ddp(R, packs, rep, [("resalign", 64), ("resalign", 256), ("dcnet", 64)])
         if "logs" in only:
             fig_logs(R, logs, rep)
+        if "python" in only:
+            fig_python(R, rep)
     # The peak once more at the end of the run: the machine may have changed under us.
     if "gemm" in only and a.repeats > 1:
         fig_gemm(R, a.repeats)

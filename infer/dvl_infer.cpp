@@ -25,17 +25,17 @@
 #include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/apply_log.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
+#include "dvlinit/pipeline/initialize.hpp"
 #include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
-#include "dvlinit/pipeline/prior_check.hpp"
 
 using namespace dvlinit;
 
 namespace {
 
 struct Options {
-  std::string method = "neural",
+  std::string method = "full",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
               out, install, sensor, corrected_topic, output_format = "auto", mounting = "auto";
@@ -51,9 +51,9 @@ void bind(ConfigBinder& cfg, Options& o) {
            "install.json from dvl_calibrate_install: shift by its time offset before the "
            "initialization, remove its lever arm after the correction");
   cfg.bind("method", o.method,
-           "neural (ResAlignNet + DCNet with the window) | resalign (alignment only) | physics "
-           "(the window posterior "
-           "with the sensor profile's prior, no network) | baseline (SVD + scalar scale)");
+           "full (the window posterior with ResAlignNet fused in; also 'neural') | resalign (its "
+           "rotation alone) | physics (the window posterior with the sensor profile's prior, no "
+           "network) | baseline (SVD + scalar scale)");
   cfg.bind("sensor", o.sensor,
            "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
            "default: the one the calibration log names, else generic");
@@ -136,24 +136,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                         {"start_s", o.calib_start_s}, {"window_s", o.calib_window_s},
                         {"samples", win.dvl.rows()},  {"rate_hz", win.rate_hz},
                         {"window", win.description}};
-  const Mat3 T = shown.T_d_to_b.value_or(Mat3::Identity());
-  est["euler_deg"] = vec_json(matrix_to_euler_deg(T));
-  est["euler_sigma_deg"] = vec_json(shown.euler_sigma_deg());
-  est["T_d_to_b"] = mat_json(T);
-  est["k"] = vec_json(shown.k);
-  // A term the method fixes (the baseline's b = 0) has no sigma: null, never 0 (PROTOCOL 6).
-  const nlohmann::ordered_json none = {nullptr, nullptr, nullptr};
-  est["k_sigma"] = shown.estimates_k ? vec_json(shown.k_sigma()) : none;
-  est["b"] = vec_json(shown.b);
-  est["b_sigma"] = shown.estimates_b ? vec_json(shown.b_sigma()) : none;
-  est["uncertainty"] = pipeline::uncertainty_json(shown, sensor.profile);
-  est["uncertainty"]["fixed"] = nlohmann::ordered_json::array();  // rows of 0: not estimated
-  for (const char* t : {"k_x", "k_y", "k_z"})
-    if (!shown.estimates_k) est["uncertainty"]["fixed"].push_back(t);
-  for (const char* t : {"b_x", "b_y", "b_z"})
-    if (!shown.estimates_b) est["uncertainty"]["fixed"].push_back(t);
-  est["correction"] = {
-      {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
+  est.update(pipeline::estimate_terms_json(shown, sensor.profile));
   if (cal.body_frame != logs::BodyFrame::frd)
     est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())},
                            {"k", vec_json(corr.k)},
@@ -164,7 +147,8 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
   }
   if (cal.body_frame == logs::BodyFrame::flu) {
     const Vec3 lever = terms ? Vec3(logs::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
-    est["ros"] = ros_transform(T, lever, cal.body_frame_id, cal.dvl_frame_id, terms.has_value());
+    est["ros"] = ros_transform(shown.T_d_to_b.value_or(Mat3::Identity()), lever, cal.body_frame_id,
+                               cal.dvl_frame_id, terms.has_value());
   }
   est["observability"] = {{"singular_values", vec_json(obs.singular_values)},
                           {"ratio_21", obs.ratio_21},
@@ -189,7 +173,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
     const auto ra = net->resalign_output(win.ref, win.dvl);
     est["networks"]["resalignnet"] = {{"euler_deg", list(ra.mean)},
                                       {"euler_sigma_deg", list(ra.sigma)}};
-    if (o.method == "neural") {
+    if (o.method == "full") {
       const auto dc = net->dcnet_output(*corr.T_d_to_b, win.ref, win.dvl);
       est["networks"]["dcnet"] = {{"terms", list(dc.mean)},
                                   {"terms_sigma", list(dc.sigma)},
@@ -259,8 +243,6 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
 
 }  // namespace
 
-/// Refuses a calibration window that the sensor profile's prior cannot explain
-/// (pipeline/prior_check.hpp): the estimate would be the prior's, not the data's.
 /// The profile with its nominal mounting replaced by the one the log states (--mounting auto),
 /// with a warning where the two differ by more than the profile's prior range.
 pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
@@ -284,25 +266,6 @@ pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
   return sensor;
 }
 
-void check_prior_agreement(const logs::VehicleLog& cal, const logs::StreamWindow& win,
-                           const pipeline::SensorProfile& profile) {
-  const pipeline::PriorAgreement a = pipeline::check_prior_agreement(win.ref, win.dvl, profile);
-  spdlog::info("{}: {}", cal.source, a.message);
-  if (a.agrees) return;
-  const std::string other = cal.dvl_axes == "flu" ? "frd" : cal.dvl_axes == "frd" ? "flu" : "";
-  throw DataError(
-      cal.source, 0, 0,
-      a.message + ". The DVL's axes were read as " + cal.dvl_axes +
-          (a.other_convention_agrees && !other.empty()
-               ? "; read as " + other +
-                     " the window agrees with the prior: the data point to "
-                     "--dvl-frame " +
-                     other
-               : "; no axes convention of frd and flu makes the two agree: check --dvl-frame "
-                 "(flu, frd or 'phi,theta,psi') and the profile's nominal mounting (--sensor)") +
-          ". No estimate is given: it would be the prior's, not the data's");
-}
-
 int main(int argc, char** argv) {
   CLI::App app{
       "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
@@ -313,10 +276,7 @@ int main(int argc, char** argv) {
     cfg.apply();
     if (o.calib.empty()) throw ConfigError("--calib: expected a calibration log");
     if (o.out.empty()) throw ConfigError("--out: expected an output folder");
-    if (o.method != "neural" && o.method != "resalign" && o.method != "baseline" &&
-        o.method != "physics")
-      throw ConfigError("--method: expected neural, resalign, physics or baseline, got '" +
-                        o.method + "'");
+    o.method = pipeline::window_method(o.method, "--method");
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
     if (o.mounting != "auto" && o.mounting != "profile")
       throw ConfigError("--mounting: expected auto or profile, got '" + o.mounting + "'");
@@ -339,7 +299,7 @@ int main(int argc, char** argv) {
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;
-    if (o.method == "neural" || o.method == "resalign") {
+    if (pipeline::uses_networks(o.method)) {
       const std::string models = kPretrainedModels;
       if (!cfg.given("resalign"))
         o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
@@ -360,14 +320,14 @@ int main(int argc, char** argv) {
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
     for (const auto& w : cal.warnings) spdlog::warn("{}: {}", cal.source, w);
-    check_prior_agreement(cal, win, profile);
+    spdlog::info(
+        "{}: {}", cal.source,
+        pipeline::require_prior_agreement(win.ref, win.dvl, profile, cal.source, cal.dvl_axes)
+            .message);
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
     const pipeline::Correction corr =
-        o.method == "baseline"   ? pipeline::baseline_correction(win.ref, win.dvl, profile)
-        : o.method == "physics"  ? pipeline::physics_correction(win.ref, win.dvl, profile)
-        : o.method == "resalign" ? net->align(win.ref, win.dvl)
-                                 : net->full(win.ref, win.dvl);
+        pipeline::estimate_window(o.method, win.ref, win.dvl, profile, net ? &*net : nullptr);
     nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a

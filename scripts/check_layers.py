@@ -25,6 +25,8 @@ ALLOWED = {
     "eval": {"core", "streams", "noise", "pipeline"},
     "app": {"core", "noise", "streams", "logs"},
     "train": {"core", "streams", "logs", "noise", "models", "pipeline", "app"},
+    # The Python module: a front end like the tools, without their CLI frame (app).
+    "python": {"core", "streams", "logs", "noise", "models", "pipeline"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"dvlinit/([a-z_]+)/([^"]+)"', re.M)
 

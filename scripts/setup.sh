@@ -14,6 +14,8 @@ packages=(
   libtomlplusplus-dev nlohmann-json3-dev libssl-dev
   libopenblas0-openmp
   python3-torch python3-numpy python3-h5py python3-matplotlib
+  # the Python module (python/, import dvlinit) for Debian's /usr/bin/python3
+  pybind11-dev python3-dev
   # ROS 1 bags without ROS (../shared/ROS1_BAGS.md: rosbag/bag.h needs ROS 2's pluginlib headers)
   librosbag-storage-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
   pluginlib-dev librcpputils-dev libament-index-cpp-dev

@@ -90,6 +90,16 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json AKIT)
 endif()
 
+# The Python module (python/, import dvlinit) under /usr/bin/python3, against dvl_infer on the same
+# windows (tests/python/test_module.py).
+if(TARGET dvlinit_python)
+  add_test(NAME python_module
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_module.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+                       TIMEOUT 300)
+endif()
+
 # Stand-in models (tests/standin_models.hpp: given outputs, real file format) through the
 # pipeline, dvl_infer and dvl_benchmark: their terms must come out as the oracle's.
 if(DVLINIT_WITH_TORCH)

@@ -1,5 +1,7 @@
 #include "dvlinit/core/data_dir.hpp"
 
+#include <dlfcn.h>
+
 #include <cstdlib>
 #include <fstream>
 #include <system_error>
@@ -10,6 +12,10 @@
 // the same values.
 #ifndef DVLINIT_BIN_TO_DATA_DIR
 #error "DVLINIT_BIN_TO_DATA_DIR (the data folder relative to the installed tools) is not defined"
+#endif
+#ifndef DVLINIT_PY_TO_DATA_DIR
+#error \
+    "DVLINIT_PY_TO_DATA_DIR (the data folder relative to the installed Python package) is not defined"
 #endif
 #ifndef DVLINIT_BUILD_DATA_FILE
 #error "DVLINIT_BUILD_DATA_FILE (the file naming the data folder in a build tree) is not defined"
@@ -24,6 +30,25 @@ bool is_dir(const std::filesystem::path& p) {
   return std::filesystem::is_directory(p, ec);
 }
 
+/// The binary this code runs in: the shared object of the Python module when it is one (dladdr of
+/// this file's own function), else the executable. `module` says which.
+std::filesystem::path own_binary(std::error_code& ec, bool& module) {
+  namespace fs = std::filesystem;
+  const fs::path exe = fs::canonical("/proc/self/exe", ec);
+  module = false;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&find_data_dir), &info) != 0 && info.dli_fname != nullptr) {
+    std::error_code ec2;
+    const fs::path object = fs::canonical(info.dli_fname, ec2);
+    if (!ec2 && object != exe) {
+      module = true;
+      ec.clear();
+      return object;
+    }
+  }
+  return exe;
+}
+
 }  // namespace
 
 DataDirSearch find_data_dir() {
@@ -36,13 +61,16 @@ DataDirSearch find_data_dir() {
     return s;
   }
   std::error_code ec;
-  const fs::path exe = fs::canonical("/proc/self/exe", ec);
+  bool module = false;
+  const fs::path exe = own_binary(ec, module);
   if (ec) {
     s.tried.push_back("the folder of the running executable (/proc/self/exe: " + ec.message() +
                       ")");
     return s;
   }
-  const fs::path installed = (exe.parent_path() / DVLINIT_BIN_TO_DATA_DIR).lexically_normal();
+  const fs::path installed =
+      (exe.parent_path() / (module ? DVLINIT_PY_TO_DATA_DIR : DVLINIT_BIN_TO_DATA_DIR))
+          .lexically_normal();
   s.tried.push_back(installed.string() + " (installed beside " + exe.string() + ")");
   if (is_dir(installed)) {
     s.found = installed;

@@ -79,6 +79,29 @@ if [ "$with_torch" = 1 ]; then
 fi
 echo "consumer: installed tools ran in $tmp/work on the installed defaults ($methods)"
 
+# 4b. The installed Python package (Torch builds with pybind11): import dvlinit from this folder
+# with PYTHONPATH at <prefix>/lib/python3/dist-packages, its models the installed ones, and its
+# estimate dvl_infer's on the same window.
+if [ "$with_torch" = 1 ] && [ -d "$build_dir/python/dvlinit" ]; then
+  pkg="$prefix/lib/python3/dist-packages"
+  [ -f "$pkg/dvlinit/__init__.py" ] || fail "$pkg/dvlinit/__init__.py was not installed"
+  PYTHONPATH="$pkg" /usr/bin/python3 - "$data" "$pkg" <<'PYEOF' || fail "import dvlinit from the prefix"
+import json, sys
+import numpy as np
+import dvlinit
+data, pkg = sys.argv[1], sys.argv[2]
+assert dvlinit.__file__.startswith(pkg), dvlinit.__file__
+assert dvlinit.data_dir() == data, (dvlinit.data_dir(), data)
+w = dvlinit.calibration_window("sim/Trajectory1")
+est = dvlinit.initialize(w["v_b_ref"], w["v_d_meas"], w["rate_hz"], sensor=w["sensor"] or None)
+assert est["models"]["resalignnet"]["file"] == data + "/models/pretrained/resalignnet.pt", est["models"]
+cli = json.load(open("infer/estimate.json"))
+assert np.abs(est["euler_deg"] - np.array(cli["euler_deg"])).max() < 1e-4, (est["euler_deg"], cli["euler_deg"])
+assert est["covariance"].shape == (9, 9)
+PYEOF
+  echo "consumer: import dvlinit from $pkg: the installed models, dvl_infer's estimate"
+fi
+
 # 5. The data folder moved away: a clear error; DVLINIT_DATA_DIR names the new place.
 mv "$data" "$tmp/moved"
 if "${bench[@]}" --methods baseline --out report_missing 2> missing.log; then

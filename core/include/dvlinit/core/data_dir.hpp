@@ -29,11 +29,13 @@ struct DataDirSearch {
 /// Looks for the data folder:
 ///   1. $DVLINIT_DATA_DIR when it is set (then the only place: a wrong value is an error, never
 ///      skipped for another folder);
-///   2. <folder of the running executable>/../share/dvlinit (the install layout; the relative
-///      path follows CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_DATADIR);
-///   3. the folder named in <folder of the running executable>/dvlinit-data-dir, a file the build
-///      writes beside the binaries of a build tree and never installs.
-/// The running executable is /proc/self/exe with its symbolic links resolved.
+///   2. <folder of the running binary>/../share/dvlinit (the install layout; the relative path
+///      follows CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_DATADIR, or for the Python module
+///      DVLINIT_PYTHON_INSTALL_DIR);
+///   3. the folder named in <folder of the running binary>/dvlinit-data-dir, a file the build
+///      writes beside the binaries (and the Python package) of a build tree and never installs.
+/// The running binary is /proc/self/exe with its symbolic links resolved, or the shared object
+/// this code is linked into when it is one (the Python module's).
 DataDirSearch find_data_dir();
 
 /// The data folder; a ConfigError naming every place looked at, `flag` and $DVLINIT_DATA_DIR when

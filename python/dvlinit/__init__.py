@@ -1,0 +1,95 @@
+"""dvlinit: DVL alignment and calibration from a short calibration window, from Python.
+
+The same estimator as the command-line tools (dvl_infer): one window of the reference velocity
+in the body frame and the DVL's velocity in its own frame, both FRD (forward-right-down, as
+docs/PROTOCOL.md section 1 states), (N, 3) numpy arrays at one rate.
+
+    import dvlinit
+    w = dvlinit.calibration_window("mission.mcap", ref_topic="/nav/odom", rate_hz=0.9975)
+    est = dvlinit.initialize(w["v_b_ref"], w["v_d_meas"], w["rate_hz"], sensor="akit")
+    v_b = dvlinit.correct(log_dvl, est)
+
+Errors are Python exceptions with the tools' messages: dvlinit.DataError (bad data: names the
+file or argument) and dvlinit.ConfigError (bad options), both ValueErrors; an array of the wrong
+shape or dtype, or holding NaN, raises ValueError naming the argument.
+
+The shipped data (sensor profiles, pretrained models) is found beside the package (installed:
+<prefix>/share/dvlinit; a build tree: the source tree), or in $DVLINIT_DATA_DIR.
+"""
+import numpy as np
+
+from ._dvlinit import ConfigError, DataError, set_threads, data_dir  # noqa: F401
+from . import _dvlinit
+
+__all__ = ["initialize", "correct", "read_log", "calibration_window", "methods", "set_threads",
+           "data_dir", "DataError", "ConfigError"]
+
+def methods():
+    """The methods initialize takes: baseline, physics, resalign, full."""
+    return list(_dvlinit.methods())
+
+
+def initialize(v_b_ref, v_d_meas, rate_hz, method="full", sensor=None, model_dir=None,
+               dcnet_prior=False):
+    """The DVL's alignment and calibration from one calibration window.
+
+    v_b_ref: (N, 3) reference velocity, body frame FRD [m/s]; v_d_meas: (N, 3) DVL velocity, DVL
+    frame FRD [m/s]; rate_hz: their rate. method: one of methods() ("neural" is full); the
+    networks' methods take their window (25 samples at about 1 Hz for the shipped models). sensor: a sensor
+    profile name (akit, simulated, generic) or a profile file (default: generic). model_dir: the
+    folder of resalignnet.pt and dcnet.pt (default: the shipped models).
+
+    Returns a dict with the fields of estimate.json (PROTOCOL section 6): T_d_to_b (3x3),
+    euler_deg, euler_sigma_deg, k, k_sigma, b, b_sigma (numpy; a sigma the method does not
+    estimate is NaN, its field `fixed` lists them), covariance (9x9, order roll, pitch, yaw as the
+    rotation error vector [rad], k_x..k_z, b_x..b_z [m/s]), covariance_order, at_prior, method,
+    uncertainty, correction (A, c of v_b = A v_d_meas + c), sensor and prior_agreement.
+    Raises DataError where the window and the profile's prior disagree (the DVL's axes).
+    """
+    return _dvlinit.initialize(v_b_ref, v_d_meas, float(rate_hz), str(method),
+                               "" if sensor is None else str(sensor),
+                               "" if model_dir is None else str(model_dir), bool(dcnet_prior))
+
+
+def correct(v_d_meas, estimate):
+    """The corrected body velocity v_b = A v_d_meas + c, (N, 3), of an initialize() result (or an
+    estimate.json loaded with json.load: the same `correction` fields)."""
+    try:
+        corr = estimate["correction"]
+        A, c = corr["A"], corr["c"]
+    except (KeyError, TypeError):
+        raise ValueError("dvlinit: estimate: expected a dict with correction.A and correction.c, "
+                         "as initialize() returns it or estimate.json holds it") from None
+    return _dvlinit.correct(v_d_meas, np.asarray(A, dtype=np.float64),
+                            np.asarray(c, dtype=np.float64))
+
+
+def _log_args(dvl_topic, ref_topic, imu_topic, dvl_frame, body_frame, csv_map, data):
+    return (dvl_topic, ref_topic, imu_topic or "", dvl_frame or "", body_frame, csv_map or "",
+            data or "")
+
+
+def read_log(path, dvl_topic="/dvl/twist", ref_topic="/nav/odom", imu_topic=None,
+             dvl_frame=None, body_frame="flu", csv_map=None, data=None):
+    """A log as dvl_infer reads it (A-KIT folder or id with data=, CSV with csv_map=, ROS 1 bag,
+    MCAP, db3 or rosbag2 folder), the flags of the tools as keywords.
+
+    Returns a dict: dvl, ref and omega (None when absent), each {t_s (N,), v (N, 3), valid (N,)
+    bool, source}; the DVL in its own frame and the reference in the body frame, both FRD, as
+    initialize takes them; and name, source, format, body_frame (the input's convention),
+    dvl_axes (as read), sensor (the profile the log names), rate_hz, regular, warnings.
+    """
+    return _dvlinit.read_log(str(path), *_log_args(dvl_topic, ref_topic, imu_topic, dvl_frame,
+                                                   body_frame, csv_map, data))
+
+
+def calibration_window(path, start_s=0.0, window_s=25.0, rate_hz=None, dvl_topic="/dvl/twist",
+                       ref_topic="/nav/odom", imu_topic=None, dvl_frame=None, body_frame="flu",
+                       csv_map=None, data=None):
+    """The calibration window of a log exactly as dvl_infer cuts it (--calib-start-s,
+    --calib-window-s, --rate-hz; rate_hz None: the log's own, dvl_infer's default is the models'
+    rate): {v_b_ref, v_d_meas (N, 3), t_s, rate_hz, description, source, sensor, dvl_axes}."""
+    return _dvlinit.calibration_window(str(path), *_log_args(dvl_topic, ref_topic, imu_topic,
+                                                             dvl_frame, body_frame, csv_map, data),
+                                       0.0 if rate_hz is None else float(rate_hz),
+                                       float(start_s), float(window_s))

@@ -3,6 +3,6 @@
 # Linked by tools and tests, and by the training tools' run (dvlinit::train_tool, train/); no other
 # library links it.
 dvlinit_library(app
-  SOURCES src/tool.cpp src/cli_config.cpp src/bindings.cpp
+  SOURCES src/tool.cpp src/cli_config.cpp src/bindings.cpp src/trajectories.cpp
   PUBLIC_LIBS dvlinit::noise dvlinit::logs dvlinit::toml CLI11::CLI11)
 dvlinit_sanitize(dvlinit_app)

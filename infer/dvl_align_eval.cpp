@@ -13,8 +13,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/app/trajectories.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -70,21 +72,27 @@ struct Acc {
 const std::vector<std::string> kMethods{"svd", "resalignnet", "physics", "resalign"};
 
 struct Options {
-  std::string data, etcs = shipped_default(kPaperEtcs),
-                    models_dir = shipped_default(kPretrainedModels), eval = "2,8,9,10", out, sensor,
-                    install;
-  int calib = 7, repeats = 5, seed = 1, threads = default_threads();
-  double window_s = 25.0, stride_s = 5.0;
+  std::string etcs = shipped_default(kPaperEtcs), models_dir = shipped_default(kPretrainedModels),
+              calib = "7", eval = "2,8,9,10", out, sensor, install;
+  int repeats = 5, seed = 1, threads = default_threads();
+  double window_s = 25.0, stride_s = 5.0, log_rate_hz = 0.0;
+  LogFlags log;  // --data and the flags of logs of any format
 };
 
 void bind(ConfigBinder& cfg, Options& o) {
-  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
-  cfg.bind("data", o.data, "data folder (default: $DVLINIT_AKIT_DIR)");
+  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.log.data = env;
+  bind_log_flags(cfg, o.log, "data folder, for trajectory ids (default: $DVLINIT_AKIT_DIR)");
+  cfg.bind("log_rate_hz", o.log_rate_hz,
+           "rate the logs are resampled at (default: each log's own, or its DVL's median)");
   cfg.bind("etcs", o.etcs, "ETC table (default: the shipped configs/etc_paper.toml)");
   cfg.bind("models", o.models_dir,
            "folder with resalignnet.pt and dcnet.pt (default: the shipped models/pretrained)");
-  cfg.bind("calib", o.calib, "calibration trajectory (its first window)");
-  cfg.bind("eval", o.eval, "evaluation trajectories (all windows)");
+  cfg.bind("calib", o.calib,
+           "calibration trajectory (its first window): an id of --data or a log of any format "
+           "(ROS 1 bag, MCAP, db3, CSV; its reference stands for the truth)");
+  cfg.bind("eval", o.eval,
+           "evaluation trajectories (all windows): ids of --data (2,8,9,10, 1-10) "
+           "and logs");
   cfg.bind("window_s", o.window_s, "window length [s]");
   cfg.bind("stride_s", o.stride_s, "stride between evaluation windows [s]");
   cfg.bind("repeats", o.repeats, "noise seeds per ETC");
@@ -199,33 +207,39 @@ int main(int argc, char** argv) {
   bind(cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty())
-      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
     torch::set_num_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
-    const auto eval_ids = parse_id_list(o.eval, "--eval");
-    const auto [profile, why, mounting] =
-        pipeline::choose_profile(o.sensor, logs::named_sensor(o.data, o.calib), o.data);
+    TrajectoryList list(o.log.options(), o.log_rate_hz);
+    const int calib = list.single_id(o.calib, "--calib");
+    const std::vector<int> eval_ids = list.ids(o.eval, "--eval");
+    const auto [profile, why, mounting] = pipeline::choose_profile(
+        o.sensor, list.get(calib).sensor, list.get(calib).trajectory.source);
     spdlog::info("sensor profile {}: {}", profile.name, why);
     const pipeline::NeuralInitializer net(std::filesystem::path(o.models_dir) / "resalignnet.pt",
                                           std::filesystem::path(o.models_dir) / "dcnet.pt",
                                           pipeline::NeuralOptions{profile});
     std::optional<pipeline::InstallTerms> terms;
     if (!o.install.empty()) terms = pipeline::load_install(o.install);
-    std::map<int, Trajectory> trajs;
-    trajs[o.calib] = logs::read_akit(o.data, o.calib);
-    for (int id : eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
+    std::vector<int> all_ids{calib};
+    all_ids.insert(all_ids.end(), eval_ids.begin(), eval_ids.end());
+    std::map<int, Trajectory> trajs = list.trajectories(all_ids);
     if (terms)
-      for (auto& [id, t] : trajs) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *terms);
-    net.check_rate(trajs.at(o.calib).rate_hz, trajs.at(o.calib).source);
+      for (auto& [id, t] : trajs) {
+        if (!list.get(id).has_body_rates)
+          throw ConfigError("--install: " + t.source +
+                            " has no body rate (odometry's angular twist, --imu-topic), which "
+                            "removing the lever arm needs");
+        t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *terms);
+      }
+    net.check_rate(trajs.at(calib).rate_hz, trajs.at(calib).source);
 
     Accumulators acc;
     for (const auto& etc : table)
       for (int r = 0; r < o.repeats; ++r) {
         const std::uint64_t rs = dvlinit::repeat_seed(static_cast<std::uint64_t>(o.seed), r);
-        run_windows(o, net, profile, etc, rs, trajs.at(o.calib), noise::Role::calib,
+        run_windows(o, net, profile, etc, rs, trajs.at(calib), noise::Role::calib,
                     "calibration window", true, acc);
         for (int id : eval_ids)
           run_windows(o, net, profile, etc, rs, trajs.at(id), noise::Role::eval,
@@ -237,15 +251,16 @@ int main(int argc, char** argv) {
     j["stride_s"] = o.stride_s;
     j["repeats"] = o.repeats;
     j["seed"] = o.seed;
-    j["calibration"] = o.calib;
+    j["calibration"] = calib;
     j["evaluation"] = eval_ids;
+    if (!list.logs_json().empty()) j["logs"] = list.logs_json();
     j["models"] = {{"resalignnet", net.resalign_info().sha256}};
     if (terms) j["install"] = terms->to_json();
     std::ostringstream md;
     md << "# Alignment error per Euler angle [deg]\n\n"
        << "Mean absolute wrapped error against the ETC's [roll, pitch, yaw] of T_d^b; "
        << o.window_s << " s windows; " << o.repeats
-       << " noise seeds per ETC; calibration window: the first window of trajectory " << o.calib
+       << " noise seeds per ETC; calibration window: the first window of trajectory " << calib
        << "; evaluation windows: every " << o.stride_s << " s of trajectories " << o.eval << ".\n"
        << "Methods: `svd` the baseline's SVD; `resalignnet` the network alone; `physics` the "
           "window posterior "

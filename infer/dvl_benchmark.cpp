@@ -1,13 +1,16 @@
 // dvl_benchmark: the evaluation procedure of PROTOCOL section 5 on a data folder
-// (A-KIT or simulated) and an ETC table; writes report.md/json/csv and prints
+// (A-KIT or simulated) or logs of any format (their reference standing for the truth) and an
+// ETC table; writes report.md/json/csv and prints
 // the Markdown table with the seed paper's figures beside ours.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <iostream>
 
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/app/trajectories.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -29,22 +32,30 @@ using namespace dvlinit;
 namespace {
 
 struct Options {
-  std::string data, etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods, out = "report",
-                    base = "dvl", models_dir = shipped_default(kPretrainedModels),
-                    install_models = shipped_default(kPretrainedInstallModels), sensor, install;
+  std::string calib = "7", etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods,
+              out = "report", base = "dvl", models_dir = shipped_default(kPretrainedModels),
+              install_models = shipped_default(kPretrainedInstallModels), sensor, install;
   eval::BenchmarkOptions run;
   int seed = 1, threads = default_threads(), consistency_draws = 0, consistency_repeats = 2;
   std::vector<double> sweep_windows;
   bool quiet = false, dcnet_prior = false;
+  double log_rate_hz = 0.0;
+  LogFlags log;  // --data and the flags of logs of any format
 };
 
 void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
-  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
-  cfg.bind("data", o.data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
+  if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.log.data = env;
+  bind_log_flags(
+      cfg, o.log,
+      "data folder in the A-KIT layout, for trajectory ids (default: $DVLINIT_AKIT_DIR)");
+  cfg.bind("log_rate_hz", o.log_rate_hz,
+           "rate the logs are resampled at (default: each log's own, or its DVL's median)");
   cfg.bind("etcs", o.etcs,
            "ETC table (TOML, PROTOCOL section 3; default: the shipped configs/etc_paper.toml)");
-  cfg.bind("calib", o.run.calib_id, "calibration trajectory id");
-  cfg.bind("eval", o.eval, "evaluation trajectory ids, e.g. 2,8,9,10 or 1-10");
+  cfg.bind("calib", o.calib,
+           "calibration trajectory: an id of --data or a log of any format (ROS 1 bag, MCAP, db3, "
+           "CSV; its reference stands for the truth)");
+  cfg.bind("eval", o.eval, "evaluation trajectories: ids of --data (2,8,9,10 or 1-10) and logs");
   cfg.bind("window_s", o.run.window_s, "calibration window length [s]");
   cfg.bind("calib_start_s", o.run.calib_start_s, "start of the calibration window [s]");
   cfg.bind("repeats", o.run.repeats, "noise realisations per ETC");
@@ -175,6 +186,20 @@ std::string run_consistency_check(const eval::Benchmark& bench, const Options& o
   return eval::consistency_summary_markdown(stats, meta);
 }
 
+/// The calibration and evaluation trajectories; with --install, each needs its body rates.
+std::map<int, Trajectory> read_trajectories(const Options& o, TrajectoryList& list) {
+  std::vector<int> all_ids{o.run.calib_id};
+  all_ids.insert(all_ids.end(), o.run.eval_ids.begin(), o.run.eval_ids.end());
+  std::map<int, Trajectory> trajs = list.trajectories(all_ids);
+  if (o.run.install)
+    for (const int id : all_ids)
+      if (!list.get(id).has_body_rates)
+        throw ConfigError("--install: " + trajs.at(id).source +
+                          " has no body rate (odometry's angular twist, --imu-topic), which "
+                          "removing the lever arm needs");
+  return trajs;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -184,8 +209,6 @@ int main(int argc, char** argv) {
   bind(app, cfg, o);
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (o.data.empty())
-      throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (o.seed < 0)
       throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
@@ -194,7 +217,9 @@ int main(int argc, char** argv) {
           "--consistency-draws, --consistency-repeats: expected >= 0 draws and >= 1 repeat");
     o.run.seed = static_cast<std::uint64_t>(o.seed);
     o.run.base = noise::parse_base_velocity(o.base, "--base");
-    o.run.eval_ids = parse_id_list(o.eval, "--eval");
+    TrajectoryList list(o.log.options(), o.log_rate_hz);
+    o.run.calib_id = list.single_id(o.calib, "--calib");
+    o.run.eval_ids = list.ids(o.eval, "--eval");
 #ifdef DVLINIT_WITH_NEURAL
     const bool have_models =
         !o.models_dir.empty() &&
@@ -213,19 +238,18 @@ int main(int argc, char** argv) {
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());
     const auto table = noise::load_etc_table(o.etcs);
-    std::map<int, Trajectory> trajs;
-    trajs[o.run.calib_id] = logs::read_akit(o.data, o.run.calib_id);
-    for (int id : o.run.eval_ids) trajs.try_emplace(id, logs::read_akit(o.data, id));
+    const std::map<int, Trajectory> trajs = read_trajectories(o, list);
     check_output_dir(o.out);  // fail before the run; write_report creates it
 
+    const std::string calib_source = trajs.at(o.run.calib_id).source;
     const auto [profile, why, mounting] = pipeline::choose_profile(
-        o.sensor, logs::named_sensor(o.data, o.run.calib_id), o.data + " (its calibration log)");
+        o.sensor, list.get(o.run.calib_id).sensor, calib_source + " (the calibration log)");
     spdlog::info("sensor profile {}: {}", profile.name, why);
     if (o.sensor.empty() && profile.name == pipeline::kSensorGeneric)
       spdlog::warn(
           "{}: no sensor profile given or named: the conservative generic one is used "
           "(--sensor akit for the A-KIT recordings)",
-          o.data);
+          calib_source);
     eval::Benchmark bench(profile);
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
@@ -242,7 +266,8 @@ int main(int argc, char** argv) {
     extra["sensor"]["chosen"] = why;
     extra["dcnet_prior"] = o.dcnet_prior;
     auto result = bench.run(o.run, table, trajs);
-    result.data_dir = o.data;
+    result.data_dir = o.log.data;
+    if (!list.logs_json().empty()) extra["logs"] = list.logs_json();
     result.etc_file = o.etcs;
     extra["command"] = command_line(argc, argv);
     // Report and sweep are published together at the end: a kill during the sweep leaves the

@@ -1,13 +1,16 @@
 // dvl_calibrate_install: estimates the installation terms (DVL time offset, lever
-// arm, residual rotation) from logs with GT attitude and some turning; writes
-// install.json for dvl_infer --install and dvl_benchmark --install.
+// arm, residual rotation) from logs with a body rate and some turning (A-KIT trajectories with
+// their GT attitude, or any log read_log reads with odometry's angular twist or --imu-topic, its
+// reference standing for the truth); writes install.json for dvl_infer --install and
+// dvl_benchmark --install.
 #include <spdlog/spdlog.h>
 
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/app/trajectories.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/errors.hpp"
-#include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/install.hpp"
 
 using namespace dvlinit;
@@ -18,10 +21,18 @@ int main(int argc, char** argv) {
       "turns"};
   ConfigBinder cfg(app);
   const char* env = std::getenv("DVLINIT_AKIT_DIR");
-  std::string data = env ? env : "", trajectories = "1", out = "install.json";
+  std::string trajectories = "1", out = "install.json";
+  double log_rate_hz = 0.0;
+  LogFlags log;
+  log.data = env ? env : "";
   pipeline::InstallOptions opt;
-  cfg.bind("data", data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
-  cfg.bind("trajectories", trajectories, "logs to estimate from, e.g. 1 or 1,3");
+  bind_log_flags(
+      cfg, log, "data folder in the A-KIT layout, for trajectory ids (default: $DVLINIT_AKIT_DIR)");
+  cfg.bind("trajectories", trajectories,
+           "logs to estimate from: trajectory ids of --data (1 or 1,3) or logs of any format (ROS "
+           "1 bag, MCAP, db3, CSV) with a body rate");
+  cfg.bind("log_rate_hz", log_rate_hz,
+           "rate the logs are resampled at (default: each log's own, or its DVL's median)");
   cfg.bind("out", out, "output file (install.json)");
   cfg.bind("max_dt_s", opt.max_dt_s, "search the time offset in [-max, max] [s]");
   cfg.bind("grid_step_s", opt.grid_step_s, "grid step of the time-offset search [s]");
@@ -31,15 +42,22 @@ int main(int argc, char** argv) {
            "weak prior STD on the residual rotation [deg]");
   return run_tool(app, argc, argv, [&] {
     cfg.apply();
-    if (data.empty()) throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
     if (!(opt.max_dt_s > 0 && opt.grid_step_s > 0 && opt.grid_step_s < opt.max_dt_s))
       throw ConfigError(
           fmt::format("--max-dt-s / --grid-step-s: expected 0 < grid step < max, got grid step "
                       "{:g} s, max {:g} s",
                       opt.grid_step_s, opt.max_dt_s));
+    TrajectoryList list(log.options(), log_rate_hz);
     std::vector<Trajectory> trajs;
-    for (int id : parse_id_list(trajectories, "--trajectories"))
-      trajs.push_back(logs::read_akit(data, id));
+    for (const int id : list.ids(trajectories, "--trajectories")) {
+      const logs::LogTrajectory& t = list.get(id);
+      if (!t.has_body_rates)
+        throw ConfigError("--trajectories: " + t.trajectory.source +
+                          " has no body rate (odometry's angular twist, --imu-topic), which the "
+                          "lever arm and the time offset in turns need");
+      spdlog::info("{} as trajectory {}: {}", t.trajectory.source, id, t.description);
+      trajs.push_back(t.trajectory);
+    }
     const auto terms = pipeline::estimate_install(trajs, opt);
     write_text_atomic(out, terms.to_json().dump(2) + "\n");
     spdlog::info(

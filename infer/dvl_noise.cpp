@@ -1,5 +1,7 @@
-/// dvl_noise: applies one ETC (PROTOCOL section 3) to A-KIT trajectories and
-/// writes a new data folder in the same layout. Per trajectory N it writes
+/// dvl_noise: applies one ETC (PROTOCOL section 3) to A-KIT trajectories, or to logs of any
+/// format read as trajectories (logs/log_trajectory.hpp: the reference stands for the GT, the
+/// attitude is integrated from the log's body rate, in a frame of its own; trajectory 2000 + i),
+/// and writes a new data folder in the A-KIT layout. Per trajectory N it writes
 ///   TrajectoryN/DVL_trajectoryN.csv   DVL columns = v_d_meas (DVL frame!)
 ///   TrajectoryN/GT_trajectoryN.csv    unchanged GT
 ///   TrajectoryN/REF_trajectoryN.csv   v_b_ref, the noised reference
@@ -15,8 +17,10 @@
 #include <string>
 #include <vector>
 
+#include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/app/trajectories.hpp"
 #include "dvlinit/core/atomic_file.hpp"
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -35,8 +39,9 @@ using namespace dvlinit;
 namespace {
 
 struct NoiseToolOptions {
-  std::string data_dir;       ///< input A-KIT folder
-  std::string trajectories;   ///< ids such as "1,2" or "1-5"; empty = all in data_dir
+  LogFlags log;               ///< the input A-KIT folder (log.data) and how logs are read
+  std::string trajectories;   ///< ids such as "1,2" or "1-5", logs; empty = all in log.data
+  double log_rate_hz = 0.0;   ///< the rate logs are resampled at (0: each log's own)
   std::string etcs_file;      ///< ETC table (TOML)
   std::string etc_name;       ///< which ETC of the table
   int seed = 1;               ///< run seed (>= 0)
@@ -105,25 +110,36 @@ void write_ref_csv(OutputSet& outputs, const fs::path& file, const std::vector<d
 }
 
 void run(const NoiseToolOptions& o) {
-  if (o.data_dir.empty() || o.etcs_file.empty() || o.etc_name.empty() || o.out_dir.empty())
-    throw ConfigError("dvl_noise: --data, --etcs, --etc and --out are required");
+  if ((o.log.data.empty() && o.trajectories.empty()) || o.etcs_file.empty() || o.etc_name.empty() ||
+      o.out_dir.empty())
+    throw ConfigError(
+        "dvl_noise: --data (or --trajectories with logs), --etcs, --etc and --out "
+        "are required");
   if (o.seed < 0)
     throw ConfigError("--seed: expected an integer >= 0, got " + std::to_string(o.seed));
-  const fs::path data = o.data_dir, out = o.out_dir;
-  if (fs::weakly_canonical(data) == fs::weakly_canonical(out))
-    throw ConfigError("--out: must differ from --data (" + o.data_dir +
+  const fs::path data = o.log.data, out = o.out_dir;
+  if (!o.log.data.empty() && fs::weakly_canonical(data) == fs::weakly_canonical(out))
+    throw ConfigError("--out: must differ from --data (" + o.log.data +
                       "); refusing to overwrite the input");
   const noise::Role role = parse_role(o.role);
   const noise::BaseVelocity base = noise::parse_base_velocity(o.base, "--base");
   const auto etcs = noise::load_etc_table(o.etcs_file);
   const noise::Etc& etc = find_etc(etcs, o.etc_name, o.etcs_file);
-  const std::vector<int> ids = o.trajectories.empty()
-                                   ? logs::list_trajectories(data)
-                                   : parse_id_list(o.trajectories, "--trajectories");
-  if (ids.empty()) throw ConfigError("--data: no TrajectoryN folders in " + o.data_dir);
-
+  std::string list_text = o.trajectories;
+  if (list_text.empty())
+    for (const int id : logs::list_trajectories(data))
+      list_text += (list_text.empty() ? "" : ",") + std::to_string(id);
+  if (list_text.empty()) throw ConfigError("--data: no TrajectoryN folders in " + o.log.data);
+  TrajectoryList list(o.log.options(), o.log_rate_hz);
   std::vector<Trajectory> trajs;
-  for (const int id : ids) trajs.push_back(logs::read_akit(data, id));
+  for (const int id : list.ids(list_text, "--trajectories")) {
+    const logs::LogTrajectory& t = list.get(id);
+    if (!o.inject_install.empty() && !t.has_body_rates)
+      throw ConfigError("--inject-install: " + t.trajectory.source +
+                        " has no body rate (odometry's angular twist, --imu-topic), which the "
+                        "lever arm needs");
+    trajs.push_back(t.trajectory);
+  }
   if (!o.inject_install.empty()) {
     // The base becomes the GT as an installation with these terms records it.
     if (base != noise::BaseVelocity::recorded_dvl)
@@ -164,12 +180,16 @@ void run(const NoiseToolOptions& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Applies an error-term combination (PROTOCOL section 3) to A-KIT trajectories"};
+  CLI::App app{
+      "Applies an error-term combination (PROTOCOL section 3) to A-KIT trajectories or logs"};
   ConfigBinder binder(app);
   NoiseToolOptions o;
-  binder.bind("data", o.data_dir, "input A-KIT data folder");
+  bind_log_flags(binder, o.log, "input A-KIT data folder, for trajectory ids");
   binder.bind("trajectories", o.trajectories,
-              "trajectory ids, e.g. 1,2 or 1-5 (default: all in --data)");
+              "trajectory ids of --data, e.g. 1,2 or 1-5 (default: all in --data), and logs of any "
+              "format (ROS 1 bag, MCAP, db3, CSV), written as Trajectory2001, ...");
+  binder.bind("log_rate_hz", o.log_rate_hz,
+              "rate the logs are resampled at (default: each log's own, or its DVL's median)");
   binder.bind("etcs", o.etcs_file, "ETC table (TOML, [[etc]] entries)");
   binder.bind("etc", o.etc_name, "name of the ETC to apply");
   binder.bind("seed", o.seed,

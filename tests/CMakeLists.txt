@@ -100,6 +100,21 @@ if(TARGET dvlinit_python)
                        TIMEOUT 300)
 endif()
 
+# Every data tool on one recording as a CSV, a ROS 1 bag (Python's rosbag), an MCAP and a db3
+# (Foxglove's libraries): the same results (tests/python/test_same_recording.py).
+if(DVLINIT_WITH_TORCH AND EXISTS /usr/bin/python3)
+  add_test(NAME same_recording
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_same_recording.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(same_recording PROPERTIES TIMEOUT 600)
+  # docs/OWN_VEHICLE.md run as written: a simulated vehicle's logs to fine-tuned models, no worse
+  # than the shipped ones on its held-out mission (tests/python/test_walkthrough.py).
+  add_test(NAME own_vehicle
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_walkthrough.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(own_vehicle PROPERTIES TIMEOUT 1200)
+endif()
+
 # Stand-in models (tests/standin_models.hpp: given outputs, real file format) through the
 # pipeline, dvl_infer and dvl_benchmark: their terms must come out as the oracle's.
 if(DVLINIT_WITH_TORCH)

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/geometry.hpp"
 #include "dvlinit/core/so3.hpp"
@@ -620,6 +621,83 @@ TEST_CASE("dvl_pack end to end; a failing run leaves no output", "[io][pack][cli
     CHECK_FALSE(fs::exists(out));
     CHECK(temp_files_in(dir.path) == 0);
   }
+}
+
+TEST_CASE("pack vehicle logs: a CSV log packs as its A-KIT folder does; an MCAP mission packs",
+          "[io][pack]") {
+  TempDir dir;
+  write_synthetic(dir.path);
+  // The same recording as a plain CSV log (the DVL and the reference, at full precision).
+  const Trajectory t1 = logs::read_akit(dir.path, 1);
+  const fs::path csv = dir.path / "recording.csv";
+  {
+    std::ofstream f(csv);
+    f << "time,dvl_x,dvl_y,dvl_z,ref_x,ref_y,ref_z\n";
+    for (std::size_t i = 0; i < t1.size(); ++i) {
+      const auto r = static_cast<Eigen::Index>(i);
+      f << format_double(t1.time_s[i]);
+      for (int k = 0; k < 3; ++k) f << "," << format_double(t1.v_b_dvl(r, k));
+      for (int k = 0; k < 3; ++k) f << "," << format_double(t1.v_b_gt(r, k));
+      f << "\n";
+    }
+  }
+  // A TrajectoryN folder given as a log is that trajectory (its number, its noise); a CSV log is
+  // trajectory 2001, packed as the same recording in a data folder under that number.
+  train::PackConfig cfg = small_config(dir.path);
+  cfg.trajectories = {1};
+  train::pack_windows(cfg, dir.path / "ids.h5");
+  cfg.data_dirs.clear();
+  cfg.trajectories.clear();
+  cfg.logs = {(dir.path / "Trajectory1").string()};
+  train::pack_windows(cfg, dir.path / "folder.h5");
+  Trajectory t2001 = t1;
+  t2001.id = 2001;
+  logs::write_akit(dir.path / "as2001", t2001);
+  cfg.logs.clear();
+  cfg.data_dirs = {(dir.path / "as2001").string()};
+  cfg.trajectories = {2001};
+  train::pack_windows(cfg, dir.path / "folder2001.h5");
+  cfg.data_dirs.clear();
+  cfg.trajectories.clear();
+  cfg.logs = {csv.string()};
+  train::pack_windows(cfg, dir.path / "csv.h5");
+  const auto ids = train::read_pack(dir.path / "ids.h5", {"resalign", 10});
+  const auto a = train::read_pack(dir.path / "folder.h5", {"resalign", 10});
+  const auto a2001 = train::read_pack(dir.path / "folder2001.h5", {"resalign", 10});
+  const auto b = train::read_pack(dir.path / "csv.h5", {"resalign", 10});
+  REQUIRE(a.n == 3 * 17);  // (60 - 10) / 3 + 1 = 17 windows per draw
+  CHECK(a.inputs == ids.inputs);
+  CHECK(a.trajectory == std::vector<std::int32_t>(a.n, 1));
+  REQUIRE(b.n == a.n);
+  CHECK(b.inputs == a2001.inputs);
+  CHECK(b.euler_deg == a2001.euler_deg);
+  CHECK(b.inputs != a.inputs);  // another number, other noise
+  CHECK(b.trajectory == std::vector<std::int32_t>(b.n, train::PackConfig::kLogIdOffset + 1));
+  CHECK_THAT(b.source, Contains("else 2000 + i): " + csv.string()));
+
+  // log_bench's MCAP mission (180 s: odometry at 50 Hz on /odom, the DVL twist at 4 Hz in FRD),
+  // resampled at 1 Hz: one span, one grid step in from the reference's ends.
+  const fs::path mcap = dir.path / "mission.mcap";
+  REQUIRE(test::run(test::tool("log_bench") + " write-mcap '" + mcap.string() + "' 0.05") == 0);
+  cfg.logs = {mcap.string()};
+  cfg.log_options.topics.reference = "/odom";
+  cfg.log_options.topics.dvl_frame = "frd";
+  cfg.log_rate_hz = 1.0;
+  train::pack_windows(cfg, dir.path / "mcap.h5");
+  const auto m = train::read_pack(dir.path / "mcap.h5", {"resalign", 10});
+  CHECK(m.rate_hz == Approx(1.0));
+  CHECK(m.n >= 3 * 55);  // about 177 samples: (177 - 10) / 3 + 1 = 56 windows per draw
+  // The reference channel of each window is the mission's forward speed (1.5 m/s), noised.
+  double mean_ref_x = 0;
+  for (std::size_t w = 0; w < m.n; ++w)
+    for (int i = 0; i < 10; ++i) mean_ref_x += m.inputs[(w * 6 + 0) * 10 + i];
+  mean_ref_x /= static_cast<double>(m.n * 10);
+  CHECK(mean_ref_x > 1.0);
+  // Topics that are not there: the error names the log and what it has.
+  cfg.log_options.topics.reference = "/nav/odom";
+  CHECK_THROWS_WITH(train::pack_windows(cfg, dir.path / "x.h5"),
+                    Contains("/nav/odom") && Contains("/odom"));
+  CHECK_FALSE(fs::exists(dir.path / "x.h5"));
 }
 
 TEST_CASE("pack files read with h5py give every dataset and attribute of our reader",

@@ -4,7 +4,9 @@
 #include <fstream>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/logs/csv_map.hpp"
+#include "dvlinit/logs/log_trajectory.hpp"
 #include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/ros2/mcap.hpp"
 #include "dvlinit/logs/streams.hpp"
@@ -101,6 +103,56 @@ TEST_CASE("The calibration window: the first W s inside one span that the refere
       calibration_window(dvl, ref, nullptr, 0.0, 70.0, o),
       Contains("log.bag:/dvl/twist: calibration window: expected 70 s of valid DVL data") &&
           Contains("log.bag:/nav/odom") && Contains("0.000-10.000 s, 17.000-80.000 s"));
+}
+
+TEST_CASE("A log as a trajectory: its longest span the reference covers, on one grid, its rates",
+          "[streams]") {
+  // The DVL at 4 Hz with a dropout from 10 to 17 s; the reference at 50 Hz from 20 to 80 s; a
+  // body rate of 0.05 rad/s about z and 0.02 about x (a turn with a bank rate).
+  std::vector<double> t = stamps(0, 10, 0.25), t2 = stamps(17, 80, 0.25);
+  t.insert(t.end(), t2.begin(), t2.end());
+  VehicleLog log;
+  log.source = "mission.mcap";
+  log.format = "mcap";
+  log.dvl = ramp_stream(t, "mission.mcap:/dvl/twist");
+  log.ref = ramp_stream(stamps(20, 80, 0.02), "mission.mcap:/nav/odom");
+  log.rate_hz = 4.0;
+  const std::vector<double> tw = stamps(0, 80, 0.02);
+  log.omega = stream_of(
+      "mission.mcap:/nav/odom (angular)", tw,
+      Series3(
+          Eigen::RowVector3d(0.02, 0.0, 0.05).replicate(static_cast<Eigen::Index>(tw.size()), 1)));
+  const LogTrajectory lt = log_as_trajectory(log, 2001, 1.0);
+  const Trajectory& tr = lt.trajectory;
+  CHECK(tr.id == 2001);
+  CHECK(tr.rate_hz == Approx(1.0));
+  // The span the reference covers, [20, 80], on the 1 Hz grid: 61 samples.
+  REQUIRE(tr.size() == 61);
+  CHECK(tr.time_s.front() == Approx(20.0));
+  CHECK(tr.time_s.back() == Approx(80.0));
+  // The reference stands for the truth, the DVL stays the DVL: both the same function here.
+  for (std::size_t i = 0; i < tr.size(); i += 7) {
+    const auto r = static_cast<Eigen::Index>(i);
+    CHECK(tr.v_b_gt(r, 0) == Approx(2 + 0.1 * tr.time_s[i]).margin(1e-9));
+    CHECK(tr.v_b_dvl(r, 2) == Approx(tr.time_s[i] / 100).margin(1e-9));
+  }
+  // The attitude is integrated from the rates: body_rates gives them back.
+  REQUIRE(lt.has_body_rates);
+  const Series3 w = body_rates(tr);
+  CHECK((w.rowwise() - Eigen::RowVector3d(0.02, 0.0, 0.05)).cwiseAbs().maxCoeff() < 1e-9);
+  // v_n_gt is v_b_gt turned by that attitude (its norm).
+  CHECK(tr.v_n_gt.row(30).norm() == Approx(tr.v_b_gt.row(30).norm()));
+  // Without a reference: refused, naming the log.
+  VehicleLog no_ref = log;
+  no_ref.ref.reset();
+  CHECK_THROWS_WITH(log_as_trajectory(no_ref, 1),
+                    Contains("mission.mcap") && Contains("expected a reference velocity"));
+  // Without a body rate: a constant attitude, said.
+  VehicleLog no_rate = log;
+  no_rate.omega.reset();
+  const LogTrajectory lr = log_as_trajectory(no_rate, 1, 1.0);
+  CHECK_FALSE(lr.has_body_rates);
+  CHECK(body_rates(lr.trajectory).cwiseAbs().maxCoeff() == 0.0);
 }
 
 TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams]") {

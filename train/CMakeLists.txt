@@ -4,10 +4,11 @@
 dvlinit_library(pack
   SOURCES src/pack_schema.cpp src/pack_h5.cpp src/pack_config.cpp src/pack_cut.cpp
           src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp
-  PUBLIC_LIBS dvlinit::noise
-  # logs: the A-KIT folders read; install, parameter_files: the installation terms taken off the
-  # recorded DVL (PackConfig::install, install.json)
-  PRIVATE_LIBS dvlinit::install dvlinit::logs dvlinit::parameter_files ${HDF5_CXX_LIBRARIES}
+  # logs: the A-KIT folders and any vehicle log read (PackConfig::logs, log_options)
+  PUBLIC_LIBS dvlinit::noise dvlinit::logs
+  # install, parameter_files: the installation terms taken off the recorded DVL
+  # (PackConfig::install, install.json)
+  PRIVATE_LIBS dvlinit::install dvlinit::parameter_files ${HDF5_CXX_LIBRARIES}
                ${HDF5_LIBRARIES})
 target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})

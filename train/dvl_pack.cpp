@@ -1,15 +1,17 @@
-/// dvl_pack: packs A-KIT trajectories into an HDF5 file of noised training
-/// windows for ResAlignNet or DCNet (PROTOCOL section 6). Thin: binds every
-/// PackConfig key to a config key and a flag, logs what it resolved, and calls
+/// dvl_pack: packs A-KIT trajectories and vehicle logs of any format (ROS 1 bags, MCAP, db3, CSV)
+/// into an HDF5 file of noised training windows for ResAlignNet or DCNet (PROTOCOL section 6).
+/// Thin: binds every PackConfig key to a config key and a flag, logs what it resolved, and calls
 /// dvlinit::train::pack_windows, which writes the file atomically.
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <filesystem>
 #include <string>
 
 #include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/app/trajectories.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/noise/etc.hpp"
@@ -24,19 +26,26 @@
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
-  CLI::App app{"Packs noised A-KIT training windows into HDF5 (PROTOCOL section 6)"};
+  CLI::App app{
+      "Packs noised training windows of A-KIT trajectories and vehicle logs into HDF5 (PROTOCOL "
+      "section 6)"};
   ConfigBinder binder(app);
   train::PackConfig cfg;
   cfg.exclude_etcs = shipped_default(kPaperEtcs);
   std::string trajectories = "1,3,4,5,6";
   int seed = static_cast<int>(cfg.seed);
   std::string out, align_model_file;
-  binder.bind("data", cfg.data_dirs, "A-KIT data folder(s)");
+  binder.bind("data", cfg.data_dirs, "A-KIT data folder(s), with --trajectories");
+  binder.bind("log_rate_hz", cfg.log_rate_hz,
+              "rate the logs are resampled at (default: each log's own, or its DVL's median)");
+  LogFlags log_flags;
+  bind_log_flags(binder, log_flags, "");
   binder.bind("align_model", align_model_file,
               "dcnet packs: align each window with this ResAlignNet (TorchScript) instead of the "
               "perturbed truth");
-  binder.bind("trajectories", trajectories,
-              "trajectory ids, e.g. 1,3,4,5,6 or 3-6 (default: the public training split)");
+  binder.bind(
+      "trajectories", trajectories,
+      "trajectory ids of --data, e.g. 1,3,4,5,6 or 3-6 (default: the public training split)");
   binder.bind("kind", cfg.kind,
               "resalign (inputs v_b_ref, v_d_meas) | dcnet (v_b_ref, T_hat v_d_meas)");
   binder.bind("window_s", cfg.window_s, "window length [s]");
@@ -75,11 +84,21 @@ int main(int argc, char** argv) {
                "allow packing the calibration/evaluation trajectories (forbid_ids)");
   return run_tool(app, argc, argv, [&] {
     binder.apply();
-    cfg.trajectories = parse_id_list(trajectories, binder.where("trajectories"));
+    // Ids of the data folders, and logs (logs/log_trajectory.hpp), in the order given.
+    std::string ids;
+    cfg.trajectories.clear();
+    for (const std::string& entry : split_list(trajectories)) {
+      if (TrajectoryList::is_id_entry(entry, trajectories, binder.where("trajectories")))
+        ids += (ids.empty() ? "" : ",") + entry;
+      else if (std::find(cfg.logs.begin(), cfg.logs.end(), entry) == cfg.logs.end())
+        cfg.logs.push_back(entry);
+    }
+    if (!ids.empty()) cfg.trajectories = parse_id_list(ids, binder.where("trajectories"));
     if (!fleet_trajectories.empty())
       cfg.fleet_trajectories =
           parse_id_list(fleet_trajectories, binder.where("fleet_trajectories"));
     cfg.seed = seed;
+    cfg.log_options = log_flags.options();
     if (!binder.given("exclude_etcs"))
       cfg.exclude_etcs = shipped_path(kPaperEtcs, "--exclude-etcs").string();
     spdlog::info("dvl_pack config: {}", binder.resolved().dump());

@@ -13,7 +13,7 @@ void bind_etc_ranges(ConfigBinder& binder, noise::EtcRanges& r) {
 }
 
 void bind_log_flags(ConfigBinder& cfg, LogFlags& f, const std::string& data_help) {
-  cfg.bind("data", f.data, data_help);
+  if (!data_help.empty()) cfg.bind("data", f.data, data_help);
   cfg.bind("csv_map", f.csv_map,
            "column map (TOML) for CSV logs of any layout (configs/csv_map_rostopic.toml)");
   cfg.bind("dvl_topic", f.dvl_topic,

@@ -9,6 +9,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/logs/akit.hpp"
+#include "dvlinit/logs/log_trajectory.hpp"
 #include "dvlinit/train/pack_writer.hpp"
 #include "pack_sources.hpp"
 
@@ -44,28 +45,50 @@ std::vector<SourceTrajectory> source_trajectories(const PackConfig& cfg) {
                         " holds no TrajectoryN folder (expected dvl_simulate --fleet)");
     for (const int id : ids) out.push_back({cfg.fleet, id, PackConfig::kFleetIdOffset + id});
   }
+  // A TrajectoryN folder keeps its number (log_trajectory.hpp); other logs come after the offset.
+  int n = 0;
+  for (const std::string& log : cfg.logs) {
+    const int id = logs::trajectory_folder_id(log);
+    out.push_back({"", 0, id > 0 ? id : PackConfig::kLogIdOffset + ++n, log});
+  }
   return out;
 }
 
 std::string source_text(const PackConfig& cfg) {
-  std::string source = "data: ";
-  for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
-    source += (i ? ", " : "") + cfg.data_dirs[i];
-  source += "; trajectories: " + join_ids(cfg.trajectories);
+  std::string source;
+  if (!cfg.data_dirs.empty()) {
+    source = "data: ";
+    for (std::size_t i = 0; i < cfg.data_dirs.size(); ++i)
+      source += (i ? ", " : "") + cfg.data_dirs[i];
+    source += "; trajectories: " + join_ids(cfg.trajectories);
+  }
   if (!cfg.fleet.empty())
-    source += "; fleet: " + cfg.fleet + " (trajectory " +
+    source += std::string(source.empty() ? "" : "; ") + "fleet: " + cfg.fleet + " (trajectory " +
               std::to_string(PackConfig::kFleetIdOffset) + " + vehicle)";
+  if (!cfg.logs.empty()) {
+    source += std::string(source.empty() ? "" : "; ") +
+              "logs (trajectory N of a TrajectoryN folder, else " +
+              std::to_string(PackConfig::kLogIdOffset) + " + i): ";
+    for (std::size_t i = 0; i < cfg.logs.size(); ++i) source += (i ? ", " : "") + cfg.logs[i];
+  }
   return source;
 }
 
 }  // namespace detail
 
 Validity PackConfig::check() const {
-  if (data_dirs.empty())
-    return InvalidValue{"data", "no data folder given (expected at least one)"};
+  if (data_dirs.empty() && logs.empty() && fleet.empty())
+    return InvalidValue{
+        "data",
+        "no data folder given (expected at least one), nor logs (in trajectories) nor a fleet"};
   for (const auto& d : data_dirs)
     if (d.empty()) return InvalidValue{"data", "an empty folder name"};
-  if (trajectories.empty()) return InvalidValue{"trajectories", "empty list"};
+  for (const auto& l : logs)
+    if (l.empty()) return InvalidValue{"logs", "an empty log name"};
+  if (!std::isfinite(log_rate_hz) || log_rate_hz < 0.0)
+    return InvalidValue{"log_rate_hz", "expected a rate >= 0 Hz (0: each log's own), got " +
+                                           format_double(log_rate_hz)};
+  if (!data_dirs.empty() && trajectories.empty()) return InvalidValue{"trajectories", "empty list"};
   std::set<int> seen;
   for (const int id : trajectories) {
     if (id < 1) return InvalidValue{"trajectories", "ids start at 1, got " + std::to_string(id)};
@@ -103,7 +126,7 @@ Validity PackConfig::check() const {
     return InvalidValue{"align_perturb_deg",
                         "expected a finite STD >= 0 deg, got " + format_double(align_perturb_deg)};
   if (Validity r = ranges.check()) return r;
-  if (!allow_eval_trajectories) {
+  if (!allow_eval_trajectories && !data_dirs.empty()) {
     std::vector<int> bad;
     for (const int id : trajectories)
       if (std::find(forbid_ids.begin(), forbid_ids.end(), id) != forbid_ids.end())
@@ -140,6 +163,8 @@ std::string config_json(const PackConfig& cfg) {
   j["fleet"] = cfg.fleet;
   j["fleet_trajectories"] = cfg.fleet_trajectories;
   j["fleet_draws_per_trajectory"] = cfg.fleet_draws_per_trajectory;
+  j["logs"] = cfg.logs;
+  j["log_rate_hz"] = cfg.log_rate_hz;
   j["align_perturb_deg"] = cfg.align_perturb_deg;
   j["forbid_ids"] = cfg.forbid_ids;
   j["allow_eval_trajectories"] = cfg.allow_eval_trajectories;

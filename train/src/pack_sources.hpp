@@ -9,13 +9,15 @@
 
 namespace dvlinit::train::detail {
 
-/// (folder, id in the folder, id in the pack) of a trajectory packed.
+/// (folder, id in the folder, id in the pack) of a trajectory packed; for a log, its spec.
 struct SourceTrajectory {
   std::string dir;
   int id = 0, pack_id = 0;
+  std::string log;  ///< PackConfig::logs' entry ("" for a data folder's or the fleet's)
 };
 
-/// Every trajectory packed, in pack order: the data folders' (folder major), then the fleet's.
+/// Every trajectory packed, in pack order: the data folders' (folder major), the fleet's, then
+/// the logs'.
 std::vector<SourceTrajectory> source_trajectories(const PackConfig& cfg);
 
 /// Draws of a trajectory by its pack id: the fleet's own count, else the data folders'.

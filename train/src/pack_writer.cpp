@@ -17,6 +17,7 @@
 #include "dvlinit/core/progress.hpp"
 #include "dvlinit/core/trajectory.hpp"
 #include "dvlinit/logs/akit.hpp"
+#include "dvlinit/logs/log_trajectory.hpp"
 #include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #include "pack_cut.hpp"
@@ -264,10 +265,22 @@ PackSummary pack_windows(const PackConfig& cfg, const fs::path& out,
   if (!cfg.install.empty()) install = pipeline::load_install(cfg.install);
   std::vector<Trajectory> trajs;
   for (const detail::SourceTrajectory& src : detail::source_trajectories(cfg)) {
-    Trajectory t = logs::read_akit(src.dir, src.id);
+    Trajectory t;
+    if (src.log.empty()) {
+      t = logs::read_akit(src.dir, src.id);
+    } else {
+      logs::LogTrajectory lt =
+          logs::read_log_trajectory(src.log, cfg.log_options, src.pack_id, cfg.log_rate_hz);
+      if (install && !lt.has_body_rates)
+        throw ConfigError("install: " + src.log +
+                          " has no body rate (odometry's angular twist, --imu-topic), which the "
+                          "lever arm of the installation terms needs");
+      spdlog::info("pack: {} as trajectory {}: {}", src.log, src.pack_id, lt.description);
+      t = std::move(lt.trajectory);
+    }
     t.id = src.pack_id;
     // The installation terms and the debiasing describe the recorded data, not the simulated fleet.
-    const bool recorded = src.pack_id < PackConfig::kFleetIdOffset;
+    const bool recorded = src.pack_id < PackConfig::kFleetIdOffset || !src.log.empty();
     if (install && recorded) t.v_b_dvl = pipeline::recorded_dvl_without_install(t, *install);
     if (cfg.debias_recorded_dvl && recorded) {
       // The recorded DVL sits a fixed rotation away from the GT (0.6-1.6 deg in

@@ -24,7 +24,8 @@ struct LogFlags {
   /// The reader's options; ConfigError naming --body-frame or --dvl-frame for a bad value.
   logs::LogOptions options() const;
 };
-/// Binds the keys above; `data_help` says what --data is for the tool.
+/// Binds the keys above; `data_help` says what --data is for the tool ("": the tool binds its own
+/// --data, and LogFlags::data stays empty).
 void bind_log_flags(ConfigBinder& binder, LogFlags& flags, const std::string& data_help);
 
 }  // namespace dvlinit

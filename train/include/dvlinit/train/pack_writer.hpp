@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "dvlinit/core/validation.hpp"
+#include "dvlinit/logs/log_trajectory.hpp"
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/train/pack_schema.hpp"
@@ -55,6 +56,14 @@ struct PackConfig {
   std::vector<int> fleet_trajectories;  ///< vehicles of the fleet to pack (empty: every one)
   int fleet_draws_per_trajectory = 0;   ///< ETC draws per vehicle (0: draws_per_trajectory)
   static constexpr int kFleetIdOffset = 1000;
+  /// Vehicle logs of any format read_log reads (a ROS 1 bag, MCAP, db3, CSV, an A-KIT folder),
+  /// each as one trajectory (logs/log_trajectory.hpp: the reference stands for the truth), packed
+  /// as trajectory N for a TrajectoryN folder, else kLogIdOffset + i (i = 1, 2, ...), with
+  /// draws_per_trajectory draws.
+  std::vector<std::string> logs;
+  logs::LogOptions log_options;  ///< how they are read (topics, frames, column map)
+  double log_rate_hz = 0.0;      ///< the rate the logs are resampled at (0: each log's own)
+  static constexpr int kLogIdOffset = logs::kLogTrajectoryIdOffset;
 
   /// False (with the reason) for impossible or forbidden settings.
   /// The first value that is out of range, by its config key.

@@ -50,6 +50,36 @@ TEST_CASE("installation terms of a simulated log are recovered", "[install]") {
   }
 }
 
+TEST_CASE("a weakly determined time offset gets a sigma that covers its error (the jackknife)",
+          "[install]") {
+  // Long turns, where the body-frame velocity barely changes and dt is nearly unobservable:
+  // draws 10, 22 and 34 of scripts/install_consistency.py --seed 7, whose curvature sigma was
+  // 0.016-0.028 s for errors of 0.39-0.45 s (z of 15-27).
+  struct Draw {
+    std::uint64_t seed;
+    double dt, noise, slow;
+    Vec3 lever;
+  };
+  for (const Draw& d : {Draw{7010, -0.46, 0.0147, 0.005, Vec3(0.394, -0.87, 0.462)},
+                        Draw{7022, 0.384, 0.0072, 0.0027, Vec3(0.033, -0.59, 0.904)},
+                        Draw{7034, -0.496, 0.0132, 0.0042, Vec3(-0.414, -0.519, 0.173)}}) {
+    sim::SimOptions o;
+    o.scenario = sim::Scenario::long_turn;
+    o.duration_s = 400;
+    o.dvl_time_offset_s = d.dt;
+    o.lever_arm_m = d.lever;
+    o.dvl_noise_std = d.noise;
+    o.dvl_slow_std = d.slow;
+    o.seed = d.seed;
+    const auto terms = pipeline::estimate_install({sim::simulate(o)});
+    INFO("seed " << d.seed << ": dt " << terms.dt_s << " +- " << terms.dt_sigma_s << " (truth "
+                 << d.dt << ")");
+    CHECK(std::abs(terms.dt_s - d.dt) < 3 * terms.dt_sigma_s);
+    for (int i = 0; i < 3; ++i)
+      CHECK(std::abs(terms.lever_arm_m[i] - d.lever[i]) < 3 * terms.lever_arm_sigma_m[i]);
+  }
+}
+
 TEST_CASE("a straight line is refused with the observability message", "[install]") {
   sim::SimOptions o;
   o.scenario = sim::Scenario::straight;

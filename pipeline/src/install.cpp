@@ -89,6 +89,90 @@ double pooled_lag1_autocorrelation(const std::vector<double>& e) {
   return den > 0 ? std::clamp(num / den, 0.0, 0.95) : 0.0;
 }
 
+/// The best dt of the grid search, refined by a parabola, with the fit there and the profile's
+/// curvature (d2 RSS / d dt2; <= 0: no minimum).
+struct DtSearch {
+  double dt = 0.0, curvature = 0.0;
+  Fit fit;
+};
+
+DtSearch search_dt(const std::vector<Trajectory>& trajs, const std::vector<Series3>& rates,
+                   const InstallOptions& opt, double prior) {
+  // Grid search on dt, then a parabola through the best point and its neighbours.
+  const int steps = static_cast<int>(std::round(opt.max_dt_s / opt.grid_step_s));
+  std::vector<double> grid, rss;
+  for (int k = -steps; k <= steps; ++k) {
+    grid.push_back(k * opt.grid_step_s);
+    rss.push_back(fit_at(trajs, rates, grid.back(), prior).rss);
+  }
+  std::size_t best = std::min_element(rss.begin(), rss.end()) - rss.begin();
+  best = std::clamp<std::size_t>(best, 1, grid.size() - 2);
+  const double h = opt.grid_step_s, r0 = rss[best - 1], r1 = rss[best], r2 = rss[best + 1];
+  DtSearch out;
+  out.curvature = (r0 - 2 * r1 + r2) / (h * h);
+  out.dt = grid[best];
+  if (out.curvature > 0) out.dt += 0.5 * h * (r0 - r2) / (r0 - 2 * r1 + r2);
+  out.fit = fit_at(trajs, rates, out.dt, prior);
+  return out;
+}
+
+/// Time blocks per log of the jackknife.
+constexpr int kJackknifeBlocks = 10;
+
+struct Jackknife {
+  double dt_sigma_s = 0.0;
+  Vec3 lever_sigma_m = Vec3::Zero();
+};
+
+/// Delete-a-block jackknife: the estimate again without each of kJackknifeBlocks time blocks of
+/// each log (the rest of that log as two pieces, their body rates those of the whole log), and
+/// sigma^2 = (m - 1) / m * sum (theta_k - mean)^2 over the m replicates.
+Jackknife jackknife(const std::vector<Trajectory>& trajs, const std::vector<Series3>& rates,
+                    const InstallOptions& opt, double prior) {
+  std::vector<double> dts;
+  std::vector<Vec3> levers;
+  for (std::size_t k = 0; k < trajs.size(); ++k) {
+    const std::size_t n = trajs[k].size(), block = n / kJackknifeBlocks;
+    if (block < 4) continue;
+    for (int b = 0; b < kJackknifeBlocks; ++b) {
+      std::vector<Trajectory> ts;
+      std::vector<Series3> ws;
+      for (std::size_t j = 0; j < trajs.size(); ++j) {
+        if (j != k) {
+          ts.push_back(trajs[j]);
+          ws.push_back(rates[j]);
+          continue;
+        }
+        const std::size_t a = b * block, e = b + 1 == kJackknifeBlocks ? n : a + block;
+        for (const auto& [from, count] : {std::pair<std::size_t, std::size_t>{0, a}, {e, n - e}})
+          if (count >= 8) {
+            ts.push_back(trajs[j].slice(from, count));
+            ws.push_back(rates[j].middleRows(static_cast<Eigen::Index>(from),
+                                             static_cast<Eigen::Index>(count)));
+          }
+      }
+      const DtSearch r = search_dt(ts, ws, opt, prior);
+      dts.push_back(r.dt);
+      levers.push_back(r.fit.x.head<3>());
+    }
+  }
+  Jackknife out;
+  const auto m = static_cast<double>(dts.size());
+  if (m < 2) return out;
+  double dt_mean = 0;
+  Vec3 l_mean = Vec3::Zero();
+  for (std::size_t i = 0; i < dts.size(); ++i) dt_mean += dts[i] / m, l_mean += levers[i] / m;
+  double dt_ss = 0;
+  Vec3 l_ss = Vec3::Zero();
+  for (std::size_t i = 0; i < dts.size(); ++i) {
+    dt_ss += (dts[i] - dt_mean) * (dts[i] - dt_mean);
+    l_ss += (levers[i] - l_mean).cwiseAbs2();
+  }
+  out.dt_sigma_s = std::sqrt((m - 1) / m * dt_ss);
+  out.lever_sigma_m = ((m - 1) / m * l_ss).cwiseSqrt();
+  return out;
+}
+
 }  // namespace
 
 InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const InstallOptions& opt) {
@@ -118,21 +202,8 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
   terms.yaw_rate_rms_dps = std::sqrt(yaw_ss / samples) * kRadToDeg;
   terms.raw_rms_mps = std::sqrt(raw_ss / samples);
   const double prior = opt.rotation_prior_deg * kDegToRad;
-
-  // Grid search on dt, then a parabola through the best point and its neighbours.
-  const int steps = static_cast<int>(std::round(opt.max_dt_s / opt.grid_step_s));
-  std::vector<double> grid, rss;
-  for (int k = -steps; k <= steps; ++k) {
-    grid.push_back(k * opt.grid_step_s);
-    rss.push_back(fit_at(trajs, rates, grid.back(), prior).rss);
-  }
-  std::size_t best = std::min_element(rss.begin(), rss.end()) - rss.begin();
-  best = std::clamp<std::size_t>(best, 1, grid.size() - 2);
-  const double h = opt.grid_step_s, r0 = rss[best - 1], r1 = rss[best], r2 = rss[best + 1];
-  const double curvature = (r0 - 2 * r1 + r2) / (h * h);  // d2 RSS / d dt2
-  double dt = grid[best];
-  if (curvature > 0) dt += 0.5 * h * (r0 - r2) / (r0 - 2 * r1 + r2);
-  const Fit f = fit_at(trajs, rates, dt, prior);
+  const DtSearch best = search_dt(trajs, rates, opt, prior);
+  const Fit& f = best.fit;
 
   const int dof = std::max(1, f.rows - 7);
   const double sigma2 = f.rss / dof;
@@ -140,13 +211,24 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
   const double inflate = std::sqrt((1 + rho) / (1 - rho));
   const Eigen::Matrix<double, 6, 6> cov =
       sigma2 * f.AtA.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
-  terms.dt_s = dt;
-  terms.dt_sigma_s = curvature > 0 ? inflate * std::sqrt(2 * sigma2 / curvature) : INFINITY;
+  terms.dt_s = best.dt;
+  terms.dt_sigma_s =
+      best.curvature > 0 ? inflate * std::sqrt(2 * sigma2 / best.curvature) : INFINITY;
   terms.lever_arm_m = f.x.head<3>();
   terms.rotation_deg = f.x.tail<3>() * kRadToDeg;
   for (int i = 0; i < 3; ++i) {
     terms.lever_arm_sigma_m[i] = inflate * std::sqrt(std::max(0.0, cov(i, i)));
     terms.rotation_sigma_deg[i] = inflate * std::sqrt(std::max(0.0, cov(3 + i, 3 + i))) * kRadToDeg;
+  }
+  // The model's own sigmas hold only where its errors are the residuals' noise; where the log
+  // barely determines dt, slow errors the model does not know move the estimate far more. A
+  // delete-a-block jackknife over the logs' time blocks measures that spread: each sigma is the
+  // larger of the two.
+  {
+    const Jackknife jk = jackknife(trajs, rates, opt, prior);
+    terms.dt_sigma_s = std::max(terms.dt_sigma_s, jk.dt_sigma_s);
+    for (int i = 0; i < 3; ++i)
+      terms.lever_arm_sigma_m[i] = std::max(terms.lever_arm_sigma_m[i], jk.lever_sigma_m[i]);
   }
   terms.residual_rms_mps = std::sqrt(f.rss / (f.rows / 3));
   return terms;

@@ -7,9 +7,15 @@
 ///   v_dvl(t) = R (v_b(t + dt) + omega_b(t + dt) x l_b),  R = exp([dtheta]x) ~ I + [dtheta]x,
 /// with omega_b from attitude differencing, omega_b(t_i) = log(C(t_{i-1})^T C(t_{i+1})) / (t_{i+1}
 /// - t_{i-1}). For a fixed dt the model is linear in (l_b, dtheta); dt is found by a grid search on
-/// the residual sum of squares refined by a parabola (sub-sample), and its uncertainty comes from
-/// the curvature of that profile. Uncertainties are inflated by sqrt((1 + rho) / (1 - rho)) for the
-/// lag-1 autocorrelation rho of the residuals, since 1 Hz model errors are far from white.
+/// the residual sum of squares refined by a parabola (sub-sample). The model's uncertainties come
+/// from the curvature of that profile (dt) and the fit's covariance (l_b, dtheta), inflated by
+/// sqrt((1 + rho) / (1 - rho)) for the lag-1 autocorrelation rho of the residuals, since 1 Hz model
+/// errors are far from white. Those hold only where the model's errors are the residuals' noise:
+/// where a log barely determines dt (a long turn, straight legs), slow errors the model does not
+/// know move it far more. So the sigmas of dt and l_b are the larger of the model's and a
+/// delete-a-block jackknife's (each log cut into 10 time blocks, the estimate again without each;
+/// docs/results/README.md, "Installation calibration": mean z^2 197 -> 1.0 for dt on simulated
+/// logs with drawn terms).
 ///
 /// Applying it to a measured DVL series (any frame the later stages estimate):
 ///   1. shift: v(t) <- v_meas(t - dt) (Catmull-Rom interpolation on the regular grid);

@@ -266,7 +266,8 @@ int main(int argc, char** argv) {
     extra["sensor"]["chosen"] = why;
     extra["dcnet_prior"] = o.dcnet_prior;
     auto result = bench.run(o.run, table, trajs);
-    result.data_dir = o.log.data;
+    // The data folder where ids of it were read; the logs by their numbers.
+    result.data_dir = list.uses_data_dir() ? o.log.data : std::string("(logs)");
     if (!list.logs_json().empty()) extra["logs"] = list.logs_json();
     result.etc_file = o.etcs;
     extra["command"] = command_line(argc, argv);

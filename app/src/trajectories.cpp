@@ -66,6 +66,7 @@ std::vector<int> TrajectoryList::ids(const std::string& list, const std::string&
                             " needs --data DIR (the folder holding TrajectoryN)");
         add(id, std::to_string(id), canonical_text(logs::trajectory_dir(options_.data_dir, id)),
             what);
+        uses_data_dir_ = true;
         out.push_back(id);
       }
       continue;

@@ -31,6 +31,8 @@ class TrajectoryList {
   std::map<int, Trajectory> trajectories(const std::vector<int>& ids);
   /// The log each id given as a log stands for, {"2001": "mission.mcap", ...}, for reports.
   nlohmann::ordered_json logs_json() const;
+  /// Whether an entry named an id of --data (else --data was not read).
+  bool uses_data_dir() const { return uses_data_dir_; }
   /// "7" or "3-6": an entry that names ids of --data; false for a log, which must then exist (a
   /// ConfigError naming `what` and the list, for a typo such as "1-x").
   static bool is_id_entry(const std::string& entry, const std::string& list,
@@ -47,6 +49,7 @@ class TrajectoryList {
   std::map<int, std::string> specs_;    ///< number -> the spec read
   std::map<int, std::string> places_;   ///< number -> the canonical folder or file
   std::map<int, logs::LogTrajectory> read_;
+  bool uses_data_dir_ = false;
 };
 
 }  // namespace dvlinit

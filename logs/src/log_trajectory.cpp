@@ -95,17 +95,25 @@ LogTrajectory log_as_trajectory(const VehicleLog& log, int id, double rate_hz) {
 
 LogTrajectory read_log_trajectory(const std::string& spec, const LogOptions& options, int id,
                                   double rate_hz) {
-  const VehicleLog log = read_log(spec, options);
-  if (log.format != "akit") return log_as_trajectory(log, id, rate_hz);
-  // The A-KIT layout: its own trajectory, with the GT attitude (read_log checked it and named it).
-  const std::filesystem::path dir(log.source);
+  // The A-KIT layout (an id of options.data_dir, or a TrajectoryN folder): its own trajectory with
+  // the GT attitude, read once; any other log through read_log.
+  const bool is_id = !spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos;
+  const int folder_n = trajectory_folder_id(spec);
+  if (!is_id && folder_n == 0) return log_as_trajectory(read_log(spec, options), id, rate_hz);
+  if (is_id && options.data_dir.empty())
+    throw ConfigError("log '" + spec +
+                      "': a trajectory id needs --data DIR (the folder holding TrajectoryN)");
+  std::filesystem::path folder(spec);
+  if (folder.filename().empty()) folder = folder.parent_path();  // "X/Trajectory7/"
+  const std::filesystem::path data =
+      is_id ? options.data_dir : (folder.has_parent_path() ? folder.parent_path() : ".");
+  const int n = is_id ? std::stoi(spec) : folder_n;
   LogTrajectory out;
-  const std::string name = dir.filename().string();
-  out.trajectory = read_akit(dir.parent_path(), std::stoi(name.substr(10)));
+  out.trajectory = read_akit(data, n);
   out.trajectory.id = id;
   out.has_body_rates = true;
-  out.format = log.format;
-  out.sensor = log.sensor;
+  out.format = "akit";
+  out.sensor = named_sensor(data, n);
   out.description =
       "the A-KIT trajectory's own " + std::to_string(out.trajectory.size()) + " samples";
   if (rate_hz > 0 && std::abs(out.trajectory.rate_hz - rate_hz) > 0.01 * rate_hz)

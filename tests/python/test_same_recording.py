@@ -25,20 +25,9 @@ import tomllib
 
 import numpy as np
 
-SKIP = 77
+from harness import fail, skip
+
 FORMS = ("bag", "mcap", "db3")
-
-
-def fail(msg):
-    print("FAIL: " + msg, file=sys.stderr)
-    sys.exit(1)
-
-
-def skip(msg):
-    if os.environ.get("CI") in ("true", "1"):
-        fail(msg + " (CI: scripts/setup.sh installs it)")
-    print("SKIP: " + msg)
-    sys.exit(SKIP)
 
 
 def run(cmd, cwd, expect_ok=True):

@@ -19,23 +19,12 @@ import subprocess
 import sys
 import tempfile
 
-SKIP = 77
+from harness import fail, skip
+
 # "No worse": the same seeds and noise for both, so the difference is the networks'; a
 # difference below these is no difference (the last digits of a VRMSE, a tenth of a z^2 step).
 VRMSE_TOLERANCE = 1e-4  # [m/s]
 Z2_TOLERANCE = 0.02      # in mean |ln mean z^2|
-
-
-def fail(msg):
-    print("FAIL: " + msg, file=sys.stderr)
-    sys.exit(1)
-
-
-def skip(msg):
-    if os.environ.get("CI") in ("true", "1"):
-        fail(msg + " (CI: scripts/setup.sh installs it)")
-    print("SKIP: " + msg)
-    sys.exit(SKIP)
 
 
 def blocks(page):

@@ -37,6 +37,8 @@ nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
       {"current_mps", o.current_mps},
       {"lever_arm_m", {o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2]}},
       {"dvl_time_offset_s", o.dvl_time_offset_s},
+      {"dvl_time_offset_jump_s", o.dvl_time_offset_jump_s},
+      {"dvl_time_offset_jump_at_s", o.dvl_time_offset_jump_at_s},
       {"dvl_noise_std", o.dvl_noise_std},
       {"surge_amplitude_mps", o.surge_amplitude_mps},
       {"surge_period_s", o.surge_period_s},
@@ -67,6 +69,22 @@ void write_one(dvlinit::OutputSet& outputs, const std::filesystem::path& out_dir
       o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2], o.dvl_time_offset_s);
 }
 
+/// The options of the vehicle's motion, bound straight into the simulator's options.
+void bind_motion(dvlinit::ConfigBinder& binder, dvlinit::sim::SimOptions& opt) {
+  binder.bind("speed_mps", opt.speed_mps, "forward speed through the water [m/s]");
+  binder.bind("rate_hz", opt.rate_hz, "sample rate [Hz]");
+  binder.bind("duration_s", opt.duration_s, "length [s]");
+  binder.bind("turn_rate_dps", opt.turn_rate_dps, "heading rate in turns [deg/s]");
+  binder.bind("leg_s", opt.leg_s, "straight leg length of lawnmower and square [s]");
+  binder.bind("depth_rate_mps", opt.depth_rate_mps, "vertical speed of dive_and_turn [m/s]");
+  binder.bind("attitude_osc_deg", opt.attitude_osc_deg,
+              "roll/pitch/yaw oscillation amplitude [deg]");
+  binder.bind("osc_period_s", opt.osc_period_s, "period of the attitude oscillation [s]");
+  binder.bind("turn_ramp_s", opt.turn_ramp_s,
+              "ramp time of heading-rate and depth-rate changes [s]");
+  binder.bind("current_mps", opt.current_mps, "amplitude of the slow sway/heave drift [m/s]");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -84,20 +102,13 @@ int main(int argc, char** argv) {
 
   binder.bind("scenario", scenario, "straight, lawnmower, long_turn, square or dive_and_turn");
   binder.bind("id", opt.id, "trajectory number N of the TrajectoryN folder written");
-  binder.bind("speed_mps", opt.speed_mps, "forward speed through the water [m/s]");
-  binder.bind("rate_hz", opt.rate_hz, "sample rate [Hz]");
-  binder.bind("duration_s", opt.duration_s, "length [s]");
-  binder.bind("turn_rate_dps", opt.turn_rate_dps, "heading rate in turns [deg/s]");
-  binder.bind("leg_s", opt.leg_s, "straight leg length of lawnmower and square [s]");
-  binder.bind("depth_rate_mps", opt.depth_rate_mps, "vertical speed of dive_and_turn [m/s]");
-  binder.bind("attitude_osc_deg", opt.attitude_osc_deg,
-              "roll/pitch/yaw oscillation amplitude [deg]");
-  binder.bind("osc_period_s", opt.osc_period_s, "period of the attitude oscillation [s]");
-  binder.bind("turn_ramp_s", opt.turn_ramp_s,
-              "ramp time of heading-rate and depth-rate changes [s]");
-  binder.bind("current_mps", opt.current_mps, "amplitude of the slow sway/heave drift [m/s]");
+  bind_motion(binder, opt);
   binder.bind("lever_arm_m", lever_arm, "DVL position in the body frame, 3 values x,y,z [m]");
   binder.bind("dvl_time_offset_s", opt.dvl_time_offset_s, "the DVL reports v_b(t + dt) [s]");
+  binder.bind("dvl_time_offset_jump_s", opt.dvl_time_offset_jump_s,
+              "a change of the time offset, as after a logger restart (0: none) [s]");
+  binder.bind("dvl_time_offset_jump_at_s", opt.dvl_time_offset_jump_at_s,
+              "the time from which the offset is dt + the jump [s]");
   binder.bind("dvl_noise_std", opt.dvl_noise_std, "white noise on the DVL, per axis [m/s]");
   binder.bind("surge_amplitude_mps", opt.surge_amplitude_mps,
               "amplitude of a sinusoidal change of the forward speed [m/s]");

@@ -3,6 +3,7 @@
 // that cover the truth; a straight line is refused; the stage undoes the terms.
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <random>
 
 #include "dvlinit/core/simulate.hpp"
 #include "dvlinit/eval/metrics.hpp"
@@ -202,4 +203,141 @@ TEST_CASE("the noise model injects known installation terms that the calibration
   CHECK(std::abs(terms.dt_s - injected.dt_s) < 0.05);
   for (int i = 0; i < 3; ++i)
     CHECK(std::abs(terms.lever_arm_m[i] - injected.lever_arm_m[i]) < 0.05);
+}
+
+namespace {
+
+/// --install auto on a simulated log whose DVL is already in the body frame (identity correction):
+/// the recorded DVL against the GT, with the simulator's body rates.
+pipeline::AutoInstall auto_on(const Trajectory& t, const pipeline::InstallPrior& prior,
+                              const pipeline::AutoInstallOptions& opt = {}) {
+  const Series3 w = body_rates(t);
+  return pipeline::estimate_install_auto(t.v_b_dvl, t.v_b_gt, &w, t.rate_hz, t.time_s.front(),
+                                         prior, opt, t.source);
+}
+
+pipeline::InstallPrior none_prior() {
+  pipeline::InstallPrior p;
+  p.stated = true;
+  p.dt_sd_s = 1.5;
+  p.lever_arm_sd_m = Vec3::Constant(1.0);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("--install auto: a turning log determines its terms and they are applied",
+          "[install][auto]") {
+  const sim::SimOptions o = turning_log(4);
+  const auto a = auto_on(sim::simulate(o), none_prior());
+  INFO(a.to_json().dump(1));
+  REQUIRE(a.dt_source.size() == 1);  // no jump found in a log without one
+  CHECK(a.dt_source[0] == "log");
+  CHECK(a.dt_ratio[0] < 0.5);
+  CHECK(std::abs(a.applied.dt_s - o.dvl_time_offset_s) < 3 * a.applied.dt_sigma_s + 1e-3);
+  for (int i = 0; i < 3; ++i) {
+    CHECK(a.lever_source[i] == "log");
+    CHECK(std::abs(a.applied.lever_arm_m[i] - o.lever_arm_m[i]) <
+          3 * a.applied.lever_arm_sigma_m[i]);
+  }
+  CHECK(a.applied.rotation_deg.isZero());  // the method's alignment holds the rotation
+  CHECK(a.rms_after_mps < 0.5 * a.rms_before_mps);
+}
+
+TEST_CASE("--install auto: a jump of the time offset is found and each segment has its own",
+          "[install][auto]") {
+  sim::SimOptions o = turning_log(5);
+  o.duration_s = 1200;
+  o.dvl_time_offset_s = 0.3;
+  o.dvl_time_offset_jump_s = 0.9;  // 1.2 s from 700 s on
+  o.dvl_time_offset_jump_at_s = 700;
+  const auto a = auto_on(sim::simulate(o), none_prior());
+  INFO(a.to_json().dump(1));
+  REQUIRE(a.applied.jumps.size() == 1);
+  CHECK(std::abs(a.applied.jumps[0].at_s - 700) <= 5);
+  CHECK(std::abs(a.applied.dt_s - 0.3) < 3 * a.applied.dt_sigma_s + 1e-3);
+  CHECK(std::abs(a.applied.jumps[0].dt_s - 1.2) < 3 * a.applied.jumps[0].dt_sigma_s + 1e-3);
+  CHECK(a.applied.dt_at(699) == a.applied.dt_s);
+  CHECK(a.applied.dt_at(701) == a.applied.jumps[0].dt_s);
+  // Without the segmentation the one offset lies between the two and the fit is worse.
+  pipeline::AutoInstallOptions one;
+  one.jumps = false;
+  const auto b = auto_on(sim::simulate(o), none_prior(), one);
+  CHECK(b.applied.jumps.empty());
+  CHECK(a.rms_after_mps < b.rms_after_mps);
+}
+
+namespace {
+
+/// A log that goes straight on at 1 m/s with a surge of `surge` m/s (period 40 s), no rotation,
+/// the DVL with white noise of `noise` m/s and no installation terms (400 s at 1 Hz).
+struct StraightLog {
+  Series3 v_ref, v_hat, omega;
+  StraightLog(double surge, double noise, std::uint64_t seed) {
+    const int n = 400;
+    v_ref = Series3::Zero(n, 3);
+    omega = Series3::Zero(n, 3);
+    for (int i = 0; i < n; ++i) v_ref(i, 0) = 1.0 + surge * std::sin(2 * kPi * i / 40.0);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, noise);
+    v_hat = v_ref;
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) v_hat(i, c) += g(rng);
+  }
+  pipeline::AutoInstall run(const pipeline::InstallPrior& p) const {
+    return pipeline::estimate_install_auto(v_hat, v_ref, &omega, 1.0, 0.0, p, {}, "straight");
+  }
+};
+
+}  // namespace
+
+TEST_CASE("--install auto: a straight run determines nothing and falls back to the prior",
+          "[install][auto]") {
+  const StraightLog s(0.0, 0.01, 1);  // constant velocity, no rotation: nothing to see
+  const auto a = s.run(none_prior());
+  INFO(a.to_json().dump(1));
+  CHECK(a.dt_source[0] == "none");
+  for (int i = 0; i < 3; ++i) CHECK(a.lever_source[i] == "none");
+  CHECK(a.applied.dt_s == 0.0);
+  CHECK(a.applied.dt_sigma_s == 1.5);  // the prior's
+  CHECK(a.applied.lever_arm_m.isZero());
+  CHECK(a.applied.lever_arm_sigma_m.isApprox(Vec3::Constant(1.0)));
+  CHECK(a.rms_after_mps == a.rms_before_mps);
+}
+
+TEST_CASE("--install auto: where the log and the prior disagree, neither is applied",
+          "[install][auto]") {
+  // A tight prior (0.05 m) wrong by 1.5 m against a log that determines the lever arm well.
+  sim::SimOptions o = turning_log(7);
+  o.lever_arm_m = Vec3::Zero();
+  pipeline::InstallPrior p = none_prior();
+  p.lever_arm_m = Vec3(1.5, 0, 0);
+  p.lever_arm_sd_m = Vec3::Constant(0.05);
+  const auto a = auto_on(sim::simulate(o), p);
+  INFO(a.to_json().dump(1));
+  CHECK(a.lever_source[0] == "conflict");
+  CHECK(a.applied.lever_arm_m[0] == 0.0);
+  CHECK(a.dt_source[0] == "log");  // the other terms are unaffected
+}
+
+TEST_CASE("--install auto: a prior value that makes the log's fit worse is not applied",
+          "[install][auto]") {
+  // A weak surge: the log's offset sigma (about 0.1 s) is too wide to determine it against a
+  // prior of 0.15 +- 0.05 s, which it does not contradict either; so the prior's value is the
+  // fallback. The truth is 0: it is applied only where it lowers the log's residual.
+  const StraightLog s(0.05, 0.011, 3);
+  pipeline::InstallPrior p = none_prior();
+  p.dt_s = 0.15;
+  p.dt_sd_s = 0.05;
+  const auto a = s.run(p);
+  INFO(a.to_json().dump(1));
+  CHECK(a.dt_ratio[0] > 0.5);  // not determined
+  CHECK(a.dt_source[0] == "refused");
+  CHECK(a.applied.dt_s == 0.0);
+  CHECK(a.rms_after_mps == a.rms_before_mps);
+}
+
+TEST_CASE("--install auto: a profile without an installation prior is refused", "[install][auto]") {
+  const Trajectory t = sim::simulate(turning_log(8));
+  CHECK_THROWS_WITH(auto_on(t, pipeline::InstallPrior{}), Contains("[installation]"));
 }

@@ -110,6 +110,8 @@ bool SimOptions::is_valid(std::string* why) const {
     m << "current_mps must be in [0, speed_mps) (got " << current_mps << "); ";
   if (!lever_arm_m.allFinite()) m << "lever_arm_m must be finite; ";
   if (!finite(dvl_time_offset_s)) m << "dvl_time_offset_s must be finite; ";
+  if (!finite(dvl_time_offset_jump_s) || !finite(dvl_time_offset_jump_at_s))
+    m << "dvl_time_offset_jump_s and dvl_time_offset_jump_at_s must be finite; ";
   if (!(finite(dvl_noise_std) && dvl_noise_std >= 0))
     m << "dvl_noise_std must be >= 0 (got " << dvl_noise_std << "); ";
   if (!(finite(surge_amplitude_mps) && surge_amplitude_mps >= 0 &&
@@ -150,7 +152,8 @@ VehicleModel::VehicleModel(const SimOptions& opt) : opt_(opt) {
   const double rate = opt.turn_rate_dps * kDegToRad;
   const double inf = std::numeric_limits<double>::infinity();
   // Turns are laid out beyond the end, so that t + dt of the DVL is covered too.
-  const double end_s = opt.duration_s + std::abs(opt.dvl_time_offset_s) + opt.turn_ramp_s;
+  const double end_s = opt.duration_s + std::abs(opt.dvl_time_offset_s) +
+                       std::abs(opt.dvl_time_offset_jump_s) + opt.turn_ramp_s;
   switch (opt.scenario) {
     case Scenario::straight:
       break;
@@ -296,7 +299,9 @@ Trajectory simulate(const SimOptions& opt) {
     traj.v_n_gt.row(i) = v_n.transpose();
     traj.rpy_rad.row(i) << wrap_rad(s.rpy_rad[0]), s.rpy_rad[1], wrap_rad(s.rpy_rad[2]);
 
-    const VehicleState d = model.at(t + opt.dvl_time_offset_s);
+    const double dt = opt.dvl_time_offset_s +
+                      (t >= opt.dvl_time_offset_jump_at_s ? opt.dvl_time_offset_jump_s : 0.0);
+    const VehicleState d = model.at(t + dt);
     Vec3 v_dvl =
         one_plus_s.cwiseProduct(R_mis * (d.v_b_mps + d.omega_b_rps.cross(opt.lever_arm_m)));
     if (opt.dvl_slow_std > 0) {

@@ -51,4 +51,24 @@ StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, doubl
                             o);
 }
 
+StreamWindow whole_window(const VehicleLog& log, double rate_hz) {
+  if (log.regular && std::abs(log.rate_hz - rate_hz) <= 0.01 * rate_hz)
+    return log_calibration_window(log, rate_hz, 0.0, static_cast<double>(log.size()) / log.rate_hz);
+  const std::vector<Span> spans = valid_spans(log.dvl, default_max_gap_s(log.dvl));
+  const double r0 = log.ref->t_s.front(), r1 = log.ref->t_s.back();
+  double best = 0.0, best_t0 = 0.0;
+  for (const Span& s : spans) {
+    const double t0 = std::max(s.t0_s, r0), t1 = std::min(s.t1_s, r1);
+    if (t1 - t0 > best) best = t1 - t0, best_t0 = t0;
+  }
+  // Samples t0 + i / rate_hz, i < n, with the last at or before t1.
+  const double window_s = (std::floor(best * rate_hz + 1e-9) + 1) / rate_hz;
+  if (window_s * rate_hz < 2)
+    throw DataError(log.source, 0, 0,
+                    "as a trajectory: expected a span of valid DVL samples that the reference "
+                    "covers, found none longer than two samples at " +
+                        format_double(rate_hz) + " Hz");
+  return log_calibration_window(log, rate_hz, best_t0 - log.dvl.t_s.front(), window_s);
+}
+
 }  // namespace dvlinit::logs

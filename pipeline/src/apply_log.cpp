@@ -1,6 +1,7 @@
 #include "dvlinit/pipeline/apply_log.hpp"
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
@@ -9,18 +10,31 @@ using logs::CorrectedLog;
 using logs::Stream;
 using logs::VehicleLog;
 
-VehicleLog with_time_offset(const VehicleLog& log, double dt_s) {
+VehicleLog with_time_offset(const VehicleLog& log, const InstallTerms& terms) {
   VehicleLog out = log;
-  if (log.regular)
-    out.dvl.v = shift_series(log.dvl.v, log.rate_hz, dt_s);
+  if (log.regular && log.size() > 0)
+    out.dvl.v = shift_series(log.dvl.v, log.rate_hz, terms, log.dvl.t_s.front());
   else
-    for (double& t : out.dvl.t_s) t += dt_s;
+    for (double& t : out.dvl.t_s) t += terms.dt_at(t);
   return out;
+}
+
+AutoInstall estimate_log_install(const VehicleLog& log, const Correction& corr,
+                                 const InstallPrior& prior, const AutoInstallOptions& options) {
+  if (!log.ref)
+    throw DataError(log.source, 0, 0,
+                    "--install auto: expected a reference velocity, against which each log's "
+                    "installation terms are estimated");
+  const double step = log.dvl.step_s > 0 ? log.dvl.step_s : median_step(log.dvl);
+  const double rate = log.regular && log.rate_hz > 0 ? log.rate_hz : 1.0 / step;
+  const logs::StreamWindow w = logs::whole_window(log, rate);
+  return estimate_install_auto(corr.apply(w.dvl), w.ref, w.omega ? &*w.omega : nullptr, w.rate_hz,
+                               w.time_s.front(), prior, options, log.source);
 }
 
 CorrectedLog correct_log(const VehicleLog& log, const Correction& corr,
                          const InstallTerms* install) {
-  if (install && !log.omega)
+  if (install && !log.omega && !install->lever_arm_m.isZero())
     throw DataError(log.source, 0, 0,
                     "--install: expected the body's angular rate (for the lever arm): GT attitude "
                     "(A-KIT layout), an "
@@ -37,9 +51,10 @@ CorrectedLog correct_log(const VehicleLog& log, const Correction& corr,
   };
   if (log.regular) {
     // Every sample, as the benchmark corrects them (the shift by Catmull-Rom on the regular grid).
-    const Series3 v_in = install ? shift_series(d.v, log.rate_hz, install->dt_s) : d.v;
+    const Series3 v_in =
+        install && d.size() > 0 ? shift_series(d.v, log.rate_hz, *install, d.t_s.front()) : d.v;
     Series3 v_hat = corr.apply(v_in);
-    if (install)
+    if (install && log.omega)
       v_hat = remove_lever_arm(v_hat, log.omega->v, *install, ResidualRotation::absorbed_by_method);
     for (std::size_t i = 0; i < d.size(); ++i)
       push(i, v_in.row(static_cast<Eigen::Index>(i)).transpose(),
@@ -57,8 +72,9 @@ CorrectedLog correct_log(const VehicleLog& log, const Correction& corr,
       Vec3 v_in = d.v.row(static_cast<Eigen::Index>(i)).transpose();
       Vec3 w = Vec3::Zero();
       if (install) {
-        const auto shifted = sample_at(d, d.t_s[i] - install->dt_s, own_rate, gap);
-        const auto rate = sample_at(*log.omega, d.t_s[i], own_rate, omega_gap);
+        const auto shifted = sample_at(d, d.t_s[i] - install->dt_at(d.t_s[i]), own_rate, gap);
+        const auto rate = log.omega ? sample_at(*log.omega, d.t_s[i], own_rate, omega_gap)
+                                    : std::optional<Vec3>(Vec3::Zero());
         if (!shifted || !rate) {
           ++out.skipped;
           continue;

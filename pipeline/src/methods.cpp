@@ -64,11 +64,11 @@ std::vector<MethodPtr> model_free_methods(const SensorProfile& profile) {
 
 Series3 apply_estimate(const Correction& c, const Series3& v_d_meas, double rate_hz,
                        const InstallTerms* install, const Series3* omega_b,
-                       ResidualRotation rotation) {
+                       ResidualRotation rotation, double t0_s) {
   if (!install) return c.apply(v_d_meas);
   if (!omega_b)
     throw std::invalid_argument("apply_estimate: installation terms need the body rates");
-  return remove_lever_arm(c.apply(shift_series(v_d_meas, rate_hz, install->dt_s)), *omega_b,
+  return remove_lever_arm(c.apply(shift_series(v_d_meas, rate_hz, *install, t0_s)), *omega_b,
                           *install, rotation);
 }
 

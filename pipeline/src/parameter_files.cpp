@@ -72,6 +72,19 @@ void read_systematic_and_floor(const TomlTableReader& top, const std::string& f,
                            {{"velocity_sd_mps", "an array of 3 spreads per body axis [m/s]"}});
   fl.reject_unknown_keys();
   p.floor_velocity_sd_mps = fl.array<3>("velocity_sd_mps", toml_check_non_negative);
+  if (!top.has("installation")) return;  // optional: --install auto refuses a profile without it
+  const TomlTableReader in(*top.table("installation"), f + ": [installation]",
+                           {{"time_offset_s", "the DVL's time offset [s]"},
+                            {"time_offset_sd_s", "its sigma [s]"},
+                            {"lever_arm_m", "an array of 3: the DVL's position in the body [m]"},
+                            {"lever_arm_sd_m", "an array of 3 sigmas [m]"}});
+  in.reject_unknown_keys();
+  InstallPrior& i = p.installation;
+  i.stated = true;
+  i.dt_s = in.number("time_offset_s", toml_check_finite);
+  i.dt_sd_s = in.number("time_offset_sd_s", toml_check_positive);
+  i.lever_arm_m = in.array<3>("lever_arm_m", toml_check_finite);
+  i.lever_arm_sd_m = in.array<3>("lever_arm_sd_m", toml_check_positive);
 }
 
 }  // namespace
@@ -86,7 +99,8 @@ SensorProfile load_profile(const std::filesystem::path& file) {
                              {"terms", "a table [terms]"},
                              {"noise", "a table [noise]"},
                              {"systematic", "a table [systematic]"},
-                             {"floor", "a table [floor]"}});
+                             {"floor", "a table [floor]"},
+                             {"installation", "a table [installation] (optional)"}});
   top.reject_unknown_keys();
   SensorProfile p;
   p.file = f;
@@ -137,6 +151,15 @@ std::string profile_toml(const SensorProfile& p) {
     << "# Unmodelled velocity error, nearly constant over a window, per body axis [m/s].\n"
     << "[floor]\n"
     << "velocity_sd_mps = " << toml_array(p.floor_velocity_sd_mps) << "\n";
+  if (const InstallPrior& i = p.installation; i.stated)
+    o << "\n# The prior of the DVL's time offset [s] and lever arm [m] (install.hpp): what a log "
+         "that\n# does not determine a term falls back to, and the scale --install auto judges "
+         "it by.\n"
+      << "[installation]\n"
+      << "time_offset_s = " << format_double(i.dt_s) << "\n"
+      << "time_offset_sd_s = " << format_double(i.dt_sd_s) << "\n"
+      << "lever_arm_m = " << toml_array(i.lever_arm_m) << "\n"
+      << "lever_arm_sd_m = " << toml_array(i.lever_arm_sd_m) << "\n";
   return o.str();
 }
 
@@ -174,6 +197,15 @@ ChosenProfile choose_profile(const std::string& given, const std::string& named_
   }
   c.mounting_source = "sensor profile " + c.profile.name;
   return c;
+}
+
+void require_install_prior(const SensorProfile& profile, const std::string& flag) {
+  if (profile.installation.stated) return;
+  throw ConfigError(flag + ": the sensor profile " + profile.name + " (" +
+                    (profile.file.empty() ? std::string("made in code") : profile.file) +
+                    ") has no [installation] table, the prior each log's terms are judged against "
+                    "and fall back to: add time_offset_s, time_offset_sd_s, lever_arm_m and "
+                    "lever_arm_sd_m (configs/sensors/generic.toml has one)");
 }
 
 InstallTerms load_install(const std::filesystem::path& file) {
@@ -217,6 +249,11 @@ InstallTerms load_install(const std::filesystem::path& file) {
                                ")");
     return j[key].get<double>();
   };
+  if (j.contains("jumps"))
+    throw std::runtime_error(file.string() +
+                             ": key 'jumps': changes of the time offset are times of one log's "
+                             "clock and hold for that log only; estimate them on each log with "
+                             "--install auto");
   InstallTerms t;
   t.dt_s = num("dt_s", true, "seconds");
   t.lever_arm_m = vec("lever_arm_m", true);

@@ -51,7 +51,19 @@ bool SensorProfile::is_valid(std::string* why) const {
          range(reference_noise_mps, "noise.reference_std_mps") &&
          three(systematic.rotation_sd_deg, "systematic.rotation_sd_deg", 0, 90, false, "deg") &&
          three(systematic.k_sd * 100, "systematic.scale_sd_pct", 0, 50, false, "%") &&
-         three(floor_velocity_sd_mps, "floor.velocity_sd_mps", 0, 10, false, "m/s");
+         three(floor_velocity_sd_mps, "floor.velocity_sd_mps", 0, 10, false, "m/s") &&
+         (!installation.stated ||
+          ((std::isfinite(installation.dt_s) && std::abs(installation.dt_s) < 60
+                ? true
+                : fail("installation.time_offset_s: expected a value in (-60, 60) s, got " +
+                       format_double(installation.dt_s))) &&
+           (installation.dt_sd_s > 0 && installation.dt_sd_s < 60
+                ? true
+                : fail("installation.time_offset_sd_s: expected a sigma in (0, 60) s, got " +
+                       format_double(installation.dt_sd_s))) &&
+           three(installation.lever_arm_m.cwiseAbs(), "installation.lever_arm_m (absolute)", 0, 100,
+                 false, "m") &&
+           three(installation.lever_arm_sd_m, "installation.lever_arm_sd_m", 0, 100, true, "m")));
 }
 
 nlohmann::ordered_json SensorProfile::to_json() const {
@@ -73,7 +85,14 @@ nlohmann::ordered_json SensorProfile::to_json() const {
             {"recordings", systematic.recordings},
             {"windows", systematic.windows},
             {"source", systematic.source}}},
-          {"floor", {{"velocity_sd_mps", vec_json(floor_velocity_sd_mps)}}}};
+          {"floor", {{"velocity_sd_mps", vec_json(floor_velocity_sd_mps)}}},
+          {"installation",
+           installation.stated
+               ? nlohmann::ordered_json{{"time_offset_s", installation.dt_s},
+                                        {"time_offset_sd_s", installation.dt_sd_s},
+                                        {"lever_arm_m", vec_json(installation.lever_arm_m)},
+                                        {"lever_arm_sd_m", vec_json(installation.lever_arm_sd_m)}}
+               : nlohmann::ordered_json()}};
 }
 
 }  // namespace dvlinit::pipeline

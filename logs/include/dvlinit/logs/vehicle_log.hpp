@@ -59,6 +59,11 @@ struct VehicleLog {
 StreamWindow log_calibration_window(const VehicleLog& log, double rate_hz, double start_s,
                                     double window_s, const ResampleOptions& options = {});
 
+/// The window of the whole log: its own samples when regular at rate_hz, else its longest DVL
+/// span inside the reference's stamps (from the later of the two starts, on the grid of rate_hz);
+/// DataError naming the log when there is none longer than two samples.
+StreamWindow whole_window(const VehicleLog& log, double rate_hz);
+
 /// The corrected body velocity (FRD) at the valid DVL samples of a log, at their stamps, with
 /// covariances (pipeline/apply_log.hpp makes it; the writers of read.hpp write it).
 struct CorrectedLog {

@@ -65,9 +65,11 @@ std::vector<MethodPtr> model_free_methods(const SensorProfile& profile);
 /// The one way an estimate is applied to a regular series: v_hat = A v + c; with installation
 /// terms the DVL shifted by dt first (shift_series) and the lever arm removed after, with the body
 /// rates omega_b (the residual rotation absorbed by a method that estimated the rotation, undone
-/// for the oracle, which only knows the ETC's).
+/// for the oracle, which only knows the ETC's); t0_s the time of the first sample, where the terms
+/// have jumps of their time offset.
 Series3 apply_estimate(const Correction& correction, const Series3& v_d_meas, double rate_hz,
                        const InstallTerms* install = nullptr, const Series3* omega_b = nullptr,
-                       ResidualRotation rotation = ResidualRotation::absorbed_by_method);
+                       ResidualRotation rotation = ResidualRotation::absorbed_by_method,
+                       double t0_s = 0.0);
 
 }  // namespace dvlinit::pipeline

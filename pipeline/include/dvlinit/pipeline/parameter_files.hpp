@@ -33,6 +33,10 @@ struct ChosenProfile {
 ChosenProfile choose_profile(const std::string& given, const std::string& named_by_data,
                              const std::string& data_source, const std::string& flag = "--sensor");
 
+/// ConfigError (naming `flag`, the profile and its file) when the profile has no [installation]
+/// table, the prior --install auto judges each log's terms against and falls back to.
+void require_install_prior(const SensorProfile& profile, const std::string& flag);
+
 /// Reads install.json, every field InstallTerms::to_json writes (the sigmas and fit statistics
 /// optional for older files, 0 then); throws std::runtime_error naming the file and key.
 InstallTerms load_install(const std::filesystem::path& file);

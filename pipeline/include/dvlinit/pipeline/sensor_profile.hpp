@@ -17,6 +17,9 @@
 ///   - The floor of unmodelled error: a velocity error per body axis that stays nearly constant
 ///     over a window (a current the DVL does not see, a slow drift of the reference), which a
 ///     window takes for a bias and, on a straight run, for a rotation of v / |v|.
+///   - The prior of the installation's time offset and lever arm ([installation]): the value a
+///     log that does not determine a term falls back to, with its sigma, and the scale against
+///     which --install auto judges whether a log determines it (install.hpp).
 #include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -38,6 +41,15 @@ struct SystematicTerms {
   std::string source;                     ///< where it was measured
 };
 
+/// The prior of the installation terms of install.hpp (Gaussian: a value and a sigma per term).
+struct InstallPrior {
+  bool stated = false;                 ///< the profile has an [installation] table
+  double dt_s = 0.0;                   ///< DVL time offset [s]
+  double dt_sd_s = 0.0;                ///< its sigma [s]
+  Vec3 lever_arm_m = Vec3::Zero();     ///< DVL position in the body frame [m]
+  Vec3 lever_arm_sd_m = Vec3::Zero();  ///< its sigma per axis [m]
+};
+
 struct SensorProfile {
   std::string name = "unnamed";  ///< "akit", "simulated", "generic", or the user's
   std::string description;       ///< the sensor and installation it describes
@@ -55,6 +67,7 @@ struct SensorProfile {
   bool white_noise = false;
   SystematicTerms systematic;                 ///< the base sensor's own terms
   Vec3 floor_velocity_sd_mps = Vec3::Zero();  ///< unmodelled error per body axis [m/s]
+  InstallPrior installation;                  ///< time offset and lever arm prior
 
   /// T_nom.
   Mat3 nominal_T_d_to_b() const;

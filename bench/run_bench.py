@@ -49,7 +49,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PY = "/usr/bin/python3"  # Debian's python3 with python3-torch (the same LibTorch as dvlinit)
-FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp", "logs", "python"]
+FIGURES = ["train", "epoch", "latency", "infer", "gemm", "ddp", "logs", "python", "install"]
 NETS = {"resalign": ("train_resalign", "configs/train_resalign.toml", "configs/pack_resalign.toml", "resalignnet"),
         "dcnet": ("train_dcnet", "configs/train_dcnet.toml", "configs/pack_dcnet.toml", "dcnet")}
 
@@ -355,6 +355,20 @@ def fig_logs(R, logs, rep):
             _, t = R.run(["sh", "-c", 'zstd -q -d -c "$0" > /dev/null', logs["zst"]], what="zstd_d")
             R.record("logs", "mcap_1h_zstd", "zstd_cli", rep, {"wall_s": t["wall_s"], "mb": mb, "mb_per_s": mb / t["wall_s"]})
     log(f"logs: repeat {rep + 1} done")
+
+
+def fig_install(R, logs, rep):
+    """Figure 9: dvl_infer --method full on the 1-hour bag (calibration log and applied log), with
+    --install auto (the terms of both logs estimated, with the search for jumps) over without it,
+    side by side, 1 thread."""
+    bag = logs["bag"]
+    order = ["none", "auto"] if rep % 2 == 0 else ["auto", "none"]
+    for mode in order:
+        out = os.path.join(R.work, "logs_1h", f"install_{mode}")
+        _, t = R.run([R.b("dvl_infer"), "--method", "full", "--calib", bag, "--apply", bag, "--install", mode,
+                      "--out", out, "--threads", "1"], threads=1, what=f"install_{mode}")
+        R.record("install", "bag_1h_full", mode, rep, {"wall_s": t["wall_s"], "load1_before": t["load1_before"]})
+    log(f"install: repeat {rep + 1} done")
 
 
 PY_METHODS = "baseline,physics,full"
@@ -723,6 +737,13 @@ def summarise(raw, flops):
     if pyf:
         s["python"] = pyf
         s["python_initialize_ratio_full"] = pyf.get("full", {}).get("python_over_cpp")
+    # Figure 9.
+    p = [(a, n) for a, n in pairs(raw, "install", "bag_1h_full", "wall_s", "auto", "none") if a and n]
+    if p:
+        s["install"] = {"auto_wall_s": median([a for a, _ in p]), "none_wall_s": median([n for _, n in p]),
+                        "auto_over_none": median([a / n for a, n in p]), "repeats": len(p),
+                        "max_load1": max_load(raw, "install", "bag_1h_full")}
+        s["install_auto_ratio"] = s["install"]["auto_over_none"]
     return s
 
 
@@ -874,11 +895,16 @@ def table(res):
         lines.append(f"| 8 | `dvlinit.initialize(method=\"{m}\")` on a 25 s window, 1 thread: Python / the same "
                      f"library call from C++ (median per call) | {g['cpp_median_us']:.0f} us | "
                      f"{g['python_median_us']:.0f} us | {g['python_over_cpp']:.3f} |")
+    if "install" in s:
+        g = s["install"]
+        lines.append(f"| 9 | `dvl_infer --method full` on a 1-hour bag (calibration and applied log): "
+                     f"`--install auto` / `--install none`, 1 thread (target <= 2) | {g['auto_wall_s']:.2f} s | "
+                     f"{g['none_wall_s']:.2f} s | {g['auto_over_none']:.3f} |")
     keys = [k for k in ("latency_ratio_vs_python", "latency_ratio_vs_python_jit", "train_ratio_vs_python_b64",
                         "train_gemm_fraction_b256", "train_autodetect_peak_fraction_b256", "infer_peak_rss_mb",
                         "epoch_ratio_vs_python", "ddp_scaling_efficiency_2proc", "ddp_allreduce_share_2proc",
                         "bag_read_ratio_vs_python", "mcap_zstd_read_fraction_of_cat",
-                        "python_initialize_ratio_full") if k in s and s[k] is not None]
+                        "python_initialize_ratio_full", "install_auto_ratio") if k in s and s[k] is not None]
     lines.append("")
     lines.append(", ".join(f"`{k}` = {s[k]:.3g}" for k in keys))
     return "\n".join(lines)
@@ -1020,7 +1046,8 @@ def main():
              "epoch": ["train_resalign", "train_dcnet", "dvl_pack"], "latency": ["bench_latency", "bench_flops"],
              "infer": ["dvl_infer"], "gemm": ["bench_gemm", "bench_flops"],
              "ddp": ["train_resalign", "train_dcnet", "dvl_pack"],
-             "logs": ["log_bench", "dvl_infer", "dvl_simulate"], "python": ["bench_initialize"]}
+             "logs": ["log_bench", "dvl_infer", "dvl_simulate"], "python": ["bench_initialize"],
+             "install": ["log_bench", "dvl_infer", "dvl_simulate"]}
     missing = sorted({t for f in only for t in tools[f] if not os.path.exists(os.path.join(a.build_dir, "bin", t))})
     if missing:
         sys.exit(f"bench: {', '.join(missing)} not in {a.build_dir}/bin; build first: scripts/setup.sh, or "
@@ -1063,7 +1090,7 @@ def main():
             f"DCNet {flops['dcnet']['forward_flops']:,}; Python cross-check "
             f"{'matches' if all(c['per_layer_match'] for c in flop_check.values()) else 'DIFFERS'}")
     cases = [(net, b, t) for net in ("resalign", "dcnet") for b in (64, 256) for t in (1, 2)]
-    logs = prepare_logs(R) if "logs" in only else None
+    logs = prepare_logs(R) if "logs" in only or "install" in only else None
     for rep in range(a.repeats):
         log(f"repeat {rep + 1}/{a.repeats}")
         if "gemm" in only:
@@ -1082,6 +1109,8 @@ def main():
             fig_logs(R, logs, rep)
         if "python" in only:
             fig_python(R, rep)
+        if "install" in only:
+            fig_install(R, logs, rep)
     # The peak once more at the end of the run: the machine may have changed under us.
     if "gemm" in only and a.repeats > 1:
         fig_gemm(R, a.repeats)

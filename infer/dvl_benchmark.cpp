@@ -77,8 +77,10 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
            "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
            "default: the one the data names (SIM_trajectoryN.json, DATA/SENSOR), else generic");
   cfg.bind("install", o.install,
-           "install.json from dvl_calibrate_install: adds the rows baseline+install, full+install, "
-           "oracle+install");
+           "installation terms of the +install rows (baseline+install, full+install, "
+           "oracle+install, added to the default rows): auto (estimated on each log, judged "
+           "against the sensor profile's [installation] prior), an install.json from "
+           "dvl_calibrate_install (one installation for every log), or none");
   cfg.bind("dcnet_prior", o.dcnet_prior,
            "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves "
            "undetermined");
@@ -94,12 +96,14 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   app.add_flag("--quiet", o.quiet, "do not print the table");
 }
 
+bool has_install(const Options& o) { return !o.install.empty() && o.install != "none"; }
+
 /// The rows: the ones asked for, or all that can run.
 std::vector<std::string> rows_of(const Options& o, bool with_networks) {
   if (!o.methods.empty()) return split_list(o.methods);
   std::string rows = with_networks ? "baseline,physics,resalign,full,oracle,hindsight"
                                    : "baseline,physics,oracle,hindsight";
-  if (!o.install.empty())
+  if (has_install(o))
     rows += with_networks ? ",baseline+install,full+install,oracle+install"
                           : ",baseline+install,oracle+install";
   return split_list(rows);
@@ -126,7 +130,7 @@ void add_neural_methods(eval::Benchmark& bench, const Options& o,
           {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
   };
   add(o.models_dir, "", "models");
-  if (!o.install.empty() && !o.install_models.empty() &&
+  if (has_install(o) && !o.install_models.empty() &&
       std::filesystem::exists(std::filesystem::path(o.install_models) / "resalignnet.pt"))
     add(o.install_models, "+install", "install_models");
 }
@@ -191,7 +195,7 @@ std::map<int, Trajectory> read_trajectories(const Options& o, TrajectoryList& li
   std::vector<int> all_ids{o.run.calib_id};
   all_ids.insert(all_ids.end(), o.run.eval_ids.begin(), o.run.eval_ids.end());
   std::map<int, Trajectory> trajs = list.trajectories(all_ids);
-  if (o.run.install)
+  if (o.run.install || o.run.install_auto)
     for (const int id : all_ids)
       if (!list.get(id).has_body_rates)
         throw ConfigError("--install: " + trajs.at(id).source +
@@ -233,7 +237,8 @@ int main(int argc, char** argv) {
     const bool have_models = false;
 #endif
     o.run.methods = rows_of(o, have_models);
-    if (!o.install.empty()) o.run.install = pipeline::load_install(o.install);
+    o.run.install_auto = o.install == "auto";
+    if (has_install(o) && !o.run.install_auto) o.run.install = pipeline::load_install(o.install);
     if (const Validity bad = o.run.check()) throw cfg.error(*bad);
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     spdlog::info("resolved options: {}", cfg.resolved().dump());
@@ -250,6 +255,7 @@ int main(int argc, char** argv) {
           "{}: no sensor profile given or named: the conservative generic one is used "
           "(--sensor akit for the A-KIT recordings)",
           calib_source);
+    if (o.run.install_auto) pipeline::require_install_prior(profile, "--install auto");
     eval::Benchmark bench(profile);
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {

@@ -4,6 +4,7 @@
 // or a ROS 1 bag (--dvl-topic, --ref-topic). Writes estimate.json (in the input's body frame, with
 // every term's sigma, and the ROS static transform for bags) and one corrected log per input
 // (<log>_corrected.csv, or <log>_corrected.bag for bags), all or nothing.
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
@@ -48,8 +49,11 @@ struct Options {
 
 void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("install", o.install,
-           "install.json from dvl_calibrate_install: shift by its time offset before the "
-           "initialization, remove its lever arm after the correction");
+           "installation terms: auto (the time offset and lever arm of each log estimated on that "
+           "log, judged against the sensor profile's [installation] prior; the calibration log's "
+           "before its window), an install.json from dvl_calibrate_install (one installation "
+           "for every log: shift by its time offset before the initialization, remove its lever "
+           "arm after the correction), or none (default)");
   cfg.bind("method", o.method,
            "full (the window posterior with ResAlignNet fused in; also 'neural') | resalign (its "
            "rotation alone) | physics (the window posterior with the sensor profile's prior, no "
@@ -112,7 +116,8 @@ nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, s
                "<origin xyz=\"{}\" rpy=\"{:.9f} {:.9f} {:.9f}\"/></joint>",
                child, parent, child, xyz, e[0], e[1], e[2])},
           {"translation", lever_known ? "the lever arm of --install"
-                                      : "0: the lever arm is not estimated (give --install)"}};
+                                      : "0: the lever arm is not known (give --install auto or "
+                                        "a file)"}};
 }
 
 /// The estimate as estimate.json gives it: in the calibration log's body frame (FRD internally,
@@ -123,7 +128,8 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                                      const pipeline::Correction& corr,
                                      const pipeline::ChosenProfile& sensor,
                                      const std::optional<pipeline::NeuralInitializer>& net,
-                                     const std::optional<pipeline::InstallTerms>& terms) {
+                                     const std::optional<pipeline::InstallTerms>& terms,
+                                     const std::optional<pipeline::AutoInstall>& auto_cal) {
   const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
   const auto obs = pipeline::observability(win.ref, win.dvl);
   if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
@@ -141,14 +147,24 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
     est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())},
                            {"k", vec_json(corr.k)},
                            {"b", vec_json(corr.b)}};
-  if (terms) {
+  if (auto_cal) {
+    est["install"] = {{"mode", "auto"},
+                      {"frame", "frd"},
+                      {"calibration_log", auto_cal->to_json()},
+                      {"applied_logs", "each entry of applied[] has its own"}};
+  } else if (terms) {
     est["install"] = terms->to_json();
     est["install"]["frame"] = "frd (as dvl_calibrate_install writes it)";
   }
   if (cal.body_frame == logs::BodyFrame::flu) {
-    const Vec3 lever = terms ? Vec3(logs::flu_frd() * terms->lever_arm_m) : Vec3::Zero();
-    est["ros"] = ros_transform(shown.T_d_to_b.value_or(Mat3::Identity()), lever, cal.body_frame_id,
-                               cal.dvl_frame_id, terms.has_value());
+    const bool lever_known =
+        terms.has_value() || (auto_cal && !auto_cal->applied.lever_arm_m.isZero());
+    const Vec3 lever_frd = auto_cal ? auto_cal->applied.lever_arm_m
+                           : terms  ? terms->lever_arm_m
+                                    : Vec3::Zero();
+    est["ros"] =
+        ros_transform(shown.T_d_to_b.value_or(Mat3::Identity()), logs::flu_frd() * lever_frd,
+                      cal.body_frame_id, cal.dvl_frame_id, lever_known);
   }
   est["observability"] = {{"singular_values", vec_json(obs.singular_values)},
                           {"ratio_21", obs.ratio_21},
@@ -216,6 +232,26 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const log
     if (n > 0) a["vrmse_vs_reference"] = std::sqrt(sum / n);
   }
   return a;
+}
+
+/// One line per log of what --install auto did.
+void log_auto_install(const pipeline::AutoInstall& a) {
+  const auto& t = a.applied;
+  std::string jumps;
+  for (const auto& j : t.jumps) jumps += fmt::format("; from {:.1f} s: {:.3f} s", j.at_s, j.dt_s);
+  spdlog::info(
+      "{}: installation (--install auto): dt {:.3f} +- {:.3f} s ({}){}, lever arm [{:.3f}, {:.3f}, "
+      "{:.3f}] +- [{:.3f}, {:.3f}, {:.3f}] m ({}, {}, {}); RMS against the reference {:.4f} -> "
+      "{:.4f} m/s",
+      a.log, t.dt_s, t.dt_sigma_s, fmt::join(a.dt_source, ", "), jumps, t.lever_arm_m[0],
+      t.lever_arm_m[1], t.lever_arm_m[2], t.lever_arm_sigma_m[0], t.lever_arm_sigma_m[1],
+      t.lever_arm_sigma_m[2], a.lever_source[0], a.lever_source[1], a.lever_source[2],
+      a.rms_before_mps, a.rms_after_mps);
+  if (!a.has_body_rates)
+    spdlog::warn(
+        "{}: no body rate (odometry's angular twist, --imu-topic): the lever arm is not "
+        "estimated",
+        a.log);
 }
 
 void log_estimate(const Options& o, const pipeline::Correction& shown, logs::BodyFrame frame,
@@ -297,7 +333,10 @@ int main(int argc, char** argv) {
     spdlog::info("sensor profile {}: {}; nominal mounting {} deg ({})", profile.name, sensor.reason,
                  euler_text(profile.nominal_euler_deg), sensor.mounting_source);
     std::optional<pipeline::InstallTerms> terms;
-    if (!o.install.empty()) terms = pipeline::load_install(o.install);
+    const bool auto_install = o.install == "auto";
+    if (auto_install) pipeline::require_install_prior(profile, "--install auto");
+    if (!o.install.empty() && o.install != "none" && !auto_install)
+      terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;
     if (pipeline::uses_networks(o.method)) {
       const std::string models = kPretrainedModels;
@@ -309,9 +348,9 @@ int main(int argc, char** argv) {
     logs::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
     const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
-    const logs::StreamWindow win =
-        logs::log_calibration_window(terms ? pipeline::with_time_offset(cal, terms->dt_s) : cal,
-                                     rate, o.calib_start_s, o.calib_window_s, ro);
+    logs::StreamWindow win =
+        logs::log_calibration_window(terms ? pipeline::with_time_offset(cal, *terms) : cal, rate,
+                                     o.calib_start_s, o.calib_window_s, ro);
     if (net) {
       net->check_rate(win.rate_hz, cal.source);
       if (win.dvl.rows() != net->window())
@@ -326,9 +365,18 @@ int main(int argc, char** argv) {
             .message);
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
-    const pipeline::Correction corr =
+    pipeline::Correction corr =
         pipeline::estimate_window(o.method, win.ref, win.dvl, profile, net ? &*net : nullptr);
-    nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms);
+    std::optional<pipeline::AutoInstall> auto_cal;
+    if (auto_install) {
+      // The calibration log's own terms, then the window again on its shifted DVL.
+      auto_cal = pipeline::estimate_log_install(cal, corr, profile.installation);
+      log_auto_install(*auto_cal);
+      win = logs::log_calibration_window(pipeline::with_time_offset(cal, auto_cal->applied), rate,
+                                         o.calib_start_s, o.calib_window_s, ro);
+      corr = pipeline::estimate_window(o.method, win.ref, win.dvl, profile, net ? &*net : nullptr);
+    }
+    nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms, auto_cal);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a
     // kill (even SIGKILL) leaves the previous results.
@@ -336,8 +384,15 @@ int main(int argc, char** argv) {
     Progress bar("applying", o.apply.size(), "logs");
     const std::string estimate = est.dump(2);  // into each ROS 2 output (before "applied")
     for (const auto& spec : o.apply) {
-      est["applied"].push_back(
-          apply_log(outputs, o, logs::read_log(spec, lo), corr, terms, estimate));
+      const logs::VehicleLog log = logs::read_log(spec, lo);
+      if (!auto_install) {
+        est["applied"].push_back(apply_log(outputs, o, log, corr, terms, estimate));
+      } else {  // the terms of this log
+        const auto a = pipeline::estimate_log_install(log, corr, profile.installation);
+        log_auto_install(a);
+        est["applied"].push_back(apply_log(outputs, o, log, corr, a.applied, estimate));
+        est["applied"].back()["install"] = a.to_json();
+      }
       bar.tick();
     }
     bar.finish();

@@ -423,3 +423,50 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
     CHECK_THAT(out, Contains("--output-format") && Contains("rosbag"));
   }
 }
+
+TEST_CASE("dvl_infer --install auto: each log's own time offset and lever arm, a jump found",
+          "[infer][install]") {
+  // Two recordings of one vehicle (the DVL 1.9 m behind the INS) whose offsets differ, as after
+  // a logger restart: 0.4 s on the calibration log; 1.2 s on the applied one, then 0.4 s from
+  // 700 s on. One installation for both (--install FILE) would be wrong on one of them.
+  test::TempDir dir;
+  std::string out;
+  const std::string common =
+      " --scenario lawnmower --leg-s 40 --attitude-osc-deg 3 --lever-arm-m=-1.9,0.1,0.3 "
+      "--dvl-noise-std 0.005 --rate-hz 1 --out " +
+      (dir.path / "sim").string();
+  REQUIRE(test::run(test::tool("dvl_simulate") + common +
+                        " --id 1 --seed 11 --duration-s 600 --dvl-time-offset-s 0.4",
+                    &out) == 0);
+  REQUIRE(test::run(test::tool("dvl_simulate") + common +
+                        " --id 2 --seed 12 --duration-s 1200 --dvl-time-offset-s 1.2 "
+                        "--dvl-time-offset-jump-s=-0.8 --dvl-time-offset-jump-at-s 700",
+                    &out) == 0);
+  const auto res = dir.path / "res";
+  const std::string infer = test::tool("dvl_infer") + " --method physics --calib " +
+                            (dir.path / "sim" / "Trajectory1").string() + " --apply " +
+                            (dir.path / "sim" / "Trajectory2").string() + " --sensor simulated";
+  REQUIRE(test::run(infer + " --install auto --out " + res.string(), &out) == 0);
+  INFO(out);
+  nlohmann::json est;
+  std::ifstream(res / "estimate.json") >> est;
+  const auto& cal = est["install"]["calibration_log"]["applied"];
+  CHECK(cal["dt_s"].get<double>() == Approx(0.4).margin(0.05));
+  CHECK(cal["jumps"].empty());
+  const auto& ap = est["applied"][0]["install"];
+  CHECK(ap["applied"]["dt_s"].get<double>() == Approx(1.2).margin(0.05));
+  REQUIRE(ap["applied"]["jumps"].size() == 1);
+  CHECK(ap["applied"]["jumps"][0]["at_s"].get<double>() == Approx(700).margin(10));
+  CHECK(ap["applied"]["jumps"][0]["dt_s"].get<double>() == Approx(0.4).margin(0.05));
+  for (int i = 0; i < 3; ++i) {
+    CHECK(ap["source"]["lever_arm"][i] == "log");
+    CHECK(ap["applied"]["lever_arm_m"][i].get<double>() ==
+          Approx(std::array<double, 3>{-1.9, 0.1, 0.3}[i]).margin(0.05));
+  }
+  // Against the reference, the applied log is far closer with its own terms than without any.
+  REQUIRE(test::run(infer + " --install none --out " + (dir.path / "none").string(), &out) == 0);
+  nlohmann::json none;
+  std::ifstream(dir.path / "none" / "estimate.json") >> none;
+  CHECK(est["applied"][0]["vrmse_vs_reference"].get<double>() <
+        0.3 * none["applied"][0]["vrmse_vs_reference"].get<double>());
+}

@@ -42,7 +42,7 @@ Validity BenchmarkOptions::check() const {
   return std::nullopt;
 }
 
-Benchmark::Benchmark(const SensorProfile& profile) {
+Benchmark::Benchmark(const SensorProfile& profile) : profile_(profile) {
   for (auto& m : model_free_methods(profile)) add(std::move(m));
 }
 
@@ -82,6 +82,7 @@ struct Row {
   MethodPtr method;  ///< null for oracle and hindsight
   bool oracle = false, hindsight = false;
   const InstallTerms* install = nullptr;  ///< the terms the row is applied with
+  bool auto_install = false;              ///< --install auto: terms of each log
 };
 
 /// The rows asked for, each resolved to a method ("X+install": a method of that name, or X
@@ -93,20 +94,23 @@ std::vector<Row> resolve_rows(const BenchmarkOptions& opt,
   for (const auto& name : opt.methods) {
     bool inst = false;
     const std::string m = base_method(name, &inst);
-    if (inst && !opt.install)
+    if (inst && !opt.install && !opt.install_auto)
       throw ConfigError("methods: '" + name +
-                        "' needs installation terms (--install install.json)");
+                        "' needs installation terms (--install install.json or --install auto)");
     if (inst && m == kHindsight)
       throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
     Row row;
     row.name = name;
     row.oracle = m == kOracle;
     row.hindsight = m == kHindsight;
-    if (inst) row.install = &*opt.install;
+    row.auto_install = inst && opt.install_auto;
+    if (inst && !row.auto_install) row.install = &*opt.install;
     if (!row.oracle && !row.hindsight) {
       const auto own = methods.find(name), plain = methods.find(m);
-      if (own !=
-          methods.end())  // an install row with models of its own: still sees the shifted DVL
+      if (row.auto_install && (own != methods.end() || plain != methods.end()))
+        row.method = own != methods.end() ? own->second : plain->second;  // terms of each log
+      else if (own !=
+               methods.end())  // an install row with models of its own: still sees the shifted DVL
         row.method = inst && !own->second->install() ? with_install(name, own->second, *opt.install)
                                                      : own->second;
       else if (plain != methods.end())
@@ -128,7 +132,15 @@ struct RunContext {
   const BenchmarkOptions& opt;
   const std::vector<Row>& rows;
   const std::map<int, Trajectory>& trajs;
+  const SensorProfile& profile;
   std::size_t start = 0, count = 0;
+  /// --install auto: the terms of one log, the row's correction applied to its DVL.
+  AutoInstall auto_install(const Trajectory& t, const Correction& corr,
+                           const noise::NoisedInputs& in, const Series3& omega_b) const {
+    return estimate_install_auto(corr.apply(in.v_d_meas), in.v_b_ref, &omega_b, t.rate_hz,
+                                 t.time_s.front(), profile.installation, opt.install_auto_options,
+                                 t.source);
+  }
   const Trajectory& get(int id) const {
     const auto it = trajs.find(id);
     if (it == trajs.end())
@@ -147,9 +159,20 @@ std::map<std::string, Correction> calibration_estimates(const RunContext& ctx,
   const CalibrationData data{cal.v_b_ref, cal.v_d_meas, ctx.start, ctx.count, calib.rate_hz};
   if (first_repeat) er.calib_observability = observability(data.ref_window(), data.dvl_window());
   std::map<std::string, Correction> fixed;
+  Series3 omega_b;
+  if (ctx.opt.install_auto) omega_b = body_rates(calib);
   for (const Row& row : ctx.rows) {
     if (row.hindsight) continue;
     fixed[row.name] = row.oracle ? oracle_correction(etc) : row.method->estimate(data);
+    if (row.auto_install && !row.oracle) {
+      // The calibration log's own terms, then the window again on its shifted DVL.
+      AutoInstall a = ctx.auto_install(calib, fixed[row.name], cal, omega_b);
+      const Series3 shifted =
+          shift_series(cal.v_d_meas, calib.rate_hz, a.applied, calib.time_s.front());
+      fixed[row.name] = row.method->estimate(
+          CalibrationData{cal.v_b_ref, shifted, ctx.start, ctx.count, calib.rate_hz});
+      er.methods[row.name].install_calib.push_back(std::move(a));
+    }
     fixed[row.name].method = row.name;
   }
   return fixed;
@@ -171,14 +194,22 @@ void evaluate_trajectory(const RunContext& ctx, const noise::Etc& etc, std::uint
   const noise::NoisedInputs noised = noise::apply_etc(
       ev, etc, noise::derive_seed(rs, etc.name, id, noise::Role::eval), ctx.opt.base);
   Series3 omega_b;
-  if (ctx.opt.install) omega_b = body_rates(ev);
+  if (ctx.opt.install || ctx.opt.install_auto) omega_b = body_rates(ev);
   const double n_eval = static_cast<double>(ctx.opt.eval_ids.size());
   for (const Row& row : ctx.rows) {
     const Correction corr =
         row.hindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(row.name);
+    const InstallTerms* terms = row.install;
+    std::optional<AutoInstall> own;
+    if (row.auto_install) {
+      own = ctx.auto_install(ev, corr, noised, omega_b);
+      terms = &own->applied;
+    }
     const Series3 v_hat =
-        apply_estimate(corr, noised.v_d_meas, ev.rate_hz, row.install, &omega_b,
-                       row.oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method);
+        apply_estimate(corr, noised.v_d_meas, ev.rate_hz, terms, &omega_b,
+                       row.oracle ? ResidualRotation::undo : ResidualRotation::absorbed_by_method,
+                       ev.time_s.front());
+    if (own) er.methods[row.name].install_per_traj[id].push_back(std::move(*own));
     const double e = vrmse(ev.v_b_gt, v_hat);
     if (first_repeat && id == ctx.opt.eval_ids.front()) {
       const Eigen::VectorXd err = (ev.v_b_gt - v_hat).rowwise().norm();
@@ -222,7 +253,7 @@ BenchmarkResult Benchmark::run(const BenchmarkOptions& opt, const std::vector<no
                                const std::map<int, Trajectory>& trajectories) const {
   if (const Validity bad = opt.check()) throw ConfigError("benchmark options: " + bad->message());
   const std::vector<Row> rows = resolve_rows(opt, methods_, available());
-  RunContext ctx{opt, rows, trajectories};
+  RunContext ctx{opt, rows, trajectories, profile_};
   const Trajectory& calib = ctx.get(opt.calib_id);
   std::tie(ctx.start, ctx.count) = logs::window_samples(calib, opt.calib_start_s, opt.window_s);
   for (int id : opt.eval_ids) ctx.get(id);

@@ -174,6 +174,66 @@ const SeedFigures& seed_figures() {
   return f;
 }
 
+namespace {
+
+/// --install auto: the first repeat's terms of each log in full, the applied terms of every repeat.
+json install_json(const MethodResult& mr) {
+  json out{
+      {"calibration", mr.install_calib.empty() ? json() : json(mr.install_calib.front().to_json())},
+      {"logs", json::object()},
+      {"applied_per_repeat", json::object()}};
+  for (const auto& [id, v] : mr.install_per_traj) {
+    out["logs"][std::to_string(id)] = v.front().to_json();
+    json reps = json::array();
+    for (const auto& a : v)
+      reps.push_back({{"dt_s", a.applied.dt_s},
+                      {"jumps", a.applied.jumps.size()},
+                      {"lever_arm_m", vec_json(a.applied.lever_arm_m)}});
+    out["applied_per_repeat"][std::to_string(id)] = reps;
+  }
+  return out;
+}
+
+/// --install auto: the terms of each log under the first ETC and repeat, per "+install" row.
+std::string install_markdown(const BenchmarkResult& r) {
+  if (r.etcs.empty()) return "";
+  std::ostringstream md;
+  const EtcResult& e = r.etcs.front();
+  for (const auto& m : r.options.methods) {
+    const MethodResult& mr = e.methods.at(m);
+    if (mr.install_per_traj.empty()) continue;
+    if (md.tellp() == 0)
+      md << "\n## Installation of each log (--install auto; ETC " << e.etc.name << ", repeat 1)\n\n"
+         << "Estimated on each log from its own manoeuvres, the row's correction applied; "
+            "source: log (determined: posterior sigma below half the profile's), none or prior "
+            "(not determined: the profile's value), refused (it made the log's fit worse). "
+            "Sigmas are 1-sigma; ratio: posterior over prior sigma.\n\n"
+         << "| row | log | dt [s] | ratio | source | jumps | lever arm [m] | ratio | source | "
+            "RMS vs reference [m/s] |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    auto line = [&](const std::string& which, const pipeline::AutoInstall& a) {
+      const auto& t = a.applied;
+      std::string src = a.dt_source.front(), ratios = fmt(a.dt_ratio.front(), 3);
+      std::string jumps = t.jumps.empty() ? "-" : "";
+      for (const auto& j : t.jumps)
+        jumps += (jumps.empty() ? "" : "; ") + fmt(j.dt_s, 3) + " from " + fmt(j.at_s, 1) + " s";
+      md << "| " << m << " | " << which << " | " << fmt(t.dt_s, 3) << " ± " << fmt(t.dt_sigma_s, 3)
+         << " | " << ratios << " | " << src << " | " << jumps << " | [" << fmt(t.lever_arm_m[0], 3)
+         << ", " << fmt(t.lever_arm_m[1], 3) << ", " << fmt(t.lever_arm_m[2], 3) << "] ± ["
+         << fmt(t.lever_arm_sigma_m[0], 3) << ", " << fmt(t.lever_arm_sigma_m[1], 3) << ", "
+         << fmt(t.lever_arm_sigma_m[2], 3) << "] | " << fmt(a.lever_ratio[0], 2) << ", "
+         << fmt(a.lever_ratio[1], 2) << ", " << fmt(a.lever_ratio[2], 2) << " | "
+         << a.lever_source[0] << ", " << a.lever_source[1] << ", " << a.lever_source[2] << " | "
+         << fmt(a.rms_before_mps) << " -> " << fmt(a.rms_after_mps) << " |\n";
+    };
+    if (!mr.install_calib.empty())
+      line("calibration " + std::to_string(r.options.calib_id), mr.install_calib.front());
+    for (const auto& [id, v] : mr.install_per_traj) line(std::to_string(id), v.front());
+  }
+  return md.str();
+}
+
+}  // namespace
+
 nlohmann::ordered_json report_json(const BenchmarkResult& r) {
   const auto& o = r.options;
   std::map<std::string, std::vector<TermDraw>> all_draws;  // over ETCs and repeats, per method
@@ -242,6 +302,7 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
         x["estimates"] = est;
         x["terms"] = term_summary(draws);
       }
+      if (!mr.install_per_traj.empty()) x["install"] = install_json(mr);
       jm[m] = x;
     }
     je["methods"] = jm;
@@ -416,6 +477,7 @@ std::string report_markdown(const BenchmarkResult& r) {
     md << '\n';
   }
   md << terms_markdown(j, o.methods);
+  md << install_markdown(r);
   md << "\n`hindsight` is fitted on each evaluation trajectory: its alignment error is the mean "
         "over the "
         "evaluation trajectories of its rotation against the ETC's, and shows how far the recorded "

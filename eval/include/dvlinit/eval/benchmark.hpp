@@ -36,6 +36,12 @@ struct BenchmarkOptions {
   /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
   /// method of that name was added); needed only when such a row is asked for.
   std::optional<pipeline::InstallTerms> install;
+  /// --install auto: the "+install" rows estimate the terms on each log instead
+  /// (estimate_install_auto of install.hpp, against the sensor profile's [installation] prior):
+  /// the calibration log's before its window is estimated again on the shifted DVL, each
+  /// evaluation log's with the row's correction applied to it.
+  bool install_auto = false;
+  pipeline::AutoInstallOptions install_auto_options;
   /// The first value that is out of range, by its config key (the keys of dvl_benchmark).
   Validity check() const;
 };
@@ -49,6 +55,9 @@ struct MethodResult {
   std::vector<Vec3> euler_err_deg;    ///< per repeat: wrapped per-angle error [deg]
   std::vector<pipeline::Correction>
       corrections;  ///< per repeat (hindsight: of the first eval trajectory)
+  /// --install auto: per repeat, the terms of the calibration log and of each evaluation log.
+  std::vector<pipeline::AutoInstall> install_calib;
+  std::map<int, std::vector<pipeline::AutoInstall>> install_per_traj;
 };
 
 struct EtcResult {
@@ -90,6 +99,7 @@ class Benchmark {
 
  private:
   std::map<std::string, pipeline::MethodPtr> methods_;
+  pipeline::SensorProfile profile_;
 };
 
 /// Mean and sample standard deviation (n - 1; 0 for one value).

@@ -97,6 +97,23 @@ TEST_CASE("the reflection guard keeps det = +1", "[svd]") {
   CHECK(T.determinant() == Approx(1.0).margin(1e-12));
 }
 
+TEST_CASE("the seed's baseline (no guard) applies the reflection, with no rotation or sigma",
+          "[svd]") {
+  Series3 ref(3, 3), dvl(3, 3);
+  ref << 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  dvl << 1, 0, 0, 0, 1, 0, 0, 0, -1;
+  const pipeline::Correction c = pipeline::seed_baseline_correction(ref, dvl);
+  CHECK(c.A.determinant() < 0);
+  CHECK_FALSE(c.T_d_to_b.has_value());
+  CHECK_FALSE(c.has_covariance);
+  CHECK((c.apply(dvl) - ref).norm() < 1e-12);  // the mirror is undone exactly
+  // Where the SVD is a rotation, the row is the baseline's map.
+  const Series3 same = ref;
+  const pipeline::Correction r = pipeline::seed_baseline_correction(ref, same);
+  REQUIRE(r.T_d_to_b.has_value());
+  CHECK(r.T_d_to_b->isApprox(Mat3::Identity(), 1e-12));
+}
+
 TEST_CASE("a straight line warns that the rotation about the velocity is not observable", "[svd]") {
   const Trajectory t = straight_trajectory(25);
   const auto in = noise::apply_etc(t, test_etc(0.0001, 0.0001), 3, noise::BaseVelocity::gt);
@@ -214,4 +231,29 @@ TEST_CASE("public split on A-KIT: the baseline is far from the oracle on a strai
     CHECK_FALSE(e.calib_observability.rotation_observable);
     CHECK(eval::mean_std(e.methods.at("baseline").vrmse).first > oracle);
   }
+}
+
+TEST_CASE("a row with reflections in some repeats is reported (seed_baseline, A-KIT 4)",
+          "[benchmark][akit]") {
+  // Trajectory 4's first 25 s give the unguarded SVD a reflection in most repeats, not all: the
+  // report once read past the end of the shorter list of angles (a crash).
+  DVLINIT_REQUIRE_AKIT();
+  std::map<int, Trajectory> trajs;
+  for (int id : {4, 2}) trajs[id] = logs::read_akit(test::akit_dir(), id);
+  const auto etcs =
+      noise::load_etc_table(std::string(DVLINIT_SOURCE_DIR) + "/configs/etc_paper.toml");
+  eval::BenchmarkOptions opt;
+  opt.calib_id = 4;
+  opt.eval_ids = {2};
+  opt.methods = {"baseline", "seed_baseline"};
+  const auto r = eval::Benchmark().run(opt, etcs, trajs);
+  int reflections = 0;
+  for (const auto& e : r.etcs)
+    for (const auto& c : e.methods.at("seed_baseline").corrections)
+      reflections += c.A.determinant() < 0;
+  CHECK(reflections > 0);
+  CHECK(reflections < 25);
+  const auto j = eval::report_json(r);
+  CHECK(j["average"]["seed_baseline"]["vrmse_mean"].get<double>() > 0);
+  CHECK(j["average"]["seed_baseline"]["align_err_deg"].is_number());  // over the rotations
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <numeric>
 #include <set>
 
@@ -66,7 +67,10 @@ int Benchmark::min_window(const std::string& row) const {
   return it == methods_.end() ? 3 : it->second->min_window();
 }
 
-std::pair<double, double> mean_std(const std::vector<double>& v) {
+std::pair<double, double> mean_std(const std::vector<double>& all) {
+  std::vector<double> v;
+  std::copy_if(all.begin(), all.end(), std::back_inserter(v),
+               [](double x) { return !std::isnan(x); });
   if (v.empty()) return {NAN, NAN};
   const double mean = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
   double ss = 0;
@@ -243,6 +247,9 @@ void record_repeat(const RunContext& ctx, const noise::Etc& etc,
       mr.align_err_deg.push_back(geodesic_angle_deg(*corr.T_d_to_b, etc.T_d_to_b()));
       mr.euler_err_deg.push_back(
           euler_error_deg(matrix_to_euler_deg(*corr.T_d_to_b), etc.euler_deg));
+    } else if (corr.A.determinant() < 0) {  // a reflection (seed_baseline): no angle, kept as NaN
+      mr.align_err_deg.push_back(NAN);
+      mr.euler_err_deg.push_back(Vec3::Constant(NAN));
     }
   }
 }

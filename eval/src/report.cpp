@@ -30,6 +30,9 @@ std::vector<double> averaged_over_etcs(const BenchmarkResult& r, const std::stri
   std::vector<double> out;
   if (r.etcs.empty()) return out;
   const std::size_t reps = (r.etcs.front().methods.at(m).*field).size();
+  for (const auto& e : r.etcs)
+    if ((e.methods.at(m).*field).size() != reps)
+      throw std::logic_error("report: " + m + " has a different number of repeats per ETC");
   for (std::size_t k = 0; k < reps; ++k) {
     double s = 0;
     for (const auto& e : r.etcs) s += (e.methods.at(m).*field)[k];
@@ -74,6 +77,8 @@ json estimate_json(const Correction& c) {
          {"k_sigma", nullptr},
          {"b", vec_json(c.b)},
          {"b_sigma", nullptr}};
+  if (!c.T_d_to_b) e["euler_deg"] = nullptr;  // no rotation (seed_baseline's reflections)
+  if (c.A.determinant() < 0) e["reflection"] = true;
   if (c.has_covariance) {
     e["euler_sigma_deg"] = vec_json(c.euler_sigma_deg());
     e["k_sigma"] = vec_json(c.k_sigma());
@@ -176,6 +181,15 @@ const SeedFigures& seed_figures() {
 
 namespace {
 
+/// Mean |roll|, |pitch|, |yaw| error over the repeats that have angles [deg].
+Vec3 mean_abs_euler_error(const MethodResult& mr) {
+  Vec3 sum = Vec3::Zero();
+  int n = 0;
+  for (const auto& v : mr.euler_err_deg)
+    if (v.allFinite()) sum += v.cwiseAbs(), ++n;
+  return sum / std::max(1, n);
+}
+
 /// --install auto: the first repeat's terms of each log in full, the applied terms of every repeat.
 json install_json(const MethodResult& mr) {
   json out{
@@ -276,10 +290,7 @@ nlohmann::ordered_json report_json(const BenchmarkResult& r) {
       x["vrmse_per_repeat"] = mr.vrmse;
       if (!mr.align_err_deg.empty()) {
         x["align_err_deg"] = mean_std(mr.align_err_deg).first;
-        Vec3 abs_err = Vec3::Zero();
-        for (const auto& v : mr.euler_err_deg) abs_err += v.cwiseAbs();
-        abs_err /= mr.euler_err_deg.size();
-        x["euler_abs_err_deg"] = {abs_err[0], abs_err[1], abs_err[2]};
+        x["euler_abs_err_deg"] = vec_json(mean_abs_euler_error(mr));
       }
       json pt = json::object();
       for (const auto& [id, v] : mr.per_traj) pt[std::to_string(id)] = mean_std(v).first;

@@ -52,6 +52,21 @@ Mat3 align_svd(const Series3& v_b_ref, const Series3& v_d_meas) {
   return T;
 }
 
+Correction seed_baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas) {
+  const Mat3 B = cross_covariance(v_b_ref, v_d_meas);
+  Eigen::JacobiSVD<Mat3> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Mat3 M = svd.matrixU() * svd.matrixV().transpose();  // no guard: det may be -1
+  const double s = scalar_scale(v_b_ref, rotate(M, v_d_meas));
+  Correction c;
+  c.method = "seed_baseline";
+  c.A = s * M;
+  if (M.determinant() > 0) c.T_d_to_b = M;
+  c.k = Vec3::Constant(s - 1);
+  c.estimates_b = false;
+  c.has_covariance = false;
+  return c;
+}
+
 double scalar_scale(const Series3& v_b_ref, const Series3& u) {
   const double den = u.squaredNorm();
   if (!(den > 0)) throw std::invalid_argument("scalar_scale: the DVL window is all zero");

@@ -57,8 +57,12 @@ std::vector<MethodPtr> model_free_methods(const SensorProfile& profile) {
                       [profile](const Series3& r, const Series3& d) {
                         return baseline_correction(r, d, profile);
                       }),
-          make_method("physics", [profile](const Series3& r, const Series3& d) {
-            return physics_correction(r, d, profile);
+          make_method("physics",
+                      [profile](const Series3& r, const Series3& d) {
+                        return physics_correction(r, d, profile);
+                      }),
+          make_method("seed_baseline", [](const Series3& r, const Series3& d) {
+            return seed_baseline_correction(r, d);
           })};
 }
 

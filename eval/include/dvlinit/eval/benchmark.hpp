@@ -102,7 +102,8 @@ class Benchmark {
   pipeline::SensorProfile profile_;
 };
 
-/// Mean and sample standard deviation (n - 1; 0 for one value).
+/// Mean and sample standard deviation (n - 1; 0 for one value) of the values that are not NaN (a
+/// repeat without an angle: a reflection).
 std::pair<double, double> mean_std(const std::vector<double>& v);
 
 }  // namespace dvlinit::eval

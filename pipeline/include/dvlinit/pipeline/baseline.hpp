@@ -49,6 +49,13 @@ double scalar_scale(const Series3& v_b_ref, const Series3& u);
 Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas,
                                const SensorProfile& profile);
 
+/// The seed's baseline as its authors' public code computes it (the seed_baseline row, issue 28):
+/// the SVD solution U V^T of Wahba's problem without the reflection guard, then the scalar scale.
+/// Where det(U V^T) < 0 (a window that barely excites the rotation about the velocity leaves the
+/// sign of the third singular direction to the noise) the map is a reflection, not a rotation:
+/// it is applied as it is (A = s U V^T), with no rotation estimate (T_d_to_b empty) and no sigma.
+Correction seed_baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas);
+
 /// The window posterior with the profile's prior and no network (the "physics" row): the prior is
 /// the profile's about the nominal mounting; Gauss-Newton starts from direction_rotation; the
 /// systematic terms are deconvolved (uncertainty.hpp).

@@ -59,7 +59,7 @@ MethodPtr make_method(std::string name, WindowEstimator estimator, int min_windo
 /// The installation decorator of the file comment, named `name` ("full+install").
 MethodPtr with_install(std::string name, MethodPtr inner, InstallTerms terms);
 
-/// The methods without a network under a sensor profile: baseline and physics.
+/// The methods without a network under a sensor profile: baseline, physics and seed_baseline.
 std::vector<MethodPtr> model_free_methods(const SensorProfile& profile);
 
 /// The one way an estimate is applied to a regular series: v_hat = A v + c; with installation

@@ -136,11 +136,18 @@ add_subdirectory(fuzz)
 # input per case (tests/bad_input/cases.toml), asserting a non-zero exit, a
 # message naming the file and line/column/key and what was expected, and no
 # output. Cases that need the A-KIT data (DVLINIT_AKIT_DIR), a tool this build
-# lacks, h5py, or mount permission (the full-disk and read-only cases) print SKIP.
+# lacks, h5py, or mount permission (the full-disk and read-only cases) print SKIP. A
+# build without LibTorch (the sanitizer stage) runs every case of its tools; those of
+# the LibTorch tools and models are out of its scope (--without-torch), not a skip.
 if(EXISTS /usr/bin/python3)
+  set(_bad_input_scope)
+  if(NOT DVLINIT_WITH_TORCH)
+    set(_bad_input_scope --without-torch)
+  endif()
   add_test(NAME bad_input
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/run_cases.py
-                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR}
+                   ${_bad_input_scope})
   set_tests_properties(bad_input PROPERTIES TIMEOUT 600)
 endif()
 

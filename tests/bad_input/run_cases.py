@@ -245,11 +245,19 @@ def error_message(stderr: str) -> str:
 
 class Skip(Exception):
     """A case that cannot run here. `required`: what it lacks is the A-KIT data or a package
-    that scripts/setup.sh installs, so under CI (CI=true) it fails instead."""
+    that scripts/setup.sh installs, so under CI (CI=true) it fails instead. `out_of_scope`: the
+    build was configured without what it needs (--without-torch: the tools and model cases that
+    need LibTorch), so it is not a case this build can skip: it is listed, and it does not make
+    the run a skip."""
 
-    def __init__(self, why: str, required: bool = False):
+    def __init__(self, why: str, required: bool = False, out_of_scope: bool = False):
         super().__init__(why)
         self.required = required
+        self.out_of_scope = out_of_scope
+
+
+# The tools a build without LibTorch (DVLINIT_WITH_TORCH=OFF, the sanitizer stage) does not have.
+TORCH_TOOLS = {"dvl_infer", "dvl_align_eval", "train_resalign", "train_dcnet"}
 
 
 class Mounts:
@@ -483,8 +491,9 @@ MOUNT_MUTATIONS = {"mount_ro": mount_readonly, "mount_full": mount_full}
 class Fixtures:
     """Good inputs, built once; a case lists the ones it uses and gets a copy."""
 
-    def __init__(self, root: Path, bin_dir: Path, src: Path, akit: Path | None):
+    def __init__(self, root: Path, bin_dir: Path, src: Path, akit: Path | None, without_torch: bool = False):
         self.root, self.bin, self.src, self.akit = root, bin_dir, src, akit
+        self.without_torch = without_torch  # the build was configured without LibTorch
         self.built: dict[str, Path | None] = {}
         self.why: dict[str, str] = {}
 
@@ -506,12 +515,12 @@ class Fixtures:
                 self.built[name] = None
                 self.why[name] = e
         if self.built[name] is None:
-            raise Skip(str(self.why[name]), self.why[name].required)
+            raise Skip(str(self.why[name]), self.why[name].required, self.why[name].out_of_scope)
         return self.built[name]
 
     def need_tool(self, name: str) -> None:
         if not self.tool(name).exists():
-            raise Skip(f"{name} is not built in {self.bin}")
+            raise Skip(f"{name} is not built in {self.bin}", out_of_scope=self.without_torch and name in TORCH_TOOLS)
 
     def _build(self, name: str) -> Path:
         d = self.root / name
@@ -615,9 +624,10 @@ def tool_env() -> dict[str, str]:
 
 class Result:
     def __init__(self, case: dict, status: str, detail: str = "", message: str = "", seconds: float = 0.0,
-                 required: bool = False):
+                 required: bool = False, out_of_scope: bool = False):
         self.case, self.status, self.detail, self.message, self.seconds = case, status, detail, message, seconds
         self.required = required  # a SKIP for want of the data or a package setup installs
+        self.out_of_scope = out_of_scope  # a SKIP of what this build was configured without
 
 
 def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
@@ -629,10 +639,12 @@ def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
     try:
         try:
             if not fx.tool(case["tool"]).exists():
-                raise Skip(f"{case['tool']} is not built in {fx.bin}")
+                raise Skip(f"{case['tool']} is not built in {fx.bin}",
+                           out_of_scope=fx.without_torch and case["tool"] in TORCH_TOOLS)
             if case.get("group") == "model" and not fx.tool("train_resalign").exists():
                 # A build without LibTorch (the sanitizer build) has the tools but cannot load models.
-                raise Skip(f"this build has no LibTorch ({fx.bin} has no train_resalign); model cases need it")
+                raise Skip(f"this build has no LibTorch ({fx.bin} has no train_resalign); model cases need it",
+                           out_of_scope=fx.without_torch)
             for use in case.get("uses", []):
                 shutil.copytree(fx.get(use), cdir, dirs_exist_ok=True)
             for step in case.get("prepare", []):
@@ -642,7 +654,8 @@ def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
                 else:
                     MUTATIONS[op](cdir, step)
         except Skip as e:
-            return Result(case, "SKIP", str(e), seconds=time.monotonic() - t0, required=e.required)
+            return Result(case, "SKIP", str(e), seconds=time.monotonic() - t0, required=e.required,
+                          out_of_scope=e.out_of_scope)
         subst = {"src": str(fx.src), "pretrained": str(fx.src / "models" / "pretrained")}
         args = [a.format(**subst) for a in case["args"]]
         before = snapshot(cdir)
@@ -767,6 +780,9 @@ def main() -> int:
     ap.add_argument("--only", help="run only the cases whose name matches this regex")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="cases run at once (default 2)")
     ap.add_argument("--keep", action="store_true", help="keep the temp folder (printed) for inspection")
+    ap.add_argument("--without-torch", action="store_true",
+                    help="the build was configured without LibTorch (CMake passes it): the cases of the tools "
+                         "and models that need it are out of its scope, listed but not a skip of the run")
     a = ap.parse_args()
 
     cases = load_cases(a.cases)
@@ -786,7 +802,7 @@ def main() -> int:
                                " and so will the read-only ones"))
         (base / "fixtures").mkdir()
         (base / "cases").mkdir()
-        fx = Fixtures(base / "fixtures", a.bin_dir.resolve(), a.source_dir.resolve(), akit)
+        fx = Fixtures(base / "fixtures", a.bin_dir.resolve(), a.source_dir.resolve(), akit, a.without_torch)
         t_fx = time.monotonic()
         for use in sorted({u for c in cases for u in c.get("uses", [])}):  # built once, before the cases
             try:
@@ -814,9 +830,10 @@ def main() -> int:
             shutil.rmtree(base, ignore_errors=True)
     secs = time.monotonic() - t0
     n = {s: sum(r.status == s for r in results) for s in ("pass", "FAIL", "SKIP")}
+    out_of_scope = sum(r.status == "SKIP" and r.out_of_scope for r in results)
     me, tools = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    print(f"run_cases: {len(results)} cases, {n['pass']} pass, {n['FAIL']} fail, {n['SKIP']} skipped "
-          f"in {secs:.1f} s (CPU: tools {tools.ru_utime + tools.ru_stime:.1f} s, "
+    print(f"run_cases: {len(results)} cases, {n['pass']} pass, {n['FAIL']} fail, {n['SKIP'] - out_of_scope} skipped, "
+          f"{out_of_scope} out of this build's scope (no LibTorch) in {secs:.1f} s (CPU: tools {tools.ru_utime + tools.ru_stime:.1f} s, "
           f"driver {me.ru_utime + me.ru_stime:.1f} s)")
     if a.markdown:
         command = ("DVLINIT_AKIT_DIR=../shared/data/akit /usr/bin/python3 tests/bad_input/run_cases.py "
@@ -835,7 +852,7 @@ def main() -> int:
         print(f"run_cases: CI={os.environ['CI']}: {len(required)} case(s) could not run for want of the data or a "
               f"package setup installs (first: {required[0].case['name']}: {required[0].detail}): failing")
         return 1
-    return SKIP_RETURN_CODE if n["SKIP"] else 0
+    return SKIP_RETURN_CODE if n["SKIP"] > out_of_scope else 0
 
 
 if __name__ == "__main__":

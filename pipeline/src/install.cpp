@@ -437,14 +437,13 @@ std::pair<double, double> combine(double prior, double prior_sd, double est, dou
 }
 
 /// RMS of the corrected DVL with the terms applied against the reference [m/s], corrected for
-/// the interpolation of the shift (white_variance_loss).
+/// the interpolation of the shift (white_variance_loss; white: white_noise_variance of v_hat).
 double applied_rms(const Series3& v_hat, const Series3& v_ref, const Series3& omega, double rate_hz,
-                   double t0_s, const InstallTerms& terms) {
+                   double t0_s, double white, const InstallTerms& terms) {
   const Series3 e = remove_lever_arm(shift_series(v_hat, rate_hz, terms, t0_s), omega, terms,
                                      ResidualRotation::absorbed_by_method) -
                     v_ref;
   const Eigen::Index n = e.rows();
-  const double white = white_noise_variance(v_hat);
   double ss = e.squaredNorm();
   for (Eigen::Index i = 0; i < n; ++i)
     ss += white * white_variance_loss(terms.dt_at(t0_s + i / rate_hz) * rate_hz);
@@ -531,6 +530,14 @@ double InstallTerms::dt_at(double t_s) const {
 }
 
 namespace {
+
+/// Jumps of the time offset as JSON: [{at_s, dt_s, dt_sigma_s}, ...].
+nlohmann::ordered_json jumps_json(const std::vector<TimeOffsetJump>& jumps) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const auto& j : jumps)
+    out.push_back({{"at_s", j.at_s}, {"dt_s", j.dt_s}, {"dt_sigma_s", j.dt_sigma_s}});
+  return out;
+}
 
 /// The terms' values for the four choices of what to apply: dt (its segments) and the lever arm,
 /// each on or off; a term off is 0, its sigma the prior's about 0.
@@ -655,11 +662,13 @@ AutoInstall estimate_install_auto(const Series3& v_hat, const Series3& v_ref,
   }
   if (!omega_b) all.lever_arm_m.setZero();  // no body rate: no lever arm can be removed
   // Never worse on the log's own fit: of the four choices, the one with the least residual.
-  out.rms_before_mps = applied_rms(v_hat, v_ref, omega, rate_hz, t0_s, InstallTerms{});
+  const double white = white_noise_variance(v_hat);
+  out.rms_before_mps = applied_rms(v_hat, v_ref, omega, rate_hz, t0_s, white, InstallTerms{});
   double best = out.rms_before_mps;
   bool use_dt = false, use_lever = false;
   for (const auto& [d, l] : {std::pair{true, true}, {true, false}, {false, true}}) {
-    const double r = applied_rms(v_hat, v_ref, omega, rate_hz, t0_s, choose(all, prior, d, l));
+    const double r =
+        applied_rms(v_hat, v_ref, omega, rate_hz, t0_s, white, choose(all, prior, d, l));
     if (r < best) best = r, use_dt = d, use_lever = l;
   }
   out.applied = choose(all, prior, use_dt, use_lever);
@@ -675,9 +684,7 @@ AutoInstall estimate_install_auto(const Series3& v_hat, const Series3& v_ref,
 
 nlohmann::ordered_json AutoInstall::to_json() const {
   const auto& v = vec_json;
-  nlohmann::ordered_json jumps = nlohmann::ordered_json::array();
-  for (const auto& j : applied.jumps)
-    jumps.push_back({{"at_s", j.at_s}, {"dt_s", j.dt_s}, {"dt_sigma_s", j.dt_sigma_s}});
+  const nlohmann::ordered_json jumps = jumps_json(applied.jumps);
   nlohmann::ordered_json est = estimate.to_json();
   est.erase("protocol");
   est.erase("model");
@@ -743,11 +750,7 @@ nlohmann::ordered_json InstallTerms::to_json() const {
       {"raw_rms_mps", raw_rms_mps},
       {"yaw_rate_rms_dps", yaw_rate_rms_dps},
       {"trajectories", trajectories}};
-  if (!jumps.empty()) {
-    j["jumps"] = nlohmann::ordered_json::array();
-    for (const auto& x : jumps)
-      j["jumps"].push_back({{"at_s", x.at_s}, {"dt_s", x.dt_s}, {"dt_sigma_s", x.dt_sigma_s}});
-  }
+  if (!jumps.empty()) j["jumps"] = jumps_json(jumps);
   return j;
 }
 

@@ -34,7 +34,8 @@ namespace {
 struct Options {
   std::string calib = "7", etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods,
               out = "report", base = "dvl", models_dir = shipped_default(kPretrainedModels),
-              install_models = shipped_default(kPretrainedInstallModels), sensor, install;
+              install_models = shipped_default(kPretrainedInstallModels), seed_models, sensor,
+              install;
   eval::BenchmarkOptions run;
   int seed = 1, threads = default_threads(), consistency_draws = 0, consistency_repeats = 2;
   std::vector<double> sweep_windows;
@@ -61,15 +62,20 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   cfg.bind("repeats", o.run.repeats, "noise realisations per ETC");
   cfg.bind("seed", o.seed, "run seed (non-negative)");
   cfg.bind("methods", o.methods,
-           "comma-separated rows: baseline, physics, resalign, full, oracle, hindsight (default: "
-           "all that can run)");
+           "comma-separated rows: baseline, physics, resalign, full, seed_resalign, seed_full, "
+           "seed_baseline, oracle, hindsight, resalignnet, and X+install (default: all that can "
+           "run but seed_baseline and resalignnet)");
   cfg.bind("models", o.models_dir,
            "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full "
-           "(default: the shipped models/pretrained; without them the default rows have none)");
+           "(default: the shipped models/pretrained; without them the default rows have none); "
+           "a subfolder window_<W>s holds the networks of a W-second window (--sweep-window-s)");
   cfg.bind("install_models", o.install_models,
            "models for the resalign+install and full+install rows, trained on data with the "
            "installation terms removed (dvl_pack --install; default: the shipped "
            "models/pretrained/install); if the folder has none, --models is used");
+  cfg.bind("seed_models", o.seed_models,
+           "models trained as the seed paper is (configs/train_seed_*.toml) for the seed_resalign "
+           "and seed_full rows (default: <models>/seed; without them those rows are left out)");
   cfg.bind("base", o.base, "noising base velocity: dvl (recorded DVL, as the seed) or gt");
   cfg.bind("out", o.out, "output folder for report.md, report.json, report.csv");
   cfg.bind("threads", o.threads, "threads (default: all cores)");
@@ -98,11 +104,30 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
 
 bool has_install(const Options& o) { return !o.install.empty() && o.install != "none"; }
 
-/// The rows: the ones asked for, or all that can run.
-std::vector<std::string> rows_of(const Options& o, bool with_networks) {
+bool has_file(const std::string& dir, const char* name) {
+  return !dir.empty() && std::filesystem::exists(std::filesystem::path(dir) / name);
+}
+
+/// The rows: the ones asked for, or all that can run (the networks' rows where their files are).
+std::vector<std::string> rows_of(Options& o, const ConfigBinder& cfg) {
+#ifdef DVLINIT_WITH_NEURAL
+  if (!cfg.given("seed_models") && !o.models_dir.empty())
+    o.seed_models = (std::filesystem::path(o.models_dir) / "seed").string();
+  const bool with_networks = has_file(o.models_dir, "resalignnet.pt"),
+             with_seed = has_file(o.seed_models, "resalignnet.pt");
+  if (!with_networks && o.methods.empty())
+    spdlog::warn("--models: {}: the rows resalign and full are left out",
+                 o.models_dir.empty()
+                     ? "no data folder with the shipped models (set DVLINIT_DATA_DIR)"
+                     : "no resalignnet.pt in " + o.models_dir);
+#else
+  (void)cfg;
+  const bool with_networks = false, with_seed = false;
+#endif
   if (!o.methods.empty()) return split_list(o.methods);
-  std::string rows = with_networks ? "baseline,physics,resalign,full,oracle,hindsight"
-                                   : "baseline,physics,oracle,hindsight";
+  std::string rows = with_networks ? "baseline,physics,resalign,full," : "baseline,physics,";
+  if (with_seed) rows += "seed_resalign,seed_full,";
+  rows += "oracle,hindsight";
   if (has_install(o))
     rows += with_networks ? ",baseline+install,full+install,oracle+install"
                           : ",baseline+install,oracle+install";
@@ -110,46 +135,86 @@ std::vector<std::string> rows_of(const Options& o, bool with_networks) {
 }
 
 bool is_neural(const std::string& row) {
-  return row.rfind("resalign", 0) == 0 || row.rfind("full", 0) == 0;
+  return row.rfind("resalign", 0) == 0 || row.rfind("full", 0) == 0 ||
+         (row.rfind("seed_", 0) == 0 && row != "seed_baseline");
 }
 
 #ifdef DVLINIT_WITH_NEURAL
-/// The neural rows as methods ("resalign", "full"; with an installation folder of models, their
-/// "+install" twins run those); the models' files and checksums go into the report.
+/// The neural rows as methods for a calibration window of window_s seconds, with the networks of
+/// that window (pipeline::models_for_window): "resalign", "full"; with an installation folder of
+/// models, their "+install" twins run those; with seed models, "seed_resalign" and "seed_full".
+/// The models' files and checksums go into `models` (replacing rows of the same names).
 void add_neural_methods(eval::Benchmark& bench, const Options& o,
-                        const pipeline::SensorProfile& profile, double data_rate_hz,
-                        const std::string& data_source, nlohmann::ordered_json& extra) {
-  auto add = [&](const std::string& dir, const std::string& suffix, const char* key) {
+                        const pipeline::SensorProfile& profile, const Trajectory& calib,
+                        double window_s, nlohmann::ordered_json& models) {
+  auto load = [&](const std::string& dir, const char* key) {
+    const auto folder = pipeline::models_for_window(dir, window_s);
+    const auto dcnet = folder / "dcnet.pt";
     auto net = std::make_shared<pipeline::NeuralInitializer>(
-        std::filesystem::path(dir) / "resalignnet.pt", std::filesystem::path(dir) / "dcnet.pt",
-        pipeline::NeuralOptions{profile, o.dcnet_prior});
-    net->check_rate(data_rate_hz, data_source);
-    for (auto& m : pipeline::neural_methods(net, suffix)) bench.add(std::move(m));
+        folder / "resalignnet.pt", std::filesystem::exists(dcnet) ? dcnet : std::filesystem::path(),
+        pipeline::NeuralOptions{profile, o.dcnet_prior && std::string(key) != "seed_models"});
+    net->check_rate(calib.rate_hz, calib.source);
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
-      extra[key][m->kind] = {
-          {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
+      if (!m->file.empty())
+        models[key][m->kind] = {
+            {"file", m->file}, {"sha256", m->sha256}, {"uncertainty", m->uncertainty}};
+    return net;
   };
-  add(o.models_dir, "", "models");
-  if (has_install(o) && !o.install_models.empty() &&
-      std::filesystem::exists(std::filesystem::path(o.install_models) / "resalignnet.pt"))
-    add(o.install_models, "+install", "install_models");
+  for (auto& m : pipeline::neural_methods(load(o.models_dir, "models"))) bench.add(std::move(m));
+  if (has_install(o) && has_file(o.install_models, "resalignnet.pt"))
+    for (auto& m : pipeline::neural_methods(load(o.install_models, "install_models"), "+install"))
+      bench.add(std::move(m));
+  if (has_file(o.seed_models, "resalignnet.pt"))
+    for (auto& m : pipeline::seed_methods(load(o.seed_models, "seed_models")))
+      bench.add(std::move(m));
+}
+
+/// The networks' rows of the main run (the shipped models unless --models); a row asked for
+/// without its files is an error naming the folder.
+void register_networks(eval::Benchmark& bench, Options& o, const ConfigBinder& cfg,
+                       const pipeline::SensorProfile& profile, const Trajectory& calib,
+                       nlohmann::ordered_json& extra) {
+  torch::set_num_threads(o.threads);
+  if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
+  if (!cfg.given("seed_models"))
+    o.seed_models = (std::filesystem::path(o.models_dir) / "seed").string();
+  add_neural_methods(bench, o, profile, calib, o.run.window_s, extra);
+  for (const auto& row : o.run.methods)
+    if (is_neural(row) && row.find("+install") == std::string::npos && !bench.method(row))
+      throw ConfigError("--methods: " + row + ": no model for it (" +
+                        (row.rfind("seed_", 0) == 0
+                             ? "--seed-models " + o.seed_models +
+                                   " needs resalignnet.pt, and dcnet.pt for seed_full"
+                             : "--models " + o.models_dir) +
+                        ")");
 }
 #endif
 
-/// The sweep of calibration-window lengths: every row that can run at each length.
-std::vector<eval::SweepPoint> run_sweep(const eval::Benchmark& bench, const Options& o,
+/// The sweep of calibration-window lengths: every row that can run at each length, the neural
+/// ones with the networks of that length where the model folders have them (window_<W>s).
+std::vector<eval::SweepPoint> run_sweep(const eval::Benchmark& main_bench, const Options& o,
+                                        const pipeline::SensorProfile& profile,
                                         const std::vector<noise::Etc>& table,
                                         const std::map<int, Trajectory>& trajs) {
   std::vector<eval::SweepPoint> sweep;
+  const Trajectory& calib = trajs.at(o.run.calib_id);
   for (double w : o.sweep_windows) {
+    eval::Benchmark bench = main_bench;
+    nlohmann::ordered_json models = nlohmann::ordered_json::object();
+#ifdef DVLINIT_WITH_NEURAL
+    if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural))
+      add_neural_methods(bench, o, profile, calib, w, models);
+#else
+    (void)profile;
+#endif
     eval::BenchmarkOptions run = o.run;
     run.window_s = w;
     run.methods.clear();
-    const long samples = std::lround(w * trajs.at(o.run.calib_id).rate_hz);
+    const long samples = std::lround(w * calib.rate_hz);
     for (const auto& m : o.run.methods)
       if (samples >= bench.min_window(m)) run.methods.push_back(m);
     spdlog::info("sweep: calibration window {} s ({} samples)", w, samples);
-    sweep.push_back({w, bench.run(run, table, trajs)});
+    sweep.push_back({w, bench.run(run, table, trajs), models});
   }
   return sweep;
 }
@@ -224,19 +289,7 @@ int main(int argc, char** argv) {
     TrajectoryList list(o.log.options(), o.log_rate_hz);
     o.run.calib_id = list.single_id(o.calib, "--calib");
     o.run.eval_ids = list.ids(o.eval, "--eval");
-#ifdef DVLINIT_WITH_NEURAL
-    const bool have_models =
-        !o.models_dir.empty() &&
-        std::filesystem::exists(std::filesystem::path(o.models_dir) / "resalignnet.pt");
-    if (!have_models && o.methods.empty())
-      spdlog::warn("--models: {}: the rows resalign and full are left out",
-                   o.models_dir.empty()
-                       ? "no data folder with the shipped models (set DVLINIT_DATA_DIR)"
-                       : "no resalignnet.pt in " + o.models_dir);
-#else
-    const bool have_models = false;
-#endif
-    o.run.methods = rows_of(o, have_models);
+    o.run.methods = rows_of(o, cfg);
     o.run.install_auto = o.install == "auto";
     if (has_install(o) && !o.run.install_auto) o.run.install = pipeline::load_install(o.install);
     if (const Validity bad = o.run.check()) throw cfg.error(*bad);
@@ -260,10 +313,7 @@ int main(int argc, char** argv) {
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
 #ifdef DVLINIT_WITH_NEURAL
-      torch::set_num_threads(o.threads);
-      if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
-      const Trajectory& calib = trajs.at(o.run.calib_id);
-      add_neural_methods(bench, o, profile, calib.rate_hz, calib.source, extra);
+      register_networks(bench, o, cfg, profile, trajs.at(o.run.calib_id), extra);
 #else
       throw ConfigError("--methods: resalign and full need a build with LibTorch");
 #endif
@@ -287,7 +337,7 @@ int main(int argc, char** argv) {
     eval::write_report(outputs, o.out, result, extra, consistency_md);
     std::string sweep_md;
     if (!o.sweep_windows.empty()) {
-      const auto sweep = run_sweep(bench, o, table, trajs);
+      const auto sweep = run_sweep(bench, o, profile, table, trajs);
       eval::write_sweep(outputs, o.out, sweep, o.run.methods);
       sweep_md = eval::sweep_markdown(sweep, o.run.methods);
     }

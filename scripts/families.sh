@@ -10,6 +10,7 @@
 #                    have no other A-KIT recording, so this stands in for one; a check only
 # each with configs/etc_paper.toml and configs/etc_check.toml (negative angles and scales).
 #   scripts/families.sh [OUT_DIR] [extra dvl_benchmark arguments...]
+# FAMILIES_DATA_ONLY=1: only simulate the families' data into OUT_DIR/data (scripts/seed_study.py).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-$here/runs/families}"
@@ -26,6 +27,7 @@ sim sim_default --seed 1
 sim sim_vehicle_a --seed 7 --speed-mps 1.5 --lever-arm-m=1.2,0.2,0.4 --dvl-time-offset-s 0.8 --dvl-noise-std 0.01
 sim sim_vehicle_b --seed 23 --speed-mps 2.6 --lever-arm-m=-0.5,0,0.8 --dvl-noise-std 0.003 --current-mps 0.1 \
   --attitude-osc-deg 1.5
+[ "${FAMILIES_DATA_ONLY:-0}" = 1 ] && exit 0
 run() {  # family, table, dvl_benchmark arguments...
   local family="$1" table="$2"
   shift 2

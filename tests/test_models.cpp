@@ -407,6 +407,20 @@ TEST_CASE("DCNet output shape and parameter count", "[dcnet]") {
   DCNet net(DCNetOptions(25));
   CHECK(contains(error_of([&] { net->forward(torch::randn({2, 6, 26})); }), "26"));
   CHECK_THROWS(DCNet(DCNetOptions(8)));  // too short for the heads
+  // A 5-sample window (the 5 s networks at 1 Hz): head 1 undilated with one layer, head 2 with
+  // two, as scripts/train_all.sh trains it; the export round trip keeps those heads.
+  CHECK_THROWS(DCNet(DCNetOptions(5)));
+  DCNet short_net(DCNetOptions(5).head1_dilation(1).head1_layers(1).head2_layers(2));
+  short_net->eval();
+  torch::NoGradGuard no_grad;
+  const auto x = torch::randn({3, 6, 5});
+  const auto y = short_net->forward(x);
+  CHECK(y.sizes() == torch::IntArrayRef({3, 6}));
+  TempDir dir;
+  export_torchscript(short_net, {{"rate_hz", 1.0}}, dir.path / "dcnet5.pt");
+  auto loaded = load_torchscript(dir.path / "dcnet5.pt", "dcnet", 5);
+  CHECK(torch::allclose(loaded.module.forward({x}).toTensor(), y, 1e-5, 1e-7));
+  CHECK(loaded.metadata.at("architecture").at("head2_layers") == 2);
 }
 
 TEST_CASE("DCNet head 2 pairs DVL axis i with reference axis i", "[dcnet]") {

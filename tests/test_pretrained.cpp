@@ -45,6 +45,14 @@ TEST_CASE("shipped models match SHA256SUMS", "[pretrained]") {
           0);
   CHECK_THAT(out, Contains("resalignnet.pt: OK"));
   CHECK_THAT(out, Contains("dcnet.pt: OK"));
+  // The networks of shorter windows, and the seed's (issue 28).
+  for (const char* sub : {"window_10s", "window_5s", "seed", "seed/window_10s", "seed/window_5s"}) {
+    INFO(sub);
+    REQUIRE(dvlinit::test::run(
+                "cd '" + (kPretrained / sub).string() + "' && sha256sum -c SHA256SUMS", &out) == 0);
+    CHECK_THAT(out, Contains("resalignnet.pt: OK"));
+    if (std::string(sub).rfind("seed", 0) == 0) CHECK_THAT(out, Contains("dcnet.pt: OK"));
+  }
 }
 
 namespace {
@@ -249,4 +257,75 @@ TEST_CASE("shipped install models reproduce the committed +install report's aver
           Approx(committed["average"][row]["vrmse_mean"].get<double>()).margin(1e-6));
   }
   CHECK(now["install_models"]["dcnet"]["sha256"] == committed["install_models"]["dcnet"]["sha256"]);
+}
+
+TEST_CASE("shipped seed models give the seed rows, without a sigma, as the committed study",
+          "[pretrained][akit]") {
+  DVLINIT_REQUIRE_AKIT();
+  const auto committed =
+      read_json(kSource / "docs" / "results" / "seed" / "public" / "report.json");
+  dvlinit::test::TempDir dir;
+  std::string out;
+  // Default rows: the seed rows are among them, from <models>/seed.
+  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                                 dvlinit::test::akit_dir().string() +
+                                 "' --sensor akit --repeats 2 --threads 1 --quiet --out " +
+                                 (dir.path / "r").string(),
+                             &out) == 0);
+  const auto now = read_json(dir.path / "r" / "report.json");
+  for (const char* row : {"seed_resalign", "seed_full"}) {
+    INFO(row);
+    REQUIRE(now["average"].contains(row));
+    for (const auto& etc : now["etcs"])
+      for (const auto& e : etc["methods"][row]["estimates"]) {
+        CHECK(e["euler_deg"].is_array());
+        CHECK(e["euler_sigma_deg"].is_null());  // missing, never 0
+        CHECK(e["k_sigma"].is_null());
+      }
+  }
+  CHECK(now["seed_models"]["dcnet"]["sha256"] == committed["seed_models"]["dcnet"]["sha256"]);
+  // The committed study's rows (5 repeats) from the same files: the first 2 repeats' figures.
+  for (const char* row : {"seed_resalign", "seed_full"})
+    for (std::size_t i = 0; i < now["etcs"].size(); ++i) {
+      INFO(row << " " << now["etcs"][i]["name"]);
+      const auto& a = now["etcs"][i]["methods"][row]["vrmse_per_repeat"];
+      const auto& b = committed["etcs"][i]["methods"][row]["vrmse_per_repeat"];
+      for (std::size_t r = 0; r < a.size(); ++r)
+        CHECK(a[r].get<double>() == Approx(b[r].get<double>()).margin(1e-6));
+    }
+}
+
+TEST_CASE("a sweep runs each window length with the networks trained for it",
+          "[pretrained][akit]") {
+  DVLINIT_REQUIRE_AKIT();
+  dvlinit::test::TempDir dir;
+  std::string out;
+  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                                 dvlinit::test::akit_dir().string() +
+                                 "' --sensor akit --repeats 1 --etcs '" +
+                                 (kSource / "configs" / "etc_paper.toml").string() +
+                                 "' --methods physics,full,seed_full --sweep-window-s 5,10,50 "
+                                 "--threads 1 --quiet --out " +
+                                 (dir.path / "r").string(),
+                             &out) == 0);
+  const auto sweep = read_json(dir.path / "r" / "sweep.json");
+  REQUIRE(sweep.size() == 3);
+  for (const auto& p : sweep) {
+    const double w = p["window_s"].get<double>();
+    INFO("window " << w << " s");
+    // Every row runs at every length: the 5 s and 10 s networks there, the 25 s ones over
+    // sub-windows of 50 s.
+    for (const char* row : {"physics", "full", "seed_full"}) CHECK(p["average"].contains(row));
+    const std::string sub = w == 50 ? "pretrained/resalignnet.pt"
+                                    : "window_" + std::to_string(static_cast<int>(w)) + "s";
+    CHECK_THAT(p["models"]["models"]["resalignnet"]["file"].get<std::string>(), Contains(sub));
+    const std::string seed_sub = w == 50 ? "seed/resalignnet.pt" : "seed/" + sub;
+    CHECK_THAT(p["models"]["seed_models"]["dcnet"]["file"].get<std::string>(),
+               Contains(w == 50 ? "seed/dcnet.pt" : seed_sub));
+    CHECK(p["median_sigma"]["full"]["yaw_deg"].get<double>() > 0);
+    CHECK(p["median_sigma"]["seed_full"]["yaw_deg"].is_null());
+  }
+  // A shorter window knows less: full's median yaw sigma shrinks with the length.
+  CHECK(sweep[0]["median_sigma"]["full"]["yaw_deg"].get<double>() >
+        sweep[2]["median_sigma"]["full"]["yaw_deg"].get<double>());
 }

@@ -50,6 +50,7 @@
 using namespace dvlinit;
 using namespace dvlinit::pipeline;
 using namespace dvlinit::eval;
+using Catch::Matchers::Contains;
 using dvlinit::noise::true_terms;
 using dvlinit::noise::TrueTerms;
 
@@ -379,4 +380,80 @@ TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
   }
   CHECK(std::abs(m["resalign"]["vrmse_mean"].get<double>() - oracle) > 1e-6);
   CHECK(std::abs(report["average"]["full"]["vrmse_mean"].get<double>() - oracle) <= 1e-9 * oracle);
+}
+
+TEST_CASE("stand-ins: the seed rows chain ResAlignNet's own rotation into DCNet, in body axes",
+          "[standin]") {
+  // seed_resalign is the network's rotation alone; seed_full hands DCNet the DVL aligned by that
+  // rotation (not by a posterior) and applies its terms in the seed's body-axis form
+  // v_hat = (1 + k) .* (T v) + b. Neither states a sigma. The network's angles are 1 deg off the
+  // truth in each axis, so a chain through the truth (or the window posterior) would move the
+  // probe's b by about |1 deg x v| = 0.02 m/s, far beyond the probe's float32 4e-7.
+  const noise::Etc etc = paper_etc("ETC1");
+  const Trajectory traj = clean_trajectory(sim::Scenario::lawnmower, 1, 3);
+  const noise::NoisedInputs in = noised(traj, etc);
+  const Vec3 net_euler = true_terms(etc).euler_deg + Vec3::Constant(1.0);
+  const Mat3 T_net = euler_deg_to_matrix(net_euler);
+  const Series3 ref = in.v_b_ref.topRows(kWindow), dvl = in.v_d_meas.topRows(kWindow);
+  test::TempDir dir;
+  test::write_standin_resalignnet(dir.path / "resalignnet.pt", net_euler, Vec3::Constant(1.0),
+                                  kWindow);
+  test::write_probe_dcnet(dir.path / "probe.pt", kNet, kWindow);
+  const Vec3 k(0.01, -0.02, 0.005), b(0.003, -0.001, 0.002);
+  test::write_standin_dcnet(dir.path / "dcnet.pt", k, b, Vec3::Constant(1e-3), Vec3::Constant(1e-3),
+                            kWindow);
+  const auto probed = std::make_shared<NeuralInitializer>(
+      dir.path / "resalignnet.pt", dir.path / "probe.pt", NeuralOptions{pinned_profile(etc)});
+  const auto methods = seed_methods(probed);
+  REQUIRE(methods.size() == 2);
+  CHECK(methods[0]->name() == "seed_resalign");
+  CHECK(methods[1]->name() == "seed_full");
+  const CalibrationData data{ref, dvl, 0, static_cast<std::size_t>(kWindow), traj.rate_hz};
+  const Correction rot = methods[0]->estimate(data);
+  CHECK_FALSE(rot.has_covariance);
+  CHECK_FALSE(rot.estimates_k);
+  CHECK(max_abs(*rot.T_d_to_b - T_net) < 1e-12);
+  const Correction chained = methods[1]->estimate(data);
+  const Vec3 expected = (ref - rotate(T_net, dvl)).colwise().mean().transpose();
+  INFO("expected b " << expected.transpose() << ", seed_full's " << chained.b.transpose());
+  CHECK(max_abs(chained.b - expected) < 4e-7);
+  CHECK(max_abs(chained.b - (ref - rotate(etc.T_d_to_b(), dvl)).colwise().mean().transpose()) >
+        1e-3);
+  CHECK_FALSE(chained.has_covariance);
+
+  const NeuralInitializer fixed(dir.path / "resalignnet.pt", dir.path / "dcnet.pt",
+                                NeuralOptions{pinned_profile(etc)});
+  const Correction c = fixed.seed_pipeline(ref, dvl, true, "seed_full");
+  CHECK(c.scale_axes == ScaleAxes::body);
+  const Series3 body = rotate(T_net, dvl);
+  Series3 expected_v(body.rows(), 3);
+  for (Eigen::Index i = 0; i < body.rows(); ++i)
+    expected_v.row(i) =
+        (Vec3::Ones() + k).cwiseProduct(body.row(i).transpose()).transpose() + b.transpose();
+  CHECK(max_abs(c.apply(dvl) - expected_v) < 1e-12);
+  // The DVL-axes form would differ (the commutator of a non-isotropic scale with the rotation).
+  const Correction dvl_axes = Correction::from_terms("x", T_net, k, b);
+  CHECK(max_abs(dvl_axes.apply(dvl) - expected_v) > 1e-4);
+}
+
+TEST_CASE("stand-ins: a window's networks come from window_<W>s beside the default ones",
+          "[standin]") {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.path / "window_10s");
+  CHECK(models_for_window(dir.path, 10.0) == dir.path);  // no resalignnet.pt there yet
+  test::write_standin_resalignnet(dir.path / "window_10s" / "resalignnet.pt", Vec3::Zero(),
+                                  Vec3::Constant(1.0), 10);
+  CHECK(models_for_window(dir.path, 10.0) == dir.path / "window_10s");
+  CHECK(models_for_window(dir.path, 25.0) == dir.path);
+  CHECK(models_for_window(dir.path, 5.0) == dir.path);
+  // ResAlignNet alone loads (no DCNet: no seed_full, no DCNet prior).
+  const auto net = std::make_shared<NeuralInitializer>(dir.path / "window_10s" / "resalignnet.pt",
+                                                       std::filesystem::path());
+  CHECK_FALSE(net->has_dcnet());
+  CHECK(net->window() == 10);
+  CHECK(seed_methods(net).size() == 1);
+  CHECK_THROWS_WITH(
+      NeuralInitializer(dir.path / "window_10s" / "resalignnet.pt", std::filesystem::path(),
+                        NeuralOptions{pinned_profile(paper_etc("ETC1")), true}),
+      Contains("dcnet.pt"));
 }

@@ -434,7 +434,7 @@ std::string report_markdown(const BenchmarkResult& r) {
   md << "| ETC |";
   for (const auto& m : o.methods) md << ' ' << m << " |";
   if (has(r, "baseline") && has(r, "full")) md << " improvement [%] |";
-  md << " seed baseline | seed full |\n|---|";
+  md << " paper baseline | paper full |\n|---|";
   for (std::size_t i = 0; i < o.methods.size(); ++i) md << "---|";
   if (has(r, "baseline") && has(r, "full")) md << "---|";
   md << "---|---|\n";
@@ -452,17 +452,22 @@ std::string report_markdown(const BenchmarkResult& r) {
   md << "\nThe seed paper's improvement of `full` over `baseline`: 68.7 %.\n";
 
   if (has(r, "resalign") && has(r, "full")) {
-    md << "\n## Ablation (the seed's Table III): VRMSE [m/s]\n\n"
-       << "| ETC | resalign | full | seed resalign | seed full |\n|---|---|---|---|---|\n";
-    for (const auto& e : j["etcs"]) {
-      const std::string n = e["name"];
-      md << "| " << n << " | " << fmt(e["methods"]["resalign"]["vrmse_mean"].get<double>()) << " | "
-         << fmt(e["methods"]["full"]["vrmse_mean"].get<double>()) << " | " << seed_of(s.resalign, n)
-         << " | " << seed_of(s.full, n) << " |\n";
-    }
-    md << "| average | " << fmt(j["average"]["resalign"]["vrmse_mean"].get<double>()) << " | "
-       << fmt(j["average"]["full"]["vrmse_mean"].get<double>()) << " | "
-       << seed_of(s.resalign, "average") << " | " << seed_of(s.full, "average") << " |\n";
+    // The seed's own rows beside ours where they ran (ResAlignNet only; ResAlignNet + DCNet).
+    std::vector<std::string> cols{"resalign", "full"};
+    for (const char* m : {"seed_resalign", "seed_full"})
+      if (has(r, m)) cols.push_back(m);
+    md << "\n## Ablation (the seed's Table III): VRMSE [m/s]\n\n| ETC |";
+    for (const auto& c : cols) md << ' ' << c << " |";
+    md << " paper ResAlignNet only | paper full |\n|---|";
+    for (std::size_t i = 0; i < cols.size() + 2; ++i) md << "---|";
+    md << '\n';
+    auto ablation_row = [&](const std::string& n, const nlohmann::ordered_json& methods) {
+      md << "| " << n << " |";
+      for (const auto& c : cols) md << ' ' << fmt(methods[c]["vrmse_mean"].get<double>()) << " |";
+      md << ' ' << seed_of(s.resalign, n) << " | " << seed_of(s.full, n) << " |\n";
+    };
+    for (const auto& e : j["etcs"]) ablation_row(e["name"].get<std::string>(), e["methods"]);
+    ablation_row("average", j["average"]);
   }
 
   md << "\n## Alignment error [deg]: geodesic angle of T_d^b (mean over repeats); |roll|, |pitch|, "
@@ -550,11 +555,50 @@ void write_report(OutputSet& outputs, const std::filesystem::path& dir,
   }
 }
 
+namespace {
+
+/// The median 1-sigma of each term of a method over every ETC and repeat of a run: null for a
+/// term it fixes or a method that states no sigma.
+nlohmann::ordered_json median_sigmas(const BenchmarkResult& r, const std::string& method) {
+  static const char* names[9] = {"roll_deg", "pitch_deg", "yaw_deg", "k_x",    "k_y",
+                                 "k_z",      "b_x_mps",   "b_y_mps", "b_z_mps"};
+  std::vector<std::vector<double>> values(9);
+  for (const auto& e : r.etcs) {
+    const auto it = e.methods.find(method);
+    if (it == e.methods.end()) continue;
+    for (const auto& c : it->second.corrections) {
+      if (!c.has_covariance || !c.T_d_to_b) continue;
+      Eigen::Matrix<double, 9, 1> s;
+      s << c.euler_sigma_deg(), c.k_sigma(), c.b_sigma();
+      for (int t = 0; t < 9; ++t)
+        if ((t < 3) || (t < 6 ? c.estimates_k : c.estimates_b)) values[t].push_back(s[t]);
+    }
+  }
+  nlohmann::ordered_json j;
+  for (int t = 0; t < 9; ++t)
+    j[names[t]] = values[t].empty() ? nlohmann::ordered_json(nullptr)
+                                    : nlohmann::ordered_json(median(values[t]));
+  return j;
+}
+
+}  // namespace
+
 nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep) {
   nlohmann::ordered_json j = nlohmann::ordered_json::array();
   for (const auto& p : sweep) {
     const auto r = report_json(p.result);
-    j.push_back({{"window_s", p.window_s}, {"window", p.result.window}, {"average", r["average"]}});
+    nlohmann::ordered_json sigma = nlohmann::ordered_json::object(),
+                           per_etc = nlohmann::ordered_json::object();
+    for (const auto& m : p.result.options.methods) sigma[m] = median_sigmas(p.result, m);
+    for (const auto& e : r["etcs"])
+      for (const auto& [m, v] : e["methods"].items())
+        per_etc[e["name"].get<std::string>()][m] = v["vrmse_mean"];
+    j.push_back({{"window_s", p.window_s},
+                 {"window", p.result.window},
+                 {"average", r["average"]},
+                 {"vrmse_per_etc", per_etc},
+                 {"median_sigma", sigma},
+                 {"models", p.models}});
   }
   return j;
 }
@@ -582,6 +626,27 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
       if (a.contains("align_err_deg"))
         md << " (" << fmt(a["align_err_deg"].get<double>(), 2) << " deg)";
       md << " |";
+    }
+    md << '\n';
+  }
+  md << "\n## Median 1-sigma roll / pitch / yaw [deg] against the calibration window length\n\n"
+     << "Over the ETCs and repeats; the time a method takes to reach a given sigma. `-`: the "
+        "method cannot run there or states no sigma.\n\n| window [s] |";
+  for (const auto& m : methods) md << ' ' << m << " |";
+  md << "\n|---|";
+  for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
+  md << '\n';
+  for (const auto& p : j) {
+    md << "| " << p["window_s"].get<double>() << " |";
+    for (const auto& m : methods) {
+      const auto& s = p["median_sigma"].value(m, nlohmann::ordered_json());
+      if (s.is_null() || s["yaw_deg"].is_null()) {
+        md << " - |";
+        continue;
+      }
+      md << ' ' << fmt(s["roll_deg"].get<double>(), 2) << " / "
+         << fmt(s["pitch_deg"].get<double>(), 2) << " / " << fmt(s["yaw_deg"].get<double>(), 2)
+         << " |";
     }
     md << '\n';
   }

@@ -51,6 +51,12 @@ NeuralInitializer::NeuralInitializer(const std::filesystem::path& resalign_file,
   impl_->options = std::move(options);
   impl_->resalign = models::load_torchscript(resalign_file, models::kKindResAlignNet);
   impl_->resalign_info = info_of(resalign_file, impl_->resalign);
+  if (dcnet_file.empty()) {
+    if (impl_->options.dcnet_prior)
+      throw std::runtime_error(resalign_file.string() +
+                               ": DCNet's terms as a prior need a dcnet.pt beside it");
+    return;
+  }
   impl_->dcnet =
       models::load_torchscript(dcnet_file, models::kKindDCNet, impl_->resalign_info.window);
   impl_->dcnet_info = info_of(dcnet_file, impl_->dcnet);
@@ -69,6 +75,7 @@ double NeuralInitializer::rate_hz() const { return impl_->resalign_info.rate_hz;
 const ModelInfo& NeuralInitializer::resalign_info() const { return impl_->resalign_info; }
 const ModelInfo& NeuralInitializer::dcnet_info() const { return impl_->dcnet_info; }
 const NeuralOptions& NeuralInitializer::options() const { return impl_->options; }
+bool NeuralInitializer::has_dcnet() const { return !impl_->dcnet_info.file.empty(); }
 
 void NeuralInitializer::check_rate(double data_rate_hz, const std::string& what) const {
   if (std::abs(data_rate_hz - rate_hz()) > 0.01 * rate_hz())
@@ -144,6 +151,8 @@ NetworkOutput NeuralInitializer::resalign_output(const Series3& v_b_ref,
 
 NetworkOutput NeuralInitializer::dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
                                               const Series3& v_d_meas) const {
+  if (!has_dcnet())
+    throw std::logic_error("neural pipeline: no DCNet loaded beside " + impl_->resalign_info.file);
   return run_model(impl_->dcnet.module, window(), v_b_ref, rotate(T_d_to_b, v_d_meas),
                    impl_->dcnet_info.uncertainty, 6);
 }
@@ -231,6 +240,39 @@ Correction NeuralInitializer::network_alone(const Series3& v_b_ref, const Series
     c.has_covariance = true;
   }
   return c;
+}
+
+Correction NeuralInitializer::seed_pipeline(const Series3& v_b_ref, const Series3& v_d_meas,
+                                            bool with_dcnet, const std::string& method) const {
+  const NetworkOutput o = resalign_output(v_b_ref, v_d_meas);
+  const Mat3 T = euler_deg_to_matrix(Vec3(o.mean[0], o.mean[1], o.mean[2]));
+  if (!with_dcnet) return Correction::rotation_only(method, T);
+  const NetworkOutput terms = dcnet_output(T, v_b_ref, v_d_meas);
+  return Correction::from_terms(method, T, terms.mean.head<3>(), terms.mean.tail<3>(),
+                                ScaleAxes::body);
+}
+
+std::vector<MethodPtr> seed_methods(std::shared_ptr<const NeuralInitializer> net) {
+  const int w = net->window();
+  std::vector<MethodPtr> out{make_method(
+      "seed_resalign",
+      [net](const Series3& r, const Series3& d) {
+        return net->seed_pipeline(r, d, false, "seed_resalign");
+      },
+      w)};
+  if (net->has_dcnet())
+    out.push_back(make_method(
+        "seed_full",
+        [net](const Series3& r, const Series3& d) {
+          return net->seed_pipeline(r, d, true, "seed_full");
+        },
+        w));
+  return out;
+}
+
+std::filesystem::path models_for_window(const std::filesystem::path& dir, double window_s) {
+  const std::filesystem::path sub = dir / ("window_" + hz(window_s) + "s");
+  return std::filesystem::exists(sub / "resalignnet.pt") ? sub : dir;
 }
 
 std::vector<MethodPtr> neural_methods(std::shared_ptr<const NeuralInitializer> net,

@@ -38,8 +38,11 @@ void write_report(OutputSet& outputs, const std::filesystem::path& dir,
 struct SweepPoint {
   double window_s = 0.0;
   BenchmarkResult result;  ///< methods that cannot run at this length are absent
+  nlohmann::ordered_json models = nlohmann::ordered_json::object();  ///< the networks it ran
 };
-/// sweep.json: per window length, per method, the averaged VRMSE and alignment error.
+/// sweep.json: per window length, per method, the averaged VRMSE and alignment error, the median
+/// 1-sigma of each term over ETCs and repeats (median_sigma: roll/pitch/yaw [deg], k, b [m/s];
+/// null for a method or term without a sigma) and the networks of that length.
 nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep);
 /// The Markdown table of the sweep.
 std::string sweep_markdown(const std::vector<SweepPoint>& sweep,

@@ -61,7 +61,8 @@ Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const 
 class NeuralInitializer {
  public:
   /// Loads both models; throws std::runtime_error naming the file on a bad
-  /// file, a wrong kind, or windows that differ between the two.
+  /// file, a wrong kind, or windows that differ between the two. An empty dcnet_file: ResAlignNet
+  /// alone (no dcnet_prior, no seed_full).
   NeuralInitializer(const std::filesystem::path& resalign_file,
                     const std::filesystem::path& dcnet_file, NeuralOptions options = {});
   ~NeuralInitializer();
@@ -75,6 +76,7 @@ class NeuralInitializer {
   void check_rate(double data_rate_hz, const std::string& what) const;
   const ModelInfo& resalign_info() const;
   const ModelInfo& dcnet_info() const;
+  bool has_dcnet() const;
 
   /// The alignment stage: T_d^b with its covariance from a window (L x 3 each, L >= window();
   /// longer windows average the predictions over model windows at stride window()/5).
@@ -83,6 +85,12 @@ class NeuralInitializer {
   Correction full(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// ResAlignNet alone: its angles, with the covariance of its own sigmas (none without `predict`).
   Correction network_alone(const Series3& v_b_ref, const Series3& v_d_meas) const;
+  /// The seed paper's pipeline (Damari, Yampolsky and Klein): ResAlignNet's rotation, then (with
+  /// dcnet) DCNet's six terms on the DVL it aligned, in the seed's body-axis form
+  /// v_hat = (1 + k) .* (T_d^b v_d_meas) + b. No sigma (the seed states none): reports show it
+  /// as missing. Meant for files trained as the seed is (configs/train_seed_*.toml).
+  Correction seed_pipeline(const Series3& v_b_ref, const Series3& v_d_meas, bool with_dcnet,
+                           const std::string& method) const;
   /// The raw network outputs on a window (DCNet on the DVL aligned by T_d_to_b).
   NetworkOutput resalign_output(const Series3& v_b_ref, const Series3& v_d_meas) const;
   NetworkOutput dcnet_output(const Mat3& T_d_to_b, const Series3& v_b_ref,
@@ -102,5 +110,13 @@ class NeuralInitializer {
 /// window.
 std::vector<MethodPtr> neural_methods(std::shared_ptr<const NeuralInitializer> net,
                                       const std::string& suffix = "");
+
+/// The seed paper's rows of an initializer loaded from seed-trained files: "seed_resalign"
+/// (ResAlignNet only) and, with its DCNet, "seed_full" (ResAlignNet then DCNet).
+std::vector<MethodPtr> seed_methods(std::shared_ptr<const NeuralInitializer> net);
+
+/// The folder of the networks for a calibration window of `window_s` seconds: `dir/window_<W>s`
+/// (W as %g) when it holds a resalignnet.pt, else `dir` itself.
+std::filesystem::path models_for_window(const std::filesystem::path& dir, double window_s);
 
 }  // namespace dvlinit::pipeline

@@ -18,6 +18,9 @@ struct ArchConfig {
   double dropout = 0.3;    ///< DCNet: dropout after each hidden FC layer
   double k_scale = 0.01;   ///< DCNet: factor on the raw scale outputs
   double b_scale = 0.01;   ///< DCNet: factor on the raw bias outputs [m/s]
+  /// DCNet's heads (models/include/dvlinit/models/dcnet.hpp; their defaults need a window of at
+  /// least 8 samples): head 1's first dilation and layers, head 2's layers.
+  int head1_dilation = 3, head1_layers = 2, head2_layers = 3;
   bool uncertainty = false;  ///< both: a heteroscedastic 1-sigma per output (mean_sigma_loss)
   /// DCNet: what it is trained on. "terms": the true terms of each window's ETC (with
   /// uncertainty, their Gaussian likelihood); "velocity": the seed paper's loss on the

@@ -46,4 +46,6 @@ consistency sim_vehicle_a 200 --data "$fam/sim_vehicle_a" --sensor generic --dra
 consistency sim_vehicle_b 200 --data "$fam/sim_vehicle_b" --sensor generic --draw-sensor simulated \
   --windows 1 --title "simulated vehicle b, no profile (generic)"
 $py scripts/consistency_table.py "$res" > /dev/null  # consistency/summary.md: every family
+# The seed paper as published beside ours, and the window sweep with each length's networks.
+$py scripts/seed_study.py --data "$akit" > /dev/null
 echo "results: regenerated $res" >&2

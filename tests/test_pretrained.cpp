@@ -329,3 +329,55 @@ TEST_CASE("a sweep runs each window length with the networks trained for it",
   CHECK(sweep[0]["median_sigma"]["full"]["yaw_deg"].get<double>() >
         sweep[2]["median_sigma"]["full"]["yaw_deg"].get<double>());
 }
+
+TEST_CASE("end to end on a simulated vehicle no training used: full at the oracle's floor",
+          "[pretrained]") {
+  // A vehicle of settings no training run used (the fleet is dvl_simulate --fleet 40 --seed 101;
+  // the families use seeds 1, 7, 23), chosen before it was run and not tuned: seed 57, 1.8 m/s, a
+  // lever arm, a 0.3 s offset, 4 mm/s noise, a current, attitude motion. Both tables. Measured
+  // when written: full 0.0262 / 0.0296 m/s against the oracle's 0.0263 / 0.0292 and the baseline's
+  // 0.0265 / 0.0291: on this vehicle every method is at the floor, so full against the baseline is
+  // within noise (-1.1 % and +1.7 %), and asserting full < baseline would be a coin flip. What is
+  // asserted: full within 2 % of the oracle, its rotation closer than the baseline's, and every
+  // term it estimates inside 3 sigma in every repeat.
+  dvlinit::test::TempDir dir;
+  std::string out;
+  const std::string data = (dir.path / "vehicle").string();
+  REQUIRE(dvlinit::test::run(
+              dvlinit::test::tool("dvl_simulate") +
+                  " --all-scenarios --seed 57 --speed-mps 1.8 --lever-arm-m=0.6,-0.1,0.3 "
+                  "--dvl-time-offset-s 0.3 --dvl-noise-std 0.004 --current-mps 0.08 "
+                  "--attitude-osc-deg 1.0 --out '" +
+                  data + "'",
+              &out) == 0);
+  for (const char* table : {"etc_paper.toml", "etc_check.toml"}) {
+    INFO(table);
+    const auto rep = dir.path / table;
+    REQUIRE(dvlinit::test::run(
+                dvlinit::test::tool("dvl_benchmark") + " --data '" + data +
+                    "' --calib 1 --eval 2,3,4,5 --methods baseline,full,oracle --etcs '" +
+                    (kSource / "configs" / table).string() + "' --threads 1 --quiet --out '" +
+                    rep.string() + "'",
+                &out) == 0);
+    const auto r = read_json(rep / "report.json");
+    const double full = r["average"]["full"]["vrmse_mean"],
+                 oracle = r["average"]["oracle"]["vrmse_mean"];
+    CHECK(full <= 1.02 * oracle);
+    CHECK(r["average"]["full"]["align_err_deg"].get<double>() <
+          r["average"]["baseline"]["align_err_deg"].get<double>());
+    for (const auto& etc : r["etcs"]) {
+      const auto& truth = etc["true_terms"];
+      for (const auto& e : etc["methods"]["full"]["estimates"]) {
+        for (int i = 0; i < 3; ++i) {
+          double d = e["euler_deg"][i].get<double>() - truth["euler_deg"][i].get<double>();
+          d = std::remainder(d, 360.0);
+          CHECK(std::abs(d) <= 3 * e["euler_sigma_deg"][i].get<double>());
+          CHECK(std::abs(e["k"][i].get<double>() - truth["k"][i].get<double>()) <=
+                3 * e["k_sigma"][i].get<double>());
+          CHECK(std::abs(e["b"][i].get<double>() - truth["b"][i].get<double>()) <=
+                3 * e["b_sigma"][i].get<double>());
+        }
+      }
+    }
+  }
+}

@@ -3,7 +3,8 @@
 # Tests that need the A-KIT data read DVLINIT_AKIT_DIR; it defaults to
 # ../shared/data/akit next to the checkout when that exists. Without it those
 # tests show as Skipped in ctest (exit 77, SKIP_RETURN_CODE); under CI=true they
-# fail instead, as do tests whose Python packages (torch, h5py, rosbag) are missing.
+# fail instead, as do tests whose Python packages (torch, h5py, rosbag) are missing, and any
+# skip that tests/allowed_skips.txt does not allow fails the run (scripts/check_skips.py).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$here/build}"
@@ -28,7 +29,24 @@ else
     echo "test: DVLINIT_AKIT_DIR is not set and ../shared/data/akit does not exist: tests that need real data will be Skipped"
   fi
 fi
-(cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" "$@")
+# ctest in folder $1 (stage $2, the rest its arguments), then the tests that did not run: listed,
+# and under CI a failure for each that tests/allowed_skips.txt does not allow (issue 29).
+run_ctest() {
+  local dir="$1" stage="$2" rc=0 check=0 junit
+  shift 2
+  junit="$(mktemp --suffix=.xml)"
+  (cd "$dir" && ctest --output-on-failure --output-junit "$junit" "$@") || rc=$?
+  if [ -s "$junit" ]; then
+    python3 "$here/scripts/check_skips.py" --stage "$stage" "$junit" || check=$?
+  elif [ "$rc" -eq 0 ]; then
+    echo "test: ctest wrote no JUnit file $junit; cannot check its skips" >&2
+    check=2
+  fi
+  rm -f "$junit"
+  [ "$rc" -ne 0 ] && return "$rc"
+  return "$check"
+}
+run_ctest "$build_dir" main -j "$(nproc)" "$@"
 
 # Then (about 12 more minutes on 2 cores; DVLINIT_SANITIZE_TESTS=0 skips it):
 # the libraries that do not link LibTorch, their tools and tests, built with
@@ -37,5 +55,5 @@ if [ "${DVLINIT_SANITIZE_TESTS:-1}" = 1 ]; then
   san_dir="${SANITIZE_BUILD_DIR:-$here/build-sanitize}"
   cmake -S "$here" -B "$san_dir" -DDVLINIT_WITH_TORCH=OFF -DDVLINIT_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
   cmake --build "$san_dir" -j "$(nproc)"
-  (cd "$san_dir" && ctest --output-on-failure -j "$(nproc)" -E consumer_find_package)
+  run_ctest "$san_dir" sanitize -j "$(nproc)" -E consumer_find_package
 fi

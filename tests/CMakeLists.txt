@@ -151,6 +151,14 @@ if(EXISTS /usr/bin/python3)
   set_tests_properties(bad_input PROPERTIES TIMEOUT 600)
 endif()
 
+# The skip check of scripts/test.sh (scripts/check_skips.py, tests/allowed_skips.txt) on its
+# fixtures (tests/skips/): a skip under CI that the list does not allow fails, an allowed one does
+# not. Standard library only, well under a second.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME check_skips_selftest
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_skips.py --self-test)
+endif()
+
 # Kill tests ("no data lost"): train_resalign killed with SIGKILL at 5
 # seeded random moments, then --resume, must end with the reference model bit
 # for bit (SIGTERM and SIGINT too); dvl_pack, dvl_infer and dvl_benchmark

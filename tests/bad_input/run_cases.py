@@ -20,7 +20,7 @@ so do the read-only ones for root (a user who is not root gets file modes
 instead). A skip is printed as SKIP, never counted as a pass. Exit status: 0
 when every case passed, 77 (CTest's SKIP_RETURN_CODE) when none failed but some
 skipped, 1 when one failed or, under CI=true, when cases skipped for want of
-the A-KIT data or a package scripts/setup.sh installs; 2 when the case table
+the A-KIT data, a package scripts/setup.sh installs or a tool of the build; 2 when the case table
 itself is bad.
 """
 from __future__ import annotations
@@ -244,8 +244,9 @@ def error_message(stderr: str) -> str:
 # Each step is a table {op = "...", ...}; paths are relative to the case folder.
 
 class Skip(Exception):
-    """A case that cannot run here. `required`: what it lacks is the A-KIT data or a package
-    that scripts/setup.sh installs, so under CI (CI=true) it fails instead. `out_of_scope`: the
+    """A case that cannot run here. `required`: what it lacks is the A-KIT data, a package
+    that scripts/setup.sh installs or a tool of this build, so under CI (CI=true) it fails
+    instead; only a mount that is not permitted skips there (tests/allowed_skips.txt). `out_of_scope`: the
     build was configured without what it needs (--without-torch: the tools and model cases that
     need LibTorch), so it is not a case this build can skip: it is listed, and it does not make
     the run a skip."""
@@ -520,7 +521,8 @@ class Fixtures:
 
     def need_tool(self, name: str) -> None:
         if not self.tool(name).exists():
-            raise Skip(f"{name} is not built in {self.bin}", out_of_scope=self.without_torch and name in TORCH_TOOLS)
+            out = self.without_torch and name in TORCH_TOOLS
+            raise Skip(f"{name} is not built in {self.bin}", required=not out, out_of_scope=out)
 
     def _build(self, name: str) -> Path:
         d = self.root / name
@@ -606,7 +608,7 @@ class Fixtures:
             for f in ("DVL_trajectory7.csv", "GT_trajectory7.csv"):
                 src = self.akit / "Trajectory7" / f
                 if not src.exists():
-                    raise Skip(f"no {src}")
+                    raise Skip(f"no {src}", required=True)
                 write_lines(t / f, read_lines(src)[:41])
         else:
             raise RuntimeError(f"unknown fixture {name}")
@@ -639,12 +641,12 @@ def run_case(case: dict, fx: Fixtures, work: Path, mount_ok: bool) -> Result:
     try:
         try:
             if not fx.tool(case["tool"]).exists():
-                raise Skip(f"{case['tool']} is not built in {fx.bin}",
-                           out_of_scope=fx.without_torch and case["tool"] in TORCH_TOOLS)
+                out = fx.without_torch and case["tool"] in TORCH_TOOLS
+                raise Skip(f"{case['tool']} is not built in {fx.bin}", required=not out, out_of_scope=out)
             if case.get("group") == "model" and not fx.tool("train_resalign").exists():
                 # A build without LibTorch (the sanitizer build) has the tools but cannot load models.
                 raise Skip(f"this build has no LibTorch ({fx.bin} has no train_resalign); model cases need it",
-                           out_of_scope=fx.without_torch)
+                           required=not fx.without_torch, out_of_scope=fx.without_torch)
             for use in case.get("uses", []):
                 shutil.copytree(fx.get(use), cdir, dirs_exist_ok=True)
             for step in case.get("prepare", []):
@@ -849,7 +851,7 @@ def main() -> int:
         return 1
     required = [r for r in results if r.status == "SKIP" and r.required]
     if required and os.environ.get("CI") in ("true", "1"):
-        print(f"run_cases: CI={os.environ['CI']}: {len(required)} case(s) could not run for want of the data or a "
+        print(f"run_cases: CI={os.environ['CI']}: {len(required)} case(s) could not run for want of the data, a tool or a "
               f"package setup installs (first: {required[0].case['name']}: {required[0].detail}): failing")
         return 1
     return SKIP_RETURN_CODE if n["SKIP"] > out_of_scope else 0

@@ -9,5 +9,7 @@ add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE dvlinit::pipeline)
 if(DVLINIT_WITH_TORCH)
   add_executable(consumer_neural neural.cpp)
-  target_link_libraries(consumer_neural PRIVATE dvlinit::neural dvlinit::parameter_files dvlinit::trainer)
+  # dvlinit::models: the raw TorchScript outputs of --models-io (compare_models.py).
+  target_link_libraries(consumer_neural PRIVATE dvlinit::neural dvlinit::parameter_files dvlinit::trainer
+                                                dvlinit::models)
 endif()

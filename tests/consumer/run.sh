@@ -4,7 +4,8 @@
 #   1. no installed binary names the source or the build tree;
 #   2. the shipped configs and models are in <prefix>/share/dvlinit, their checksums hold;
 #   3. a downstream project builds against it with find_package(dvlinit) and runs (with the
-#      Torch-side targets and the installed models too in a Torch build);
+#      Torch-side targets and the installed models too in a Torch build, whose outputs must be
+#      Python's torch.jit.load of the same files to 1e-6: compare_models.py);
 #   4. installed tools run from a folder outside both trees on their default configs and models;
 #   5. without the data folder they fail naming where they looked, the flag and DVLINIT_DATA_DIR,
 #      which then overrides the search.
@@ -52,8 +53,19 @@ cmake -S "$here" -B "$tmp/build" -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYP
 grep -q -F "dvlinit data folder: $data" "$tmp/configure.log" || fail "dvlinitConfig.cmake: dvlinit_DATA_DIR is not $data"
 cmake --build "$tmp/build" > "$tmp/build.log" 2>&1 || { cat "$tmp/build.log"; fail "building the consumer project"; }
 "$tmp/build/consumer"
+skipped=""
 if [ "$with_torch" = 1 ]; then
   DVLINIT_DATA_DIR="$data" "$tmp/build/consumer_neural"
+  # The same numbers as Python: forward and predict of both installed models on one seeded input,
+  # C++ (torch::jit::load) against /usr/bin/python3 (torch.jit.load) within 1e-6.
+  mkdir "$tmp/compare"
+  rc=0
+  /usr/bin/python3 "$here/compare_models.py" "$tmp/build/consumer_neural" "$data" "$tmp/compare" || rc=$?
+  if [ "$rc" = 77 ]; then
+    skipped="the C++/Python comparison of the models (no torch for /usr/bin/python3)"
+  elif [ "$rc" != 0 ]; then
+    fail "the installed models give other numbers in C++ than in Python (compare_models.py)"
+  fi
 fi
 
 # 4. Installed tools on their defaults, from a folder outside the source and build trees.
@@ -115,3 +127,7 @@ DVLINIT_DATA_DIR="$tmp/moved" "${bench[@]}" --methods baseline --out report_env 
 grep -q -F "\"$tmp/moved/configs/etc_paper.toml\"" report_env/report.json ||
   fail "report_env/report.json: DVLINIT_DATA_DIR was not used"
 echo "consumer: without the data folder the tools say where they looked; DVLINIT_DATA_DIR overrides"
+if [ -n "$skipped" ]; then
+  echo "consumer: SKIP: $skipped; everything else passed"
+  exit 77
+fi

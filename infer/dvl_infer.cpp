@@ -358,7 +358,8 @@ int main(int argc, char** argv) {
             "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
-    for (const auto& w : cal.warnings) spdlog::warn("{}: {}", cal.source, w);
+    for (const auto& w : cal.warnings)  // a reader's warning may already name the file
+      spdlog::warn("{}", w.rfind(cal.source, 0) == 0 ? w : cal.source + ": " + w);
     spdlog::info(
         "{}: {}", cal.source,
         pipeline::require_prior_agreement(win.ref, win.dvl, profile, cal.source, cal.dvl_axes)

@@ -90,6 +90,14 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_infer SOURCES test_infer.cpp LIBS dvlinit::core nlohmann_json::nlohmann_json AKIT)
 endif()
 
+# Edge cases of vehicle logs (FRD/FLU twists, a gap in the calibration window, empty topics,
+# duplicate and swapped stamps, files cut off), written from code and read by the library and
+# dvl_infer (needs LibTorch for the tool).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_log_edges SOURCES test_log_edges.cpp
+               LIBS dvlinit::logs dvlinit::ros2 nlohmann_json::nlohmann_json)
+endif()
+
 # The Python module (python/, import dvlinit) under /usr/bin/python3, against dvl_infer on the same
 # windows (tests/python/test_module.py).
 if(TARGET dvlinit_python)

@@ -81,6 +81,7 @@ Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& lo
       t.file + " (" + what + ": " + m.columns[0] + ", " + m.columns[1] + ", " + m.columns[2] + ")";
   const Mat3 P = to_frd(m.frame);
   std::vector<Vec3> rows;
+  long previous_line = 0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     int present = 0;
     for (int c = 0; c < 3; ++c) present += std::isfinite(t.columns[1 + c][i]) ? 1 : 0;
@@ -94,6 +95,14 @@ Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& lo
       throw DataError(
           t.file, line, 0,
           what + ": column '" + m.time + "': expected a time stamp in a row with values");
+    // Time going backwards is refused at its line here (check_stream would name the sample).
+    if (!s.t_s.empty() && t.columns[0][i] * m.time_scale < s.t_s.back())
+      throw DataError(t.file, line, 0,
+                      what + ": column '" + m.time + "': time goes backwards (" +
+                          format_double(t.columns[0][i] * m.time_scale) + " s after " +
+                          format_double(s.t_s.back()) + " s at line " +
+                          std::to_string(previous_line) + "); expected non-decreasing stamps");
+    previous_line = line;
     s.t_s.push_back(t.columns[0][i] * m.time_scale);
     rows.push_back(m.value_scale * (P * Vec3(t.columns[1][i], t.columns[2][i], t.columns[3][i])));
     if (!m.valid.empty())

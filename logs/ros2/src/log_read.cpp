@@ -181,10 +181,15 @@ std::map<std::string, std::vector<VelocitySample>> Log::read_velocities(
   read_pass(*impl_, wanted);
   std::map<std::string, std::vector<VelocitySample>> out;
   for (Pending& p : wanted) {
-    if (p.samples.empty())
+    if (p.samples.empty()) {
+      // A file cut off may have lost them: the error says so (its warning would not be shown).
+      std::string cut;
+      for (const std::string& w : impl_->warnings)
+        if (w.find(": cut off") != std::string::npos) cut += "; " + w;
       throw DataError(impl_->path.string(), 0, 0,
                       "topic " + p.topic + " (" + impl_->topics.at(p.topic).type +
-                          "): expected messages, found none");
+                          "): expected messages, found none" + cut);
+    }
     const auto by_log_time = [](const VelocitySample& a, const VelocitySample& b) {
       return a.log_time_ns < b.log_time_ns;
     };

@@ -114,7 +114,8 @@ std::vector<std::string> rows_of(Options& o, const ConfigBinder& cfg) {
   if (!cfg.given("seed_models") && !o.models_dir.empty())
     o.seed_models = (std::filesystem::path(o.models_dir) / "seed").string();
   const bool with_networks = has_file(o.models_dir, "resalignnet.pt"),
-             with_seed = has_file(o.seed_models, "resalignnet.pt");
+             with_seed = has_file(o.seed_models, "resalignnet.pt"),
+             with_seed_full = with_seed && has_file(o.seed_models, "dcnet.pt");
   if (!with_networks && o.methods.empty())
     spdlog::warn("--models: {}: the rows resalign and full are left out",
                  o.models_dir.empty()
@@ -122,11 +123,11 @@ std::vector<std::string> rows_of(Options& o, const ConfigBinder& cfg) {
                      : "no resalignnet.pt in " + o.models_dir);
 #else
   (void)cfg;
-  const bool with_networks = false, with_seed = false;
+  const bool with_networks = false, with_seed = false, with_seed_full = false;
 #endif
   if (!o.methods.empty()) return split_list(o.methods);
   std::string rows = with_networks ? "baseline,physics,resalign,full," : "baseline,physics,";
-  if (with_seed) rows += "seed_resalign,seed_full,";
+  if (with_seed) rows += with_seed_full ? "seed_resalign,seed_full," : "seed_resalign,";
   rows += "oracle,hindsight";
   if (has_install(o))
     rows += with_networks ? ",baseline+install,full+install,oracle+install"

@@ -457,3 +457,38 @@ TEST_CASE("stand-ins: a window's networks come from window_<W>s beside the defau
                         NeuralOptions{pinned_profile(paper_etc("ETC1")), true}),
       Contains("dcnet.pt"));
 }
+
+TEST_CASE("stand-ins: dvl_benchmark's default rows hold the seed rows its seed folder has",
+          "[standin][benchmark]") {
+  // The seed folder with ResAlignNet alone: seed_resalign is a default row, seed_full is not; asked
+  // for, seed_full is refused naming the folder. With a DCNet beside it, both rows run.
+  test::TempDir dir;
+  const auto d = dir.path;
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --all-scenarios --seed 1 --duration-s 300 --out " + (d / "sim").string(),
+                    &out) == 0);
+  const noise::Etc etc = paper_etc("ETC1");
+  std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
+  write_standins(d / "models", standin_of(true_terms(etc)));
+  std::filesystem::create_directories(d / "models" / "seed");
+  test::write_standin_resalignnet(d / "models" / "seed" / "resalignnet.pt",
+                                  true_terms(etc).euler_deg, Vec3::Constant(1.0), kWindow);
+  const std::string bench = test::tool("dvl_benchmark") + " --data " + (d / "sim").string() +
+                            " --etcs " + (d / "etcs.toml").string() +
+                            " --calib 1 --eval 2 --repeats 1 --models " + (d / "models").string() +
+                            " --threads 1 --quiet --out ";
+  REQUIRE(test::run(bench + (d / "r1").string(), &out) == 0);
+  nlohmann::json report;
+  std::ifstream(d / "r1" / "report.json") >> report;
+  CHECK(report["average"].contains("seed_resalign"));
+  CHECK_FALSE(report["average"].contains("seed_full"));
+  CHECK(test::run(bench + (d / "r2").string() + " --methods seed_full", &out) != 0);
+  CHECK_THAT(out, Contains("seed_full") && Contains((d / "models" / "seed").string()));
+  test::write_standin_dcnet(d / "models" / "seed" / "dcnet.pt", Vec3::Zero(), Vec3::Zero(),
+                            Vec3::Constant(1e-3), Vec3::Constant(1e-3), kWindow);
+  REQUIRE(test::run(bench + (d / "r3").string(), &out) == 0);
+  std::ifstream(d / "r3" / "report.json") >> report;
+  CHECK(report["average"].contains("seed_full"));
+  CHECK(report["etcs"][0]["methods"]["seed_full"]["estimates"][0]["k_sigma"].is_null());
+}

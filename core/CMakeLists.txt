@@ -2,8 +2,9 @@
 # no config files (those are app/).
 dvlinit_library(core
   SOURCES src/geometry.cpp src/so3.cpp src/csv.cpp src/trajectory.cpp src/atomic_file.cpp
-          src/progress.cpp src/simulate.cpp src/output_set.cpp src/data_dir.cpp
-  PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json)
+          src/progress.cpp src/simulate.cpp src/output_set.cpp src/data_dir.cpp src/sha256.cpp
+  PUBLIC_LIBS Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json
+  PRIVATE_LIBS OpenSSL::Crypto)  # SHA-256 of model files and of the pack digest (sha256.hpp)
 dvlinit_sanitize(dvlinit_core)
 
 # Strict reading of TOML tables (toml_reader.hpp): the ETC table, the sensor profiles, CSV maps.

@@ -18,7 +18,5 @@ dvlinit_library(models
     src/short_conv.cpp
     src/prealign.cpp
     src/torchscript_io.cpp
-    src/sha256.cpp
   PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog
-              dvlinit::model_metadata
-  PRIVATE_LIBS OpenSSL::Crypto)  # SHA-256 of model files
+              dvlinit::model_metadata dvlinit::core)

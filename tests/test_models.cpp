@@ -11,16 +11,18 @@
 #include <string>
 
 #include "dvlinit/core/geometry.hpp"
+#include "dvlinit/core/sha256.hpp"
 #include "dvlinit/models/dcnet.hpp"
 #include "dvlinit/models/export.hpp"
 #include "dvlinit/models/import.hpp"
 #include "dvlinit/models/prealign.hpp"
 #include "dvlinit/models/resalignnet.hpp"
-#include "dvlinit/models/sha256.hpp"
 #include "dvlinit/models/short_conv.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 #include "test_helpers.hpp"
 
+using dvlinit::sha256_file;
+using dvlinit::sha256_hex;
 using namespace dvlinit::models;
 using dvlinit::test::TempDir;
 

@@ -3,7 +3,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "dvlinit/models/sha256.hpp"
+#include "dvlinit/core/sha256.hpp"
 
 namespace dvlinit::models {
 

@@ -277,6 +277,12 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
         at_prior.dump());
 }
 
+/// A log's warnings, each naming the log (a reader's may already start with it).
+void warn_all(const std::string& source, const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings)
+    spdlog::warn("{}", w.rfind(source, 0) == 0 ? w : source + ": " + w);
+}
+
 }  // namespace
 
 /// The profile with its nominal mounting replaced by the one the log states (--mounting auto),
@@ -358,8 +364,7 @@ int main(int argc, char** argv) {
             "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
-    for (const auto& w : cal.warnings)  // a reader's warning may already name the file
-      spdlog::warn("{}", w.rfind(cal.source, 0) == 0 ? w : cal.source + ": " + w);
+    warn_all(cal.source, cal.warnings);
     spdlog::info(
         "{}: {}", cal.source,
         pipeline::require_prior_agreement(win.ref, win.dvl, profile, cal.source, cal.dvl_axes)

@@ -1,7 +1,10 @@
 /// HDF5 window packing (PROTOCOL section 6): round trip against apply_etc and the
 /// sampler, reproducibility, the exclusion rule, the forbidden split, malformed
-/// files, the dvl_pack tool end to end and h5py interop.
+/// files, the digest and the sandboxed first read of a file without one, the dvl_pack tool end
+/// to end and h5py interop.
 #include <H5Cpp.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -23,6 +26,7 @@
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/train/pack.hpp"
 #include "test_helpers.hpp"
+#include "test_skip.hpp"
 
 namespace fs = std::filesystem;
 using namespace dvlinit;
@@ -534,8 +538,10 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
     const fs::path bad = dir.path / "bad.h5";
     std::ofstream(bad, std::ios::binary)
         .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    // Without the check libhdf5 loops forever reading the protocol attribute.
-    REQUIRE_THROWS_WITH(train::read_pack(bad),
+    // The digest sees the damage first; without it (verify off), the heap walk: without that,
+    // libhdf5 loops forever reading the protocol attribute.
+    REQUIRE_THROWS_WITH(train::read_pack(bad), Contains(bad.string()) && Contains("digest"));
+    REQUIRE_THROWS_WITH(train::read_pack(bad, {"", 0, false}),
                         Contains(bad.string()) && Contains("global heap") && Contains("size 0"));
   }
   SECTION("a dataset shape that the file does not store") {
@@ -564,6 +570,176 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
     REQUIRE_THROWS_WITH(train::read_pack(p), Contains(p.string()) && Contains("/inputs") &&
                                                  Contains("240000000 bytes") &&
                                                  Contains("stores only 0"));
+  }
+}
+
+namespace {
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void put_bytes(const fs::path& p, const std::string& bytes) {
+  std::ofstream(p, std::ios::binary)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+/// The value of a "key=value" line of the digest header in the user block.
+std::string header_field(const std::string& bytes, const std::string& key) {
+  const std::string block = bytes.substr(0, std::min<std::size_t>(512, bytes.size()));
+  const std::size_t at = block.find("\n" + key + "=");
+  if (at == std::string::npos) return "";
+  const std::size_t from = at + key.size() + 2;
+  return block.substr(from, block.find('\n', from) - from);
+}
+
+/// Captures what spdlog's default logger writes while it lives.
+struct LogCapture {
+  std::ostringstream text;
+  std::shared_ptr<spdlog::logger> saved = spdlog::default_logger();
+  LogCapture() {
+    auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(text);
+    spdlog::set_default_logger(std::make_shared<spdlog::logger>("capture", sink));
+  }
+  ~LogCapture() { spdlog::set_default_logger(saved); }
+};
+
+}  // namespace
+
+TEST_CASE("pack digest: written in the user block, checked before libhdf5 opens the file",
+          "[io][pack][digest]") {
+  H5::Exception::dontPrint();
+  TempDir dir, data;
+  write_synthetic(data.path, 400);
+  train::PackConfig cfg = small_config(data.path);
+  cfg.draws_per_trajectory = 8;
+  const fs::path good = dir.path / "good.h5";
+  train::pack_windows(cfg, good);
+  const std::string bytes = file_bytes(good);
+  REQUIRE(bytes.size() > 20000);
+  const fs::path bad = dir.path / "bad.h5";
+  const std::string b = bad.string();
+
+  SECTION("the header: magic, version, algorithm, offset, length; the file reads back") {
+    CHECK(bytes.compare(0, 20, "dvlinit-pack-digest\n") == 0);
+    CHECK(header_field(bytes, "version") == "1");
+    CHECK(header_field(bytes, "algorithm") == "sha256");
+    CHECK(header_field(bytes, "offset") == "512");
+    CHECK(header_field(bytes, "length") == std::to_string(bytes.size() - 512));
+    CHECK(header_field(bytes, "digest").size() == 64);
+    CHECK(bytes.compare(512, 8, "\x89HDF\r\n\x1a\n") == 0);  // the superblock after the block
+    std::string sum;
+    REQUIRE(test::run("tail -c +513 '" + good.string() + "' | sha256sum", &sum) == 0);
+    CHECK(sum.substr(0, 64) == header_field(bytes, "digest"));
+    const train::PackData p = train::read_pack(good, {"resalign", 10});
+    CHECK(p.n > 100);
+    // Format 1.10 (checksummed metadata), Fletcher32 on the chunked datasets.
+    const H5::H5File f(good.string(), H5F_ACC_RDONLY);
+    H5F_libver_t low, high;
+    H5Pget_libver_bounds(f.getAccessPlist().getId(), &low, &high);
+    CHECK(f.getCreatePlist().getUserblock() == 512);
+    unsigned super = 0, freelist = 0, stab = 0, shhdr = 0;
+    H5Pget_version(f.getCreatePlist().getId(), &super, &freelist, &stab, &shhdr);
+    CHECK(super == 3);
+    const H5::DSetCreatPropList dcpl = f.openDataSet("/inputs").getCreatePlist();
+    CHECK(H5Pget_filter_by_id2(dcpl.getId(), H5Z_FILTER_FLETCHER32, nullptr, nullptr, nullptr, 0,
+                               nullptr, nullptr) >= 0);
+  }
+  SECTION("one byte flipped in the data, in the metadata or in the header: the digest error") {
+    const std::string sb = "superblock";
+    for (const auto& [where, at] : {std::pair<std::string, std::size_t>{"data", bytes.size() / 2},
+                                    {sb, 512 + 20},
+                                    {"object header", bytes.find("OHDR") + 6},
+                                    {"digest hex", bytes.find("digest=") + 10}}) {
+      INFO(where << " at byte " << at);
+      REQUIRE(at < bytes.size());
+      std::string damaged = bytes;
+      damaged[at] = where == "digest hex" ? (damaged[at] == '0' ? '1' : '0')
+                                          : static_cast<char>(damaged[at] ^ 0x10);
+      put_bytes(bad, damaged);
+      REQUIRE_THROWS_WITH(train::read_pack(bad), Contains(b) &&
+                                                     Contains("SHA-256 digest does not match") &&
+                                                     Contains("expected ") && Contains("found ") &&
+                                                     Contains("not opened with libhdf5"));
+      // Without the digest, libhdf5's own checksum finds the superblock's damage (format 1.10).
+      if (where == sb)
+        REQUIRE_THROWS_WITH(train::read_pack(bad, {"", 0, false}),
+                            Contains(b) && Contains("checksum"));
+    }
+  }
+  SECTION("a truncated file and a damaged header are refused by the digest check") {
+    put_bytes(bad, bytes.substr(0, bytes.size() - 100));
+    REQUIRE_THROWS_WITH(train::read_pack(bad), Contains(b) && Contains("truncated file"));
+    std::string damaged = bytes;
+    damaged.replace(damaged.find("algorithm=sha256"), 16, "algorithm=sha512");
+    put_bytes(bad, damaged);
+    REQUIRE_THROWS_WITH(train::read_pack(bad),
+                        Contains(b) && Contains("damaged digest header") && Contains("sha512"));
+  }
+  SECTION("--no-verify (verify off) reads a pack whose digest does not match, with a warning") {
+    std::string damaged = bytes;
+    const std::size_t at = damaged.find("digest=") + 7;
+    damaged[at] = damaged[at] == '0' ? '1' : '0';
+    put_bytes(bad, damaged);
+    REQUIRE_THROWS_WITH(train::read_pack(bad), Contains("digest does not match"));
+    LogCapture log;
+    CHECK(train::read_pack(bad, {"resalign", 10, false}).n == train::read_pack(good).n);
+    train::set_pack_verification(false);  // what the training tools' --no-verify does
+    const train::PackData p = train::read_pack(bad);
+    train::set_pack_verification(true);
+    CHECK(p.n > 100);
+    CHECK_THAT(log.text.str(), Contains("[warning]") && Contains(b) && Contains("--no-verify") &&
+                                   Contains("not checked"));
+  }
+}
+
+TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash is an error",
+          "[io][pack][digest]") {
+  H5::Exception::dontPrint();
+  TempDir dir;
+  SECTION("a pack written by h5py reads through the sandbox, the same as dvl_pack's") {
+    DVLINIT_NEEDS(test::run("/usr/bin/python3 -c 'import h5py'") == 0,
+                  "/usr/bin/python3 cannot import h5py");
+    TempDir data;
+    write_synthetic(data.path);
+    const fs::path ours = dir.path / "ours.h5", theirs = dir.path / "h5py.h5";
+    train::pack_windows(small_config(data.path), ours);
+    const std::string copy =
+        "import h5py, sys\n"
+        "src = h5py.File(sys.argv[1], 'r')\n"
+        "dst = h5py.File(sys.argv[2], 'w')\n"
+        "for k in src: src.copy(k, dst)\n"
+        "for k, v in src.attrs.items(): dst.attrs[k] = v\n"
+        "dst.close()\n";
+    std::ofstream(dir.path / "rewrite.py") << copy;  // not copy.py: the module copy
+    std::string out;
+    REQUIRE(test::run("/usr/bin/python3 '" + (dir.path / "rewrite.py").string() + "' '" +
+                          ours.string() + "' '" + theirs.string() + "'",
+                      &out) == 0);
+    INFO(out);
+    REQUIRE(file_bytes(theirs).compare(0, 8, "\x89HDF\r\n\x1a\n") == 0);  // no user block
+    const train::PackData a = train::read_pack(ours), p = train::read_pack(theirs);
+    CHECK(p.n == a.n);
+    CHECK(p.inputs == a.inputs);
+    CHECK(p.trajectory == a.trajectory);
+  }
+  SECTION("the inputs that crash or overflow libhdf5 1.10.8 give clear errors, never a crash") {
+    const fs::path regressions = fs::path(DVLINIT_SOURCE_DIR) / "tests/fuzz/regressions/pack";
+    for (const char* name : {"hdf5-global-heap-read-segv.h5", "hdf5-object-header-overflow.h5",
+                             "hdf5-object-header-segv.h5", "hdf5-vlen-length-3gb.h5"}) {
+      INFO(name);
+      const fs::path p = dir.path / name;
+      fs::copy_file(regressions / name, p);
+      REQUIRE_THROWS_AS(train::read_pack(p), DataError);
+      REQUIRE_THROWS_WITH(train::read_pack(p), Contains(p.string()));
+    }
+    // The global-heap one crashes libhdf5 in this build (a SIGSEGV in the child; under ASan, the
+    // sanitizer's report and exit).
+    const fs::path segv = dir.path / "hdf5-global-heap-read-segv.h5";
+    REQUIRE_THROWS_WITH(train::read_pack(segv),
+                        Contains("libhdf5 crashed reading it in the sandbox (signal 11") ||
+                            Contains("the sandboxed read ended with exit code"));
   }
 }
 

@@ -3,7 +3,8 @@
 # into HDF5 windows (PROTOCOL section 6) and reads them back into plain vectors.
 dvlinit_library(pack
   SOURCES src/pack_schema.cpp src/pack_h5.cpp src/pack_config.cpp src/pack_cut.cpp
-          src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp
+          src/pack_writer.cpp src/pack_reader.cpp src/h5_precheck.cpp src/pack_digest.cpp
+          src/pack_sandbox.cpp
   # logs: the A-KIT folders and any vehicle log read (PackConfig::logs, log_options)
   PUBLIC_LIBS dvlinit::noise dvlinit::logs
   # install, parameter_files: the installation terms taken off the recorded DVL

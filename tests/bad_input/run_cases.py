@@ -399,6 +399,12 @@ def h5_edit(case: Path, s: dict) -> None:
             del f.attrs[s["name"]]
         else:
             raise RuntimeError(f"h5: unknown action {action}")
+    # The edit leaves dvl_pack's digest (PROTOCOL section 6) stale: blank the user block, so that
+    # the file is a pack without a digest, as an h5py-written one, and its schema is what is read.
+    with open(case / s["file"], "r+b") as fh:
+        if fh.read(20) == b"dvlinit-pack-digest\n":
+            fh.seek(0)
+            fh.write(b"\0" * 512)
 
 
 def zip_rewrite(case: Path, s: dict) -> None:

@@ -47,22 +47,25 @@ std::string checkpoint_bytes(Run& r) {
 }  // namespace
 
 nlohmann::json resume_key(const TrainConfig& c) {
-  return {{"data", c.data},
-          {"epochs", c.epochs},
-          {"batch_size", c.batch_size},
-          {"lr", c.lr},
-          {"weight_decay", c.weight_decay},
-          {"clip_norm", c.clip_norm},
-          {"schedule", c.schedule},
-          {"step_epochs", c.step_epochs},
-          {"step_gamma", c.step_gamma},
-          {"lr_min", c.lr_min},
-          {"patience", c.patience},
-          {"val_trajectories", c.val_trajectories},
-          {"seed", c.seed},
-          {"normalize", c.normalize},
-          {"max_epoch_fraction", c.max_epoch_fraction},
-          {"init_from", c.init_from}};
+  nlohmann::json key = {{"data", c.data},
+                        {"epochs", c.epochs},
+                        {"batch_size", c.batch_size},
+                        {"lr", c.lr},
+                        {"weight_decay", c.weight_decay},
+                        {"clip_norm", c.clip_norm},
+                        {"schedule", c.schedule},
+                        {"step_epochs", c.step_epochs},
+                        {"step_gamma", c.step_gamma},
+                        {"lr_min", c.lr_min},
+                        {"patience", c.patience},
+                        {"val_trajectories", c.val_trajectories},
+                        {"seed", c.seed},
+                        {"normalize", c.normalize},
+                        {"max_epoch_fraction", c.max_epoch_fraction},
+                        {"init_from", c.init_from}};
+  // Only when not the default, so that the checkpoints of earlier Adam runs still resume.
+  if (c.optimizer != "adam") key["optimizer"] = c.optimizer;
+  return key;
 }
 
 nlohmann::json run_key(const TrainConfig& cfg, torch::nn::Module& module, int world_size) {
@@ -79,7 +82,7 @@ void save_checkpoint(Run& r, const RunState& st) {
   if (!r.dist.is_root()) return;
   torch::serialize::OutputArchive archive, model_archive, opt_archive;
   r.task.module->save(model_archive);
-  r.optimizer.save(opt_archive);
+  r.optimizer->save(opt_archive);
   archive.write("model", model_archive);
   archive.write("optimizer", opt_archive);
   archive.write("epoch", torch::tensor(static_cast<int64_t>(st.epochs_done)));
@@ -134,7 +137,7 @@ RunState load_checkpoint(Run& r) {
   archive.read("model", model_archive);
   archive.read("optimizer", opt_archive);
   r.task.module->load(model_archive);
-  r.optimizer.load(opt_archive);
+  r.optimizer->load(opt_archive);
   RunState st;
   st.epochs_done = static_cast<int>(read("epoch").item<int64_t>());
   st.best_val = read("best_val").item<double>();

@@ -1,8 +1,11 @@
-/// Reading a pack file: the file's bytes pre-checked (h5_precheck.hpp), then every attribute
-/// and dataset of the schema (pack_schema.hpp) checked for type and shape before it is read.
+/// Reading a pack file: its digest checked without libhdf5 (pack_digest.hpp), or, without one, a
+/// first read in a sandboxed child (pack_sandbox.hpp); then the file's bytes pre-checked
+/// (h5_precheck.hpp), and every attribute and dataset of the schema (pack_schema.hpp) checked
+/// for type and shape before it is read.
 #include "dvlinit/train/pack_reader.hpp"
 
 #include <H5Cpp.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <stdexcept>
@@ -10,7 +13,9 @@
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "h5_precheck.hpp"
+#include "pack_digest.hpp"
 #include "pack_h5.hpp"
+#include "pack_sandbox.hpp"
 
 namespace fs = std::filesystem;
 
@@ -216,14 +221,9 @@ PackData read_open(const H5::H5File& file, const std::string& f, const PackExpec
   return p;
 }
 
-}  // namespace
-
-PackData read_pack(const fs::path& path, const PackExpect& expect) {
+/// What read_pack does with libhdf5: the pre-checks of the bytes, then the whole read.
+PackData read_checked(const fs::path& path, const PackExpect& expect) {
   const std::string f = path.string();
-  std::error_code ec;
-  if (!fs::exists(path, ec))
-    fail(f, "pack file: no such file (expected an HDF5 file written by dvl_pack)");
-  if (!fs::is_regular_file(path, ec)) fail(f, "pack file: not a regular file");
   H5::Exception::dontPrint();
   const htri_t is_h5 = H5Fis_hdf5(f.c_str());
   if (is_h5 <= 0)
@@ -239,6 +239,40 @@ PackData read_pack(const fs::path& path, const PackExpect& expect) {
     fail(f,
          "pack file: HDF5 cannot open or read it (corrupt or incomplete?): " + detail::describe(e));
   }
+}
+
+bool& verify_by_default() {
+  static bool verify = true;
+  return verify;
+}
+
+}  // namespace
+
+void set_pack_verification(bool verify) { verify_by_default() = verify; }
+
+PackData read_pack(const fs::path& path, const PackExpect& expect) {
+  const std::string f = path.string();
+  std::error_code ec;
+  if (!fs::exists(path, ec))
+    fail(f, "pack file: no such file (expected an HDF5 file written by dvl_pack)");
+  if (!fs::is_regular_file(path, ec)) fail(f, "pack file: not a regular file");
+  if (!expect.verify.value_or(verify_by_default())) {
+    spdlog::warn(
+        "{}: --no-verify: the pack's digest is not checked and libhdf5 reads it without the "
+        "sandbox (a damaged file can crash this process)",
+        f);
+    return read_checked(path, expect);
+  }
+  // The digest is checked by plain C++ before libhdf5 sees a byte; a file without one (h5py,
+  // an older dvl_pack) is read first in a child process, whose crash is only an error here.
+  if (detail::check_pack_digest(path) == detail::PackDigest::absent) {
+    // 2 GiB over the tool's own address space, plus room for the datasets of a large pack.
+    detail::SandboxLimits limits;
+    if (const std::uintmax_t size = fs::file_size(path, ec); !ec) limits.memory_bytes += 8 * size;
+    detail::run_sandboxed(
+        f, [&] { read_checked(path, expect); }, limits);
+  }
+  return read_checked(path, expect);
 }
 
 }  // namespace dvlinit::train

@@ -1,6 +1,7 @@
 /// Writing a pack file (PROTOCOL section 6). Data flows: config -> every trajectory read and
 /// checked -> ETC draws (one sampler) -> per draw: its windows (pack_cut.hpp) -> row buffers
-/// that write whole chunks -> temp HDF5 file -> fsync + rename onto the target.
+/// that write whole chunks -> an in-memory HDF5 file -> its image, the digest of everything after
+/// the user block stamped into it -> a pending file -> fsync + rename onto the target.
 #include "dvlinit/train/pack_writer.hpp"
 
 #include <H5Cpp.h>
@@ -21,6 +22,7 @@
 #include "dvlinit/pipeline/install.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #include "pack_cut.hpp"
+#include "pack_digest.hpp"
 #include "pack_h5.hpp"
 #include "pack_sources.hpp"
 
@@ -37,7 +39,7 @@ namespace schema = pack_schema;
 constexpr hsize_t kChunkRows = 256;  ///< windows per HDF5 chunk
 constexpr int kDeflateLevel = 4;
 
-/// A chunked, shuffled and deflated dataset of shape dims (dims[0] = rows).
+/// A chunked, shuffled, deflated and Fletcher32-checksummed dataset of shape dims (dims[0] = rows).
 H5::DataSet create_dataset(H5::H5File& file, const std::string& name, const H5::PredType& type,
                            const std::vector<hsize_t>& dims) {
   std::vector<hsize_t> chunk = dims;
@@ -48,6 +50,9 @@ H5::DataSet create_dataset(H5::H5File& file, const std::string& name, const H5::
   plist.setChunk(static_cast<int>(chunk.size()), chunk.data());
   if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) plist.setShuffle();
   if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) plist.setDeflate(kDeflateLevel);
+  // Last in the pipeline, so that the checksum covers the bytes stored: HDF5 applies filters in
+  // the order they are added when writing (and in reverse when reading); h5py orders them so.
+  plist.setFletcher32();
   H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
   return file.createDataSet(name, type, space, plist);
 }
@@ -223,10 +228,15 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   // The file is built in memory (HDF5's core driver) and its image written to the
   // pending output in one go: HDF5 cannot open the unnamed file by its
   // /proc/self/fd path, and packs (a few MB at the public split) fit in memory.
+  // Format 1.10 at least (superblock v3, object header v2): the metadata carries Jenkins
+  // checksums. The user block holds the digest of the rest (pack_digest.hpp).
   H5::FileAccPropList fapl;
   fapl.setCore(std::size_t{16} << 20, false);
-  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT,
-                  fapl);
+  fapl.setLibverBounds(H5F_LIBVER_V110, H5F_LIBVER_V110);
+  H5::FileCreatPropList fcpl;
+  fcpl.setUserblock(detail::kPackUserBlock);
+  H5Pset_obj_track_times(fcpl.getId(), 0);  // the root group's header (v2) would record times
+  H5::H5File file(out.target().filename().string(), H5F_ACC_TRUNC, fcpl, fapl);
   for (const char* group : schema::kGroups) create_group(file, group);
   WindowTable windows(file, static_cast<hsize_t>(l.n_windows), static_cast<hsize_t>(l.window),
                       cfg.kind == kPackDCNet);
@@ -244,8 +254,10 @@ void write_pack_file(const PendingFile& out, const PackConfig& cfg, const AlignM
   progress.finish();
   write_etc_table(file, draws);
   write_pack_attributes(file, cfg, l, draws.size());
-  const std::vector<char> image = file_image(file, out.target());
+  std::vector<char> image = file_image(file, out.target());
   file.close();
+  detail::fix_image_superblock(image);
+  detail::stamp_pack_digest(image);
   write_pending(out, [&](std::ostream& o) {
     o.write(image.data(), static_cast<std::streamsize>(image.size()));
   });

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -33,7 +34,7 @@ struct RunState {
 
 /// One run: the task, its data and settings, and what every step uses.
 struct Run {
-  /// The run folder is cfg.resume's, else cfg.out's; Adam at cfg.lr; the key of run_key.
+  /// The run folder is cfg.resume's, else cfg.out's; cfg.optimizer at cfg.lr; the key of run_key.
   Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c, Distributed& d);
   Task& task;
   const TensorSet& train_set;
@@ -41,7 +42,7 @@ struct Run {
   const TrainConfig& cfg;
   Distributed& dist;
   std::filesystem::path dir;
-  FusedAdam optimizer;
+  std::unique_ptr<torch::optim::Optimizer> optimizer;  ///< FusedAdam, or plain SGD
   nlohmann::json key;                                  ///< what a resume must match
   int64_t per_epoch = 0, global_batch = 0, steps = 0;  ///< windows, windows per step, steps
   std::vector<std::string> val_names;

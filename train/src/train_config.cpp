@@ -22,6 +22,9 @@ Validity TrainConfig::check() const {
   if (epochs < 1) return InvalidValue{"epochs", "expected at least 1"};
   if (batch_size < 1) return InvalidValue{"batch_size", "expected at least 1"};
   if (!(lr > 0)) return InvalidValue{"lr", "expected a positive learning rate"};
+  if (optimizer != "adam" && optimizer != "sgd")
+    return InvalidValue{"optimizer",
+                        "expected adam or sgd (plain SGD, no momentum), got '" + optimizer + "'"};
   if (!(weight_decay >= 0)) return InvalidValue{"weight_decay", "expected >= 0"};
   if (!(clip_norm >= 0)) return InvalidValue{"clip_norm", "expected >= 0 (0 turns clipping off)"};
   if (schedule != "cosine" && schedule != "step" && schedule != "constant")

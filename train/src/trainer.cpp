@@ -32,6 +32,21 @@ namespace dvlinit::train {
 
 namespace detail {
 
+namespace {
+
+/// cfg.optimizer over the module's parameters at cfg.lr: FusedAdam (torch::optim::Adam's update),
+/// or plain SGD (no momentum), both with cfg.weight_decay.
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(const TrainConfig& c,
+                                                        std::vector<torch::Tensor> params) {
+  if (c.optimizer == "sgd")
+    return std::make_unique<torch::optim::SGD>(
+        std::move(params), torch::optim::SGDOptions(c.lr).weight_decay(c.weight_decay));
+  return std::make_unique<FusedAdam>(std::move(params),
+                                     torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay));
+}
+
+}  // namespace
+
 Run::Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c, Distributed& d)
     : task(t),
       train_set(tr),
@@ -39,8 +54,7 @@ Run::Run(Task& t, const TensorSet& tr, const TensorSet& va, const TrainConfig& c
       cfg(c),
       dist(d),
       dir(c.resume.empty() ? c.out : c.resume),
-      optimizer(t.module->parameters(),
-                torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay)),
+      optimizer(make_optimizer(c, t.module->parameters())),
       key(run_key(c, *t.module, d.size())) {}
 
 }  // namespace detail
@@ -102,7 +116,7 @@ std::pair<torch::Tensor, double> batch_loss(Run& r, const torch::Tensor& index) 
 void apply_gradients(Run& r) {
   if (r.cfg.clip_norm > 0)
     torch::nn::utils::clip_grad_norm_(r.task.module->parameters(), r.cfg.clip_norm);
-  r.optimizer.step();
+  r.optimizer->step();
 }
 
 /// One step's loss sum and windows over all ranks, and whether any rank was asked to stop.
@@ -117,7 +131,7 @@ StepResult local_step(Run& r, const torch::Tensor& perm, int epoch, int64_t s) {
   const int64_t b0 = s * r.global_batch, b1 = std::min(r.per_epoch, b0 + r.global_batch);
   const auto [loss, lv] = batch_loss(r, perm.slice(0, b0, b1));
   if (!std::isfinite(lv)) diverged(r, std::to_string(lv), epoch, s);
-  drop_gradients(r.optimizer);
+  drop_gradients(*r.optimizer);
   loss.backward();
   apply_gradients(r);
   return {lv * (b1 - b0), b1 - b0, false};
@@ -135,7 +149,7 @@ StepResult distributed_step(Run& r, const torch::Tensor& perm, int epoch, int64_
   const int64_t b1 = b0 + n / world + (rank < n % world ? 1 : 0);
   torch::manual_seed(step_seed(r.cfg.seed, epoch, s, r.dist.rank()) & 0x7FFFFFFFFFFFull);
   double lv = 0.0;
-  drop_gradients(r.optimizer);
+  drop_gradients(*r.optimizer);
   reducer.begin_step(static_cast<double>(b1 - b0) / n);
   if (b1 > b0) {
     auto [loss, value] = batch_loss(r, perm.slice(0, b0, b1));
@@ -174,8 +188,7 @@ EpochStats run_epoch(Run& r, int epoch, RunState& st, GradientReducer& reducer) 
   EpochStats e;
   e.started = std::chrono::steady_clock::now();
   const double lr = learning_rate(r.cfg, epoch);
-  for (auto& group : r.optimizer.param_groups())
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  for (auto& group : r.optimizer->param_groups()) group.options().set_lr(lr);
   std::vector<int64_t> order(static_cast<std::size_t>(r.train_set.size()));
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 rng(epoch_seed(r.cfg.seed, epoch));

@@ -4,6 +4,7 @@
 
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/models/metadata.hpp"
+#include "dvlinit/train/pack_reader.hpp"
 
 namespace dvlinit::train {
 
@@ -12,8 +13,10 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("out", c.out, "run folder (checkpoint.pt, metrics.csv, best.pt, the exported model)");
   b.bind("epochs", c.epochs, "maximum number of epochs");
   b.bind("batch_size", c.batch_size, "windows per optimizer step");
-  b.bind("lr", c.lr, "Adam learning rate at epoch 0");
-  b.bind("weight_decay", c.weight_decay, "Adam weight decay (L2)");
+  b.bind("lr", c.lr, "learning rate at epoch 0");
+  b.bind("optimizer", c.optimizer,
+         "adam | sgd (plain SGD, no momentum: its step scales with the gradient)");
+  b.bind("weight_decay", c.weight_decay, "weight decay (L2) of the optimizer");
   b.bind("clip_norm", c.clip_norm, "gradient clipping: maximum global L2 norm (0: off)");
   b.bind("schedule", c.schedule, "learning-rate schedule: cosine | step | constant");
   b.bind("step_epochs", c.step_epochs, "step schedule: epochs between decays");
@@ -33,6 +36,9 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("init_from", c.init_from,
          "fine-tune: start from this exported model (its architecture and normalisation; BatchNorm "
          "frozen)");
+  b.bind("no_verify", c.no_verify,
+         "read the pack without checking its digest or reading it first in a sandboxed process "
+         "(PROTOCOL section 6); a damaged file can then crash the tool");
   b.bind("dist.timeout_s", c.dist.timeout_s,
          "data-parallel: seconds after which a rank that hangs or never connects ends the run");
   b.bind("dist.bucket_mb", c.dist.bucket_mb,
@@ -59,6 +65,10 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
     b.bind("arch.dropout", a.dropout, "DCNet: dropout after each hidden FC layer");
     b.bind("arch.k_scale", a.k_scale, "DCNet: factor on the raw scale outputs");
     b.bind("arch.b_scale", a.b_scale, "DCNet: factor on the raw bias outputs [m/s]");
+    b.bind("arch.head1_dilation", a.head1_dilation,
+           "DCNet: dilation of head 1's first layer (1 for windows under 8 samples)");
+    b.bind("arch.head1_layers", a.head1_layers, "DCNet: layers of head 1 (difference head)");
+    b.bind("arch.head2_layers", a.head2_layers, "DCNet: layers of head 2 (axis-pair head)");
     b.bind("arch.objective", a.objective,
            "DCNet: terms (the true terms of each window) | velocity (the seed's "
            "calibrated-velocity loss)");
@@ -76,6 +86,7 @@ int run_training_tool(int argc, char** argv, const std::string& description,
   return run_tool(app, argc, argv, [&] {
     binder.apply();
     if (const Validity bad = cfg.check()) throw binder.error(*bad);
+    set_pack_verification(!cfg.no_verify);
     // Started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): data-parallel.
     const auto dist = join_from_environment(cfg.dist);
     spdlog::info("resolved options: {}", binder.resolved().dump());

@@ -15,8 +15,9 @@ struct TrainConfig {
   std::string out;                       ///< run folder: checkpoint, metrics.csv, best.pt, model
   int epochs = 30;                       ///< maximum number of epochs
   int batch_size = 64;                   ///< windows per step
-  double lr = 1e-3;                      ///< Adam learning rate at epoch 0
-  double weight_decay = 1e-4;            ///< Adam (L2) weight decay
+  double lr = 1e-3;                      ///< learning rate at epoch 0
+  std::string optimizer = "adam";        ///< adam (FusedAdam) | sgd (plain SGD, no momentum)
+  double weight_decay = 1e-4;            ///< (L2) weight decay of the optimizer
   double clip_norm = 5.0;                ///< gradient clipping: max global L2 norm (0: off)
   std::string schedule = "cosine";       ///< learning-rate schedule: cosine | step | constant
   int step_epochs = 10;                  ///< step schedule: epochs between decays
@@ -33,6 +34,9 @@ struct TrainConfig {
   /// Fine-tuning: start from this exported model (TorchScript, its architecture and
   /// normalisation) instead of a seeded initialisation (models/import.hpp) ("" = off).
   std::string init_from;
+  /// Read the pack without its checks before libhdf5 (the digest, the sandboxed first read;
+  /// pack_reader.hpp), with a warning.
+  bool no_verify = false;
   DistConfig dist;  ///< data-parallel settings ([dist]; used when WORLD_SIZE > 1)
   /// The first value that is out of range, by its config key.
   Validity check() const;

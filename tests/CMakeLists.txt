@@ -79,7 +79,7 @@ if(DVLINIT_WITH_TORCH)
   # one CTest per part, so that they run side by side.
   # It runs the training tools as processes; it only reads their models itself.
   dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::models NO_CTEST)
-  foreach(part equivalence resume failure)
+  foreach(part equivalence resume failure faults uneven)
     add_test(NAME distributed_${part} COMMAND test_distributed "[${part}]")
     set_tests_properties(distributed_${part} PROPERTIES TIMEOUT 300)
   endforeach()

@@ -15,6 +15,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <thread>
@@ -31,17 +32,23 @@ namespace {
 
 const std::string kPython = "/usr/bin/python3";
 
-/// A TCP port that was free a moment ago (bound to port 0 on loopback, then released).
-int free_port() {
+/// A TCP socket bound to a free port of `address` (port 0), and that port.
+std::pair<int, int> bound_socket(std::uint32_t address) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_addr.s_addr = htonl(address);
   socklen_t len = sizeof a;
   REQUIRE(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
   REQUIRE(getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+  return {fd, ntohs(a.sin_port)};
+}
+
+/// A TCP port that was free a moment ago (bound on loopback, then released).
+int free_port() {
+  const auto [fd, port] = bound_socket(INADDR_LOOPBACK);
   close(fd);
-  return ntohs(a.sin_port);
+  return port;
 }
 
 /// A child process with its stdout and stderr in a log file; killed when the test ends.
@@ -128,17 +135,25 @@ std::vector<std::string> split(const std::string& s, const std::string& args) {
 }
 
 /// Starts `world` ranks by hand (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT: rank 0 serves the
-/// store) of tool with args; rank r's output goes to log_stem.r<r>.log.
-void start_ranks(std::vector<Proc>& ranks, const std::string& tool, const std::string& args,
-                 int port, const std::filesystem::path& log_stem) {
+/// store) of tool with args_of(rank); rank r's output goes to log_stem.r<r>.log.
+void start_ranks(std::vector<Proc>& ranks, const std::string& tool,
+                 const std::function<std::string(int)>& args_of, int port,
+                 const std::filesystem::path& log_stem) {
   for (std::size_t r = 0; r < ranks.size(); ++r)
-    spawn(ranks[r], split(test::tool(tool), args),
+    spawn(ranks[r], split(test::tool(tool), args_of(static_cast<int>(r))),
           {{"RANK", std::to_string(r)},
            {"WORLD_SIZE", std::to_string(ranks.size())},
            {"MASTER_ADDR", "127.0.0.1"},
            {"MASTER_PORT", std::to_string(port)},
            {"OMP_NUM_THREADS", "1"}},
           log_stem.string() + ".r" + std::to_string(r) + ".log");
+}
+
+/// The same with the same args on every rank.
+void start_ranks(std::vector<Proc>& ranks, const std::string& tool, const std::string& args,
+                 int port, const std::filesystem::path& log_stem) {
+  start_ranks(
+      ranks, tool, [&](int) { return args; }, port, log_stem);
 }
 
 /// The rows of a metrics.csv by column name.
@@ -179,6 +194,9 @@ int64_t checkpoint_epoch(const std::filesystem::path& file) {
   return epoch.item<int64_t>();
 }
 
+/// The equivalence test's SGD learning rate: the loss falls by well over 5 % in 3 epochs.
+const std::string kSgdLr = "0.5";
+
 bool have_torchrun() { return test::run(kPython + " -c 'import torch.distributed.run'") == 0; }
 
 }  // namespace
@@ -192,8 +210,13 @@ TEST_CASE(
   const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "dcnet");
   // DCNet without dropout has no per-sample randomness and no BatchNorm: one process with the
   // global batch computes the same function, so only the order of float sums differs.
+  // Plain SGD, not Adam: Adam's step does not change when every gradient is scaled by the same
+  // factor, so gradients averaged with a wrong 1/world would pass; SGD's step is the gradient
+  // times lr, large enough here that such an error moves the curve far beyond the tolerance.
+  // No clipping and no weight decay, which would also hide a scale.
   const std::string args = "--data " + pack + " --epochs 3 --val-trajectories 4 --threads 1 " +
-                           "--arch-dropout 0 --patience 10 --dist-timeout-s 30";
+                           "--arch-dropout 0 --patience 10 --dist-timeout-s 30 " +
+                           "--optimizer sgd --lr " + kSgdLr + " --clip-norm 0 --weight-decay 0";
   std::string out;
   REQUIRE(test::run(test::tool("train_dcnet") + " " + args + " --batch-size 32 --out " + d + "/one",
                     &out) == 0);
@@ -377,4 +400,156 @@ TEST_CASE(
                       test::tool("train_resalign") + " " + args("bad", 2),
                   &out) == 1);
   CHECK_THAT(out, Contains("MASTER_ADDR: expected the address"));
+}
+
+namespace {
+
+/// The arguments of the fault runs: long enough that only the fault ends them.
+std::string fault_args(const std::string& pack, const std::string& out, int timeout_s) {
+  return "--data " + pack + " --out " + out +
+         " --epochs 1000 --patience 1000 --batch-size 4 --val-trajectories 4 --threads 1 "
+         "--arch-base-channels 8 --dist-timeout-s " +
+         std::to_string(timeout_s);
+}
+
+/// Waits until file exists (90 s at most).
+bool wait_for(const std::filesystem::path& file) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (!std::filesystem::exists(file) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return std::filesystem::exists(file);
+}
+
+/// Seconds since t0.
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+TEST_CASE(
+    "every rank failure ends the run non-zero within --dist-timeout-s + 60 s, naming the rank "
+    "and what happened; the last checkpoint stays intact",
+    "[distributed][faults]") {
+  test::TempDir dir;
+  const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "resalign");
+  const int timeout_s = 15;
+  const double limit_s = timeout_s + 60;
+
+  SECTION("a rank stopped by SIGSTOP") {
+    const auto ck = dir.path / "stop" / "checkpoint.pt";
+    std::vector<Proc> ranks(2);
+    start_ranks(ranks, "train_resalign", fault_args(pack, d + "/stop", timeout_s), free_port(),
+                dir.path / "stop");
+    REQUIRE(wait_for(ck));
+    const auto t0 = std::chrono::steady_clock::now();
+    kill(ranks[1].pid, SIGSTOP);
+    const int rc = ranks[0].wait(limit_s);
+    const std::string log = ranks[0].output();
+    INFO(log);
+    CHECK(rc == 1);
+    CHECK(since(t0) <= limit_s);
+    CHECK_THAT(log, Contains("distributed training failed on rank 0") && Contains("rank 1"));
+    CHECK(checkpoint_epoch(ck) >= 1);
+    kill(ranks[1].pid, SIGKILL);  // the stopped one (the destructor would wait for it)
+  }
+
+  SECTION("a NaN loss on one rank") {
+    // Rank 1 reads a copy of the pack whose inputs are 1e30: finite in float32, but their
+    // squares are not, so its loss is inf at the first step (DCNet on the calibrated velocity).
+    // h5py's rewrite no longer matches dvl_pack's digest: --no-verify on that rank.
+    DVLINIT_NEEDS(test::run(kPython + " -c 'import h5py'") == 0, kPython << " has no h5py");
+    const std::string dpack = tiny_pack(dir.path, "dcnet"), bad = d + "/nan.h5";
+    REQUIRE(test::run(kPython + " -c \"import h5py, shutil; shutil.copy('" + dpack + "', '" + bad +
+                      "'); f = h5py.File('" + bad +
+                      "', 'r+'); x = f['inputs']; x[...] = x[...] * 1e30; f.close()\"") == 0);
+    std::vector<Proc> ranks(2);
+    const std::string common = " --out " + d +
+                               "/nan --epochs 3 --batch-size 4 "
+                               "--val-trajectories 4 --threads 1 --arch-objective velocity "
+                               "--arch-uncertainty=false --normalize=false --dist-timeout-s " +
+                               std::to_string(timeout_s);
+    start_ranks(
+        ranks, "train_dcnet",
+        [&](int r) { return "--data " + (r == 1 ? bad + " --no-verify" : dpack) + common; },
+        free_port(), dir.path / "nan");
+    for (int r = 0; r < 2; ++r) {
+      const int rc = ranks[r].wait(limit_s);
+      INFO("rank " << r << ": " << ranks[r].output());
+      CHECK(rc == 1);
+      CHECK_THAT(ranks[r].output(), Contains("training diverged"));
+    }
+    CHECK_THAT(ranks[1].output(), Contains("on rank 1"));
+    CHECK_THAT(ranks[0].output(), Contains("not finite on 1 other rank(s)"));
+  }
+
+  SECTION("a rank whose data fails to load") {
+    std::vector<Proc> ranks(2);
+    start_ranks(
+        ranks, "train_resalign",
+        [&](int r) {
+          return fault_args(r == 1 ? d + "/missing.h5" : pack, d + "/load", timeout_s);
+        },
+        free_port(), dir.path / "load");
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < 2; ++r) {
+      const int rc = ranks[r].wait(limit_s);
+      INFO("rank " << r << ": " << ranks[r].output());
+      CHECK(rc == 1);
+    }
+    CHECK(since(t0) <= limit_s);
+    CHECK_THAT(ranks[1].output(), Contains("missing.h5"));
+    CHECK_THAT(ranks[0].output(), Contains("rank 1") && Contains("missing.h5"));
+  }
+
+  SECTION("the master port already taken") {
+    // Another program listens on the port: rank 0 cannot serve the store there.
+    const auto [fd, port] = bound_socket(INADDR_ANY);
+    REQUIRE(listen(fd, 4) == 0);
+    std::vector<Proc> ranks(2);
+    start_ranks(ranks, "train_resalign", fault_args(pack, d + "/port", timeout_s), port,
+                dir.path / "port");
+    const auto t0 = std::chrono::steady_clock::now();
+    const int rc0 = ranks[0].wait(limit_s);
+    INFO("rank 0: " << ranks[0].output());
+    CHECK(rc0 == 1);
+    CHECK(since(t0) <= limit_s);
+    CHECK_THAT(ranks[0].output(), Contains(std::to_string(port)));
+    const int rc1 = ranks[1].wait(limit_s);
+    INFO("rank 1: " << ranks[1].output());
+    CHECK(rc1 != 0);
+    CHECK(rc1 < 128);
+    close(fd);
+  }
+}
+
+TEST_CASE("an uneven split of a global batch trains as one process does", "[distributed][uneven]") {
+  // 45 windows a epoch at a global batch of 32: a step of 32 (16 + 16), then one of 13 (7 + 6):
+  // each rank's gradient weighted by its part, as one process with the whole batch.
+  test::TempDir dir;
+  const std::string d = dir.path.string(), pack = tiny_pack(dir.path, "dcnet");
+  const std::string args = "--data " + pack + " --epochs 3 --val-trajectories 4 --threads 1 " +
+                           "--arch-dropout 0 --patience 10 --dist-timeout-s 30 " +
+                           "--max-epoch-fraction 0.75 --optimizer sgd --lr " + kSgdLr +
+                           " --clip-norm 0 --weight-decay 0";
+  std::string out;
+  REQUIRE(test::run(test::tool("train_dcnet") + " " + args + " --batch-size 32 --out " + d + "/one",
+                    &out) == 0);
+  std::vector<Proc> ranks(2);
+  start_ranks(ranks, "train_dcnet", args + " --batch-size 16 --out " + d + "/two", free_port(),
+              dir.path / "two");
+  for (auto& p : ranks) {
+    INFO(p.output());
+    REQUIRE(p.wait(120) == 0);
+  }
+  const auto one = metrics(dir.path / "one" / "metrics.csv");
+  const auto two = metrics(dir.path / "two" / "metrics.csv");
+  REQUIRE(one.size() == 3);
+  REQUIRE(two.size() == 3);
+  for (std::size_t e = 0; e < one.size(); ++e)
+    for (const char* k : {"train_loss", "val_loss"}) {
+      INFO("epoch " << e + 1 << " " << k << ": 1 rank " << one[e].at(k) << ", 2 ranks "
+                    << two[e].at(k));
+      CHECK(two[e].at(k) == Approx(one[e].at(k)).epsilon(1e-5));
+    }
 }

@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Rewrites the seed corpus of fuzz_pack (corpus/pack/*.h5): small valid packs
-# written by dvl_pack from a short simulated trajectory (dvl_simulate). Run it
+# written by dvl_pack from a short simulated trajectory (dvl_simulate), each with
+# its digest in the HDF5 user block (PROTOCOL section 6). The nodigest_*.h5 seeds
+# are the same packs as dvl_pack wrote them before the digest (2026-12-22), kept
+# so that the fuzzer also mutates packs read through the sandbox. Run it
 # by hand after a change of the pack layout, with a build that has both tools:
 #   tests/fuzz/make_pack_seeds.sh build/bin
 set -euo pipefail

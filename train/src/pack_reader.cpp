@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "dvlinit/core/csv.hpp"
@@ -250,6 +251,107 @@ bool& verify_by_default() {
 
 void set_pack_verification(bool verify) { verify_by_default() = verify; }
 
+namespace {
+
+/// PackData as bytes (the sandbox's child to the parent, same binary, same machine): each field
+/// in order, a vector as its length then its elements, a string likewise.
+class ByteWriter {
+ public:
+  template <class T>
+  void put(const T& v) {
+    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  template <class T>
+  void put_vector(const std::vector<T>& v) {
+    put(static_cast<std::uint64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void put_string(const std::string& s) {
+    put(static_cast<std::uint64_t>(s.size()));
+    out_ += s;
+  }
+  std::string take() { return std::move(out_); }
+
+ private:
+  std::string out_;
+};
+
+class ByteReader {
+ public:
+  ByteReader(const std::string& bytes, const std::string& file) : b_(bytes), file_(file) {}
+  template <class T>
+  void get(T& v) {
+    need(sizeof v);
+    std::memcpy(&v, b_.data() + at_, sizeof v);
+    at_ += sizeof v;
+  }
+  template <class T>
+  void get_vector(std::vector<T>& v) {
+    std::uint64_t n = 0;
+    get(n);
+    if (n > (b_.size() - at_) / sizeof(T)) short_read();
+    v.resize(n);
+    std::memcpy(v.data(), b_.data() + at_, n * sizeof(T));
+    at_ += n * sizeof(T);
+  }
+  void get_string(std::string& s) {
+    std::uint64_t n = 0;
+    get(n);
+    need(n);
+    s.assign(b_.data() + at_, n);
+    at_ += n;
+  }
+  void done() const {
+    if (at_ != b_.size()) short_read();
+  }
+
+ private:
+  void need(std::uint64_t n) const {
+    if (n > b_.size() - at_) short_read();
+  }
+  [[noreturn]] void short_read() const {
+    fail(file_, "pack file: the sandboxed read handed over " + std::to_string(b_.size()) +
+                    " bytes that are not a whole pack (the child was cut short?)");
+  }
+  const std::string& b_;
+  const std::string& file_;
+  std::size_t at_ = 0;
+};
+
+std::string pack_data_bytes(const PackData& p) {
+  ByteWriter w;
+  w.put(p.window);
+  w.put(p.rate_hz);
+  w.put_string(p.kind);
+  w.put_string(p.protocol);
+  w.put_string(p.source);
+  w.put(p.seed);
+  for (const auto* v : {&p.inputs, &p.euler_deg, &p.scale, &p.bias_beam}) w.put_vector(*v);
+  for (const auto* v : {&p.trajectory, &p.etc_index, &p.start_index}) w.put_vector(*v);
+  w.put(static_cast<std::uint64_t>(p.n));
+  return w.take();
+}
+
+PackData unpack_data(const std::string& bytes, const std::string& file) {
+  ByteReader r(bytes, file);
+  PackData p;
+  r.get(p.window);
+  r.get(p.rate_hz);
+  r.get_string(p.kind);
+  r.get_string(p.protocol);
+  r.get_string(p.source);
+  r.get(p.seed);
+  for (auto* v : {&p.inputs, &p.euler_deg, &p.scale, &p.bias_beam}) r.get_vector(*v);
+  for (auto* v : {&p.trajectory, &p.etc_index, &p.start_index}) r.get_vector(*v);
+  std::uint64_t n = 0;
+  r.get(n);
+  p.n = static_cast<std::size_t>(n);
+  r.done();
+  return p;
+}
+
+}  // namespace
+
 PackData read_pack(const fs::path& path, const PackExpect& expect) {
   const std::string f = path.string();
   std::error_code ec;
@@ -265,12 +367,16 @@ PackData read_pack(const fs::path& path, const PackExpect& expect) {
   }
   // The digest is checked by plain C++ before libhdf5 sees a byte; a file without one (h5py,
   // an older dvl_pack) is read first in a child process, whose crash is only an error here.
+  // (The child does the whole read and hands over the data: libhdf5 never reads such a file in
+  // this process, so a damaged one's over-read, which need not crash, stays in the child.)
   if (detail::check_pack_digest(path) == detail::PackDigest::absent) {
-    // 2 GiB over the tool's own address space, plus room for the datasets of a large pack.
+    // 2 GiB over the tool's own address space, plus room for the datasets of a large pack and
+    // their copy for the pipe.
     detail::SandboxLimits limits;
-    if (const std::uintmax_t size = fs::file_size(path, ec); !ec) limits.memory_bytes += 8 * size;
-    detail::run_sandboxed(
-        f, [&] { read_checked(path, expect); }, limits);
+    if (const std::uintmax_t size = fs::file_size(path, ec); !ec) limits.memory_bytes += 16 * size;
+    return unpack_data(detail::run_sandboxed(
+                           f, [&] { return pack_data_bytes(read_checked(path, expect)); }, limits),
+                       f);
   }
   return read_checked(path, expect);
 }

@@ -54,7 +54,7 @@ void write_all(int fd, const std::string& s) {
 
 /// The child: limits, the read, its outcome as exit code and message. Never returns.
 [[noreturn]] void child(int fd, unsigned long long as_limit, const SandboxLimits& limits,
-                        const std::function<void()>& read) {
+                        const std::function<std::string()>& read) {
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a killed tool leaves no reader behind
   // The kernel's default for every signal that ends it: a handler of the parent's (a test
   // framework's crash report, the tools' stop handlers, a sanitizer's) must not run here.
@@ -73,7 +73,7 @@ void write_all(int fd, const std::string& s) {
   ::alarm(limits.wall_seconds);
   int code = kChildOk;
   try {
-    read();
+    write_all(fd, read());  // the result for the parent (a short write: the parent refuses it)
   } catch (const std::bad_alloc&) {
     code = kChildNoMemory;
   } catch (const std::exception& e) {
@@ -125,8 +125,8 @@ void report(const std::string& file, int status, const std::string& message,
 
 }  // namespace
 
-void run_sandboxed(const std::string& file, const std::function<void()>& read,
-                   const SandboxLimits& limits) {
+std::string run_sandboxed(const std::string& file, const std::function<std::string()>& read,
+                          const SandboxLimits& limits) {
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0)
     fail(file, std::string("cannot start the sandboxed read (pipe: ") + std::strerror(errno) + ")");
@@ -159,6 +159,7 @@ void run_sandboxed(const std::string& file, const std::function<void()>& read,
     if (errno != EINTR)
       fail(file, std::string("lost the sandboxed read (waitpid: ") + std::strerror(errno) + ")");
   report(file, status, message, limits);
+  return message;
 }
 
 }  // namespace dvlinit::train::detail

@@ -16,11 +16,12 @@ struct SandboxLimits {
 };
 
 /// Runs read() in a forked child (fork without exec: the child calls only libhdf5 and our
-/// reading code, then _exit; it never logs, flushes stdio or touches torch). A DataError or
+/// reading code, then _exit; it never logs, flushes stdio or touches torch) and returns the bytes
+/// it returned, through a pipe: the parent never runs read() itself, so libhdf5 never reads the
+/// file in the parent (a damaged file's silent over-read stays in the child too). A DataError or
 /// std::runtime_error in the child is rethrown here as a DataError with its message; a child
 /// killed by a signal (a crash), or past a limit, is a DataError naming `file` and what happened.
-/// The parent never runs read() itself here.
-void run_sandboxed(const std::string& file, const std::function<void()>& read,
-                   const SandboxLimits& limits = {});
+std::string run_sandboxed(const std::string& file, const std::function<std::string()>& read,
+                          const SandboxLimits& limits = {});
 
 }  // namespace dvlinit::train::detail

@@ -336,6 +336,24 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
   }
 }
 
+namespace {
+
+/// A folder for dvl_benchmark on stand-ins: simulated data (d/sim), a table of one ETC
+/// (d/etcs.toml) and stand-ins of its true terms (d/models).
+void benchmark_folder(const std::filesystem::path& d, const noise::Etc& etc) {
+  std::string out;
+  const int rc =
+      test::run(test::tool("dvl_simulate") + " --all-scenarios --seed 1 --duration-s 300 --out " +
+                    (d / "sim").string(),
+                &out);
+  INFO(out);
+  REQUIRE(rc == 0);
+  std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
+  write_standins(d / "models", standin_of(true_terms(etc)));
+}
+
+}  // namespace
+
 TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
           "[standin][benchmark]") {
   // On ETC1iso the true terms are the oracle (delta = 0): the full row's correction equals the
@@ -345,14 +363,9 @@ TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
   test::TempDir dir;
   const auto d = dir.path;
   std::string out;
-  REQUIRE(test::run(test::tool("dvl_simulate") +
-                        " --all-scenarios --seed 1 --duration-s 300 --out " + (d / "sim").string(),
-                    &out) == 0);
   const noise::Etc etc = isotropic(paper_etc("ETC1"));
-  std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
+  benchmark_folder(d, etc);
   std::ofstream(d / "pinned.toml") << pipeline::profile_toml(pinned_profile(etc));
-  write_standins(d / "models", standin_of(true_terms(etc)));
-  INFO(out);
   REQUIRE(test::run(test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +
                         (d / "etcs.toml").string() +
                         " --calib 1 --eval 2,3,4,5 --repeats 2 --methods " +
@@ -465,12 +478,8 @@ TEST_CASE("stand-ins: dvl_benchmark's default rows hold the seed rows its seed f
   test::TempDir dir;
   const auto d = dir.path;
   std::string out;
-  REQUIRE(test::run(test::tool("dvl_simulate") +
-                        " --all-scenarios --seed 1 --duration-s 300 --out " + (d / "sim").string(),
-                    &out) == 0);
   const noise::Etc etc = paper_etc("ETC1");
-  std::ofstream(d / "etcs.toml") << noise::format_etc_table({etc});
-  write_standins(d / "models", standin_of(true_terms(etc)));
+  benchmark_folder(d, etc);
   std::filesystem::create_directories(d / "models" / "seed");
   test::write_standin_resalignnet(d / "models" / "seed" / "resalignnet.pt",
                                   true_terms(etc).euler_deg, Vec3::Constant(1.0), kWindow);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 
 #include "dvlinit/core/atomic_file.hpp"
@@ -603,53 +604,54 @@ nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep) {
   return j;
 }
 
+namespace {
+
+/// One sweep table: a row per window length, a column per method; cell gives a method's text at
+/// a point, empty for `-`.
+void sweep_table(
+    std::ostringstream& md, const nlohmann::ordered_json& sweep,
+    const std::vector<std::string>& methods,
+    const std::function<std::string(const nlohmann::ordered_json&, const std::string&)>& cell) {
+  md << "| window [s] |";
+  for (const auto& m : methods) md << ' ' << m << " |";
+  md << "\n|---|";
+  for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
+  md << '\n';
+  for (const auto& p : sweep) {
+    md << "| " << p["window_s"].get<double>() << " |";
+    for (const auto& m : methods) {
+      const std::string c = cell(p, m);
+      md << ' ' << (c.empty() ? "-" : c) << " |";
+    }
+    md << '\n';
+  }
+}
+
+}  // namespace
+
 std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
                            const std::vector<std::string>& methods) {
   const auto j = sweep_json(sweep);
   std::ostringstream md;
   md << "## VRMSE [m/s] and alignment error [deg] against the calibration window length\n\n"
      << "Averaged over the ETCs; `-` where a method cannot run (the networks need at least their "
-        "window).\n\n| window [s] |";
-  for (const auto& m : methods) md << ' ' << m << " |";
-  md << "\n|---|";
-  for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
-  md << '\n';
-  for (const auto& p : j) {
-    md << "| " << p["window_s"].get<double>() << " |";
-    for (const auto& m : methods) {
-      if (!p["average"].contains(m)) {
-        md << " - |";
-        continue;
-      }
-      const auto& a = p["average"][m];
-      md << ' ' << fmt(a["vrmse_mean"].get<double>());
-      if (a.contains("align_err_deg"))
-        md << " (" << fmt(a["align_err_deg"].get<double>(), 2) << " deg)";
-      md << " |";
-    }
-    md << '\n';
-  }
+        "window).\n\n";
+  sweep_table(md, j, methods, [](const nlohmann::ordered_json& p, const std::string& m) {
+    if (!p["average"].contains(m)) return std::string();
+    const auto& a = p["average"][m];
+    std::string c = fmt(a["vrmse_mean"].get<double>());
+    if (a.contains("align_err_deg")) c += " (" + fmt(a["align_err_deg"].get<double>(), 2) + " deg)";
+    return c;
+  });
   md << "\n## Median 1-sigma roll / pitch / yaw [deg] against the calibration window length\n\n"
      << "Over the ETCs and repeats; the time a method takes to reach a given sigma. `-`: the "
-        "method cannot run there or states no sigma.\n\n| window [s] |";
-  for (const auto& m : methods) md << ' ' << m << " |";
-  md << "\n|---|";
-  for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
-  md << '\n';
-  for (const auto& p : j) {
-    md << "| " << p["window_s"].get<double>() << " |";
-    for (const auto& m : methods) {
-      const auto& s = p["median_sigma"].value(m, nlohmann::ordered_json());
-      if (s.is_null() || s["yaw_deg"].is_null()) {
-        md << " - |";
-        continue;
-      }
-      md << ' ' << fmt(s["roll_deg"].get<double>(), 2) << " / "
-         << fmt(s["pitch_deg"].get<double>(), 2) << " / " << fmt(s["yaw_deg"].get<double>(), 2)
-         << " |";
-    }
-    md << '\n';
-  }
+        "method cannot run there or states no sigma.\n\n";
+  sweep_table(md, j, methods, [](const nlohmann::ordered_json& p, const std::string& m) {
+    const auto& s = p["median_sigma"].value(m, nlohmann::ordered_json());
+    if (s.is_null() || s["yaw_deg"].is_null()) return std::string();
+    return fmt(s["roll_deg"].get<double>(), 2) + " / " + fmt(s["pitch_deg"].get<double>(), 2) +
+           " / " + fmt(s["yaw_deg"].get<double>(), 2);
+  });
   return md.str();
 }
 

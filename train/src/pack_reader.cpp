@@ -253,21 +253,21 @@ void set_pack_verification(bool verify) { verify_by_default() = verify; }
 
 namespace {
 
-/// PackData as bytes (the sandbox's child to the parent, same binary, same machine): each field
-/// in order, a vector as its length then its elements, a string likewise.
+/// PackData as bytes (the sandbox's child to the parent, same binary, same machine): its fields
+/// in the order of pack_fields, a vector or a string as its length then its elements.
 class ByteWriter {
  public:
   template <class T>
-  void put(const T& v) {
+  void operator()(const T& v) {
     out_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
   template <class T>
-  void put_vector(const std::vector<T>& v) {
-    put(static_cast<std::uint64_t>(v.size()));
+  void operator()(const std::vector<T>& v) {
+    (*this)(static_cast<std::uint64_t>(v.size()));
     out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
-  void put_string(const std::string& s) {
-    put(static_cast<std::uint64_t>(s.size()));
+  void operator()(const std::string& s) {
+    (*this)(static_cast<std::uint64_t>(s.size()));
     out_ += s;
   }
   std::string take() { return std::move(out_); }
@@ -280,23 +280,23 @@ class ByteReader {
  public:
   ByteReader(const std::string& bytes, const std::string& file) : b_(bytes), file_(file) {}
   template <class T>
-  void get(T& v) {
+  void operator()(T& v) {
     need(sizeof v);
     std::memcpy(&v, b_.data() + at_, sizeof v);
     at_ += sizeof v;
   }
   template <class T>
-  void get_vector(std::vector<T>& v) {
+  void operator()(std::vector<T>& v) {
     std::uint64_t n = 0;
-    get(n);
+    (*this)(n);
     if (n > (b_.size() - at_) / sizeof(T)) short_read();
     v.resize(n);
     std::memcpy(v.data(), b_.data() + at_, n * sizeof(T));
     at_ += n * sizeof(T);
   }
-  void get_string(std::string& s) {
+  void operator()(std::string& s) {
     std::uint64_t n = 0;
-    get(n);
+    (*this)(n);
     need(n);
     s.assign(b_.data() + at_, n);
     at_ += n;
@@ -318,34 +318,35 @@ class ByteReader {
   std::size_t at_ = 0;
 };
 
+/// Every field of a PackData, in one order, for the writer and the reader alike.
+template <class Pack, class Io>
+void pack_fields(Pack& p, Io& io) {
+  io(p.window);
+  io(p.rate_hz);
+  io(p.kind);
+  io(p.protocol);
+  io(p.source);
+  io(p.seed);
+  io(p.inputs);
+  io(p.euler_deg);
+  io(p.scale);
+  io(p.bias_beam);
+  io(p.trajectory);
+  io(p.etc_index);
+  io(p.start_index);
+  io(p.n);
+}
+
 std::string pack_data_bytes(const PackData& p) {
   ByteWriter w;
-  w.put(p.window);
-  w.put(p.rate_hz);
-  w.put_string(p.kind);
-  w.put_string(p.protocol);
-  w.put_string(p.source);
-  w.put(p.seed);
-  for (const auto* v : {&p.inputs, &p.euler_deg, &p.scale, &p.bias_beam}) w.put_vector(*v);
-  for (const auto* v : {&p.trajectory, &p.etc_index, &p.start_index}) w.put_vector(*v);
-  w.put(static_cast<std::uint64_t>(p.n));
+  pack_fields(p, w);
   return w.take();
 }
 
 PackData unpack_data(const std::string& bytes, const std::string& file) {
   ByteReader r(bytes, file);
   PackData p;
-  r.get(p.window);
-  r.get(p.rate_hz);
-  r.get_string(p.kind);
-  r.get_string(p.protocol);
-  r.get_string(p.source);
-  r.get(p.seed);
-  for (auto* v : {&p.inputs, &p.euler_deg, &p.scale, &p.bias_beam}) r.get_vector(*v);
-  for (auto* v : {&p.trajectory, &p.etc_index, &p.start_index}) r.get_vector(*v);
-  std::uint64_t n = 0;
-  r.get(n);
-  p.n = static_cast<std::size_t>(n);
+  pack_fields(p, r);
   r.done();
   return p;
 }

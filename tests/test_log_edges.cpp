@@ -6,6 +6,7 @@
 // tests/test_infer.cpp's, a bag of our writer is cut off here. The library (logs::read_log)
 // gives the numbers; dvl_infer the user-visible errors (exit 1-127, stderr naming the
 // file, topic or line).
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <fstream>
@@ -480,6 +481,36 @@ TEST_CASE("Log edges: files cut off mid-record", "[logs][edges]") {
     std::ofstream(d / "plain.csv") << "time,dvl_x,dvl_y,dvl_z\n0,2,0,0\n1,2,0,0\n2,2.0";
     CHECK_THAT(infer.refused(d.string() + "/plain.csv"),
                Contains("plain.csv:4: expected 4 columns, got 2"));
+  }
+  SECTION("CSV, inside the last number of its last line: read, with a warning naming the line") {
+    // The cut leaves every cell a number ("-0.02875936340" cut to "-0.0287593634"): only the
+    // missing final newline tells it from a whole file.
+    write_map(d / "map.toml", "frd", "flu");
+    write_csv(d / "full.csv", rec, BodyFrame::frd, BodyFrame::flu);
+    std::string text;
+    {
+      std::ifstream in(d / "full.csv", std::ios::binary);
+      text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    REQUIRE(text.back() == '\n');
+    const auto lines = static_cast<long>(std::count(text.begin(), text.end(), '\n'));
+    std::ofstream(d / "cut.csv", std::ios::binary) << text.substr(0, text.size() - 3);
+    LogOptions o;
+    o.csv_map = d / "map.toml";
+    CHECK(read_log((d / "full.csv").string(), o).warnings.empty());
+    const VehicleLog cut_log = read_log((d / "cut.csv").string(), o);
+    REQUIRE(cut_log.warnings.size() == 1);  // once, though the DVL and the reference share it
+    CHECK_THAT(cut_log.warnings[0], Contains("cut.csv:" + std::to_string(lines) +
+                                             ": the last row has no final newline"));
+    infer(d.string() + "/cut.csv --csv-map " + d.string() + "/map.toml", "cut");
+    CHECK_THAT(infer.out, Contains("cut.csv:" + std::to_string(lines) + ": the last row has no"));
+    // The plain layout alike; a final newline, or blank lines after it, give no warning.
+    std::ofstream(d / "plain.csv") << "time,dvl_x,dvl_y,dvl_z\n0,2,0,0\n1,2,0,0\n2,2,0,0.0";
+    const VehicleLog plain = read_log((d / "plain.csv").string(), {});
+    REQUIRE(plain.warnings.size() == 1);
+    CHECK_THAT(plain.warnings[0], Contains("plain.csv:4: the last row has no final newline"));
+    std::ofstream(d / "whole.csv") << "time,dvl_x,dvl_y,dvl_z\n0,2,0,0\n1,2,0,0\n2,2,0,0.05\n\n \n";
+    CHECK(read_log((d / "whole.csv").string(), {}).warnings.empty());
   }
   SECTION("MCAP, in the middle of a chunk: a warning and the messages of the complete chunks") {
     // 4 kB chunks: about 60 of them; the file cut at 60 %, inside one.

@@ -78,6 +78,14 @@ Cell read_cell(const std::string& f, double& v) {
   return Cell::number;
 }
 
+/// The number of text's last line when it holds something and has no final newline, else 0
+/// (lines is the text's reader, past its last line).
+long unterminated(std::string_view text, const Lines& lines) {
+  const auto nl = text.rfind('\n');
+  const std::string_view tail = nl == std::string_view::npos ? text : text.substr(nl + 1);
+  return trim(tail).empty() ? 0 : lines.number;
+}
+
 std::string read_text(const std::filesystem::path& file) {
   if (auto text = read_whole_file(file)) return std::move(*text);
   throw DataError(file.string(), 0, 0,
@@ -98,6 +106,13 @@ int CsvTable::find(const std::string& name) const {
   for (std::size_t i = 0; i < header.size(); ++i)
     if (header[i] == name) return static_cast<int>(i);
   return -1;
+}
+
+std::string CsvTable::end_warning() const {
+  if (unterminated_line == 0) return {};
+  return file + ":" + std::to_string(unterminated_line) +
+         ": the last row has no final newline: if the file was cut off, that row may have been "
+         "cut inside its last number, which still reads as a number; check it";
 }
 
 CsvTable parse_csv(const std::string& text, const std::string& file,
@@ -144,6 +159,7 @@ CsvTable parse_csv(const std::string& text, const std::string& file,
       table.columns[c].push_back(v);
     }
   }
+  if (table.rows() > 0) table.unterminated_line = unterminated(text, lines);
   return table;
 }
 
@@ -183,6 +199,7 @@ CsvTable parse_csv_columns(const std::string& text, const std::string& file,
       table.columns[c].push_back(v);
     }
   }
+  if (table.rows() > 0) table.unterminated_line = unterminated(text, lines);
   return table;
 }
 

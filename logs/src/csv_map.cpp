@@ -1,5 +1,6 @@
 #include "dvlinit/logs/csv_map.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "dvlinit/core/csv.hpp"
@@ -67,15 +68,19 @@ std::string substitute(std::string pattern, const std::filesystem::path& log) {
 }
 
 /// One stream of the map from its file: rows with all value cells empty carry no sample; a row
-/// with some but not all is an error naming the line.
+/// with some but not all is an error naming the line. A file whose last row has no final newline
+/// adds its warning to warnings (once per file).
 Stream read_mapped_stream(const CsvStreamMap& m, const std::filesystem::path& log_file,
-                          const std::string& what) {
+                          const std::string& what, std::vector<std::string>& warnings) {
   const std::filesystem::path file =
       m.file.empty() ? log_file : std::filesystem::path(substitute(m.file, log_file));
   std::vector<std::string> cols{m.time};
   cols.insert(cols.end(), m.columns.begin(), m.columns.end());
   if (!m.valid.empty()) cols.push_back(m.valid);
   const CsvTable t = read_csv_columns(file, cols);
+  if (const std::string w = t.end_warning();
+      !w.empty() && std::find(warnings.begin(), warnings.end(), w) == warnings.end())
+    warnings.push_back(w);
   Stream s;
   s.source =
       t.file + " (" + what + ": " + m.columns[0] + ", " + m.columns[1] + ", " + m.columns[2] + ")";
@@ -143,13 +148,13 @@ VehicleLog read_mapped_log(const std::filesystem::path& log_file, const CsvMap& 
   log.name = log_file.stem().string();
   log.source = log_file.string();
   log.format = "csv-map";
-  log.dvl = read_mapped_stream(map.dvl, log_file, "dvl");
-  log.ref = read_mapped_stream(map.reference, log_file, "reference");
+  log.dvl = read_mapped_stream(map.dvl, log_file, "dvl", log.warnings);
+  log.ref = read_mapped_stream(map.reference, log_file, "reference", log.warnings);
   if (map.angular_rate) {
     // Rates of an FLU body are turned like every other body vector.
     CsvStreamMap rates = *map.angular_rate;
     rates.frame = map.reference.frame;
-    log.omega = read_mapped_stream(rates, log_file, "angular_rate");
+    log.omega = read_mapped_stream(rates, log_file, "angular_rate", log.warnings);
   }
   log.body_frame = map.reference.frame;
   log.dvl_axes = body_frame_name(map.dvl.frame);

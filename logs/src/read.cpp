@@ -162,6 +162,7 @@ VehicleLog read_any_log(const std::string& spec, const LogOptions& options) {
     return v;
   };
   VehicleLog log = regular_log(p.stem().string(), t.file, "csv", t.columns[0], rate_hz, series(1));
+  if (const std::string w = t.end_warning(); !w.empty()) log.warnings.push_back(w);
   if (with_ref) {
     log.ref = stream_of(t.file + " (reference)", t.columns[0], series(4));
     check_stream(*log.ref);

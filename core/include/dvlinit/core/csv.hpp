@@ -13,9 +13,15 @@ struct CsvTable {
   std::string file;                          ///< path it was read from
   std::vector<std::string> header;           ///< column names, trimmed
   std::vector<std::vector<double>> columns;  ///< one vector per column
+  /// The line of the last row when it has no final newline, else 0. A file cut off inside the
+  /// last number of its last row ("-0.02875936340" cut to "-0.0287593634") still parses, so
+  /// this is the only trace such a cut leaves; the log readers warn of it (end_warning).
+  long unterminated_line = 0;
   std::size_t rows() const { return columns.empty() ? 0 : columns.front().size(); }
   /// Index of a column by name, or -1.
   int find(const std::string& name) const;
+  /// "FILE:LINE: the last row has no final newline: ..." when unterminated_line is set, else "".
+  std::string end_warning() const;
 };
 
 /// Reads a CSV file. If expected_header is non-empty the header must match it

@@ -514,7 +514,11 @@ TEST_CASE(
     INFO("rank 0: " << ranks[0].output());
     CHECK(rc0 == 1);
     CHECK(since(t0) <= limit_s);
-    CHECK_THAT(ranks[0].output(), Contains(std::to_string(port)));
+    // It says it could not serve the store there: not a timeout connecting to whatever listens.
+    CHECK_THAT(ranks[0].output(),
+               Contains("rank 0 could not serve the rendezvous store at 127.0.0.1:" +
+                        std::to_string(port)) &&
+                   Contains("is MASTER_PORT free?"));
     const int rc1 = ranks[1].wait(limit_s);
     INFO("rank 1: " << ranks[1].output());
     CHECK(rc1 != 0);

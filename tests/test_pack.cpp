@@ -698,7 +698,9 @@ TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash i
           "[io][pack][digest]") {
   H5::Exception::dontPrint();
   TempDir dir;
-  SECTION("a pack written by h5py reads through the sandbox, the same as dvl_pack's") {
+  SECTION(
+      "a pack written by h5py reads through the sandbox, the same as dvl_pack's; sealed, by "
+      "its digest") {
     DVLINIT_NEEDS(test::run("/usr/bin/python3 -c 'import h5py'") == 0,
                   "/usr/bin/python3 cannot import h5py");
     TempDir data;
@@ -723,6 +725,40 @@ TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash i
     CHECK(p.n == a.n);
     CHECK(p.inputs == a.inputs);
     CHECK(p.trajectory == a.trajectory);
+    // scripts/seal_pack.py gives it dvl_pack's digest (copied into a file with a user block):
+    // read by its digest now, so a flipped byte is the digest's error, before libhdf5.
+    const std::string seal = "/usr/bin/python3 '" DVLINIT_SOURCE_DIR "/scripts/seal_pack.py' ";
+    const fs::path sealed = dir.path / "sealed.h5";
+    REQUIRE(test::run(seal + "'" + theirs.string() + "' --out '" + sealed.string() + "'", &out) ==
+            0);
+    CHECK_THAT(out, Contains("sealed (copied into a file with a 512-byte user block)"));
+    REQUIRE(file_bytes(sealed).compare(0, 20, "dvlinit-pack-digest\n") == 0);
+    const train::PackData q = train::read_pack(sealed);
+    CHECK(q.n == a.n);
+    CHECK(q.inputs == a.inputs);
+    CHECK(q.trajectory == a.trajectory);
+    CHECK(test::run(seal + "--check '" + sealed.string() + "'", &out) == 0);
+    std::string bytes = file_bytes(sealed);
+    bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 0x01);
+    std::ofstream(sealed, std::ios::binary | std::ios::trunc) << bytes;
+    CHECK_THROWS_WITH(train::read_pack(sealed), Contains("the SHA-256 digest does not match"));
+    CHECK(test::run(seal + "--check '" + sealed.string() + "'", &out) == 1);
+    CHECK_THAT(out, Contains("the SHA-256 digest does not match"));
+    // A file h5py created with an empty 512-byte user block is sealed in place.
+    REQUIRE(test::run("/usr/bin/python3 -c \"import h5py, sys; s = h5py.File(sys.argv[1], 'r'); "
+                      "d = h5py.File(sys.argv[2], 'w', userblock_size=512); "
+                      "[s.copy(k, d) for k in s]; [d.attrs.create(k, s.attrs[k], "
+                      "dtype=s.attrs.get_id(k).dtype) for k in s.attrs]; d.close()\" '" +
+                          theirs.string() + "' '" + sealed.string() + "'",
+                      &out) == 0);
+    REQUIRE(test::run(seal + "'" + sealed.string() + "'", &out) == 0);
+    CHECK_THAT(out, Contains("sealed (its empty user block filled)"));
+    CHECK(train::read_pack(sealed).inputs == a.inputs);
+    // Not HDF5: refused, naming the file; nothing written.
+    std::ofstream(dir.path / "text.h5") << "not a pack\n";
+    CHECK(test::run(seal + "'" + (dir.path / "text.h5").string() + "'", &out) == 1);
+    CHECK_THAT(out, Contains("text.h5: expected an HDF5 file"));
+    CHECK(file_bytes(dir.path / "text.h5") == "not a pack\n");
   }
   SECTION("the inputs that crash or overflow libhdf5 1.10.8 give clear errors, never a crash") {
     const fs::path regressions = fs::path(DVLINIT_SOURCE_DIR) / "tests/fuzz/regressions/pack";

@@ -14,6 +14,8 @@
 /// Contract: every failure is a std::runtime_error (DataError) naming the file;
 /// an accepted pack has consistent sizes and finite inputs. A crash in this
 /// process is a finding (see tests/fuzz/README.md).
+#include <spdlog/spdlog.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -25,6 +27,9 @@
 using namespace dvlinit;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  // read_pack's log lines (a file without a digest, --no-verify) would be one per input.
+  static const bool quiet = (spdlog::set_level(spdlog::level::err), true);
+  (void)quiet;
   const std::filesystem::path file = fuzz::scratch_dir("pack") / "pack.h5";
   fuzz::write_bytes(file, reinterpret_cast<const char*>(data), size);
   try {

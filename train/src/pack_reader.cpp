@@ -371,6 +371,10 @@ PackData read_pack(const fs::path& path, const PackExpect& expect) {
   // (The child does the whole read and hands over the data: libhdf5 never reads such a file in
   // this process, so a damaged one's over-read, which need not crash, stays in the child.)
   if (detail::check_pack_digest(path) == detail::PackDigest::absent) {
+    spdlog::info(
+        "{}: no digest (written by h5py, or by an older dvl_pack): read in a sandboxed child "
+        "process first; scripts/seal_pack.py adds one",
+        f);
     // 2 GiB over the tool's own address space, plus room for the datasets of a large pack and
     // their copy for the pipe.
     detail::SandboxLimits limits;

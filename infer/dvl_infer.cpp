@@ -277,10 +277,10 @@ void log_estimate(const Options& o, const pipeline::Correction& shown, logs::Bod
         at_prior.dump());
 }
 
-/// A log's warnings, each naming the log (a reader's may already start with it).
-void warn_all(const std::string& source, const std::vector<std::string>& warnings) {
-  for (const auto& w : warnings)
-    spdlog::warn("{}", w.rfind(source, 0) == 0 ? w : source + ": " + w);
+/// A log's warnings: each already starts with the file it concerns (VehicleLog::warnings), which
+/// for a column map's stream may be another file than the log's.
+void warn_all(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) spdlog::warn("{}", w);
 }
 
 }  // namespace
@@ -364,7 +364,7 @@ int main(int argc, char** argv) {
             "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
-    warn_all(cal.source, cal.warnings);
+    warn_all(cal.warnings);
     spdlog::info(
         "{}: {}", cal.source,
         pipeline::require_prior_agreement(win.ref, win.dvl, profile, cal.source, cal.dvl_axes)

@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
     std::vector<logs::VehicleLog> logs;
     for (const std::string& spec : split_list(o.trajectories)) {
       logs.push_back(logs::read_log(spec, lo));
-      for (const auto& w : logs.back().warnings) spdlog::warn("{}: {}", logs.back().source, w);
+      for (const auto& w : logs.back().warnings) spdlog::warn("{}", w);  // each names its file
     }
     if (logs.empty()) throw ConfigError("--trajectories: expected at least one log");
     profile.systematic =

@@ -44,7 +44,9 @@ struct VehicleLog {
   /// What the log states of the DVL's installation (nullopt: nothing; the profile's nominal
   /// mounting then stands). T_d_to_b follows dvl_axes (--dvl-frame turns both).
   std::optional<StatedMounting> stated_mounting;
-  std::vector<std::string> warnings;  ///< what the reader noticed (a file cut off, ...)
+  /// What the reader noticed (a file cut off, repeated stamps, ...): each starts with the file it
+  /// concerns ("FILE: ..." or "FILE:LINE: ..."), as a DataError's message does, and appears once.
+  std::vector<std::string> warnings;
   std::string sensor;    ///< the sensor profile the log names (a name or a file), "" when none
   bool regular = false;  ///< DVL and reference on the same stamps at one rate (the A-KIT layout,
                          ///< the plain CSV)

@@ -17,6 +17,7 @@ pair="${PAIR:-2}"
 export FUZZ_ARGS="${FUZZ_ARGS:--fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 -seed=61}"
 export JOBS=1
 tmp="$(mktemp -d)"
+commit="$(git -C "$here" rev-parse --short HEAD)$(git -C "$here" diff --quiet HEAD || echo " with uncommitted changes")"
 # Build every target first, so that no build runs beside a fuzzer.
 for t in "$@"; do
   "$here/scripts/fuzz.sh" "$t" 1 >"$tmp/build-$t.log" 2>&1 || [ $? -eq 1 ] ||
@@ -49,7 +50,7 @@ for t in "${targets[@]}"; do
 done
 mkdir -p "$(dirname "$out")"
 {
-  echo "{\"command\": \"scripts/fuzz_campaign.sh $seconds OUT $*\", \"fuzz_args\": \"$FUZZ_ARGS\", \"commit\": \"$(git -C "$here" rev-parse --short HEAD)\", \"side_by_side\": $pair,"
+  echo "{\"command\": \"scripts/fuzz_campaign.sh $seconds OUT $*\", \"fuzz_args\": \"$FUZZ_ARGS\", \"commit\": \"$commit\", \"side_by_side\": $pair,"
   (IFS=,; echo "\"groups\": [${groups[*]}],")
   echo "\"runs\": [$runs]}"
 } >"$out.tmp.$$"

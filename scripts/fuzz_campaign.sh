@@ -48,14 +48,10 @@ for t in "${targets[@]}"; do
   runs+="${runs:+,
 }$(cat "$tmp/$t.json")"
 done
-mkdir -p "$(dirname "$out")"
 {
   echo "{\"command\": \"scripts/fuzz_campaign.sh $seconds OUT $*\", \"fuzz_args\": \"$FUZZ_ARGS\", \"commit\": \"$commit\", \"side_by_side\": $pair,"
   (IFS=,; echo "\"groups\": [${groups[*]}],")
   echo "\"runs\": [$runs]}"
-} >"$out.tmp.$$"
-/usr/bin/python3 -c "import json, sys; json.load(open(sys.argv[1]))" "$out.tmp.$$" ||
-  { echo "fuzz_campaign: wrote invalid JSON ($out.tmp.$$)" >&2; exit 2; }
-mv "$out.tmp.$$" "$out"
+} | /usr/bin/python3 "$here/scripts/write_json.py" "$out" || exit 2
 echo "fuzz_campaign: $out (logs in $tmp)"
 exit "$status"

@@ -92,15 +92,11 @@ for entry in "${table[@]}"; do
 done
 
 if [ -n "$result" ]; then
-  tmp="$result.tmp.$$"
   {
     echo "{\"command\": \"tests/reliability/inject_faults.sh\", \"commit\": \"$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- train tests || echo " with uncommitted changes in train/ or tests/")\", \"date\": \"$(date -u +%Y-%m-%dT%H:%M:%SZ)\", \"runs\": ["
     (IFS=,; echo "${rows[*]}" | sed 's/},{/},\n{/g')
     echo "]}"
-  } >"$tmp"
-  /usr/bin/python3 -c "import json,sys; json.load(open(sys.argv[1]))" "$tmp" ||
-    { echo "inject_faults: wrote invalid JSON ($tmp)" >&2; exit 2; }
-  mv "$tmp" "$result"
+  } | /usr/bin/python3 "$here/scripts/write_json.py" "$result" || exit 2
   echo "inject_faults: $result"
 fi
 echo "inject_faults: logs in $work"

@@ -121,6 +121,14 @@ if(DVLINIT_WITH_TORCH AND EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_walkthrough.py
                    --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
   set_tests_properties(own_vehicle PROPERTIES TIMEOUT 1200)
+  # full against the baseline on 20 simulated vehicles of settings no training used
+  # (scripts/fleet_vs_baseline.py, issue 29): full's VRMSE averaged over the fleet is the lower,
+  # with each ETC table.
+  add_test(NAME fleet_full_vs_baseline
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/fleet_vs_baseline.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --n 20 --seed 2026 --threads 2
+                   --require-full-better)
+  set_tests_properties(fleet_full_vs_baseline PROPERTIES TIMEOUT 600)
 endif()
 
 # Stand-in models (tests/standin_models.hpp: given outputs, real file format) through the

@@ -339,7 +339,8 @@ TEST_CASE("end to end on a simulated vehicle no training used: full at the oracl
   // 0.0265 / 0.0291: on this vehicle every method is at the floor, so full against the baseline is
   // within noise (-1.1 % and +1.7 %), and asserting full < baseline would be a coin flip. What is
   // asserted: full within 2 % of the oracle, its rotation closer than the baseline's, and every
-  // term it estimates inside 3 sigma in every repeat.
+  // term it estimates inside 3 sigma in every repeat. full < baseline is asserted on the average
+  // of a fleet of 20 such vehicles (CTest fleet_full_vs_baseline, scripts/fleet_vs_baseline.py).
   dvlinit::test::TempDir dir;
   std::string out;
   const std::string data = (dir.path / "vehicle").string();

@@ -39,7 +39,9 @@ value (`yes/no`, `met/missed`), or `s` (the value as text, the default); `.0e` w
 leading zeros in the exponent); a list is formatted element by element and joined by ", ".
 xSCALE multiplies a number first (`x100` for a fraction shown in %, `x1000` for m/s in mm/s).
 
-Fenced code blocks and `code spans` are not read, so markers can be shown in the docs.
+Fenced code blocks and `code spans` are not read, so markers can be shown in the docs; a complete
+marker (`<!--fig ...-->` with its text and closing) inside a code span is an error, since its
+figure would never be filled.
 
 --check prints, per line `doc:line: ...`, every figure whose text differs from its file
 (expected, found), every marker whose file or key is missing or whose expression is wrong, and
@@ -404,6 +406,10 @@ def scan(doc, lines):
                      "files": m.group("files").split(), "end": None}
             continue
         masked = mask_code(line)
+        for span in re.finditer(r"(`+)(.+?)\1", line):
+            if INLINE.search(span.group(2)):  # shown, never filled: a figure gone unread
+                errors.append(f"{rel(doc)}:{n}: a complete fig marker inside a code span is not "
+                              f"read (take it out of the backticks): {span.group(0)[:120]}")
         found = 0
         marks = sorted([(m.start(), "figs", m) for m in DEFAULT.finditer(masked)]
                        + [(m.start(), "fig", m) for m in INLINE.finditer(masked)],

@@ -412,6 +412,15 @@ std::string fault_args(const std::string& pack, const std::string& out, int time
          std::to_string(timeout_s);
 }
 
+/// A checkpoint an earlier run left in the output folder out: its bytes, which a run that fails
+/// before its first epoch ends must leave as they were.
+std::string earlier_checkpoint(const std::filesystem::path& out) {
+  std::filesystem::create_directories(out);
+  const std::string bytes = "an earlier run's checkpoint\n";
+  std::ofstream(out / "checkpoint.pt", std::ios::binary) << bytes;
+  return bytes;
+}
+
 /// Waits until file exists (90 s at most).
 bool wait_for(const std::filesystem::path& file) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
@@ -463,6 +472,7 @@ TEST_CASE(
     REQUIRE(test::run(kPython + " -c \"import h5py, shutil; shutil.copy('" + dpack + "', '" + bad +
                       "'); f = h5py.File('" + bad +
                       "', 'r+'); x = f['inputs']; x[...] = x[...] * 1e30; f.close()\"") == 0);
+    const std::string earlier = earlier_checkpoint(dir.path / "nan");
     std::vector<Proc> ranks(2);
     const std::string common = " --out " + d +
                                "/nan --epochs 3 --batch-size 4 "
@@ -481,9 +491,11 @@ TEST_CASE(
     }
     CHECK_THAT(ranks[1].output(), Contains("on rank 1"));
     CHECK_THAT(ranks[0].output(), Contains("not finite on 1 other rank(s)"));
+    CHECK(test::read_file(dir.path / "nan" / "checkpoint.pt") == earlier);
   }
 
   SECTION("a rank whose data fails to load") {
+    const std::string earlier = earlier_checkpoint(dir.path / "load");
     std::vector<Proc> ranks(2);
     start_ranks(
         ranks, "train_resalign",
@@ -500,12 +512,14 @@ TEST_CASE(
     CHECK(since(t0) <= limit_s);
     CHECK_THAT(ranks[1].output(), Contains("missing.h5"));
     CHECK_THAT(ranks[0].output(), Contains("rank 1") && Contains("missing.h5"));
+    CHECK(test::read_file(dir.path / "load" / "checkpoint.pt") == earlier);
   }
 
   SECTION("the master port already taken") {
     // Another program listens on the port: rank 0 cannot serve the store there.
     const auto [fd, port] = bound_socket(INADDR_ANY);
     REQUIRE(listen(fd, 4) == 0);
+    const std::string earlier = earlier_checkpoint(dir.path / "port");
     std::vector<Proc> ranks(2);
     start_ranks(ranks, "train_resalign", fault_args(pack, d + "/port", timeout_s), port,
                 dir.path / "port");
@@ -523,6 +537,7 @@ TEST_CASE(
     INFO("rank 1: " << ranks[1].output());
     CHECK(rc1 != 0);
     CHECK(rc1 < 128);
+    CHECK(test::read_file(dir.path / "port" / "checkpoint.pt") == earlier);
     close(fd);
   }
 }

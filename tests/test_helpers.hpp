@@ -4,7 +4,9 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include "test_skip.hpp"
@@ -55,6 +57,14 @@ inline int run(const std::string& cmd, std::string* out = nullptr) {
     }
   }
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+/// The bytes of a file (empty when it cannot be read).
+inline std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace dvlinit::test

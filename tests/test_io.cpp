@@ -345,20 +345,14 @@ TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact a
   test::TempDir dir;
   const fs::path target = dir.path / "report.json";
   write_text_atomic(target, "old contents\n");
-  auto read_all = [](const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  };
-  REQUIRE(read_all(target) == "old contents\n");
+  REQUIRE(dvlinit::test::read_file(target) == "old contents\n");
   CHECK_THROWS_WITH(write_file_atomic(target,
                                       [](std::ostream& out) {
                                         out << "half of the new";
                                         throw std::runtime_error("writer failed");
                                       }),
                     "writer failed");
-  CHECK(read_all(target) == "old contents\n");
+  CHECK(dvlinit::test::read_file(target) == "old contents\n");
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir.path)) {
     ++files;
@@ -367,7 +361,7 @@ TEST_CASE("write_file_atomic: a failing writer leaves the previous file intact a
   CHECK(files == 1);
   // A successful write replaces the contents.
   write_file_atomic(target, [](std::ostream& out) { out << "new"; });
-  CHECK(read_all(target) == "new");
+  CHECK(dvlinit::test::read_file(target) == "new");
   CHECK(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()) == 1);
   // A folder that does not exist is an error naming the file.
   const fs::path nowhere = dir.path / "missing" / "out.txt";

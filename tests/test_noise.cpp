@@ -59,12 +59,7 @@ Etc noiseless(Etc e) {
   return e;
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using dvlinit::test::read_file;
 
 bool same_bits(const Series3& a, const Series3& b) {
   return a.rows() == b.rows() &&
@@ -565,7 +560,7 @@ TEST_CASE("dvl_noise writes a readable noised folder with the truth, reproducibl
     for (Eigen::Index i = 0; i < 40; ++i) CHECK(ref.columns[1 + c][i] == expected.v_b_ref(i, c));
 
   const auto truth =
-      nlohmann::json::parse(read_text(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json"));
+      nlohmann::json::parse(read_file(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json"));
   CHECK(truth.at("etc") == "ETC2");
   CHECK(truth.at("euler_deg") == nlohmann::json({4.2, 5.0, 3.0}));
   CHECK(truth.at("scale_pct") == nlohmann::json({0.2, 0.1, 0.3}));
@@ -591,15 +586,15 @@ TEST_CASE("dvl_noise writes a readable noised folder with the truth, reproducibl
   for (const int id : {3, 5})
     for (const char* f : {"DVL", "GT", "REF"}) {
       const std::string name = std::string(f) + "_trajectory" + std::to_string(id) + ".csv";
-      CHECK(read_text(logs::trajectory_dir(out1, id) / name) ==
-            read_text(logs::trajectory_dir(out2, id) / name));
-      CHECK(!read_text(logs::trajectory_dir(out1, id) / name).empty());
+      CHECK(read_file(logs::trajectory_dir(out1, id) / name) ==
+            read_file(logs::trajectory_dir(out2, id) / name));
+      CHECK(!read_file(logs::trajectory_dir(out1, id) / name).empty());
     }
-  CHECK(read_text(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json") ==
-        read_text(logs::trajectory_dir(out2, 5) / "TRUTH_trajectory5.json"));
+  CHECK(read_file(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json") ==
+        read_file(logs::trajectory_dir(out2, 5) / "TRUTH_trajectory5.json"));
   // The two trajectories got different seeds.
-  CHECK(read_text(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json") !=
-        read_text(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json"));
+  CHECK(read_file(logs::trajectory_dir(out1, 3) / "TRUTH_trajectory3.json") !=
+        read_file(logs::trajectory_dir(out1, 5) / "TRUTH_trajectory5.json"));
 }
 
 TEST_CASE("dvl_noise: --config with flag overrides, and the GT base", "[noise][cli]") {
@@ -615,7 +610,7 @@ TEST_CASE("dvl_noise: --config with flag overrides, and the GT base", "[noise][c
           0);
   INFO(log);
   const auto truth =
-      nlohmann::json::parse(read_text(logs::trajectory_dir(out, 2) / "TRUTH_trajectory2.json"));
+      nlohmann::json::parse(read_file(logs::trajectory_dir(out, 2) / "TRUTH_trajectory2.json"));
   CHECK(truth.at("seed").get<std::uint64_t>() == derive_seed(10, "ETC4", 2, Role::train));
   CHECK(truth.at("base") == "gt");
   const Trajectory in = logs::read_akit(data, 2);

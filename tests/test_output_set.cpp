@@ -13,12 +13,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using dvlinit::test::read_file;
 
 std::size_t entries(const fs::path& dir) {
   std::size_t n = 0;
@@ -38,12 +33,12 @@ TEST_CASE("OutputSet names every file at commit, and nothing before", "[io]") {
     set.add(dir.path / "old.txt", [](std::ostream& o) { o << "new\n"; });
     set.add(dir.path / "T1" / "a.csv", [](std::ostream& o) { o << "a\n"; });
     CHECK(set.contains(dir.path / "T1" / "a.csv"));
-    CHECK(read(dir.path / "old.txt") == "previous\n");  // not yet
+    CHECK(read_file(dir.path / "old.txt") == "previous\n");  // not yet
     CHECK(!fs::exists(dir.path / "T1" / "a.csv"));
     set.commit();
   }
-  CHECK(read(dir.path / "old.txt") == "new\n");
-  CHECK(read(dir.path / "T1" / "a.csv") == "a\n");
+  CHECK(read_file(dir.path / "old.txt") == "new\n");
+  CHECK(read_file(dir.path / "T1" / "a.csv") == "a\n");
 }
 
 TEST_CASE("a set of one folder is swapped in whole: other files kept, no staging left", "[io]") {
@@ -63,9 +58,9 @@ TEST_CASE("a set of one folder is swapped in whole: other files kept, no staging
     set.add(out / "T1_corrected.csv", [](std::ostream& o) { o << "t,v\n"; });
     set.commit();
   }
-  CHECK(read(out / "estimate.json") == "new\n");
-  CHECK(read(out / "T1_corrected.csv") == "t,v\n");
-  CHECK(read(out / "notes.txt") == "the user's\n");
+  CHECK(read_file(out / "estimate.json") == "new\n");
+  CHECK(read_file(out / "T1_corrected.csv") == "t,v\n");
+  CHECK(read_file(out / "notes.txt") == "the user's\n");
   CHECK(entries(out) == 3);
   CHECK(fs::status(out).permissions() == inode_before);
   CHECK(!fs::exists(dir.path / ".out.publishing.999999999"));
@@ -89,7 +84,7 @@ TEST_CASE("an OutputSet dropped before commit leaves nothing, not even the folde
   } catch (const std::runtime_error& e) {
     CHECK_THAT(e.what(), Contains("bad input found late"));
   }
-  CHECK(read(dir.path / "old.txt") == "previous\n");
+  CHECK(read_file(dir.path / "old.txt") == "previous\n");
   CHECK(entries(dir.path) == 1);  // old.txt only: no out/, no temp file
 }
 

@@ -96,12 +96,7 @@ void check_odom(const std::vector<VelocitySample>& s) {
   }
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using dvlinit::test::read_file;
 
 }  // namespace
 
@@ -373,7 +368,7 @@ TEST_CASE("Message definitions: relative names, constants, defaults, first diffe
 }
 
 TEST_CASE("Damaged MCAP bytes are errors naming the file, never a crash", "[ros2]") {
-  const std::string good = slurp(kData / "dvl_nosummary.mcap");
+  const std::string good = read_file(kData / "dvl_nosummary.mcap");
   auto open_bytes = [](const std::string& s) {
     return error_of([&] {
       const McapReader r =
@@ -398,7 +393,7 @@ TEST_CASE("Damaged MCAP bytes are errors naming the file, never a crash", "[ros2
                                    Contains("claims"));
   // A byte of the summary changed: the footer's summary CRC; a byte of a Message Index record
   // (data section, outside chunks): the Data End's data section CRC.
-  const std::string indexed = slurp(kData / "dvl_zstd.mcap");
+  const std::string indexed = read_file(kData / "dvl_zstd.mcap");
   std::uint64_t summary_start;
   std::memcpy(&summary_start, &indexed[indexed.size() - 8 - 29 + 9], 8);
   std::string bad_summary = indexed;

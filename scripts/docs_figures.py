@@ -376,9 +376,12 @@ class Figure:
         return f"{self.file} {self.base + ': ' if self.base else ''}{self.expr}"
 
 
+CODE_SPAN = re.compile(r"(`+)(.+?)\1")
+
+
 def mask_code(line):
     """The line with its `code spans` blanked (same length), so markers there are not read."""
-    return re.sub(r"(`+)(.+?)\1", lambda m: " " * len(m.group(0)), line)
+    return CODE_SPAN.sub(lambda m: " " * len(m.group(0)), line)
 
 
 def scan(doc, lines):
@@ -406,7 +409,7 @@ def scan(doc, lines):
                      "files": m.group("files").split(), "end": None}
             continue
         masked = mask_code(line)
-        for span in re.finditer(r"(`+)(.+?)\1", line):
+        for span in CODE_SPAN.finditer(line):
             if INLINE.search(span.group(2)):  # shown, never filled: a figure gone unread
                 errors.append(f"{rel(doc)}:{n}: a complete fig marker inside a code span is not "
                               f"read (take it out of the backticks): {span.group(0)[:120]}")

@@ -8,7 +8,7 @@ a noisy comparison (on most of them every method sits near the oracle's floor); 
 how often and by how much full beats the baseline.
 
   /usr/bin/python3 scripts/fleet_vs_baseline.py --bin-dir build/bin --n 20 --seed 2026 \
-      --out runs/fleet --json docs/results/fleet_vs_baseline.json
+      --out runs/fleet --json docs/results/reliability/fleet_vs_baseline.json
 --require-full-better (the CTest fleet_full_vs_baseline): exit 1 unless, for every table, full's
 VRMSE averaged over the fleet is lower than the baseline's.
 """
@@ -69,6 +69,7 @@ def main():
     ap.add_argument("--require-full-better", action="store_true",
                     help="exit 1 unless full's fleet mean VRMSE is below the baseline's per table")
     a = ap.parse_args()
+    tables = a.tables.split(",")
     tmp = None if a.out else tempfile.TemporaryDirectory()
     out = a.out or tmp.name
     os.makedirs(out, exist_ok=True)
@@ -84,7 +85,7 @@ def main():
                  "--lever-arm-m=" + ",".join(str(x) for x in v["lever_arm_m"]),
                  "--attitude-osc-deg", str(v["attitude_osc_deg"]), "--out", data])
         v["tables"] = {}
-        for t in a.tables.split(","):
+        for t in tables:
             rep = os.path.join(out, f"vehicle_{i}_{t}")
             run([os.path.join(a.bin_dir, "dvl_benchmark"), "--data", data, "--calib", "1",
                  "--eval", "2,3,4,5", "--methods", "baseline,physics,full,oracle",
@@ -100,11 +101,10 @@ def main():
              for t, x in v["tables"].items()}
         print(f"vehicle {i}: full / baseline {r}", file=sys.stderr)
     summary = {}
-    for t in a.tables.split(","):
-        full = np.array([v["tables"][t]["full"]["vrmse_mean"] for v in vehicles])
-        base = np.array([v["tables"][t]["baseline"]["vrmse_mean"] for v in vehicles])
-        orac = np.array([v["tables"][t]["oracle"]["vrmse_mean"] for v in vehicles])
-        phys = np.array([v["tables"][t]["physics"]["vrmse_mean"] for v in vehicles])
+    for t in tables:
+        full, base, orac, phys = (np.array([v["tables"][t][m]["vrmse_mean"] for v in vehicles])
+                                  for m in ("full", "baseline", "oracle", "physics"))
+        ratio = full / base
         summary[t] = {
             "vehicles": len(vehicles),
             "full_wins": int((full < base).sum()),
@@ -112,8 +112,8 @@ def main():
             "oracle_mean": float(orac.mean()), "physics_mean": float(phys.mean()),
             "full_wins_over_physics": int((full < phys).sum()),
             "improvement_pct": float(100 * (1 - full.mean() / base.mean())),
-            "ratio_median": float(np.median(full / base)),
-            "ratio_min": float((full / base).min()), "ratio_max": float((full / base).max()),
+            "ratio_median": float(np.median(ratio)),
+            "ratio_min": float(ratio.min()), "ratio_max": float(ratio.max()),
         }
     result = {"command": " ".join(sys.argv), "seed": a.seed, "ranges": RANGES,
               "summary": summary, "vehicles": vehicles}

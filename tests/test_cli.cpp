@@ -395,10 +395,7 @@ TEST_CASE("dvl_priors measures a sensor profile on any log: an MCAP mission with
                           " --ref-topic /odom --dvl-frame frd --sensor simulated --out " +
                           out.string();
   REQUIRE(test::run(cmd, &log) == 0);
-  std::ifstream in(out);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string toml = text.str();
+  const std::string toml = test::read_file(out);
   CHECK_THAT(toml, Contains("name = \"mine\"") && Contains("recordings = 1"));
   // The profile's systematic terms: the source names the base and the log, and the measured
   // means are those of a DVL with no own terms (the noise over a few windows: well under

@@ -65,10 +65,7 @@ struct Proc {
       waitpid(pid, nullptr, 0);
     }
   }
-  std::string output() const {
-    std::ifstream in(log);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
+  std::string output() const { return test::read_file(log); }
   /// The exit code (128 + signal when killed), or -1 after killing it at the deadline.
   int wait(double seconds) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);

@@ -454,8 +454,7 @@ TEST_CASE("Log edges: files cut off mid-record", "[logs][edges]") {
   const fs::path d = dir.path;
   Infer infer{d, {}};
   auto cut = [](const fs::path& from, const fs::path& to, double fraction) {
-    std::ifstream in(from, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string bytes = dvlinit::test::read_file(from);
     const auto keep = static_cast<std::size_t>(fraction * static_cast<double>(bytes.size()));
     std::ofstream(to, std::ios::binary) << bytes.substr(0, keep);
   };
@@ -487,11 +486,7 @@ TEST_CASE("Log edges: files cut off mid-record", "[logs][edges]") {
     // missing final newline tells it from a whole file.
     write_map(d / "map.toml", "frd", "flu");
     write_csv(d / "full.csv", rec, BodyFrame::frd, BodyFrame::flu);
-    std::string text;
-    {
-      std::ifstream in(d / "full.csv", std::ios::binary);
-      text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    }
+    std::string text = dvlinit::test::read_file(d / "full.csv");
     REQUIRE(text.back() == '\n');
     const auto lines = static_cast<long>(std::count(text.begin(), text.end(), '\n'));
     std::ofstream(d / "cut.csv", std::ios::binary) << text.substr(0, text.size() - 3);

@@ -248,11 +248,8 @@ TEST_CASE("pack is reproducible: same config, the same bytes; another seed diffe
   // In another second: HDF5 would record object creation times, pack_windows must not.
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));
   train::pack_windows(cfg, dir.path / "b.h5");
-  auto bytes = [](const std::filesystem::path& f) {
-    std::ifstream in(f, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
-  CHECK(bytes(dir.path / "a.h5") == bytes(dir.path / "b.h5"));  // the same file, byte for byte
+  CHECK(dvlinit::test::read_file(dir.path / "a.h5") ==
+        dvlinit::test::read_file(dir.path / "b.h5"));  // the same file, byte for byte
   cfg.seed = 8;
   train::pack_windows(cfg, dir.path / "c.h5");
   const auto a = train::read_pack(dir.path / "a.h5");
@@ -487,8 +484,7 @@ TEST_CASE("read_pack rejects malformed files with a message naming the problem",
     write_synthetic(data.path);
     const fs::path good = dir.path / "good.h5";
     train::pack_windows(small_config(data.path), good);
-    std::ifstream in(good, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string bytes = dvlinit::test::read_file(good);
     REQUIRE(bytes.size() > 1000);
     std::ofstream(p, std::ios::binary)
         .write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
@@ -517,8 +513,7 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
     write_synthetic(data.path);
     const fs::path good = dir.path / "good.h5";
     train::pack_windows(small_config(data.path), good);
-    std::ifstream in(good, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string bytes = dvlinit::test::read_file(good);
     REQUIRE_NOTHROW(train::read_pack(good));
     // "GCOL", version, 3 reserved, size (8 bytes); objects: index u16, refcount u16,
     // 4 reserved, size (8 bytes), data padded to 8. Object 0 is the free space.
@@ -575,10 +570,7 @@ TEST_CASE("read_pack refuses damage that libhdf5 1.10 would hang on or allocate 
 
 namespace {
 
-std::string file_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using dvlinit::test::read_file;
 
 void put_bytes(const fs::path& p, const std::string& bytes) {
   std::ofstream(p, std::ios::binary)
@@ -616,7 +608,7 @@ TEST_CASE("pack digest: written in the user block, checked before libhdf5 opens 
   cfg.draws_per_trajectory = 8;
   const fs::path good = dir.path / "good.h5";
   train::pack_windows(cfg, good);
-  const std::string bytes = file_bytes(good);
+  const std::string bytes = read_file(good);
   REQUIRE(bytes.size() > 20000);
   const fs::path bad = dir.path / "bad.h5";
   const std::string b = bad.string();
@@ -720,7 +712,7 @@ TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash i
                           ours.string() + "' '" + theirs.string() + "'",
                       &out) == 0);
     INFO(out);
-    REQUIRE(file_bytes(theirs).compare(0, 8, "\x89HDF\r\n\x1a\n") == 0);  // no user block
+    REQUIRE(read_file(theirs).compare(0, 8, "\x89HDF\r\n\x1a\n") == 0);  // no user block
     const train::PackData a = train::read_pack(ours), p = train::read_pack(theirs);
     CHECK(p.n == a.n);
     CHECK(p.inputs == a.inputs);
@@ -732,13 +724,13 @@ TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash i
     REQUIRE(test::run(seal + "'" + theirs.string() + "' --out '" + sealed.string() + "'", &out) ==
             0);
     CHECK_THAT(out, Contains("sealed (copied into a file with a 512-byte user block)"));
-    REQUIRE(file_bytes(sealed).compare(0, 20, "dvlinit-pack-digest\n") == 0);
+    REQUIRE(read_file(sealed).compare(0, 20, "dvlinit-pack-digest\n") == 0);
     const train::PackData q = train::read_pack(sealed);
     CHECK(q.n == a.n);
     CHECK(q.inputs == a.inputs);
     CHECK(q.trajectory == a.trajectory);
     CHECK(test::run(seal + "--check '" + sealed.string() + "'", &out) == 0);
-    std::string bytes = file_bytes(sealed);
+    std::string bytes = read_file(sealed);
     bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 0x01);
     std::ofstream(sealed, std::ios::binary | std::ios::trunc) << bytes;
     CHECK_THROWS_WITH(train::read_pack(sealed), Contains("the SHA-256 digest does not match"));
@@ -758,7 +750,7 @@ TEST_CASE("pack without a digest: read first in a sandboxed child, whose crash i
     std::ofstream(dir.path / "text.h5") << "not a pack\n";
     CHECK(test::run(seal + "'" + (dir.path / "text.h5").string() + "'", &out) == 1);
     CHECK_THAT(out, Contains("text.h5: expected an HDF5 file"));
-    CHECK(file_bytes(dir.path / "text.h5") == "not a pack\n");
+    CHECK(read_file(dir.path / "text.h5") == "not a pack\n");
   }
   SECTION("the inputs that crash or overflow libhdf5 1.10.8 give clear errors, never a crash") {
     const fs::path regressions = fs::path(DVLINIT_SOURCE_DIR) / "tests/fuzz/regressions/pack";
@@ -934,9 +926,7 @@ TEST_CASE("pack files read with h5py give every dataset and attribute of our rea
   REQUIRE(rc == 0);
   // The bytes h5py read, against ours (both little-endian C order on this machine).
   const auto same_bytes = [&](const std::string& name, const auto& ours) {
-    std::ifstream in(seen / (name + ".bin"), std::ios::binary);
-    const std::string theirs((std::istreambuf_iterator<char>(in)),
-                             std::istreambuf_iterator<char>());
+    const std::string theirs = dvlinit::test::read_file(seen / (name + ".bin"));
     INFO(name);
     REQUIRE(theirs.size() == ours.size() * sizeof(ours[0]));
     CHECK(std::memcmp(theirs.data(), ours.data(), theirs.size()) == 0);
@@ -949,10 +939,7 @@ TEST_CASE("pack files read with h5py give every dataset and attribute of our rea
   same_bytes("meta.trajectory", p.trajectory);
   same_bytes("meta.etc_index", p.etc_index);
   same_bytes("meta.start_index", p.start_index);
-  std::ifstream attrs_in(seen / "attrs.json");
-  std::stringstream attrs;
-  attrs << attrs_in.rdbuf();
-  const std::string a = attrs.str();
+  const std::string a = dvlinit::test::read_file(seen / "attrs.json");
   CHECK(a.find("\"protocol\": \"" + std::string(train::kPackProtocol) + "\"") != std::string::npos);
   CHECK(a.find("\"kind\": \"" + p.kind + "\"") != std::string::npos);
   CHECK(a.find("\"n\": " + std::to_string(p.n) + ",") != std::string::npos);

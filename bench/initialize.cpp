@@ -6,8 +6,6 @@
 //   bench_initialize LOG CALLS THREADS [METHODS] [SENSOR]
 #include "dvlinit/pipeline/initialize.hpp"
 
-#include <ATen/Parallel.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -18,6 +16,7 @@
 
 #include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/vehicle_log.hpp"
+#include "dvlinit/pipeline/neural.hpp"
 
 int main(int argc, char** argv) try {
   if (argc < 4) {
@@ -26,7 +25,7 @@ int main(int argc, char** argv) try {
   }
   const std::string log_spec = argv[1];
   const int calls = std::stoi(argv[2]);
-  at::set_num_threads(std::stoi(argv[3]));
+  dvlinit::pipeline::set_torch_threads(std::stoi(argv[3]));
   const std::string methods = argc > 4 ? argv[4] : "physics,full";
   const std::string sensor = argc > 5 ? argv[5] : "";
   const auto log = dvlinit::logs::read_log(log_spec);

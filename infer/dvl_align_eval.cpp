@@ -7,7 +7,6 @@
 // Also reports the observability diagnostic and how far the recorded DVL sits
 // from the GT over each whole trajectory (a least-squares rotation per trajectory).
 #include <spdlog/spdlog.h>
-#include <torch/torch.h>
 
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -199,17 +198,16 @@ std::string offsets_markdown(const std::map<int, Trajectory>& trajs, nlohmann::o
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  ConfigBinder cfg(
       "dvl_align_eval: per-angle alignment error of the SVD baseline, ResAlignNet and the "
-      "alignment stage"};
-  ConfigBinder cfg(app);
+      "alignment stage");
   Options o;
   bind(cfg, o);
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     if (!cfg.given("etcs")) o.etcs = shipped_path(kPaperEtcs, "--etcs").string();
     if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
-    torch::set_num_threads(o.threads);
+    pipeline::set_torch_threads(o.threads);
     const auto table = noise::load_etc_table(o.etcs);
     TrajectoryList list(o.log.options(), o.log_rate_hz);
     const int calib = list.single_id(o.calib, "--calib");

@@ -22,8 +22,6 @@
 #include "dvlinit/logs/akit.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #ifdef DVLINIT_WITH_NEURAL
-#include <torch/torch.h>
-
 #include "dvlinit/pipeline/neural.hpp"
 #endif
 
@@ -44,7 +42,7 @@ struct Options {
   LogFlags log;  // --data and the flags of logs of any format
 };
 
-void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
+void bind(ConfigBinder& cfg, Options& o) {
   if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.log.data = env;
   bind_log_flags(
       cfg, o.log,
@@ -95,11 +93,10 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
            "sigmas on the calibration window (consistency.json, .md, records.csv; the report "
            "carries the summary; 0: off)");
   cfg.bind("consistency_repeats", o.consistency_repeats, "noise realisations per drawn term");
-  app.add_option(
-         "--sweep-window-s", o.sweep_windows,
-         "also run every method at these calibration window lengths [s] (sweep.md, sweep.json)")
-      ->delimiter(',');
-  app.add_flag("--quiet", o.quiet, "do not print the table");
+  cfg.option("--sweep-window-s", o.sweep_windows,
+             "also run every method at these calibration window lengths [s] (sweep.md, "
+             "sweep.json)");
+  cfg.flag("--quiet", o.quiet, "do not print the table");
 }
 
 bool has_install(const Options& o) { return !o.install.empty() && o.install != "none"; }
@@ -175,7 +172,7 @@ void add_neural_methods(eval::Benchmark& bench, const Options& o,
 void register_networks(eval::Benchmark& bench, Options& o, const ConfigBinder& cfg,
                        const pipeline::SensorProfile& profile, const Trajectory& calib,
                        nlohmann::ordered_json& extra) {
-  torch::set_num_threads(o.threads);
+  pipeline::set_torch_threads(o.threads);
   if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
   if (!cfg.given("seed_models"))
     o.seed_models = (std::filesystem::path(o.models_dir) / "seed").string();
@@ -273,11 +270,10 @@ std::map<int, Trajectory> read_trajectories(const Options& o, TrajectoryList& li
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_benchmark: VRMSE of DVL initialization methods (PROTOCOL section 5)"};
-  ConfigBinder cfg(app);
+  ConfigBinder cfg("dvl_benchmark: VRMSE of DVL initialization methods (PROTOCOL section 5)");
   Options o;
-  bind(app, cfg, o);
-  return run_tool(app, argc, argv, [&] {
+  bind(cfg, o);
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     if (o.seed < 0)
       throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));

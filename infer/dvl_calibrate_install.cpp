@@ -19,10 +19,9 @@
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  ConfigBinder cfg(
       "dvl_calibrate_install: DVL time offset, lever arm and residual rotation from logs with "
-      "turns"};
-  ConfigBinder cfg(app);
+      "turns");
   const char* env = std::getenv("DVLINIT_AKIT_DIR");
   std::string trajectories = "1", out = "install.json", sensor;
   bool per_log = false;
@@ -55,7 +54,7 @@ int main(int argc, char** argv) {
   cfg.bind("jumps", auto_opt.jumps, "--per-log: look for changes of the time offset");
   cfg.bind("min_segment_s", auto_opt.min_segment_s,
            "--per-log: shortest segment with a time offset of its own [s]");
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     auto_opt.fit = opt;
     if (!(opt.max_dt_s > 0 && opt.grid_step_s > 0 && opt.grid_step_s < opt.max_dt_s))

@@ -7,7 +7,6 @@
 // record, for numpy);
 // scripts/plot_consistency.py draws the histograms.
 #include <spdlog/spdlog.h>
-#include <torch/torch.h>
 
 #include <iostream>
 
@@ -36,7 +35,7 @@ struct Options {
   bool dcnet_prior = false, quiet = false;
 };
 
-void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
+void bind(ConfigBinder& cfg, Options& o) {
   if (const char* env = std::getenv("DVLINIT_AKIT_DIR")) o.data = env;
   cfg.bind("data", o.data, "data folder in the A-KIT layout (default: $DVLINIT_AKIT_DIR)");
   cfg.bind("windows", o.windows,
@@ -60,7 +59,7 @@ void bind(CLI::App& app, ConfigBinder& cfg, Options& o) {
   cfg.bind("threads", o.threads, "threads (default: all cores)");
   cfg.bind("title", o.title, "a title for the report (default: the data and windows)");
   cfg.bind("out", o.out, "output folder: consistency.json, consistency.md");
-  app.add_flag("--quiet", o.quiet, "do not print the report");
+  cfg.flag("--quiet", o.quiet, "do not print the report");
 }
 
 /// The methods asked for, from the benchmark's registry (the neural ones from --models).
@@ -93,12 +92,11 @@ std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::Se
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "dvl_consistency: mean (error / sigma)^2 per term, with the truth drawn from the prior"};
-  ConfigBinder cfg(app);
+  ConfigBinder cfg(
+      "dvl_consistency: mean (error / sigma)^2 per term, with the truth drawn from the prior");
   Options o;
-  bind(app, cfg, o);
-  return run_tool(app, argc, argv, [&] {
+  bind(cfg, o);
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     if (o.data.empty())
       throw ConfigError("--data: expected a data folder (or set DVLINIT_AKIT_DIR)");
@@ -106,7 +104,7 @@ int main(int argc, char** argv) {
     if (o.draws < 1 || o.repeats < 1) throw ConfigError("--draws, --repeats: expected at least 1");
     if (o.seed < 0) throw ConfigError("--seed: expected a non-negative integer");
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
-    torch::set_num_threads(o.threads);
+    pipeline::set_torch_threads(o.threads);
     if (!cfg.given("models")) o.models_dir = shipped_path(kPretrainedModels, "--models").string();
     const auto ids = parse_id_list(o.windows, "--windows");
     std::map<int, Trajectory> trajs;

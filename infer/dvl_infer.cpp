@@ -6,7 +6,6 @@
 // (<log>_corrected.csv, or <log>_corrected.bag for bags), all or nothing.
 #include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
-#include <torch/torch.h>
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
@@ -309,12 +308,11 @@ pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
 }
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs"};
-  ConfigBinder cfg(app);
+  ConfigBinder cfg(
+      "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs");
   Options o;
   bind(cfg, o);
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     if (o.calib.empty()) throw ConfigError("--calib: expected a calibration log");
     if (o.out.empty()) throw ConfigError("--out: expected an output folder");
@@ -328,7 +326,7 @@ int main(int argc, char** argv) {
                         o.output_format + "'");
     if (o.rate_hz < 0 || o.max_gap_s < 0)
       throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
-    torch::set_num_threads(o.threads);
+    pipeline::set_torch_threads(o.threads);
     const logs::LogOptions lo = o.log.options();
 
     // Everything about the calibration is read and checked before anything is written.

@@ -11,7 +11,6 @@
 /// a bad run (or a full disk) leaves no output behind.
 #include <spdlog/spdlog.h>
 
-#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -180,9 +179,8 @@ void run(const NoiseToolOptions& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Applies an error-term combination (PROTOCOL section 3) to A-KIT trajectories or logs"};
-  ConfigBinder binder(app);
+  ConfigBinder binder(
+      "Applies an error-term combination (PROTOCOL section 3) to A-KIT trajectories or logs");
   NoiseToolOptions o;
   bind_log_flags(binder, o.log, "input A-KIT data folder, for trajectory ids");
   binder.bind("trajectories", o.trajectories,
@@ -201,7 +199,7 @@ int main(int argc, char** argv) {
       "inject_install", o.inject_install,
       "install.json (dvl_calibrate_install's format): noise the GT as a DVL with this time offset, "
       "lever arm and rotation would record it, instead of the recorded DVL");
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(binder, argc, argv, [&] {
     binder.apply();
     spdlog::info("dvl_noise config: {}", binder.resolved().dump());
     run(o);

@@ -48,11 +48,10 @@ void bind(ConfigBinder& cfg, Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dvl_priors: a sensor profile (its systematic terms) from logs with GT"};
-  ConfigBinder cfg(app);
+  ConfigBinder cfg("dvl_priors: a sensor profile (its systematic terms) from logs with GT");
   Options o;
   bind(cfg, o);
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
     if (!(o.window_s > 0 && o.stride_s > 0 && o.max_std_mps > 0))
       throw ConfigError("--window-s, --stride-s, --max-std-mps: expected positive values");

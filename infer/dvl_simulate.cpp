@@ -3,7 +3,6 @@
 /// time offset, noise), so that later stages can be checked against it.
 #include <spdlog/spdlog.h>
 
-#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -88,9 +87,8 @@ void bind_motion(dvlinit::ConfigBinder& binder, dvlinit::sim::SimOptions& opt) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Simulate AUV trajectories with a DVL (lever arm, time offset, noise) in the A-KIT layout"};
-  dvlinit::ConfigBinder binder(app);
+  dvlinit::ConfigBinder binder(
+      "Simulate AUV trajectories with a DVL (lever arm, time offset, noise) in the A-KIT layout");
   dvlinit::sim::SimOptions opt;
   std::string scenario = dvlinit::sim::scenario_name(opt.scenario);
   std::vector<double> lever_arm{0.0, 0.0, 0.0}, dvl_scale{0.0, 0.0, 0.0},
@@ -121,17 +119,16 @@ int main(int argc, char** argv) {
               "STD of the DVL's slow (Gauss-Markov) error per axis [m/s]");
   binder.bind("dvl_slow_tau_s", opt.dvl_slow_tau_s, "correlation time of that error [s]");
   binder.bind("seed", seed, "random seed (initial heading, phases, noise); >= 0");
-  app.add_option("--out", out_dir,
-                 "output data folder (TrajectoryN subfolders are written into it)")
-      ->required();
-  app.add_flag("--all-scenarios", all_scenarios,
-               "write Trajectory1..5, one per scenario (ids 1-5, seed + id)");
-  app.add_option("--fleet", fleet,
-                 "write Trajectory1..N, N vehicles with every option drawn at random "
-                 "(sim::VehicleRanges, seeded by "
-                 "--seed; --duration-s and --rate-hz as given), for training on many vehicles");
+  binder.option("--out", out_dir, "output data folder (TrajectoryN subfolders are written into it)",
+                true);
+  binder.flag("--all-scenarios", all_scenarios,
+              "write Trajectory1..5, one per scenario (ids 1-5, seed + id)");
+  binder.option("--fleet", fleet,
+                "write Trajectory1..N, N vehicles with every option drawn at random "
+                "(sim::VehicleRanges, seeded by "
+                "--seed; --duration-s and --rate-hz as given), for training on many vehicles");
 
-  return dvlinit::run_tool(app, argc, argv, [&] {
+  return dvlinit::run_tool(binder, argc, argv, [&] {
     binder.apply();
     spdlog::info("options: {}", binder.resolved().dump());
     for (const auto& [name, v] :

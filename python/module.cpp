@@ -6,7 +6,6 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
-#include <torch/torch.h>
 
 #include <limits>
 
@@ -17,6 +16,7 @@
 #include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/initialize.hpp"
+#include "dvlinit/pipeline/neural.hpp"
 
 namespace py = pybind11;
 using namespace dvlinit;
@@ -231,7 +231,7 @@ py::dict calibration_window(const std::string& path, const logs::LogOptions& opt
 
 PYBIND11_MODULE(_dvlinit, m) {
   m.doc() = "dvlinit's compiled core (use the package dvlinit)";
-  torch::set_num_threads(default_threads());
+  pipeline::set_torch_threads(default_threads());
   static py::exception<DataError> data_error(m, "DataError", PyExc_ValueError);
   static py::exception<ConfigError> config_error(m, "ConfigError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
@@ -265,7 +265,7 @@ PYBIND11_MODULE(_dvlinit, m) {
   m.def("set_threads", [](int n) {
     if (n < 1)
       throw py::value_error("dvlinit: threads: expected at least 1, got " + std::to_string(n));
-    torch::set_num_threads(n);
+    pipeline::set_torch_threads(n);
   });
   m.def("data_dir", [] { return data_dir("DVLINIT_DATA_DIR").string(); });
 }

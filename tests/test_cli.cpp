@@ -1,5 +1,6 @@
 // ConfigBinder (TOML config + CLI11 flag overrides), parse_id_list, the config path of a real
 // tool (dvl_simulate), and the data folder of the shipped files (data_dir.hpp).
+#include <CLI/CLI.hpp>
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <fstream>

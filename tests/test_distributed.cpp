@@ -9,9 +9,8 @@
 #include <spawn.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
-#include <torch/torch.h>
 #include <unistd.h>
-#undef CHECK  // glog's CHECK (pulled in by torch) must not shadow Catch's
+
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <fstream>
@@ -20,7 +19,8 @@
 #include <sstream>
 #include <thread>
 
-#include "dvlinit/models/torchscript_io.hpp"
+#include "dvlinit/models/metadata.hpp"
+#include "model_files.hpp"
 #include "test_helpers.hpp"
 
 extern char** environ;
@@ -174,22 +174,7 @@ std::vector<std::map<std::string, double>> metrics(const std::filesystem::path& 
   return rows;
 }
 
-std::map<std::string, torch::Tensor> tensors_of(const std::filesystem::path& model_file) {
-  auto m = torch::jit::load(model_file.string());
-  std::map<std::string, torch::Tensor> out;
-  for (const auto& p : m.named_parameters()) out[p.name] = p.value;
-  for (const auto& b : m.named_buffers()) out[b.name] = b.value;
-  return out;
-}
-
-/// The epoch count of a checkpoint (it must load).
-int64_t checkpoint_epoch(const std::filesystem::path& file) {
-  torch::serialize::InputArchive archive;
-  archive.load_from(file.string());
-  torch::Tensor epoch;
-  archive.read("epoch", epoch);
-  return epoch.item<int64_t>();
-}
+using test::checkpoint_epoch;
 
 /// The equivalence test's SGD learning rate: the loss falls by well over 5 % in 3 epochs.
 const std::string kSgdLr = "0.5";
@@ -265,15 +250,15 @@ TEST_CASE(
   }
   // The loss moved: the curve compared is a curve.
   CHECK(one[2].at("train_loss") < 0.95 * one[0].at("train_loss"));
-  const auto a = tensors_of(dir.path / "one" / "dcnet.pt"),
-             b = tensors_of(dir.path / "two" / "dcnet.pt");
+  const auto a = test::model_tensors(dir.path / "one" / "dcnet.pt"),
+             b = test::model_tensors(dir.path / "two" / "dcnet.pt");
   REQUIRE(a.size() == b.size());
   for (const auto& [name, t] : a) {
-    INFO(name << ": max difference " << (t - b.at(name)).abs().max().item<double>());
-    CHECK(torch::allclose(t, b.at(name), 1e-4, 1e-6));
+    INFO(name << ": max difference " << test::max_difference(t, b.at(name)));
+    CHECK(test::all_close(t, b.at(name), 1e-4, 1e-6));
   }
-  const auto meta = models::load_torchscript(dir.path / "two" / "dcnet.pt", models::kKindDCNet);
-  CHECK(meta.metadata.at("training").at("world_size") == 2);
+  const auto meta = test::model_metadata(dir.path / "two" / "dcnet.pt", models::kKindDCNet);
+  CHECK(meta.at("training").at("world_size") == 2);
 }
 
 TEST_CASE(
@@ -316,12 +301,12 @@ TEST_CASE(
     REQUIRE(p.wait(120) == 0);
   }
   CHECK_THAT(resumed[0].output(), Contains("resumed"));
-  const auto a = tensors_of(dir.path / "ref" / "resalignnet.pt"),
-             b = tensors_of(dir.path / "cut" / "resalignnet.pt");
+  const auto a = test::model_tensors(dir.path / "ref" / "resalignnet.pt"),
+             b = test::model_tensors(dir.path / "cut" / "resalignnet.pt");
   REQUIRE(a.size() == b.size());
   for (const auto& [name, t] : a) {
     INFO(name);
-    CHECK(torch::equal(t, b.at(name)));
+    CHECK(test::max_difference(t, b.at(name)) == 0.0);  // bit for bit (float32 widens exactly)
   }
   const auto ma = metrics(dir.path / "ref" / "metrics.csv"),
              mb = metrics(dir.path / "cut" / "metrics.csv");

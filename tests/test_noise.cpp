@@ -1,6 +1,7 @@
 // Tests of the noise module (PROTOCOL section 3): the ETC table loader, the
 // Janus beam model, apply_etc / invert_etc, seeds, the training sampler, and the
 // dvl_noise tool end to end.
+#include <CLI/CLI.hpp>
 #include <Eigen/QR>
 #include <catch2/catch.hpp>
 #include <cmath>

@@ -2,9 +2,6 @@
 // not trained on (roll included), and reproduce the committed reports' averages (regression
 // pins: those reports come from the same code; correctness against known truth is checked with
 // stand-in models in test_standin).
-#include "standin_models.hpp"
-#undef CHECK  // LibTorch's (c10 logging) would clash with Catch2's
-
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,6 +11,7 @@
 #include "dvlinit/logs/akit.hpp"
 #include "dvlinit/noise/noise_model.hpp"
 #include "dvlinit/pipeline/neural.hpp"
+#include "standin_models.hpp"
 #include "test_helpers.hpp"
 
 using Catch::Matchers::Contains;

@@ -29,9 +29,6 @@
 // oracle on ETC1 as configs/etc_paper.toml gives it (|delta| up to 5e-4 m/s on this trajectory,
 // so a body-axis scale would fail them) and on ETC1 with its scale replaced by the mean of its
 // three (delta = 0).
-#include "standin_models.hpp"
-#undef CHECK  // LibTorch's (c10 logging) would clash with Catch2's
-
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <fstream>
@@ -45,6 +42,7 @@
 #include "dvlinit/pipeline/methods.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "standin_models.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;

@@ -4,7 +4,6 @@
 /// dvlinit::train::pack_windows, which writes the file atomically.
 #include <spdlog/spdlog.h>
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <filesystem>
 #include <string>
@@ -17,19 +16,15 @@
 #include "dvlinit/noise/etc.hpp"
 #include "dvlinit/train/pack_writer.hpp"
 #ifdef DVLINIT_WITH_TORCH
-#include <torch/script.h>
-
-#include "dvlinit/models/torchscript_io.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #endif
 
 using namespace dvlinit;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  ConfigBinder binder(
       "Packs noised training windows of A-KIT trajectories and vehicle logs into HDF5 (PROTOCOL "
-      "section 6)"};
-  ConfigBinder binder(app);
+      "section 6)");
   train::PackConfig cfg;
   cfg.exclude_etcs = shipped_default(kPaperEtcs);
   std::string trajectories = "1,3,4,5,6";
@@ -79,10 +74,10 @@ int main(int argc, char** argv) {
   binder.bind("fleet_draws_per_trajectory", cfg.fleet_draws_per_trajectory,
               "random training ETCs per fleet vehicle (0: draws_per_trajectory)");
   bind_etc_ranges(binder, cfg.ranges);
-  app.add_option("--out", out, "output HDF5 file")->required();
-  app.add_flag("--allow-eval-trajectories", cfg.allow_eval_trajectories,
-               "allow packing the calibration/evaluation trajectories (forbid_ids)");
-  return run_tool(app, argc, argv, [&] {
+  binder.option("--out", out, "output HDF5 file", true);
+  binder.flag("--allow-eval-trajectories", cfg.allow_eval_trajectories,
+              "allow packing the calibration/evaluation trajectories (forbid_ids)");
+  return run_tool(binder, argc, argv, [&] {
     binder.apply();
     // Ids of the data folders, and logs (logs/log_trajectory.hpp), in the order given.
     std::string ids;
@@ -108,11 +103,7 @@ int main(int argc, char** argv) {
       if (cfg.kind != train::kPackDCNet)
         throw ConfigError(std::string("--align-model: only for --kind ") + train::kPackDCNet);
 #ifdef DVLINIT_WITH_TORCH
-      auto model = std::make_shared<models::LoadedModel>(
-          models::load_torchscript(align_model_file, models::kKindResAlignNet));
-      align = [model](const Series3& ref, const Series3& dvl) {
-        return pipeline::resalign_rotation(model->module, static_cast<int>(ref.rows()), ref, dvl);
-      };
+      align = pipeline::resalign_aligner(align_model_file);
 #else
       throw ConfigError("--align-model: this build has no LibTorch");
 #endif

@@ -1,6 +1,11 @@
 #include "dvlinit/app/cli_config.hpp"
 
+#include <toml++/toml.h>
+
+#include <CLI/CLI.hpp>
+#include <functional>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <type_traits>
 
@@ -89,11 +94,41 @@ T toml_value(const toml::node& node, const std::string& where) {
 
 }  // namespace
 
-ConfigBinder::ConfigBinder(CLI::App& app) : app_(app) {
-  app_.add_option("--config", config_file_,
-                  "TOML config file; flags given on the command line override it")
-      ->check(CLI::ExistingFile);
+struct ConfigBinder::Impl {
+  struct Binding {
+    CLI::Option* option = nullptr;
+    bool from_file = false;  ///< the config file set the value
+    long line = 0;           ///< its line there (0: unknown)
+    std::function<void(const toml::node&, const std::string& where)> from_toml;
+    std::function<nlohmann::json()> to_json;
+  };
+  std::unique_ptr<CLI::App> own_app;  ///< the tool's, when the binder made it
+  CLI::App& app;
+  std::string config_file;
+  std::map<std::string, Binding> bindings;
+
+  Impl(std::unique_ptr<CLI::App> own, CLI::App& a) : own_app(std::move(own)), app(a) {
+    app.add_option("--config", config_file,
+                   "TOML config file; flags given on the command line override it")
+        ->check(CLI::ExistingFile);
+  }
+  template <class T>
+  void bind(const std::string& key, T& value, const std::string& help);
+};
+
+ConfigBinder::ConfigBinder(const std::string& description) {
+  auto app = std::make_unique<CLI::App>(description);
+  CLI::App& ref = *app;
+  impl_ = std::make_unique<Impl>(std::move(app), ref);
 }
+
+ConfigBinder::ConfigBinder(CLI::App& app) : impl_(std::make_unique<Impl>(nullptr, app)) {}
+
+ConfigBinder::~ConfigBinder() = default;
+
+CLI::App& ConfigBinder::app() { return impl_->app; }
+
+const std::string& ConfigBinder::config_file() const { return impl_->config_file; }
 
 std::string ConfigBinder::flag_of(const std::string& key) {
   std::string f = "--" + key;
@@ -103,64 +138,88 @@ std::string ConfigBinder::flag_of(const std::string& key) {
 }
 
 template <class T>
-CLI::Option* ConfigBinder::bind(const std::string& key, T& value, const std::string& help) {
+void ConfigBinder::Impl::bind(const std::string& key, T& value, const std::string& help) {
   Binding b;
   if constexpr (std::is_same_v<T, bool>) {
-    b.option = app_.add_flag(flag_of(key) + "{true}", value, help);
+    b.option = app.add_flag(flag_of(key) + "{true}", value, help);
   } else if constexpr (is_vector<T>::value) {
-    b.option = app_.add_option(flag_of(key), value, help)->delimiter(',')->capture_default_str();
+    b.option = app.add_option(flag_of(key), value, help)->delimiter(',')->capture_default_str();
   } else {
-    b.option = app_.add_option(flag_of(key), value, help)->capture_default_str();
+    b.option = app.add_option(flag_of(key), value, help)->capture_default_str();
   }
   b.from_toml = [&value](const toml::node& n, const std::string& where) {
     value = toml_value<T>(n, where);
   };
   b.to_json = [&value]() { return nlohmann::json(value); };
-  CLI::Option* opt = b.option;
-  bindings_[key] = std::move(b);
-  return opt;
+  bindings[key] = std::move(b);
 }
 
-template CLI::Option* ConfigBinder::bind<bool>(const std::string&, bool&, const std::string&);
-template CLI::Option* ConfigBinder::bind<int>(const std::string&, int&, const std::string&);
-template CLI::Option* ConfigBinder::bind<double>(const std::string&, double&, const std::string&);
-template CLI::Option* ConfigBinder::bind<std::string>(const std::string&, std::string&,
-                                                      const std::string&);
-template CLI::Option* ConfigBinder::bind<std::vector<int>>(const std::string&, std::vector<int>&,
-                                                           const std::string&);
-template CLI::Option* ConfigBinder::bind<std::vector<double>>(const std::string&,
-                                                              std::vector<double>&,
-                                                              const std::string&);
-template CLI::Option* ConfigBinder::bind<std::vector<std::string>>(const std::string&,
-                                                                   std::vector<std::string>&,
-                                                                   const std::string&);
+void ConfigBinder::bind(const std::string& key, bool& value, const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, int& value, const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, double& value, const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, std::string& value, const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, std::vector<int>& value, const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, std::vector<double>& value,
+                        const std::string& help) {
+  impl_->bind(key, value, help);
+}
+void ConfigBinder::bind(const std::string& key, std::vector<std::string>& value,
+                        const std::string& help) {
+  impl_->bind(key, value, help);
+}
+
+void ConfigBinder::flag(const std::string& name, bool& value, const std::string& help) {
+  impl_->app.add_flag(name, value, help);
+}
+void ConfigBinder::option(const std::string& name, std::string& value, const std::string& help,
+                          bool required) {
+  CLI::Option* o = impl_->app.add_option(name, value, help);
+  if (required) o->required();
+}
+void ConfigBinder::option(const std::string& name, int& value, const std::string& help) {
+  impl_->app.add_option(name, value, help);
+}
+void ConfigBinder::option(const std::string& name, std::vector<double>& value,
+                          const std::string& help) {
+  impl_->app.add_option(name, value, help)->delimiter(',');
+}
 
 void ConfigBinder::apply() {
-  if (config_file_.empty()) return;
+  if (impl_->config_file.empty()) return;
   toml::table root;
   try {
-    root = toml::parse_file(config_file_);
+    root = toml::parse_file(impl_->config_file);
   } catch (const toml::parse_error& e) {
-    throw ConfigError(config_file_ + ":" + std::to_string(e.source().begin.line) + ":" +
+    throw ConfigError(impl_->config_file + ":" + std::to_string(e.source().begin.line) + ":" +
                       std::to_string(e.source().begin.column) + ": " +
                       std::string(e.description()));
   }
   std::vector<std::pair<std::string, const toml::node*>> entries;
   flatten(root, "", entries);
   for (const auto& [key, node] : entries) {
-    const auto it = bindings_.find(key);
-    const std::string where = config_file_ + ": key '" + key + "'";
+    const auto it = impl_->bindings.find(key);
+    const std::string where = impl_->config_file + ": key '" + key + "'";
     if (node->is_table()) {
       std::string keys;
-      for (const auto& [k, _] : bindings_)
+      for (const auto& [k, _] : impl_->bindings)
         if (k.rfind(key + ".", 0) == 0) keys += (keys.empty() ? "" : ", ") + k;
       if (!keys.empty())
-        throw ConfigError(config_file_ + ": table [" + key + "]" + toml_line_of(*node) +
+        throw ConfigError(impl_->config_file + ": table [" + key + "]" + toml_line_of(*node) +
                           ": empty; expected one or more of its keys: " + keys);
     }
-    if (it == bindings_.end()) {
+    if (it == impl_->bindings.end()) {
       std::string known;
-      for (const auto& [k, _] : bindings_) known += (known.empty() ? "" : ", ") + k;
+      for (const auto& [k, _] : impl_->bindings) known += (known.empty() ? "" : ", ") + k;
       throw ConfigError(where + toml_line_of(*node) + ": unknown key; expected one of: " + known);
     }
     if (it->second.option->count() > 0) continue;  // the flag wins
@@ -171,21 +230,21 @@ void ConfigBinder::apply() {
 }
 
 bool ConfigBinder::given(const std::string& key) const {
-  const auto it = bindings_.find(key);
-  if (it == bindings_.end())
+  const auto it = impl_->bindings.find(key);
+  if (it == impl_->bindings.end())
     throw std::logic_error("ConfigBinder::given: key '" + key + "' is not bound");
   return it->second.option->count() > 0 || it->second.from_file;
 }
 
 std::string ConfigBinder::where(const std::string& key) const {
-  const auto it = bindings_.find(key);
-  if (it == bindings_.end()) return "key '" + key + "'";
+  const auto it = impl_->bindings.find(key);
+  if (it == impl_->bindings.end()) return "key '" + key + "'";
   if (it->second.option->count() > 0) return "flag " + flag_of(key);
   if (it->second.from_file)
-    return config_file_ + ": key '" + key + "'" +
+    return impl_->config_file + ": key '" + key + "'" +
            (it->second.line > 0 ? " (line " + std::to_string(it->second.line) + ")" : "");
-  return (config_file_.empty() ? "" : config_file_ + ": ") + "key '" + key + "' not set (nor " +
-         flag_of(key) + ")";
+  return (impl_->config_file.empty() ? "" : impl_->config_file + ": ") + "key '" + key +
+         "' not set (nor " + flag_of(key) + ")";
 }
 
 ConfigError ConfigBinder::error(const InvalidValue& invalid) const {
@@ -194,7 +253,7 @@ ConfigError ConfigBinder::error(const InvalidValue& invalid) const {
 
 nlohmann::json ConfigBinder::resolved() const {
   nlohmann::json j = nlohmann::json::object();
-  for (const auto& [k, b] : bindings_) j[k] = b.to_json();
+  for (const auto& [k, b] : impl_->bindings) j[k] = b.to_json();
   return j;
 }
 

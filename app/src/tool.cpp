@@ -3,10 +3,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <optional>
 #include <sstream>
 
+#include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/core/errors.hpp"
 
 namespace dvlinit {
@@ -106,6 +108,10 @@ int run_tool(CLI::App& app, int argc, char** argv, const std::function<void()>& 
     spdlog::error("{}", e.what());
     return 1;
   }
+}
+
+int run_tool(ConfigBinder& cli, int argc, char** argv, const std::function<void()>& body) {
+  return run_tool(cli.app(), argc, argv, body);
 }
 
 std::vector<int> parse_id_list(const std::string& text, const std::string& what) {

@@ -18,6 +18,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "dvlinit/eval/metrics.hpp"
+
 namespace dvlinit::eval {
 
 namespace {
@@ -171,14 +173,6 @@ const std::array<const char*, 9>& consistency_term_names() {
 }
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return kNaN;
-  const std::size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  if (v.size() % 2 == 1) return v[mid];
-  return 0.5 * (v[mid] + *std::max_element(v.begin(), v.begin() + mid));
-}
 
 double mean(const std::vector<double>& v) {
   if (v.empty()) return kNaN;

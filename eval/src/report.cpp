@@ -92,13 +92,6 @@ json estimate_json(const Correction& c) {
 /// oracle's exact terms with sigma 0 count as covered).
 bool covered(double error, double sigma) { return std::abs(error) <= 2.0 * sigma + 1e-9; }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 /// Term errors and 2-sigma coverage over draws (PROTOCOL section 5): per term the mean absolute
 /// error, the fraction covered, the median sigma; the fraction of draws with every estimated term
 /// covered; the largest |k| and |b| estimated. Blocks a method does not estimate are null.

@@ -1,13 +1,16 @@
 #include "dvlinit/pipeline/neural.hpp"
 
+#include <ATen/Parallel.h>
 #include <torch/script.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 
+#include "dvlinit/core/threads.hpp"
 #include "dvlinit/models/torchscript_io.hpp"
 #include "dvlinit/pipeline/baseline.hpp"
 
@@ -142,6 +145,17 @@ Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const 
   const NetworkOutput o = run_model(resalignnet, window, v_b_ref, v_d_meas, false, 3);
   return euler_deg_to_matrix(Vec3(o.mean[0], o.mean[1], o.mean[2]));
 }
+
+std::function<Mat3(const Series3&, const Series3&)> resalign_aligner(
+    const std::filesystem::path& resalignnet_file) {
+  auto model = std::make_shared<models::LoadedModel>(
+      models::load_torchscript(resalignnet_file, models::kKindResAlignNet));
+  return [model](const Series3& v_b_ref, const Series3& v_d_meas) {
+    return resalign_rotation(model->module, static_cast<int>(v_b_ref.rows()), v_b_ref, v_d_meas);
+  };
+}
+
+void set_torch_threads(int n) { at::set_num_threads(n > 0 ? n : default_threads()); }
 
 NetworkOutput NeuralInitializer::resalign_output(const Series3& v_b_ref,
                                                  const Series3& v_d_meas) const {

@@ -5,8 +5,13 @@
 #include <functional>
 
 #include "dvlinit/core/errors.hpp"
+#include "dvlinit/models/dcnet.hpp"
 #include "dvlinit/models/export.hpp"
 #include "dvlinit/models/import.hpp"
+#include "dvlinit/models/metadata.hpp"
+#include "dvlinit/models/resalignnet.hpp"
+#include "dvlinit/train/distributed.hpp"
+#include "dvlinit/train/trainer.hpp"
 
 namespace dvlinit::train {
 
@@ -262,6 +267,13 @@ TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch
 
 TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch, Distributed* dist) {
   return reporting_failures(dist, [&] { return dcnet_training(cfg, arch, dist); });
+}
+
+TrainResult run_training(const TrainConfig& cfg, const ArchConfig& arch, const std::string& kind) {
+  // Started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): data-parallel.
+  const auto dist = join_from_environment(cfg.dist);
+  return kind == models::kKindResAlignNet ? run_resalign_training(cfg, arch, dist.get())
+                                          : run_dcnet_training(cfg, arch, dist.get());
 }
 
 }  // namespace dvlinit::train

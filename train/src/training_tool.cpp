@@ -2,12 +2,16 @@
 
 #include <spdlog/spdlog.h>
 
+#include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
 #include "dvlinit/models/metadata.hpp"
 #include "dvlinit/train/pack_reader.hpp"
+#include "dvlinit/train/tasks.hpp"
 
 namespace dvlinit::train {
+namespace {
 
+/// Binds every TrainConfig field to a config key and flag ("dist.<field>" for its DistConfig).
 void bind_train_config(ConfigBinder& b, TrainConfig& c) {
   b.bind("data", c.data, "pack file (HDF5) from dvl_pack");
   b.bind("out", c.out, "run folder (checkpoint.pt, metrics.csv, best.pt, the exported model)");
@@ -52,6 +56,7 @@ void bind_train_config(ConfigBinder& b, TrainConfig& c) {
          "data-parallel: check every N steps that all ranks hold identical weights (0: off)");
 }
 
+/// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
 void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
   b.bind("arch.uncertainty", a.uncertainty,
          "a 1-sigma per output (heteroscedastic head, Gaussian likelihood)");
@@ -75,25 +80,22 @@ void bind_arch_config(ConfigBinder& b, ArchConfig& a, const std::string& kind) {
   }
 }
 
+}  // namespace
+
 int run_training_tool(int argc, char** argv, const std::string& description,
                       const std::string& kind) {
-  CLI::App app{description};
-  ConfigBinder binder(app);
+  ConfigBinder binder(description);
   TrainConfig cfg;
   ArchConfig arch;
   bind_train_config(binder, cfg);
   bind_arch_config(binder, arch, kind);
-  return run_tool(app, argc, argv, [&] {
+  return run_tool(binder, argc, argv, [&] {
     binder.apply();
     if (const Validity bad = cfg.check()) throw binder.error(*bad);
     set_pack_verification(!cfg.no_verify);
-    // Started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): data-parallel.
-    const auto dist = join_from_environment(cfg.dist);
     spdlog::info("resolved options: {}", binder.resolved().dump());
     install_stop_handlers();
-    const auto result = kind == models::kKindResAlignNet
-                            ? run_resalign_training(cfg, arch, dist.get())
-                            : run_dcnet_training(cfg, arch, dist.get());
+    const TrainResult result = run_training(cfg, arch, kind);
     if (result.interrupted)
       throw Interrupted(stop_signal(),
                         "interrupted; the checkpoint is saved: continue with --resume " +

@@ -9,7 +9,7 @@ namespace dvlinit::logs::ros2 {
 
 namespace {
 
-constexpr std::size_t kHeader = 4;
+constexpr std::size_t kEncapsulationBytes = 4;
 
 template <typename T>
 T load(const std::uint8_t* p, bool swap) {
@@ -25,7 +25,7 @@ T load(const std::uint8_t* p, bool swap) {
 }  // namespace
 
 CdrReader::CdrReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {
-  if (size < kHeader)
+  if (size < kEncapsulationBytes)
     throw CdrError("CDR: " + std::to_string(size) + " bytes, fewer than the 4-byte header");
   if (data[0] != 0x00 || data[1] > 0x01)
     throw CdrError("CDR: encapsulation " + std::to_string(data[0]) + "," + std::to_string(data[1]) +
@@ -35,7 +35,7 @@ CdrReader::CdrReader(const std::uint8_t* data, std::size_t size) : data_(data), 
 
 const std::uint8_t* CdrReader::take(std::size_t n, std::size_t align) {
   std::size_t p = pos_;
-  if (align > 1) p = kHeader + ((p - kHeader + align - 1) / align) * align;
+  if (align > 1) p = kEncapsulationBytes + ((p - kEncapsulationBytes + align - 1) / align) * align;
   if (p > size_ || n > size_ - p)
     throw CdrError("CDR: " + std::to_string(n) + " bytes needed at byte " + std::to_string(p) +
                    " of a " + std::to_string(size_) + "-byte message");
@@ -79,7 +79,7 @@ void CdrReader::skip(std::size_t n, std::size_t align) { take(n, align); }
 CdrWriter::CdrWriter() : buf_{0x00, 0x01, 0x00, 0x00} {}
 
 void CdrWriter::align(std::size_t n) {
-  while ((buf_.size() - kHeader) % n != 0) buf_.push_back(0);
+  while ((buf_.size() - kEncapsulationBytes) % n != 0) buf_.push_back(0);
 }
 
 void CdrWriter::u8(std::uint8_t v) { buf_.push_back(v); }

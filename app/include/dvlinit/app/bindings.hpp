@@ -1,8 +1,8 @@
 #pragma once
 /// The config keys and flags of the library option structs the tools share (ConfigBinder):
 /// where a key of a library's options is named, so that the libraries know nothing of CLI11 or
-/// of config files. The training options are bound in train/ (training_tool.hpp: they need
-/// LibTorch).
+/// of config files. The training options are bound in train/ (training_tool.cpp: they
+/// are the trainer's).
 #include <string>
 
 #include "dvlinit/app/cli_config.hpp"

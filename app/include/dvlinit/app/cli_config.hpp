@@ -4,11 +4,11 @@
 /// "--window-s"; a key "ranges.euler_deg" of table [ranges] <-> "--ranges-euler-deg").
 /// Precedence: flag > config file > the variable's in-class default. Unknown or
 /// mistyped config keys are ConfigErrors naming the file and the key.
-#include <toml++/toml.h>
-
-#include <CLI/CLI.hpp>
-#include <functional>
-#include <map>
+///
+/// Neither CLI11 nor toml++ appears here: their header-only code is compiled once, in
+/// cli_config.cpp and tool.cpp, not in every tool (about 8 s of each tool's compile on 2 cores,
+/// docs/PERFORMANCE.md "Build"). A test that drives CLI::App itself includes CLI/CLI.hpp.
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -16,17 +16,42 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/validation.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace dvlinit {
 
 class ConfigBinder {
  public:
-  /// Adds "--config FILE" to app.
+  /// A tool's command line of its own (the --help text's first line), with "--config FILE".
+  explicit ConfigBinder(const std::string& description);
+  /// Adds "--config FILE" to an app the caller owns.
   explicit ConfigBinder(CLI::App& app);
+  ~ConfigBinder();
+  ConfigBinder(const ConfigBinder&) = delete;
+  ConfigBinder& operator=(const ConfigBinder&) = delete;
 
-  /// Binds a scalar or vector variable (int, double, std::string, bool,
-  /// std::vector<int|double|std::string>) to key and flag.
-  template <class T>
-  CLI::Option* bind(const std::string& key, T& value, const std::string& help);
+  /// Binds a variable to its config key and flag (bool: a flag "--key" or "--key=false").
+  void bind(const std::string& key, bool& value, const std::string& help);
+  void bind(const std::string& key, int& value, const std::string& help);
+  void bind(const std::string& key, double& value, const std::string& help);
+  void bind(const std::string& key, std::string& value, const std::string& help);
+  /// Vectors take "a,b,c" (or the flag repeated) and TOML arrays.
+  void bind(const std::string& key, std::vector<int>& value, const std::string& help);
+  void bind(const std::string& key, std::vector<double>& value, const std::string& help);
+  void bind(const std::string& key, std::vector<std::string>& value, const std::string& help);
+
+  /// Options of the command line alone, with no config key ("--out", "--quiet").
+  void flag(const std::string& name, bool& value, const std::string& help);
+  void option(const std::string& name, std::string& value, const std::string& help,
+              bool required = false);
+  void option(const std::string& name, int& value, const std::string& help);
+  /// "a,b,c" (comma-separated) or the flag repeated.
+  void option(const std::string& name, std::vector<double>& value, const std::string& help);
+
+  /// The command line (run_tool parses it).
+  CLI::App& app();
 
   /// Applies the config file (if any) to the keys whose flag was not given.
   /// Call after app.parse(). Throws ConfigError.
@@ -37,7 +62,7 @@ class ConfigBinder {
   /// its in-class default from a value given, even an empty one.
   bool given(const std::string& key) const;
   /// Path of the config file given, or empty.
-  const std::string& config_file() const { return config_file_; }
+  const std::string& config_file() const;
   /// Flag name of a key ("ranges.euler_deg" -> "--ranges-euler-deg").
   static std::string flag_of(const std::string& key);
   /// Where the value of a key came from, for messages: "FILE: key 'k' (line N)"
@@ -49,16 +74,8 @@ class ConfigBinder {
   ConfigError error(const InvalidValue& invalid) const;
 
  private:
-  struct Binding {
-    CLI::Option* option = nullptr;
-    bool from_file = false;  ///< the config file set the value
-    long line = 0;           ///< its line there (0: unknown)
-    std::function<void(const toml::node&, const std::string& where)> from_toml;
-    std::function<nlohmann::json()> to_json;
-  };
-  CLI::App& app_;
-  std::string config_file_;
-  std::map<std::string, Binding> bindings_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace dvlinit

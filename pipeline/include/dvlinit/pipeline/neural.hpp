@@ -11,6 +11,7 @@
 /// classes, no training code); their metadata is checked against the data (kind, window, rate,
 /// protocol).
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -57,6 +58,15 @@ struct NeuralOptions {
 /// at stride W/5. Used alone to align DCNet training windows (dvl_pack).
 Mat3 resalign_rotation(const torch::jit::Module& resalignnet, int window, const Series3& v_b_ref,
                        const Series3& v_d_meas);
+
+/// resalign_rotation of a ResAlignNet file loaded once (its kind checked), as a function of a
+/// window: the aligner of dvl_pack --align-model, for a caller that includes no LibTorch.
+std::function<Mat3(const Series3& v_b_ref, const Series3& v_d_meas)> resalign_aligner(
+    const std::filesystem::path& resalignnet_file);
+
+/// Sets LibTorch's intra-op thread count (the networks' and any tensor work); n <= 0: all cores
+/// (default_threads). The one call the tools make of LibTorch, so that they include none of it.
+void set_torch_threads(int n);
 
 class NeuralInitializer {
  public:

@@ -2,14 +2,14 @@
 /// The two training jobs end to end: read the pack (checking its kind), split by
 /// trajectory, take the input normalisation from the training split, build the
 /// network with a seeded initialisation, train, export. The tools are thin
-/// wrappers over these two functions.
-#include <nlohmann/json.hpp>
+/// wrappers over run_training. Torch-free (the tools' run includes it).
+#include <string>
 
-#include "dvlinit/models/dcnet.hpp"
-#include "dvlinit/models/resalignnet.hpp"
-#include "dvlinit/train/trainer.hpp"
+#include "dvlinit/train/train_config.hpp"
 
 namespace dvlinit::train {
+
+class Distributed;
 
 /// Architecture settings exposed to the tools (the rest keep the options' defaults).
 struct ArchConfig {
@@ -38,5 +38,9 @@ TrainResult run_resalign_training(const TrainConfig& cfg, const ArchConfig& arch
 /// k_scale / b_scale (plus the NLL of the sigmas), or the MSE of the calibrated velocity.
 TrainResult run_dcnet_training(const TrainConfig& cfg, const ArchConfig& arch,
                                Distributed* dist = nullptr);
+/// The run of a training tool for a model kind ("resalignnet" | "dcnet"): joins the data-parallel
+/// group when started by torchrun (or with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT), then
+/// run_resalign_training or run_dcnet_training.
+TrainResult run_training(const TrainConfig& cfg, const ArchConfig& arch, const std::string& kind);
 
 }  // namespace dvlinit::train

@@ -1,11 +1,15 @@
 #pragma once
-/// The options of a training run (every field a config key and a flag), their check, and the
-/// learning-rate schedule they set.
+/// The options of a training run (every field a config key and a flag), their check, the
+/// learning-rate schedule they set, what a run returns and the signal that stops it. Torch-free:
+/// the training tools' mains and their option binding read it without LibTorch (trainer.hpp has
+/// the loop).
+#include <atomic>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "dvlinit/core/validation.hpp"
-#include "dvlinit/train/distributed.hpp"
+#include "dvlinit/train/dist_config.hpp"
 
 namespace dvlinit::train {
 
@@ -44,5 +48,22 @@ struct TrainConfig {
 
 /// Learning rate of an epoch under cfg's schedule.
 double learning_rate(const TrainConfig& cfg, int epoch);
+
+/// Result of a run.
+struct TrainResult {
+  int epochs_run = 0;   ///< epochs completed in total
+  int best_epoch = -1;  ///< epoch of the best validation loss
+  double best_val_loss = 0.0;
+  bool stopped_early = false;
+  bool interrupted = false;  ///< SIGINT/SIGTERM: stopped after saving a mid-epoch checkpoint
+  std::filesystem::path model_file;  ///< exported TorchScript (empty when interrupted)
+};
+
+/// Set by SIGINT/SIGTERM handlers that install_stop_handlers() installs. The
+/// run stops between two steps and saves a checkpoint of exactly that point.
+std::atomic<bool>& stop_requested();
+/// The signal that set stop_requested() (0 if none).
+int stop_signal();
+void install_stop_handlers();
 
 }  // namespace dvlinit::train

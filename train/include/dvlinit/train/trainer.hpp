@@ -56,23 +56,6 @@ struct Task {
   bool freeze_batchnorm = false;
 };
 
-/// Result of a run.
-struct TrainResult {
-  int epochs_run = 0;   ///< epochs completed in total
-  int best_epoch = -1;  ///< epoch of the best validation loss
-  double best_val_loss = 0.0;
-  bool stopped_early = false;
-  bool interrupted = false;  ///< SIGINT/SIGTERM: stopped after saving a mid-epoch checkpoint
-  std::filesystem::path model_file;  ///< exported TorchScript (empty when interrupted)
-};
-
-/// Set by SIGINT/SIGTERM handlers that install_stop_handlers() installs. The
-/// run stops between two steps and saves a checkpoint of exactly that point.
-std::atomic<bool>& stop_requested();
-/// The signal that set stop_requested() (0 if none).
-int stop_signal();
-void install_stop_handlers();
-
 /// Runs (or resumes) training; metadata is merged into the export's metadata.json. With a
 /// group of several ranks (dist), data-parallel; every rank calls it with the same data and
 /// settings. The returned model_file is written by rank 0.

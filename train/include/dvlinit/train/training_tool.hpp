@@ -1,19 +1,10 @@
 #pragma once
-/// The training tools (train_resalign, train_dcnet): the config keys and flags of the training
-/// options, and the run both tools are.
+/// The training tools (train_resalign, train_dcnet): the run both tools are. Declared alone, so
+/// that a tool's main includes no LibTorch (the options' keys and flags are bound in
+/// training_tool.cpp).
 #include <string>
 
-#include "dvlinit/app/cli_config.hpp"
-#include "dvlinit/train/tasks.hpp"
-#include "dvlinit/train/trainer.hpp"
-
 namespace dvlinit::train {
-
-/// Binds every TrainConfig field to a config key and flag ("dist.<field>" for its DistConfig).
-void bind_train_config(ConfigBinder& binder, TrainConfig& cfg);
-
-/// Binds the ArchConfig fields of a kind ("resalignnet" | "dcnet") to keys "arch.<field>".
-void bind_arch_config(ConfigBinder& binder, ArchConfig& arch, const std::string& kind);
 
 /// The whole of a training tool for a model kind: binds the options, checks them before the pack
 /// is read (a message names the config line or the flag), joins the data-parallel group when

@@ -33,6 +33,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(dvlinitHelpers)
+include(dvlinitBuildSpeed)
 include(GNUInstallDirs)
 
 # The data the tools ship with (core/include/dvlinit/core/data_dir.hpp): configs/ and
@@ -86,6 +87,9 @@ if(DVLINIT_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
   enable_testing()
   add_subdirectory(tests)
+  get_property(_test_targets GLOBAL PROPERTY DVLINIT_TEST_TARGETS)
+  add_custom_target(dvlinit_test_targets)
+  add_dependencies(dvlinit_test_targets ${_test_targets})
 endif()
 
 # Package config so that a downstream project can find_package(dvlinit).

@@ -25,9 +25,17 @@ function(dvlinit_sanitize target)
   endif()
 endfunction()
 
-# A library of this project: namespaced alias, warnings, sanitizer, install/export.
+# A program the tests run (a tool, a test executable, a fuzz replay, the Python module):
+# `cmake --build B --target dvlinit_test_targets` builds these and what they link, nothing else
+# (the sanitizer stage of scripts/test.sh).
+function(dvlinit_test_target target)
+  set_property(GLOBAL APPEND PROPERTY DVLINIT_TEST_TARGETS ${target})
+endfunction()
+
+# A library of this project: namespaced alias, warnings, sanitizer, install/export and a unity
+# build (TORCH_PCH: it uses LibTorch and takes its precompiled header; cmake/dvlinitBuildSpeed.cmake).
 function(dvlinit_library name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "TORCH_PCH" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
   add_library(dvlinit_${name} ${ARG_SOURCES})
   add_library(dvlinit::${name} ALIAS dvlinit_${name})
   set_target_properties(dvlinit_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME dvlinit_${name})
@@ -36,6 +44,10 @@ function(dvlinit_library name)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(dvlinit_${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
   target_compile_features(dvlinit_${name} PUBLIC cxx_std_17)
+  dvlinit_unity(dvlinit_${name})
+  if(ARG_TORCH_PCH)
+    dvlinit_torch_pch(dvlinit_${name})
+  endif()
   dvlinit_set_warnings(dvlinit_${name})
   dvlinit_relative_file_macros(dvlinit_${name})
   install(TARGETS dvlinit_${name} EXPORT dvlinitTargets
@@ -49,6 +61,7 @@ function(dvlinit_tool name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE dvlinit::app ${ARG_LIBS})
+  dvlinit_program_optimization(${name})
   dvlinit_set_warnings(${name})
   dvlinit_relative_file_macros(${name})
   # Eigen switches allocators under ASan: a tool must be built like its libraries.
@@ -56,4 +69,5 @@ function(dvlinit_tool name)
     dvlinit_sanitize(${name})
   endif()
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  dvlinit_test_target(${name})
 endfunction()

@@ -14,6 +14,7 @@ dvlinit_library(toml
 dvlinit_sanitize(dvlinit_toml)
 # Where the data folder is relative to an installed tool, and the build tree's file naming it
 # (set by the top CMakeLists.txt beside the install rules).
+set_property(SOURCE src/data_dir.cpp PROPERTY SKIP_UNITY_BUILD_INCLUSION ON)  # definitions of its own
 set_property(SOURCE src/data_dir.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   DVLINIT_BIN_TO_DATA_DIR="${DVLINIT_BIN_TO_DATA_DIR}"
   DVLINIT_PY_TO_DATA_DIR="${DVLINIT_PY_TO_DATA_DIR}" DVLINIT_BUILD_DATA_FILE="${DVLINIT_BUILD_DATA_FILE}")

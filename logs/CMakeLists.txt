@@ -32,3 +32,4 @@ add_executable(log_bench tools/log_bench.cpp)
 target_link_libraries(log_bench PRIVATE dvlinit::logs dvlinit::ros2)
 dvlinit_set_warnings(log_bench)
 dvlinit_sanitize(log_bench)
+dvlinit_test_target(log_bench)  # tests write their MCAP missions with it

@@ -19,4 +19,4 @@ dvlinit_library(models
     src/prealign.cpp
     src/torchscript_io.cpp
   PUBLIC_LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json spdlog::spdlog
-              dvlinit::model_metadata dvlinit::core)
+              dvlinit::model_metadata dvlinit::core TORCH_PCH)

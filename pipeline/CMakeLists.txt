@@ -27,5 +27,6 @@ if(DVLINIT_WITH_TORCH)
   dvlinit_library(neural
     SOURCES src/neural.cpp src/initialize.cpp
     PUBLIC_LIBS dvlinit::pipeline dvlinit::models
-    PRIVATE_LIBS dvlinit::parameter_files)
+    PRIVATE_LIBS dvlinit::parameter_files
+    TORCH_PCH)
 endif()

@@ -20,6 +20,7 @@ set_target_properties(dvlinit_python PROPERTIES OUTPUT_NAME _dvlinit
 target_link_libraries(dvlinit_python PRIVATE dvlinit::neural dvlinit::parameter_files dvlinit::logs)
 dvlinit_set_warnings(dvlinit_python)
 dvlinit_relative_file_macros(dvlinit_python)
+dvlinit_test_target(dvlinit_python)
 # The pure-Python half beside it, and (build tree only) the file naming the data folder.
 add_custom_command(TARGET dvlinit_python POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/dvlinit/__init__.py

@@ -17,4 +17,6 @@ fi
 for tool in /usr/bin/python3 /usr/bin/time; do
   [ -x "$tool" ] || { echo "bench: $tool is missing; run scripts/setup.sh" >&2; exit 1; }
 done
+# The benchmark programs are not part of the default build (bench/CMakeLists.txt).
+cmake --build "$BUILD_DIR" -j "$(nproc)" --target dvlinit_benchmarks >&2
 exec /usr/bin/python3 "$here/bench/run_bench.py" "$@"

@@ -10,6 +10,8 @@ build_dir="${BUILD_DIR:-$here/build}"
 
 packages=(
   build-essential cmake pkg-config git time bc clang-format
+  # a compiler cache and a faster generator (issue 37; cmake/dvlinitBuildSpeed.cmake)
+  ccache ninja-build
   libtorch-dev libgloo-dev libeigen3-dev libcli11-dev libspdlog-dev libhdf5-dev catch2
   libtomlplusplus-dev nlohmann-json3-dev libssl-dev
   libopenblas0-openmp
@@ -50,7 +52,10 @@ fi
 
 jobs="$(nproc)"
 if [ ! -f "$build_dir/CMakeCache.txt" ]; then
-  cmake -S "$here" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release
+  # Ninja where installed (a build folder keeps the generator it was made with).
+  generator=()
+  if command -v ninja >/dev/null; then generator=(-G Ninja); fi
+  cmake -S "$here" -B "$build_dir" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release
 fi
 cmake --build "$build_dir" -j "$jobs"
 echo "setup: built into $build_dir/bin"

@@ -48,12 +48,11 @@ run_ctest() {
 }
 run_ctest "$build_dir" main -j "$(nproc)" "$@"
 
-# Then (about 12 more minutes on 2 cores; DVLINIT_SANITIZE_TESTS=0 skips it):
-# the libraries that do not link LibTorch, their tools and tests, built with
-# AddressSanitizer and UBSan, and run.
+# Then (DVLINIT_SANITIZE_TESTS=0 skips it; its duration is in docs/PERFORMANCE.md, "Build"):
+# the libraries that do not link LibTorch, their tools and tests, built with AddressSanitizer and
+# UBSan (scripts/sanitize_build.sh), and run.
 if [ "${DVLINIT_SANITIZE_TESTS:-1}" = 1 ]; then
   san_dir="${SANITIZE_BUILD_DIR:-$here/build-sanitize}"
-  cmake -S "$here" -B "$san_dir" -DDVLINIT_WITH_TORCH=OFF -DDVLINIT_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
-  cmake --build "$san_dir" -j "$(nproc)"
+  "$here/scripts/sanitize_build.sh" "$san_dir"
   run_ctest "$san_dir" sanitize -j "$(nproc)" -E consumer_find_package
 fi

@@ -8,12 +8,17 @@ dvlinit_sanitize(dvlinit_catch_main)
 # AKIT: the cases tagged [akit] (they read DVLINIT_AKIT_DIR) are their own CTest, <name>_akit,
 # so that without the data it shows as Skipped and the others still as Passed.
 function(dvlinit_test name)
-  cmake_parse_arguments(ARG "NO_CTEST;AKIT" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_CTEST;AKIT;TORCH_PCH" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE dvlinit_catch_main ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE DVLINIT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                                              DVLINIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   dvlinit_set_warnings(${name})
+  dvlinit_program_optimization(${name})
+  dvlinit_test_target(${name})
+  if(ARG_TORCH_PCH)
+    dvlinit_torch_pch(${name})
+  endif()
   if(ARG_AKIT)
     add_test(NAME ${name} COMMAND ${name} "~[akit]")
     add_test(NAME ${name}_akit COMMAND ${name} "[akit]")
@@ -21,6 +26,15 @@ function(dvlinit_test name)
     add_test(NAME ${name} COMMAND ${name})
   endif()
 endfunction()
+
+# What the tests do with LibTorch (stand-in models, reading model files and checkpoints), compiled
+# once, so that the tests' own sources include none of it (standin_models.hpp, model_files.hpp).
+if(DVLINIT_WITH_TORCH)
+  add_library(dvlinit_test_torch STATIC standin_models.cpp model_files.cpp)
+  target_link_libraries(dvlinit_test_torch PUBLIC dvlinit::models)
+  dvlinit_set_warnings(dvlinit_test_torch)
+  dvlinit_torch_pch(dvlinit_test_torch)
+endif()
 
 # Torch-free tests (also built with sanitizers).
 foreach(t test_geometry test_output_set)
@@ -53,7 +67,7 @@ dvlinit_sanitize(test_consistency)
 # is a hidden Catch2 case ([.python]) run as its own CTest; it skips with a
 # warning when /usr/bin/python3 cannot import torch.
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_models SOURCES test_models.cpp LIBS dvlinit::models)
+  dvlinit_test(test_models SOURCES test_models.cpp LIBS dvlinit::models TORCH_PCH)
   add_test(NAME test_models_python COMMAND test_models "[python]")
 endif()
 
@@ -74,11 +88,11 @@ endif()
 
 # The training loop (needs LibTorch).
 if(DVLINIT_WITH_TORCH)
-  dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer)
+  dvlinit_test(test_train SOURCES test_train.cpp LIBS dvlinit::trainer TORCH_PCH)
   # Data-parallel training, 2 processes on loopback (free ports; every wait has a deadline):
   # one CTest per part, so that they run side by side.
   # It runs the training tools as processes; it only reads their models itself.
-  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit::models NO_CTEST)
+  dvlinit_test(test_distributed SOURCES test_distributed.cpp LIBS dvlinit_test_torch NO_CTEST)
   foreach(part equivalence resume failure faults uneven)
     add_test(NAME distributed_${part} COMMAND test_distributed "[${part}]")
     set_tests_properties(distributed_${part} PROPERTIES TIMEOUT 300)
@@ -135,13 +149,13 @@ endif()
 # pipeline, dvl_infer and dvl_benchmark: their terms must come out as the oracle's.
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_standin SOURCES test_standin.cpp
-               LIBS dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json)
+               LIBS dvlinit_test_torch dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json)
 endif()
 
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_pretrained SOURCES test_pretrained.cpp
-               LIBS dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json AKIT)
+               LIBS dvlinit_test_torch dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json AKIT)
 endif()
 
 # Fuzz targets: replayed over their corpus and regressions in every build

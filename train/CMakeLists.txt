@@ -15,9 +15,12 @@ target_include_directories(dvlinit_pack SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(dvlinit_pack PRIVATE ${HDF5_DEFINITIONS} ${HDF5_CXX_DEFINITIONS})
 dvlinit_sanitize(dvlinit_pack)
 
-dvlinit_tool(dvl_pack SOURCES dvl_pack.cpp LIBS dvlinit::pack)
+set(_dvl_pack_libs dvlinit::pack)
 if(DVLINIT_WITH_TORCH)  # --align-model: DCNet windows aligned by a trained ResAlignNet
-  target_link_libraries(dvl_pack PRIVATE dvlinit::neural)
+  list(APPEND _dvl_pack_libs dvlinit::neural)
+endif()
+dvlinit_tool(dvl_pack SOURCES dvl_pack.cpp LIBS ${_dvl_pack_libs})
+if(DVLINIT_WITH_TORCH)
   target_compile_definitions(dvl_pack PRIVATE DVLINIT_WITH_TORCH=1)
 endif()
 
@@ -26,13 +29,15 @@ if(DVLINIT_WITH_TORCH)
     SOURCES src/train_config.cpp src/tensor_set.cpp src/trainer.cpp src/checkpoint.cpp
             src/early_stopping.cpp src/metrics_csv.cpp src/tasks.cpp src/fused_adam.cpp
             src/distributed.cpp src/shm_reduce.cpp
-    PUBLIC_LIBS dvlinit::pack dvlinit::models)
+    PUBLIC_LIBS dvlinit::pack dvlinit::models
+    TORCH_PCH)
   # c10d's ProcessGroupGloo (src/distributed.cpp includes it): declared only with
   # USE_C10D_GLOO, and it includes Gloo's headers. Its code is in LibTorch.
   target_compile_definitions(dvlinit_trainer PRIVATE USE_C10D_GLOO)
   target_include_directories(dvlinit_trainer SYSTEM PRIVATE ${GlooHeaders_INCLUDE_DIR})
-  # sqrt without errno lets the compiler vectorize FusedAdam's loop (3x faster, measured).
-  set_source_files_properties(src/fused_adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+  # sqrt without errno lets the compiler vectorize FusedAdam's loop (3x faster, measured). For
+  # the whole library, so that fused_adam.cpp stays in its unity build: nothing in it reads errno.
+  target_compile_options(dvlinit_trainer PRIVATE -fno-math-errno)
   # The training tools (train_resalign, train_dcnet): their options' keys and their run.
   dvlinit_library(train_tool
     SOURCES src/training_tool.cpp

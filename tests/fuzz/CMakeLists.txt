@@ -14,11 +14,18 @@ set(_fuzz_libs_mcap dvlinit::ros2)
 set(_fuzz_libs_db3 dvlinit::ros2)
 set(_fuzz_libs_cdr dvlinit::ros2)
 
+# replay_main.cpp is compiled once, for all seven.
+add_library(dvlinit_fuzz_replay_main OBJECT replay_main.cpp)
+dvlinit_set_warnings(dvlinit_fuzz_replay_main)
+dvlinit_sanitize(dvlinit_fuzz_replay_main)
+
 foreach(t csv etc pack metadata mcap db3 cdr)
-  add_executable(fuzz_${t}_replay fuzz_${t}.cpp replay_main.cpp)
+  add_executable(fuzz_${t}_replay fuzz_${t}.cpp $<TARGET_OBJECTS:dvlinit_fuzz_replay_main>)
   target_link_libraries(fuzz_${t}_replay PRIVATE ${_fuzz_libs_${t}})
   dvlinit_set_warnings(fuzz_${t}_replay)
   dvlinit_sanitize(fuzz_${t}_replay)
+  dvlinit_test_target(fuzz_${t}_replay)
+  dvlinit_program_optimization(fuzz_${t}_replay)
   add_test(NAME fuzz_${t}_regression
            COMMAND fuzz_${t}_replay ${_fuzz_dir}/corpus/${t} ${_fuzz_dir}/regressions/${t})
   # Read by the sanitizer build only, as in scripts/fuzz.sh: a malloc that cannot

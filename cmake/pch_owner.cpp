@@ -1,0 +1,1 @@
+// The source of the objects that make the precompiled headers (cmake/dvlinitBuildSpeed.cmake).

@@ -34,6 +34,9 @@ nlohmann::json options_json(const dvlinit::sim::SimOptions& o) {
       {"osc_period_s", o.osc_period_s},
       {"turn_ramp_s", o.turn_ramp_s},
       {"current_mps", o.current_mps},
+      {"world_current_mps", o.world_current_mps},
+      {"world_current_dir_deg", o.world_current_dir_deg},
+      {"world_current_turn_dps", o.world_current_turn_dps},
       {"lever_arm_m", {o.lever_arm_m[0], o.lever_arm_m[1], o.lever_arm_m[2]}},
       {"dvl_time_offset_s", o.dvl_time_offset_s},
       {"dvl_time_offset_jump_s", o.dvl_time_offset_jump_s},
@@ -81,7 +84,15 @@ void bind_motion(dvlinit::ConfigBinder& binder, dvlinit::sim::SimOptions& opt) {
   binder.bind("osc_period_s", opt.osc_period_s, "period of the attitude oscillation [s]");
   binder.bind("turn_ramp_s", opt.turn_ramp_s,
               "ramp time of heading-rate and depth-rate changes [s]");
-  binder.bind("current_mps", opt.current_mps, "amplitude of the slow sway/heave drift [m/s]");
+  binder.bind("current_mps", opt.current_mps,
+              "amplitude of the slow sway/heave drift, fixed in the body frame [m/s]");
+  binder.bind("world_current_mps", opt.world_current_mps,
+              "speed of a current fixed in the world (horizontal): turning in it moves the "
+              "body-frame ground velocity, as on a real log [m/s]");
+  binder.bind("world_current_dir_deg", opt.world_current_dir_deg,
+              "direction the world current flows towards, from north, clockwise [deg]");
+  binder.bind("world_current_turn_dps", opt.world_current_turn_dps,
+              "slow turn of the world current's direction [deg/s]");
 }
 
 }  // namespace

@@ -210,6 +210,43 @@ TEST_CASE("a DVL time offset shows up as the best-matching shift", "[sim]") {
   }
 }
 
+TEST_CASE(
+    "a current fixed in the world moves the body-frame ground velocity in the turns, so that the "
+    "scenarios differ in their excitation",
+    "[sim]") {
+  // Without it, straight, lawnmower and long_turn give the same body-frame velocities (the
+  // body-fixed drift follows the vehicle); with it, a turn changes the current's body components.
+  auto lateral_sd = [](sim::Scenario s, double current) {
+    sim::SimOptions o = clean(s);
+    o.current_mps = 0.0;
+    o.attitude_osc_deg = 0.0;
+    o.world_current_mps = current;
+    o.world_current_dir_deg = 30.0;
+    o.duration_s = 600.0;
+    const Trajectory t = sim::simulate(o);
+    const Eigen::VectorXd v = t.v_b_gt.col(1);
+    return std::sqrt((v.array() - v.mean()).square().mean());
+  };
+  for (sim::Scenario s :
+       {sim::Scenario::straight, sim::Scenario::lawnmower, sim::Scenario::long_turn})
+    CHECK(lateral_sd(s, 0.0) < 1e-9);  // no current: no lateral excitation at all
+  CHECK(lateral_sd(sim::Scenario::straight, 0.3) < 1e-9);  // a constant crab, no change
+  // In turns the 0.3 m/s current sweeps through the lateral axis: sd 0.3 / sqrt(2) over full
+  // circles; on a lawnmower's reciprocal legs (north and south) its lateral part is +-0.3 sin 30
+  // deg = +-0.15 m/s, less in the turns between them.
+  CHECK(lateral_sd(sim::Scenario::long_turn, 0.3) == Approx(0.3 / std::sqrt(2.0)).epsilon(0.1));
+  CHECK(lateral_sd(sim::Scenario::lawnmower, 0.3) > 0.1);
+  CHECK(lateral_sd(sim::Scenario::lawnmower, 0.3) < 0.16);
+  // The GT in the world is the through-water velocity plus the current.
+  sim::SimOptions o = clean(sim::Scenario::long_turn);
+  o.world_current_mps = 0.3;
+  o.world_current_dir_deg = 90.0;  // towards east
+  const sim::VehicleModel m(o);
+  const sim::VehicleState st = m.at(123.0);
+  CHECK(st.current_n_mps.isApprox(Vec3(0.0, 0.3, 0.0), 1e-12));
+  CHECK((st.C_b_to_n * st.v_b_mps - st.current_n_mps).norm() == Approx(o.speed_mps).epsilon(0.05));
+}
+
 TEST_CASE("the same seed gives the same bits, another seed differs", "[sim]") {
   auto o = clean(sim::Scenario::square);
   o.dvl_noise_std = 0.02;

@@ -118,6 +118,12 @@ bool SimOptions::is_valid(std::string* why) const {
         surge_amplitude_mps + current_mps < speed_mps))
     m << "surge_amplitude_mps must be >= 0 and keep the speed positive (got " << surge_amplitude_mps
       << "); ";
+  if (!(finite(world_current_mps) && world_current_mps >= 0 &&
+        world_current_mps + current_mps + surge_amplitude_mps < speed_mps))
+    m << "world_current_mps must be >= 0 and below the speed less the drift and surge (got "
+      << world_current_mps << "); ";
+  if (!finite(world_current_dir_deg) || !finite(world_current_turn_dps))
+    m << "world_current_dir_deg and world_current_turn_dps must be finite; ";
   if (!(finite(surge_period_s) && surge_period_s > 0))
     m << "surge_period_s must be > 0 (got " << surge_period_s << "); ";
   if (!dvl_scale_pct.allFinite() || (dvl_scale_pct.array() <= -50).any() ||
@@ -243,8 +249,11 @@ VehicleState VehicleModel::at(double t) const {
   const double c = opt_.current_mps;
   const double surge =
       opt_.surge_amplitude_mps * std::sin(2 * kPi * t / opt_.surge_period_s + surge_phase_rad_);
+  const double dir = (opt_.world_current_dir_deg + opt_.world_current_turn_dps * t) * kDegToRad;
+  s.current_n_mps = opt_.world_current_mps * Vec3(std::cos(dir), std::sin(dir), 0.0);
   s.v_b_mps = Vec3(V + surge, c * std::sin(2 * kPi * t / kSwayPeriod + sway_phase_rad_),
-                   0.5 * c * std::sin(2 * kPi * t / kHeavePeriod + heave_phase_rad_));
+                   0.5 * c * std::sin(2 * kPi * t / kHeavePeriod + heave_phase_rad_)) +
+              s.C_b_to_n.transpose() * s.current_n_mps;
   return s;
 }
 
@@ -349,6 +358,11 @@ SimOptions draw_vehicle(std::uint64_t seed, int id, double duration_s, double ra
   for (int k = 0; k < 3; ++k) o.dvl_misalign_deg[k] = u(r.dvl_misalign_deg);
   o.dvl_slow_std = u(r.dvl_slow_std);
   o.dvl_slow_tau_s = u(r.dvl_slow_tau_s);
+  // Drawn last, so that every option above is what it was before the current was added.
+  o.world_current_mps =
+      std::min(u(r.world_current_mps), 0.5 * (o.speed_mps - o.current_mps - o.surge_amplitude_mps));
+  o.world_current_dir_deg = std::uniform_real_distribution<double>(0.0, 360.0)(rng);
+  o.world_current_turn_dps = u(r.world_current_turn_dps);
   o.seed = vehicle_sim_seed(seed, id);
   return o;
 }

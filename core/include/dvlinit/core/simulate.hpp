@@ -5,6 +5,10 @@
 /// velocity at a time offset plus a lever-arm term, through its own residual misalignment and
 /// scale, with slow (first-order Gauss-Markov) and white errors:
 ///   v_dvl(t) = (1 + s) .* (R_m (v_b(t + dt) + omega_b(t + dt) x l_b)) + c(t) + w(t).
+/// v_b is the velocity over the ground, as the DVL (bottom track) and the reference see it: the
+/// velocity through the water (speed, surge, a body-fixed sway/heave drift) plus a current fixed
+/// in the world, C_n^b c_n(t). A turn in that current moves the body-frame ground velocity (it
+/// crabs): what excites roll and the lateral terms on a real log.
 /// It is the embedded default data and, with draw_vehicle, training data of many vehicles.
 #include <cstdint>
 #include <string>
@@ -34,10 +38,15 @@ struct SimOptions {
   double depth_rate_mps = 0.2;             ///< vertical speed of dive_and_turn [m/s]
   double attitude_osc_deg = 0.5;           ///< amplitude of the roll/pitch/yaw oscillation [deg]
   double osc_period_s = 17.0;              ///< period of that oscillation [s]
-  double turn_ramp_s = 5.0;         ///< raised-cosine ramp of every heading/depth-rate change [s]
-  double current_mps = 0.05;        ///< amplitude of a slowly varying sway/heave drift [m/s]
-  Vec3 lever_arm_m = Vec3::Zero();  ///< DVL position in the body frame l_b [m]
-  double dvl_time_offset_s = 0.0;   ///< dt: the DVL reports v_b(t + dt) [s]
+  double turn_ramp_s = 5.0;   ///< raised-cosine ramp of every heading/depth-rate change [s]
+  double current_mps = 0.05;  ///< amplitude of a slowly varying sway/heave drift [m/s]
+  /// A current fixed in the world (NED, horizontal): its speed [m/s], the direction it flows
+  /// towards (from north, clockwise) [deg] and a slow turn of that direction [deg/s].
+  double world_current_mps = 0.0;
+  double world_current_dir_deg = 0.0;
+  double world_current_turn_dps = 0.0;
+  Vec3 lever_arm_m = Vec3::Zero();         ///< DVL position in the body frame l_b [m]
+  double dvl_time_offset_s = 0.0;          ///< dt: the DVL reports v_b(t + dt) [s]
   double dvl_time_offset_jump_s = 0.0;     ///< a change of dt (a logger restart) [s]
   double dvl_time_offset_jump_at_s = 0.0;  ///< from this time on dt is dt + the jump [s]
   double dvl_noise_std = 0.0;              ///< white noise on the recorded DVL, per axis [m/s]
@@ -56,8 +65,10 @@ struct VehicleState {
   Vec3 rpy_rad = Vec3::Zero();       ///< [roll, pitch, yaw] of C_b^n [rad], yaw not wrapped
   Vec3 rpy_rate_rps = Vec3::Zero();  ///< time derivative of rpy_rad [rad/s]
   Vec3 omega_b_rps = Vec3::Zero();   ///< body angular rate of b relative to n, in b [rad/s]
-  Vec3 v_b_mps = Vec3::Zero();       ///< velocity through the water in b [m/s]
-  Mat3 C_b_to_n = Mat3::Identity();  ///< C_b^n = R(rpy_rad)
+  Vec3 v_b_mps =
+      Vec3::Zero();  ///< velocity over the ground in b: through the water + current [m/s]
+  Vec3 current_n_mps = Vec3::Zero();                   ///< the world-fixed current in n [m/s]
+  Mat3 C_b_to_n = Mat3::Identity();                    ///< C_b^n = R(rpy_rad)
   Vec3 v_n_mps() const { return C_b_to_n * v_b_mps; }  ///< v_n = C_b^n v_b [m/s]
 };
 
@@ -117,6 +128,8 @@ struct VehicleRanges {
   double dvl_misalign_deg[2] = {-1.0, 1.0};  ///< each angle
   double dvl_slow_std[2] = {0.0, 0.02};
   double dvl_slow_tau_s[2] = {3.0, 40.0};
+  double world_current_mps[2] = {0.0, 0.5};  ///< direction uniform over the circle
+  double world_current_turn_dps[2] = {-0.05, 0.05};
 };
 
 /// One vehicle of a fleet: every option drawn from ranges with a generator seeded by

@@ -32,8 +32,7 @@ namespace {
 struct Options {
   std::string calib = "7", etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods,
               out = "report", base = "dvl", models_dir = shipped_default(kPretrainedModels),
-              install_models = shipped_default(kPretrainedInstallModels), seed_models, sensor,
-              install;
+              seed_models, sensor, install = "none";
   eval::BenchmarkOptions run;
   int seed = 1, threads = default_threads(), consistency_draws = 0, consistency_repeats = 2;
   std::vector<double> sweep_windows;
@@ -61,16 +60,12 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("seed", o.seed, "run seed (non-negative)");
   cfg.bind("methods", o.methods,
            "comma-separated rows: baseline, physics, resalign, full, seed_resalign, seed_full, "
-           "seed_baseline, oracle, hindsight, resalignnet, and X+install (default: all that can "
-           "run but seed_baseline and resalignnet)");
+           "seed_baseline, oracle, hindsight, resalignnet (default: all that can run but "
+           "seed_baseline and resalignnet); every row follows --install");
   cfg.bind("models", o.models_dir,
            "folder with resalignnet.pt and dcnet.pt (TorchScript) for resalign and full "
            "(default: the shipped models/pretrained; without them the default rows have none); "
            "a subfolder window_<W>s holds the networks of a W-second window (--sweep-window-s)");
-  cfg.bind("install_models", o.install_models,
-           "models for the resalign+install and full+install rows, trained on data with the "
-           "installation terms removed (dvl_pack --install; default: the shipped "
-           "models/pretrained/install); if the folder has none, --models is used");
   cfg.bind("seed_models", o.seed_models,
            "models trained as the seed paper is (configs/train_seed_*.toml) for the seed_resalign "
            "and seed_full rows (default: <models>/seed; without them those rows are left out)");
@@ -81,10 +76,14 @@ void bind(ConfigBinder& cfg, Options& o) {
            "sensor profile: a name of configs/sensors (akit, simulated, generic) or a file; "
            "default: the one the data names (SIM_trajectoryN.json, DATA/SENSOR), else generic");
   cfg.bind("install", o.install,
-           "installation terms of the +install rows (baseline+install, full+install, "
-           "oracle+install, added to the default rows): auto (estimated on each log, judged "
-           "against the sensor profile's [installation] prior), an install.json from "
-           "dvl_calibrate_install (one installation for every log), or none");
+           "installation terms (the DVL's time offset and lever arm) of every row: none (default: "
+           "the seed paper's protocol, which the published reports follow: no installation terms "
+           "anywhere), auto (physics and full estimate them with the other terms on the "
+           "calibration window, the "
+           "installation posterior; every row is applied to each evaluation log with that log's "
+           "own terms, judged against the sensor profile's [installation] prior), or an "
+           "install.json from "
+           "dvl_calibrate_install (one installation for every log)");
   cfg.bind("dcnet_prior", o.dcnet_prior,
            "full: DCNet's terms (with its sigmas) as the prior of the terms the window leaves "
            "undetermined");
@@ -126,9 +125,6 @@ std::vector<std::string> rows_of(Options& o, const ConfigBinder& cfg) {
   std::string rows = with_networks ? "baseline,physics,resalign,full," : "baseline,physics,";
   if (with_seed) rows += with_seed_full ? "seed_resalign,seed_full," : "seed_resalign,";
   rows += "oracle,hindsight";
-  if (has_install(o))
-    rows += with_networks ? ",baseline+install,full+install,oracle+install"
-                          : ",baseline+install,oracle+install";
   return split_list(rows);
 }
 
@@ -139,8 +135,8 @@ bool is_neural(const std::string& row) {
 
 #ifdef DVLINIT_WITH_NEURAL
 /// The neural rows as methods for a calibration window of window_s seconds, with the networks of
-/// that window (pipeline::models_for_window): "resalign", "full"; with an installation folder of
-/// models, their "+install" twins run those; with seed models, "seed_resalign" and "seed_full".
+/// that window (pipeline::models_for_window): "resalign", "full"; with seed models,
+/// "seed_resalign" and "seed_full".
 /// The models' files and checksums go into `models` (replacing rows of the same names).
 void add_neural_methods(eval::Benchmark& bench, const Options& o,
                         const pipeline::SensorProfile& profile, const Trajectory& calib,
@@ -150,7 +146,8 @@ void add_neural_methods(eval::Benchmark& bench, const Options& o,
     const auto dcnet = folder / "dcnet.pt";
     auto net = std::make_shared<pipeline::NeuralInitializer>(
         folder / "resalignnet.pt", std::filesystem::exists(dcnet) ? dcnet : std::filesystem::path(),
-        pipeline::NeuralOptions{profile, o.dcnet_prior && std::string(key) != "seed_models"});
+        pipeline::NeuralOptions{profile, o.dcnet_prior && std::string(key) != "seed_models",
+                                o.run.install_auto});
     net->check_rate(calib.rate_hz, calib.source);
     for (const auto* m : {&net->resalign_info(), &net->dcnet_info()})
       if (!m->file.empty())
@@ -159,9 +156,6 @@ void add_neural_methods(eval::Benchmark& bench, const Options& o,
     return net;
   };
   for (auto& m : pipeline::neural_methods(load(o.models_dir, "models"))) bench.add(std::move(m));
-  if (has_install(o) && has_file(o.install_models, "resalignnet.pt"))
-    for (auto& m : pipeline::neural_methods(load(o.install_models, "install_models"), "+install"))
-      bench.add(std::move(m));
   if (has_file(o.seed_models, "resalignnet.pt"))
     for (auto& m : pipeline::seed_methods(load(o.seed_models, "seed_models")))
       bench.add(std::move(m));
@@ -178,7 +172,7 @@ void register_networks(eval::Benchmark& bench, Options& o, const ConfigBinder& c
     o.seed_models = (std::filesystem::path(o.models_dir) / "seed").string();
   add_neural_methods(bench, o, profile, calib, o.run.window_s, extra);
   for (const auto& row : o.run.methods)
-    if (is_neural(row) && row.find("+install") == std::string::npos && !bench.method(row))
+    if (is_neural(row) && !bench.method(row))
       throw ConfigError("--methods: " + row + ": no model for it (" +
                         (row.rfind("seed_", 0) == 0
                              ? "--seed-models " + o.seed_models +
@@ -224,11 +218,9 @@ std::string run_consistency_check(const eval::Benchmark& bench, const Options& o
                                   const pipeline::SensorProfile& profile, const Trajectory& calib,
                                   OutputSet& outputs, nlohmann::ordered_json& extra) {
   std::vector<pipeline::MethodPtr> methods;
-  // The rows that are methods of a window (oracle and hindsight are not); the +install twins are
-  // judged by the same window without an installation to remove, so they are left to theirs.
+  // The rows that are methods of a window (oracle and hindsight are not).
   for (const auto& row : o.run.methods)
-    if (row.find("+install") == std::string::npos)
-      if (auto m = bench.method(row)) methods.push_back(m);
+    if (auto m = bench.method(row)) methods.push_back(m);
   const std::vector<eval::ConsistencyWindow> windows{
       eval::calibration_window(calib, o.run.calib_start_s, o.run.window_s)};
   eval::ConsistencyRunOptions ro;
@@ -253,12 +245,13 @@ std::string run_consistency_check(const eval::Benchmark& bench, const Options& o
   return eval::consistency_summary_markdown(stats, meta);
 }
 
-/// The calibration and evaluation trajectories; with --install, each needs its body rates.
+/// The calibration and evaluation trajectories; with --install FILE, each needs its body rates
+/// (--install auto estimates no lever arm on a log without them: it stays at its prior).
 std::map<int, Trajectory> read_trajectories(const Options& o, TrajectoryList& list) {
   std::vector<int> all_ids{o.run.calib_id};
   all_ids.insert(all_ids.end(), o.run.eval_ids.begin(), o.run.eval_ids.end());
   std::map<int, Trajectory> trajs = list.trajectories(all_ids);
-  if (o.run.install || o.run.install_auto)
+  if (o.run.install)
     for (const int id : all_ids)
       if (!list.get(id).has_body_rates)
         throw ConfigError("--install: " + trajs.at(id).source +
@@ -305,8 +298,8 @@ int main(int argc, char** argv) {
           "{}: no sensor profile given or named: the conservative generic one is used "
           "(--sensor akit for the A-KIT recordings)",
           calib_source);
-    if (o.run.install_auto) pipeline::require_install_prior(profile, "--install auto");
-    eval::Benchmark bench(profile);
+    if (o.run.install_auto) o.run.install_auto = pipeline::install_auto(profile, o.install);
+    eval::Benchmark bench(profile, o.run.install_auto);
     nlohmann::ordered_json extra;
     if (std::any_of(o.run.methods.begin(), o.run.methods.end(), is_neural)) {
 #ifdef DVLINIT_WITH_NEURAL

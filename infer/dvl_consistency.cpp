@@ -5,7 +5,14 @@
 // chi-square 95 % interval, the SBC rank histograms and pitch and yaw against their Cramer-Rao
 // bound (eval/consistency.hpp). Writes consistency.json, consistency.md and records.csv (every
 // record, for numpy);
-// scripts/plot_consistency.py draws the histograms.
+// scripts/plot_consistency.py draws the histograms. Several window lengths (--window-s 25,100,300)
+// are each judged on their own (len_<W>s/) and summed up over the lengths (lengths.json,
+// lengths.md: per method and term mean z, mean z^2, median sigma, RMS error, the ANEES and pitch
+// and yaw against the Cramer-Rao bound). --install auto (default) estimates the installation with
+// the other terms (the installation posterior), --draw-install draws each draw's time offset and
+// lever arm from the profile's [installation] prior into the DVL (from the GT: for simulated data,
+// whose recorded DVL is its GT), and each method's sigma (a), this log's installation, is judged as
+// a row "<method> (a)".
 #include <spdlog/spdlog.h>
 
 #include <iostream>
@@ -13,6 +20,7 @@
 #include "dvlinit/app/bindings.hpp"
 #include "dvlinit/app/cli_config.hpp"
 #include "dvlinit/app/tool.hpp"
+#include "dvlinit/core/csv.hpp"
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/output_set.hpp"
@@ -29,10 +37,12 @@ namespace {
 
 struct Options {
   std::string data, windows = "1", sensor, draw_sensor, methods = "baseline,physics,resalign,full",
-                    models_dir = shipped_default(kPretrainedModels), base = "dvl", out, title;
-  double window_s = 25.0, calib_start_s = 0.0;
+                    models_dir = shipped_default(kPretrainedModels), base = "dvl", out, title,
+                    install = "auto";
+  std::vector<double> window_s{25.0};
+  double calib_start_s = 0.0;
   int draws = 100, repeats = 2, seed = 1, threads = default_threads();
-  bool dcnet_prior = false, quiet = false;
+  bool dcnet_prior = false, quiet = false, draw_install = false, this_log = true;
 };
 
 void bind(ConfigBinder& cfg, Options& o) {
@@ -41,7 +51,17 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("windows", o.windows,
            "trajectories whose calibration window is judged, e.g. 2,7,10 (each from "
            "--calib-start-s)");
-  cfg.bind("window_s", o.window_s, "calibration window length [s]");
+  cfg.bind("window_s", o.window_s,
+           "calibration window lengths [s]; several (25,100,300): each judged on its own "
+           "(len_<W>s/) and a table over them (lengths.json, lengths.md)");
+  cfg.bind("install", o.install,
+           "auto (default: physics and full estimate the DVL's time offset and lever arm with "
+           "the other terms, the installation posterior) or none (the 9 terms alone)");
+  cfg.bind("draw_install", o.draw_install,
+           "also draw each draw's time offset and lever arm from the profile's [installation] "
+           "prior and record them into the DVL, from the GT (simulated data), and judge them");
+  cfg.bind("this_log", o.this_log,
+           "also judge each method's sigma (a), this log's installation, as a row '<method> (a)'");
   cfg.bind("calib_start_s", o.calib_start_s, "start of each window [s]");
   cfg.bind("sensor", o.sensor,
            "the sensor profile the methods assume (a name of configs/sensors or a file; default: "
@@ -65,7 +85,8 @@ void bind(ConfigBinder& cfg, Options& o) {
 /// The methods asked for, from the benchmark's registry (the neural ones from --models).
 std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::SensorProfile& p,
                                             double rate_hz, const std::string& source) {
-  eval::Benchmark registry(p);
+  const bool install = o.install == "auto";
+  eval::Benchmark registry(p, install);
   const auto names = split_list(o.methods);
   const bool neural = std::any_of(names.begin(), names.end(), [](const std::string& n) {
     return n == "resalign" || n == "full" || n == "resalignnet";
@@ -74,7 +95,7 @@ std::vector<pipeline::MethodPtr> methods_of(const Options& o, const pipeline::Se
     auto net = std::make_shared<pipeline::NeuralInitializer>(
         std::filesystem::path(o.models_dir) / "resalignnet.pt",
         std::filesystem::path(o.models_dir) / "dcnet.pt",
-        pipeline::NeuralOptions{p, o.dcnet_prior});
+        pipeline::NeuralOptions{p, o.dcnet_prior, install});
     net->check_rate(rate_hz, source);
     for (auto& m : pipeline::neural_methods(net)) registry.add(std::move(m));
   }
@@ -116,35 +137,62 @@ int main(int argc, char** argv) {
     spdlog::info("sensor profile {} ({}); truth drawn from {}'s ranges", assumed.name, why,
                  drawn.name);
     check_output_dir(o.out);
-    std::vector<eval::ConsistencyWindow> windows;
-    for (int id : ids)
-      windows.push_back(eval::calibration_window(trajs.at(id), o.calib_start_s, o.window_s));
+    if (o.install != "auto" && o.install != "none")
+      throw ConfigError("--install: expected auto or none, got '" + o.install + "'");
+    if (o.window_s.empty()) throw ConfigError("--window-s: expected at least one length");
     const Trajectory& first = trajs.at(ids.front());
     const auto methods = methods_of(o, assumed, first.rate_hz, first.source);
     eval::ConsistencyRunOptions ro;
     ro.repeats = o.repeats;
     ro.seed = static_cast<std::uint64_t>(o.seed);
     ro.base = noise::parse_base_velocity(o.base, "--base");
-    const auto check = eval::check_consistency(methods, windows, drawn, assumed, o.draws, ro);
-    const auto& records = check.records;
-    nlohmann::ordered_json meta{
-        {"title", o.title.empty() ? o.data + ", windows " + o.windows : o.title},
-        {"profile", assumed.name},
-        {"profile_chosen", why},
-        {"drawn_from", drawn.name},
-        {"draws", o.draws},
-        {"repeats", o.repeats},
-        {"windows", o.windows},
-        {"window_s", o.window_s},
-        {"seed", o.seed},
-        {"data", o.data},
-        {"sensor", assumed.to_json()},
-        {"command", command_line(argc, argv)}};
+    ro.draw_install = o.draw_install;
+    ro.this_log = o.this_log;
+    if (o.draw_install) pipeline::require_install_prior(assumed, "--draw-install");
     OutputSet outputs;
-    eval::write_consistency(outputs, o.out, check, meta, "records.csv");
+    std::vector<std::pair<double, eval::ConsistencyCheck>> by_length;
+    std::string printed;
+    for (const double w_s : o.window_s) {
+      std::vector<eval::ConsistencyWindow> windows;
+      for (int id : ids)
+        windows.push_back(eval::calibration_window(trajs.at(id), o.calib_start_s, w_s));
+      spdlog::info("consistency: {} s windows of {} trajectories, {} draws x {} repeats", w_s,
+                   ids.size(), o.draws, o.repeats);
+      auto check = eval::check_consistency(methods, windows, drawn, assumed, o.draws, ro);
+      const nlohmann::ordered_json meta{
+          {"title", (o.title.empty() ? o.data + ", windows " + o.windows : o.title) +
+                        (o.window_s.size() > 1 ? ", " + format_double(w_s) + " s" : "")},
+          {"profile", assumed.name},
+          {"profile_chosen", why},
+          {"drawn_from", drawn.name},
+          {"draws", o.draws},
+          {"repeats", o.repeats},
+          {"windows", o.windows},
+          {"window_s", w_s},
+          {"install", o.install},
+          {"draw_install", o.draw_install},
+          {"seed", o.seed},
+          {"data", o.data},
+          {"sensor", assumed.to_json()},
+          {"command", command_line(argc, argv)}};
+      const std::filesystem::path dir =
+          o.window_s.size() > 1 ? std::filesystem::path(o.out) / ("len_" + format_double(w_s) + "s")
+                                : std::filesystem::path(o.out);
+      eval::write_consistency(outputs, dir, check, meta, "records.csv");
+      printed += eval::consistency_markdown(check.stats, meta);
+      spdlog::info("{} s: {} records", w_s, check.records.size());
+      by_length.emplace_back(w_s, std::move(check));
+    }
+    if (o.window_s.size() > 1) {
+      const auto json = eval::lengths_json(by_length);
+      outputs.add(std::filesystem::path(o.out) / "lengths.json",
+                  [&](std::ostream& f) { f << json.dump(2) << "\n"; });
+      const std::string md = eval::lengths_markdown(by_length, o.title.empty() ? o.data : o.title);
+      outputs.add(std::filesystem::path(o.out) / "lengths.md", [&](std::ostream& f) { f << md; });
+      printed += "\n" + md;
+    }
     outputs.commit();
-    if (!o.quiet) std::cout << eval::consistency_markdown(check.stats, meta);
-    spdlog::info("wrote {}/consistency.json and consistency.md ({} records)", o.out,
-                 records.size());
+    if (!o.quiet) std::cout << printed;
+    spdlog::info("wrote {} ({} window lengths)", o.out, o.window_s.size());
   });
 }

@@ -38,7 +38,8 @@ struct Options {
   std::string method = "full",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
               dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, data,
-              out, install, sensor, corrected_topic, output_format = "auto", mounting = "auto";
+              out, install = "auto", sensor, corrected_topic, output_format = "auto",
+              mounting = "auto";
   std::vector<std::string> apply;
   double calib_start_s = 0.0, calib_window_s = 25.0, rate_hz = 0.0, max_gap_s = 0.0;
   int threads = default_threads();
@@ -48,11 +49,12 @@ struct Options {
 
 void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("install", o.install,
-           "installation terms: auto (the time offset and lever arm of each log estimated on that "
-           "log, judged against the sensor profile's [installation] prior; the calibration log's "
-           "before its window), an install.json from dvl_calibrate_install (one installation "
+           "installation terms (the DVL's time offset and lever arm): auto (default: estimated "
+           "with the other terms on the calibration window, the installation posterior; each "
+           "applied log with a reference gets its own, judged against the sensor profile's "
+           "[installation] prior), an install.json from dvl_calibrate_install (one installation "
            "for every log: shift by its time offset before the initialization, remove its lever "
-           "arm after the correction), or none (default)");
+           "arm after the correction), or none (the seed paper's protocol)");
   cfg.bind("method", o.method,
            "full (the window posterior with ResAlignNet fused in; also 'neural') | resalign (its "
            "rotation alone) | physics (the window posterior with the sensor profile's prior, no "
@@ -233,6 +235,14 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const log
   return a;
 }
 
+/// The calibration window as the estimator takes it: the window's series, with the body rate where
+/// the log has one and the installation is modelled.
+pipeline::CalibrationData window_data(const logs::StreamWindow& w, bool install) {
+  return {w.ref,     w.dvl,
+          0,         static_cast<std::size_t>(w.dvl.rows()),
+          w.rate_hz, install && w.omega ? &*w.omega : nullptr};
+}
+
 /// One line per log of what --install auto did.
 void log_auto_install(const pipeline::AutoInstall& a) {
   const auto& t = a.applied;
@@ -307,6 +317,22 @@ pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
   return sensor;
 }
 
+/// The options' values checked (ConfigError naming the flag); --method resolved.
+void check_options(Options& o) {
+  if (o.calib.empty()) throw ConfigError("--calib: expected a calibration log");
+  if (o.out.empty()) throw ConfigError("--out: expected an output folder");
+  o.method = pipeline::window_method(o.method, "--method");
+  if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
+  if (o.mounting != "auto" && o.mounting != "profile")
+    throw ConfigError("--mounting: expected auto or profile, got '" + o.mounting + "'");
+  const auto& formats = logs::corrected_formats();
+  if (std::find(formats.begin(), formats.end(), o.output_format) == formats.end())
+    throw ConfigError("--output-format: expected auto, csv, bag, mcap or db3, got '" +
+                      o.output_format + "'");
+  if (o.rate_hz < 0 || o.max_gap_s < 0)
+    throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
+}
+
 int main(int argc, char** argv) {
   ConfigBinder cfg(
       "dvl_infer: DVL alignment and calibration from a calibration window, applied to logs");
@@ -314,18 +340,7 @@ int main(int argc, char** argv) {
   bind(cfg, o);
   return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
-    if (o.calib.empty()) throw ConfigError("--calib: expected a calibration log");
-    if (o.out.empty()) throw ConfigError("--out: expected an output folder");
-    o.method = pipeline::window_method(o.method, "--method");
-    if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
-    if (o.mounting != "auto" && o.mounting != "profile")
-      throw ConfigError("--mounting: expected auto or profile, got '" + o.mounting + "'");
-    const auto& formats = logs::corrected_formats();
-    if (std::find(formats.begin(), formats.end(), o.output_format) == formats.end())
-      throw ConfigError("--output-format: expected auto, csv, bag, mcap or db3, got '" +
-                        o.output_format + "'");
-    if (o.rate_hz < 0 || o.max_gap_s < 0)
-      throw ConfigError("--rate-hz, --max-gap-s: expected values >= 0");
+    check_options(o);
     pipeline::set_torch_threads(o.threads);
     const logs::LogOptions lo = o.log.options();
 
@@ -337,9 +352,8 @@ int main(int argc, char** argv) {
     spdlog::info("sensor profile {}: {}; nominal mounting {} deg ({})", profile.name, sensor.reason,
                  euler_text(profile.nominal_euler_deg), sensor.mounting_source);
     std::optional<pipeline::InstallTerms> terms;
-    const bool auto_install = o.install == "auto";
-    if (auto_install) pipeline::require_install_prior(profile, "--install auto");
-    if (!o.install.empty() && o.install != "none" && !auto_install)
+    const bool auto_install = pipeline::install_auto(profile, o.install);
+    if (!o.install.empty() && o.install != "none" && o.install != "auto")
       terms = pipeline::load_install(o.install);
     std::optional<pipeline::NeuralInitializer> net;
     if (pipeline::uses_networks(o.method)) {
@@ -347,7 +361,8 @@ int main(int argc, char** argv) {
       if (!cfg.given("resalign"))
         o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
       if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-      net.emplace(o.resalign, o.dcnet, pipeline::NeuralOptions{profile, o.dcnet_prior});
+      net.emplace(o.resalign, o.dcnet,
+                  pipeline::NeuralOptions{profile, o.dcnet_prior, auto_install});
     }
     logs::ResampleOptions ro;
     ro.dvl_max_gap_s = o.max_gap_s;
@@ -357,9 +372,11 @@ int main(int argc, char** argv) {
                                      o.calib_start_s, o.calib_window_s, ro);
     if (net) {
       net->check_rate(win.rate_hz, cal.source);
-      if (win.dvl.rows() != net->window())
+      // A longer window: the networks run over its model windows (counted once: fusion.hpp).
+      if (win.dvl.rows() < net->window())
         throw ConfigError(fmt::format(
-            "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take {} samples",
+            "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take at least {} "
+            "samples",
             o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
     }
     warn_all(cal.warnings);
@@ -369,16 +386,18 @@ int main(int argc, char** argv) {
             .message);
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
     spdlog::info("calibration window of {}: {}", cal.source, win.description);
-    pipeline::Correction corr =
-        pipeline::estimate_window(o.method, win.ref, win.dvl, profile, net ? &*net : nullptr);
+    pipeline::Correction corr = pipeline::estimate_window(
+        o.method, window_data(win, auto_install), profile, net ? &*net : nullptr, auto_install);
     std::optional<pipeline::AutoInstall> auto_cal;
-    if (auto_install) {
-      // The calibration log's own terms, then the window again on its shifted DVL.
+    if (auto_install && !corr.estimates_install) {
+      // A method that models no installation (the baseline): the calibration log's own terms,
+      // then the window again on its shifted DVL.
       auto_cal = pipeline::estimate_log_install(cal, corr, profile.installation);
       log_auto_install(*auto_cal);
       win = logs::log_calibration_window(pipeline::with_time_offset(cal, auto_cal->applied), rate,
                                          o.calib_start_s, o.calib_window_s, ro);
-      corr = pipeline::estimate_window(o.method, win.ref, win.dvl, profile, net ? &*net : nullptr);
+      corr = pipeline::estimate_window(o.method, window_data(win, false), profile,
+                                       net ? &*net : nullptr, false);
     }
     nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms, auto_cal);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
@@ -391,6 +410,11 @@ int main(int argc, char** argv) {
       const logs::VehicleLog log = logs::read_log(spec, lo);
       if (!auto_install) {
         est["applied"].push_back(apply_log(outputs, o, log, corr, terms, estimate));
+      } else if (!log.ref) {  // no reference to estimate its own: the calibration's terms
+        const pipeline::InstallTerms own = pipeline::install_terms_of(corr);
+        est["applied"].push_back(apply_log(outputs, o, log, corr, own, estimate));
+        est["applied"].back()["install"] = {{"source", "the calibration window's posterior"},
+                                            {"applied", own.to_json()}};
       } else {  // the terms of this log
         const auto a = pipeline::estimate_log_install(log, corr, profile.installation);
         log_auto_install(a);

@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 
 #include <limits>
+#include <optional>
 
 #include "dvlinit/core/data_dir.hpp"
 #include "dvlinit/core/errors.hpp"
@@ -109,8 +110,13 @@ py::array_t<double> numpy_of(const nlohmann::ordered_json& j) {
 /// the terms and matrices as numpy arrays, the rest as Python objects.
 py::dict initialize(const py::array& ref_a, const py::array& dvl_a, double rate_hz,
                     const std::string& method, const std::string& sensor,
-                    const std::string& model_dir, bool dcnet_prior) {
+                    const std::string& model_dir, bool dcnet_prior, const std::string& install,
+                    const py::object& omega_a) {
   const Series3 ref = series3(ref_a, "v_b_ref"), dvl = series3(dvl_a, "v_d_meas");
+  if (install != "auto" && install != "none")
+    throw py::value_error("dvlinit: install: expected 'auto' or 'none', got '" + install + "'");
+  std::optional<Series3> omega;
+  if (!omega_a.is_none()) omega = series3(omega_a.cast<py::array>(), "omega_b");
   if (ref.rows() != dvl.rows())
     throw py::value_error("dvlinit: v_b_ref and v_d_meas: expected the same number of rows, got " +
                           std::to_string(ref.rows()) + " and " + std::to_string(dvl.rows()));
@@ -120,8 +126,9 @@ py::dict initialize(const py::array& ref_a, const py::array& dvl_a, double rate_
   nlohmann::ordered_json est;
   {
     py::gil_scoped_release release;
-    est = pipeline::initialize_window_json(ref, dvl, rate_hz,
-                                           {method, sensor, model_dir, dcnet_prior});
+    est = pipeline::initialize_window_json(
+        ref, dvl, rate_hz, {method, sensor, model_dir, dcnet_prior, install == "auto"},
+        omega ? &*omega : nullptr);
   }
   py::dict d = to_python(est);
   for (const char* key :
@@ -218,6 +225,7 @@ py::dict calibration_window(const std::string& path, const logs::LogOptions& opt
   }
   d["v_b_ref"] = numpy3(win.ref);
   d["v_d_meas"] = numpy3(win.dvl);
+  d["omega_b"] = win.omega ? py::object(numpy3(*win.omega)) : py::none();
   d["t_s"] = py::array_t<double>(static_cast<py::ssize_t>(win.time_s.size()), win.time_s.data());
   d["rate_hz"] = win.rate_hz;
   d["description"] = win.description;

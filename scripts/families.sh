@@ -6,6 +6,9 @@
 #                    calibration 1, evaluation 2-5
 #   sim_vehicle_a/b  two simulated vehicles of settings no training used (slow with a lever arm, a
 #                    time offset and noise; fast with a current and attitude motion)
+#   sim_current      the five scenarios in a 0.3 m/s current fixed in the world, 600 s each (its
+#                    turns move the body-frame velocity: the installation posterior's families;
+#                    judged by dvl_consistency in scripts/results.sh)
 #   akit_other_roles A-KIT trajectories in other roles (calibration 10, evaluation 2, 7, 8, 9): we
 #                    have no other A-KIT recording, so this stands in for one; a check only
 # each with configs/etc_paper.toml and configs/etc_check.toml (negative angles and scales).
@@ -27,6 +30,7 @@ sim sim_default --seed 1
 sim sim_vehicle_a --seed 7 --speed-mps 1.5 --lever-arm-m=1.2,0.2,0.4 --dvl-time-offset-s 0.8 --dvl-noise-std 0.01
 sim sim_vehicle_b --seed 23 --speed-mps 2.6 --lever-arm-m=-0.5,0,0.8 --dvl-noise-std 0.003 --current-mps 0.1 \
   --attitude-osc-deg 1.5
+sim sim_current --seed 3 --duration-s 600 --world-current-mps 0.3 --world-current-dir-deg 50
 [ "${FAMILIES_DATA_ONLY:-0}" = 1 ] && exit 0
 run() {  # family, table, dvl_benchmark arguments...
   local family="$1" table="$2"

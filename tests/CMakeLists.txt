@@ -152,6 +152,16 @@ if(DVLINIT_WITH_TORCH)
                LIBS dvlinit_test_torch dvlinit::neural dvlinit::eval dvlinit::logs dvlinit::parameter_files nlohmann_json::nlohmann_json)
 endif()
 
+# The installation posterior against known truth: full's sigmas on simulated windows (25 s
+# straight, 200 s turning in a current) with the installation drawn from the prior; dt and the
+# lever arm recovered; no errors-in-variables attenuation (tests/reliability/inject_faults.sh
+# checks that each fault it guards against fails it).
+if(DVLINIT_WITH_TORCH)
+  dvlinit_test(test_install_posterior SOURCES test_install_posterior.cpp
+               LIBS dvlinit::neural dvlinit::eval dvlinit::parameter_files)
+  set_tests_properties(test_install_posterior PROPERTIES TIMEOUT 900)
+endif()
+
 # The shipped pretrained models (checksums; reproduce the committed report).
 if(DVLINIT_WITH_TORCH)
   dvlinit_test(test_pretrained SOURCES test_pretrained.cpp

@@ -16,6 +16,11 @@ using Catch::Matchers::Contains;
 
 namespace {
 
+// The tests draw the 9 terms of the window posterior; the records hold 13 (the installation's
+// dt and lever arm last), which these methods do not estimate.
+using Vec9 = Eigen::Matrix<double, 9, 1>;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
 /// A random covariance in the units of the 9 terms (deg, fraction, m/s), correlated.
 Mat9 random_covariance(std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -54,10 +59,10 @@ std::vector<ConsistencyRecord> draw_records(const Draws& d) {
     r.window = "Trajectory7 from 0 s";
     Vec9 n;
     for (int i = 0; i < 9; ++i) n[i] = n01(rng);
-    r.error = L * n + d.bias_sigmas.cwiseProduct(sigma);
-    r.covariance = d.stated_scale * d.true_covariance;
-    r.prior_sigma = 2.0 * sigma;
-    r.estimated = d.estimated;
+    r.error.head<9>() = L * n + d.bias_sigmas.cwiseProduct(sigma);
+    r.covariance.topLeftCorner<9, 9>() = d.stated_scale * d.true_covariance;
+    r.prior_sigma.head<9>() = 2.0 * sigma;
+    std::copy(d.estimated.begin(), d.estimated.end(), r.estimated.begin());
     records.push_back(r);
   }
   return records;
@@ -255,9 +260,9 @@ TEST_CASE("Baseline-like: terms not estimated are left out, NEES all has dof 6",
   d.estimated = {true, true, true, true, true, true, false, false, false};
   auto records = draw_records(d);
   for (auto& r : records) {  // what a method does not estimate is never read
-    r.error.tail<3>().setConstant(NAN);
-    r.covariance.bottomRows<3>().setConstant(NAN);
-    r.covariance.rightCols<3>().setConstant(NAN);
+    r.error.segment<3>(6).setConstant(NAN);
+    r.covariance.middleRows<3>(6).setConstant(NAN);
+    r.covariance.middleCols<3>(6).setConstant(NAN);
   }
   const MethodConsistency m = only(consistency_stats(records));
   for (std::size_t i = 0; i < 6; ++i) CHECK(m.terms[i].count == d.count);
@@ -296,7 +301,7 @@ TEST_CASE("Singular covariances and zero sigmas are left out and counted", "[con
   d.count = 400;
   auto records = draw_records(d);
   for (std::size_t k = 0; k < 10; ++k) {  // roll and pitch perfectly correlated
-    Mat9& C = records[k].covariance;
+    TermMatrix& C = records[k].covariance;
     C.row(1) = C.row(0);
     C.col(1) = C.col(0);
   }
@@ -413,7 +418,7 @@ TEST_CASE("consistency_json has the documented keys", "[consistency]") {
     INFO("method " << name);
     CHECK(m.at("records") == 300);
     CHECK(m.at("sbc_samples") == 99);
-    REQUIRE(m.at("terms").size() == 9);
+    REQUIRE(m.at("terms").size() == kConsistencyTerms);  // the 9 and the installation's 4
     for (const char* term : consistency_term_names()) {
       const auto& t = m.at("terms").at(term);
       for (const char* key :
@@ -490,5 +495,5 @@ TEST_CASE("consistency_markdown: header, aligned tables, values off target in bo
     if (width == 0) width = line.size();
     CHECK(line.size() == width);
   }
-  CHECK(table_lines == 2 * 11);
+  CHECK(table_lines == 2 * (2 + kConsistencyTerms));  // header, rule, a row per term
 }

@@ -211,9 +211,13 @@ TEST_CASE(
                         "/app.bag --jitter-s 0.04 --dropout 100,7 --dropout 250,6.5 --seed 2",
                     &out) == 0);
   REQUIRE(test::run(make + "7 " + d + "/cal4.bag --dvl-rate-hz 4 --seed 3", &out) == 0);
+  // --install none: the readers and frames compared like for like (the folders carry no body
+  // rate, so --install auto would estimate the lever arm from the bags alone).
   auto infer = [&](const std::string& args, const std::string& res) {
     INFO(args);
-    REQUIRE(test::run(test::tool("dvl_infer") + " " + args + " --out " + d + "/" + res, &out) == 0);
+    REQUIRE(
+        test::run(test::tool("dvl_infer") + " " + args + " --install none --out " + d + "/" + res,
+                  &out) == 0);
     nlohmann::json est;
     std::ifstream(d + "/" + res + "/estimate.json") >> est;
     return est;
@@ -450,9 +454,11 @@ TEST_CASE("dvl_infer --install auto: each log's own time offset and lever arm, a
   INFO(out);
   nlohmann::json est;
   std::ifstream(res / "estimate.json") >> est;
-  const auto& cal = est["install"]["calibration_log"]["applied"];
-  CHECK(cal["dt_s"].get<double>() == Approx(0.4).margin(0.05));
-  CHECK(cal["jumps"].empty());
+  // The calibration window's own offset (25 s), from the installation posterior: within 3 sigma
+  // of the truth, a sigma well below the prior's 0.87 s (the attitude's oscillation shows it).
+  const auto& cal = est["installation"];
+  CHECK(std::abs(cal["dt_s"].get<double>() - 0.4) < 3 * cal["dt_sigma_s"].get<double>());
+  CHECK(cal["dt_sigma_s"].get<double>() < 0.25);
   const auto& ap = est["applied"][0]["install"];
   CHECK(ap["applied"]["dt_s"].get<double>() == Approx(1.2).margin(0.05));
   REQUIRE(ap["applied"]["jumps"].size() == 1);

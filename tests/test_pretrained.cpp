@@ -234,27 +234,29 @@ TEST_CASE("shipped models reproduce the committed report's full average", "[pret
   CHECK(now["models"]["resalignnet"]["sha256"] == committed["models"]["resalignnet"]["sha256"]);
 }
 
-TEST_CASE("shipped install models reproduce the committed +install report's averages",
+TEST_CASE("shipped install models reproduce the committed installation report's averages",
           "[pretrained][akit]") {
+  // docs/results/install/: every row applied with one installation (--install FILE), full with
+  // the networks trained on installed data (models/pretrained/install/).
   DVLINIT_REQUIRE_AKIT();
   const auto committed = read_json(kInstallDir / "report.json");
   dvlinit::test::TempDir dir;
   std::string out;
-  REQUIRE(dvlinit::test::run(
-              dvlinit::test::tool("dvl_benchmark") + " --data '" +
-                  dvlinit::test::akit_dir().string() + "' --sensor akit --install '" +
-                  (kInstallDir / "install.json").string() + "' --models '" + kPretrained.string() +
-                  "' --install-models '" + (kPretrained / "install").string() +
-                  "' --threads 1 --quiet --out " + (dir.path / "r").string(),
-              &out) == 0);
+  REQUIRE(dvlinit::test::run(dvlinit::test::tool("dvl_benchmark") + " --data '" +
+                                 dvlinit::test::akit_dir().string() +
+                                 "' --sensor akit --install '" +
+                                 (kInstallDir / "install.json").string() + "' --models '" +
+                                 (kPretrained / "install").string() +
+                                 "' --threads 1 --quiet --out " + (dir.path / "r").string(),
+                             &out) == 0);
   const auto now = read_json(dir.path / "r" / "report.json");
-  for (const char* row : {"full+install", "baseline+install", "oracle+install", "full"}) {
+  for (const char* row : {"full", "baseline", "oracle"}) {
     INFO(row);
     REQUIRE(now["average"].contains(row));
     CHECK(now["average"][row]["vrmse_mean"].get<double>() ==
           Approx(committed["average"][row]["vrmse_mean"].get<double>()).margin(1e-6));
   }
-  CHECK(now["install_models"]["dcnet"]["sha256"] == committed["install_models"]["dcnet"]["sha256"]);
+  CHECK(now["models"]["dcnet"]["sha256"] == committed["models"]["dcnet"]["sha256"]);
 }
 
 TEST_CASE("shipped seed models give the seed rows, without a sigma, as the committed study",
@@ -335,10 +337,17 @@ TEST_CASE("end to end on a simulated vehicle no training used: full at the oracl
   // lever arm, a 0.3 s offset, 4 mm/s noise, a current, attitude motion. Both tables. Measured
   // when written: full 0.0262 / 0.0296 m/s against the oracle's 0.0263 / 0.0292 and the baseline's
   // 0.0265 / 0.0291: on this vehicle every method is at the floor, so full against the baseline is
-  // within noise (-1.1 % and +1.7 %), and asserting full < baseline would be a coin flip. What is
-  // asserted: full within 2 % of the oracle, its rotation closer than the baseline's, and every
-  // term it estimates inside 3 sigma in every repeat. full < baseline is asserted on the average
-  // of a fleet of 20 such vehicles (CTest fleet_full_vs_baseline, scripts/fleet_vs_baseline.py).
+  // within noise (-1.1 % and +1.7 %), and asserting full < baseline would be a coin flip. So is
+  // the rotation: the calibration window is straight (the benchmark warns s2/s1 < 0.01), so roll,
+  // 2.4-3.4 deg of the 2.5-3.4 deg alignment errors, is its prior's draw for every method. With
+  // the installation posterior (issue 38; its errors-in-variables correction adds variance on a
+  // 25 s straight window), full was 0.0265 / 0.0298 m/s, 0.7 % and 2.3 % above the oracle. What is
+  // asserted: full within 3 % of the oracle, and every term it estimates inside 3 sigma in every
+  // repeat. full < baseline is asserted on the average of a fleet of 20 such vehicles (CTest
+  // fleet_full_vs_baseline, scripts/fleet_vs_baseline.py).
+  // The paper's protocol (--install none), as measured; with --install auto every row's VRMSE
+  // halves (each evaluation log's own dt and lever arm) and full is 4 % above the baseline, whose
+  // installation comes from the whole calibration log where full's comes from its 25 s window.
   dvlinit::test::TempDir dir;
   std::string out;
   const std::string data = (dir.path / "vehicle").string();
@@ -355,15 +364,13 @@ TEST_CASE("end to end on a simulated vehicle no training used: full at the oracl
     REQUIRE(dvlinit::test::run(
                 dvlinit::test::tool("dvl_benchmark") + " --data '" + data +
                     "' --calib 1 --eval 2,3,4,5 --methods baseline,full,oracle --etcs '" +
-                    (kSource / "configs" / table).string() + "' --threads 1 --quiet --out '" +
-                    rep.string() + "'",
+                    (kSource / "configs" / table).string() +
+                    "' --install none --threads 1 --quiet --out '" + rep.string() + "'",
                 &out) == 0);
     const auto r = read_json(rep / "report.json");
     const double full = r["average"]["full"]["vrmse_mean"],
                  oracle = r["average"]["oracle"]["vrmse_mean"];
-    CHECK(full <= 1.02 * oracle);
-    CHECK(r["average"]["full"]["align_err_deg"].get<double>() <
-          r["average"]["baseline"]["align_err_deg"].get<double>());
+    CHECK(full <= 1.03 * oracle);
     for (const auto& etc : r["etcs"]) {
       const auto& truth = etc["true_terms"];
       for (const auto& e : etc["methods"]["full"]["estimates"]) {

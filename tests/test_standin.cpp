@@ -295,14 +295,16 @@ TEST_CASE("stand-ins: dvl_infer writes their terms and the oracle's corrected lo
                       &out) == 0);
     const TrueTerms truth = true_terms(etc);
     write_standins(models, standin_of(truth));
-    REQUIRE(test::run(test::tool("dvl_infer") + " --resalign " +
-                          (models / "resalignnet.pt").string() + " --dcnet " +
-                          (models / "dcnet.pt").string() + " --sensor " +
-                          (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --calib " +
-                          (noised_dir / "Trajectory1").string() + " --apply " +
-                          (noised_dir / "Trajectory1").string() + "," +
-                          (noised_dir / "Trajectory2").string() + " --out " + res.string(),
-                      &out) == 0);
+    const int rc_infer =
+        test::run(test::tool("dvl_infer") + " --resalign " + (models / "resalignnet.pt").string() +
+                      " --dcnet " + (models / "dcnet.pt").string() + " --sensor " +
+                      (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --calib " +
+                      (noised_dir / "Trajectory1").string() + " --apply " +
+                      (noised_dir / "Trajectory1").string() + "," +
+                      (noised_dir / "Trajectory2").string() + " --out " + res.string(),
+                  &out);
+    INFO(out);
+    REQUIRE(rc_infer == 0);
     nlohmann::json est;
     std::ifstream(res / "estimate.json") >> est;
     REQUIRE(est["body_frame"] == "frd");  // A-KIT folders: no FLU turn of the terms
@@ -364,13 +366,15 @@ TEST_CASE("stand-ins: dvl_benchmark reports full's VRMSE equal to the oracle's",
   const noise::Etc etc = isotropic(paper_etc("ETC1"));
   benchmark_folder(d, etc);
   std::ofstream(d / "pinned.toml") << pipeline::profile_toml(pinned_profile(etc));
-  REQUIRE(test::run(test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +
-                        (d / "etcs.toml").string() +
-                        " --calib 1 --eval 2,3,4,5 --repeats 2 --methods " +
-                        "full,resalign,oracle --models " + (d / "models").string() + " --sensor " +
-                        (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --quiet --out " +
-                        (d / "report").string(),
-                    &out) == 0);
+  const int rc_benchmark = test::run(
+      test::tool("dvl_benchmark") + " --data " + (d / "sim").string() + " --etcs " +
+          (d / "etcs.toml").string() + " --calib 1 --eval 2,3,4,5 --repeats 2 --methods " +
+          "full,resalign,oracle --models " + (d / "models").string() + " --sensor " +
+          (d / "pinned.toml").string() + " --dcnet-prior --threads 1 --quiet --out " +
+          (d / "report").string(),
+      &out);
+  INFO(out);
+  REQUIRE(rc_benchmark == 0);
   nlohmann::json report;
   std::ifstream(d / "report" / "report.json") >> report;
   const auto& m = report["etcs"][0]["methods"];

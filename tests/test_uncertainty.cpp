@@ -143,7 +143,7 @@ TEST_CASE("Window posterior on a straight window leaves roll, k_y, k_z and b at 
   const Mat3 start = direction_rotation(ref, d);
   const WindowPosterior post =
       window_posterior("test", ref, d, profile_prior(profile), {}, {}, &start);
-  const Vec9 r = *post.correction.prior_ratio;
+  const Vec9 r = post.correction.prior_ratio->head<9>();
   // The rotation about the forward velocity and the per-axis terms no velocity excites: the
   // window adds next to nothing to the prior (ratio near 1).
   CHECK(r[0] > 0.9);

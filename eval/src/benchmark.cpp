@@ -19,14 +19,6 @@ using namespace pipeline;  // the estimator's types, which this room judges
 namespace {
 constexpr const char* kOracle = "oracle";
 constexpr const char* kHindsight = "hindsight";
-constexpr const char* kInstall = "+install";
-
-/// "full+install" -> "full"; "full" -> "full".
-std::string base_method(const std::string& m, bool* with_install) {
-  const std::size_t n = std::char_traits<char>::length(kInstall);
-  *with_install = m.size() > n && m.compare(m.size() - n, n, kInstall) == 0;
-  return *with_install ? m.substr(0, m.size() - n) : m;
-}
 }  // namespace
 
 Validity BenchmarkOptions::check() const {
@@ -43,8 +35,8 @@ Validity BenchmarkOptions::check() const {
   return std::nullopt;
 }
 
-Benchmark::Benchmark(const SensorProfile& profile) : profile_(profile) {
-  for (auto& m : model_free_methods(profile)) add(std::move(m));
+Benchmark::Benchmark(const SensorProfile& profile, bool install) : profile_(profile) {
+  for (auto& m : model_free_methods(profile, install)) add(std::move(m));
 }
 
 void Benchmark::add(MethodPtr method) { methods_[method->name()] = std::move(method); }
@@ -61,9 +53,7 @@ MethodPtr Benchmark::method(const std::string& name) const {
 }
 
 int Benchmark::min_window(const std::string& row) const {
-  bool inst = false;
-  auto it = methods_.find(row);
-  if (it == methods_.end()) it = methods_.find(base_method(row, &inst));
+  const auto it = methods_.find(row);
   return it == methods_.end() ? 3 : it->second->min_window();
 }
 
@@ -85,46 +75,33 @@ struct Row {
   std::string name;
   MethodPtr method;  ///< null for oracle and hindsight
   bool oracle = false, hindsight = false;
-  const InstallTerms* install = nullptr;  ///< the terms the row is applied with
-  bool auto_install = false;              ///< --install auto: terms of each log
 };
 
-/// The rows asked for, each resolved to a method ("X+install": a method of that name, or X
-/// decorated with the run's installation terms); ConfigError naming a bad name.
+/// The rows asked for, each resolved to a method (with --install FILE, decorated with its terms);
+/// ConfigError naming a bad name.
 std::vector<Row> resolve_rows(const BenchmarkOptions& opt,
                               const std::map<std::string, MethodPtr>& methods,
                               const std::vector<std::string>& available) {
   std::vector<Row> rows;
   for (const auto& name : opt.methods) {
-    bool inst = false;
-    const std::string m = base_method(name, &inst);
-    if (inst && !opt.install && !opt.install_auto)
+    const std::string suffix = "+install";
+    if (name.size() > suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
       throw ConfigError("methods: '" + name +
-                        "' needs installation terms (--install install.json or --install auto)");
-    if (inst && m == kHindsight)
-      throw ConfigError("methods: 'hindsight+install' is not a row (hindsight fits its own terms)");
+                        "': rows take no +install any more; every row follows --install (auto by "
+                        "default, none for the seed's protocol, or an install.json)");
     Row row;
     row.name = name;
-    row.oracle = m == kOracle;
-    row.hindsight = m == kHindsight;
-    row.auto_install = inst && opt.install_auto;
-    if (inst && !row.auto_install) row.install = &*opt.install;
+    row.oracle = name == kOracle;
+    row.hindsight = name == kHindsight;
     if (!row.oracle && !row.hindsight) {
-      const auto own = methods.find(name), plain = methods.find(m);
-      if (row.auto_install && (own != methods.end() || plain != methods.end()))
-        row.method = own != methods.end() ? own->second : plain->second;  // terms of each log
-      else if (own !=
-               methods.end())  // an install row with models of its own: still sees the shifted DVL
-        row.method = inst && !own->second->install() ? with_install(name, own->second, *opt.install)
-                                                     : own->second;
-      else if (plain != methods.end())
-        row.method = inst ? with_install(name, plain->second, *opt.install) : plain->second;
-      else {
+      const auto it = methods.find(name);
+      if (it == methods.end()) {
         std::string names;
         for (const auto& n : available) names += (names.empty() ? "" : ", ") + n;
-        throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names +
-                          " (each but hindsight also as <name>+install)");
+        throw ConfigError("methods: unknown method '" + name + "'; expected one of: " + names);
       }
+      row.method = opt.install ? with_install(name, it->second, *opt.install) : it->second;
     }
     rows.push_back(std::move(row));
   }
@@ -153,6 +130,22 @@ struct RunContext {
   }
 };
 
+/// The record of what an installation posterior found on the calibration window, as --install
+/// auto reports a log's terms (its own and applied: the posterior's, with their sigmas).
+AutoInstall posterior_install(const Correction& c, const std::string& log) {
+  AutoInstall a;
+  a.log = log;
+  a.estimate = install_terms_of(c);
+  a.applied = a.estimate;
+  a.dt_source = {"posterior"};
+  a.lever_source = {"posterior", "posterior", "posterior"};
+  const Vec13 ratio = c.prior_ratio.value_or(Vec13::Ones());
+  a.dt_ratio = {ratio[9]};
+  a.lever_ratio = ratio.tail<3>();
+  a.has_body_rates = c.estimates_install;
+  return a;
+}
+
 /// Each row's estimate from the calibration window of one repeat (hindsight: none).
 std::map<std::string, Correction> calibration_estimates(const RunContext& ctx,
                                                         const noise::Etc& etc, std::uint64_t rs,
@@ -160,22 +153,28 @@ std::map<std::string, Correction> calibration_estimates(const RunContext& ctx,
   const Trajectory& calib = ctx.get(ctx.opt.calib_id);
   const noise::NoisedInputs cal = noise::apply_etc(
       calib, etc, noise::derive_seed(rs, etc.name, calib.id, noise::Role::calib), ctx.opt.base);
-  const CalibrationData data{cal.v_b_ref, cal.v_d_meas, ctx.start, ctx.count, calib.rate_hz};
+  const bool installed = ctx.opt.install_auto || ctx.opt.install;
+  Series3 omega_b;
+  if (installed) omega_b = body_rates(calib);
+  const CalibrationData data{cal.v_b_ref, cal.v_d_meas,  ctx.start,
+                             ctx.count,   calib.rate_hz, installed ? &omega_b : nullptr};
   if (first_repeat) er.calib_observability = observability(data.ref_window(), data.dvl_window());
   std::map<std::string, Correction> fixed;
-  Series3 omega_b;
-  if (ctx.opt.install_auto) omega_b = body_rates(calib);
   for (const Row& row : ctx.rows) {
     if (row.hindsight) continue;
     fixed[row.name] = row.oracle ? oracle_correction(etc) : row.method->estimate(data);
-    if (row.auto_install && !row.oracle) {
-      // The calibration log's own terms, then the window again on its shifted DVL.
+    if (ctx.opt.install_auto && !row.oracle && !fixed[row.name].estimates_install) {
+      // A method that models no installation: the calibration log's own terms, then the window
+      // again on its shifted DVL.
       AutoInstall a = ctx.auto_install(calib, fixed[row.name], cal, omega_b);
       const Series3 shifted =
           shift_series(cal.v_d_meas, calib.rate_hz, a.applied, calib.time_s.front());
       fixed[row.name] = row.method->estimate(
-          CalibrationData{cal.v_b_ref, shifted, ctx.start, ctx.count, calib.rate_hz});
+          CalibrationData{cal.v_b_ref, shifted, ctx.start, ctx.count, calib.rate_hz, &omega_b});
       er.methods[row.name].install_calib.push_back(std::move(a));
+    } else if (ctx.opt.install_auto && !row.oracle) {
+      er.methods[row.name].install_calib.push_back(
+          posterior_install(fixed[row.name], calib.source));
     }
     fixed[row.name].method = row.name;
   }
@@ -203,9 +202,9 @@ void evaluate_trajectory(const RunContext& ctx, const noise::Etc& etc, std::uint
   for (const Row& row : ctx.rows) {
     const Correction corr =
         row.hindsight ? hindsight_correction(ev.v_b_gt, noised.v_d_meas) : fixed.at(row.name);
-    const InstallTerms* terms = row.install;
+    const InstallTerms* terms = ctx.opt.install && !row.hindsight ? &*ctx.opt.install : nullptr;
     std::optional<AutoInstall> own;
-    if (row.auto_install) {
+    if (ctx.opt.install_auto && !row.hindsight) {
       own = ctx.auto_install(ev, corr, noised, omega_b);
       terms = &own->applied;
     }

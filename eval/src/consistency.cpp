@@ -166,9 +166,9 @@ double chi2_quantile(double p, double dof) {
                            ", dof = " + std::to_string(dof));
 }
 
-const std::array<const char*, 9>& consistency_term_names() {
-  static const std::array<const char*, 9> names{"roll", "pitch", "yaw", "k_x", "k_y",
-                                                "k_z",  "b_x",   "b_y", "b_z"};
+const std::array<const char*, kConsistencyTerms>& consistency_term_names() {
+  static const std::array<const char*, kConsistencyTerms> names{
+      "roll", "pitch", "yaw", "k_x", "k_y", "k_z", "b_x", "b_y", "b_z", "dt", "l_x", "l_y", "l_z"};
   return names;
 }
 
@@ -294,8 +294,8 @@ TermStats term_stats(const std::vector<const ConsistencyRecord*>& records, int t
 /// NEES of one record over the terms `subset`, or nullopt when its covariance there is not
 /// positive definite (see NeesStats).
 std::optional<double> record_nees(const ConsistencyRecord& r, const std::vector<int>& subset) {
-  const Vec9& error = r.nees_error ? *r.nees_error : r.error;
-  const Mat9& covariance = r.nees_covariance ? *r.nees_covariance : r.covariance;
+  const TermVector& error = r.nees_error ? *r.nees_error : r.error;
+  const TermMatrix& covariance = r.nees_covariance ? *r.nees_covariance : r.covariance;
   const auto d = static_cast<Eigen::Index>(subset.size());
   Eigen::VectorXd u(d), sigma(d);
   Eigen::MatrixXd R(d, d);
@@ -324,7 +324,7 @@ NeesStats nees_stats(const std::vector<const ConsistencyRecord*>& records, const
   std::vector<double> nees;
   for (const ConsistencyRecord* r : records) {
     std::vector<int> subset;
-    for (int i = 0; i < (angles ? 3 : 9); ++i)
+    for (int i = 0; i < (angles ? 3 : kConsistencyTerms); ++i)
       if (r->estimated[static_cast<std::size_t>(i)]) subset.push_back(i);
     if (subset.empty() || (angles && subset.size() != 3)) continue;
     const std::optional<double> e = record_nees(*r, subset);
@@ -403,7 +403,8 @@ std::vector<MethodConsistency> consistency_stats(const std::vector<ConsistencyRe
     m.method = name;
     m.records = list.size();
     m.sbc_samples = options.sbc_samples;
-    for (int i = 0; i < 9; ++i) m.terms[static_cast<std::size_t>(i)] = term_stats(list, i, options);
+    for (int i = 0; i < kConsistencyTerms; ++i)
+      m.terms[static_cast<std::size_t>(i)] = term_stats(list, i, options);
     m.angles = nees_stats(list, "angles");
     m.all = nees_stats(list, "all");
     m.sharpness = sharpness_stats(list);

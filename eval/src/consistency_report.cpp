@@ -8,6 +8,7 @@
 
 #include "dvlinit/core/csv.hpp"
 #include "dvlinit/eval/consistency.hpp"
+#include "dvlinit/eval/consistency_run.hpp"
 
 namespace dvlinit::eval {
 
@@ -25,7 +26,9 @@ constexpr double kMeanZ2Lo = 0.8, kMeanZ2Hi = 1.25, kMeanZMax = 0.25;
 /// The target of the sharpness ratio (rms error / rms CRB).
 constexpr double kSharpnessRatioMax = 1.5;
 
-const char* term_unit(std::size_t term) { return term < 3 ? "deg" : term < 6 ? "fraction" : "m/s"; }
+const char* term_unit(std::size_t term) {
+  return term < 3 ? "deg" : term < 6 ? "fraction" : term < 9 ? "m/s" : term == 9 ? "s" : "m";
+}
 
 /// A finite number, or null (NaN: no value).
 json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -141,7 +144,9 @@ std::string readable_sigma(double sigma, std::size_t term) {
   if (!std::isfinite(sigma)) return "-";
   if (term < 3) return three_digits(sigma) + " deg";
   if (term < 6) return three_digits(100.0 * sigma) + " %";
-  return three_digits(1000.0 * sigma) + " mm/s";
+  if (term < 9) return three_digits(1000.0 * sigma) + " mm/s";
+  if (term == 9) return three_digits(sigma) + " s";
+  return three_digits(sigma) + " m";
 }
 
 std::string percent(double fraction) {
@@ -203,7 +208,7 @@ std::string method_markdown(const MethodConsistency& m) {
   std::ostringstream out;
   out << "## " << m.method << " (" << m.records << " records)\n\n";
   std::vector<std::vector<std::string>> rows;
-  for (std::size_t i = 0; i < 9; ++i) rows.push_back(term_row(m.terms[i], i));
+  for (std::size_t i = 0; i < kConsistencyTerms; ++i) rows.push_back(term_row(m.terms[i], i));
   out << aligned_table({"term", "n", "mean z", "mean z^2", "in 1 sigma", "in 2 sigma", "in 3 sigma",
                         "median sigma", "sigma/prior", "SBC p"},
                        {false, true, true, true, true, true, true, true, true, true}, rows);
@@ -224,7 +229,7 @@ nlohmann::ordered_json consistency_json(const std::vector<MethodConsistency>& st
   json methods = json::object();
   for (const MethodConsistency& m : stats) {
     json terms = json::object();
-    for (std::size_t i = 0; i < 9; ++i)
+    for (std::size_t i = 0; i < kConsistencyTerms; ++i)
       terms[consistency_term_names()[i]] = term_json(m.terms[i], i);
     methods[m.method] = {{"records", m.records},
                          {"sbc_samples", m.sbc_samples},
@@ -348,24 +353,136 @@ std::string consistency_records_csv(const std::vector<ConsistencyRecord>& record
   std::ostringstream f;
   f << "method,draw,repeat,window,crb_pitch_deg,crb_yaw_deg";
   for (const char* n : names) f << ",err_" << n;
-  for (std::size_t i = 0; i < 9; ++i)
-    for (std::size_t j = i; j < 9; ++j) f << ",cov_" << names[i] << "_" << names[j];
+  for (std::size_t i = 0; i < kConsistencyTerms; ++i)
+    for (std::size_t j = i; j < kConsistencyTerms; ++j) f << ",cov_" << names[i] << "_" << names[j];
   f << "\n";
   const double nan = std::nan("");
   for (const auto& r : records) {
     f << r.method << ',' << r.draw << ',' << r.repeat << ',' << r.window << ','
       << format_double(r.crb_pitch_yaw_deg ? (*r.crb_pitch_yaw_deg)[0] : nan) << ','
       << format_double(r.crb_pitch_yaw_deg ? (*r.crb_pitch_yaw_deg)[1] : nan);
-    for (std::size_t i = 0; i < 9; ++i)
+    for (std::size_t i = 0; i < kConsistencyTerms; ++i)
       f << ',' << format_double(r.estimated[i] ? r.error[static_cast<Eigen::Index>(i)] : nan);
-    for (std::size_t i = 0; i < 9; ++i)
-      for (std::size_t j = i; j < 9; ++j)
+    for (std::size_t i = 0; i < kConsistencyTerms; ++i)
+      for (std::size_t j = i; j < kConsistencyTerms; ++j)
         f << ','
           << format_double(
                  r.estimated[i] && r.estimated[j]
                      ? r.covariance(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))
                      : nan);
     f << '\n';
+  }
+  return f.str();
+}
+
+nlohmann::ordered_json lengths_json(
+    const std::vector<std::pair<double, ConsistencyCheck>>& by_length) {
+  using json = nlohmann::ordered_json;
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json out = json::array();
+  for (const auto& [w, check] : by_length) {
+    json methods = json::object();
+    for (const MethodConsistency& m : check.stats) {
+      json terms = json::object();
+      for (std::size_t i = 0; i < kConsistencyTerms; ++i) {
+        const TermStats& t = m.terms[i];
+        if (t.count == 0) continue;
+        terms[consistency_term_names()[i]] = {
+            {"count", t.count},
+            {"mean_z", num(t.mean_z)},
+            {"mean_z2", num(t.mean_z2)},
+            {"median_sigma", num(t.median_sigma)},
+            {"rms_error", num(t.rms_error)},
+            {"median_sigma_over_prior", num(t.median_sigma_over_prior)}};
+      }
+      json j{{"terms", terms},
+             {"anees_all",
+              {{"dof", m.all.dof},
+               {"anees", num(m.all.anees)},
+               {"interval", {num(m.all.interval_lo), num(m.all.interval_hi)}},
+               {"inside", m.all.inside}}}};
+      if (m.sharpness)
+        j["rms_over_crb"] = {{"pitch", num(m.sharpness->ratio[0])},
+                             {"yaw", num(m.sharpness->ratio[1])}};
+      methods[m.method] = j;
+    }
+    out.push_back({{"window_s", w}, {"methods", methods}});
+  }
+  return out;
+}
+
+std::string lengths_markdown(const std::vector<std::pair<double, ConsistencyCheck>>& by_length,
+                             const std::string& title) {
+  std::ostringstream f;
+  f << "# Consistency against the window length: " << title << "\n\n"
+    << "Mean (error / sigma)^2 per term (1 for right sigmas; mean z in brackets) and the RMS "
+       "error, per calibration window length; terms a method does not estimate are left out. "
+       "ANEES of all its terms against its 95 % interval; pitch and yaw RMS error over the "
+       "Cramer-Rao bound.\n";
+  std::vector<std::string> methods;
+  for (const auto& [w, check] : by_length)
+    for (const MethodConsistency& m : check.stats)
+      if (std::find(methods.begin(), methods.end(), m.method) == methods.end())
+        methods.push_back(m.method);
+  for (const std::string& name : methods) {
+    f << "\n## " << name << "\n\n| term |";
+    for (const auto& [w, check] : by_length) f << " " << format_double(w) << " s |";
+    f << "\n|---|";
+    for (std::size_t k = 0; k < by_length.size(); ++k) f << "---|";
+    f << "\n";
+    auto of = [&](const ConsistencyCheck& c) -> const MethodConsistency* {
+      for (const MethodConsistency& m : c.stats)
+        if (m.method == name) return &m;
+      return nullptr;
+    };
+    for (std::size_t i = 0; i < kConsistencyTerms; ++i) {
+      bool any = false;
+      for (const auto& [w, check] : by_length)
+        if (const auto* m = of(check)) any |= m->terms[i].count > 0;
+      if (!any) continue;
+      f << "| " << consistency_term_names()[i] << " |";
+      for (const auto& [w, check] : by_length) {
+        const auto* m = of(check);
+        if (!m || m->terms[i].count == 0) {
+          f << " - |";
+          continue;
+        }
+        const TermStats& t = m->terms[i];
+        f << " " << fixed(t.mean_z2, 2) << " (" << fixed(t.mean_z, 2) << "), RMS "
+          << three_digits(i < 3   ? t.rms_error
+                          : i < 6 ? 100 * t.rms_error
+                          : i < 9 ? 1000 * t.rms_error
+                                  : t.rms_error)
+          << (i < 3    ? " deg"
+              : i < 6  ? " %"
+              : i < 9  ? " mm/s"
+              : i == 9 ? " s"
+                       : " m")
+          << " |";
+      }
+      f << "\n";
+    }
+    f << "| ANEES (all) |";
+    for (const auto& [w, check] : by_length) {
+      const auto* m = of(check);
+      if (!m || m->all.count == 0) {
+        f << " - |";
+        continue;
+      }
+      f << " " << fixed(m->all.anees, 2) << " in [" << fixed(m->all.interval_lo, 2) << ", "
+        << fixed(m->all.interval_hi, 2) << "]" << (m->all.inside ? "" : " (outside)") << " |";
+    }
+    f << "\n| pitch, yaw RMS / CRB |";
+    for (const auto& [w, check] : by_length) {
+      const auto* m = of(check);
+      if (!m || !m->sharpness) {
+        f << " - |";
+        continue;
+      }
+      f << " " << fixed(m->sharpness->ratio[0], 2) << ", " << fixed(m->sharpness->ratio[1], 2)
+        << " |";
+    }
+    f << "\n";
   }
   return f.str();
 }

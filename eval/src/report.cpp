@@ -85,6 +85,22 @@ json estimate_json(const Correction& c) {
     e["k_sigma"] = vec_json(c.k_sigma());
     e["b_sigma"] = vec_json(c.b_sigma());
   }
+  if (c.estimates_install) {  // the installation posterior's terms (PROTOCOL section 4c)
+    e["dt_s"] = c.dt_s;
+    e["dt_sigma_s"] = c.dt_sigma_s();
+    e["lever_arm_m"] = vec_json(c.lever_arm_m);
+    e["lever_arm_sigma_m"] = vec_json(c.lever_arm_sigma_m());
+  }
+  if (c.this_log) {  // sigma (a): this log's installation
+    Correction a = Correction::from_terms(c.method, c.this_log->T_d_to_b, c.this_log->k,
+                                          c.this_log->b, c.scale_axes);
+    a.covariance = c.this_log->covariance.topLeftCorner<9, 9>();
+    a.has_covariance = true;
+    e["this_log"] = {{"euler_deg", vec_json(a.euler_deg())},
+                     {"euler_sigma_deg", vec_json(a.euler_sigma_deg())},
+                     {"k_sigma", vec_json(a.k_sigma())},
+                     {"b_sigma", vec_json(a.b_sigma())}};
+  }
   return e;
 }
 

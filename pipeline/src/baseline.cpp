@@ -184,14 +184,22 @@ Mat3 direction_rotation(const Series3& v_b_ref, const Series3& v_d_meas, const M
   return R * T_nom;
 }
 
+Correction physics_correction(const CalibrationData& data, const SensorProfile& profile,
+                              bool install) {
+  const Mat3 start =
+      direction_rotation(data.ref_window(), data.dvl_window(), profile.nominal_T_d_to_b());
+  InstallPosteriorOptions o = posterior_options(profile);
+  o.install = install && profile.installation.stated;
+  return install_posterior("physics", data, profile_prior13(profile), o,
+                           systematic_prior13(profile), &start)
+      .correction;
+}
+
 Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas,
                               const SensorProfile& profile) {
-  const Mat3 start = direction_rotation(v_b_ref, v_d_meas, profile.nominal_T_d_to_b());
-  PosteriorOptions po;
-  po.white_noise = profile.white_noise;
-  return window_posterior("physics", v_b_ref, v_d_meas, profile_prior(profile), po,
-                          systematic_prior(profile), &start)
-      .correction;
+  return physics_correction(
+      CalibrationData{v_b_ref, v_d_meas, 0, static_cast<std::size_t>(v_b_ref.rows()), 1.0}, profile,
+      false);
 }
 
 }  // namespace dvlinit::pipeline

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 
 #include "dvlinit/core/so3.hpp"
 
@@ -88,6 +89,19 @@ Vec3 Correction::b_sigma() const {
   return has_covariance ? sqrt_diagonal(covariance.block<3, 3>(6, 6)) : Vec3::Zero();
 }
 
+double Correction::dt_sigma_s() const {
+  return estimates_install ? std::sqrt(std::max(0.0, covariance13(9, 9))) : 0.0;
+}
+Vec3 Correction::lever_arm_sigma_m() const {
+  return estimates_install ? sqrt_diagonal(covariance13.block<3, 3>(10, 10)) : Vec3::Zero();
+}
+Mat13 Correction::full_covariance() const {
+  if (estimates_install) return covariance13;
+  Mat13 C = Mat13::Zero();
+  C.topLeftCorner<9, 9>() = covariance;
+  return C;
+}
+
 Correction in_body_frame(const Correction& c, logs::BodyFrame frame) {
   if (frame == logs::BodyFrame::frd) return c;
   const Mat3 P = logs::flu_frd();
@@ -100,6 +114,20 @@ Correction in_body_frame(const Correction& c, logs::BodyFrame frame) {
   M.topLeftCorner<3, 3>() = P;
   M.bottomRightCorner<3, 3>() = P;
   out.covariance = M * c.covariance * M.transpose();
+  // x13: dt stays, l_b turns as a vector.
+  Mat13 M13 = Mat13::Identity();
+  M13.topLeftCorner<9, 9>() = M;
+  M13.bottomRightCorner<3, 3>() = P;
+  out.lever_arm_m = P * c.lever_arm_m;
+  out.covariance13 = M13 * c.covariance13 * M13.transpose();
+  if (c.this_log) {
+    ThisLogEstimate t = *c.this_log;
+    t.T_d_to_b = P * c.this_log->T_d_to_b * P;
+    t.b = P * c.this_log->b;
+    t.lever_arm_m = P * c.this_log->lever_arm_m;
+    t.covariance = M13 * c.this_log->covariance * M13.transpose();
+    out.this_log = t;
+  }
   return out;
 }
 

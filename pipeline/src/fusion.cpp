@@ -50,55 +50,101 @@ Eigen::MatrixXd added_information(const Eigen::MatrixXd& C_post, const Eigen::Ma
   return L;
 }
 
+/// The terms of one answer being fused: a rotation, k, b, dt, l_b and the covariance of x
+/// (9 or 13 terms).
+struct Terms {
+  Mat3 T;
+  Vec3 k, b, l;
+  double dt;
+  Eigen::MatrixXd C;
+};
+
+/// The Kalman step of the file comment on one answer; false where the source adds nothing.
+bool fuse_terms(Terms& t, const TermSource& src, Dependence dependence) {
+  const auto n = t.C.rows();
+  // The subset S: the source's terms that the posterior estimates (variance > 0).
+  std::vector<int> S;
+  for (int i = 0; i < 9; ++i)
+    if (src.informs[static_cast<std::size_t>(i)] && t.C(i, i) > 0) S.push_back(i);
+  if (S.empty()) return false;
+  Vec9 x_src;
+  x_src << log_so3(src.T_d_to_b * t.T.transpose()), src.k - t.k, src.b - t.b;
+  const auto m = static_cast<Eigen::Index>(S.size());
+  Eigen::MatrixXd C_post_S(m, m), C_src_S(m, m);
+  Eigen::VectorXd z(m);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
+  for (Eigen::Index r = 0; r < m; ++r) {
+    const int a = S[static_cast<std::size_t>(r)];
+    z[r] = x_src[a];
+    H(r, a) = 1.0;
+    for (Eigen::Index c = 0; c < m; ++c) {
+      C_post_S(r, c) = t.C(a, S[static_cast<std::size_t>(c)]);
+      C_src_S(r, c) = src.covariance(a, S[static_cast<std::size_t>(c)]);
+    }
+  }
+  const Eigen::MatrixXd L = added_information(C_post_S, C_src_S, dependence);
+  if (L.cols() == 0) return false;
+  // Pseudo-measurements y = L^T H dx of unit noise, observed at y = L^T z.
+  const Eigen::MatrixXd Hy = L.transpose() * H;
+  const Eigen::MatrixXd Sy =
+      Hy * t.C * Hy.transpose() + Eigen::MatrixXd::Identity(Hy.rows(), Hy.rows());
+  const Eigen::MatrixXd K =
+      t.C * Hy.transpose() * Sy.ldlt().solve(Eigen::MatrixXd::Identity(Sy.rows(), Sy.rows()));
+  const Eigen::VectorXd dx = K * (L.transpose() * z);
+  Eigen::MatrixXd C_new = t.C - K * Hy * t.C;
+  t.C = 0.5 * (C_new + C_new.transpose());
+  t.T = project_to_so3(exp_so3(dx.head<3>()) * t.T);
+  t.k += dx.segment<3>(3);
+  t.b += dx.segment<3>(6);
+  if (n == 13) {
+    t.dt += dx[9];
+    t.l += dx.tail<3>();
+  }
+  return true;
+}
+
 }  // namespace
 
 Correction fuse(const Correction& post, const TermSource& src, Dependence dependence) {
   if (!post.has_covariance) throw std::invalid_argument("fuse: the posterior states no covariance");
-  // The subset S: the source's terms that the posterior estimates (variance > 0).
-  std::vector<int> S;
-  for (int i = 0; i < 9; ++i)
-    if (src.informs[static_cast<std::size_t>(i)] && post.covariance(i, i) > 0) S.push_back(i);
-  if (S.empty()) return post;
-  const Mat3 T = post.T_d_to_b.value_or(Mat3::Identity());
-  Vec9 x_src;
-  x_src << log_so3(src.T_d_to_b * T.transpose()), src.k - post.k, src.b - post.b;
-  const auto m = static_cast<Eigen::Index>(S.size());
-  Eigen::MatrixXd C_post_S(m, m), C_src_S(m, m);
-  Eigen::VectorXd z(m);
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, 9);
-  for (Eigen::Index r = 0; r < m; ++r) {
-    z[r] = x_src[S[static_cast<std::size_t>(r)]];
-    H(r, S[static_cast<std::size_t>(r)]) = 1.0;
-    for (Eigen::Index c = 0; c < m; ++c) {
-      C_post_S(r, c) =
-          post.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
-      C_src_S(r, c) =
-          src.covariance(S[static_cast<std::size_t>(r)], S[static_cast<std::size_t>(c)]);
-    }
-  }
-  const Eigen::MatrixXd L = added_information(C_post_S, C_src_S, dependence);
-  if (L.cols() == 0) return post;
-  // Pseudo-measurements y = L^T H dx of unit noise, observed at y = L^T z.
-  const Eigen::MatrixXd Hy = L.transpose() * H;  // k x 9
-  const Eigen::MatrixXd& C = post.covariance;
-  const Eigen::MatrixXd Sy =
-      Hy * C * Hy.transpose() + Eigen::MatrixXd::Identity(Hy.rows(), Hy.rows());
-  const Eigen::MatrixXd K =
-      C * Hy.transpose() * Sy.ldlt().solve(Eigen::MatrixXd::Identity(Sy.rows(), Sy.rows()));
-  const Vec9 dx = K * (L.transpose() * z);
-  Mat9 C_new = C - K * Hy * C;
-  C_new = 0.5 * (C_new + C_new.transpose());
-
+  Terms t{post.T_d_to_b.value_or(Mat3::Identity()),
+          post.k,
+          post.b,
+          post.lever_arm_m,
+          post.dt_s,
+          post.estimates_install ? Eigen::MatrixXd(post.covariance13)
+                                 : Eigen::MatrixXd(post.covariance)};
+  if (!fuse_terms(t, src, dependence)) return post;
   Correction out =
-      post.T_d_to_b ? Correction::from_terms(post.method, project_to_so3(exp_so3(dx.head<3>()) * T),
-                                             post.k + dx.segment<3>(3), post.b + dx.segment<3>(6),
-                                             post.scale_axes)
-                    : post;
-  out.covariance = C_new;
+      post.T_d_to_b ? Correction::from_terms(post.method, t.T, t.k, t.b, post.scale_axes) : post;
+  out.covariance = t.C.topLeftCorner<9, 9>();
   out.has_covariance = true;
   out.estimates_k = post.estimates_k;
   out.estimates_b = post.estimates_b;
   out.prior_ratio = post.prior_ratio;
+  out.prior_shift = post.prior_shift;
+  out.estimates_install = post.estimates_install;
+  if (post.estimates_install) {
+    out.dt_s = t.dt;
+    out.lever_arm_m = t.l;
+    out.covariance13 = t.C;
+  }
+  // Sigma (a) takes the same source by the same rule.
+  if (post.this_log) {
+    const ThisLogEstimate& a = *post.this_log;
+    Terms ta{a.T_d_to_b, a.k, a.b, a.lever_arm_m, a.dt_s, Eigen::MatrixXd(a.covariance)};
+    if (!post.estimates_install) ta.C = ta.C.topLeftCorner(9, 9).eval();
+    fuse_terms(ta, src, dependence);
+    ThisLogEstimate fused = a;
+    fused.T_d_to_b = ta.T;
+    fused.k = ta.k;
+    fused.b = ta.b;
+    fused.dt_s = ta.dt;
+    fused.lever_arm_m = ta.l;
+    fused.covariance.setZero();
+    fused.covariance.topLeftCorner(ta.C.rows(), ta.C.cols()) = ta.C;
+    out.this_log = fused;
+  }
   return out;
 }
 

@@ -42,6 +42,16 @@ Correction estimate_window(const std::string& method, const Series3& v_b_ref,
   return m == "resalign" ? net->align(v_b_ref, v_d_meas) : net->full(v_b_ref, v_d_meas);
 }
 
+Correction estimate_window(const std::string& method, const CalibrationData& data,
+                           const SensorProfile& profile, const NeuralInitializer* net,
+                           bool install) {
+  const std::string m = window_method(method, "method");
+  if (m == "baseline") return baseline_correction(data.ref_window(), data.dvl_window(), profile);
+  if (m == "physics") return physics_correction(data, profile, install);
+  if (net == nullptr) throw ConfigError("method " + m + ": needs the networks (no models loaded)");
+  return m == "resalign" ? net->align(data) : net->full(data);
+}
+
 PriorAgreement require_prior_agreement(const Series3& v_b_ref, const Series3& v_d_meas,
                                        const SensorProfile& profile, const std::string& source,
                                        const std::string& dvl_axes) {
@@ -79,6 +89,50 @@ nlohmann::ordered_json estimate_terms_json(const Correction& shown, const Sensor
     if (!shown.estimates_b) est["uncertainty"]["fixed"].push_back(t);
   est["correction"] = {
       {"A", mat_json(shown.A)}, {"c", vec_json(shown.c)}, {"formula", "v_b = A v_d_meas + c"}};
+  if (shown.estimates_install)
+    est["installation"] = {
+        {"dt_s", shown.dt_s},
+        {"dt_sigma_s", shown.dt_sigma_s()},
+        {"lever_arm_m", vec_json(shown.lever_arm_m)},
+        {"lever_arm_sigma_m", vec_json(shown.lever_arm_sigma_m())},
+        {"model",
+         "v_b_ref(t) = T ((1 + k) .* v_d_meas(t - dt)) + b - omega_b(t) x l_b (PROTOCOL section "
+         "4c), estimated with the other terms on the calibration window"}};
+  // Sigma (a): this log's own installation, for a filter started on this log; the fields above
+  // are sigma (b), for another recording of the same vehicle (PROTOCOL section 4c).
+  if (shown.this_log) {
+    const ThisLogEstimate& a = *shown.this_log;
+    Correction ca = Correction::from_terms(shown.method, a.T_d_to_b, a.k, a.b, shown.scale_axes);
+    ca.covariance = a.covariance.topLeftCorner<9, 9>();
+    ca.has_covariance = true;
+    ca.estimates_k = shown.estimates_k;
+    ca.estimates_b = shown.estimates_b;
+    const Vec3 ls = a.covariance.block<3, 3>(10, 10).diagonal().cwiseMax(0.0).cwiseSqrt();
+    est["this_log"] = {
+        {"meaning",
+         "sigma (a): this log's installation (the apparent terms: the DVL's own misalignment and "
+         "scale and the floor included), for a filter started on this log; the estimate's own "
+         "fields are sigma (b), for another recording of the same vehicle"},
+        {"euler_deg", vec_json(matrix_to_euler_deg(a.T_d_to_b))},
+        {"euler_sigma_deg", vec_json(ca.euler_sigma_deg())},
+        {"k", vec_json(a.k)},
+        {"k_sigma", shown.estimates_k ? vec_json(ca.k_sigma()) : none},
+        {"b", vec_json(a.b)},
+        {"b_sigma", shown.estimates_b ? vec_json(ca.b_sigma()) : none}};
+    if (shown.estimates_install) {
+      est["this_log"]["dt_s"] = a.dt_s;
+      est["this_log"]["dt_sigma_s"] = std::sqrt(std::max(0.0, a.covariance(9, 9)));
+      est["this_log"]["lever_arm_m"] = vec_json(a.lever_arm_m);
+      est["this_log"]["lever_arm_sigma_m"] = vec_json(ls);
+    }
+    nlohmann::ordered_json m = nlohmann::ordered_json::array();
+    for (Eigen::Index r = 0; r < 13; ++r) {
+      nlohmann::ordered_json row = nlohmann::ordered_json::array();
+      for (Eigen::Index k = 0; k < 13; ++k) row.push_back(a.covariance(r, k));
+      m.push_back(row);
+    }
+    est["this_log"]["covariance13"] = m;
+  }
   return est;
 }
 
@@ -87,44 +141,52 @@ namespace {
 /// The loaded networks, kept between calls (loading costs far more than an estimate): one per
 /// model folder, profile and fusion option.
 std::shared_ptr<const NeuralInitializer> networks(const std::string& model_dir,
-                                                  const SensorProfile& profile, bool dcnet_prior) {
+                                                  const SensorProfile& profile, bool dcnet_prior,
+                                                  bool install) {
   static std::mutex mutex;
   static std::map<std::string, std::shared_ptr<const NeuralInitializer>> cache;
   const std::filesystem::path dir = model_dir.empty() ? shipped_path(kPretrainedModels, "model_dir")
                                                       : std::filesystem::path(model_dir);
-  const std::string key =
-      dir.string() + "\n" + profile.to_json().dump() + (dcnet_prior ? "\n1" : "\n0");
+  const std::string key = dir.string() + "\n" + profile.to_json().dump() +
+                          (dcnet_prior ? "\n1" : "\n0") + (install ? "1" : "0");
   std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[key];
   if (!slot)
     slot = std::make_shared<const NeuralInitializer>(dir / "resalignnet.pt", dir / "dcnet.pt",
-                                                     NeuralOptions{profile, dcnet_prior});
+                                                     NeuralOptions{profile, dcnet_prior, install});
   return slot;
 }
 
 }  // namespace
 
 nlohmann::ordered_json initialize_window_json(const Series3& v_b_ref, const Series3& v_d_meas,
-                                              double rate_hz, const WindowRequest& request) {
+                                              double rate_hz, const WindowRequest& request,
+                                              const Series3* omega_b) {
   const std::string method = window_method(request.method, "method");
   const ChosenProfile chosen = choose_profile(request.sensor, "", "arrays", "sensor");
   std::shared_ptr<const NeuralInitializer> net;
   if (uses_networks(method)) {
-    net = networks(request.model_dir, chosen.profile, request.dcnet_prior);
+    net = networks(request.model_dir, chosen.profile, request.dcnet_prior, request.install);
     try {
       net->check_rate(rate_hz, "rate_hz");
     } catch (const std::runtime_error& e) {
       throw ConfigError(e.what());  // an option that does not fit the models, as dvl_infer's
     }
-    if (v_d_meas.rows() != net->window())
+    if (v_d_meas.rows() < net->window())
       throw ConfigError("v_b_ref, v_d_meas: " + std::to_string(v_d_meas.rows()) +
-                        " rows; the models take " + std::to_string(net->window()) + " (" +
+                        " rows; the models take at least " + std::to_string(net->window()) + " (" +
                         std::to_string(net->window() / net->rate_hz()) + " s at " +
                         std::to_string(net->rate_hz()) + " Hz)");
   }
   const PriorAgreement agreement =
       require_prior_agreement(v_b_ref, v_d_meas, chosen.profile, "v_d_meas", "frd");
-  const Correction corr = estimate_window(method, v_b_ref, v_d_meas, chosen.profile, net.get());
+  if (omega_b && omega_b->rows() != v_b_ref.rows())
+    throw ConfigError("omega_b: " + std::to_string(omega_b->rows()) + " rows; v_b_ref has " +
+                      std::to_string(v_b_ref.rows()));
+  const CalibrationData data{v_b_ref, v_d_meas,
+                             0,       static_cast<std::size_t>(v_b_ref.rows()),
+                             rate_hz, request.install ? omega_b : nullptr};
+  const Correction corr = estimate_window(method, data, chosen.profile, net.get(), request.install);
   nlohmann::ordered_json est;
   est["method"] = method;
   est["body_frame"] = "frd";

@@ -21,14 +21,12 @@ Vec3 sample_at(const Series3& s, double x) {
   const Eigen::Index n = s.rows();
   if (x <= 0) return s.row(0).transpose();
   if (x >= n - 1) return s.row(n - 1).transpose();
-  const auto i = static_cast<Eigen::Index>(std::floor(x));
-  const double u = x - i;
-  auto at = [&](Eigen::Index k) -> Vec3 {
-    return s.row(std::clamp<Eigen::Index>(k, 0, n - 1)).transpose();
-  };
-  const Vec3 p0 = at(i - 1), p1 = at(i), p2 = at(i + 1), p3 = at(i + 2);
-  return 0.5 * ((2 * p1) + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u * u +
-                (-p0 + 3 * p1 - 3 * p2 + p3) * u * u * u);
+  const CatmullRom cr = catmull_rom(x);
+  Vec3 v = Vec3::Zero();
+  for (int m = 0; m < 4; ++m)
+    v += cr.w[static_cast<std::size_t>(m)] *
+         s.row(std::clamp<Eigen::Index>(cr.first + m, 0, n - 1)).transpose();
+  return v;
 }
 
 /// The fraction of a white series' variance that Catmull-Rom interpolation at a fractional index
@@ -36,10 +34,10 @@ Vec3 sample_at(const Series3& s, double x) {
 /// Compared against an interpolated series, white noise looks smaller at a fractional shift:
 /// added back (applied_rms), no shift is favoured for the fraction alone.
 double white_variance_loss(double x) {
-  const double u = x - std::floor(x);
-  const double w0 = 0.5 * (-u + 2 * u * u - u * u * u), w1 = 0.5 * (2 - 5 * u * u + 3 * u * u * u),
-               w2 = 0.5 * (u + 4 * u * u - 3 * u * u * u), w3 = 0.5 * (-u * u + u * u * u);
-  return 1 - (w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3);
+  const CatmullRom cr = catmull_rom(x);
+  double s = 0.0;
+  for (double w : cr.w) s += w * w;
+  return 1 - s;
 }
 
 /// The white part of a series' noise, summed over its axes: the mean square of its second
@@ -505,6 +503,17 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
   terms.rotation_sigma_deg = f.rot_sigma_rad * kRadToDeg;
   terms.residual_rms_mps = std::sqrt(f.rss / (f.rows / 3));
   return terms;
+}
+
+CatmullRom catmull_rom(double x) {
+  CatmullRom cr;
+  const double f = std::floor(x), u = x - f;
+  cr.first = static_cast<Eigen::Index>(f) - 1;
+  cr.w = {0.5 * (-u + 2 * u * u - u * u * u), 0.5 * (2 - 5 * u * u + 3 * u * u * u),
+          0.5 * (u + 4 * u * u - 3 * u * u * u), 0.5 * (-u * u + u * u * u)};
+  cr.dw = {0.5 * (-1 + 4 * u - 3 * u * u), 0.5 * (-10 * u + 9 * u * u),
+           0.5 * (1 + 8 * u - 9 * u * u), 0.5 * (-2 * u + 3 * u * u)};
+  return cr;
 }
 
 Series3 shift_series(const Series3& v, double rate_hz, double dt_s) {

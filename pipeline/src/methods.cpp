@@ -24,13 +24,29 @@ class FunctionMethod final : public Method {
   int min_window_;
 };
 
+class DataMethod final : public Method {
+ public:
+  DataMethod(std::string name, DataEstimator f, int min_window)
+      : Method(std::move(name)), f_(std::move(f)), min_window_(min_window) {}
+  Correction estimate(const CalibrationData& d) const override {
+    Correction c = f_(d);
+    c.method = name();
+    return c;
+  }
+  int min_window() const override { return min_window_; }
+
+ private:
+  DataEstimator f_;
+  int min_window_;
+};
+
 class InstallMethod final : public Method {
  public:
   InstallMethod(std::string name, MethodPtr inner, InstallTerms terms)
       : Method(std::move(name)), inner_(std::move(inner)), terms_(std::move(terms)) {}
   Correction estimate(const CalibrationData& d) const override {
     const Series3 shifted = shift_series(d.v_d_meas, d.rate_hz, terms_.dt_s);
-    Correction c = inner_->estimate({d.v_b_ref, shifted, d.start, d.count, d.rate_hz});
+    Correction c = inner_->estimate({d.v_b_ref, shifted, d.start, d.count, d.rate_hz, d.omega_b});
     c.method = name();
     return c;
   }
@@ -48,19 +64,23 @@ MethodPtr make_method(std::string name, WindowEstimator estimator, int min_windo
   return std::make_shared<FunctionMethod>(std::move(name), std::move(estimator), min_window);
 }
 
+MethodPtr make_data_method(std::string name, DataEstimator estimator, int min_window) {
+  return std::make_shared<DataMethod>(std::move(name), std::move(estimator), min_window);
+}
+
 MethodPtr with_install(std::string name, MethodPtr inner, InstallTerms terms) {
   return std::make_shared<InstallMethod>(std::move(name), std::move(inner), std::move(terms));
 }
 
-std::vector<MethodPtr> model_free_methods(const SensorProfile& profile) {
+std::vector<MethodPtr> model_free_methods(const SensorProfile& profile, bool install) {
   return {make_method("baseline",
                       [profile](const Series3& r, const Series3& d) {
                         return baseline_correction(r, d, profile);
                       }),
-          make_method("physics",
-                      [profile](const Series3& r, const Series3& d) {
-                        return physics_correction(r, d, profile);
-                      }),
+          make_data_method("physics",
+                           [profile, install](const CalibrationData& d) {
+                             return physics_correction(d, profile, install);
+                           }),
           make_method("seed_baseline", [](const Series3& r, const Series3& d) {
             return seed_baseline_correction(r, d);
           })};

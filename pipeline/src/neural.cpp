@@ -203,45 +203,74 @@ std::optional<TermSource> dcnet_source(const NetworkOutput& net) {
 
 }  // namespace
 
-Correction NeuralInitializer::posterior(const Series3& v_b_ref, const Series3& v_d_meas,
-                                        bool fit_terms, const std::string& method) const {
+Correction NeuralInitializer::posterior(const CalibrationData& data, bool fit_terms,
+                                        const std::string& method) const {
   // (fit_terms false: the rotation alone, k = b = 0 held fixed.)
   const auto& o = impl_->options;
-  PosteriorOptions po;
+  InstallPosteriorOptions po = posterior_options(o.profile);
   po.fit_terms = fit_terms;
-  po.white_noise = o.profile.white_noise;
-  const Mat3 start = direction_rotation(v_b_ref, v_d_meas, o.profile.nominal_T_d_to_b());
-  const Correction window = window_posterior(method, v_b_ref, v_d_meas, profile_prior(o.profile),
-                                             po, systematic_prior(o.profile), &start)
+  po.install = o.install && o.profile.installation.stated;
+  const Series3 ref = data.ref_window(), dvl = data.dvl_window();
+  const Mat3 start = direction_rotation(ref, dvl, o.profile.nominal_T_d_to_b());
+  const Correction window = install_posterior(method, data, profile_prior13(o.profile), po,
+                                              systematic_prior13(o.profile), &start)
                                 .correction;
-  // The network saw this very window: it may only stand in where the window is weaker than its
-  // own error (fusion.hpp), never add to what the window says.
-  const auto net = resalign_source(resalign_output(v_b_ref, v_d_meas));
+  // The network saw this very window (every model window of it, averaged): it may only stand in
+  // where the window is weaker than its own error (fusion.hpp), never add to what the window says.
+  const auto net = resalign_source(resalign_output(ref, dvl));
   return net ? fuse(window, *net, Dependence::same_data) : window;
 }
 
+namespace {
+CalibrationData whole(const Series3& v_b_ref, const Series3& v_d_meas) {
+  return {v_b_ref, v_d_meas, 0, static_cast<std::size_t>(v_b_ref.rows()), 1.0};
+}
+}  // namespace
+
 Correction NeuralInitializer::align(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  return align(whole(v_b_ref, v_d_meas));
+}
+
+Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {
+  return full(whole(v_b_ref, v_d_meas));
+}
+
+Correction NeuralInitializer::align(const CalibrationData& data) const {
   // The alignment stage: the rotation of the joint posterior, whose covariance accounts for the
   // scale and bias it leaves uncorrected (a rotation fitted alone would absorb them and state a
   // sigma that does not).
-  const Correction joint = posterior(v_b_ref, v_d_meas, true, "resalign");
+  const Correction joint = posterior(data, true, "resalign");
   Correction c = Correction::rotation_only("resalign", *joint.T_d_to_b);
   c.covariance.topLeftCorner<3, 3>() = joint.covariance.topLeftCorner<3, 3>();
   c.has_covariance = true;
   if (joint.prior_ratio) {
-    Vec9 r = Vec9::Zero();
+    Vec13 r = Vec13::Ones();
     r.head<3>() = joint.prior_ratio->head<3>();
     c.prior_ratio = r;
+  }
+  if (joint.prior_shift) {
+    Vec13 s = Vec13::Zero();
+    s.head<3>() = joint.prior_shift->head<3>();
+    c.prior_shift = s;
+  }
+  // The installation terms it was estimated with travel with it (they are applied with it).
+  c.estimates_install = joint.estimates_install;
+  c.dt_s = joint.dt_s;
+  c.lever_arm_m = joint.lever_arm_m;
+  if (joint.estimates_install) {
+    c.covariance13 = joint.covariance13;
+    c.covariance13.block<6, 13>(3, 0).setZero();
+    c.covariance13.block<13, 6>(0, 3).setZero();
   }
   return c;
 }
 
-Correction NeuralInitializer::full(const Series3& v_b_ref, const Series3& v_d_meas) const {
-  Correction c = posterior(v_b_ref, v_d_meas, true, "full");
+Correction NeuralInitializer::full(const CalibrationData& data) const {
+  Correction c = posterior(data, true, "full");
   if (!impl_->options.dcnet_prior) return c;
   // DCNet on the DVL aligned by that estimate, fused by the same rule: its k and b stand in only
   // where the window is weaker than DCNet's stated error.
-  const auto dc = dcnet_source(dcnet_output(*c.T_d_to_b, v_b_ref, v_d_meas));
+  const auto dc = dcnet_source(dcnet_output(*c.T_d_to_b, data.ref_window(), data.dvl_window()));
   return dc ? fuse(c, *dc, Dependence::same_data) : c;
 }
 
@@ -295,12 +324,10 @@ std::vector<MethodPtr> neural_methods(std::shared_ptr<const NeuralInitializer> n
   return {make_method(
               "resalignnet" + suffix,
               [net](const Series3& r, const Series3& d) { return net->network_alone(r, d); }, w),
-          make_method(
-              "resalign" + suffix,
-              [net](const Series3& r, const Series3& d) { return net->align(r, d); }, w),
-          make_method(
-              "full" + suffix,
-              [net](const Series3& r, const Series3& d) { return net->full(r, d); }, w)};
+          make_data_method(
+              "resalign" + suffix, [net](const CalibrationData& d) { return net->align(d); }, w),
+          make_data_method(
+              "full" + suffix, [net](const CalibrationData& d) { return net->full(d); }, w)};
 }
 
 }  // namespace dvlinit::pipeline

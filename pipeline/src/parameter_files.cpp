@@ -1,5 +1,7 @@
 #include "dvlinit/pipeline/parameter_files.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -72,7 +74,8 @@ void read_systematic_and_floor(const TomlTableReader& top, const std::string& f,
                            {{"velocity_sd_mps", "an array of 3 spreads per body axis [m/s]"}});
   fl.reject_unknown_keys();
   p.floor_velocity_sd_mps = fl.array<3>("velocity_sd_mps", toml_check_non_negative);
-  if (!top.has("installation")) return;  // optional: --install auto refuses a profile without it
+  if (!top.has("installation"))
+    return;  // optional: without it, --install auto models no installation
   const TomlTableReader in(*top.table("installation"), f + ": [installation]",
                            {{"time_offset_s", "the DVL's time offset [s]"},
                             {"time_offset_sd_s", "its sigma [s]"},
@@ -206,6 +209,18 @@ void require_install_prior(const SensorProfile& profile, const std::string& flag
                     ") has no [installation] table, the prior each log's terms are judged against "
                     "and fall back to: add time_offset_s, time_offset_sd_s, lever_arm_m and "
                     "lever_arm_sd_m (configs/sensors/generic.toml has one)");
+}
+
+bool install_auto(const SensorProfile& profile, const std::string& mode) {
+  if (mode != "auto") return false;
+  if (profile.installation.stated) return true;
+  spdlog::warn(
+      "--install auto: the sensor profile {} states no [installation] prior, so the DVL's "
+      "time offset and lever arm are neither estimated nor applied (add time_offset_s, "
+      "time_offset_sd_s, lever_arm_m and lever_arm_sd_m, as configs/sensors/generic.toml "
+      "does)",
+      profile.name);
+  return false;
 }
 
 InstallTerms load_install(const std::filesystem::path& file) {

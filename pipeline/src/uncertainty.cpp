@@ -17,6 +17,7 @@
 #include "dvlinit/core/json.hpp"
 #include "dvlinit/core/so3.hpp"
 #include "dvlinit/noise/noise_model.hpp"
+#include "dvlinit/pipeline/install_posterior.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -124,137 +125,37 @@ SystematicPrior systematic_prior(const SensorProfile& profile) {
   return s;
 }
 
-// ---- the window posterior --------------------------------------------------------------------
-
-namespace {
-
-struct Normal {
-  Mat9 JtWJ = Mat9::Zero();
-  Vec9 JtWr = Vec9::Zero();
-};
-
-/// Normal equations of the data at (T, k, b) in left-perturbation coordinates of T, for the model
-/// v_b_ref = exp([e]x) T diag(1 + k) v_d_meas + b (the scale per DVL axis, as a DVL has it).
-Normal data_normal(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
-                   const Vec3& b, const Vec3& w) {
-  Normal n;
-  for (Eigen::Index i = 0; i < ref.rows(); ++i) {
-    const Vec3 v = d.row(i).transpose();
-    const Vec3 u = T * (Vec3::Ones() + k).cwiseProduct(v);
-    const Vec3 r = ref.row(i).transpose() - (u + b);
-    Eigen::Matrix<double, 3, 9> J;
-    J.block<3, 3>(0, 0) = -skew(u);  // d/d e of exp([e]x) u = -[u]x
-    J.block<3, 3>(0, 3) = T * v.asDiagonal();
-    J.block<3, 3>(0, 6) = Mat3::Identity();
-    const Eigen::Matrix<double, 9, 3> JtW = J.transpose() * w.asDiagonal();
-    n.JtWJ += JtW * J;
-    n.JtWr += JtW * r;
-  }
-  return n;
-}
-
-Series3 residuals(const Series3& ref, const Series3& d, const Mat3& T, const Vec3& k,
-                  const Vec3& b) {
-  Series3 m = rotate(T, d * (Vec3::Ones() + k).asDiagonal());
-  m.rowwise() += b.transpose();
-  return ref - m;
-}
-
-}  // namespace
+// ---- the window posterior ----------------------------------------------------------------
 
 WindowPosterior window_posterior(std::string method, const Series3& ref, const Series3& d,
                                  const TermPrior& etc_prior, const PosteriorOptions& opt,
                                  const SystematicPrior& systematic, const Mat3* start) {
-  // The apparent terms' prior: the installation's plus the systematic terms (file comment).
-  TermPrior prior = etc_prior;
-  prior.mean += systematic.mean;
-  prior.covariance += systematic.covariance;
+  // The installation posterior of 9 terms (install_posterior.hpp): no dt, no lever arm.
   if (ref.rows() != d.rows() || ref.rows() < 3)
     throw std::invalid_argument(
         "window_posterior: expected two windows of equal length >= 3, got " +
         std::to_string(ref.rows()) + " and " + std::to_string(d.rows()) + " samples");
-  if (!ref.allFinite() || !d.allFinite())
-    throw std::invalid_argument("window_posterior: the window holds a non-finite velocity");
-  const int n = opt.fit_terms ? 9 : 3;  // the active parameters are the first n
-  const Eigen::MatrixXd P = prior.covariance.topLeftCorner(n, n);
-  const Eigen::LLT<Eigen::MatrixXd> P_llt(P);
-  if (P_llt.info() != Eigen::Success)
-    throw std::invalid_argument("window_posterior: the prior covariance is not positive definite");
-  const Eigen::MatrixXd P_inv = P_llt.solve(Eigen::MatrixXd::Identity(n, n));
-
-  Mat3 T = start ? *start : exp_so3(prior.mean.head<3>()) * prior.T0;
-  Vec3 k = prior.mean.segment<3>(3), b = prior.mean.segment<3>(6);
-  if (!opt.fit_terms) k = b = Vec3::Zero();
-  ResidualNoise noise;
-  noise.sigma_mps = Vec3::Constant(0.01);  // a start; re-estimated from the residuals below
-  Eigen::MatrixXd A;
-  Normal data;
-  for (int outer = 0; outer <= opt.noise_iterations; ++outer) {
-    const Vec3 w = noise.weights(opt.min_sigma_mps);
-    const int steps = outer == opt.noise_iterations ? 1 : opt.gauss_newton_steps;
-    for (int step = 0; step < steps; ++step) {
-      data = data_normal(ref, d, T, k, b, w);
-      data.JtWJ.topLeftCorner<3, 3>() = rotation_information_without_noise(
-          data.JtWJ.topLeftCorner<3, 3>(), static_cast<std::size_t>(ref.rows()),
-          outer == 0 ? 0.0 : dvl_noise_variance(noise), w, Vec3::Ones() + k);
-      // The prior's residual at the current estimate, and its Jacobian in the new coordinates.
-      const Vec3 theta = log_so3(T * prior.T0.transpose());
-      Vec9 x = Vec9::Zero();
-      x << theta, k, b;
-      Mat9 Jp = Mat9::Identity();
-      Jp.topLeftCorner<3, 3>() = left_jacobian_inverse(theta);
-      const Eigen::MatrixXd Jpn = Jp.topLeftCorner(n, n);
-      A = data.JtWJ.topLeftCorner(n, n) + Jpn.transpose() * P_inv * Jpn;
-      const Eigen::VectorXd g =
-          data.JtWr.head(n) - Jpn.transpose() * P_inv * (x - prior.mean).head(n);
-      if (outer == opt.noise_iterations) break;  // the last pass only evaluates A at the solution
-      const Eigen::VectorXd dx = A.ldlt().solve(g);
-      if (!dx.allFinite())
-        throw std::runtime_error("window_posterior: the normal equations are singular");
-      T = project_to_so3(exp_so3(dx.head<3>()) * T);
-      if (opt.fit_terms) {
-        k += dx.segment<3>(3);
-        b += dx.segment<3>(6);
-      }
-    }
-    noise = residual_noise(residuals(ref, d, T, k, b), opt.fit_terms ? 3 : 1, opt.white_noise);
-  }
-
-  // The apparent terms x_app (theta about T0) and their covariance in T0's coordinates.
-  const Vec3 theta_app = log_so3(T * prior.T0.transpose());
-  Vec9 x_app = Vec9::Zero();
-  x_app << theta_app, k, b;
-  const Eigen::MatrixXd C_eps = A.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
-  Mat9 Jt = Mat9::Identity();  // d theta(T0 coords) / d eps(at T)
-  Jt.topLeftCorner<3, 3>() = left_jacobian_inverse(theta_app);
-  const Eigen::MatrixXd C_app = Jt.topLeftCorner(n, n) * C_eps * Jt.topLeftCorner(n, n).transpose();
-  // The ETC's terms: G = P (P + F)^-1, x = x0 + G (x_app - x0), C = P - G P + G C_app G^T.
-  const Eigen::MatrixXd Pn = etc_prior.covariance.topLeftCorner(n, n);
-  const Eigen::MatrixXd G =
-      (prior.covariance.topLeftCorner(n, n).transpose().ldlt().solve(Pn.transpose())).transpose();
-  Vec9 x = Vec9::Zero();
-  x.head(n) = etc_prior.mean.head(n) + G * (x_app - systematic.mean - etc_prior.mean).head(n);
-  Eigen::MatrixXd C = Pn - G * Pn + G * C_app * G.transpose();
-  C = 0.5 * (C + C.transpose());
-  const Mat3 T_hat = project_to_so3(exp_so3(x.head<3>()) * prior.T0);
-  Mat9 Je = Mat9::Identity();  // back to left perturbations at T_hat
-  Je.topLeftCorner<3, 3>() = left_jacobian(x.head<3>());
-  const Eigen::MatrixXd C_out = Je.topLeftCorner(n, n) * C * Je.topLeftCorner(n, n).transpose();
-
+  const CalibrationData data{ref, d, 0, static_cast<std::size_t>(ref.rows()), 1.0};
+  TermPrior13 p13;
+  p13.T0 = etc_prior.T0;
+  p13.mean.head<9>() = etc_prior.mean;
+  p13.covariance.topLeftCorner<9, 9>() = etc_prior.covariance;
+  SystematicPrior13 s13;
+  s13.mean.head<9>() = systematic.mean;
+  s13.covariance.topLeftCorner<9, 9>() = systematic.covariance;
+  InstallPosteriorOptions o;
+  o.fit_terms = opt.fit_terms;
+  o.install = false;
+  o.white_noise = opt.white_noise;
+  o.noise_iterations = opt.noise_iterations;
+  o.gauss_newton_steps = opt.gauss_newton_steps;
+  o.min_sigma_mps = opt.min_sigma_mps;
+  const InstallPosterior r = install_posterior(std::move(method), data, p13, o, s13, start);
   WindowPosterior out;
-  out.correction = opt.fit_terms ? Correction::from_terms(std::move(method), T_hat, x.segment<3>(3),
-                                                          x.segment<3>(6))
-                                 : Correction::rotation_only(std::move(method), T_hat);
-  out.correction.covariance.setZero();
-  out.correction.covariance.topLeftCorner(n, n) = C_out;
-  out.correction.has_covariance = true;
-  Vec9 ratio = Vec9::Zero();
-  for (int i = 0; i < n; ++i)
-    ratio[i] = std::sqrt(std::max(0.0, C_app(i, i)) / prior.covariance(i, i));
-  out.correction.prior_ratio = ratio;
-  out.noise = noise;
-  out.information = data.JtWJ;
-  for (int i = 0; i < n; ++i) out.prior_sigma[i] = std::sqrt(etc_prior.covariance(i, i));
+  out.correction = r.correction;
+  out.noise = r.noise;
+  out.information = r.information.topLeftCorner<9, 9>();
+  for (int i = 0; i < 9; ++i) out.prior_sigma[i] = std::sqrt(etc_prior.covariance(i, i));
   return out;
 }
 
@@ -302,24 +203,45 @@ nlohmann::ordered_json uncertainty_json(const Correction& c, const SensorProfile
        "k [fraction]; b [m/s]"},
       {"matrix", rows(c.covariance)}};
   j["euler_covariance_deg2"] = rows(c.euler_covariance_deg2());
+  if (c.estimates_install)
+    j["covariance13"] = {{"order",
+                          {"theta_x", "theta_y", "theta_z", "k_x", "k_y", "k_z", "b_x", "b_y",
+                           "b_z", "dt", "l_x", "l_y", "l_z"}},
+                         {"units", "as covariance, then dt [s] and the lever arm l_b [m]"},
+                         {"matrix", rows(c.covariance13)}};
   // Each term's sigma over the sigma the stated prior gives it at this rotation.
   const TermPrior p = profile_prior(profile);
-  const Vec3 es = c.euler_sigma_deg(), ks = c.k_sigma(), bs = c.b_sigma();
-  const char* names[9] = {"roll", "pitch", "yaw", "k_x", "k_y", "k_z", "b_x", "b_y", "b_z"};
+  const Vec3 es = c.euler_sigma_deg(), ks = c.k_sigma(), bs = c.b_sigma(),
+             ls = c.lever_arm_sigma_m();
+  const char* names[13] = {"roll", "pitch", "yaw", "k_x", "k_y", "k_z", "b_x",
+                           "b_y",  "b_z",   "dt",  "l_x", "l_y", "l_z"};
+  const InstallPrior& ip = profile.installation;
   // Which terms the window determines: the posterior's own ratio (of the apparent terms), or
-  // without a prior (the baseline) each reported sigma over the stated one.
-  json ratio = json::object(), at_prior = json::array();
-  for (int i = 0; i < 9; ++i) {
-    const bool fixed =
-        (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && !c.estimates_b) || (i < 3 && !c.T_d_to_b);
+  // without a prior (the baseline) each reported sigma over the stated one. A term is at its
+  // prior only where the data moved neither its sigma (ratio >= kDeterminedRatio) nor its mean
+  // (by more than kPriorShift of its prior sigma).
+  json ratio = json::object(), shift = json::object(), at_prior = json::array();
+  for (int i = 0; i < 13; ++i) {
+    const bool fixed = (i >= 3 && i < 6 && !c.estimates_k) || (i >= 6 && i < 9 && !c.estimates_b) ||
+                       (i < 3 && !c.T_d_to_b) || (i >= 9 && !c.estimates_install);
     if (fixed) continue;
-    const double s = i < 3 ? es[i] : i < 6 ? ks[i - 3] : bs[i - 6];
-    const double prior = i < 3 ? profile.euler_sigma_deg()[i] : std::sqrt(p.covariance(i, i));
+    const double s = i < 3    ? es[i]
+                     : i < 6  ? ks[i - 3]
+                     : i < 9  ? bs[i - 6]
+                     : i == 9 ? c.dt_sigma_s()
+                              : ls[i - 10];
+    const double prior = i < 3    ? profile.euler_sigma_deg()[i]
+                         : i < 9  ? std::sqrt(p.covariance(i, i))
+                         : i == 9 ? ip.dt_sd_s
+                                  : ip.lever_arm_sd_m[i - 10];
     const double r = c.prior_ratio ? (*c.prior_ratio)[i] : s / prior;
+    const double m = c.prior_shift ? (*c.prior_shift)[i] : 0.0;
     ratio[names[i]] = r;
-    if (r >= kDeterminedRatio) at_prior.push_back(names[i]);
+    if (c.prior_shift) shift[names[i]] = m;
+    if (r >= kDeterminedRatio && m <= kPriorShift) at_prior.push_back(names[i]);
   }
   j["window_sigma_over_prior"] = ratio;
+  if (c.prior_shift) j["mean_shift_over_prior_sigma"] = shift;
   j["at_prior"] = at_prior;
   return j;
 }
@@ -368,7 +290,7 @@ TermSamples straight_window_terms(const logs::VehicleLog& log, const SensorProfi
     const WindowPosterior post = window_posterior("systematic", w.ref, w.dvl, prior);
     Vec9 est;
     est << log_so3(*post.correction.T_d_to_b), post.correction.k, post.correction.b;
-    const Vec9 ratio = *post.correction.prior_ratio;
+    const Vec9 ratio = post.correction.prior_ratio->head<9>();
     for (int i = 0; i < 9; ++i)
       if (ratio[i] < kDeterminedRatio) out[static_cast<std::size_t>(i)].push_back(est[i]);
     ++*windows;

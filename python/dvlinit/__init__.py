@@ -30,7 +30,7 @@ def methods():
 
 
 def initialize(v_b_ref, v_d_meas, rate_hz, method="full", sensor=None, model_dir=None,
-               dcnet_prior=False):
+               dcnet_prior=False, install="auto", omega_b=None):
     """The DVL's alignment and calibration from one calibration window.
 
     v_b_ref: (N, 3) reference velocity, body frame FRD [m/s]; v_d_meas: (N, 3) DVL velocity, DVL
@@ -44,11 +44,16 @@ def initialize(v_b_ref, v_d_meas, rate_hz, method="full", sensor=None, model_dir
     estimate is NaN, its field `fixed` lists them), covariance (9x9, order roll, pitch, yaw as the
     rotation error vector [rad], k_x..k_z, b_x..b_z [m/s]), covariance_order, at_prior, method,
     uncertainty, correction (A, c of v_b = A v_d_meas + c), sensor and prior_agreement.
+    install: "auto" (the installation posterior: the DVL's time offset, and with omega_b, (N, 3)
+    body rates [rad/s], its lever arm, estimated with the other terms; PROTOCOL section 4c) or
+    "none" (the 9 terms alone, the seed's protocol). With the installation, `installation` holds
+    dt and the lever arm with their sigmas, and `this_log` sigma (a), this log's installation.
     Raises DataError where the window and the profile's prior disagree (the DVL's axes).
     """
     return _dvlinit.initialize(v_b_ref, v_d_meas, float(rate_hz), str(method),
                                "" if sensor is None else str(sensor),
-                               "" if model_dir is None else str(model_dir), bool(dcnet_prior))
+                               "" if model_dir is None else str(model_dir), bool(dcnet_prior),
+                               str(install), omega_b)
 
 
 def correct(v_d_meas, estimate):
@@ -88,7 +93,8 @@ def calibration_window(path, start_s=0.0, window_s=25.0, rate_hz=None, dvl_topic
                        csv_map=None, data=None):
     """The calibration window of a log exactly as dvl_infer cuts it (--calib-start-s,
     --calib-window-s, --rate-hz; rate_hz None: the log's own, dvl_infer's default is the models'
-    rate): {v_b_ref, v_d_meas (N, 3), t_s, rate_hz, description, source, sensor, dvl_axes}."""
+    rate): {v_b_ref, v_d_meas (N, 3), omega_b (N, 3) body rates or None, t_s, rate_hz,
+    description, source, sensor, dvl_axes}."""
     return _dvlinit.calibration_window(str(path), *_log_args(dvl_topic, ref_topic, imu_topic,
                                                              dvl_frame, body_frame, csv_map, data),
                                        0.0 if rate_hz is None else float(rate_hz),

@@ -105,7 +105,8 @@ class Against(unittest.TestCase):
             for method in dvlinit.methods():
                 with self.subTest(method=method):
                     py = dvlinit.initialize(w["v_b_ref"], w["v_d_meas"], w["rate_hz"],
-                                            method=method, sensor="simulated")
+                                            method=method, sensor="simulated",
+                                            omega_b=w["omega_b"])
                     cli = dvl_infer(csv, method, os.path.join(tmp, method),
                                     ["--sensor", "simulated"])
                     self.compare(py, cli)
@@ -125,7 +126,8 @@ class Against(unittest.TestCase):
             for method in ("full", "baseline"):
                 with self.subTest(method=method):
                     py = dvlinit.initialize(w["v_b_ref"], w["v_d_meas"], w["rate_hz"],
-                                            method=method, sensor=w["sensor"] or None)
+                                            method=method, sensor=w["sensor"] or None,
+                                            omega_b=w["omega_b"])
                     self.compare(py, dvl_infer(folder, method, os.path.join(tmp, method)))
 
 
@@ -233,7 +235,7 @@ class Errors(unittest.TestCase):
         self.assertIn("rate_hz", str(e.exception))
         with self.assertRaises(dvlinit.ConfigError) as e:
             dvlinit.initialize(self.ref[:20], self.dvl[:20], RATE_HZ, method="full")
-        self.assertIn("the models take 25", str(e.exception))
+        self.assertIn("the models take at least 25", str(e.exception))
         self.assert_value_error(r"rate_hz: expected a finite rate > 0", self.ref, self.dvl, 0.0)
 
     def test_missing_log_and_sensor(self):

@@ -66,10 +66,12 @@ def close(name, a, b, tol):
 
 
 def benchmark(bin_dir, work, spec, tag):
+    # --install none: the CSV carries no body rate, so --install auto (the default) would
+    # estimate the lever arm on the ROS logs and not on it; the readers are compared like for like.
     out = os.path.join(work, "bm_" + tag)
     run([os.path.join(bin_dir, "dvl_benchmark"), "--calib", spec, "--eval", spec, "--methods",
          "baseline,physics,full", "--repeats", "2", "--sensor", "simulated", "--threads", "1",
-         "--quiet", "--out", out], work)
+         "--install", "none", "--quiet", "--out", out], work)
     avg = json.load(open(os.path.join(out, "report.json")))["average"]
     return {m: (v["vrmse_mean"], v.get("align_err_deg", 0.0)) for m, v in avg.items()}
 
@@ -109,7 +111,7 @@ def priors(bin_dir, work, spec, tag):
 def infer(bin_dir, work, spec, tag):
     out = os.path.join(work, "infer_" + tag)
     run([os.path.join(bin_dir, "dvl_infer"), "--calib", spec, "--sensor", "simulated", "--threads",
-         "1", "--calib-start-s", "100", "--out", out], work)
+         "1", "--calib-start-s", "100", "--install", "none", "--out", out], work)  # as benchmark()
     return json.load(open(os.path.join(out, "estimate.json")))
 
 

@@ -33,13 +33,17 @@ struct BenchmarkOptions {
   std::uint64_t seed = 1;                  ///< run seed
   std::vector<std::string> methods{"baseline", "oracle", "hindsight"};  ///< rows, in order
   noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;         ///< noising base
-  /// Installation terms for the "<method>+install" rows (with_install of methods.hpp, unless a
-  /// method of that name was added); needed only when such a row is asked for.
+  /// --install FILE: one installation for every log and every row: the calibration window is
+  /// estimated on the DVL shifted by its time offset (with_install of methods.hpp) and every
+  /// estimate applied with it.
   std::optional<pipeline::InstallTerms> install;
-  /// --install auto: the "+install" rows estimate the terms on each log instead
-  /// (estimate_install_auto of install.hpp, against the sensor profile's [installation] prior):
-  /// the calibration log's before its window is estimated again on the shifted DVL, each
-  /// evaluation log's with the row's correction applied to it.
+  /// --install auto (the default of the tools; PROTOCOL section 4c): every row is applied to each
+  /// evaluation log with that log's own terms (estimate_install_auto of install.hpp, the row's
+  /// correction applied to it, against the sensor profile's [installation] prior); a row whose
+  /// estimate models no installation (the baseline, the seed's rows) has the calibration log's
+  /// terms estimated first and its window estimated again on the shifted DVL, one that does
+  /// (the installation posterior of physics and full) takes them from its own window. Hindsight
+  /// fits its own terms and takes none. Neither (--install none): the seed's protocol.
   bool install_auto = false;
   pipeline::AutoInstallOptions install_auto_options;
   /// The first value that is out of range, by its config key (the keys of dvl_benchmark).
@@ -80,9 +84,9 @@ struct BenchmarkResult {
 
 class Benchmark {
  public:
-  /// Registers the model-free methods (baseline, physics) under a sensor profile; oracle and
-  /// hindsight are built in.
-  explicit Benchmark(const pipeline::SensorProfile& profile = {});
+  /// Registers the model-free methods (baseline, physics) under a sensor profile (physics with
+  /// the installation posterior where install); oracle and hindsight are built in.
+  explicit Benchmark(const pipeline::SensorProfile& profile = {}, bool install = false);
   /// Adds (or replaces) a method under its name.
   void add(pipeline::MethodPtr method);
   /// Names that can be asked for.

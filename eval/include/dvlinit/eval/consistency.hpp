@@ -10,10 +10,11 @@
 /// consistency_stats (per method: per term, per group) -> consistency_json /
 /// consistency_markdown (the report) and the z histograms' data for scripts/plot_consistency.py.
 ///
-/// The 9 terms are, in order, roll, pitch, yaw [deg] (Euler angles of T_d^b, PROTOCOL section 1),
-/// k_x, k_y, k_z [fraction], b_x, b_y, b_z [m/s]; errors of the angles are wrapped to
-/// (-180, 180] deg. Terms a method does not estimate (fixed at 0: the baseline's b, the
-/// alignment stage's k and b) are left out of every statistic of that method.
+/// The 13 terms are, in order, roll, pitch, yaw [deg] (Euler angles of T_d^b, PROTOCOL section 1),
+/// k_x, k_y, k_z [fraction], b_x, b_y, b_z [m/s], then the installation's dt [s] and l_x, l_y, l_z
+/// [m] (PROTOCOL section 4c); errors of the angles are wrapped to (-180, 180] deg. Terms a method
+/// does not estimate (fixed at 0: the baseline's b, the alignment stage's k and b, the
+/// installation where it is not modelled) are left out of every statistic of that method.
 #include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -25,11 +26,13 @@
 
 namespace dvlinit::eval {
 
-using Vec9 = Eigen::Matrix<double, 9, 1>;
-using Mat9 = Eigen::Matrix<double, 9, 9>;
+/// The terms judged (file comment).
+inline constexpr int kConsistencyTerms = 13;
+using TermVector = Eigen::Matrix<double, kConsistencyTerms, 1>;
+using TermMatrix = Eigen::Matrix<double, kConsistencyTerms, kConsistencyTerms>;
 
-/// Names of the 9 terms in the order above.
-const std::array<const char*, 9>& consistency_term_names();
+/// Names of the 13 terms in the order above.
+const std::array<const char*, kConsistencyTerms>& consistency_term_names();
 
 /// One method's estimate on one draw, with the truth.
 struct ConsistencyRecord {
@@ -38,23 +41,23 @@ struct ConsistencyRecord {
   int repeat = 0;        ///< noise realisation of that draw
   std::string window;    ///< which calibration window ("Trajectory7 from 0 s")
   /// estimate - truth per term (angles wrapped, deg; k fraction; b m/s).
-  Vec9 error = Vec9::Zero();
-  /// Covariance of the estimate over the same 9 terms in the same units (the Euler block
+  TermVector error = TermVector::Zero();
+  /// Covariance of the estimate over the same 13 terms in the same units (the Euler block
   /// J cov_theta J^T); only the rows and columns of estimated terms are read.
-  Mat9 covariance = Mat9::Zero();
+  TermMatrix covariance = TermMatrix::Zero();
   /// The prior's sigma of each term in the same units (for the posterior/prior ratio: what the
   /// data moved); 0 where unknown.
-  Vec9 prior_sigma = Vec9::Zero();
+  TermVector prior_sigma = TermVector::Zero();
   /// Which terms the method estimates (false: fixed at 0 by the method, not judged).
-  std::array<bool, 9> estimated{};
+  std::array<bool, kConsistencyTerms> estimated{};
   /// The NEES's error and covariance where they differ from the above: the rotation as the
   /// rotation vector log(T_hat T_true^T) [rad] (left perturbation, body frame: the coordinates
   /// the methods state their covariance in, exact at any size), then k and b. Euler-angle errors
   /// are that vector through the Jacobian only to first order; a roll left at its 4 deg prior
   /// leaks into them at second order by as much as a window's pitch precision, which would show
   /// as a NEES the method does not have. Unset: error and covariance.
-  std::optional<Vec9> nees_error;
-  std::optional<Mat9> nees_covariance;
+  std::optional<TermVector> nees_error;
+  std::optional<TermMatrix> nees_covariance;
   /// Cramer-Rao bound of pitch and yaw [deg] for this window (from the draw's noise, the
   /// window's velocity excitation and its effective sample size), when the driver computed it.
   std::optional<std::array<double, 2>> crb_pitch_yaw_deg;
@@ -85,7 +88,7 @@ struct TermStats {
   std::vector<double> z;  ///< every z, for the histograms of the plot
 };
 
-/// NEES of a group of terms (the 3 angles; all 9) over the records that estimate all of them:
+/// NEES of a group of terms (the 3 angles; all 13) over the records that estimate all of them:
 /// NEES = e^T C^-1 e per record, its mean (ANEES) and the chi-square 95 % interval of the mean of
 /// `count` independent chi-square(dof) values, [chi2_0.025(count dof), chi2_0.975(count dof)] /
 /// count.
@@ -124,7 +127,7 @@ struct MethodConsistency {
   std::string method;
   std::size_t records = 0;
   int sbc_samples = 0;  ///< posterior draws per record of the SBC (ConsistencyOptions)
-  std::array<TermStats, 9> terms;
+  std::array<TermStats, kConsistencyTerms> terms;
   NeesStats angles, all;
   std::optional<SharpnessStats> sharpness;
 };

@@ -8,6 +8,15 @@
 /// trajectory noised as the benchmark's calibration trajectory is (noise::apply_etc, role calib)
 /// -> Method::estimate on the window -> the error against noise::true_terms and the covariance in
 /// the terms' units -> records.
+///
+/// With draw_install, each draw also gets an installation from the assumed profile's
+/// [installation] prior (dt and each lever-arm axis uniform over +- sqrt(3) sigma about its value,
+/// the variance the prior states): the trajectory's DVL is remade from its GT with that time offset
+/// and lever arm (install_dvl_from_gt, body rates from its attitude) before the ETC, and the
+/// methods that model the installation are judged on dt and l_b too. A method's sigma (a), this
+/// log's installation (Correction::this_log), is recorded as a row of its own, "<method> (a)",
+/// against the same truth: on data without own terms of the base sensor (simulated recordings)
+/// this log's installation is the drawn one.
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -42,15 +51,22 @@ struct ConsistencyRunOptions {
   int repeats = 2;         ///< noise realisations per draw
   std::uint64_t seed = 1;  ///< run seed (the noise of each realisation, as the benchmark's)
   noise::BaseVelocity base = noise::BaseVelocity::recorded_dvl;
+  bool draw_install = false;  ///< each draw's installation from the prior (file comment)
+  bool this_log = false;      ///< records of sigma (a) as "<method> (a)" (file comment)
 };
+
+/// The installations of n draws from a profile's [installation] prior (file comment), seeded.
+std::vector<pipeline::InstallTerms> draw_installs(const pipeline::SensorProfile& prior, int n,
+                                                  std::uint64_t seed);
 
 /// Every method on every draw, repeat and window; `assumed` is the profile the methods use (its
 /// prior sigmas go into the records' posterior/prior ratio).
-std::vector<ConsistencyRecord> run_consistency(const std::vector<pipeline::MethodPtr>& methods,
-                                               const std::vector<ConsistencyWindow>& windows,
-                                               const std::vector<noise::Etc>& draws,
-                                               const pipeline::SensorProfile& assumed,
-                                               const ConsistencyRunOptions& options = {});
+/// `installs`: each draw's installation (empty: none drawn).
+std::vector<ConsistencyRecord> run_consistency(
+    const std::vector<pipeline::MethodPtr>& methods, const std::vector<ConsistencyWindow>& windows,
+    const std::vector<noise::Etc>& draws, const pipeline::SensorProfile& assumed,
+    const ConsistencyRunOptions& options = {},
+    const std::vector<pipeline::InstallTerms>& installs = {});
 
 /// The whole check, as dvl_consistency and dvl_benchmark --consistency-draws run it: `draws` ETCs
 /// drawn from `drawn`'s ranges (seeded by options.seed), run_consistency, and the statistics
@@ -64,6 +80,15 @@ ConsistencyCheck check_consistency(const std::vector<pipeline::MethodPtr>& metho
                                    const pipeline::SensorProfile& drawn,
                                    const pipeline::SensorProfile& assumed, int draws,
                                    const ConsistencyRunOptions& options);
+/// The checks of several window lengths side by side (dvl_consistency --window-s 25,100,300): per
+/// length, method and term the count, mean z, mean z^2, median sigma and RMS error, and per
+/// method the ANEES of all its terms with its interval and pitch and yaw's RMS error over the
+/// Cramer-Rao bound; as JSON (lengths.json) and Markdown (lengths.md).
+nlohmann::ordered_json lengths_json(
+    const std::vector<std::pair<double, ConsistencyCheck>>& by_length);
+std::string lengths_markdown(const std::vector<std::pair<double, ConsistencyCheck>>& by_length,
+                             const std::string& title);
+
 /// Adds consistency.json, consistency.md and the records (CSV, records_file) in dir to outputs.
 void write_consistency(OutputSet& outputs, const std::filesystem::path& dir,
                        const ConsistencyCheck& check, const nlohmann::ordered_json& meta,

@@ -15,6 +15,7 @@
 #include <string>
 
 #include "dvlinit/pipeline/correction.hpp"
+#include "dvlinit/pipeline/install_posterior.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
@@ -56,9 +57,14 @@ Correction baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas,
 /// it is applied as it is (A = s U V^T), with no rotation estimate (T_d_to_b empty) and no sigma.
 Correction seed_baseline_correction(const Series3& v_b_ref, const Series3& v_d_meas);
 
-/// The window posterior with the profile's prior and no network (the "physics" row): the prior is
-/// the profile's about the nominal mounting; Gauss-Newton starts from direction_rotation; the
-/// systematic terms are deconvolved (uncertainty.hpp).
+/// The posterior with the profile's prior and no network (the "physics" row): the prior is the
+/// profile's about the nominal mounting; Gauss-Newton starts from direction_rotation; the
+/// systematic terms are deconvolved (uncertainty.hpp). With install (and a profile that states
+/// its [installation]), the installation posterior of all 13 terms (install_posterior.hpp), on
+/// the window of data in its series; else the window posterior of 9.
+Correction physics_correction(const CalibrationData& data, const SensorProfile& profile,
+                              bool install);
+/// The window of two series alone, without the installation (the 9 terms).
 Correction physics_correction(const Series3& v_b_ref, const Series3& v_d_meas,
                               const SensorProfile& profile);
 

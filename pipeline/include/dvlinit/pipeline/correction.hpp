@@ -10,6 +10,10 @@
 ///   k      per-axis scale terms [fraction], b per-axis biases [m/s] of v_hat = (1 + k) .* u + b.
 /// The Euler angles' covariance follows from theta's through one Jacobian, so the coupling of
 /// roll, pitch and yaw (a roll error about the velocity shows in pitch and yaw) is kept.
+/// The installation posterior (install_posterior.hpp) adds the DVL's time offset dt [s] and lever
+/// arm l_b [m]: x13 = [theta, k, b, dt, l_b], with one covariance of all 13 (PROTOCOL section 4c),
+/// and gives two answers: sigma (b), the installation's own terms for another recording of the
+/// vehicle (the estimate itself), and sigma (a), this log's installation (this_log).
 #include <optional>
 #include <string>
 
@@ -23,11 +27,26 @@ using Vec9 = Eigen::Matrix<double, 9, 1>;
 /// The rotation sigma [rad] (10 deg) up to which the Euler angles' covariance is linearised.
 inline constexpr double kLinearEulerLimitRad = 10.0 * kDegToRad;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
+/// The terms of the installation posterior: [theta (3), k (3), b (3), dt, l_b (3)].
+inline constexpr int kTerms13 = 13;
+using Vec13 = Eigen::Matrix<double, 13, 1>;
+using Mat13 = Eigen::Matrix<double, 13, 13>;
 
 /// Which axes the scale terms k act on.
 enum class ScaleAxes {
   dvl,  ///< v_hat = T_d^b ((1 + k) .* v_d_meas) + b: the DVL's own axes (every method but the seed)
   body  ///< v_hat = (1 + k) .* (T_d^b v_d_meas) + b: the body axes (the seed paper's DCNet)
+};
+
+/// Sigma (a) of an installation posterior: this log's own installation (the apparent terms, the
+/// base sensor's own misalignment and scale and the floor included), for a filter started on this
+/// log.
+struct ThisLogEstimate {
+  Mat3 T_d_to_b = Mat3::Identity();
+  Vec3 k = Vec3::Zero(), b = Vec3::Zero();
+  double dt_s = 0.0;
+  Vec3 lever_arm_m = Vec3::Zero();
+  Mat13 covariance = Mat13::Zero();  ///< over x13, theta about T_d_to_b
 };
 
 struct Correction {
@@ -43,10 +62,22 @@ struct Correction {
   bool estimates_k = true;      ///< false: k is fixed at 0 by the method (not an estimate)
   bool estimates_b = true;      ///< false: b is fixed at 0 by the method (not an estimate)
   ScaleAxes scale_axes = ScaleAxes::dvl;  ///< the axes k acts on (the form of A)
-  /// Per term of x, the sigma the window leaves over the prior's (of the apparent terms, before the
-  /// floor; uncertainty.hpp): below 0.5 the window determines the term, near 1 the prior does.
-  /// Empty when the method has no prior.
-  std::optional<Vec9> prior_ratio;
+  /// Per term of x13, the sigma the window leaves over the prior's (of the apparent terms;
+  /// uncertainty.hpp): below 0.5 the window determines the term, near 1 the prior does. Empty when
+  /// the method has no prior (the last 4 are 1 where the installation is not modelled).
+  std::optional<Vec13> prior_ratio;
+  /// Per term of x13, how far the data moved its mean from the prior's, in prior sigmas: a term
+  /// is at its prior only where the data moved neither its sigma nor its mean.
+  std::optional<Vec13> prior_shift;
+  /// The installation terms (install_posterior.hpp), when the method models them: the DVL's time
+  /// offset [s] and lever arm [m], and the covariance of all 13 terms (its top-left 9 x 9 is
+  /// `covariance`).
+  bool estimates_install = false;
+  double dt_s = 0.0;
+  Vec3 lever_arm_m = Vec3::Zero();
+  Mat13 covariance13 = Mat13::Zero();
+  /// Sigma (a), where the method distinguishes it from the estimate's own (sigma (b)).
+  std::optional<ThisLogEstimate> this_log;
 
   /// v_hat = A v + c, row by row.
   Series3 apply(const Series3& v_d_meas) const;
@@ -67,6 +98,11 @@ struct Correction {
   Vec3 euler_sigma_deg() const;
   Vec3 k_sigma() const;
   Vec3 b_sigma() const;
+  /// 1-sigma of dt [s] and of the lever arm [m] (zeros where not modelled).
+  double dt_sigma_s() const;
+  Vec3 lever_arm_sigma_m() const;
+  /// The covariance of x13 (the 9 terms' with zeros for dt and l_b where not modelled).
+  Mat13 full_covariance() const;
 };
 
 /// An estimate made in FRD expressed in `frame`: for FLU, T and A turn as P T P, c and b as P c,

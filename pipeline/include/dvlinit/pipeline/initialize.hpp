@@ -26,11 +26,18 @@ std::string window_method(const std::string& name, const std::string& flag);
 /// Whether the method needs the networks (resalign, full).
 bool uses_networks(const std::string& method);
 
-/// The estimate of one window (rows of v_b_ref and v_d_meas, FRD; the networks' window for
-/// resalign and full) by a method of window_methods(); `net` is needed by resalign and full only.
+/// The estimate of one window (rows of v_b_ref and v_d_meas, FRD; at least the networks' window
+/// for resalign and full) by a method of window_methods(); `net` is needed by resalign and full
+/// only. The window alone, without the installation (the 9 terms).
 Correction estimate_window(const std::string& method, const Series3& v_b_ref,
                            const Series3& v_d_meas, const SensorProfile& profile,
                            const NeuralInitializer* net);
+/// The same of a window in its series (with the body rate where it has one): physics with the
+/// installation posterior where install (and a profile that states its [installation]); the
+/// networks' methods as `net` was made (NeuralOptions::install).
+Correction estimate_window(const std::string& method, const CalibrationData& data,
+                           const SensorProfile& profile, const NeuralInitializer* net,
+                           bool install);
 
 /// Refuses a window that the profile's prior cannot explain (prior_check.hpp): a DataError naming
 /// `source` that says which axes convention (`dvl_axes`, as read) the data point to, if any.
@@ -52,6 +59,9 @@ struct WindowRequest {
   std::string sensor;           ///< a profile name or file ("": generic)
   std::string model_dir;        ///< resalignnet.pt and dcnet.pt ("": the shipped models)
   bool dcnet_prior = false;     ///< full: DCNet's k and b fused in
+  /// The installation posterior (dt, and the lever arm where omega_b is given): as dvl_infer's
+  /// --install auto; false: the 9 terms (--install none).
+  bool install = true;
 };
 
 /// The whole initialization of one window in memory (the Python module's initialize, and its
@@ -59,7 +69,9 @@ struct WindowRequest {
 /// and option, and kept), the rate and window checks, require_prior_agreement and the estimate,
 /// as {method, body_frame "frd", estimate_terms_json's fields, prior_agreement, sensor, models}.
 /// Safe to call from several threads.
+/// omega_b: the body rate of every sample (nullptr: none, the lever arm stays at its prior).
 nlohmann::ordered_json initialize_window_json(const Series3& v_b_ref, const Series3& v_d_meas,
-                                              double rate_hz, const WindowRequest& request);
+                                              double rate_hz, const WindowRequest& request,
+                                              const Series3* omega_b = nullptr);
 
 }  // namespace dvlinit::pipeline

@@ -16,23 +16,10 @@
 
 #include "dvlinit/pipeline/correction.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/install_posterior.hpp"
 #include "dvlinit/pipeline/uncertainty.hpp"
 
 namespace dvlinit::pipeline {
-
-/// The calibration data of one estimate: whole regular series and the window's samples.
-struct CalibrationData {
-  const Series3& v_b_ref;            ///< reference, body frame [m/s]
-  const Series3& v_d_meas;           ///< DVL, DVL frame [m/s]
-  std::size_t start = 0, count = 0;  ///< the window [start, start + count)
-  double rate_hz = 0.0;              ///< the series' rate [Hz]
-  Series3 ref_window() const {
-    return v_b_ref.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count));
-  }
-  Series3 dvl_window() const {
-    return v_d_meas.middleRows(static_cast<Eigen::Index>(start), static_cast<Eigen::Index>(count));
-  }
-};
 
 class Method {
  public:
@@ -55,12 +42,17 @@ using MethodPtr = std::shared_ptr<const Method>;
 /// A window estimator as a method.
 using WindowEstimator = std::function<Correction(const Series3& v_b_ref, const Series3& v_d_meas)>;
 MethodPtr make_method(std::string name, WindowEstimator estimator, int min_window = 3);
+/// An estimator of the window in its series (the installation posterior reads the DVL beyond the
+/// window's edges and the body rate) as a method.
+using DataEstimator = std::function<Correction(const CalibrationData& data)>;
+MethodPtr make_data_method(std::string name, DataEstimator estimator, int min_window = 3);
 
 /// The installation decorator of the file comment, named `name` ("full+install").
 MethodPtr with_install(std::string name, MethodPtr inner, InstallTerms terms);
 
-/// The methods without a network under a sensor profile: baseline, physics and seed_baseline.
-std::vector<MethodPtr> model_free_methods(const SensorProfile& profile);
+/// The methods without a network under a sensor profile: baseline, physics and seed_baseline;
+/// physics with the installation posterior where install (install_posterior.hpp).
+std::vector<MethodPtr> model_free_methods(const SensorProfile& profile, bool install = false);
 
 /// The one way an estimate is applied to a regular series: v_hat = A v + c; with installation
 /// terms the DVL shifted by dt first (shift_series) and the lever arm removed after, with the body

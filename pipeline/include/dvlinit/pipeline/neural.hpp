@@ -51,6 +51,9 @@ struct NeuralOptions {
   /// no information about b, DCNet's sigma of b sits 20 % below the stated prior, which is not
   /// information it can have (docs/results/README.md, "DCNet as a prior").
   bool dcnet_prior = false;
+  /// The installation posterior of all 13 terms (install_posterior.hpp) where the profile states
+  /// its [installation]; false: the window posterior of 9 (the seed's protocol).
+  bool install = false;
 };
 
 /// T_d^b from a window (L x 3 each, L >= the model's window) with one loaded
@@ -89,10 +92,15 @@ class NeuralInitializer {
   bool has_dcnet() const;
 
   /// The alignment stage: T_d^b with its covariance from a window (L x 3 each, L >= window();
-  /// longer windows average the predictions over model windows at stride window()/5).
+  /// longer windows average the predictions over model windows at stride window()/5, counted
+  /// once: fusion.hpp).
   Correction align(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// The whole initialization: rotation, k and b with their covariance.
   Correction full(const Series3& v_b_ref, const Series3& v_d_meas) const;
+  /// The same of the window in its series (with options().install, the installation posterior,
+  /// which reads the DVL beyond the window's edges and the body rate).
+  Correction align(const CalibrationData& data) const;
+  Correction full(const CalibrationData& data) const;
   /// ResAlignNet alone: its angles, with the covariance of its own sigmas (none without `predict`).
   Correction network_alone(const Series3& v_b_ref, const Series3& v_d_meas) const;
   /// The seed paper's pipeline (Damari, Yampolsky and Klein): ResAlignNet's rotation, then (with
@@ -108,8 +116,8 @@ class NeuralInitializer {
   const NeuralOptions& options() const;
 
  private:
-  /// The window posterior (rotation only, or with k and b) with ResAlignNet fused in.
-  Correction posterior(const Series3& v_b_ref, const Series3& v_d_meas, bool fit_terms,
+  /// The posterior (rotation only, or with k and b) with ResAlignNet fused in.
+  Correction posterior(const CalibrationData& data, bool fit_terms,
                        const std::string& method) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -37,6 +37,11 @@ ChosenProfile choose_profile(const std::string& given, const std::string& named_
 /// table, the prior --install auto judges each log's terms against and falls back to.
 void require_install_prior(const SensorProfile& profile, const std::string& flag);
 
+/// Whether --install `mode` estimates the installation: "auto" where the profile states its prior.
+/// "auto" (the tools' default) on a profile without one is used without installation terms, and a
+/// warning names the profile and what to add.
+bool install_auto(const SensorProfile& profile, const std::string& mode);
+
 /// Reads install.json, every field InstallTerms::to_json writes (the sigmas and fit statistics
 /// optional for older files, 0 then); throws std::runtime_error naming the file and key.
 InstallTerms load_install(const std::filesystem::path& file);

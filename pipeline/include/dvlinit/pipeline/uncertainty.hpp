@@ -38,6 +38,7 @@
 /// Where the window determines a term that f blurs (k_x, pitch, yaw) x is the data's value less
 /// f's mean, drawn towards the prior by G, and C is about F; where it does not, C stays P.
 /// m and F come from the profile (measured on logs with GT by measure_systematic, dvl_priors).
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -123,10 +124,14 @@ struct WindowPosterior {
 
 /// A term counts as determined by the window when its prior_ratio is below this.
 inline constexpr double kDeterminedRatio = 0.5;
+/// ... or when the window moved its mean by more than this many prior sigmas (prior_shift).
+inline constexpr double kPriorShift = 1.0;
 
 /// The posterior of the installation's terms: the apparent terms fitted under the prior
 /// N(x0 + m, P + F), then the step of the file comment (systematic empty: the fit itself). The
-/// Gauss-Newton iterations start at `start` (default: the prior's T0).
+/// Gauss-Newton iterations start at `start` (default: the prior's T0). It is the installation
+/// posterior of install_posterior.hpp without dt and lever arm, with its errors-in-variables
+/// correction (which replaces the subtraction of the rotation information described above).
 WindowPosterior window_posterior(std::string method, const Series3& v_b_ref,
                                  const Series3& v_d_meas, const TermPrior& prior,
                                  const PosteriorOptions& options = {},

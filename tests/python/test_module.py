@@ -123,12 +123,16 @@ class Against(unittest.TestCase):
         folder = os.path.join(akit, "Trajectory7")
         w = dvlinit.calibration_window(folder, rate_hz=RATE_HZ, window_s=25.0)
         with tempfile.TemporaryDirectory() as tmp:
-            for method in ("full", "baseline"):
+            # full: the installation posterior on the window, in both. The baseline models no
+            # installation; dvl_infer --install auto gives it the whole calibration log's terms,
+            # which a window alone does not have, so it is compared with none in both.
+            for method, install in (("full", "auto"), ("baseline", "none")):
                 with self.subTest(method=method):
                     py = dvlinit.initialize(w["v_b_ref"], w["v_d_meas"], w["rate_hz"],
                                             method=method, sensor=w["sensor"] or None,
-                                            omega_b=w["omega_b"])
-                    self.compare(py, dvl_infer(folder, method, os.path.join(tmp, method)))
+                                            omega_b=w["omega_b"], install=install)
+                    self.compare(py, dvl_infer(folder, method, os.path.join(tmp, method),
+                                               ["--install", install]))
 
 
 class Fields(unittest.TestCase):

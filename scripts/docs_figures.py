@@ -201,14 +201,17 @@ def arith(op, a, b):
 
 
 def flat(values):
-    """A list of lists as one list (min, max, sum, mean and len see every number)."""
+    """A list of lists as one list (min, max, sum, mean and len see every number); null, a term
+    a method does not estimate, is left out."""
     if not isinstance(values, list):
-        return [values]
+        return [] if values is None else [values]
     return [x for v in values for x in flat(v)]
 
 
 def absolute(value):
-    return [absolute(v) for v in value] if isinstance(value, list) else abs(value)
+    if isinstance(value, list):
+        return [absolute(v) for v in value]
+    return None if value is None else abs(value)
 
 
 FUNCTIONS = {"min": lambda v: min(flat(v)), "max": lambda v: max(flat(v)),

@@ -13,6 +13,11 @@ cd "$here"
   --out "$res/public_split" --quiet
 rm -f "$res/public_split/consistency_records.csv"  # for numpy, not for the docs (as below)
 $py scripts/plot_report.py "$res/public_split"
+# The estimate a user gets (dvl_infer's default): the installation posterior, every row applied with
+# each evaluation log's own terms; public_split above keeps the seed paper's protocol (Tables II, III).
+"$bin/dvl_benchmark" --data "$akit" --sensor akit --install auto --sweep-window-s 5,10,25,50,100 \
+  --out "$res/public_split_auto" --quiet
+$py scripts/plot_report.py "$res/public_split_auto"
 "$bin/dvl_align_eval" --data "$akit" --sensor akit --out "$res/align_eval" > /dev/null
 "$bin/dvl_align_eval" --data "$akit" --sensor akit --install "$res/install/install.json" --models models/pretrained/install \
   --out "$res/align_eval_install" > /dev/null

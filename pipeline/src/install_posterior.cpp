@@ -478,9 +478,13 @@ std::vector<AtState> dt_grid(const Problem& fit, const State& from, const Vec3& 
   for (int i = 0; i < count; ++i) {
     State c = from;
     c.dt = lo + i * cell;
+    if (fit.pass(c, w, false).used.size() < 3) continue;  // a dt that reads outside the series
     const System sys = descend(fit, c, w, dn, prior, P_inv, steps);
     grid.push_back(posterior_at(fit, sys, dn, c, prior));
   }
+  if (grid.empty())
+    throw std::invalid_argument("install_posterior: at no time offset of the prior's +- 3 sigma do "
+                                "3 samples of the window fit inside the series");
   return grid;
 }
 

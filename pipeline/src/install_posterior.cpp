@@ -483,8 +483,9 @@ std::vector<AtState> dt_grid(const Problem& fit, const State& from, const Vec3& 
     grid.push_back(posterior_at(fit, sys, dn, c, prior));
   }
   if (grid.empty())
-    throw std::invalid_argument("install_posterior: at no time offset of the prior's +- 3 sigma do "
-                                "3 samples of the window fit inside the series");
+    throw std::invalid_argument(
+        "install_posterior: at no time offset of the prior's +- 3 sigma do "
+        "3 samples of the window fit inside the series");
   return grid;
 }
 

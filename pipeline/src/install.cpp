@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <sstream>
@@ -15,6 +16,21 @@
 namespace dvlinit::pipeline {
 
 namespace {
+
+/// Catmull-Rom interpolation of a regular series at fractional index x: samples first .. first + 3
+/// with weights w, so that v(x) = sum w_m v[first + m]. The one interpolation of shift_series.
+struct CatmullRom {
+  Eigen::Index first = 0;
+  std::array<double, 4> w{};
+};
+CatmullRom catmull_rom(double x) {
+  CatmullRom cr;
+  const double f = std::floor(x), u = x - f;
+  cr.first = static_cast<Eigen::Index>(f) - 1;
+  cr.w = {0.5 * (-u + 2 * u * u - u * u * u), 0.5 * (2 - 5 * u * u + 3 * u * u * u),
+          0.5 * (u + 4 * u * u - 3 * u * u * u), 0.5 * (-u * u + u * u * u)};
+  return cr;
+}
 
 /// Catmull-Rom value of column series s at fractional index x (clamped).
 Vec3 sample_at(const Series3& s, double x) {
@@ -503,17 +519,6 @@ InstallTerms estimate_install(const std::vector<Trajectory>& trajs, const Instal
   terms.rotation_sigma_deg = f.rot_sigma_rad * kRadToDeg;
   terms.residual_rms_mps = std::sqrt(f.rss / (f.rows / 3));
   return terms;
-}
-
-CatmullRom catmull_rom(double x) {
-  CatmullRom cr;
-  const double f = std::floor(x), u = x - f;
-  cr.first = static_cast<Eigen::Index>(f) - 1;
-  cr.w = {0.5 * (-u + 2 * u * u - u * u * u), 0.5 * (2 - 5 * u * u + 3 * u * u * u),
-          0.5 * (u + 4 * u * u - 3 * u * u * u), 0.5 * (-u * u + u * u * u)};
-  cr.dw = {0.5 * (-1 + 4 * u - 3 * u * u), 0.5 * (-10 * u + 9 * u * u),
-           0.5 * (1 + 8 * u - 9 * u * u), 0.5 * (-2 * u + 3 * u * u)};
-  return cr;
 }
 
 Series3 shift_series(const Series3& v, double rate_hz, double dt_s) {

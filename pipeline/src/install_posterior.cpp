@@ -671,8 +671,9 @@ InstallPosterior install_posterior(std::string method, const CalibrationData& da
   c.prior_shift = shift;
   out.noise = noise;
   out.dvl_noise_mps = dn.S.diagonal().cwiseMax(0.0).cwiseSqrt();
-  out.samples = all.pass(s, w, false).used.size();
-  out.information = all.pass(s, w, true).JtWJ;
+  const Pass fin = all.pass(s, w, true);
+  out.samples = fin.used.size();
+  out.information = fin.JtWJ;
   return out;
 }
 

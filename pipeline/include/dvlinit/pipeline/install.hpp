@@ -90,16 +90,6 @@ struct InstallOptions {
 InstallTerms estimate_install(const std::vector<Trajectory>& trajs,
                               const InstallOptions& options = {});
 
-/// Catmull-Rom interpolation of a regular series at fractional index x: samples first .. first + 3
-/// with weights w, and the weights' derivatives in x (dw), so that v(x) = sum w_m v[first + m] and
-/// dv/dx = sum dw_m v[first + m]. The one interpolation of the installation terms (shift_series,
-/// the installation posterior).
-struct CatmullRom {
-  Eigen::Index first = 0;
-  std::array<double, 4> w{}, dw{};
-};
-CatmullRom catmull_rom(double x);
-
 /// Step 1: the series at t - dt (Catmull-Rom on the regular grid, clamped at the ends).
 Series3 shift_series(const Series3& v, double rate_hz, double dt_s);
 /// The same with the offset of each sample's time t0_s + i / rate_hz (InstallTerms::dt_at).

@@ -97,13 +97,22 @@ void bind(ConfigBinder& cfg, Options& o) {
       "a step between DVL messages longer than this splits a span (default: 2.5 median steps) [s]");
 }
 
+/// An estimate (FRD, the DVL's axes as read) for the vectors as the calibration log gives them:
+/// the body in its convention, the DVL in its axes as logged (its frame_id's; PROTOCOL section 1).
+pipeline::Correction as_logged(const pipeline::Correction& corr, const logs::VehicleLog& cal) {
+  return pipeline::in_body_frame(corr, cal.body_frame,
+                                 logs::parse_dvl_axes(cal.dvl_axes, cal.source + ": dvl_axes"));
+}
+
 /// The ROS forms of a mounting: the arguments of tf2_ros' static_transform_publisher and a URDF
-/// joint, parent the body frame, child the DVL frame; translation the lever arm (both FLU).
-nlohmann::ordered_json ros_transform(const Mat3& T_flu, const Vec3& lever_flu, std::string parent,
+/// joint, parent the body frame, child the DVL frame; the rotation T maps the DVL's vectors as
+/// logged (the child frame's axes) into the body's (FLU), so that tf2 turns the raw DVL topic
+/// right (p_parent = T p_child); translation the lever arm (FLU).
+nlohmann::ordered_json ros_transform(const Mat3& T, const Vec3& lever_flu, std::string parent,
                                      std::string child, bool lever_known) {
   if (parent.empty()) parent = "base_link";
   if (child.empty() || child == parent) child = "dvl_link";
-  const Vec3 e = matrix_to_euler(T_flu);  // [roll, pitch, yaw] rad: R = Rz(yaw) Ry(pitch) Rx(roll)
+  const Vec3 e = matrix_to_euler(T);  // [roll, pitch, yaw] rad: R = Rz(yaw) Ry(pitch) Rx(roll)
   const std::string xyz =
       fmt::format("{:.6f} {:.6f} {:.6f}", lever_flu[0], lever_flu[1], lever_flu[2]);
   return {{"parent_frame", parent},
@@ -131,7 +140,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                                      const std::optional<pipeline::NeuralInitializer>& net,
                                      const std::optional<pipeline::InstallTerms>& terms,
                                      const std::optional<pipeline::AutoInstall>& auto_cal) {
-  const pipeline::Correction shown = pipeline::in_body_frame(corr, cal.body_frame);
+  const pipeline::Correction shown = as_logged(corr, cal);
   const auto obs = pipeline::observability(win.ref, win.dvl);
   if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
   nlohmann::ordered_json est;
@@ -144,10 +153,16 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                         {"samples", win.dvl.rows()},  {"rate_hz", win.rate_hz},
                         {"window", win.description}};
   est.update(pipeline::estimate_terms_json(shown, sensor.profile));
-  if (cal.body_frame != logs::BodyFrame::frd)
-    est["internal_frd"] = {{"euler_deg", vec_json(corr.euler_deg())},
-                           {"k", vec_json(corr.k)},
-                           {"b", vec_json(corr.b)}};
+  if (cal.body_frame != logs::BodyFrame::frd || cal.dvl_axes != "frd")
+    est["internal_frd"] = {
+        {"meaning",
+         "the mounting with both frames in FRD (PROTOCOL section 1: T_d^b, the form of the prior, "
+         "the ETCs and ResAlignNet): the DVL's axes as read turned to FRD (dvl_axes), the body in "
+         "FRD; T_d_to_b above is the same mounting for the vectors as the log gives them"},
+        {"euler_deg", vec_json(corr.euler_deg())},
+        {"T_d_to_b", mat_json(corr.T_d_to_b.value_or(Mat3::Identity()))},
+        {"k", vec_json(corr.k)},
+        {"b", vec_json(corr.b)}};
   if (auto_cal) {
     est["install"] = {{"mode", "auto"},
                       {"frame", "frd"},
@@ -427,6 +442,6 @@ int main(int argc, char** argv) {
     outputs.add(std::filesystem::path(o.out) / "estimate.json",
                 [&](std::ostream& f) { f << est.dump(2) << "\n"; });
     outputs.commit();
-    log_estimate(o, pipeline::in_body_frame(corr, cal.body_frame), cal.body_frame, est);
+    log_estimate(o, as_logged(corr, cal), cal.body_frame, est);
   });
 }

@@ -14,7 +14,8 @@ dvlinit_library(streams
 dvlinit_sanitize(dvlinit_streams)
 
 dvlinit_library(logs
-  SOURCES src/akit.cpp src/read.cpp src/csv_map.cpp src/ros2_log.cpp src/log_trajectory.cpp
+  SOURCES src/akit.cpp src/read.cpp src/csv_map.cpp src/ros2_log.cpp src/tf_chain.cpp
+    src/log_trajectory.cpp
   PUBLIC_LIBS dvlinit::streams
   PRIVATE_LIBS dvlinit::toml dvlinit::ros2)
 dvlinit_sanitize(dvlinit_logs)

@@ -19,9 +19,9 @@ packages=(
   # the Python module (python/, import dvlinit) for Debian's /usr/bin/python3
   pybind11-dev python3-dev
   # ROS 1 bags without ROS (../shared/ROS1_BAGS.md: rosbag/bag.h needs ROS 2's pluginlib headers)
-  librosbag-storage-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
+  librosbag-storage-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev libtf2-msgs-dev
   pluginlib-dev librcpputils-dev libament-index-cpp-dev
-  python3-rosbag python3-geometry-msgs python3-nav-msgs python3-sensor-msgs
+  python3-rosbag python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-tf2-msgs
   # ROS 2 logs without ROS 2 (logs/ros2, ../shared/ROS2_LOGS.md); Node for the interop tests
   libzstd-dev liblz4-dev libsqlite3-dev libyaml-cpp-dev libfastcdr-dev nodejs npm
 )

@@ -129,6 +129,12 @@ if(DVLINIT_WITH_TORCH AND EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_same_recording.py
                    --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
   set_tests_properties(same_recording PROPERTIES TIMEOUT 600)
+  # The published transform, used as tf2 uses it, on MCAPs of Foxglove's writer: the raw DVL (FRD,
+  # FLU, a 45 deg yaw mounting) through it meets the corrected topic (test_published_transform.py).
+  add_test(NAME published_transform
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_published_transform.py
+                   --bin-dir ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(published_transform PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
   # docs/OWN_VEHICLE.md run as written: a simulated vehicle's logs to fine-tuned models, no worse
   # than the shipped ones on its held-out mission (tests/python/test_walkthrough.py).
   add_test(NAME own_vehicle

@@ -290,12 +290,15 @@ TEST_CASE("dvl_infer refuses a window the prior cannot explain, naming --dvl-fra
 }
 
 TEST_CASE("dvl_infer on ROS 1 bags written by Python rosbag, the DVL twist in FLU and in FRD",
-          "[infer][bags][prior_check]") {
+          "[infer][bags][prior_check][frames]") {
   // Bags written by another implementation (Debian's Python rosbag, tests/python/make_bags.py) of
-  // one noised, sway-excited run (roll observable): the DVL twist in REP-103 axes (FLU), and in
-  // the DVL's own axes (FRD, as a marine_acoustic_msgs-style driver publishes it). The FLU bag and
-  // the FRD bag read with --dvl-frame frd are the same data: the same estimate. The FRD bag read
-  // as the default FLU is a T_d^b 180 deg off in roll: refused, naming --dvl-frame frd.
+  // one noised, sway-excited run (roll observable): the DVL twist in REP-103 axes (FLU, frame_id
+  // base_link), and in the DVL's own axes (FRD, frame_id dvl_link, as a marine_acoustic_msgs-style
+  // driver publishes it), without and with /tf_static. The FLU bag and the FRD bag read with
+  // --dvl-frame frd are the same data: the same mounting, and T_d_to_b maps each one's DVL vectors
+  // as logged (FRD: with the half turn). The FRD bag with no /tf_static and no flag states no
+  // axes: refused, naming the frame, the body's frame and --dvl-frame. With /tf_static's half turn
+  // base_link -> dvl_link it is read right with no flag (PROTOCOL section 1).
   const std::string py = kPython;
   DVLINIT_NEEDS(python_has_rosbag(), kNoRosbag);
   test::TempDir dir;
@@ -316,6 +319,9 @@ TEST_CASE("dvl_infer on ROS 1 bags written by Python rosbag, the DVL twist in FL
       py + " " + std::string(DVLINIT_SOURCE_DIR) + "/tests/python/make_bags.py " + d + "/noised 1 ";
   REQUIRE(test::run(make + d + "/flu.bag --jitter-s 0.04 --seed 1", &out) == 0);
   REQUIRE(test::run(make + d + "/frd.bag --jitter-s 0.04 --seed 1 --dvl-axes frd", &out) == 0);
+  REQUIRE(test::run(make + d + "/tf.bag --jitter-s 0.04 --seed 1 --dvl-axes frd --tf-static " +
+                        "half-turn",
+                    &out) == 0);
   const std::string infer =
       test::tool("dvl_infer") + " --method physics --threads 1 --calib " + d + "/";
   auto estimate = [&](const std::string& args, const std::string& res) {
@@ -325,16 +331,39 @@ TEST_CASE("dvl_infer on ROS 1 bags written by Python rosbag, the DVL twist in FL
     std::ifstream(d + "/" + res + "/estimate.json") >> est;
     return est;
   };
+  auto T_of = [](const nlohmann::json& e) {
+    Mat3 T;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) T(r, c) = e["T_d_to_b"][r][c].get<double>();
+    return T;
+  };
+  const Mat3 P = Vec3(1, -1, -1).asDiagonal();
   const auto flu = estimate("flu.bag", "flu");
   const auto frd = estimate("frd.bag --dvl-frame frd", "frd");
   CHECK(flu["dvl_axes"] == "flu");
   CHECK(frd["dvl_axes"] == "frd");
   for (int a = 0; a < 3; ++a)
-    CHECK(std::abs(flu["euler_deg"][a].get<double>() - frd["euler_deg"][a].get<double>()) < 1e-9);
+    CHECK(std::abs(flu["internal_frd"]["euler_deg"][a].get<double>() -
+                   frd["internal_frd"]["euler_deg"][a].get<double>()) < 1e-9);
+  // FLU: P T P; FRD: P T, the half turn of the DVL's axes in it (a roll near 180 deg).
+  CHECK((T_of(flu) * P - T_of(frd)).norm() < 1e-9);
+  CHECK(std::abs(std::abs(frd["euler_deg"][0].get<double>()) - 180.0) < 10.0);
+  CHECK_THAT(frd["ros"]["static_transform_publisher"].get<std::string>(),
+             Contains("base_link dvl_link"));
+  // No /tf_static, no flag: refused before any estimate, naming what to give.
   CHECK(test::run(infer + "frd.bag --out " + d + "/wrong", &out) != 0);
-  CHECK_THAT(out, Contains("The DVL's axes were read as flu"));
-  CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+  CHECK_THAT(out, Contains("in frame 'dvl_link', not the body's frame 'base_link'"));
+  CHECK_THAT(out, Contains("Give --dvl-frame flu, frd"));
   CHECK_FALSE(std::filesystem::exists(dir.path / "wrong" / "estimate.json"));
+  // /tf_static states the half turn: the right estimate with no flag (target 0.5 deg).
+  const auto by_tf = estimate("tf.bag", "tf");
+  CHECK(by_tf["nominal_mounting"]["source"] == "/tf_static base_link -> dvl_link");
+  for (int a = 0; a < 3; ++a)
+    CHECK(std::abs(by_tf["nominal_mounting"]["stated_lever_arm_m"][a].get<double>() -
+                   Vec3(0.5, 0, 0.3)[a]) < 1e-12);  // FLU (0.5, 0, -0.3) in FRD
+  const double tf_diff = geodesic_angle_deg(T_of(by_tf), T_of(frd));
+  INFO("bag with /tf_static against --dvl-frame frd: " << tf_diff << " deg");
+  CHECK(tf_diff < 0.5);
 }
 
 TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL conventions",
@@ -367,7 +396,7 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
     std::vector<nlohmann::json> same;
     same.push_back(estimate("--dvl-topic /dvl/twist --dvl-frame frd", "frd"));
     if (file == "dvl_zstd.mcap") {  // the other topics are in the MCAP fixture only
-      same.push_back(estimate("--dvl-topic /dvl/twist_flu", "flu"));
+      same.push_back(estimate("--dvl-topic /dvl/twist_flu --dvl-frame flu", "flu"));
       same.push_back(estimate("--dvl-topic /dvl/data", "dvl"));
       CHECK(same[1]["dvl_axes"] == "flu");
       CHECK(same[2]["dvl_axes"] == "frd");
@@ -377,13 +406,16 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
     // onto sits elsewhere (4e-4 deg measured).
     for (std::size_t i = 0; i < same.size(); ++i)
       for (int a = 0; a < 3; ++a)
-        CHECK(std::abs(same[i]["euler_deg"][a].get<double>() -
-                       same[0]["euler_deg"][a].get<double>()) < (i == 2 ? 1e-3 : 1e-9));
-    CHECK(std::abs(same[0]["euler_deg"][2].get<double>()) < 1.0);  // the fixture's DVL is the body
+        CHECK(std::abs(same[i]["internal_frd"]["euler_deg"][a].get<double>() -
+                       same[0]["internal_frd"]["euler_deg"][a].get<double>()) <
+              (i == 2 ? 1e-3 : 1e-9));
+    // The fixture's DVL is the body: T_d_to_b, for the FRD twist as logged, is the half turn.
+    CHECK(std::abs(same[0]["internal_frd"]["euler_deg"][2].get<double>()) < 1.0);
+    CHECK(std::abs(std::abs(same[0]["euler_deg"][0].get<double>()) - 180.0) < 1.0);
     {
       // Both fixtures' /tf_static state base_link -> dvl_link, a half turn about x: the twist read
-      // in the body's axes (FLU) is centred on that mounting, and gives the same installation (T
-      // for the axes as read: T_frd diag(1, -1, -1)) with no flag.
+      // in the body's axes (FLU) is centred on that mounting, and gives the same installation with
+      // no flag: the same T_d_to_b for the same vectors as logged.
       const auto by_tf = estimate("--dvl-topic /dvl/twist", "tf");
       CHECK(by_tf["dvl_axes"] == "flu");
       CHECK(by_tf["nominal_mounting"]["source"] == "/tf_static base_link -> dvl_link");
@@ -392,7 +424,7 @@ TEST_CASE("dvl_infer on ROS 2 logs written by Foxglove's libraries, in both DVL 
                        Vec3(0.5, 0, 0.3)[a]) < 1e-12);  // FLU (0.5, 0, -0.3) in FRD
         for (int b = 0; b < 3; ++b)
           CHECK(std::abs(by_tf["T_d_to_b"][a][b].get<double>() -
-                         same[0]["T_d_to_b"][a][b].get<double>() * (b == 0 ? 1 : -1)) < 1e-9);
+                         same[0]["T_d_to_b"][a][b].get<double>()) < 1e-9);
       }
     }
     // Without a stated mounting (a log without /tf_static, or --mounting profile), the prior is

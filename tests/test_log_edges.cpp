@@ -191,6 +191,8 @@ nlohmann::json read_json(const fs::path& file) {
 Vec3 euler_of(const nlohmann::json& est) {
   return Vec3(est["euler_deg"][0], est["euler_deg"][1], est["euler_deg"][2]);
 }
+/// The mounting with both frames FRD (estimate.json internal_frd, PROTOCOL section 1).
+Vec3 internal_euler_of(const nlohmann::json& est) { return euler_of(est["internal_frd"]); }
 
 /// dvl_infer --method physics on a calibration log; the estimate (a failure ends the case).
 struct Infer {
@@ -245,11 +247,15 @@ TEST_CASE("Log edges: the DVL twist in FRD and in FLU axes, CSV map and our MCAP
   CHECK(frd["body_frame"] == "flu");
   CHECK(all_frd["body_frame"] == "frd");
   const Vec3 e_frd = euler_of(frd), e_flu = euler_of(flu), e_flag = euler_of(flag);
-  CHECK((e_frd - e_flu).cwiseAbs().maxCoeff() < 1e-9);
+  // One mounting (internal_frd: both frames FRD); T_d_to_b for the vectors as each log gives them
+  // (PROTOCOL section 1): the FRD columns in an FLU body P T (the half turn in it), the FLU ones
+  // P T P.
+  CHECK((internal_euler_of(frd) - internal_euler_of(flu)).cwiseAbs().maxCoeff() < 1e-9);
   CHECK((e_frd - e_flag).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK(std::abs(std::abs(e_frd[0]) - 180.0) < 10.0);
   // Given in the body's frame: FLU's [phi, -theta, -psi] is FRD's [phi, theta, psi], the truth.
   const Vec3 e_all = euler_of(all_frd);
-  CHECK((Vec3(e_frd[0], -e_frd[1], -e_frd[2]) - e_all).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK((Vec3(e_flu[0], -e_flu[1], -e_flu[2]) - e_all).cwiseAbs().maxCoeff() < 1e-9);
   INFO("estimate (FRD body) " << e_all.transpose() << ", truth " << kTrueEulerDeg.transpose());
   CHECK(geodesic_angle_deg(euler_deg_to_matrix(e_all), euler_deg_to_matrix(kTrueEulerDeg)) < 0.1);
   // The FRD columns read as FLU (the map's frame, or --dvl-frame): refused, naming the frame.
@@ -265,16 +271,21 @@ TEST_CASE("Log edges: the DVL twist in FRD and in FLU axes, CSV map and our MCAP
   write_mcap_log(d / "rec.mcap", rec);
   const std::string mcap = d.string() + "/rec.mcap --ref-topic /nav/twist --dvl-topic ";
   const auto m_frd = infer(mcap + "/dvl/twist --dvl-frame frd", "mcap_frd");
-  const auto m_flu = infer(mcap + "/dvl/twist_flu", "mcap_flu");
+  const auto m_flu = infer(mcap + "/dvl/twist_flu --dvl-frame flu", "mcap_flu");
   CHECK(m_frd["dvl_axes"] == "frd");
   CHECK(m_flu["dvl_axes"] == "flu");
   CHECK(m_flu["body_frame"] == "flu");
-  CHECK((euler_of(m_frd) - euler_of(m_flu)).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK((internal_euler_of(m_frd) - internal_euler_of(m_flu)).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK((euler_of(m_flu) - e_flu).cwiseAbs().maxCoeff() < 1e-6);
   // The same recording as the CSV: the same estimate, to the stamps' rounding to ns.
   CHECK((euler_of(m_frd) - e_frd).cwiseAbs().maxCoeff() < 1e-6);
-  const std::string out = infer.refused(mcap + "/dvl/twist");
-  CHECK_THAT(out, Contains("The DVL's axes were read as flu"));
-  CHECK_THAT(out, Contains("the data point to --dvl-frame frd"));
+  // A twist in a frame other than the body's, no /tf_static, no flag: its axes are not stated,
+  // refused before any estimate, whichever axes it holds.
+  for (const std::string topic : {"/dvl/twist", "/dvl/twist_flu"}) {
+    const std::string out = infer.refused(mcap + topic);
+    CHECK_THAT(out, Contains("not the body's frame 'base_link'"));
+    CHECK_THAT(out, Contains("Give --dvl-frame flu, frd or 'phi,theta,psi'"));
+  }
   infer.refused(mcap + "/dvl/twist_flu --dvl-frame frd");
   CHECK_THAT(infer.out, Contains("the data point to --dvl-frame flu"));
 }
@@ -416,6 +427,7 @@ TEST_CASE("Log edges: duplicate stamps are kept (same result), swapped stamps re
   {
     LogOptions o;
     o.topics.dvl = "/dvl/twist";
+    o.topics.dvl_frame = "frd";
     o.topics.reference = "/nav/twist";
     const VehicleLog log = read_log((d / "dup.mcap").string(), o);
     CHECK(log.dvl.size() == rec.t.size() + 1);

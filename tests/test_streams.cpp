@@ -169,14 +169,17 @@ TEST_CASE("Streams refuse time going backwards and non-finite values", "[streams
   CHECK_NOTHROW(check_stream(s));
 }
 
-TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta, -psi]",
-          "[streams][geometry]") {
+TEST_CASE(
+    "Body frames: the mounting for the vectors as logged, B T A: P T P for a twist in FLU, P T "
+    "for a DVL's own FRD axes in an FLU body",
+    "[streams][geometry][frames]") {
   Correction c = Correction::from_terms("x", euler_deg_to_matrix(Vec3(2, 3, -4)),
                                         Vec3(0.01, 0.02, 0.03), Vec3(0.001, 0.002, 0.003));
   c.has_covariance = true;
   c.covariance = Mat9::Identity() * 1e-6;
   c.covariance(0, 1) = c.covariance(1, 0) = 5e-7;
-  const Correction f = in_body_frame(c, BodyFrame::flu);
+  const Mat3 P = flu_frd();
+  const Correction f = in_body_frame(c, BodyFrame::flu, P);  // a twist in the body's FLU axes
   CHECK(f.euler_deg().isApprox(Vec3(2, -3, 4), 1e-9));
   CHECK(f.b.isApprox(Vec3(0.001, -0.002, -0.003)));
   CHECK(f.k == c.k);
@@ -184,8 +187,26 @@ TEST_CASE("Body frames: an FLU mounting is P T P, its Euler angles [phi, -theta,
   // The same velocity corrected in either frame is the same vector, turned.
   Series3 v(1, 3);
   v << 2.0, 0.3, -0.1;
-  const Mat3 P = flu_frd();
   CHECK(((c.apply(v) * P.transpose()) - f.apply(v * P.transpose())).norm() < 1e-12);
+  // A DVL logging its own FRD axes in an FLU body: T_d_to_b = P T holds the half turn (roll
+  // 180 + 2 deg, pitch and yaw mirrored); the raw FRD vector goes through it and the terms as
+  // PROTOCOL states them, v_b = T ((1 + k) .* v) + b, to the corrected FLU vector. The covariance
+  // turns as for the twist (theta is a body-frame rotation vector).
+  const Correction g = in_body_frame(c, BodyFrame::flu);
+  CHECK(g.T_d_to_b->isApprox(P * *c.T_d_to_b, 1e-12));
+  CHECK(std::abs(std::remainder(g.euler_deg()[0] - 182.0, 360.0)) < 1e-9);
+  CHECK(g.euler_deg().tail<2>().isApprox(Vec3(2, -3, 4).tail<2>(), 1e-9));
+  CHECK(g.covariance.isApprox(f.covariance, 1e-12));
+  CHECK(g.euler_sigma_deg().isApprox(f.euler_sigma_deg(), 1e-9));
+  const Vec3 raw = v.row(0).transpose();
+  const Vec3 by_terms = *g.T_d_to_b * ((Vec3::Ones() + g.k).cwiseProduct(raw)) + g.b;
+  CHECK((by_terms - P * c.apply(v).row(0).transpose()).norm() < 1e-12);
+  CHECK((g.apply(v).row(0).transpose() - by_terms).norm() < 1e-12);
+  // Any axes: the map turns as B A_map A.
+  const Mat3 A = euler_deg_to_matrix(Vec3(0, 0, 45));
+  const Correction h = in_body_frame(c, BodyFrame::frd, A);
+  CHECK(h.T_d_to_b->isApprox(*c.T_d_to_b * A, 1e-12));
+  CHECK((h.apply(v) - c.apply(v * A.transpose())).norm() < 1e-12);
   CHECK_THROWS_WITH(parse_body_frame("ned", "--body-frame"),
                     Contains("--body-frame: expected frd"));
 }
@@ -295,7 +316,13 @@ TEST_CASE("read_log: ROS 2 logs by their magic bytes, each stream in its documen
   const VehicleLog mirrored = read_log(mcap, o);
   CHECK(mirrored.dvl_axes == "flu");
   CHECK(fixture_error(mirrored.dvl, flu_frd()) < kStampTol);
+  // /dvl/twist_flu is in dvl_flu, which no /tf_static joins to base_link: its axes are not
+  // stated, so it is refused without --dvl-frame (PROTOCOL section 1), and read with it.
   o.topics.dvl = "/dvl/twist_flu";
+  CHECK_THROWS_WITH(read_log(mcap, o), Contains("in frame 'dvl_flu', not the body's frame "
+                                                "'base_link'") &&
+                                           Contains("Give --dvl-frame"));
+  o.topics.dvl_frame = "flu";
   CHECK(fixture_error(read_log(mcap, o).dvl) < kStampTol);
   o.topics.dvl_frame = "0,0,90";  // any rotation: v_frd = R v_logged
   const VehicleLog turned = read_log(mcap, o);
@@ -329,7 +356,7 @@ TEST_CASE("read_log: the mounting /tf_static states, in the axes the DVL is read
     CHECK(log.stated_mounting->source == "/tf_static base_link -> dvl_link");
   }
   o.topics.dvl = "/dvl/twist_flu";
-  o.topics.dvl_frame = "";
+  o.topics.dvl_frame = "flu";
   CHECK_FALSE(read_log(mcap, o).stated_mounting);  // no transform of dvl_flu: none stated
 }
 

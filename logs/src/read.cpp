@@ -100,10 +100,35 @@ VehicleLog with_dvl_axes(VehicleLog log, const std::string& dvl_frame) {
   return log;
 }
 
+/// A ROS twist states no axes of its own: in the body's frame it is read in the body's
+/// convention, in a frame that /tf_static joins to the body's the chain gives its mounting, and
+/// in any other frame its axes are unknown (a DVL driver publishing in its own FRD axes looks, on
+/// a straight run, like a plausible small mounting in FLU): refused unless --dvl-frame names them.
+void require_stated_axes(const VehicleLog& log) {
+  if (!log.dvl_axes_assumed || log.stated_mounting || log.dvl_frame_id.empty() ||
+      log.dvl_frame_id == log.body_frame_id)
+    return;
+  const std::string body =
+      log.body_frame_id.empty() ? "(none given)" : "'" + log.body_frame_id + "'";
+  throw DataError(
+      log.source, 0, 0,
+      "DVL topic " + log.dvl_topic + ": its messages are in frame '" + log.dvl_frame_id +
+          "', not the body's frame " + body + ", and the log has no /tf_static transform from " +
+          log.dvl_frame_id +
+          " to the body's frame, so the axes its velocity is given in are not "
+          "stated (a twist's type does not document them). Give --dvl-frame flu, frd or "
+          "'phi,theta,psi' (the axes of " +
+          log.dvl_frame_id +
+          "), or record /tf_static with the transform from the body's frame to " +
+          log.dvl_frame_id);
+}
+
 }  // namespace
 
 VehicleLog read_log(const std::string& spec, const LogOptions& options) {
-  return with_dvl_axes(read_any_log(spec, options), options.topics.dvl_frame);
+  VehicleLog log = read_any_log(spec, options);
+  if (options.topics.dvl_frame.empty()) require_stated_axes(log);
+  return with_dvl_axes(std::move(log), options.topics.dvl_frame);
 }
 
 namespace {

@@ -12,12 +12,14 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/Imu.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "dvlinit/core/errors.hpp"
+#include "tf_chain.hpp"
 
 namespace dvlinit::logs {
 
@@ -28,6 +30,8 @@ constexpr const char* kTwist = "geometry_msgs/TwistStamped";
 constexpr const char* kVector3 = "geometry_msgs/Vector3Stamped";
 constexpr const char* kOdometry = "nav_msgs/Odometry";
 constexpr const char* kImu = "sensor_msgs/Imu";
+constexpr const char* kTf = "tf2_msgs/TFMessage";
+constexpr const char* kTfStatic = "/tf_static";
 
 /// Samples of one topic as they are read.
 struct Samples {
@@ -137,6 +141,35 @@ void add_reference(const rosbag::MessageInstance& m, Samples& ref, const std::st
     throw DataError(file, 0, 0, "reference topic " + m.getTopic() + ": a message is not a " + type);
 }
 
+/// Every transform of the bag's /tf_static (tf2_msgs/TFMessage), as ROS 2 logs give them; none
+/// when the bag has no such topic. A /tf_static of another type is named in a DataError.
+std::vector<ros2::StaticTransform> static_transforms(
+    rosbag::Bag& bag, const std::string& file, const std::map<std::string, std::string>& types) {
+  std::vector<ros2::StaticTransform> out;
+  if (types.find(kTfStatic) == types.end()) return out;
+  type_of(file, types, kTfStatic, {kTf}, "static transform");
+  for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(kTfStatic))) {
+    const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+    if (!msg) throw DataError(file, 0, 0, std::string(kTfStatic) + ": a message is not a " + kTf);
+    for (const auto& x : msg->transforms) {
+      ros2::StaticTransform t;
+      t.parent = x.header.frame_id;
+      t.child = x.child_frame_id;
+      t.stamp_ns = static_cast<std::int64_t>(x.header.stamp.toNSec());
+      t.translation_m = vec(x.transform.translation);
+      const auto& q = x.transform.rotation;
+      t.rotation = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
+      if (!(t.rotation.norm() > 0) || !t.translation_m.allFinite())
+        throw DataError(file, 0, 0,
+                        std::string(kTfStatic) + ": the transform " + t.parent + " -> " + t.child +
+                            ": expected a finite translation and a non-zero quaternion");
+      t.rotation.normalize();
+      out.push_back(t);
+    }
+  }
+  return out;
+}
+
 Stream to_stream(const std::string& source, const Samples& s, const Mat3& P) {
   Stream out;
   out.source = source;
@@ -206,12 +239,24 @@ VehicleLog read_bag(const std::filesystem::path& path, const LogTopics& topics) 
   log.format = "bag";
   log.body_frame = topics.body_frame;
   log.dvl_axes = body_frame_name(topics.body_frame);
+  log.dvl_axes_assumed = true;  // no ROS 1 type of a DVL topic documents its axes
   log.dvl = to_stream(file + ":" + topics.dvl, dvl, P);
   log.ref = to_stream(file + ":" + topics.reference, ref, P);
   for (const Mat3& c : dvl.covariance) log.dvl_covariance.push_back(P * c * P);
   log.dvl_frame_id = dvl.frame_id;
   log.body_frame_id = ref.frame_id;
   log.dvl_topic = topics.dvl;
+  if (!log.body_frame_id.empty() && !log.dvl_frame_id.empty() &&
+      log.body_frame_id != log.dvl_frame_id) {
+    try {
+      log.stated_mounting = mounting_from_tf(static_transforms(bag, file, types), log.body_frame_id,
+                                             log.dvl_frame_id, P, P);
+    } catch (const DataError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw DataError(file, 0, 0, std::string("cannot read /tf_static (truncated?): ") + e.what());
+    }
+  }
   if (!topics.imu.empty()) {
     if (imu.t.empty())
       throw DataError(file, 0, 0, "IMU topic " + topics.imu + ": expected messages, found none");

@@ -10,6 +10,7 @@
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/logs/ros2/log.hpp"
 #include "dvlinit/logs/ros2/write.hpp"
+#include "tf_chain.hpp"
 
 namespace dvlinit::logs {
 
@@ -34,30 +35,6 @@ std::string type_of(const ros2::Log& log, const std::string& topic) {
   for (const auto& t : log.topics())
     if (t.name == topic) return t.type;
   return "";
-}
-
-/// The chain of /tf_static transforms from the DVL's frame up to the body's, composed
-/// (p_parent = R p_child at each step), in the streams' frames: T = P R A^T and lever = P t, P the
-/// body's convention to FRD and A the DVL's as read. nullopt when the log has no transform of
-/// the DVL's frame, the DVL's frame is the body's, or no chain joins the two.
-std::optional<StatedMounting> stated_mounting(const ros2::Log& log, const std::string& body_id,
-                                              const std::string& dvl_id, const Mat3& P,
-                                              const Mat3& A) {
-  if (body_id.empty() || dvl_id.empty() || body_id == dvl_id) return std::nullopt;
-  const auto tf = log.read_static_transforms();
-  Mat3 R = Mat3::Identity();
-  Vec3 t = Vec3::Zero();
-  std::string at = dvl_id;
-  for (std::size_t step = 0; at != body_id; ++step) {
-    const auto up =
-        std::find_if(tf.begin(), tf.end(), [&](const auto& x) { return x.child == at; });
-    if (up == tf.end() || step > tf.size()) return std::nullopt;  // no parent, or a cycle
-    const Mat3 Ru = up->rotation.toRotationMatrix();
-    t = Ru * t + up->translation_m;
-    R = Ru * R;
-    at = up->parent;
-  }
-  return StatedMounting{P * R * A.transpose(), P * t, "/tf_static " + body_id + " -> " + dvl_id};
 }
 
 }  // namespace
@@ -90,6 +67,7 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
   out.format = log.storage() == ros2::Storage::mcap ? "mcap" : "db3";
   out.body_frame = topics.body_frame;
   out.dvl_axes = body_frame_name(dvl_frame);
+  out.dvl_axes_assumed = dvl_type != "marine_acoustic_msgs/msg/Dvl";
   const auto& dvl = samples.at(topics.dvl);
   const auto& ref = samples.at(topics.reference);
   out.dvl = to_stream(file + ":" + topics.dvl, dvl, A, false);
@@ -103,7 +81,10 @@ VehicleLog read_ros2_log(const std::filesystem::path& path, const LogTopics& top
                           : (ref.front().child_frame_id.empty() ? ref.front().frame_id
                                                                 : ref.front().child_frame_id);
   out.dvl_topic = topics.dvl;
-  out.stated_mounting = stated_mounting(log, out.body_frame_id, out.dvl_frame_id, P, A);
+  if (!out.body_frame_id.empty() && !out.dvl_frame_id.empty() &&
+      out.body_frame_id != out.dvl_frame_id)  // a log whose DVL is in the body's frame reads no tf
+    out.stated_mounting =
+        mounting_from_tf(log.read_static_transforms(), out.body_frame_id, out.dvl_frame_id, P, A);
   if (!topics.imu.empty()) {
     out.omega = to_stream(file + ":" + topics.imu, samples.at(topics.imu), P, true);
   } else if (std::any_of(ref.begin(), ref.end(), [](const ros2::VelocitySample& s) {

@@ -102,29 +102,33 @@ Mat13 Correction::full_covariance() const {
   return C;
 }
 
-Correction in_body_frame(const Correction& c, logs::BodyFrame frame) {
-  if (frame == logs::BodyFrame::frd) return c;
-  const Mat3 P = logs::flu_frd();
+Correction in_body_frame(const Correction& c, logs::BodyFrame frame, const Mat3& dvl_axes) {
+  if (frame == logs::BodyFrame::frd && dvl_axes.isIdentity(0.0)) return c;
+  // B: the body's convention (P = diag(1, -1, -1) for FLU; a rotation, Rx(180 deg)), A: the DVL's
+  // axes as logged to FRD. v_body = B (T (1 + k) .* (A v_logged) + b): the map turns as B . A,
+  // theta (a body-frame rotation vector, T_true = exp([theta]x) T) and the vectors as B.
+  const Mat3 B = logs::to_frd(frame);
+  const Mat3& A = dvl_axes;
   Correction out = c;
-  out.A = P * c.A * P;
-  out.c = P * c.c;
-  if (c.T_d_to_b) out.T_d_to_b = P * *c.T_d_to_b * P;
-  out.b = P * c.b;
+  out.A = B * c.A * A;
+  out.c = B * c.c;
+  if (c.T_d_to_b) out.T_d_to_b = B * *c.T_d_to_b * A;
+  out.b = B * c.b;
   Mat9 M = Mat9::Identity();
-  M.topLeftCorner<3, 3>() = P;
-  M.bottomRightCorner<3, 3>() = P;
+  M.topLeftCorner<3, 3>() = B;
+  M.bottomRightCorner<3, 3>() = B;
   out.covariance = M * c.covariance * M.transpose();
   // x13: dt stays, l_b turns as a vector.
   Mat13 M13 = Mat13::Identity();
   M13.topLeftCorner<9, 9>() = M;
-  M13.bottomRightCorner<3, 3>() = P;
-  out.lever_arm_m = P * c.lever_arm_m;
+  M13.bottomRightCorner<3, 3>() = B;
+  out.lever_arm_m = B * c.lever_arm_m;
   out.covariance13 = M13 * c.covariance13 * M13.transpose();
   if (c.this_log) {
     ThisLogEstimate t = *c.this_log;
-    t.T_d_to_b = P * c.this_log->T_d_to_b * P;
-    t.b = P * c.this_log->b;
-    t.lever_arm_m = P * c.this_log->lever_arm_m;
+    t.T_d_to_b = B * c.this_log->T_d_to_b * A;
+    t.b = B * c.this_log->b;
+    t.lever_arm_m = B * c.this_log->lever_arm_m;
     t.covariance = M13 * c.this_log->covariance * M13.transpose();
     out.this_log = t;
   }

@@ -566,6 +566,8 @@ class Fixtures:
                            required=True)
             make = self.src / "tests" / "python" / "make_bags.py"
             self.run("/usr/bin/python3", make, sim / "data", "1", "log.bag", "--jitter-s", "0.04", cwd=d)
+            # the DVL twist in its own axes in frame dvl_link, and no /tf_static: axes not stated
+            self.run("/usr/bin/python3", make, sim / "data", "1", "dvl_link.bag", "--dvl-axes", "frd", cwd=d)
             self.run("/usr/bin/python3", "-c", BAD_BAGS, cwd=d)
             if self.tool("dvl_infer").exists():  # control: the good bag initializes
                 self.run(self.tool("dvl_infer"), "--method", "baseline", "--calib", "log.bag", "--out",

@@ -8,6 +8,14 @@
 // reference and the body rates of the GT attitude as its twist), each at the folder's own stamps
 // from t0 = 1700000000 s. The db3 is OUT_DIR/seed_jazzy.db3 (make_db3.py --seeds: one file);
 // OUT_DIR "-" writes the MCAP only.
+// A sixth argument writes the DVL otherwise, for the frame tests (tests/python/test_published_
+// transform.py), beside the same /nav/odom:
+//   dvl-frd       /dvl/data marine_acoustic_msgs/msg/Dvl in dvl_link, the DVL's own FRD axes, no tf;
+//   twist-flu-tf  /dvl/twist in dvl_link, FLU axes, /tf_static base_link -> dvl_link at
+//                 (0.5, 0, -0.3) m, no turn;
+//   dvl-yaw45     /dvl/data (Dvl) in dvl_link, the DVL turned by a further 45 deg of yaw about its
+//                 z (down) axis, and /tf_static base_link -> dvl_link stating it: the half turn of
+//                 FRD in FLU and the 45 deg, q = qx(180 deg) qz(45 deg), at (0.5, 0, -0.3) m.
 import { existsSync, readFileSync, writeFileSync, mkdirSync } from "node:fs";
 import { execFileSync } from "node:child_process";
 import { dirname, join } from "node:path";
@@ -15,7 +23,11 @@ import { fileURLToPath } from "node:url";
 import { McapWriter, Sink, compressors, definition, writerFor, zstd } from "./common.mjs";
 
 const here = dirname(fileURLToPath(import.meta.url));
-const [data, id, mcapFile, db3Dir] = process.argv.slice(2);
+const [data, id, mcapFile, db3Dir, variant = "twist-body"] = process.argv.slice(2);
+if (!["twist-body", "dvl-frd", "twist-flu-tf", "dvl-yaw45"].includes(variant)) {
+  console.error(`recording.mjs: unknown DVL form ${variant}`);
+  process.exit(2);
+}
 if (!db3Dir) {
   console.error("usage: node recording.mjs DATA_DIR ID OUT.mcap OUT_DIR_FOR_DB3");
   process.exit(2);
@@ -64,17 +76,46 @@ const ns = (s) => T0 * 1000000000n + BigInt(Math.round(s * 1e9));
 const stamp = (s) => { const n = ns(s); return { sec: Number(n / 1000000000n), nanosec: Number(n % 1000000000n) }; };
 const cov6 = (lin, ang) => { const c = new Array(36).fill(0); for (let i = 0; i < 3; ++i) { c[7 * i] = lin; c[7 * (i + 3)] = ang; } return c; };
 
-const T = { twistCov: "geometry_msgs/msg/TwistWithCovarianceStamped", odom: "nav_msgs/msg/Odometry" };
+const T = { twistCov: "geometry_msgs/msg/TwistWithCovarianceStamped", odom: "nav_msgs/msg/Odometry",
+            dvl: "marine_acoustic_msgs/msg/Dvl", tf: "tf2_msgs/msg/TFMessage" };
+const s45 = Math.SQRT1_2;
+// The DVL turned by 45 deg of yaw: v_turned = Rz(45 deg)^T v.
+const yaw45 = ([x, y, z]) => [s45 * x + s45 * y, -s45 * x + s45 * y, z];
+const dvlMessage = (row, v) => ({
+  header: { stamp: stamp(row[0]), frame_id: "dvl_link" }, velocity_mode: 1, dvl_type: 1,
+  velocity: vec(v), velocity_covar: [1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4], altitude: 12.5,
+  course_gnd: 0, speed_gnd: 1, num_good_beams: 4, sound_speed: 1500, beam_ranges_valid: true,
+  beam_velocities_valid: true, beam_unit_vec: [0, 1, 2, 3].map(() => vec([0, 0, 1])),
+  range: [12, 12, 12, 12], range_covar: [0, 0, 0, 0], beam_quality: [1, 1, 1, 1],
+  beam_velocity: [0, 0, 0, 0], beam_velocity_covar: [0, 0, 0, 0] });
+const twistMessage = (row, v, frame) => ({
+  header: { stamp: stamp(row[0]), frame_id: frame },
+  twist: { twist: { linear: vec(v), angular: vec([0, 0, 0]) }, covariance: cov6(1e-4, 1e6) } });
+const tfStatic = (q) => ({ transforms: [{ header: { stamp: stamp(t[0]), frame_id: "base_link" },
+  child_frame_id: "dvl_link", transform: { translation: vec([0.5, 0, -0.3]), rotation: q } }] });
+// qx(180 deg) qz(45 deg), Hamilton's product: w 0, x cos(22.5 deg), y -sin(22.5 deg), z 0.
+const qYaw45 = { x: Math.cos(Math.PI / 8), y: -Math.sin(Math.PI / 8), z: 0, w: 0 };
+const dvlTopic = {
+  "twist-body": { "/dvl/twist": { type: T.twistCov, messages: dvl.map((row) => twistMessage(row, flu(row.slice(1, 4)), "base_link")) } },
+  "dvl-frd": { "/dvl/data": { type: T.dvl, messages: dvl.map((row) => dvlMessage(row, row.slice(1, 4))) } },
+  "twist-flu-tf": {
+    "/dvl/twist": { type: T.twistCov, messages: dvl.map((row) => twistMessage(row, flu(row.slice(1, 4)), "dvl_link")) },
+    "/tf_static": { type: T.tf, messages: [tfStatic({ x: 0, y: 0, z: 0, w: 1 })] } },
+  "dvl-yaw45": {
+    "/dvl/data": { type: T.dvl, messages: dvl.map((row) => dvlMessage(row, yaw45(row.slice(1, 4)))) },
+    "/tf_static": { type: T.tf, messages: [tfStatic(qYaw45)] } },
+}[variant];
 const topics = {
-  "/dvl/twist": { type: T.twistCov, messages: dvl.map((row) => ({
-    header: { stamp: stamp(row[0]), frame_id: "base_link" },
-    twist: { twist: { linear: vec(flu(row.slice(1, 4))), angular: vec([0, 0, 0]) }, covariance: cov6(1e-4, 1e6) } })) },
+  ...dvlTopic,
   "/nav/odom": { type: T.odom, messages: t.map((s, i) => ({
     header: { stamp: stamp(s), frame_id: "odom" }, child_frame_id: "base_link",
     pose: { pose: { position: vec([0, 0, 0]), orientation: { x: 0, y: 0, z: 0, w: 1 } }, covariance: cov6(1e-2, 1e-3) },
     twist: { twist: { linear: vec(flu(vBody[i])), angular: vec(flu(omega[i])) }, covariance: cov6(1e-4, 1e-4) } })) },
 };
-const logTime = (m) => BigInt(m.header.stamp.sec) * 1000000000n + BigInt(m.header.stamp.nanosec);
+const logTime = (m) => {
+  const h = m.header ?? m.transforms[0].header;
+  return BigInt(h.stamp.sec) * 1000000000n + BigInt(h.stamp.nanosec);
+};
 
 const sink = new Sink();
 const w = new McapWriter({ writable: sink, chunkSize: 1 << 16, compressChunk: compressors.zstd });

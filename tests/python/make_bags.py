@@ -5,18 +5,22 @@ as a vehicle would log them, for dvl_infer's bag tests and the bad-input table.
 The DVL column of TrajectoryN/DVL_trajectoryN.csv is the DVL-frame velocity (FRD), the reference
 REF_trajectoryN.csv (dvl_noise writes it) or else the GT body velocity (FRD); a bag holds both in
 REP-103 axes (forward-left-up: y and z negated):
-  - DVL: geometry_msgs/TwistWithCovarianceStamped on /dvl/twist, frame dvl_link, in FLU (or,
-    with --dvl-axes frd, in the DVL's own axes, x forward and z down, as a driver following
-    marine_acoustic_msgs/Dvl's convention publishes it), at the log's
+  - DVL: geometry_msgs/TwistWithCovarianceStamped on /dvl/twist, in FLU with frame_id base_link
+    (the body's axes; or, with --dvl-axes frd, in the DVL's own axes, x forward and z down, as a
+    driver following marine_acoustic_msgs/Dvl's convention publishes it, with frame_id dvl_link;
+    --frame-id names another), at the log's
     stamps plus a uniform jitter of +-JITTER s (seeded), or resampled to --dvl-rate-hz (linear);
     dropouts (--dropout START,LENGTH, repeatable) remove its messages there;
   - reference: nav_msgs/Odometry on /nav/odom, child_frame_id base_link, at --ref-rate-hz (linear
     interpolation of the 1 Hz reference), with the body rates from the GT attitude as its twist's
-    angular part.
+    angular part;
+  - with --tf-static half-turn, /tf_static (tf2_msgs/TFMessage, latched at the first stamp):
+    base_link -> the DVL's frame id, a half turn about x (the FRD axes of a DVL in an FLU body)
+    at (0.5, 0, -0.3) m; with identity, no turn at that position; none (the default) writes none.
 
     make_bags.py DATA_DIR TRAJECTORY OUT.bag [--jitter-s 0.04] [--dropout 100,7] [--dvl-rate-hz 4]
         [--ref-rate-hz 10] [--seed 1] [--csv-prefix PREFIX] [--duration-s S] [--start-s 1000]
-        [--dvl-axes flu|frd]
+        [--dvl-axes flu|frd] [--frame-id ID] [--tf-static none|identity|half-turn]
 
 With --csv-prefix it also writes PREFIX.csv (the DVL) and PREFIX_odom.csv (the odometry) in the
 layout of `rostopic echo -b BAG -p TOPIC` (columns %time, field.header.stamp [ns], ...), which
@@ -31,8 +35,9 @@ from pathlib import Path
 
 import rosbag
 import rospy
-from geometry_msgs.msg import TwistWithCovarianceStamped
+from geometry_msgs.msg import TransformStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
+from tf2_msgs.msg import TFMessage
 
 
 def read_table(path):
@@ -99,6 +104,10 @@ def main():
     p.add_argument("--csv-prefix", default="")
     p.add_argument("--dvl-axes", choices=["flu", "frd"], default="flu",
                    help="the axes of the DVL twist: flu (REP-103, as the body) or frd (the DVL's own)")
+    p.add_argument("--frame-id", default="",
+                   help="the DVL twist's frame_id (default: base_link for flu, dvl_link for frd)")
+    p.add_argument("--tf-static", choices=["none", "identity", "half-turn"], default="none",
+                   help="write /tf_static base_link -> the DVL's frame (none: no /tf_static)")
     p.add_argument("--duration-s", type=float, default=0.0, help="repeat the log until this long (0: as it is)")
     a = p.parse_args()
 
@@ -129,7 +138,17 @@ def main():
         dvl_v = [interp(x, t, dvl) for x in dvl_t]
     else:
         dvl_t, dvl_v = list(t), list(dvl)
+    frame_id = a.frame_id or ("base_link" if a.dvl_axes == "flu" else "dvl_link")
     bag = rosbag.Bag(a.out, "w")
+    if a.tf_static != "none":
+        x = TransformStamped()
+        x.header.stamp = rospy.Time.from_sec(a.start_s)
+        x.header.frame_id = "base_link"
+        x.child_frame_id = frame_id
+        x.transform.translation.x, x.transform.translation.y, x.transform.translation.z = 0.5, 0.0, -0.3
+        q = x.transform.rotation
+        q.x, q.y, q.z, q.w = (1.0, 0.0, 0.0, 0.0) if a.tf_static == "half-turn" else (0.0, 0.0, 0.0, 1.0)
+        bag.write("/tf_static", TFMessage(transforms=[x]), x.header.stamp)
     dvl_csv, odom_csv = [], []
     seq = 0
     for ti, v in zip(dvl_t, dvl_v):
@@ -140,7 +159,7 @@ def main():
         m = TwistWithCovarianceStamped()
         m.header.seq = seq
         m.header.stamp = rospy.Time.from_sec(stamp)
-        m.header.frame_id = "dvl_link"
+        m.header.frame_id = frame_id
         vf = flu(v) if a.dvl_axes == "flu" else list(v)
         m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = vf
         cov = [0.0] * 36
@@ -171,7 +190,7 @@ def main():
             f.write("%time,field.header.seq,field.header.stamp,field.header.frame_id,"
                     "field.twist.twist.linear.x,field.twist.twist.linear.y,field.twist.twist.linear.z\n")
             for i, (ns, v) in enumerate(dvl_csv):
-                f.write(f"{ns},{i},{ns},dvl_link,{v[0]!r},{v[1]!r},{v[2]!r}\n")
+                f.write(f"{ns},{i},{ns},{frame_id},{v[0]!r},{v[1]!r},{v[2]!r}\n")
         with open(a.csv_prefix + "_odom.csv", "w") as f:
             f.write("%time,field.header.seq,field.header.stamp,field.header.frame_id,field.child_frame_id,"
                     "field.twist.twist.linear.x,field.twist.twist.linear.y,field.twist.twist.linear.z,"

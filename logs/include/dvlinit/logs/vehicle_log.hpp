@@ -41,6 +41,11 @@ struct VehicleLog {
   /// marine_acoustic_msgs/Dvl, which documents its own axes), "flu" (a ROS twist of an FLU
   /// body), or "phi,theta,psi" (--dvl-frame).
   std::string dvl_axes = "frd";
+  /// True where the reader took dvl_axes from the body's convention (a ROS twist, whose message
+  /// type does not document its axes), not from the message type, the layout or a column map.
+  /// read_log refuses such a twist in a frame other than the body's with no transform stated for
+  /// it, unless --dvl-frame names its axes (PROTOCOL section 1).
+  bool dvl_axes_assumed = false;
   /// What the log states of the DVL's installation (nullopt: nothing; the profile's nominal
   /// mounting then stands). T_d_to_b follows dvl_axes (--dvl-frame turns both).
   std::optional<StatedMounting> stated_mounting;

@@ -105,10 +105,16 @@ struct Correction {
   Mat13 full_covariance() const;
 };
 
-/// An estimate made in FRD expressed in `frame`: for FLU, T and A turn as P T P, c and b as P c,
-/// k stays, and the covariance of [theta, k, b] as M C M^T with M = diag(P, I, P) (theta is a
-/// body-frame rotation vector). The Euler angles of an FLU mounting are [phi, -theta, -psi].
-Correction in_body_frame(const Correction& frd, logs::BodyFrame frame);
+/// An estimate made in FRD (the DVL's axes as read, turned to FRD) expressed as the log gives its
+/// vectors (PROTOCOL section 1): the body in `frame`'s convention (B: P = diag(1, -1, -1) for
+/// FLU, I for FRD) and the DVL in its axes as logged (dvl_axes = A, v_frd = A v_logged). T and
+/// the map A turn as B T A, c and b as B c, k stays (it acts on the DVL's axes; where A is a
+/// change of signs, as for flu and frd, these are the logged axes), and the covariance of
+/// [theta, k, b] as M C M^T with M = diag(B, I, B) (theta is a body-frame rotation vector), the
+/// lever arm as B l. With A = P (a twist in the body's FLU axes) T turns as P T P, Euler angles
+/// [phi, -theta, -psi]; with A = I (a DVL logging its own FRD axes) as P T: the half turn is in it.
+Correction in_body_frame(const Correction& frd, logs::BodyFrame frame,
+                         const Mat3& dvl_axes = Mat3::Identity());
 
 /// Rotates a series: out.row(i) = R * v.row(i).
 Series3 rotate(const Mat3& R, const Series3& v);

@@ -27,6 +27,7 @@
 #include "dvlinit/pipeline/baseline.hpp"
 #include "dvlinit/pipeline/initialize.hpp"
 #include "dvlinit/pipeline/install.hpp"
+#include "dvlinit/pipeline/log_estimator.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 
@@ -97,13 +98,6 @@ void bind(ConfigBinder& cfg, Options& o) {
       "a step between DVL messages longer than this splits a span (default: 2.5 median steps) [s]");
 }
 
-/// An estimate (FRD, the DVL's axes as read) for the vectors as the calibration log gives them:
-/// the body in its convention, the DVL in its axes as logged (its frame_id's; PROTOCOL section 1).
-pipeline::Correction as_logged(const pipeline::Correction& corr, const logs::VehicleLog& cal) {
-  return pipeline::in_body_frame(corr, cal.body_frame,
-                                 logs::parse_dvl_axes(cal.dvl_axes, cal.source + ": dvl_axes"));
-}
-
 /// The ROS forms of a mounting: the arguments of tf2_ros' static_transform_publisher and a URDF
 /// joint, parent the body frame, child the DVL frame; the rotation T maps the DVL's vectors as
 /// logged (the child frame's axes) into the body's (FLU), so that tf2 turns the raw DVL topic
@@ -140,7 +134,7 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
                                      const std::optional<pipeline::NeuralInitializer>& net,
                                      const std::optional<pipeline::InstallTerms>& terms,
                                      const std::optional<pipeline::AutoInstall>& auto_cal) {
-  const pipeline::Correction shown = as_logged(corr, cal);
+  const pipeline::Correction shown = pipeline::as_logged(corr, cal);
   const auto obs = pipeline::observability(win.ref, win.dvl);
   if (!obs.rotation_observable) spdlog::warn("calibration window: {}", obs.message);
   nlohmann::ordered_json est;
@@ -250,14 +244,6 @@ nlohmann::ordered_json apply_log(OutputSet& outputs, const Options& o, const log
   return a;
 }
 
-/// The calibration window as the estimator takes it: the window's series, with the body rate where
-/// the log has one and the installation is modelled.
-pipeline::CalibrationData window_data(const logs::StreamWindow& w, bool install) {
-  return {w.ref,     w.dvl,
-          0,         static_cast<std::size_t>(w.dvl.rows()),
-          w.rate_hz, install && w.omega ? &*w.omega : nullptr};
-}
-
 /// One line per log of what --install auto did.
 void log_auto_install(const pipeline::AutoInstall& a) {
   const auto& t = a.applied;
@@ -309,27 +295,19 @@ void warn_all(const std::vector<std::string>& warnings) {
 
 }  // namespace
 
-/// The profile with its nominal mounting replaced by the one the log states (--mounting auto),
-/// with a warning where the two differ by more than the profile's prior range.
-pipeline::ChosenProfile with_stated_mounting(pipeline::ChosenProfile sensor,
-                                             const logs::VehicleLog& cal,
-                                             const std::string& mounting) {
-  if (mounting != "auto" || !cal.stated_mounting) return sensor;
-  const Vec3 stated = matrix_to_euler_deg(cal.stated_mounting->T_d_to_b);
-  const double apart =
-      log_so3(cal.stated_mounting->T_d_to_b * sensor.profile.nominal_T_d_to_b().transpose())
-          .norm() *
-      kRadToDeg;
-  if (apart > sensor.profile.misalignment_range_deg.maxCoeff())
-    spdlog::warn(
-        "{}: {} states a mounting of {} deg, {:.1f} deg from the profile {}'s nominal {} deg "
-        "(beyond its prior range): the prior is centred on the log's (--mounting profile: on "
-        "the profile's)",
-        cal.source, cal.stated_mounting->source, euler_text(stated), apart, sensor.profile.name,
-        euler_text(sensor.profile.nominal_euler_deg));
-  sensor.profile.nominal_euler_deg = stated;
-  sensor.mounting_source = cal.stated_mounting->source;
-  return sensor;
+/// What the estimator takes of the options.
+pipeline::LogEstimatorOptions estimator_options(const Options& o) {
+  pipeline::LogEstimatorOptions e;
+  e.method = o.method;
+  e.sensor = o.sensor;
+  e.resalign = o.resalign;
+  e.dcnet = o.dcnet;
+  e.install = o.install;
+  e.mounting = o.mounting;
+  e.dcnet_prior = o.dcnet_prior;
+  e.rate_hz = o.rate_hz;
+  e.max_gap_s = o.max_gap_s;
+  return e;
 }
 
 /// The options' values checked (ConfigError naming the flag); --method resolved.
@@ -361,59 +339,30 @@ int main(int argc, char** argv) {
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);
-    const pipeline::ChosenProfile sensor = with_stated_mounting(
-        pipeline::choose_profile(o.sensor, cal.sensor, cal.source), cal, o.mounting);
-    const pipeline::SensorProfile& profile = sensor.profile;
-    spdlog::info("sensor profile {}: {}; nominal mounting {} deg ({})", profile.name, sensor.reason,
-                 euler_text(profile.nominal_euler_deg), sensor.mounting_source);
-    std::optional<pipeline::InstallTerms> terms;
-    const bool auto_install = pipeline::install_auto(profile, o.install);
-    if (!o.install.empty() && o.install != "none" && o.install != "auto")
-      terms = pipeline::load_install(o.install);
-    std::optional<pipeline::NeuralInitializer> net;
     if (pipeline::uses_networks(o.method)) {
       const std::string models = kPretrainedModels;
       if (!cfg.given("resalign"))
         o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
       if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-      net.emplace(o.resalign, o.dcnet,
-                  pipeline::NeuralOptions{profile, o.dcnet_prior, auto_install});
     }
-    logs::ResampleOptions ro;
-    ro.dvl_max_gap_s = o.max_gap_s;
-    const double rate = o.rate_hz > 0 ? o.rate_hz : net ? net->rate_hz() : cal.rate_hz;
-    logs::StreamWindow win =
-        logs::log_calibration_window(terms ? pipeline::with_time_offset(cal, *terms) : cal, rate,
-                                     o.calib_start_s, o.calib_window_s, ro);
-    if (net) {
-      net->check_rate(win.rate_hz, cal.source);
-      // A longer window: the networks run over its model windows (counted once: fusion.hpp).
-      if (win.dvl.rows() < net->window())
-        throw ConfigError(fmt::format(
-            "--calib-window-s: {:g} s is {} samples at {:g} Hz; the models ({}) take at least {} "
-            "samples",
-            o.calib_window_s, win.dvl.rows(), win.rate_hz, o.resalign, net->window()));
-    }
+    const pipeline::LogEstimator estimator(cal, estimator_options(o));
+    const pipeline::ChosenProfile& sensor = estimator.sensor();
+    const pipeline::SensorProfile& profile = sensor.profile;
+    spdlog::info("sensor profile {}: {}; nominal mounting {} deg ({})", profile.name, sensor.reason,
+                 euler_text(profile.nominal_euler_deg), sensor.mounting_source);
+    const std::optional<pipeline::InstallTerms>& terms = estimator.install_terms();
+    const bool auto_install = estimator.auto_install();
+    const std::optional<pipeline::NeuralInitializer>& net = estimator.networks();
     warn_all(cal.warnings);
-    spdlog::info(
-        "{}: {}", cal.source,
-        pipeline::require_prior_agreement(win.ref, win.dvl, profile, cal.source, cal.dvl_axes)
-            .message);
+    logs::StreamWindow win0 = estimator.window(o.calib_start_s, o.calib_window_s);
     check_output_dir(o.out);  // the OutputSet below creates it (and removes it again on a failure)
-    spdlog::info("calibration window of {}: {}", cal.source, win.description);
-    pipeline::Correction corr = pipeline::estimate_window(
-        o.method, window_data(win, auto_install), profile, net ? &*net : nullptr, auto_install);
-    std::optional<pipeline::AutoInstall> auto_cal;
-    if (auto_install && !corr.estimates_install) {
-      // A method that models no installation (the baseline): the calibration log's own terms,
-      // then the window again on its shifted DVL.
-      auto_cal = pipeline::estimate_log_install(cal, corr, profile.installation);
-      log_auto_install(*auto_cal);
-      win = logs::log_calibration_window(pipeline::with_time_offset(cal, auto_cal->applied), rate,
-                                         o.calib_start_s, o.calib_window_s, ro);
-      corr = pipeline::estimate_window(o.method, window_data(win, false), profile,
-                                       net ? &*net : nullptr, false);
-    }
+    spdlog::info("calibration window of {}: {}", cal.source, win0.description);
+    pipeline::LogEstimate fit =
+        estimator.estimate(std::move(win0), o.calib_start_s, o.calib_window_s);
+    const logs::StreamWindow& win = fit.window;
+    const pipeline::Correction& corr = fit.correction;
+    const std::optional<pipeline::AutoInstall>& auto_cal = fit.auto_install;
+    if (auto_cal) log_auto_install(*auto_cal);
     nlohmann::ordered_json est = estimate_json(o, cal, win, corr, sensor, net, terms, auto_cal);
     // All or nothing: logs are read and corrected one at a time (never all in memory) into unnamed
     // files in --out; only when every one succeeded are they given their names, so a failure or a
@@ -442,6 +391,6 @@ int main(int argc, char** argv) {
     outputs.add(std::filesystem::path(o.out) / "estimate.json",
                 [&](std::ostream& f) { f << est.dump(2) << "\n"; });
     outputs.commit();
-    log_estimate(o, as_logged(corr, cal), cal.body_frame, est);
+    log_estimate(o, pipeline::as_logged(corr, cal), cal.body_frame, est);
   });
 }

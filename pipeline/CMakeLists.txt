@@ -26,7 +26,7 @@ dvlinit_sanitize(dvlinit_parameter_files)
 # The neural rows at inference time: TorchScript files only (torch::jit).
 if(DVLINIT_WITH_TORCH)
   dvlinit_library(neural
-    SOURCES src/neural.cpp src/initialize.cpp
+    SOURCES src/neural.cpp src/initialize.cpp src/log_estimator.cpp
     PUBLIC_LIBS dvlinit::pipeline dvlinit::models
     PRIVATE_LIBS dvlinit::parameter_files
     TORCH_PCH)

@@ -1,0 +1,84 @@
+#pragma once
+/// The estimate of a log's calibration window, as the tools that take a log make it (dvl_infer,
+/// dvl_watch): the sensor profile (centred on the mounting the log states, --mounting auto), the
+/// networks where the method uses them, the installation mode (--install auto | none | FILE), the
+/// window read from the log and checked against the prior, and its estimate; and that estimate
+/// for the vectors as the log gives them (PROTOCOL section 1).
+#include <optional>
+#include <string>
+
+#include "dvlinit/logs/vehicle_log.hpp"
+#include "dvlinit/pipeline/apply_log.hpp"
+#include "dvlinit/pipeline/neural.hpp"
+#include "dvlinit/pipeline/parameter_files.hpp"
+
+namespace dvlinit::pipeline {
+
+struct LogEstimatorOptions {
+  std::string method = "full";  ///< window_method's names (checked by the tool)
+  std::string sensor;           ///< --sensor ("": the one the log names, else generic)
+  std::string resalign, dcnet;  ///< TorchScript files (the networks' methods)
+  std::string install = "auto", mounting = "auto";
+  bool dcnet_prior = false;
+  double rate_hz = 0.0;    ///< 0: the models' rate, or the log's own without models
+  double max_gap_s = 0.0;  ///< 0: 2.5 median steps
+};
+
+/// One calibration window's estimate (FRD, the DVL's axes as read).
+struct LogEstimate {
+  logs::StreamWindow window;
+  Correction correction;
+  /// The calibration log's own installation, where the method models none (the baseline with
+  /// --install auto): the window was estimated again on the DVL it shifts.
+  std::optional<AutoInstall> auto_install;
+};
+
+class LogEstimator {
+ public:
+  /// The profile, networks and installation terms for the calibration log `cal` (kept by
+  /// reference: it must outlive the estimator). Throws ConfigError / std::runtime_error naming
+  /// the flag or file.
+  LogEstimator(const logs::VehicleLog& cal, LogEstimatorOptions options);
+
+  const ChosenProfile& sensor() const { return sensor_; }
+  const std::optional<NeuralInitializer>& networks() const { return net_; }
+  /// --install FILE's terms (nullopt for auto and none).
+  const std::optional<InstallTerms>& install_terms() const { return terms_; }
+  bool auto_install() const { return auto_install_; }
+  double rate_hz() const { return rate_hz_; }
+  const LogEstimatorOptions& options() const { return options_; }
+
+  /// The window [start_s, start_s + window_s) of the log's valid data (after --install FILE's
+  /// time offset), checked against the networks' rate and length (ConfigError naming
+  /// --calib-window-s) and against the profile's prior (DataError naming --dvl-frame where they
+  /// disagree; the agreement's message is logged where log_agreement).
+  logs::StreamWindow window(double start_s, double window_s, bool log_agreement = true) const;
+  /// The estimate of a window from window(): estimate_window, and for a method without
+  /// installation terms under --install auto the log's own terms, then the window again.
+  LogEstimate estimate(logs::StreamWindow window, double start_s, double window_s) const;
+
+ private:
+  const logs::VehicleLog& cal_;
+  LogEstimatorOptions options_;
+  ChosenProfile sensor_;
+  std::optional<NeuralInitializer> net_;
+  std::optional<InstallTerms> terms_;
+  std::optional<logs::VehicleLog> shifted_;  ///< cal_ moved by terms_' time offset
+  bool auto_install_ = false;
+  double rate_hz_ = 0.0;
+};
+
+/// The profile with its nominal mounting replaced by the one the log states (mounting "auto"),
+/// with a warning where the two differ by more than the profile's prior range.
+ChosenProfile with_stated_mounting(ChosenProfile sensor, const logs::VehicleLog& cal,
+                                   const std::string& mounting);
+
+/// An estimate (FRD, the DVL's axes as read) for the vectors as the log gives them: the body in
+/// its convention, the DVL in its axes as logged (in_body_frame with the log's dvl_axes).
+Correction as_logged(const Correction& frd, const logs::VehicleLog& log);
+
+/// The calibration window as the estimator takes it: the window's series, with the body rate where
+/// the log has one and the installation is modelled.
+CalibrationData window_data(const logs::StreamWindow& w, bool install);
+
+}  // namespace dvlinit::pipeline

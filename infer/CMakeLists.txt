@@ -11,6 +11,8 @@ if(DVLINIT_WITH_TORCH)
   target_compile_definitions(dvl_benchmark PRIVATE DVLINIT_WITH_NEURAL=1)
   dvlinit_tool(dvl_infer SOURCES dvl_infer.cpp
                LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
+  dvlinit_tool(dvl_watch SOURCES dvl_watch.cpp
+               LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   dvlinit_tool(dvl_consistency SOURCES dvl_consistency.cpp
                LIBS dvlinit::eval dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   dvlinit_tool(dvl_align_eval SOURCES dvl_align_eval.cpp

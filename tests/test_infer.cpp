@@ -508,3 +508,126 @@ TEST_CASE("dvl_infer --install auto: each log's own time offset and lever arm, a
   CHECK(est["applied"][0]["vrmse_vs_reference"].get<double>() <
         0.3 * none["applied"][0]["vrmse_vs_reference"].get<double>());
 }
+
+namespace {
+
+/// The JSON lines a tool printed on stdout (one object per line).
+std::vector<nlohmann::json> json_lines(const std::filesystem::path& file) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(file);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "dvl_watch: each report is the offline estimate of the window ending there; events when a "
+    "target is met; a file still being written",
+    "[watch][infer]") {
+  // A lawnmower in a world current with a lever arm and a DVL time offset (the installation
+  // posterior's case). dvl_watch reports every 50 s; its report at 100 s must be dvl_infer's
+  // estimate of the first 100 s (sigma (a), this_log), term for term, to 1e-6 relative.
+  test::TempDir dir;
+  const auto d = dir.path.string();
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario lawnmower --id 1 --seed 11 --duration-s 300 "
+                        "--world-current-mps 0.3 --lever-arm-m 0.5,0.1,0.3 --dvl-time-offset-s "
+                        "0.3 --dvl-noise-std 0.005 --dvl-misalign-deg 1,-2,3 --out " +
+                        d + "/sim",
+                    &out) == 0);
+  const std::string common =
+      " --method physics --sensor simulated --threads 1 --calib " + d + "/sim/Trajectory1 ";
+  // (The JSON lines on stdout into a file; the events on stderr into `out`.)
+  REQUIRE(test::run("(" + test::tool("dvl_watch") + common + "--every-s 50 --targets " +
+                        "yaw=0.2,pitch=0.2,k_x=0.3 --out " + d + "/w > " + d + "/lines.jsonl)",
+                    &out) == 0);
+  const std::string events = out;
+  REQUIRE(test::run(test::tool("dvl_infer") + common + "--calib-window-s 100 --out " + d + "/i",
+                    &out) == 0);
+  const auto lines = json_lines(dir.path / "lines.jsonl");
+  REQUIRE(lines.size() == 6);  // 50, 100, ..., 300 s
+  nlohmann::json est, summary;
+  std::ifstream(dir.path / "i" / "estimate.json") >> est;
+  std::ifstream(dir.path / "w" / "watch.json") >> summary;
+  CHECK(summary["reports"].size() == lines.size());
+  const auto& at100 = lines[1];
+  CHECK(at100["t_s"].get<double>() == 100.0);
+  CHECK(at100["sigma"] == "a (this log)");
+  REQUIRE(est.contains("this_log"));
+  const auto& a = est["this_log"];
+  auto same = [](double watch, double offline) {
+    return std::abs(watch - offline) <= 1e-6 * std::max(1e-9, std::abs(offline));
+  };
+  const char* euler[3] = {"roll", "pitch", "yaw"};
+  const char* axis[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    INFO("axis " << i);
+    const auto& t = at100["terms"];
+    CHECK(same(t[euler[i]]["value"], a["euler_deg"][i]));
+    CHECK(same(t[euler[i]]["sigma"], a["euler_sigma_deg"][i]));
+    CHECK(same(t[std::string("k_") + axis[i]]["value"], 100 * a["k"][i].get<double>()));
+    CHECK(same(t[std::string("k_") + axis[i]]["sigma"], 100 * a["k_sigma"][i].get<double>()));
+    CHECK(same(t[std::string("b_") + axis[i]]["value"], 1000 * a["b"][i].get<double>()));
+    CHECK(same(t[std::string("b_") + axis[i]]["sigma"], 1000 * a["b_sigma"][i].get<double>()));
+    CHECK(same(t[std::string("l_") + axis[i]]["value"], a["lever_arm_m"][i]));
+    CHECK(same(t[std::string("l_") + axis[i]]["sigma"], a["lever_arm_sigma_m"][i]));
+  }
+  CHECK(same(at100["terms"]["dt"]["value"], a["dt_s"]));
+  CHECK(same(at100["terms"]["dt"]["sigma"], a["dt_sigma_s"]));
+  // The time each target was met is the first report whose sigma is within it (read here from the
+  // lines, independently of the tool's tracker), with its event line; "not reached" is null.
+  std::size_t reached = 0;
+  for (const auto& target : summary["targets"]) {
+    INFO(target.dump());
+    const std::string term = target["term"];
+    nlohmann::json first = nullptr;
+    for (const auto& l : lines)
+      if (!l["terms"][term]["sigma"].is_null() &&
+          l["terms"][term]["sigma"].get<double>() <= target["sigma"].get<double>()) {
+        first = l["t_s"];
+        break;
+      }
+    CHECK(target["reached_at_s"] == first);
+    if (!first.is_null()) {
+      ++reached;
+      CHECK_THAT(events, Contains(term + " reached"));
+    }
+  }
+  CHECK(reached > 0);  // the case is one where the turns determine something
+  CHECK(summary["complete"].get<bool>() == (reached == summary["targets"].size()));
+
+  // --follow: the same folder written in two parts 2 s apart (120 rows, then the rest), watched
+  // while it grows (a read between the two files' appends is not readable yet, and read again):
+  // the same reports as the whole folder watched at once.
+  const std::string src = d + "/sim/Trajectory1/", grow = d + "/grow/Trajectory1/";
+  std::filesystem::create_directories(grow);
+  for (const char* f : {"DVL_trajectory1.csv", "GT_trajectory1.csv"})
+    REQUIRE(test::run(std::string("(head -n 121 ") + src + f + " > " + grow + f + ")", &out) == 0);
+  const std::string rest =
+      "sleep 2; for f in DVL_trajectory1.csv GT_trajectory1.csv; do tail -n "
+      "+122 " +
+      src + "$f >> " + grow + "$f; done";
+  const std::string watch_cmd = test::tool("dvl_watch") +
+                                " --method physics --sensor simulated --threads 1 --calib " + grow +
+                                " --every-s 50 --targets yaw=0.2,pitch=0.2,k_x=0.3 --follow "
+                                "--poll-s 0.3 --idle-s 4 > " +
+                                d + "/follow.jsonl";
+  std::ofstream(dir.path / "follow.sh") << "(" << rest << ") &\n"
+                                        << watch_cmd << "\nrc=$?\nwait\nexit $rc\n";
+  const int follow_rc = test::run("sh " + d + "/follow.sh", &out);
+  INFO(out);
+  REQUIRE(follow_rc == 0);
+  const auto followed = json_lines(dir.path / "follow.jsonl");
+  REQUIRE(followed.size() == lines.size());
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    INFO("report " << i);
+    CHECK(followed[i]["t_s"] == lines[i]["t_s"]);
+    CHECK(followed[i]["terms"] == lines[i]["terms"]);
+  }
+  // Bad targets: named, with the accepted names.
+  CHECK(test::run(test::tool("dvl_watch") + common + "--targets heading=0.1", &out) != 0);
+  CHECK_THAT(out, Contains("--targets: 'heading=0.1': expected NAME=SIGMA"));
+}

@@ -40,29 +40,37 @@ CalibrationData window_data(const logs::StreamWindow& w, bool install) {
 }
 
 LogEstimator::LogEstimator(const logs::VehicleLog& cal, LogEstimatorOptions options)
-    : cal_(cal),
+    : cal_(&cal),
       options_(std::move(options)),
       sensor_(with_stated_mounting(choose_profile(options_.sensor, cal.sensor, cal.source), cal,
                                    options_.mounting)) {
   const SensorProfile& profile = sensor_.profile;
   auto_install_ = install_auto(profile, options_.install);
-  if (!options_.install.empty() && options_.install != "none" && options_.install != "auto") {
+  if (!options_.install.empty() && options_.install != "none" && options_.install != "auto")
     terms_ = load_install(options_.install);
-    shifted_ = with_time_offset(cal, *terms_);
-  }
+  set_log(cal);
   if (uses_networks(options_.method))
     net_.emplace(options_.resalign, options_.dcnet,
                  NeuralOptions{profile, options_.dcnet_prior, auto_install_});
   rate_hz_ = options_.rate_hz > 0 ? options_.rate_hz : net_ ? net_->rate_hz() : cal.rate_hz;
 }
 
-logs::StreamWindow LogEstimator::window(double start_s, double window_s, bool log_agreement) const {
+void LogEstimator::set_log(const logs::VehicleLog& cal) {
+  cal_ = &cal;
+  if (terms_) shifted_ = with_time_offset(cal, *terms_);
+}
+
+logs::StreamWindow LogEstimator::read_window(double start_s, double window_s) const {
   logs::ResampleOptions ro;
   ro.dvl_max_gap_s = options_.max_gap_s;
-  logs::StreamWindow win =
-      logs::log_calibration_window(shifted_ ? *shifted_ : cal_, rate_hz_, start_s, window_s, ro);
+  return logs::log_calibration_window(shifted_ ? *shifted_ : *cal_, rate_hz_, start_s, window_s,
+                                      ro);
+}
+
+void LogEstimator::check_window(const logs::StreamWindow& win, double window_s,
+                                bool log_agreement) const {
   if (net_) {
-    net_->check_rate(win.rate_hz, cal_.source);
+    net_->check_rate(win.rate_hz, cal_->source);
     // A longer window: the networks run over its model windows (counted once: fusion.hpp).
     if (win.dvl.rows() < net_->window())
       throw ConfigError(fmt::format(
@@ -71,8 +79,13 @@ logs::StreamWindow LogEstimator::window(double start_s, double window_s, bool lo
           window_s, win.dvl.rows(), win.rate_hz, options_.resalign, net_->window()));
   }
   const auto agreement =
-      require_prior_agreement(win.ref, win.dvl, sensor_.profile, cal_.source, cal_.dvl_axes);
-  if (log_agreement) spdlog::info("{}: {}", cal_.source, agreement.message);
+      require_prior_agreement(win.ref, win.dvl, sensor_.profile, cal_->source, cal_->dvl_axes);
+  if (log_agreement) spdlog::info("{}: {}", cal_->source, agreement.message);
+}
+
+logs::StreamWindow LogEstimator::window(double start_s, double window_s, bool log_agreement) const {
+  logs::StreamWindow win = read_window(start_s, window_s);
+  check_window(win, window_s, log_agreement);
   return win;
 }
 
@@ -84,10 +97,10 @@ LogEstimate LogEstimator::estimate(logs::StreamWindow win, double start_s, doubl
   if (auto_install_ && !out.correction.estimates_install) {
     // A method that models no installation (the baseline): the calibration log's own terms,
     // then the window again on its shifted DVL.
-    out.auto_install = estimate_log_install(cal_, out.correction, sensor_.profile.installation);
+    out.auto_install = estimate_log_install(*cal_, out.correction, sensor_.profile.installation);
     logs::ResampleOptions ro;
     ro.dvl_max_gap_s = options_.max_gap_s;
-    win = logs::log_calibration_window(with_time_offset(cal_, out.auto_install->applied), rate_hz_,
+    win = logs::log_calibration_window(with_time_offset(*cal_, out.auto_install->applied), rate_hz_,
                                        start_s, window_s, ro);
     out.correction =
         estimate_window(options_.method, window_data(win, false), sensor_.profile, net, false);

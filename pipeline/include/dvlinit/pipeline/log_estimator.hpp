@@ -53,12 +53,20 @@ class LogEstimator {
   /// --calib-window-s) and against the profile's prior (DataError naming --dvl-frame where they
   /// disagree; the agreement's message is logged where log_agreement).
   logs::StreamWindow window(double start_s, double window_s, bool log_agreement = true) const;
+  /// The same window read, unchecked: DataError where the log holds no such window (not that
+  /// long, a gap, no reference there).
+  logs::StreamWindow read_window(double start_s, double window_s) const;
+  /// The checks of window(): the networks' rate and length, then the prior.
+  void check_window(const logs::StreamWindow& window, double window_s, bool log_agreement) const;
+  /// Another version of the same log (a file that has grown: dvl_watch --follow), read with the
+  /// same options; the profile and the networks stay.
+  void set_log(const logs::VehicleLog& cal);
   /// The estimate of a window from window(): estimate_window, and for a method without
   /// installation terms under --install auto the log's own terms, then the window again.
   LogEstimate estimate(logs::StreamWindow window, double start_s, double window_s) const;
 
  private:
-  const logs::VehicleLog& cal_;
+  const logs::VehicleLog* cal_;
   LogEstimatorOptions options_;
   ChosenProfile sensor_;
   std::optional<NeuralInitializer> net_;

@@ -1,0 +1,283 @@
+// dvl_watch: the estimate as the data arrives. Runs dvl_infer's estimate (pipeline::LogEstimator:
+// the installation posterior by default, with the networks fused in) over a log's calibration
+// window as it grows, every --every-s of data, and says per term the estimate and its sigma against
+// time, and when each term reaches its target (--targets): one line per event on stderr ("yaw
+// reached 0.1 deg at 41 s"), then "calibration complete"; one JSON line per report on stdout, for
+// a program to read; and in --out, watch.jsonl (those lines) and watch.json (the targets, the time
+// each was met, the series; scripts/plot_watch.py draws watch.png from it). The log may be a
+// file still being written (--follow: read again until it stops growing), and may be played back
+// at its own pace (--pace 1) or as fast as it reads (the default). Each report is the offline
+// estimate of the window ending there (the same code as dvl_infer --calib-window-s), computed
+// again from the window's data: not an update in information form.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "dvlinit/app/bindings.hpp"
+#include "dvlinit/app/cli_config.hpp"
+#include "dvlinit/app/tool.hpp"
+#include "dvlinit/core/data_dir.hpp"
+#include "dvlinit/core/errors.hpp"
+#include "dvlinit/core/json.hpp"
+#include "dvlinit/core/output_set.hpp"
+#include "dvlinit/core/protocol.hpp"
+#include "dvlinit/core/threads.hpp"
+#include "dvlinit/logs/read.hpp"
+#include "dvlinit/pipeline/initialize.hpp"
+#include "dvlinit/pipeline/log_estimator.hpp"
+#include "dvlinit/pipeline/watch.hpp"
+
+using namespace dvlinit;
+
+namespace {
+
+struct Options {
+  std::string method = "full",
+              resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
+              dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, out,
+              install = "auto", sensor, mounting = "auto",
+              targets = "yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1";
+  double calib_start_s = 0.0, first_s = 0.0, every_s = 5.0, max_s = 0.0, pace = 0.0, poll_s = 1.0,
+         idle_s = 10.0, rate_hz = 0.0, max_gap_s = 0.0;
+  bool follow = false, stop_when_complete = false;
+  int threads = default_threads();
+  LogFlags log;
+};
+
+void bind(ConfigBinder& cfg, Options& o) {
+  cfg.bind("calib", o.calib,
+           "the log to watch: TrajectoryN folder, trajectory id (with --data), CSV log with a "
+           "reference, ROS 1 bag or ROS 2 log (MCAP, .db3, rosbag2 folder)");
+  cfg.bind("out", o.out, "output folder: watch.jsonl and watch.json (none: stdout only)");
+  cfg.bind("method", o.method,
+           "full (default; the installation posterior with ResAlignNet fused in) | physics | "
+           "resalign | baseline, as dvl_infer");
+  cfg.bind("targets", o.targets,
+           "target sigmas, NAME=SIGMA comma-separated: roll, pitch, yaw [deg], k_x, k_y, k_z [%], "
+           "b_x, b_y, b_z [mm/s], dt [s], l_x, l_y, l_z [m]");
+  cfg.bind("calib_start_s", o.calib_start_s,
+           "start of the growing window, after the log's first DVL stamp [s]");
+  cfg.bind("first_s", o.first_s,
+           "length of the first window [s] (default: the networks' window, or --every-s)");
+  cfg.bind("every_s", o.every_s, "a report every this much data [s]");
+  cfg.bind("max_s", o.max_s, "stop at a window this long [s] (0: the whole log)");
+  cfg.bind("stop_when_complete", o.stop_when_complete, "stop once every target is met");
+  cfg.bind("follow", o.follow,
+           "the log is still being written: read it again every --poll-s until it has not grown "
+           "for --idle-s");
+  cfg.bind("poll_s", o.poll_s, "--follow: read the log again after this long [s]");
+  cfg.bind("idle_s", o.idle_s, "--follow: stop when the log has not grown for this long [s]");
+  cfg.bind("pace", o.pace,
+           "play the log back at this multiple of its own pace (1: real time; 0: as fast as it "
+           "reads)");
+  cfg.bind("install", o.install, "installation terms: auto (default), none or an install.json");
+  cfg.bind("sensor", o.sensor, "sensor profile (default: the one the log names, else generic)");
+  cfg.bind("mounting", o.mounting, "the prior's centre: auto (what the log states) or profile");
+  cfg.bind("resalign", o.resalign, "ResAlignNet TorchScript file");
+  cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file");
+  cfg.bind("rate_hz", o.rate_hz, "rate the window is resampled at (default: the models')");
+  cfg.bind("max_gap_s", o.max_gap_s, "a longer step between DVL messages splits a span [s]");
+  cfg.bind("threads", o.threads, "intra-op threads (default: all cores)");
+  bind_log_flags(cfg, o.log, "data folder for trajectory ids");
+}
+
+void check_options(Options& o) {
+  if (o.calib.empty()) throw ConfigError("--calib: expected the log to watch");
+  o.method = pipeline::window_method(o.method, "--method");
+  if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
+  if (!(o.every_s > 0)) throw ConfigError("--every-s: expected a value > 0");
+  if (o.first_s < 0 || o.max_s < 0 || o.pace < 0 || !(o.poll_s > 0) || o.idle_s < 0)
+    throw ConfigError("--first-s, --max-s, --pace, --idle-s: expected values >= 0; --poll-s: > 0");
+}
+
+/// One report: the window's length and samples, each term's value and sigma, the events.
+nlohmann::ordered_json report_json(double t_s, std::size_t samples, const pipeline::TermReading& r,
+                                   const std::vector<pipeline::WatchEvent>& events) {
+  nlohmann::ordered_json j{{"t_s", t_s},
+                           {"samples", samples},
+                           {"sigma", r.this_log ? "a (this log)" : "the estimate's"}};
+  const auto& names = pipeline::watch_term_names();
+  for (int i = 0; i < pipeline::kTerms13; ++i) {
+    const auto n = names[static_cast<std::size_t>(i)];
+    j["terms"][n] = {{"value", std::isfinite(r.value[i]) ? nlohmann::json(r.value[i]) : nullptr},
+                     {"sigma", std::isfinite(r.sigma[i]) ? nlohmann::json(r.sigma[i]) : nullptr}};
+  }
+  j["events"] = nlohmann::ordered_json::array();
+  for (const auto& e : events) j["events"].push_back(e.text);
+  return j;
+}
+
+/// The log read again (--follow), or nullopt where it cannot be read as it is now.
+std::optional<logs::VehicleLog> reread(const Options& o, const logs::LogOptions& lo) {
+  try {
+    return logs::read_log(o.calib, lo);
+  } catch (const DataError& e) {
+    spdlog::debug("--follow: {} not readable yet: {}", o.calib, e.what());
+    return std::nullopt;
+  }
+}
+
+/// The log as it is now; with --follow, read again every --poll-s until it can be read, for at
+/// most --idle-s (then its error).
+std::optional<logs::VehicleLog> first_read(const Options& o, const logs::LogOptions& lo,
+                                           std::chrono::steady_clock::time_point began) {
+  if (!o.follow) return logs::read_log(o.calib, lo);
+  for (;;) {
+    if (auto log = reread(o, lo)) return log;
+    if (std::chrono::steady_clock::now() - began > std::chrono::duration<double>(o.idle_s))
+      return logs::read_log(o.calib, lo);  // its error names what is wrong
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.poll_s));
+  }
+}
+
+/// The growing window: the log read again (--follow) until it holds the next window, or has not
+/// grown for --idle-s.
+struct Follower {
+  const Options& o;
+  const logs::LogOptions& lo;
+  std::optional<logs::VehicleLog>& cal;
+  pipeline::LogEstimator& estimator;
+  std::chrono::steady_clock::time_point last_growth;
+  std::size_t last_size = 0;
+
+  /// The window of length t from --calib-start-s; nullopt where the log ends before it.
+  std::optional<logs::StreamWindow> window(double t) {
+    for (;;) {
+      try {
+        return estimator.read_window(o.calib_start_s, t);
+      } catch (const DataError& e) {
+        if (!o.follow || std::chrono::steady_clock::now() - last_growth >
+                             std::chrono::duration<double>(o.idle_s)) {
+          spdlog::info("{}: no window of {:g} s ({}): the watch ends at {:g} s", cal->source, t,
+                       e.what(), t - o.every_s);
+          return std::nullopt;
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::duration<double>(o.poll_s));
+      if (auto again = reread(o, lo); again && again->size() != last_size) {
+        last_size = again->size();
+        last_growth = std::chrono::steady_clock::now();
+        cal = std::move(again);
+        estimator.set_log(*cal);
+      }
+    }
+  }
+};
+
+/// What the run gave: targets, when each was met, the series.
+nlohmann::ordered_json summary_json(const Options& o, const logs::VehicleLog& cal,
+                                    const pipeline::TargetTracker& tracker,
+                                    const std::vector<nlohmann::ordered_json>& reports) {
+  nlohmann::ordered_json s;
+  s["protocol"] = kProtocol;
+  s["log"] = cal.source;
+  s["method"] = o.method;
+  s["start_s"] = o.calib_start_s;
+  s["every_s"] = o.every_s;
+  s["body_frame"] = logs::body_frame_name(cal.body_frame);
+  s["dvl_axes"] = cal.dvl_axes;
+  const auto& names = pipeline::watch_term_names();
+  const auto& units = pipeline::watch_term_units();
+  for (std::size_t j = 0; j < tracker.targets().targets.size(); ++j) {
+    const auto [i, target] = tracker.targets().targets[j];
+    const auto& first = tracker.first_met_s()[j];
+    s["targets"].push_back({{"term", names[static_cast<std::size_t>(i)]},
+                            {"sigma", target},
+                            {"unit", units[static_cast<std::size_t>(i)]},
+                            {"reached_at_s", first ? nlohmann::json(*first) : nullptr}});
+  }
+  s["complete"] = tracker.complete();
+  s["windows_s"] = reports.empty() ? 0.0 : reports.back()["t_s"].get<double>();
+  s["reports"] = reports;
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ConfigBinder cfg(
+      "dvl_watch: the DVL's estimate and sigmas as a log's data arrive, and when "
+      "each term reaches its target");
+  Options o;
+  bind(cfg, o);
+  return run_tool(cfg, argc, argv, [&] {
+    cfg.apply();
+    check_options(o);
+    const pipeline::TermTargets targets = pipeline::parse_targets(o.targets, "--targets");
+    pipeline::set_torch_threads(o.threads);
+    const logs::LogOptions lo = o.log.options();
+    if (pipeline::uses_networks(o.method)) {
+      const std::string models = kPretrainedModels;
+      if (!cfg.given("resalign"))
+        o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
+      if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
+    }
+    const auto began = std::chrono::steady_clock::now();
+    std::optional<logs::VehicleLog> cal = first_read(o, lo, began);
+    pipeline::LogEstimatorOptions eo;
+    eo.method = o.method, eo.sensor = o.sensor, eo.resalign = o.resalign, eo.dcnet = o.dcnet;
+    eo.install = o.install, eo.mounting = o.mounting, eo.rate_hz = o.rate_hz;
+    eo.max_gap_s = o.max_gap_s;
+    pipeline::LogEstimator estimator(*cal, eo);
+    const auto& net = estimator.networks();
+    // Reports at multiples of --every-s, the first where the networks' window fits.
+    const double first =
+        o.first_s > 0 ? o.first_s
+        : net ? std::max(1.0, std::ceil(net->window() / estimator.rate_hz() / o.every_s - 1e-9)) *
+                    o.every_s
+              : o.every_s;
+    spdlog::info(
+        "{}: watching from {:g} s, a report every {:g} s of data from a window of {:g} s; "
+        "targets {}",
+        cal->source, o.calib_start_s, o.every_s, first, o.targets);
+
+    pipeline::TargetTracker tracker(targets);
+    std::vector<nlohmann::ordered_json> reports;
+    Follower follower{o, lo, cal, estimator, began, cal->size()};
+    for (int k = 0;; ++k) {
+      const double t = first + k * o.every_s;
+      if (o.max_s > 0 && t > o.max_s + 1e-9) break;
+      std::optional<logs::StreamWindow> win = follower.window(t);
+      if (!win) break;
+      if (o.pace > 0)  // the data of t seconds is there t / pace seconds after the start
+        std::this_thread::sleep_until(began + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                  std::chrono::duration<double>(t / o.pace)));
+      estimator.check_window(*win, t, k == 0);
+      const auto fit = estimator.estimate(std::move(*win), o.calib_start_s, t);
+      const pipeline::TermReading r =
+          pipeline::read_terms(pipeline::as_logged(fit.correction, *cal));
+      const auto events = tracker.update(t, r);
+      for (const auto& e : events) spdlog::info("{}", e.text);
+      reports.push_back(report_json(t, static_cast<std::size_t>(fit.window.dvl.rows()), r, events));
+      std::printf("%s\n", reports.back().dump().c_str());
+      std::fflush(stdout);
+      if (o.stop_when_complete && tracker.complete()) break;
+    }
+    if (reports.empty())
+      throw DataError(cal->source, 0, 0,
+                      fmt::format("expected a window of at least {:g} s from {:g} s, the log holds "
+                                  "none",
+                                  first, o.calib_start_s));
+    for (std::size_t j = 0; j < targets.targets.size(); ++j)
+      if (!tracker.first_met_s()[j])
+        spdlog::info(
+            "{}: not reached within the log ({:g} s)",
+            pipeline::watch_term_names()[static_cast<std::size_t>(targets.targets[j].first)],
+            reports.back()["t_s"].get<double>());
+    if (!o.out.empty()) {
+      OutputSet outputs;
+      outputs.add(std::filesystem::path(o.out) / "watch.jsonl", [&](std::ostream& f) {
+        for (const auto& r : reports) f << r.dump() << "\n";
+      });
+      const auto summary = summary_json(o, *cal, tracker, reports);
+      outputs.add(std::filesystem::path(o.out) / "watch.json",
+                  [&](std::ostream& f) { f << summary.dump(1) << "\n"; });
+      outputs.commit();
+      spdlog::info("wrote {}/watch.json and watch.jsonl ({} reports)", o.out, reports.size());
+    }
+  });
+}

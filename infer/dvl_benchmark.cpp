@@ -32,7 +32,7 @@ namespace {
 struct Options {
   std::string calib = "7", etcs = shipped_default(kPaperEtcs), eval = "2,8,9,10", methods,
               out = "report", base = "dvl", models_dir = shipped_default(kPretrainedModels),
-              seed_models, sensor, install = "none";
+              seed_models, sensor, install = "none", targets = "yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1";
   eval::BenchmarkOptions run;
   int seed = 1, threads = default_threads(), consistency_draws = 0, consistency_repeats = 2;
   std::vector<double> sweep_windows;
@@ -95,6 +95,10 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.option("--sweep-window-s", o.sweep_windows,
              "also run every method at these calibration window lengths [s] (sweep.md, "
              "sweep.json)");
+  cfg.bind("targets", o.targets,
+           "--sweep-window-s: the time to target of each method (sweep_targets.json, sweep.md), "
+           "NAME=SIGMA comma-separated as dvl_watch's: roll, pitch, yaw [deg], k_x, k_y, k_z [%], "
+           "b_x, b_y, b_z [mm/s]");
   cfg.flag("--quiet", o.quiet, "do not print the table");
 }
 
@@ -268,6 +272,7 @@ int main(int argc, char** argv) {
   bind(cfg, o);
   return run_tool(cfg, argc, argv, [&] {
     cfg.apply();
+    pipeline::parse_targets(o.targets, "--targets");  // a bad --targets fails before the run
     if (o.seed < 0)
       throw ConfigError("--seed: expected a non-negative integer, got " + std::to_string(o.seed));
     if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
@@ -328,7 +333,8 @@ int main(int argc, char** argv) {
     std::string sweep_md;
     if (!o.sweep_windows.empty()) {
       const auto sweep = run_sweep(bench, o, profile, table, trajs);
-      eval::write_sweep(outputs, o.out, sweep, o.run.methods);
+      eval::write_sweep(outputs, o.out, sweep, o.run.methods,
+                        pipeline::parse_targets(o.targets, "--targets"));
       sweep_md = eval::sweep_markdown(sweep, o.run.methods);
     }
     outputs.commit();

@@ -94,23 +94,6 @@ void check_options(Options& o) {
     throw ConfigError("--first-s, --max-s, --pace, --idle-s: expected values >= 0; --poll-s: > 0");
 }
 
-/// One report: the window's length and samples, each term's value and sigma, the events.
-nlohmann::ordered_json report_json(double t_s, std::size_t samples, const pipeline::TermReading& r,
-                                   const std::vector<pipeline::WatchEvent>& events) {
-  nlohmann::ordered_json j{{"t_s", t_s},
-                           {"samples", samples},
-                           {"sigma", r.this_log ? "a (this log)" : "the estimate's"}};
-  const auto& names = pipeline::watch_term_names();
-  for (int i = 0; i < pipeline::kTerms13; ++i) {
-    const auto n = names[static_cast<std::size_t>(i)];
-    j["terms"][n] = {{"value", std::isfinite(r.value[i]) ? nlohmann::json(r.value[i]) : nullptr},
-                     {"sigma", std::isfinite(r.sigma[i]) ? nlohmann::json(r.sigma[i]) : nullptr}};
-  }
-  j["events"] = nlohmann::ordered_json::array();
-  for (const auto& e : events) j["events"].push_back(e.text);
-  return j;
-}
-
 /// The log read again (--follow), or nullopt where it cannot be read as it is now.
 std::optional<logs::VehicleLog> reread(const Options& o, const logs::LogOptions& lo) {
   try {
@@ -168,34 +151,6 @@ struct Follower {
   }
 };
 
-/// What the run gave: targets, when each was met, the series.
-nlohmann::ordered_json summary_json(const Options& o, const logs::VehicleLog& cal,
-                                    const pipeline::TargetTracker& tracker,
-                                    const std::vector<nlohmann::ordered_json>& reports) {
-  nlohmann::ordered_json s;
-  s["protocol"] = kProtocol;
-  s["log"] = cal.source;
-  s["method"] = o.method;
-  s["start_s"] = o.calib_start_s;
-  s["every_s"] = o.every_s;
-  s["body_frame"] = logs::body_frame_name(cal.body_frame);
-  s["dvl_axes"] = cal.dvl_axes;
-  const auto& names = pipeline::watch_term_names();
-  const auto& units = pipeline::watch_term_units();
-  for (std::size_t j = 0; j < tracker.targets().targets.size(); ++j) {
-    const auto [i, target] = tracker.targets().targets[j];
-    const auto& first = tracker.first_met_s()[j];
-    s["targets"].push_back({{"term", names[static_cast<std::size_t>(i)]},
-                            {"sigma", target},
-                            {"unit", units[static_cast<std::size_t>(i)]},
-                            {"reached_at_s", first ? nlohmann::json(*first) : nullptr}});
-  }
-  s["complete"] = tracker.complete();
-  s["windows_s"] = reports.empty() ? 0.0 : reports.back()["t_s"].get<double>();
-  s["reports"] = reports;
-  return s;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -223,47 +178,35 @@ int main(int argc, char** argv) {
     eo.install = o.install, eo.mounting = o.mounting, eo.rate_hz = o.rate_hz;
     eo.max_gap_s = o.max_gap_s;
     pipeline::LogEstimator estimator(*cal, eo);
-    const auto& net = estimator.networks();
-    // Reports at multiples of --every-s, the first where the networks' window fits.
-    const double first =
-        o.first_s > 0 ? o.first_s
-        : net ? std::max(1.0, std::ceil(net->window() / estimator.rate_hz() / o.every_s - 1e-9)) *
-                    o.every_s
-              : o.every_s;
-    spdlog::info(
-        "{}: watching from {:g} s, a report every {:g} s of data from a window of {:g} s; "
-        "targets {}",
-        cal->source, o.calib_start_s, o.every_s, first, o.targets);
-
-    pipeline::TargetTracker tracker(targets);
-    std::vector<nlohmann::ordered_json> reports;
+    pipeline::WatchOptions wo;
+    wo.start_s = o.calib_start_s, wo.first_s = o.first_s, wo.every_s = o.every_s;
+    wo.max_s = o.max_s, wo.stop_when_complete = o.stop_when_complete;
+    spdlog::info("{}: watching from {:g} s, a report every {:g} s of data; targets {}", cal->source,
+                 o.calib_start_s, o.every_s, o.targets);
     Follower follower{o, lo, cal, estimator, began, cal->size()};
-    for (int k = 0;; ++k) {
-      const double t = first + k * o.every_s;
-      if (o.max_s > 0 && t > o.max_s + 1e-9) break;
-      std::optional<logs::StreamWindow> win = follower.window(t);
-      if (!win) break;
-      if (o.pace > 0)  // the data of t seconds is there t / pace seconds after the start
-        std::this_thread::sleep_until(began + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                  std::chrono::duration<double>(t / o.pace)));
-      estimator.check_window(*win, t, k == 0);
-      const auto fit = estimator.estimate(std::move(*win), o.calib_start_s, t);
-      const pipeline::TermReading r =
-          pipeline::read_terms(pipeline::as_logged(fit.correction, *cal));
-      const auto events = tracker.update(t, r);
-      for (const auto& e : events) spdlog::info("{}", e.text);
-      reports.push_back(report_json(t, static_cast<std::size_t>(fit.window.dvl.rows()), r, events));
-      std::printf("%s\n", reports.back().dump().c_str());
-      std::fflush(stdout);
-      if (o.stop_when_complete && tracker.complete()) break;
-    }
+    const auto run = pipeline::watch_log(
+        estimator, wo, targets,
+        [&](double t) {
+          auto win = follower.window(t);
+          if (win && o.pace > 0)  // the data of t seconds is there t / pace seconds after the start
+            std::this_thread::sleep_until(began +
+                                          std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                              std::chrono::duration<double>(t / o.pace)));
+          return win;
+        },
+        [](const nlohmann::ordered_json& report, const std::vector<pipeline::WatchEvent>& events) {
+          for (const auto& e : events) spdlog::info("{}", e.text);
+          std::printf("%s\n", report.dump().c_str());
+          std::fflush(stdout);
+        });
+    const auto& reports = run.reports;
     if (reports.empty())
       throw DataError(cal->source, 0, 0,
                       fmt::format("expected a window of at least {:g} s from {:g} s, the log holds "
                                   "none",
-                                  first, o.calib_start_s));
+                                  run.first_s, o.calib_start_s));
     for (std::size_t j = 0; j < targets.targets.size(); ++j)
-      if (!tracker.first_met_s()[j])
+      if (!run.tracker.first_met_s()[j])
         spdlog::info(
             "{}: not reached within the log ({:g} s)",
             pipeline::watch_term_names()[static_cast<std::size_t>(targets.targets[j].first)],
@@ -273,7 +216,8 @@ int main(int argc, char** argv) {
       outputs.add(std::filesystem::path(o.out) / "watch.jsonl", [&](std::ostream& f) {
         for (const auto& r : reports) f << r.dump() << "\n";
       });
-      const auto summary = summary_json(o, *cal, tracker, reports);
+      auto summary = run.summary(estimator, wo);
+      summary["protocol"] = kProtocol;
       outputs.add(std::filesystem::path(o.out) / "watch.json",
                   [&](std::ostream& f) { f << summary.dump(1) << "\n"; });
       outputs.commit();

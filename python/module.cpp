@@ -17,6 +17,7 @@
 #include "dvlinit/logs/read.hpp"
 #include "dvlinit/logs/streams.hpp"
 #include "dvlinit/pipeline/initialize.hpp"
+#include "dvlinit/pipeline/log_estimator.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 
 namespace py = pybind11;
@@ -237,6 +238,38 @@ py::dict calibration_window(const std::string& path, const logs::LogOptions& opt
 
 }  // namespace
 
+/// dvlinit.watch: dvl_watch's run over a log (no --follow, no pacing), its watch.json as a dict.
+py::dict watch(const std::string& path, const logs::LogOptions& options,
+               const pipeline::WatchOptions& wo, const std::string& targets_text,
+               const std::string& method, const std::string& sensor, const std::string& model_dir,
+               const std::string& install) {
+  const pipeline::TermTargets targets = pipeline::parse_targets(targets_text, "targets");
+  nlohmann::ordered_json summary;
+  {
+    py::gil_scoped_release release;
+    const logs::VehicleLog log = logs::read_log(path, options);
+    pipeline::LogEstimatorOptions eo;
+    eo.method = pipeline::window_method(method, "method");
+    eo.sensor = sensor;
+    eo.install = install;
+    if (pipeline::uses_networks(eo.method)) {
+      const std::filesystem::path dir = model_dir.empty()
+                                            ? shipped_path(kPretrainedModels, "model_dir")
+                                            : std::filesystem::path(model_dir);
+      eo.resalign = (dir / "resalignnet.pt").string();
+      eo.dcnet = (dir / "dcnet.pt").string();
+    }
+    const pipeline::LogEstimator estimator(log, eo);
+    const auto run = pipeline::watch_log(estimator, wo, targets);
+    if (run.reports.empty())
+      throw DataError(path, 0, 0,
+                      "watch: the log holds no window of " + std::to_string(run.first_s) +
+                          " s from " + std::to_string(wo.start_s) + " s");
+    summary = run.summary(estimator, wo);
+  }
+  return to_python(summary);
+}
+
 PYBIND11_MODULE(_dvlinit, m) {
   m.doc() = "dvlinit's compiled core (use the package dvlinit)";
   pipeline::set_torch_threads(default_threads());
@@ -269,6 +302,20 @@ PYBIND11_MODULE(_dvlinit, m) {
     return calibration_window(
         path, log_options(dvl_topic, ref_topic, imu_topic, dvl_frame, body_frame, csv_map, data),
         rate_hz, start_s, window_s);
+  });
+  m.def("watch", [](const std::string& path, const std::string& dvl_topic,
+                    const std::string& ref_topic, const std::string& imu_topic,
+                    const std::string& dvl_frame, const std::string& body_frame,
+                    const std::string& csv_map, const std::string& data, double start_s,
+                    double first_s, double every_s, double max_s, const std::string& targets,
+                    const std::string& method, const std::string& sensor,
+                    const std::string& model_dir, const std::string& install) {
+    pipeline::WatchOptions wo;
+    wo.start_s = start_s, wo.first_s = first_s, wo.every_s = every_s, wo.max_s = max_s;
+    if (!(every_s > 0)) throw py::value_error("dvlinit: every_s: expected a value > 0");
+    return watch(path,
+                 log_options(dvl_topic, ref_topic, imu_topic, dvl_frame, body_frame, csv_map, data),
+                 wo, targets, method, sensor, model_dir, install);
   });
   m.def("set_threads", [](int n) {
     if (n < 1)

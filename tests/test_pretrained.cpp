@@ -305,7 +305,7 @@ TEST_CASE("a sweep runs each window length with the networks trained for it",
                                  "' --sensor akit --repeats 1 --etcs '" +
                                  (kSource / "configs" / "etc_paper.toml").string() +
                                  "' --methods physics,full,seed_full --sweep-window-s 5,10,50 "
-                                 "--threads 1 --quiet --out " +
+                                 "--targets yaw=0.93,pitch=0.01 --threads 1 --quiet --out " +
                                  (dir.path / "r").string(),
                              &out) == 0);
   const auto sweep = read_json(dir.path / "r" / "sweep.json");
@@ -328,6 +328,24 @@ TEST_CASE("a sweep runs each window length with the networks trained for it",
   // A shorter window knows less: full's median yaw sigma shrinks with the length.
   CHECK(sweep[0]["median_sigma"]["full"]["yaw_deg"].get<double>() >
         sweep[2]["median_sigma"]["full"]["yaw_deg"].get<double>());
+  // Time to target: the shortest window whose median sigma is within it, read here from
+  // sweep.json (yaw 0.93 deg: 10 s when written, between the 5 s and 10 s medians); pitch
+  // 0.01 deg is within none; seed_full states no sigma.
+  const auto targets = read_json(dir.path / "r" / "sweep_targets.json");
+  for (const char* row : {"physics", "full"}) {
+    INFO(row);
+    nlohmann::json first = nullptr;
+    for (const auto& p : sweep)
+      if (p["median_sigma"][row]["yaw_deg"].get<double>() <= 0.93) {
+        first = p["window_s"];
+        break;
+      }
+    CHECK(targets["methods"][row]["yaw"] == first);
+    CHECK(targets["methods"][row]["pitch"].is_null());
+  }
+  CHECK(targets["methods"]["seed_full"]["yaw"] == "no sigma");
+  CHECK_THAT(dvlinit::test::read_file(dir.path / "r" / "sweep.md"),
+             Contains("## Time to target [s]"));
 }
 
 TEST_CASE("end to end on a simulated vehicle no training used: full at the oracle's floor",

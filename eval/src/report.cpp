@@ -664,12 +664,103 @@ std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
   return md.str();
 }
 
+nlohmann::ordered_json sweep_targets_json(const std::vector<SweepPoint>& sweep,
+                                          const std::vector<std::string>& methods,
+                                          const pipeline::TermTargets& targets) {
+  // watch term index -> median_sigmas' key and the factor to the watch's unit.
+  static const char* keys[9] = {"roll_deg", "pitch_deg", "yaw_deg", "k_x",    "k_y",
+                                "k_z",      "b_x_mps",   "b_y_mps", "b_z_mps"};
+  static const double scale[9] = {1, 1, 1, 100, 100, 100, 1000, 1000, 1000};
+  const auto& names = pipeline::watch_term_names();
+  const auto& units = pipeline::watch_term_units();
+  nlohmann::ordered_json j;
+  j["targets"] = nlohmann::ordered_json::array();
+  for (const auto& [i, sigma] : targets.targets)
+    if (i < 9)
+      j["targets"].push_back({{"term", names[static_cast<std::size_t>(i)]},
+                              {"sigma", sigma},
+                              {"unit", units[static_cast<std::size_t>(i)]}});
+  double longest = 0.0;
+  for (const auto& p : sweep) longest = std::max(longest, p.window_s);
+  j["longest_s"] = longest;
+  j["sigma"] = "median over the ETCs and repeats of sigma (b), the estimate's own";
+  std::vector<SweepPoint const*> by_length;
+  for (const auto& p : sweep) by_length.push_back(&p);
+  std::sort(by_length.begin(), by_length.end(),
+            [](const SweepPoint* a, const SweepPoint* b) { return a->window_s < b->window_s; });
+  for (const auto& m : methods) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::object();
+    bool truth = false;
+    for (const auto& [i, target] : targets.targets) {
+      if (i >= 9) continue;
+      nlohmann::ordered_json first = "no sigma";  // until a window states one
+      for (const SweepPoint* p : by_length) {
+        const auto s = median_sigmas(p->result, m)[keys[i]];
+        if (s.is_null()) continue;
+        if (first.is_string()) first = nullptr;
+        if (s.get<double>() == 0.0) truth = true;
+        if (scale[i] * s.get<double>() <= target) {
+          first = p->window_s;
+          break;
+        }
+      }
+      row[names[static_cast<std::size_t>(i)]] = first;
+    }
+    // A row that knows the truth (the oracle) states a sigma of 0: no time to target to judge.
+    j["methods"][m] = truth ? nlohmann::ordered_json("sigma 0: the truth") : row;
+  }
+  return j;
+}
+
+namespace {
+
+/// The Markdown table of sweep_targets_json.
+std::string sweep_targets_markdown(const nlohmann::ordered_json& t,
+                                   const std::vector<std::string>& methods) {
+  std::ostringstream md;
+  md << "\n## Time to target [s]\n\nThe shortest window whose median sigma (b) is within the "
+        "target; `not within the sweep` where none of its windows (up to "
+     << t["longest_s"].get<double>() << " s) is.\n\n| method |";
+  for (const auto& x : t["targets"])
+    md << ' ' << x["term"].get<std::string>() << " " << x["sigma"].get<double>() << ' '
+       << x["unit"].get<std::string>() << " |";
+  md << "\n|---|";
+  for (std::size_t k = 0; k < t["targets"].size(); ++k) md << "---|";
+  md << '\n';
+  for (const auto& m : methods) {
+    md << "| " << m << " |";
+    if (t["methods"][m].is_string()) {
+      md << " " << t["methods"][m].get<std::string>() << " |";
+      for (std::size_t k = 1; k < t["targets"].size(); ++k) md << " |";
+      md << '\n';
+      continue;
+    }
+    for (const auto& x : t["targets"]) {
+      const auto& v = t["methods"][m][x["term"].get<std::string>()];
+      md << ' '
+         << (v.is_null()     ? std::string("not within the sweep")
+             : v.is_string() ? v.get<std::string>()
+                             : fmt(v.get<double>(), 0))
+         << " |";
+    }
+    md << '\n';
+  }
+  return md.str();
+}
+
+}  // namespace
+
 void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
-                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods) {
+                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods,
+                 const pipeline::TermTargets& targets) {
   check_output_dir(dir);
+  const auto to_target = sweep_targets_json(sweep, methods, targets);
   const std::string json_text = sweep_json(sweep).dump(2) + "\n",
-                    md = sweep_markdown(sweep, methods);
+                    targets_text = to_target.dump(2) + "\n",
+                    md =
+                        sweep_markdown(sweep, methods) + sweep_targets_markdown(to_target, methods);
   outputs.add(dir / "sweep.json", [&](std::ostream& out) { out << json_text; });
+  outputs.add(dir / "sweep_targets.json", [&](std::ostream& out) { out << targets_text; });
   outputs.add(dir / "sweep.md", [&](std::ostream& out) { out << md; });
 }
 

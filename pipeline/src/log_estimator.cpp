@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
+
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/so3.hpp"
 #include "dvlinit/pipeline/initialize.hpp"
@@ -107,6 +109,90 @@ LogEstimate LogEstimator::estimate(logs::StreamWindow win, double start_s, doubl
   }
   out.window = std::move(win);
   return out;
+}
+
+namespace {
+
+/// One report: the window's length and samples, each term's value and sigma, the events.
+nlohmann::ordered_json report_json(double t_s, std::size_t samples, const TermReading& r,
+                                   const std::vector<WatchEvent>& events) {
+  nlohmann::ordered_json j{{"t_s", t_s},
+                           {"samples", samples},
+                           {"sigma", r.this_log ? "a (this log)" : "the estimate's"}};
+  const auto& names = watch_term_names();
+  for (int i = 0; i < kTerms13; ++i) {
+    const auto n = names[static_cast<std::size_t>(i)];
+    auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+    j["terms"][n] = {{"value", number(r.value[i])}, {"sigma", number(r.sigma[i])}};
+  }
+  j["events"] = nlohmann::ordered_json::array();
+  for (const auto& e : events) j["events"].push_back(e.text);
+  return j;
+}
+
+}  // namespace
+
+nlohmann::ordered_json WatchRun::summary(const LogEstimator& estimator,
+                                         const WatchOptions& o) const {
+  const logs::VehicleLog& cal = estimator.log();
+  nlohmann::ordered_json s;
+  s["log"] = cal.source;
+  s["method"] = estimator.options().method;
+  s["start_s"] = o.start_s;
+  s["first_s"] = first_s;
+  s["every_s"] = o.every_s;
+  s["body_frame"] = logs::body_frame_name(cal.body_frame);
+  s["dvl_axes"] = cal.dvl_axes;
+  const auto& names = watch_term_names();
+  const auto& units = watch_term_units();
+  s["targets"] = nlohmann::ordered_json::array();
+  for (std::size_t j = 0; j < tracker.targets().targets.size(); ++j) {
+    const auto [i, target] = tracker.targets().targets[j];
+    const auto& first = tracker.first_met_s()[j];
+    s["targets"].push_back({{"term", names[static_cast<std::size_t>(i)]},
+                            {"sigma", target},
+                            {"unit", units[static_cast<std::size_t>(i)]},
+                            {"reached_at_s", first ? nlohmann::json(*first) : nullptr}});
+  }
+  s["complete"] = tracker.complete();
+  s["windows_s"] = reports.empty() ? 0.0 : reports.back()["t_s"].get<double>();
+  s["reports"] = reports;
+  return s;
+}
+
+WatchRun watch_log(const LogEstimator& estimator, const WatchOptions& o, const TermTargets& targets,
+                   const WindowSource& next_window, const ReportSink& on_report) {
+  WatchRun run{{}, TargetTracker(targets), 0.0};
+  const auto& net = estimator.networks();
+  // Reports at multiples of every_s, the first where the networks' window fits.
+  run.first_s =
+      o.first_s > 0 ? o.first_s
+      : net ? std::max(1.0, std::ceil(net->window() / estimator.rate_hz() / o.every_s - 1e-9)) *
+                  o.every_s
+            : o.every_s;
+  auto window = [&](double t) -> std::optional<logs::StreamWindow> {
+    if (next_window) return next_window(t);
+    try {
+      return estimator.read_window(o.start_s, t);
+    } catch (const DataError&) {
+      return std::nullopt;
+    }
+  };
+  for (int k = 0;; ++k) {
+    const double t = run.first_s + k * o.every_s;
+    if (o.max_s > 0 && t > o.max_s + 1e-9) break;
+    std::optional<logs::StreamWindow> win = window(t);
+    if (!win) break;
+    estimator.check_window(*win, t, k == 0);
+    const auto fit = estimator.estimate(std::move(*win), o.start_s, t);
+    const TermReading r = read_terms(as_logged(fit.correction, estimator.log()));
+    const auto events = run.tracker.update(t, r);
+    run.reports.push_back(
+        report_json(t, static_cast<std::size_t>(fit.window.dvl.rows()), r, events));
+    if (on_report) on_report(run.reports.back(), events);
+    if (o.stop_when_complete && run.tracker.complete()) break;
+  }
+  return run;
 }
 
 }  // namespace dvlinit::pipeline

@@ -21,7 +21,7 @@ import numpy as np
 from ._dvlinit import ConfigError, DataError, set_threads, data_dir  # noqa: F401
 from . import _dvlinit
 
-__all__ = ["initialize", "correct", "read_log", "calibration_window", "methods", "set_threads",
+__all__ = ["initialize", "correct", "read_log", "calibration_window", "watch", "methods", "set_threads",
            "data_dir", "DataError", "ConfigError"]
 
 def methods():
@@ -99,3 +99,18 @@ def calibration_window(path, start_s=0.0, window_s=25.0, rate_hz=None, dvl_topic
                                                              dvl_frame, body_frame, csv_map, data),
                                        0.0 if rate_hz is None else float(rate_hz),
                                        float(start_s), float(window_s))
+
+
+def watch(path, every_s=5.0, targets="yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1", method="full",
+          sensor=None, model_dir=None, install="auto", start_s=0.0, first_s=0.0, max_s=0.0,
+          dvl_topic="/dvl/twist", ref_topic="/nav/odom", imu_topic=None, dvl_frame=None,
+          body_frame="flu", csv_map=None, data=None):
+    """dvl_watch on a log (PROTOCOL section 6): every every_s of data, dvl_infer's estimate of the
+    window from start_s to there, and when each term's sigma (sigma (a), this log's installation)
+    reaches its target ("NAME=SIGMA,...": roll, pitch, yaw [deg], k_* [%], b_* [mm/s], dt [s],
+    l_* [m]). Returns watch.json as a dict: log, method, targets (term, sigma, unit, reached_at_s
+    or None), complete, reports (t_s, samples, sigma, terms {name: {value, sigma}}, events)."""
+    return _dvlinit.watch(str(path), *_log_args(dvl_topic, ref_topic, imu_topic, dvl_frame,
+                                                body_frame, csv_map, data),
+                          float(start_s), float(first_s), float(every_s), float(max_s),
+                          str(targets), str(method), sensor or "", model_dir or "", str(install))

@@ -135,6 +135,38 @@ class Against(unittest.TestCase):
                                                ["--install", install]))
 
 
+class Watch(unittest.TestCase):
+    """dvlinit.watch against dvl_watch on the same log: the same reports and targets' times."""
+
+    def test_watch_equals_the_tool(self):
+        with tempfile.TemporaryDirectory() as d:
+            t, ref, dvl = simulated_window(seed=8, n=120)
+            path = os.path.join(d, "log.csv")
+            write_csv(path, t, ref, dvl)
+            cmd = [os.path.join(BIN_DIR, "dvl_watch"), "--calib", path, "--method", "physics",
+                   "--every-s", "20", "--targets", "yaw=0.3,pitch=0.3", "--threads", "1",
+                   "--out", os.path.join(d, "w")]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            with open(os.path.join(d, "w", "watch.json")) as f:
+                cli = json.load(f)
+            py = dvlinit.watch(path, every_s=20, targets="yaw=0.3,pitch=0.3", method="physics")
+            self.assertEqual(len(py["reports"]), len(cli["reports"]))
+            self.assertEqual(len(py["reports"]), 6)  # 20, 40, ..., 120 s of a 120.3 s log
+            for a, b in zip(py["reports"], cli["reports"]):
+                self.assertEqual(a["t_s"], b["t_s"])
+                for term, v in b["terms"].items():
+                    for key in ("value", "sigma"):
+                        if v[key] is None:
+                            self.assertIsNone(a["terms"][term][key], term)
+                        else:
+                            self.assertAlmostEqual(a["terms"][term][key], v[key], delta=1e-9 * max(1, abs(v[key])))
+            self.assertEqual([x["reached_at_s"] for x in py["targets"]],
+                             [x["reached_at_s"] for x in cli["targets"]])
+            with self.assertRaises(dvlinit.ConfigError):
+                dvlinit.watch(path, targets="heading=0.1", method="physics")
+
+
 class Fields(unittest.TestCase):
     def setUp(self):
         _, self.ref, self.dvl = simulated_window()

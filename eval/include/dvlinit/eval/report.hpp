@@ -10,6 +10,7 @@
 
 #include "dvlinit/core/output_set.hpp"
 #include "dvlinit/eval/benchmark.hpp"
+#include "dvlinit/pipeline/watch.hpp"
 
 namespace dvlinit::eval {
 
@@ -47,8 +48,17 @@ nlohmann::ordered_json sweep_json(const std::vector<SweepPoint>& sweep);
 /// The Markdown table of the sweep.
 std::string sweep_markdown(const std::vector<SweepPoint>& sweep,
                            const std::vector<std::string>& methods);
-/// Adds sweep.json and sweep.md in dir to outputs.
+/// Time to target (issue 40): per method and target (pipeline/watch.hpp's terms and units), the
+/// shortest window of the sweep whose median sigma (over ETCs and repeats; sigma (b), the
+/// estimate's own) is within the target, null where none is ("not within the sweep"; the longest
+/// window is `longest_s`), as {targets: [{term, sigma, unit}], longest_s, methods: {m: {term:
+/// window_s | null}}}. A term the sweep does not judge (dt, the lever arm) is absent.
+nlohmann::ordered_json sweep_targets_json(const std::vector<SweepPoint>& sweep,
+                                          const std::vector<std::string>& methods,
+                                          const pipeline::TermTargets& targets);
+/// Adds sweep.json, sweep_targets.json and sweep.md in dir to outputs.
 void write_sweep(OutputSet& outputs, const std::filesystem::path& dir,
-                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods);
+                 const std::vector<SweepPoint>& sweep, const std::vector<std::string>& methods,
+                 const pipeline::TermTargets& targets);
 
 }  // namespace dvlinit::eval

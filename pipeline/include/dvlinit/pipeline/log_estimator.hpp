@@ -4,13 +4,17 @@
 /// networks where the method uses them, the installation mode (--install auto | none | FILE), the
 /// window read from the log and checked against the prior, and its estimate; and that estimate
 /// for the vectors as the log gives them (PROTOCOL section 1).
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "dvlinit/logs/vehicle_log.hpp"
 #include "dvlinit/pipeline/apply_log.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "dvlinit/pipeline/watch.hpp"
 
 namespace dvlinit::pipeline {
 
@@ -47,6 +51,7 @@ class LogEstimator {
   bool auto_install() const { return auto_install_; }
   double rate_hz() const { return rate_hz_; }
   const LogEstimatorOptions& options() const { return options_; }
+  const logs::VehicleLog& log() const { return *cal_; }
 
   /// The window [start_s, start_s + window_s) of the log's valid data (after --install FILE's
   /// time offset), checked against the networks' rate and length (ConfigError naming
@@ -75,6 +80,34 @@ class LogEstimator {
   bool auto_install_ = false;
   double rate_hz_ = 0.0;
 };
+
+/// The estimate as the data arrives (dvl_watch, dvlinit.watch): reports at window lengths
+/// first_s, first_s + every_s, ... from start_s.
+struct WatchOptions {
+  double start_s = 0.0;
+  double first_s = 0.0;  ///< 0: the first multiple of every_s where the networks' window fits
+  double every_s = 5.0;
+  double max_s = 0.0;  ///< 0: until the log ends
+  bool stop_when_complete = false;
+};
+/// The reports of a watch (one JSON object each, PROTOCOL section 6: t_s, samples, sigma, terms,
+/// events) and its tracker.
+struct WatchRun {
+  std::vector<nlohmann::ordered_json> reports;
+  TargetTracker tracker;
+  double first_s = 0.0;
+  /// watch.json: the log, method, targets with the time each was met, complete, the reports.
+  nlohmann::ordered_json summary(const LogEstimator& estimator, const WatchOptions& o) const;
+};
+/// Runs a watch: each window from next_window(t) (nullopt: the log ends before t; default: the
+/// estimator's read_window, nullopt where the log holds no such window) checked and estimated
+/// as dvl_infer does, read as this log's terms (read_terms of its as_logged form), its events;
+/// on_report is called with each report and its events as they are made.
+using WindowSource = std::function<std::optional<logs::StreamWindow>(double t_s)>;
+using ReportSink =
+    std::function<void(const nlohmann::ordered_json& report, const std::vector<WatchEvent>&)>;
+WatchRun watch_log(const LogEstimator& estimator, const WatchOptions& o, const TermTargets& targets,
+                   const WindowSource& next_window = {}, const ReportSink& on_report = {});
 
 /// The profile with its nominal mounting replaced by the one the log states (mounting "auto"),
 /// with a warning where the two differ by more than the profile's prior range.

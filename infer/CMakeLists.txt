@@ -13,6 +13,8 @@ if(DVLINIT_WITH_TORCH)
                LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   dvlinit_tool(dvl_watch SOURCES dvl_watch.cpp
                LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
+  dvlinit_tool(dvl_plan SOURCES dvl_plan.cpp
+               LIBS dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   dvlinit_tool(dvl_consistency SOURCES dvl_consistency.cpp
                LIBS dvlinit::eval dvlinit::neural dvlinit::logs dvlinit::parameter_files)
   dvlinit_tool(dvl_align_eval SOURCES dvl_align_eval.cpp

@@ -30,6 +30,7 @@
 #include "dvlinit/pipeline/log_estimator.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "dvlinit/pipeline/plan.hpp"
 
 using namespace dvlinit;
 
@@ -176,6 +177,8 @@ nlohmann::ordered_json estimate_json(const Options& o, const logs::VehicleLog& c
         ros_transform(shown.T_d_to_b.value_or(Mat3::Identity()), logs::flu_frd() * lever_frd,
                       cal.body_frame_id, cal.dvl_frame_id, lever_known);
   }
+  est["advice"] = pipeline::advice_json(
+      corr, win, [&](const pipeline::Correction& c) { return pipeline::as_logged(c, cal); });
   est["observability"] = {{"singular_values", vec_json(obs.singular_values)},
                           {"ratio_21", obs.ratio_21},
                           {"rotation_observable", obs.rotation_observable},

@@ -30,21 +30,18 @@
 #include "dvlinit/pipeline/initialize.hpp"
 #include "dvlinit/pipeline/log_estimator.hpp"
 #include "dvlinit/pipeline/watch.hpp"
+#include "estimator_flags.hpp"
 
 using namespace dvlinit;
 
 namespace {
 
 struct Options {
-  std::string method = "full",
-              resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
-              dcnet = shipped_default(std::string(kPretrainedModels) + "/dcnet.pt"), calib, out,
-              install = "auto", sensor, mounting = "auto",
-              targets = "yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1";
+  std::string calib, out, targets = "yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1";
   double calib_start_s = 0.0, first_s = 0.0, every_s = 5.0, max_s = 0.0, pace = 0.0, poll_s = 1.0,
          idle_s = 10.0, rate_hz = 0.0, max_gap_s = 0.0;
   bool follow = false, stop_when_complete = false;
-  int threads = default_threads();
+  EstimatorFlags estimator;  // method, install, sensor, mounting, networks, threads
   LogFlags log;
 };
 
@@ -53,9 +50,6 @@ void bind(ConfigBinder& cfg, Options& o) {
            "the log to watch: TrajectoryN folder, trajectory id (with --data), CSV log with a "
            "reference, ROS 1 bag or ROS 2 log (MCAP, .db3, rosbag2 folder)");
   cfg.bind("out", o.out, "output folder: watch.jsonl and watch.json (none: stdout only)");
-  cfg.bind("method", o.method,
-           "full (default; the installation posterior with ResAlignNet fused in) | physics | "
-           "resalign | baseline, as dvl_infer");
   cfg.bind("targets", o.targets,
            "target sigmas, NAME=SIGMA comma-separated: roll, pitch, yaw [deg], k_x, k_y, k_z [%], "
            "b_x, b_y, b_z [mm/s], dt [s], l_x, l_y, l_z [m]");
@@ -74,21 +68,14 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("pace", o.pace,
            "play the log back at this multiple of its own pace (1: real time; 0: as fast as it "
            "reads)");
-  cfg.bind("install", o.install, "installation terms: auto (default), none or an install.json");
-  cfg.bind("sensor", o.sensor, "sensor profile (default: the one the log names, else generic)");
-  cfg.bind("mounting", o.mounting, "the prior's centre: auto (what the log states) or profile");
-  cfg.bind("resalign", o.resalign, "ResAlignNet TorchScript file");
-  cfg.bind("dcnet", o.dcnet, "DCNet TorchScript file");
   cfg.bind("rate_hz", o.rate_hz, "rate the window is resampled at (default: the models')");
   cfg.bind("max_gap_s", o.max_gap_s, "a longer step between DVL messages splits a span [s]");
-  cfg.bind("threads", o.threads, "intra-op threads (default: all cores)");
+  o.estimator.bind(cfg);
   bind_log_flags(cfg, o.log, "data folder for trajectory ids");
 }
 
 void check_options(Options& o) {
   if (o.calib.empty()) throw ConfigError("--calib: expected the log to watch");
-  o.method = pipeline::window_method(o.method, "--method");
-  if (o.threads < 1) throw ConfigError("--threads: expected at least 1");
   if (!(o.every_s > 0)) throw ConfigError("--every-s: expected a value > 0");
   if (o.first_s < 0 || o.max_s < 0 || o.pace < 0 || !(o.poll_s > 0) || o.idle_s < 0)
     throw ConfigError("--first-s, --max-s, --pace, --idle-s: expected values >= 0; --poll-s: > 0");
@@ -163,20 +150,12 @@ int main(int argc, char** argv) {
     cfg.apply();
     check_options(o);
     const pipeline::TermTargets targets = pipeline::parse_targets(o.targets, "--targets");
-    pipeline::set_torch_threads(o.threads);
+    pipeline::LogEstimatorOptions eo = o.estimator.options(cfg);
+    eo.rate_hz = o.rate_hz;
+    eo.max_gap_s = o.max_gap_s;
     const logs::LogOptions lo = o.log.options();
-    if (pipeline::uses_networks(o.method)) {
-      const std::string models = kPretrainedModels;
-      if (!cfg.given("resalign"))
-        o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
-      if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-    }
     const auto began = std::chrono::steady_clock::now();
     std::optional<logs::VehicleLog> cal = first_read(o, lo, began);
-    pipeline::LogEstimatorOptions eo;
-    eo.method = o.method, eo.sensor = o.sensor, eo.resalign = o.resalign, eo.dcnet = o.dcnet;
-    eo.install = o.install, eo.mounting = o.mounting, eo.rate_hz = o.rate_hz;
-    eo.max_gap_s = o.max_gap_s;
     pipeline::LogEstimator estimator(*cal, eo);
     pipeline::WatchOptions wo;
     wo.start_s = o.calib_start_s, wo.first_s = o.first_s, wo.every_s = o.every_s;

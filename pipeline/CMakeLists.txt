@@ -12,7 +12,7 @@ dvlinit_sanitize(dvlinit_install)
 
 dvlinit_library(pipeline
   SOURCES src/correction.cpp src/baseline.cpp src/uncertainty.cpp src/install_posterior.cpp
-          src/methods.cpp src/watch.cpp
+          src/methods.cpp src/watch.cpp src/plan.cpp
           src/apply_log.cpp src/sensor_profile.cpp src/fusion.cpp src/prior_check.cpp
   PUBLIC_LIBS dvlinit::noise dvlinit::install dvlinit::streams)
 dvlinit_sanitize(dvlinit_pipeline)

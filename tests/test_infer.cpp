@@ -631,3 +631,91 @@ TEST_CASE(
   CHECK(test::run(test::tool("dvl_watch") + common + "--targets heading=0.1", &out) != 0);
   CHECK_THAT(out, Contains("--targets: 'heading=0.1': expected NAME=SIGMA"));
 }
+
+TEST_CASE(
+    "dvl_plan: candidates ranked by the time to target, predicted against what the turn gives",
+    "[plan][infer]") {
+  // 100 s straight in a world current, then a 90 deg turn (dvl_simulate's square with a 100 s
+  // leg). dvl_plan on the first 100 s predicts each term's sigma (a) after each candidate; the
+  // turn's prediction is checked against dvl_infer on the first 135 s (the turn and its ramp),
+  // within 1/1.5-1.5 for yaw, pitch and k_x (scripts/plan_check.py measures 20 vehicles).
+  test::TempDir dir;
+  const auto d = dir.path.string();
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario square --leg-s 100 --duration-s 140 --world-current-mps 0.3 "
+                        "--world-current-dir-deg 40 --lever-arm-m 0.5,0.1,0.3 "
+                        "--dvl-time-offset-s 0.3 --dvl-noise-std 0.005 --dvl-misalign-deg 1,-2,3 "
+                        "--seed 4 --out " +
+                        d + "/sim",
+                    &out) == 0);
+  const std::string common =
+      " --method physics --sensor simulated --threads 1 --calib " + d + "/sim/Trajectory1";
+  // The current along the track at 100 s, which a straight window cannot tell from the speed:
+  // from the simulation's heading there (GT yaw, row 101).
+  REQUIRE(
+      test::run("awk -F, 'NR == 102 { print $10 }' " + d + "/sim/Trajectory1/GT_trajectory1.csv",
+                &out) == 0);
+  const double yaw = std::stod(out);
+  const double along = 0.3 * std::cos(40 * kDegToRad - yaw);
+  REQUIRE(test::run(test::tool("dvl_plan") + common + " --calib-window-s 100 --current-along-mps " +
+                        std::to_string(along) + " --out " + d + "/p",
+                    &out) == 0);
+  CHECK_THAT(out, Contains("| rank | manoeuvre |"));
+  nlohmann::json plan, est;
+  std::ifstream(dir.path / "p" / "plan.json") >> plan;
+  REQUIRE(plan["ranking"].size() == 6);
+  // Ranked: every candidate meeting all targets before those that do not, faster first.
+  double last = 0;
+  bool unmet_seen = false;
+  for (const auto& r : plan["ranking"]) {
+    if (r["all_met_s"].is_null()) {
+      unmet_seen = true;
+      continue;
+    }
+    CHECK_FALSE(unmet_seen);
+    CHECK(r["all_met_s"].get<double>() >= last);
+    last = r["all_met_s"].get<double>();
+    for (const auto& [term, sigma] : r["sigma_after"].items())
+      if (!sigma.is_null() && !plan["now"][term].is_null())
+        CHECK(sigma.get<double>() <= plan["now"][term].get<double>() * (1 + 1e-9));
+  }
+  REQUIRE(test::run(test::tool("dvl_infer") + common + " --calib-window-s 135 --out " + d + "/i",
+                    &out) == 0);
+  std::ifstream(dir.path / "i" / "estimate.json") >> est;
+  nlohmann::json turn;
+  for (const auto& r : plan["ranking"])
+    if (r["text"] == "turn by 90 deg") turn = r;
+  REQUIRE(turn.is_object());
+  CHECK(turn["duration_s"].get<double>() == Approx(35.0));
+  const auto& a = est["this_log"];
+  const double ratios[3] = {
+      turn["sigma_after"]["yaw"].get<double>() / a["euler_sigma_deg"][2].get<double>(),
+      turn["sigma_after"]["pitch"].get<double>() / a["euler_sigma_deg"][1].get<double>(),
+      turn["sigma_after"]["k_x"].get<double>() / (100 * a["k_sigma"][0].get<double>())};
+  for (const double r : ratios) {
+    INFO("predicted / achieved " << r);
+    CHECK(r > 1 / 1.5);
+    CHECK(r < 1.5);
+  }
+  // estimate.json's advice: the weakest term against its target and the candidate that narrows
+  // it most (never wider than now).
+  const auto& advice = est["advice"];
+  REQUIRE(advice.is_object());
+  CHECK(advice["sigma_after"].get<double>() <= advice["sigma_now"].get<double>() * (1 + 1e-9));
+  // The weakest of the default targets (yaw, pitch 0.1 deg, roll 0.5 deg, k_x 0.1 %), read here
+  // from this_log.
+  const std::pair<const char*, double> ratio[4] = {
+      {"yaw", a["euler_sigma_deg"][2].get<double>() / 0.1},
+      {"pitch", a["euler_sigma_deg"][1].get<double>() / 0.1},
+      {"roll", a["euler_sigma_deg"][0].get<double>() / 0.5},
+      {"k_x", 100 * a["k_sigma"][0].get<double>() / 0.1}};
+  const auto weakest =
+      *std::max_element(std::begin(ratio), std::end(ratio),
+                        [](const auto& x, const auto& y) { return x.second < y.second; });
+  CHECK(advice["weakest_term"] == weakest.first);
+  CHECK_THAT(advice["text"].get<std::string>(),
+             Contains(advice["weakest_term"].get<std::string>()));
+  CHECK(test::run(test::tool("dvl_plan") + common + " --manoeuvres hover:3", &out) != 0);
+  CHECK_THAT(out, Contains("--manoeuvres: 'hover:3': expected KIND:AMOUNT"));
+}

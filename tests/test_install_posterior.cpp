@@ -16,9 +16,11 @@
 #include "dvlinit/pipeline/install_posterior.hpp"
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
+#include "dvlinit/pipeline/plan.hpp"
 #include "test_helpers.hpp"
 
 using namespace dvlinit;
+using Catch::Matchers::Contains;
 
 namespace {
 
@@ -161,4 +163,65 @@ TEST_CASE("the scale is not attenuated by the DVL's noise on a long window with 
   INFO("mean z of k_y " << mean(z_y) << ", of k_z " << mean(z_z));
   CHECK(std::abs(mean(z_y)) < 1.0);
   CHECK(std::abs(mean(z_z)) < 1.0);
+}
+
+TEST_CASE("dvl_plan's manoeuvres and its prediction from the Fisher information",
+          "[plan][install]") {
+  using namespace dvlinit::pipeline;
+  // A 90 deg turn to starboard at 3 deg/s: 30 s of turn and the 5 s ramp; at its end the current
+  // (fixed in the world) is seen turned by -90 deg in the body: (0.1, 0.2) -> (-0.2, 0.1) ...
+  PlanVehicle v;
+  v.speed_mps = 2.0;
+  v.current_b = Vec3(0.1, 0.2, 0.0);
+  v.rate_hz = 1.0;
+  const ManoeuvreSamples s = synthesise({"turn", 90.0}, v);
+  REQUIRE(s.t_s.size() == 35);
+  CHECK(s.t_s.back() == Approx(35.0));
+  const Vec3 end = s.v_b.back();
+  // ... heading +90 deg (FRD: to starboard): v_b = (U, 0, 0) + Rz(90 deg)^T c = (2 + 0.2, -0.1, 0)
+  CHECK((end - Vec3(2.2, -0.1, 0.0)).norm() < 1e-3);
+  CHECK(s.omega_b.back().norm() < 1e-9);                // the ramp is over
+  CHECK(s.omega_b[15].z() == Approx(3.0 * kDegToRad));  // mid-turn at the turn rate
+  // Straight on: nothing moves; a speed change: only u.
+  const ManoeuvreSamples st = synthesise({"straight", 10.0}, v);
+  REQUIRE(st.t_s.size() == 10);
+  for (const Vec3& x : st.v_b) CHECK((x - Vec3(2.1, 0.2, 0.0)).norm() < 1e-12);
+  const ManoeuvreSamples sp = synthesise({"speed", 0.5}, v);
+  CHECK((sp.v_b.back() - Vec3(2.6, 0.2, 0.0)).norm() < 1e-9);
+  CHECK_THROWS_WITH(parse_manoeuvres("turn:90,hover:3", "--manoeuvres"),
+                    Contains("'hover:3': expected KIND:AMOUNT"));
+  CHECK(parse_manoeuvres("straight:60,zigzag:20", "--manoeuvres").size() == 2);
+
+  // The prediction: with a diagonal prior of the 13 terms, more data never widens a sigma, a turn
+  // in a current narrows roll's and k_y's more than going straight on for as long does, and a
+  // term of zero variance (not modelled) stays at zero. Straight on, the lateral velocity is
+  // constant, so roll and k_y are confounded with the biases; the turn varies it.
+  Correction c = Correction::from_terms("x", Mat3::Identity(), Vec3::Zero(), Vec3::Zero());
+  ThisLogEstimate a;
+  for (int i = 0; i < 3; ++i) a.covariance(i, i) = std::pow(2.0 * kDegToRad, 2);
+  for (int i = 3; i < 9; ++i) a.covariance(i, i) = i < 6 ? 1e-4 : 1e-6;
+  a.covariance(9, 9) = 0.25;  // dt; the lever arm not modelled (0)
+  c.has_covariance = true;
+  c.covariance = a.covariance.topLeftCorner<9, 9>();
+  c.estimates_install = true;
+  c.covariance13 = a.covariance;
+  c.this_log = a;
+  v.residual_sd_mps = Vec3::Constant(0.01);
+  const TermTargets targets = parse_targets("yaw=0.5,roll=0.5", "--targets");
+  auto same = [](const Correction& x) { return x; };
+  const PlanPrediction turn = predict(c, v, {"turn", 90.0}, targets, same);
+  const PlanPrediction straight = predict(c, v, {"straight", 35.0}, targets, same);
+  const TermReading now = read_terms(c);
+  for (int i = 0; i < 10; ++i) {
+    INFO("term " << watch_term_names()[static_cast<std::size_t>(i)]);
+    CHECK(turn.after.sigma[i] <= now.sigma[i] * (1 + 1e-9));
+    CHECK(straight.after.sigma[i] <= now.sigma[i] * (1 + 1e-9));
+  }
+  CHECK(turn.after.sigma[0] < 0.8 * straight.after.sigma[0]);  // roll
+  CHECK(turn.after.sigma[4] < straight.after.sigma[4]);        // k_y
+  for (int i = 10; i < 13; ++i) CHECK(turn.after.sigma[i] == 0.0);
+  // Targets met: yaw 0.5 deg is met during the turn, at a time inside it.
+  REQUIRE(turn.target_met_s[0]);
+  CHECK(*turn.target_met_s[0] > 0);
+  CHECK(*turn.target_met_s[0] <= turn.duration_s);
 }

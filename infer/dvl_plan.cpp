@@ -58,107 +58,40 @@ void bind(ConfigBinder& cfg, Options& o) {
   bind_log_flags(cfg, o.log, "data folder for trajectory ids");
 }
 
-std::string sigma_text(double s) { return std::isfinite(s) ? fmt::format("{:.3g}", s) : "-"; }
-
-/// Fastest to every target first; then those meeting more targets, then the smaller sum of
-/// log(sigma / target) over the targets missed.
-void rank(std::vector<pipeline::PlanPrediction>& plans, const pipeline::TermTargets& targets) {
-  auto score = [&](const pipeline::PlanPrediction& p) {
-    double miss = 0;
-    int met = 0;
-    for (std::size_t j = 0; j < targets.targets.size(); ++j) {
-      const auto [i, t] = targets.targets[j];
-      if (p.target_met_s[j])
-        ++met;
-      else if (std::isfinite(p.after.sigma[i]))
-        miss += std::log(p.after.sigma[i] / t);
-    }
-    return std::make_tuple(p.all_met_s.value_or(1e300), -met, miss);
-  };
-  std::stable_sort(plans.begin(), plans.end(),
-                   [&](const auto& a, const auto& b) { return score(a) < score(b); });
-}
-
-/// The ranking printed as a table (and what no candidate reaches), and plan.json.
-nlohmann::ordered_json report(const Options& o, const logs::VehicleLog& cal,
-                              const pipeline::PlanVehicle& vehicle,
-                              const pipeline::TermReading& now,
-                              const std::vector<pipeline::PlanPrediction>& plans,
-                              const pipeline::TermTargets& targets) {
+/// plan.json's ranking as a table, and what no candidate reaches.
+void print_table(const nlohmann::ordered_json& j, const pipeline::TermTargets& targets) {
   const auto& names = pipeline::watch_term_names();
+  auto text = [](const nlohmann::json& v) {
+    return v.is_null() ? std::string("-") : fmt::format("{:.3g}", v.get<double>());
+  };
   std::printf("%s: %g s from %g s; speed %.2f m/s, current across the track %.2f m/s\n",
-              cal.source.c_str(), o.calib_window_s, o.calib_start_s, vehicle.speed_mps,
-              vehicle.current_b.y());
+              j["log"].get<std::string>().c_str(), j["window"]["window_s"].get<double>(),
+              j["window"]["start_s"].get<double>(), j["vehicle"]["speed_mps"].get<double>(),
+              j["vehicle"]["current_b_mps"][1].get<double>());
   std::string head = "| rank | manoeuvre | length [s] | all targets at [s] |";
   for (const auto& [i, t] : targets.targets)
     head += fmt::format(" {} ({:g} {}) |", names[static_cast<std::size_t>(i)], t,
                         pipeline::watch_term_units()[static_cast<std::size_t>(i)]);
   std::printf("%s\n| now | - | - | - |", head.c_str());
-  for (const auto& [i, t] : targets.targets) std::printf(" %s |", sigma_text(now.sigma[i]).c_str());
+  for (const auto& [i, t] : targets.targets)
+    std::printf(" %s |", text(j["now"][names[static_cast<std::size_t>(i)]]).c_str());
   std::printf("\n");
-  nlohmann::ordered_json j;
-  j["protocol"] = kProtocol;
-  j["log"] = cal.source;
-  j["window"] = {{"start_s", o.calib_start_s}, {"window_s", o.calib_window_s}};
-  j["vehicle"] = {
-      {"speed_mps", vehicle.speed_mps},
-      {"current_b_mps", {vehicle.current_b.x(), vehicle.current_b.y()}},
-      {"turn_rate_dps", vehicle.turn_rate_dps},
-      {"residual_sd_mps",
-       {vehicle.residual_sd_mps.x(), vehicle.residual_sd_mps.y(), vehicle.residual_sd_mps.z()}},
-      {"residual_factor",
-       {vehicle.residual_factor.x(), vehicle.residual_factor.y(), vehicle.residual_factor.z()}}};
-  auto sigmas = [&](const pipeline::TermReading& r) {
-    nlohmann::ordered_json s;
-    for (int i = 0; i < pipeline::kTerms13; ++i)
-      s[names[static_cast<std::size_t>(i)]] =
-          std::isfinite(r.sigma[i]) ? nlohmann::json(r.sigma[i]) : nullptr;
-    return s;
-  };
-  j["now"] = sigmas(now);
-  for (std::size_t r = 0; r < plans.size(); ++r) {
-    const auto& p = plans[r];
-    std::printf("| %zu | %s | %.0f | %s |", r + 1, p.manoeuvre.text().c_str(), p.duration_s,
-                p.all_met_s ? fmt::format("{:.0f}", *p.all_met_s).c_str() : "not all");
-    nlohmann::ordered_json met;
-    for (std::size_t k = 0; k < targets.targets.size(); ++k) {
-      const auto [i, t] = targets.targets[k];
-      std::printf(
-          " %s%s |", sigma_text(p.after.sigma[i]).c_str(),
-          p.target_met_s[k] ? fmt::format(" (at {:.0f} s)", *p.target_met_s[k]).c_str() : "");
-      met[names[static_cast<std::size_t>(i)]] =
-          p.target_met_s[k] ? nlohmann::json(*p.target_met_s[k]) : nullptr;
+  int rank = 0;
+  for (const auto& r : j["ranking"]) {
+    std::printf("| %d | %s | %.0f | %s |", ++rank, r["text"].get<std::string>().c_str(),
+                r["duration_s"].get<double>(),
+                r["all_met_s"].is_null()
+                    ? "not all"
+                    : fmt::format("{:.0f}", r["all_met_s"].get<double>()).c_str());
+    for (const auto& [i, t] : targets.targets) {
+      const std::string n = names[static_cast<std::size_t>(i)];
+      const auto& met = r["target_met_s"][n];
+      std::printf(" %s%s |", text(r["sigma_after"][n]).c_str(),
+                  met.is_null() ? "" : fmt::format(" (at {:.0f} s)", met.get<double>()).c_str());
     }
     std::printf("\n");
-    j["ranking"].push_back({{"manoeuvre", p.manoeuvre.kind},
-                            {"amount", p.manoeuvre.amount},
-                            {"text", p.manoeuvre.text()},
-                            {"duration_s", p.duration_s},
-                            {"all_met_s", p.all_met_s ? nlohmann::json(*p.all_met_s) : nullptr},
-                            {"target_met_s", met},
-                            {"sigma_after", sigmas(p.after)}});
   }
-  // What no candidate reaches, plainly.
-  j["not_reached"] = nlohmann::ordered_json::array();
-  for (std::size_t k = 0; k < targets.targets.size(); ++k) {
-    const auto [i, t] = targets.targets[k];
-    double best = now.sigma[i];
-    bool any = false;
-    for (const auto& p : plans) {
-      any = any || p.target_met_s[k].has_value();
-      if (std::isfinite(p.after.sigma[i])) best = std::min(best, p.after.sigma[i]);
-    }
-    if (any) continue;
-    const std::string name = names[static_cast<std::size_t>(i)];
-    const std::string unit = pipeline::watch_term_units()[static_cast<std::size_t>(i)];
-    const std::string text = fmt::format(
-        "{}: no candidate manoeuvre of this vehicle reaches {:g} {}; the best leaves "
-        "it at {} {} (now {} {})",
-        name, t, unit, sigma_text(best), unit, sigma_text(now.sigma[i]), unit);
-    std::printf("%s\n", text.c_str());
-    j["not_reached"].push_back(text);
-  }
-  return j;
+  for (const auto& t : j["not_reached"]) std::printf("%s\n", t.get<std::string>().c_str());
 }
 
 }  // namespace
@@ -186,12 +119,15 @@ int main(int argc, char** argv) {
     vehicle.depth_rate_mps = o.depth_rate_mps;
     vehicle.accel_mps2 = o.accel_mps2;
     auto shown = [&](const pipeline::Correction& c) { return pipeline::as_logged(c, cal); };
-    std::vector<pipeline::PlanPrediction> plans;
-    for (const auto& m : candidates)
-      plans.push_back(pipeline::predict(fit.correction, vehicle, m, targets, shown));
-    rank(plans, targets);
-    const nlohmann::ordered_json j =
-        report(o, cal, vehicle, pipeline::read_terms(shown(fit.correction)), plans, targets);
+    const auto plans =
+        pipeline::plan_manoeuvres(fit.correction, vehicle, candidates, targets, shown);
+    nlohmann::ordered_json j;
+    j["protocol"] = kProtocol;
+    j["log"] = cal.source;
+    j["window"] = {{"start_s", o.calib_start_s}, {"window_s", o.calib_window_s}};
+    j.update(
+        pipeline::plan_json(vehicle, pipeline::read_terms(shown(fit.correction)), plans, targets));
+    print_table(j, targets);
     if (!o.out.empty()) {
       OutputSet outputs;
       outputs.add(std::filesystem::path(o.out) / "plan.json",

@@ -19,6 +19,7 @@
 #include "dvlinit/pipeline/initialize.hpp"
 #include "dvlinit/pipeline/log_estimator.hpp"
 #include "dvlinit/pipeline/neural.hpp"
+#include "dvlinit/pipeline/plan.hpp"
 
 namespace py = pybind11;
 using namespace dvlinit;
@@ -238,6 +239,25 @@ py::dict calibration_window(const std::string& path, const logs::LogOptions& opt
 
 }  // namespace
 
+/// The estimator's options of the module's keywords (the shipped networks for model_dir "").
+pipeline::LogEstimatorOptions estimator_options(const std::string& method,
+                                                const std::string& sensor,
+                                                const std::string& model_dir,
+                                                const std::string& install) {
+  pipeline::LogEstimatorOptions eo;
+  eo.method = pipeline::window_method(method, "method");
+  eo.sensor = sensor;
+  eo.install = install;
+  if (pipeline::uses_networks(eo.method)) {
+    const std::filesystem::path dir = model_dir.empty()
+                                          ? shipped_path(kPretrainedModels, "model_dir")
+                                          : std::filesystem::path(model_dir);
+    eo.resalign = (dir / "resalignnet.pt").string();
+    eo.dcnet = (dir / "dcnet.pt").string();
+  }
+  return eo;
+}
+
 /// dvlinit.watch: dvl_watch's run over a log (no --follow, no pacing), its watch.json as a dict.
 py::dict watch(const std::string& path, const logs::LogOptions& options,
                const pipeline::WatchOptions& wo, const std::string& targets_text,
@@ -248,18 +268,8 @@ py::dict watch(const std::string& path, const logs::LogOptions& options,
   {
     py::gil_scoped_release release;
     const logs::VehicleLog log = logs::read_log(path, options);
-    pipeline::LogEstimatorOptions eo;
-    eo.method = pipeline::window_method(method, "method");
-    eo.sensor = sensor;
-    eo.install = install;
-    if (pipeline::uses_networks(eo.method)) {
-      const std::filesystem::path dir = model_dir.empty()
-                                            ? shipped_path(kPretrainedModels, "model_dir")
-                                            : std::filesystem::path(model_dir);
-      eo.resalign = (dir / "resalignnet.pt").string();
-      eo.dcnet = (dir / "dcnet.pt").string();
-    }
-    const pipeline::LogEstimator estimator(log, eo);
+    const pipeline::LogEstimator estimator(log,
+                                           estimator_options(method, sensor, model_dir, install));
     const auto run = pipeline::watch_log(estimator, wo, targets);
     if (run.reports.empty())
       throw DataError(path, 0, 0,
@@ -268,6 +278,34 @@ py::dict watch(const std::string& path, const logs::LogOptions& options,
     summary = run.summary(estimator, wo);
   }
   return to_python(summary);
+}
+
+/// dvlinit.plan: dvl_plan's prediction on a log's window, its plan.json as a dict.
+py::dict plan(const std::string& path, const logs::LogOptions& options, double start_s,
+              double window_s, const std::string& manoeuvres, const std::string& targets_text,
+              double turn_rate_dps, double current_along_mps, const std::string& method,
+              const std::string& sensor, const std::string& model_dir, const std::string& install) {
+  const auto targets = pipeline::parse_targets(targets_text, "targets");
+  const auto candidates = pipeline::parse_manoeuvres(manoeuvres, "manoeuvres");
+  if (!(turn_rate_dps > 0)) throw py::value_error("dvlinit: turn_rate_dps: expected a value > 0");
+  nlohmann::ordered_json j;
+  {
+    py::gil_scoped_release release;
+    const logs::VehicleLog log = logs::read_log(path, options);
+    const pipeline::LogEstimator estimator(log,
+                                           estimator_options(method, sensor, model_dir, install));
+    const auto fit =
+        estimator.estimate(estimator.window(start_s, window_s, false), start_s, window_s);
+    const auto vehicle =
+        pipeline::plan_vehicle(fit.window, fit.correction, current_along_mps, turn_rate_dps);
+    auto shown = [&](const pipeline::Correction& c) { return pipeline::as_logged(c, log); };
+    j["log"] = log.source;
+    j["window"] = {{"start_s", start_s}, {"window_s", window_s}};
+    j.update(pipeline::plan_json(
+        vehicle, pipeline::read_terms(shown(fit.correction)),
+        pipeline::plan_manoeuvres(fit.correction, vehicle, candidates, targets, shown), targets));
+  }
+  return to_python(j);
 }
 
 PYBIND11_MODULE(_dvlinit, m) {
@@ -316,6 +354,19 @@ PYBIND11_MODULE(_dvlinit, m) {
     return watch(path,
                  log_options(dvl_topic, ref_topic, imu_topic, dvl_frame, body_frame, csv_map, data),
                  wo, targets, method, sensor, model_dir, install);
+  });
+  m.def("plan", [](const std::string& path, const std::string& dvl_topic,
+                   const std::string& ref_topic, const std::string& imu_topic,
+                   const std::string& dvl_frame, const std::string& body_frame,
+                   const std::string& csv_map, const std::string& data, double start_s,
+                   double window_s, const std::string& manoeuvres, const std::string& targets,
+                   double turn_rate_dps, double current_along_mps, const std::string& method,
+                   const std::string& sensor, const std::string& model_dir,
+                   const std::string& install) {
+    return plan(path,
+                log_options(dvl_topic, ref_topic, imu_topic, dvl_frame, body_frame, csv_map, data),
+                start_s, window_s, manoeuvres, targets, turn_rate_dps, current_along_mps, method,
+                sensor, model_dir, install);
   });
   m.def("set_threads", [](int n) {
     if (n < 1)

@@ -275,6 +275,86 @@ PlanPrediction predict(const Correction& frd, const PlanVehicle& vehicle, const 
   return out;
 }
 
+std::vector<PlanPrediction> plan_manoeuvres(
+    const Correction& frd, const PlanVehicle& vehicle, const std::vector<Manoeuvre>& candidates,
+    const TermTargets& targets, const std::function<Correction(const Correction&)>& shown) {
+  std::vector<PlanPrediction> plans;
+  for (const auto& m : candidates) plans.push_back(predict(frd, vehicle, m, targets, shown));
+  // Fastest to every target first; then those meeting more targets, then the smaller sum of
+  // log(sigma / target) over the targets missed.
+  auto score = [&](const PlanPrediction& p) {
+    double miss = 0;
+    int met = 0;
+    for (std::size_t j = 0; j < targets.targets.size(); ++j) {
+      const auto [i, t] = targets.targets[j];
+      if (p.target_met_s[j])
+        ++met;
+      else if (std::isfinite(p.after.sigma[i]))
+        miss += std::log(p.after.sigma[i] / t);
+    }
+    return std::make_tuple(p.all_met_s.value_or(1e300), -met, miss);
+  };
+  std::stable_sort(plans.begin(), plans.end(),
+                   [&](const auto& a, const auto& b) { return score(a) < score(b); });
+  return plans;
+}
+
+nlohmann::ordered_json plan_json(const PlanVehicle& vehicle, const TermReading& now,
+                                 const std::vector<PlanPrediction>& plans,
+                                 const TermTargets& targets) {
+  const auto& names = watch_term_names();
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+  auto text = [](double v) { return std::isfinite(v) ? fmt::format("{:.3g}", v) : "-"; };
+  nlohmann::ordered_json j;
+  j["vehicle"] = {
+      {"speed_mps", vehicle.speed_mps},
+      {"current_b_mps", {vehicle.current_b.x(), vehicle.current_b.y()}},
+      {"turn_rate_dps", vehicle.turn_rate_dps},
+      {"residual_sd_mps",
+       {vehicle.residual_sd_mps.x(), vehicle.residual_sd_mps.y(), vehicle.residual_sd_mps.z()}},
+      {"residual_factor",
+       {vehicle.residual_factor.x(), vehicle.residual_factor.y(), vehicle.residual_factor.z()}}};
+  auto sigmas = [&](const TermReading& r) {
+    nlohmann::ordered_json s;
+    for (int i = 0; i < kTerms13; ++i) s[names[static_cast<std::size_t>(i)]] = number(r.sigma[i]);
+    return s;
+  };
+  j["now"] = sigmas(now);
+  j["ranking"] = nlohmann::ordered_json::array();
+  for (const auto& p : plans) {
+    nlohmann::ordered_json met;
+    for (std::size_t k = 0; k < targets.targets.size(); ++k)
+      met[names[static_cast<std::size_t>(targets.targets[k].first)]] =
+          p.target_met_s[k] ? nlohmann::json(*p.target_met_s[k]) : nullptr;
+    j["ranking"].push_back({{"manoeuvre", p.manoeuvre.kind},
+                            {"amount", p.manoeuvre.amount},
+                            {"text", p.manoeuvre.text()},
+                            {"duration_s", p.duration_s},
+                            {"all_met_s", p.all_met_s ? nlohmann::json(*p.all_met_s) : nullptr},
+                            {"target_met_s", met},
+                            {"sigma_after", sigmas(p.after)}});
+  }
+  // What no candidate reaches, plainly.
+  j["not_reached"] = nlohmann::ordered_json::array();
+  for (std::size_t k = 0; k < targets.targets.size(); ++k) {
+    const auto [i, t] = targets.targets[k];
+    double best = now.sigma[i];
+    bool any = false;
+    for (const auto& p : plans) {
+      any = any || p.target_met_s[k].has_value();
+      if (std::isfinite(p.after.sigma[i])) best = std::min(best, p.after.sigma[i]);
+    }
+    if (any) continue;
+    const std::string name = names[static_cast<std::size_t>(i)];
+    const std::string unit = watch_term_units()[static_cast<std::size_t>(i)];
+    j["not_reached"].push_back(
+        fmt::format("{}: no candidate manoeuvre of this vehicle reaches {:g} {}; the best leaves "
+                    "it at {} {} (now {} {})",
+                    name, t, unit, text(best), unit, text(now.sigma[i]), unit));
+  }
+  return j;
+}
+
 nlohmann::ordered_json advice_json(const Correction& frd, const logs::StreamWindow& window,
                                    const std::function<Correction(const Correction&)>& shown) {
   if (!frd.this_log) return nullptr;
@@ -290,10 +370,8 @@ nlohmann::ordered_json advice_json(const Correction& frd, const logs::StreamWind
       worst = now.sigma[i] / t, weakest = i, target = t;
   if (weakest < 0) return nullptr;
   std::optional<PlanPrediction> best;
-  for (const auto& m : candidates) {
-    PlanPrediction p = predict(frd, vehicle, m, targets, shown);
+  for (auto& p : plan_manoeuvres(frd, vehicle, candidates, targets, shown))
     if (!best || p.after.sigma[weakest] < best->after.sigma[weakest]) best = std::move(p);
-  }
   const auto name = watch_term_names()[static_cast<std::size_t>(weakest)];
   const auto unit = watch_term_units()[static_cast<std::size_t>(weakest)];
   return {{"weakest_term", name},

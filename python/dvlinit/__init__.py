@@ -21,7 +21,7 @@ import numpy as np
 from ._dvlinit import ConfigError, DataError, set_threads, data_dir  # noqa: F401
 from . import _dvlinit
 
-__all__ = ["initialize", "correct", "read_log", "calibration_window", "watch", "methods", "set_threads",
+__all__ = ["initialize", "correct", "read_log", "calibration_window", "watch", "plan", "methods", "set_threads",
            "data_dir", "DataError", "ConfigError"]
 
 def methods():
@@ -114,3 +114,20 @@ def watch(path, every_s=5.0, targets="yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1", metho
                                                 body_frame, csv_map, data),
                           float(start_s), float(first_s), float(every_s), float(max_s),
                           str(targets), str(method), sensor or "", model_dir or "", str(install))
+
+
+def plan(path, window_s=100.0, start_s=0.0,
+         manoeuvres="straight:60,turn:90,turn:180,speed:0.5,depth:10,zigzag:20",
+         targets="yaw=0.1,pitch=0.1,roll=0.5,k_x=0.1", turn_rate_dps=3.0, current_along_mps=0.0,
+         method="full", sensor=None, model_dir=None, install="auto", dvl_topic="/dvl/twist",
+         ref_topic="/nav/odom", imu_topic=None, dvl_frame=None, body_frame="flu", csv_map=None,
+         data=None):
+    """dvl_plan on a log (PROTOCOL section 6): from the window [start_s, start_s + window_s),
+    each candidate manoeuvre ("KIND:AMOUNT,...": straight s, turn deg, speed m/s, depth m, zigzag
+    deg) with every term's predicted sigma (a) and the time it meets each target, ranked. Returns
+    plan.json as a dict: log, window, vehicle, now, ranking, not_reached."""
+    return _dvlinit.plan(str(path), *_log_args(dvl_topic, ref_topic, imu_topic, dvl_frame,
+                                               body_frame, csv_map, data),
+                         float(start_s), float(window_s), str(manoeuvres), str(targets),
+                         float(turn_rate_dps), float(current_along_mps), str(method),
+                         sensor or "", model_dir or "", str(install))

@@ -165,6 +165,22 @@ class Watch(unittest.TestCase):
                              [x["reached_at_s"] for x in cli["targets"]])
             with self.assertRaises(dvlinit.ConfigError):
                 dvlinit.watch(path, targets="heading=0.1", method="physics")
+            # dvlinit.plan against dvl_plan on the same window.
+            cmd = [os.path.join(BIN_DIR, "dvl_plan"), "--calib", path, "--method", "physics",
+                   "--calib-window-s", "80", "--threads", "1", "--out", os.path.join(d, "p")]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            with open(os.path.join(d, "p", "plan.json")) as f:
+                cli = json.load(f)
+            py = dvlinit.plan(path, window_s=80, method="physics")
+            self.assertEqual([x["text"] for x in py["ranking"]], [x["text"] for x in cli["ranking"]])
+            for a, b in zip(py["ranking"], cli["ranking"]):
+                for term, v in b["sigma_after"].items():
+                    if v is not None:
+                        self.assertAlmostEqual(a["sigma_after"][term], v, delta=1e-9 * max(1, abs(v)))
+            self.assertEqual(py["not_reached"], cli["not_reached"])
+            with self.assertRaises(dvlinit.ConfigError):
+                dvlinit.plan(path, manoeuvres="hover:3", method="physics")
 
 
 class Fields(unittest.TestCase):

@@ -78,6 +78,16 @@ PlanPrediction predict(const Correction& frd, const PlanVehicle& vehicle, const 
                        const TermTargets& targets,
                        const std::function<Correction(const Correction&)>& shown);
 
+/// Every candidate predicted, ranked: fastest to every target first, then those meeting more
+/// targets, then the smaller sum of log(sigma / target) over the targets missed.
+std::vector<PlanPrediction> plan_manoeuvres(
+    const Correction& frd, const PlanVehicle& vehicle, const std::vector<Manoeuvre>& candidates,
+    const TermTargets& targets, const std::function<Correction(const Correction&)>& shown);
+/// plan.json's fields (PROTOCOL section 6): vehicle, now, ranking, not_reached.
+nlohmann::ordered_json plan_json(const PlanVehicle& vehicle, const TermReading& now,
+                                 const std::vector<PlanPrediction>& plans,
+                                 const TermTargets& targets);
+
 /// estimate.json's `advice`: of the default targets (dvl_watch's) the term furthest from its own
 /// (sigma over target), and of the default candidates (dvl_plan's) the manoeuvre that narrows it
 /// most, with its predicted sigma; at a turn rate of 3 deg/s and no current along the track (stated

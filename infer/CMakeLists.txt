@@ -5,6 +5,7 @@ dvlinit_tool(dvl_noise SOURCES dvl_noise.cpp LIBS dvlinit::logs dvlinit::paramet
 dvlinit_tool(dvl_calibrate_install SOURCES dvl_calibrate_install.cpp
              LIBS dvlinit::logs dvlinit::parameter_files)
 dvlinit_tool(dvl_priors SOURCES dvl_priors.cpp LIBS dvlinit::logs dvlinit::parameter_files)
+dvlinit_tool(dvl_navigate SOURCES dvl_navigate.cpp LIBS dvlinit::eval dvlinit::logs)
 if(DVLINIT_WITH_TORCH)
   dvlinit_tool(dvl_benchmark SOURCES dvl_benchmark.cpp
                LIBS dvlinit::eval dvlinit::neural dvlinit::logs dvlinit::parameter_files)

@@ -14,6 +14,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from plot_report import save  # noqa: E402
+
 GROUPS = [("rotation [deg]", ["roll", "pitch", "yaw"]), ("scale [%]", ["k_x", "k_y", "k_z"]),
           ("bias [mm/s]", ["b_x", "b_y", "b_z"]), ("time offset [s], lever arm [m]", ["dt", "l_x", "l_y", "l_z"])]
 
@@ -44,9 +47,7 @@ def main():
     axes[-1].set_xlabel("window length [s]")
     fig.suptitle(f"{os.path.basename(w['log'])}: sigma against time ({w['method']}; dashed: targets)")
     fig.tight_layout()
-    tmp = png + ".tmp.png"
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, png)
+    save(fig, png)  # through a temporary file renamed into place
     return 0
 
 

@@ -719,3 +719,45 @@ TEST_CASE(
   CHECK(test::run(test::tool("dvl_plan") + common + " --manoeuvres hover:3", &out) != 0);
   CHECK_THAT(out, Contains("--manoeuvres: 'hover:3': expected KIND:AMOUNT"));
 }
+
+TEST_CASE("dvl_navigate: a 1 % scale error drifts 1 % of the first leg; corrected, none",
+          "[navigate][infer]") {
+  // A lawnmower whose recorded DVL reads 1 % long along x (no noise, no current): dead-reckoned
+  // as recorded, the first straight leg's end is 1 % of its distance off; the reciprocal legs
+  // cancel most of it by the end. With the exact correction (estimate.json's A = diag(1/1.01, 1,
+  // 1)), no drift. Against the log's position and against the integral of its velocity alike
+  // (the simulator integrates one into the other).
+  test::TempDir dir;
+  const auto d = dir.path.string();
+  std::string out;
+  REQUIRE(test::run(test::tool("dvl_simulate") +
+                        " --scenario lawnmower --duration-s 400 --leg-s 90 --current-mps 0 "
+                        "--attitude-osc-deg 0 --dvl-scale-pct 1,0,0 --seed 3 --out " +
+                        d + "/sim",
+                    &out) == 0);
+  std::ofstream(dir.path / "exact.json")
+      << "{\"body_frame\": \"frd\", \"dvl_axes\": \"frd\", \"correction\": {\"A\": [[" << 1 / 1.01
+      << ", 0, 0], [0, 1, 0], [0, 0, 1]], \"c\": [0, 0, 0]}}\n";
+  REQUIRE(test::run(test::tool("dvl_navigate") + " --data " + d + "/sim --trajectories 1 " +
+                        "--estimate exact=" + d + "/exact.json --out " + d + "/nav",
+                    &out) == 0);
+  nlohmann::json nav;
+  std::ifstream(dir.path / "nav" / "navigation.json") >> nav;
+  const auto& m = nav["trajectories"][0]["methods"];
+  for (const char* ref : {"against_position", "against_velocity_integral"}) {
+    INFO(ref);
+    const auto& rec = m["recorded"][ref];
+    REQUIRE(rec["leg_ends"].size() >= 2);
+    CHECK(rec["leg_ends"][0]["pct"].get<double>() == Approx(1.0).margin(0.05));
+    CHECK(rec["final_pct"].get<double>() < 0.5 * rec["leg_ends"][0]["pct"].get<double>());
+    const auto& ex = m["exact"][ref];
+    CHECK(ex["final_pct"].get<double>() < 0.01);
+    CHECK(ex["largest_pct"].get<double>() < 0.01);
+  }
+  // A bad estimate file: named, with what was expected.
+  std::ofstream(dir.path / "bad.json") << "{\"correction\": {\"A\": [1, 2]}}\n";
+  CHECK(test::run(test::tool("dvl_navigate") + " --data " + d + "/sim --trajectories 1 " +
+                      "--estimate bad=" + d + "/bad.json --out " + d + "/nav2",
+                  &out) != 0);
+  CHECK_THAT(out, Contains("bad.json: correction: expected A (3 x 3) and c (3)"));
+}

@@ -56,7 +56,8 @@ void bind(ConfigBinder& cfg, Options& o) {
   cfg.bind("calib_start_s", o.calib_start_s,
            "start of the growing window, after the log's first DVL stamp [s]");
   cfg.bind("first_s", o.first_s,
-           "length of the first window [s] (default: the networks' window, or --every-s)");
+           "length of the first window [s] (default: the first multiple of --every-s that holds "
+           "the networks' window, or without them 10 samples)");
   cfg.bind("every_s", o.every_s, "a report every this much data [s]");
   cfg.bind("max_s", o.max_s, "stop at a window this long [s] (0: the whole log)");
   cfg.bind("stop_when_complete", o.stop_when_complete, "stop once every target is met");

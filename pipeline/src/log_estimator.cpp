@@ -164,12 +164,13 @@ WatchRun watch_log(const LogEstimator& estimator, const WatchOptions& o, const T
                    const WindowSource& next_window, const ReportSink& on_report) {
   WatchRun run{{}, TargetTracker(targets), 0.0};
   const auto& net = estimator.networks();
-  // Reports at multiples of every_s, the first where the networks' window fits.
-  run.first_s =
-      o.first_s > 0 ? o.first_s
-      : net ? std::max(1.0, std::ceil(net->window() / estimator.rate_hz() / o.every_s - 1e-9)) *
-                  o.every_s
-            : o.every_s;
+  // Reports at multiples of every_s, the first where the networks' window fits (without them,
+  // where the posterior has kMinWatchSamples: it reads the DVL through an interpolation that
+  // leaves out samples near the window's ends).
+  const double shortest_s =
+      (net ? static_cast<double>(net->window()) : kMinWatchSamples) / estimator.rate_hz();
+  run.first_s = o.first_s > 0 ? o.first_s
+                              : std::max(1.0, std::ceil(shortest_s / o.every_s - 1e-9)) * o.every_s;
   auto window = [&](double t) -> std::optional<logs::StreamWindow> {
     if (next_window) return next_window(t);
     try {

@@ -230,26 +230,42 @@ class Fields(unittest.TestCase):
             self.assertIsNone(log["omega"])
 
     def test_releases_the_gil(self):
-        # A Python thread keeps running while estimates run in another.
-        ticks = []
-        stop = threading.Event()
+        # A Python thread keeps running while one long call runs in another. The calls last far
+        # longer than Python's switch interval (5 ms): a call that held the GIL would stop the
+        # counter for its whole length, so the ticks inside it would be none.
+        with tempfile.TemporaryDirectory() as d:
+            t, ref, dvl = simulated_window(seed=9, n=400)
+            path = os.path.join(d, "log.csv")
+            write_csv(path, t, ref, dvl)
+            _, long_ref, long_dvl = simulated_window(seed=10, n=2000)  # about 0.1 s of physics
+            calls = {
+                "initialize": lambda: dvlinit.initialize(long_ref, long_dvl, RATE_HZ,
+                                                         method="physics", sensor="simulated"),
+                "watch": lambda: dvlinit.watch(path, every_s=5, method="physics"),
+            }
+            for name, call in calls.items():
+                stamps = []
+                stop = threading.Event()
 
-        def count():
-            while not stop.is_set():
-                ticks.append(1)
-                time.sleep(0.001)
+                def count():
+                    while not stop.is_set():
+                        stamps.append(time.monotonic())
+                        time.sleep(0.0005)
 
-        counter = threading.Thread(target=count)
-        counter.start()
-        start = time.monotonic()
-        calls = 0
-        while time.monotonic() - start < 0.5:
-            dvlinit.initialize(self.ref, self.dvl, RATE_HZ, method="physics", sensor="simulated")
-            calls += 1
-        stop.set()
-        counter.join()
-        self.assertGreater(calls, 1)
-        self.assertGreater(len(ticks), 20)
+                counter = threading.Thread(target=count)
+                counter.start()
+                time.sleep(0.02)
+                begin = time.monotonic()
+                call()
+                end = time.monotonic()
+                stop.set()
+                counter.join()
+                inside = [x for x in stamps if begin + 0.01 < x < end - 0.01]
+                duration = end - begin
+                self.assertGreater(duration, 0.05, f"{name}: the call must outlast the switch interval")
+                # At one tick per 0.5-1 ms, a released GIL gives hundreds; a held one none.
+                self.assertGreater(len(inside), 0.2 * (duration - 0.02) / 0.001,
+                                   f"{name}: {len(inside)} ticks in a {duration:.3f} s call")
 
 
 class Errors(unittest.TestCase):

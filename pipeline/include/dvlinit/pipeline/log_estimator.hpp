@@ -83,9 +83,14 @@ class LogEstimator {
 
 /// The estimate as the data arrives (dvl_watch, dvlinit.watch): reports at window lengths
 /// first_s, first_s + every_s, ... from start_s.
+/// The shortest window a watch reports on without networks [samples].
+inline constexpr int kMinWatchSamples = 10;
+
 struct WatchOptions {
   double start_s = 0.0;
-  double first_s = 0.0;  ///< 0: the first multiple of every_s where the networks' window fits
+  /// 0: the first multiple of every_s where the networks' window (without them,
+  /// kMinWatchSamples) fits
+  double first_s = 0.0;
   double every_s = 5.0;
   double max_s = 0.0;  ///< 0: until the log ends
   bool stop_when_complete = false;

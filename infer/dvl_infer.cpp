@@ -31,6 +31,7 @@
 #include "dvlinit/pipeline/neural.hpp"
 #include "dvlinit/pipeline/parameter_files.hpp"
 #include "dvlinit/pipeline/plan.hpp"
+#include "estimator_flags.hpp"
 
 using namespace dvlinit;
 
@@ -342,12 +343,7 @@ int main(int argc, char** argv) {
 
     // Everything about the calibration is read and checked before anything is written.
     const logs::VehicleLog cal = logs::read_log(o.calib, lo);
-    if (pipeline::uses_networks(o.method)) {
-      const std::string models = kPretrainedModels;
-      if (!cfg.given("resalign"))
-        o.resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
-      if (!cfg.given("dcnet")) o.dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-    }
+    resolve_networks(cfg, o.method, o.resalign, o.dcnet);
     const pipeline::LogEstimator estimator(cal, estimator_options(o));
     const pipeline::ChosenProfile& sensor = estimator.sensor();
     const pipeline::SensorProfile& profile = sensor.profile;

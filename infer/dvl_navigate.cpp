@@ -137,6 +137,10 @@ int main(int argc, char** argv) {
           {"trajectory", id}, {"source", t.source}, {"has_position", has_position}};
       for (const auto& m : methods) {
         const eval::DeadReckoning r = eval::dead_reckon(t, m.A, m.c);
+        if (&m == &methods.front()) {  // the references are every method's: written once
+          e["reference_position"] = track_json(r.reference_position_n);
+          e["reference_velocity_integral"] = track_json(r.reference_velocity_integral_n);
+        }
         auto median_leg = [](const eval::Drift& d) {
           std::vector<double> v;
           for (const auto& p : d.leg_ends) v.push_back(p.pct);
@@ -156,9 +160,7 @@ int main(int argc, char** argv) {
            << pct(r.against_velocity_integral.largest_pct) << " | "
            << median_leg(r.against_velocity_integral) << " |\n";
       }
-      const eval::DeadReckoning ref = eval::dead_reckon(t, Mat3::Identity(), Vec3::Zero());
-      e["reference_position"] = track_json(ref.reference_position_n);
-      e["reference_velocity_integral"] = track_json(ref.reference_velocity_integral_n);
+
       j["trajectories"].push_back(e);
     }
     j["logs"] = list.logs_json();

@@ -14,6 +14,17 @@
 
 namespace dvlinit {
 
+/// The shipped networks (models/pretrained) where the method uses networks and --resalign,
+/// --dcnet are not given (shipped_path's ConfigError naming the flag where they are missing).
+inline void resolve_networks(const ConfigBinder& cfg, const std::string& method,
+                             std::string& resalign, std::string& dcnet) {
+  if (!pipeline::uses_networks(method)) return;
+  const std::string models = kPretrainedModels;
+  if (!cfg.given("resalign"))
+    resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
+  if (!cfg.given("dcnet")) dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
+}
+
 struct EstimatorFlags {
   std::string method = "full",
               resalign = shipped_default(std::string(kPretrainedModels) + "/resalignnet.pt"),
@@ -39,12 +50,7 @@ struct EstimatorFlags {
     method = pipeline::window_method(method, "--method");
     if (threads < 1) throw ConfigError("--threads: expected at least 1");
     pipeline::set_torch_threads(threads);
-    if (pipeline::uses_networks(method)) {
-      const std::string models = kPretrainedModels;
-      if (!cfg.given("resalign"))
-        resalign = shipped_path(models + "/resalignnet.pt", "--resalign").string();
-      if (!cfg.given("dcnet")) dcnet = shipped_path(models + "/dcnet.pt", "--dcnet").string();
-    }
+    resolve_networks(cfg, method, resalign, dcnet);
     pipeline::LogEstimatorOptions e;
     e.method = method, e.sensor = sensor, e.resalign = resalign, e.dcnet = dcnet;
     e.install = install, e.mounting = mounting;

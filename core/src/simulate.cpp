@@ -26,12 +26,6 @@ constexpr double kStartAlt = -20.0;            // [m], altitude = -depth
 constexpr double kSwayPeriod = 150.0;          // [s], slow drift of the sway velocity
 constexpr double kHeavePeriod = 110.0;         // [s], slow drift of the heave velocity
 
-// Raised-cosine step of length ramp: 0 before 0, 1 after ramp, C1 in between.
-double ramp(double u, double len) {
-  if (u <= 0) return 0.0;
-  if (u >= len) return 1.0;
-  return 0.5 * (1.0 - std::cos(kPi * u / len));
-}
 double ramp_rate(double u, double len) {
   if (u <= 0 || u >= len) return 0.0;
   return 0.5 * kPi / len * std::sin(kPi * u / len);
@@ -47,6 +41,12 @@ bool turns(Scenario s) { return s != Scenario::straight; }
 bool has_legs(Scenario s) { return s == Scenario::lawnmower || s == Scenario::square; }
 
 }  // namespace
+
+double ramp(double u, double len) {
+  if (u <= 0) return 0.0;
+  if (u >= len) return 1.0;
+  return 0.5 * (1.0 - std::cos(kPi * u / len));
+}
 
 Scenario parse_scenario(const std::string& name) {
   for (Scenario s : all_scenarios())

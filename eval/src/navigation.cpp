@@ -23,8 +23,25 @@ double horizontal(const Series3& a, const Series3& b, Eigen::Index i) {
   return std::hypot(a(i, 0) - b(i, 0), a(i, 1) - b(i, 1));
 }
 
+/// The last sample of each straight leg: heading rate below 1 deg/s for 30 s or more.
+std::vector<Eigen::Index> leg_ends(const Trajectory& t) {
+  const Series3 w = body_rates(t);
+  const auto n = static_cast<Eigen::Index>(t.size());
+  std::vector<Eigen::Index> ends;
+  Eigen::Index start = -1;
+  for (Eigen::Index i = 0; i <= n; ++i) {
+    const bool straight = i < n && std::abs(w(i, 2)) < 1.0 * kDegToRad;
+    if (straight && start < 0) start = i;
+    if (!straight && start >= 0) {
+      if (t.time_s[i - 1] - t.time_s[start] >= 30.0) ends.push_back(i - 1);
+      start = -1;
+    }
+  }
+  return ends;
+}
+
 Drift drift(const Trajectory& t, const Series3& track, const Series3& ref,
-            const std::vector<double>& distance) {
+            const std::vector<double>& distance, const std::vector<Eigen::Index>& ends) {
   Drift d;
   const Eigen::Index n = track.rows();
   d.distance_m = distance.back();
@@ -33,19 +50,11 @@ Drift drift(const Trajectory& t, const Series3& track, const Series3& ref,
   for (Eigen::Index i = 0; i < n; ++i) largest = std::max(largest, horizontal(track, ref, i));
   d.final_pct = 100 * horizontal(track, ref, n - 1) / d.distance_m;
   d.largest_pct = 100 * largest / d.distance_m;
-  // Straight legs: heading rate below 1 deg/s for 30 s or more; a point at each one's end.
-  const Series3 w = body_rates(t);
-  Eigen::Index start = -1;
-  for (Eigen::Index i = 0; i <= n; ++i) {
-    const bool straight = i < n && std::abs(w(i, 2)) < 1.0 * kDegToRad;
-    if (straight && start < 0) start = i;
-    if (!straight && start >= 0) {
-      const Eigen::Index end = i - 1;
-      if (t.time_s[end] - t.time_s[start] >= 30.0 && distance[end] > 0)
-        d.leg_ends.push_back({t.time_s[end], distance[end], horizontal(track, ref, end),
-                              100 * horizontal(track, ref, end) / distance[end]});
-      start = -1;
-    }
+  for (const Eigen::Index end : ends) {
+    const double at = distance[static_cast<std::size_t>(end)];
+    if (at > 0)
+      d.leg_ends.push_back(
+          {t.time_s[end], at, horizontal(track, ref, end), 100 * horizontal(track, ref, end) / at});
   }
   return d;
 }
@@ -84,8 +93,10 @@ DeadReckoning dead_reckon(const Trajectory& t, const Mat3& A, const Vec3& c) {
         0.5 * (t.time_s[i] - t.time_s[i - 1]) *
             (std::hypot(t.v_n_gt(i, 0), t.v_n_gt(i, 1)) +
              std::hypot(t.v_n_gt(i - 1, 0), t.v_n_gt(i - 1, 1)));
-  r.against_position = drift(t, r.position_n, r.reference_position_n, distance);
-  r.against_velocity_integral = drift(t, r.position_n, r.reference_velocity_integral_n, distance);
+  const std::vector<Eigen::Index> ends = leg_ends(t);
+  r.against_position = drift(t, r.position_n, r.reference_position_n, distance, ends);
+  r.against_velocity_integral =
+      drift(t, r.position_n, r.reference_velocity_integral_n, distance, ends);
   return r;
 }
 

@@ -691,11 +691,14 @@ nlohmann::ordered_json sweep_targets_json(const std::vector<SweepPoint>& sweep,
   for (const auto& m : methods) {
     nlohmann::ordered_json row = nlohmann::ordered_json::object();
     bool truth = false;
+    std::vector<nlohmann::ordered_json> medians;  // per window, shortest first
+    for (const SweepPoint* p : by_length) medians.push_back(median_sigmas(p->result, m));
     for (const auto& [i, target] : targets.targets) {
       if (i >= 9) continue;
       nlohmann::ordered_json first = "no sigma";  // until a window states one
-      for (const SweepPoint* p : by_length) {
-        const auto s = median_sigmas(p->result, m)[keys[i]];
+      for (std::size_t w = 0; w < by_length.size(); ++w) {
+        const SweepPoint* p = by_length[w];
+        const auto& s = medians[w][keys[i]];
         if (s.is_null()) continue;
         if (first.is_string()) first = nullptr;
         if (s.get<double>() == 0.0) truth = true;

@@ -102,6 +102,27 @@ Mat13 Correction::full_covariance() const {
   return C;
 }
 
+ThisLogEstimate this_log_or_own(const Correction& c) {
+  if (c.this_log) return *c.this_log;
+  return {
+      c.T_d_to_b.value_or(Mat3::Identity()), c.k, c.b, c.dt_s, c.lever_arm_m, c.full_covariance()};
+}
+
+Correction this_log_correction(const Correction& c) {
+  if (!c.this_log) return c;
+  const ThisLogEstimate& a = *c.this_log;
+  Correction out = Correction::from_terms(c.method, a.T_d_to_b, a.k, a.b, c.scale_axes);
+  out.has_covariance = true;
+  out.covariance = a.covariance.topLeftCorner<9, 9>();
+  out.estimates_k = c.estimates_k;
+  out.estimates_b = c.estimates_b;
+  out.estimates_install = c.estimates_install;
+  out.dt_s = a.dt_s;
+  out.lever_arm_m = a.lever_arm_m;
+  out.covariance13 = a.covariance;
+  return out;
+}
+
 Correction in_body_frame(const Correction& c, logs::BodyFrame frame, const Mat3& dvl_axes) {
   if (frame == logs::BodyFrame::frd && dvl_axes.isIdentity(0.0)) return c;
   // B: the body's convention (P = diag(1, -1, -1) for FLU; a rotation, Rx(180 deg)), A: the DVL's

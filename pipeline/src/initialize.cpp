@@ -102,11 +102,7 @@ nlohmann::ordered_json estimate_terms_json(const Correction& shown, const Sensor
   // are sigma (b), for another recording of the same vehicle (PROTOCOL section 4c).
   if (shown.this_log) {
     const ThisLogEstimate& a = *shown.this_log;
-    Correction ca = Correction::from_terms(shown.method, a.T_d_to_b, a.k, a.b, shown.scale_axes);
-    ca.covariance = a.covariance.topLeftCorner<9, 9>();
-    ca.has_covariance = true;
-    ca.estimates_k = shown.estimates_k;
-    ca.estimates_b = shown.estimates_b;
+    const Correction ca = this_log_correction(shown);
     const Vec3 ls = a.covariance.block<3, 3>(10, 10).diagonal().cwiseMax(0.0).cwiseSqrt();
     est["this_log"] = {
         {"meaning",

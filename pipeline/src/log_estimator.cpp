@@ -62,11 +62,15 @@ void LogEstimator::set_log(const logs::VehicleLog& cal) {
   if (terms_) shifted_ = with_time_offset(cal, *terms_);
 }
 
-logs::StreamWindow LogEstimator::read_window(double start_s, double window_s) const {
+logs::ResampleOptions LogEstimator::resample() const {
   logs::ResampleOptions ro;
   ro.dvl_max_gap_s = options_.max_gap_s;
+  return ro;
+}
+
+logs::StreamWindow LogEstimator::read_window(double start_s, double window_s) const {
   return logs::log_calibration_window(shifted_ ? *shifted_ : *cal_, rate_hz_, start_s, window_s,
-                                      ro);
+                                      resample());
 }
 
 void LogEstimator::check_window(const logs::StreamWindow& win, double window_s,
@@ -100,10 +104,8 @@ LogEstimate LogEstimator::estimate(logs::StreamWindow win, double start_s, doubl
     // A method that models no installation (the baseline): the calibration log's own terms,
     // then the window again on its shifted DVL.
     out.auto_install = estimate_log_install(*cal_, out.correction, sensor_.profile.installation);
-    logs::ResampleOptions ro;
-    ro.dvl_max_gap_s = options_.max_gap_s;
     win = logs::log_calibration_window(with_time_offset(*cal_, out.auto_install->applied), rate_hz_,
-                                       start_s, window_s, ro);
+                                       start_s, window_s, resample());
     out.correction =
         estimate_window(options_.method, window_data(win, false), sensor_.profile, net, false);
   }
@@ -119,12 +121,7 @@ nlohmann::ordered_json report_json(double t_s, std::size_t samples, const TermRe
   nlohmann::ordered_json j{{"t_s", t_s},
                            {"samples", samples},
                            {"sigma", r.this_log ? "a (this log)" : "the estimate's"}};
-  const auto& names = watch_term_names();
-  for (int i = 0; i < kTerms13; ++i) {
-    const auto n = names[static_cast<std::size_t>(i)];
-    auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
-    j["terms"][n] = {{"value", number(r.value[i])}, {"sigma", number(r.sigma[i])}};
-  }
+  j["terms"] = terms_json(r, true);
   j["events"] = nlohmann::ordered_json::array();
   for (const auto& e : events) j["events"].push_back(e.text);
   return j;

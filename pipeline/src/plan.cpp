@@ -8,6 +8,7 @@
 
 #include "dvlinit/core/errors.hpp"
 #include "dvlinit/core/geometry.hpp"
+#include "dvlinit/core/simulate.hpp"
 #include "dvlinit/core/so3.hpp"
 
 namespace dvlinit::pipeline {
@@ -19,12 +20,7 @@ const std::vector<std::string>& kinds() {
   return k;
 }
 
-/// Raised-cosine step of length len: 0 before 0, 1 after len.
-double ramp(double u, double len) {
-  if (u <= 0) return 0.0;
-  if (u >= len) return 1.0;
-  return 0.5 * (1.0 - std::cos(kPi * u / len));
-}
+using sim::ramp;  // the simulator's raised-cosine step, so that a plan turns as it flies
 
 /// The manoeuvre's profile at tau: speed through the water, vertical speed, heading rate.
 struct Profile {
@@ -119,13 +115,7 @@ PlanVehicle plan_vehicle(const logs::StreamWindow& w, const Correction& frd,
   v.speed_mps = std::max(0.1, mean.x() - current_along_mps);
   v.current_b = Vec3(current_along_mps, mean.y(), 0.0);
   // The residuals of this log's terms (sigma (a)'s estimate) on the window.
-  const ThisLogEstimate a = frd.this_log ? *frd.this_log
-                                         : ThisLogEstimate{frd.T_d_to_b.value_or(Mat3::Identity()),
-                                                           frd.k,
-                                                           frd.b,
-                                                           frd.dt_s,
-                                                           frd.lever_arm_m,
-                                                           frd.full_covariance()};
+  const ThisLogEstimate a = this_log_or_own(frd);
   Series3 r(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
     const Vec3 d = w.dvl.row(i).transpose();
@@ -206,10 +196,10 @@ ManoeuvreSamples synthesise(const Manoeuvre& m, const PlanVehicle& v) {
 PlanPrediction predict(const Correction& frd, const PlanVehicle& vehicle, const Manoeuvre& m,
                        const TermTargets& targets,
                        const std::function<Correction(const Correction&)>& shown) {
-  const Mat13 C0 = frd.this_log ? frd.this_log->covariance : frd.full_covariance();
-  const Mat3 T = frd.this_log ? frd.this_log->T_d_to_b : frd.T_d_to_b.value_or(Mat3::Identity());
-  const Vec3 k = frd.this_log ? frd.this_log->k : frd.k, b = frd.this_log ? frd.this_log->b : frd.b;
-  const Vec3 l = frd.this_log ? frd.this_log->lever_arm_m : frd.lever_arm_m;
+  const ThisLogEstimate a = this_log_or_own(frd);
+  const Mat13& C0 = a.covariance;
+  const Mat3& T = a.T_d_to_b;
+  const Vec3 &k = a.k, &b = a.b, &l = a.lever_arm_m;
   // The terms the posterior models (a variance > 0); the others stay fixed.
   std::vector<int> free;
   for (int i = 0; i < kTerms13; ++i)
@@ -231,7 +221,7 @@ PlanPrediction predict(const Correction& frd, const PlanVehicle& vehicle, const 
   out.duration_s = s.t_s.empty() ? 0.0 : s.t_s.back();
   auto reading_of = [&](const Eigen::MatrixXd& P) {
     Correction pc = frd;
-    ThisLogEstimate t = frd.this_log ? *frd.this_log : ThisLogEstimate{T, k, b, frd.dt_s, l, C0};
+    ThisLogEstimate t = a;
     t.covariance.setZero();
     for (Eigen::Index r = 0; r < nf; ++r)
       for (Eigen::Index c = 0; c < nf; ++c) t.covariance(free[r], free[c]) = P(r, c);
@@ -303,7 +293,6 @@ nlohmann::ordered_json plan_json(const PlanVehicle& vehicle, const TermReading& 
                                  const std::vector<PlanPrediction>& plans,
                                  const TermTargets& targets) {
   const auto& names = watch_term_names();
-  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
   auto text = [](double v) { return std::isfinite(v) ? fmt::format("{:.3g}", v) : "-"; };
   nlohmann::ordered_json j;
   j["vehicle"] = {
@@ -314,12 +303,7 @@ nlohmann::ordered_json plan_json(const PlanVehicle& vehicle, const TermReading& 
        {vehicle.residual_sd_mps.x(), vehicle.residual_sd_mps.y(), vehicle.residual_sd_mps.z()}},
       {"residual_factor",
        {vehicle.residual_factor.x(), vehicle.residual_factor.y(), vehicle.residual_factor.z()}}};
-  auto sigmas = [&](const TermReading& r) {
-    nlohmann::ordered_json s;
-    for (int i = 0; i < kTerms13; ++i) s[names[static_cast<std::size_t>(i)]] = number(r.sigma[i]);
-    return s;
-  };
-  j["now"] = sigmas(now);
+  j["now"] = terms_json(now, false);
   j["ranking"] = nlohmann::ordered_json::array();
   for (const auto& p : plans) {
     nlohmann::ordered_json met;
@@ -332,7 +316,7 @@ nlohmann::ordered_json plan_json(const PlanVehicle& vehicle, const TermReading& 
                             {"duration_s", p.duration_s},
                             {"all_met_s", p.all_met_s ? nlohmann::json(*p.all_met_s) : nullptr},
                             {"target_met_s", met},
-                            {"sigma_after", sigmas(p.after)}});
+                            {"sigma_after", terms_json(p.after, false)}});
   }
   // What no candidate reaches, plainly.
   j["not_reached"] = nlohmann::ordered_json::array();

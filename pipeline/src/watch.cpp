@@ -26,20 +26,9 @@ TermReading read_terms(const Correction& shown) {
   TermReading r;
   const double nan = std::nan("");
   // Sigma (a) where the estimate has it: a correction of this log's terms with their covariance.
-  Correction c = shown;
-  Mat13 cov = shown.full_covariance();
-  if (shown.this_log) {
-    const ThisLogEstimate& a = *shown.this_log;
-    c = Correction::from_terms(shown.method, a.T_d_to_b, a.k, a.b, shown.scale_axes);
-    c.has_covariance = true;
-    c.covariance = a.covariance.topLeftCorner<9, 9>();
-    c.estimates_k = shown.estimates_k;
-    c.estimates_b = shown.estimates_b;
-    c.dt_s = a.dt_s;
-    c.lever_arm_m = a.lever_arm_m;
-    cov = a.covariance;
-    r.this_log = true;
-  }
+  const Correction c = this_log_correction(shown);
+  const Mat13 cov = c.full_covariance();
+  r.this_log = shown.this_log.has_value();
   const Vec3 e = c.euler_deg(), es = c.euler_sigma_deg(), ks = c.k_sigma(), bs = c.b_sigma();
   for (int i = 0; i < 3; ++i) {
     r.value[i] = e[i];
@@ -49,11 +38,23 @@ TermReading read_terms(const Correction& shown) {
     r.value[6 + i] = 1000 * c.b[i];
     r.sigma[6 + i] = c.has_covariance && c.estimates_b ? 1000 * bs[i] : nan;
     r.value[10 + i] = c.lever_arm_m[i];
-    r.sigma[10 + i] = shown.estimates_install ? std::sqrt(std::max(0.0, cov(10 + i, 10 + i))) : nan;
+    r.sigma[10 + i] = c.estimates_install ? std::sqrt(std::max(0.0, cov(10 + i, 10 + i))) : nan;
   }
   r.value[9] = c.dt_s;
-  r.sigma[9] = shown.estimates_install ? std::sqrt(std::max(0.0, cov(9, 9))) : nan;
+  r.sigma[9] = c.estimates_install ? std::sqrt(std::max(0.0, cov(9, 9))) : nan;
   return r;
+}
+
+nlohmann::ordered_json terms_json(const TermReading& r, bool with_values) {
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+  nlohmann::ordered_json j;
+  for (int i = 0; i < kTerms13; ++i) {
+    const auto n = watch_term_names()[static_cast<std::size_t>(i)];
+    j[n] = with_values ? nlohmann::ordered_json{{"value", number(r.value[i])},
+                                                {"sigma", number(r.sigma[i])}}
+                       : nlohmann::ordered_json(number(r.sigma[i]));
+  }
+  return j;
 }
 
 TermTargets parse_targets(const std::string& text, const std::string& flag) {

@@ -27,13 +27,12 @@ import json
 import math
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 
 import numpy as np
 
-from harness import fail, skip
+from harness import fail, need_modules, need_node, run
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
 from write_json import write_json  # noqa: E402
@@ -45,13 +44,6 @@ RZ45 = np.array([[C45, -S45, 0.0], [S45, C45, 0.0], [0.0, 0.0, 1.0]])
 FORMS = {"dvl-frd": ("/dvl/data", lambda T: P @ T),
          "twist-flu-tf": ("/dvl/twist", lambda T: P @ T @ P),
          "dvl-yaw45": ("/dvl/data", lambda T: P @ T @ RZ45)}
-
-
-def run(cmd, cwd, expect_ok=True):
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    if expect_ok and r.returncode != 0:
-        fail(f"{' '.join(cmd)} exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-3000:]}")
-    return r
 
 
 def geodesic_deg(a, b):
@@ -101,11 +93,8 @@ def main():
     ap.add_argument("--out", help="write the figures to this JSON file")
     a = ap.parse_args()
     bin_dir, src = os.path.abspath(a.bin_dir), os.path.abspath(a.source_dir)
-    node_dir = os.path.join(src, "tests", "node")
-    if not os.path.isdir(os.path.join(node_dir, "node_modules")) or shutil.which("node") is None:
-        skip("Foxglove's libraries (tests/node/node_modules) or node are missing")
-    if subprocess.run(["/usr/bin/python3", "-c", "import rosbag, tf2_msgs.msg"], capture_output=True).returncode:
-        skip("/usr/bin/python3 cannot import rosbag and tf2_msgs (python3-rosbag, python3-tf2-msgs)")
+    node_dir = need_node(src)
+    need_modules("rosbag", "tf2_msgs.msg")
     work = tempfile.mkdtemp(prefix="dvlinit_published_transform_")
     try:
         run([os.path.join(bin_dir, "dvl_simulate"), "--scenario", "lawnmower", "--duration-s", "300",

@@ -18,23 +18,15 @@ import json
 import math
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import tomllib
 
 import numpy as np
 
-from harness import fail, skip
+from harness import fail, need_modules, need_node, run
 
 FORMS = ("bag", "mcap", "db3")
-
-
-def run(cmd, cwd, expect_ok=True):
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    if expect_ok and r.returncode != 0:
-        fail(f"{' '.join(cmd)} exited {r.returncode}:\n{r.stderr[-3000:]}")
-    return r
 
 
 def rot(r, p, y):
@@ -128,11 +120,8 @@ def main():
     ap.add_argument("--source-dir", required=True)
     a = ap.parse_args()
     bin_dir, src = os.path.abspath(a.bin_dir), os.path.abspath(a.source_dir)
-    node_dir = os.path.join(src, "tests", "node")
-    if not os.path.isdir(os.path.join(node_dir, "node_modules")) or shutil.which("node") is None:
-        skip("Foxglove's libraries (tests/node/node_modules) or node are missing")
-    if subprocess.run(["/usr/bin/python3", "-c", "import rosbag, h5py"], capture_output=True).returncode:
-        skip("/usr/bin/python3 cannot import rosbag and h5py")
+    node_dir = need_node(src)
+    need_modules("rosbag", "h5py")
     work = tempfile.mkdtemp(prefix="dvlinit_same_recording_")
     try:
         run([os.path.join(bin_dir, "dvl_simulate"), "--scenario", "lawnmower", "--duration-s", "400",

@@ -19,7 +19,7 @@ import subprocess
 import sys
 import tempfile
 
-from harness import fail, skip
+from harness import fail, need_node
 
 # "No worse": the same seeds and noise for both, so the difference is the networks'; a
 # difference below these is no difference (the last digits of a VRMSE, a tenth of a z^2 step).
@@ -52,8 +52,7 @@ def main():
     ap.add_argument("--keep", help="run in this folder and keep it")
     a = ap.parse_args()
     bin_dir, src = os.path.abspath(a.bin_dir), os.path.abspath(a.source_dir)
-    if not os.path.isdir(os.path.join(src, "tests", "node", "node_modules")) or not shutil.which("node"):
-        skip("node or Foxglove's libraries (tests/node/node_modules) are missing")
+    need_node(src)
     page = os.path.join(src, "docs", "OWN_VEHICLE.md")
     script = "set -euo pipefail\n" + "\n".join(blocks(page))
     work = os.path.abspath(a.keep) if a.keep else tempfile.mkdtemp(prefix="dvlinit_walkthrough_")

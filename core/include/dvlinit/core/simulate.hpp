@@ -60,6 +60,10 @@ struct SimOptions {
   bool is_valid(std::string* why) const;
 };
 
+/// The raised-cosine step every heading, depth-rate and speed change ramps with: 0 before u = 0,
+/// 1 after u = len, C1 in between.
+double ramp(double u, double len);
+
 /// The analytic vehicle state at one instant (no sampling, no noise).
 struct VehicleState {
   Vec3 rpy_rad = Vec3::Zero();       ///< [roll, pitch, yaw] of C_b^n [rad], yaw not wrapped

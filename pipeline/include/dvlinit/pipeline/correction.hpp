@@ -105,6 +105,13 @@ struct Correction {
   Mat13 full_covariance() const;
 };
 
+/// Sigma (a)'s terms of an estimate: its this_log where it has one, else its own terms with their
+/// covariance over x13.
+ThisLogEstimate this_log_or_own(const Correction& c);
+/// Sigma (a) as a correction: this_log_or_own's terms, their 9 x 9 covariance and x13's (dt and
+/// the lever arm), with c's method, scale axes and which terms it estimates.
+Correction this_log_correction(const Correction& c);
+
 /// An estimate made in FRD (the DVL's axes as read, turned to FRD) expressed as the log gives its
 /// vectors (PROTOCOL section 1): the body in `frame`'s convention (B: P = diag(1, -1, -1) for
 /// FLU, I for FRD) and the DVL in its axes as logged (dvl_axes = A, v_frd = A v_logged). T and

@@ -71,6 +71,7 @@ class LogEstimator {
   LogEstimate estimate(logs::StreamWindow window, double start_s, double window_s) const;
 
  private:
+  logs::ResampleOptions resample() const;  ///< the windows' resampling (--max-gap-s)
   const logs::VehicleLog* cal_;
   LogEstimatorOptions options_;
   ChosenProfile sensor_;

@@ -6,6 +6,7 @@
 /// Units: roll, pitch, yaw [deg]; k_x, k_y, k_z [%]; b_x, b_y, b_z [mm/s]; dt [s]; l_x, l_y, l_z
 /// [m].
 #include <array>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +27,9 @@ struct TermReading {
   bool this_log = false;  ///< sigma is sigma (a)
 };
 TermReading read_terms(const Correction& shown);
+/// The terms by name: {value, sigma} each (with_values), or the sigma alone; null where not a
+/// number (PROTOCOL section 6: watch.jsonl's terms, plan.json's sigmas).
+nlohmann::ordered_json terms_json(const TermReading& r, bool with_values);
 
 /// Target sigmas by term index (units above).
 struct TermTargets {
